@@ -1,0 +1,6 @@
+"""``python -m brainprog``."""
+import sys
+
+from brainprog.cli import main
+
+sys.exit(main())
