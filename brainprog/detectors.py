@@ -1,0 +1,57 @@
+"""Detectors: anything with ``detect(rgb) -> Detection``, by name (``itti``) or program file."""
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from brainprog.itti import itti_detect
+from brainprog.program import Program
+from brainprog.stream import Detection, StreamParams, detect
+
+
+class Detector:
+    """Runs an ADS instance on frames, optionally at a fixed evaluation resolution.
+
+    ``resolution`` is (width, height) or None for the frame's own size; the proto-object
+    and peak are always returned in frame coordinates.
+    """
+
+    def __init__(self, name: str, *, program: Program | None = None,
+                 params: StreamParams = StreamParams(), resolution: tuple[int, int] | None = None):
+        self.name = name
+        self.program = program
+        self.params = params
+        self.resolution = resolution
+
+    def _run(self, rgb: np.ndarray) -> Detection:
+        if self.program is None:
+            return itti_detect(rgb, self.params)
+        return detect(self.program, rgb, self.params)
+
+    def detect(self, rgb: np.ndarray) -> Detection:
+        """Saliency map and proto-object of one HxWx3 uint8 RGB frame."""
+        height, width = rgb.shape[:2]
+        if self.resolution is None or self.resolution == (width, height):
+            return self._run(rgb)
+        small = cv2.resize(rgb, self.resolution, interpolation=cv2.INTER_AREA)
+        found = self._run(small)
+        mask = cv2.resize(found.proto_object.astype(np.uint8), (width, height),
+                          interpolation=cv2.INTER_NEAREST).astype(bool)
+        sx, sy = width / self.resolution[0], height / self.resolution[1]
+        peak = (min(int(found.peak[0] * sx), width - 1), min(int(found.peak[1] * sy), height - 1))
+        return replace(found, proto_object=mask, peak=peak)
+
+
+def resolve_detector(spec: str, *, resolution: tuple[int, int] | None = None,
+                     params: StreamParams | None = None) -> Detector:
+    """``"itti"`` for the Itti-Koch baseline, or the path of a program file (JSON)."""
+    if spec == "itti":
+        return Detector("itti", params=params or StreamParams(), resolution=resolution)
+    from brainprog.program_io import load_program_file
+
+    loaded = load_program_file(Path(spec))
+    return Detector(Path(spec).stem, program=loaded.program, params=params or loaded.params,
+                    resolution=resolution)

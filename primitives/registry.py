@@ -1,0 +1,110 @@
+"""The primitive registry: every function and terminal of every tree kind, declared once."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from primitives import kernels
+
+IMAGE = "image"
+"""Argument/return type of image-valued nodes."""
+CONSTANT = "constant"
+"""Argument type of ephemeral random constants (floats in [0, 1])."""
+
+
+@dataclass(frozen=True)
+class Primitive:
+    """An image-valued function node.
+
+    ``function(*args, *params)`` computes it, where ``args`` follow ``arg_types``;
+    ``text`` is the readable template (``{0}``, ``{1}`` are the arguments).
+    """
+
+    name: str
+    function: Callable
+    arg_types: tuple[str, ...]
+    text: str
+    summary: str
+    params: tuple = ()
+
+    @property
+    def arity(self) -> int:
+        return len(self.arg_types)
+
+    def __call__(self, *args):
+        """Apply the primitive and clip the result to finite float32."""
+        with np.errstate(all="ignore"):
+            return kernels.finite(self.function(*args, *self.params))
+
+    def call_source(self, arg_sources: list[str]) -> str:
+        """Python source of a call to this primitive on the given argument expressions."""
+        pieces = list(arg_sources) + [repr(p) for p in self.params]
+        return f"{self.function.__name__}({', '.join(pieces)})"
+
+
+@dataclass(frozen=True)
+class Terminal:
+    """An image-valued leaf: a base map (colour channel or conspicuity map) with an optional derivative."""
+
+    name: str
+    base: str
+    derivative: str | None
+    text: str
+    summary: str
+
+
+PRIMITIVES: dict[str, Primitive] = {}
+TERMINALS: dict[str, Terminal] = {}
+
+
+def declare(name, function, arg_types, text, summary, params=()) -> Primitive:
+    """Register one primitive; a name may be declared only once."""
+    if name in PRIMITIVES or name in TERMINALS:
+        raise ValueError(f"primitive {name!r} is declared twice")
+    primitive = Primitive(name, function, tuple(arg_types), text, summary, tuple(params))
+    PRIMITIVES[name] = primitive
+    return primitive
+
+
+DERIVATIVES = {
+    "Dx": ("dx", "horizontal derivative"),
+    "Dy": ("dy", "vertical derivative"),
+    "Dxx": ("dxx", "second horizontal derivative"),
+    "Dyy": ("dyy", "second vertical derivative"),
+    "Dxy": ("dxy", "mixed second derivative"),
+    "G1": ("gauss1", "Gaussian smoothing, sigma 1"),
+    "G2": ("gauss2", "Gaussian smoothing, sigma 2"),
+}
+"""Derivative terminals: prefix -> (kernel name, summary)."""
+
+
+def declare_terminal(base: str, summary: str, derivative: str | None = None) -> Terminal:
+    """Register a terminal: ``base`` itself, or ``derivative`` (a key of DERIVATIVES) of it."""
+    if derivative is None:
+        terminal = Terminal(base, base, None, base, summary)
+    else:
+        kernel_name, what = DERIVATIVES[derivative]
+        terminal = Terminal(f"{derivative}_{base}", base, kernel_name,
+                            f"{derivative}({base})", f"{what} of {base}")
+    if terminal.name in TERMINALS or terminal.name in PRIMITIVES:
+        raise ValueError(f"terminal {terminal.name!r} is declared twice")
+    TERMINALS[terminal.name] = terminal
+    return terminal
+
+
+@dataclass(frozen=True)
+class TreeKind:
+    """A tree kind (EVO_O, EVO_C, EVO_S or EFI): its function and terminal names."""
+
+    name: str
+    summary: str
+    functions: tuple[str, ...]
+    terminals: tuple[str, ...]
+
+    def primitives(self) -> list[Primitive]:
+        return [PRIMITIVES[n] for n in self.functions]
+
+    def terminal_list(self) -> list[Terminal]:
+        return [TERMINALS[n] for n in self.terminals]
