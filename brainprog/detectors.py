@@ -9,6 +9,7 @@ import numpy as np
 
 from brainprog.itti import itti_detect
 from brainprog.program import Program
+from brainprog.program_io import load_program_file
 from brainprog.stream import Detection, StreamParams, detect
 
 
@@ -50,8 +51,6 @@ def resolve_detector(spec: str, *, resolution: tuple[int, int] | None = None,
     """``"itti"`` for the Itti-Koch baseline, or the path of a program file (JSON)."""
     if spec == "itti":
         return Detector("itti", params=params or StreamParams(), resolution=resolution)
-    from brainprog.program_io import load_program_file
-
     loaded = load_program_file(Path(spec))
     return Detector(Path(spec).stem, program=loaded.program, params=params or loaded.params,
                     resolution=resolution)
