@@ -1,0 +1,269 @@
+"""Evolution jobs: the k-fold protocol of papers/001 (folds x runs), results folders, locking.
+
+Layout of a results folder::
+
+    OUT/experiment.json        resolved config, master seed, versions, timings
+    OUT/folds.csv              the fold of every item
+    OUT/stacks/                training/test images at the evaluation resolution (.npy)
+    OUT/fold{f}/run{r}/        config.json, generations.csv, checkpoint.json, best.{json,txt,py}, summary.json
+    OUT/results.csv, results.md   papers/001 Tables 5-6: train/test F per fold and run, mean and sigma
+    OUT/baselines.csv          Itti-Koch and the central ellipse on the same test folds
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import platform
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from brainprog import ads
+from brainprog.config import RunConfig
+from brainprog.data import ImageSet
+from brainprog.engine import STAT_COLUMNS, evolve
+from brainprog.errors import RunDirError
+from brainprog.export import write_all_forms
+from brainprog.fitness import Evaluator, ImageStack
+from brainprog.folds import assign_folds, train_test, write_folds_csv
+from brainprog.itti import itti_detect
+from brainprog.stream import StreamParams
+
+PACKAGES = ("numpy", "opencv-contrib-python-headless", "scikit-image", "deap", "joblib", "pandas",
+            "matplotlib")
+
+
+def versions() -> dict:
+    """Versions of Python, brainprog and its main dependencies."""
+    found = {"python": sys.version.split()[0], "platform": platform.platform()}
+    for name in ("brainprog",) + PACKAGES:
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            found[name] = None
+    return found
+
+
+class RunLock:
+    """An exclusive lock on a results folder (a file holding the owner's PID)."""
+
+    def __init__(self, folder: Path):
+        self.path = Path(folder) / ".lock"
+
+    def __enter__(self):
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            owner = self._owner()
+            if owner is not None and _alive(owner):
+                raise RunDirError(f"{self.path.parent}: in use by a live run (pid {owner})") from None
+            self.path.unlink(missing_ok=True)
+            fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        with os.fdopen(fd, "w") as handle:
+            handle.write(str(os.getpid()))
+        return self
+
+    def __exit__(self, *exc):
+        self.path.unlink(missing_ok=True)
+
+    def _owner(self) -> int | None:
+        try:
+            return int(self.path.read_text().strip())
+        except (OSError, ValueError):
+            return None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def open_dataset(config: RunConfig) -> ImageSet:
+    data = config.data
+    if data.kind == "frames":
+        return ImageSet.open_frames(data.resolved_path(), every=data.frame_step, on_error=data.on_error)
+    return ImageSet.open(data.resolved_path(), on_error=data.on_error)
+
+
+def central_ellipse(shape) -> np.ndarray:
+    """The sanity floor: a centred ellipse half the image's width and half its height."""
+    height, width = shape
+    mask = np.zeros(shape, np.uint8)
+    cv2.ellipse(mask, (width // 2, height // 2), (max(1, width // 4), max(1, height // 4)), 0, 0, 360, 1, -1)
+    return mask.astype(bool)
+
+
+def baseline_scores(stack: ImageStack, params: StreamParams) -> dict:
+    """Mean test F of Itti-Koch and of the central ellipse on an image stack."""
+    images, masks = stack.arrays()
+    itti = [ads.f_measure(itti_detect(np.asarray(img), params).proto_object, np.asarray(m))[0]
+            for img, m in zip(images, masks)]
+    ellipse = [ads.f_measure(central_ellipse(m.shape), np.asarray(m))[0] for m in masks]
+    return {"itti_test_f": float(np.mean(itti)), "ellipse_test_f": float(np.mean(ellipse))}
+
+
+class Experiment:
+    """One configured experiment writing into one results folder."""
+
+    def __init__(self, config: RunConfig, out: Path, *, jobs: int = 1, quiet: bool = False):
+        if config.seed is None:
+            config = dataclasses.replace(config, seed=int(np.random.SeedSequence().entropy % 2**32))
+        self.config = config
+        self.out = Path(out)
+        self.jobs = jobs
+        self.quiet = quiet
+
+    def run(self, *, resume: bool = False) -> pd.DataFrame:
+        """Run every (test fold, run) pair not yet finished; return the results table."""
+        if not resume and (self.out / "experiment.json").exists():
+            raise RunDirError(f"{self.out}: holds an earlier experiment; pass --resume to continue it "
+                              "or choose another --out")
+        with RunLock(self.out):
+            if resume and (self.out / "experiment.json").exists():
+                self._check_same_config()
+            started = time.time()
+            dataset = open_dataset(self.config)
+            folds = assign_folds(dataset.stems, k=self.config.data.folds, seed=self.config.data.fold_seed,
+                                 groups=dataset.groups if self.config.data.kind == "frames" else None)
+            write_folds_csv(self.out / "folds.csv", folds, dataset.groups)
+            self._write_experiment_json(started, finished=None)
+            test_folds = self.config.protocol.test_folds or tuple(range(self.config.data.folds))
+            for fold in test_folds:
+                train, test = self._stacks(dataset, folds, fold)
+                self._baselines(fold, test)
+                for run in range(self.config.protocol.runs_per_fold):
+                    self._run_one(fold, run, train, test, resume)
+            table = self._tables()
+            self._write_experiment_json(started, finished=time.time())
+            return table
+
+    def _check_same_config(self):
+        earlier = json.loads((self.out / "experiment.json").read_text())
+        if earlier["config"] != self.config.as_dict() | {"seed": earlier["config"]["seed"]}:
+            raise RunDirError(f"{self.out}: --resume with a different config than the one recorded")
+        self.config = dataclasses.replace(self.config, seed=earlier["config"]["seed"])
+
+    def _write_experiment_json(self, started, finished):
+        record = {"config": self.config.as_dict(), "seed": self.config.seed, "versions": versions(),
+                  "jobs": self.jobs, "started": started, "finished": finished,
+                  "wall_seconds": None if finished is None else round(finished - started, 2)}
+        (self.out / "experiment.json").write_text(json.dumps(record, indent=1) + "\n")
+
+    def _stacks(self, dataset, folds, fold):
+        resolution = tuple(self.config.data.resolution)
+        stacks = {}
+        for name, keys in zip(("train", "test"), train_test(folds, fold)):
+            prefix = f"fold{fold}_{name}"
+            stack = ImageStack(self.out / "stacks" / f"{prefix}_images.npy", self.out / "stacks" / f"{prefix}_masks.npy")
+            if not (stack.images_path.exists() and stack.masks_path.exists()):
+                subset = dataset.subset(keys)
+                images, masks = subset.load_all(resolution=resolution)
+                stack = ImageStack.write(self.out / "stacks", prefix, images, masks)
+            stacks[name] = stack
+        return stacks["train"], stacks["test"]
+
+    def _baselines(self, fold, test):
+        path = self.out / f"fold{fold}" / "baselines.json"
+        if not path.exists():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps({"fold": fold, **baseline_scores(test, self.config.ads)}, indent=1))
+
+    def run_seed(self, fold: int, run: int) -> np.random.SeedSequence:
+        return np.random.SeedSequence(self.config.seed, spawn_key=(fold, run))
+
+    def _run_one(self, fold, run, train, test, resume):
+        folder = self.out / f"fold{fold}" / f"run{run}"
+        if (folder / "summary.json").exists():
+            return
+        folder.mkdir(parents=True, exist_ok=True)
+        gp = self.config.gp
+        seed = self.run_seed(fold, run)
+        (folder / "config.json").write_text(json.dumps(
+            {"config": self.config.as_dict(), "fold": fold, "run": run,
+             "seed": {"entropy": seed.entropy, "spawn_key": list(seed.spawn_key)},
+             "versions": versions()}, indent=1) + "\n")
+        evaluator = Evaluator(train, self.config.ads, jobs=self.jobs, cache_bytes=self.config.cache_mb * 2**20)
+        bar = tqdm(total=gp.generations + 1, desc=f"fold {fold} run {run}", disable=self.quiet,
+                   unit="gen", leave=True, dynamic_ncols=True)
+        checkpoint = folder / "checkpoint.json"
+
+        def progress(state, row):
+            bar.n = state.generation + 1
+            bar.set_postfix(best=f"{state.best.fitness:.3f}", refresh=False)
+            bar.refresh()
+
+        started = time.perf_counter()
+        state = evolve(gp, seed, evaluator, checkpoint=checkpoint, resume=resume, on_generation=progress)
+        bar.close()
+        _write_generations(folder / "generations.csv", state.stats)
+        tester = Evaluator(test, self.config.ads, jobs=1, cache_bytes=self.config.cache_mb * 2**20)
+        test_scores = tester.scores([state.best.program])[0]
+        summary = {"fold": fold, "run": run, "train_f": state.best.fitness, "test_f": float(test_scores.mean()),
+                   "test_f_per_image": test_scores.tolist(), "nodes": sum(len(t) for t in state.best.program.trees),
+                   "used_kinds": state.best.program.used_kinds(), "evolution_seconds": round(state.seconds, 2),
+                   "session_seconds": round(time.perf_counter() - started, 2),
+                   "image_evaluations": evaluator.image_evaluations,
+                   "terminal_cache": {"hits": evaluator.cache_hits, "misses": evaluator.cache_misses},
+                   "resolution": list(self.config.data.resolution)}
+        write_all_forms(folder / "best", state.best.program, self.config.ads,
+                        {"experiment": self.config.name, "fold": fold, "run": run, "train_f": summary["train_f"],
+                         "test_f": summary["test_f"], "resolution": summary["resolution"]})
+        (folder / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+
+    def _tables(self) -> pd.DataFrame:
+        rows = []
+        for path in sorted(self.out.glob("fold*/run*/summary.json")):
+            s = json.loads(path.read_text())
+            rows.append({k: s[k] for k in ("fold", "run", "train_f", "test_f", "nodes", "evolution_seconds")})
+        table = pd.DataFrame(rows).sort_values(["fold", "run"])
+        table.to_csv(self.out / "results.csv", index=False)
+        (self.out / "results.md").write_text(results_markdown(table, self._baseline_table()))
+        return table
+
+    def _baseline_table(self) -> pd.DataFrame:
+        rows = [json.loads(p.read_text()) for p in sorted(self.out.glob("fold*/baselines.json"))]
+        table = pd.DataFrame(rows)
+        table.to_csv(self.out / "baselines.csv", index=False)
+        return table
+
+
+def results_markdown(table: pd.DataFrame, baselines: pd.DataFrame) -> str:
+    """papers/001 Tables 5-6: per fold and run, train and test F; mean and sigma per fold."""
+    lines = ["| fold | runs | train F (mean ± σ) | test F (mean ± σ) | best run test F | Itti-Koch test F | "
+             "central ellipse test F |", "|---|---|---|---|---|---|---|"]
+    for fold, group in table.groupby("fold"):
+        base = baselines[baselines["fold"] == fold]
+        itti = f"{base['itti_test_f'].iloc[0]:.3f}" if len(base) else "–"
+        ellipse = f"{base['ellipse_test_f'].iloc[0]:.3f}" if len(base) else "–"
+        lines.append(f"| {fold} | {len(group)} | {group.train_f.mean():.3f} ± {group.train_f.std(ddof=0):.3f} | "
+                     f"{group.test_f.mean():.3f} ± {group.test_f.std(ddof=0):.3f} | "
+                     f"{group.loc[group.train_f.idxmax(), 'test_f']:.3f} | {itti} | {ellipse} |")
+    lines.append(f"| all | {len(table)} | {table.train_f.mean():.3f} ± {table.train_f.std(ddof=0):.3f} | "
+                 f"{table.test_f.mean():.3f} ± {table.test_f.std(ddof=0):.3f} | | "
+                 + (f"{baselines.itti_test_f.mean():.3f} | {baselines.ellipse_test_f.mean():.3f} |"
+                    if len(baselines) else "– | – |"))
+    lines += ["", "Per run:", "", "| fold | run | train F | test F | nodes |", "|---|---|---|---|---|"]
+    lines += [f"| {r.fold} | {r.run} | {r.train_f:.3f} | {r.test_f:.3f} | {r.nodes} |" for r in table.itertuples()]
+    return "\n".join(lines) + "\n"
+
+
+def _write_generations(path: Path, stats: list) -> None:
+    with open(path, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=STAT_COLUMNS)
+        writer.writeheader()
+        for row in stats:
+            writer.writerow({k: row[k] for k in STAT_COLUMNS})
