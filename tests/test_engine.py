@@ -1,0 +1,161 @@
+"""The evolutionary engine: determinism, parallel equivalence, worst fitness, resume after SIGKILL."""
+import csv
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from brainprog.config import GPConfig
+from brainprog.data import ImageSet
+from brainprog.engine import evolve, load_checkpoint
+from brainprog.fitness import WORST, Evaluator, ImageStack, score_image
+from brainprog.program import Program
+from brainprog.program_io import tree_from_nested
+from brainprog.stream import StreamParams
+from brainprog.variation import random_program
+from primitives import PRIMITIVES
+
+TINY_GP = GPConfig(population=6, generations=3, init_max_depth=3)
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory, sample_dir):
+    images, masks = ImageSet.open(sample_dir / "weizmann_horse").load_all(resolution=(48, 36))
+    return ImageStack.write(tmp_path_factory.mktemp("stack"), "train", images[:6], masks[:6])
+
+
+def _run(stack, seed, jobs=1):
+    evaluator = Evaluator(stack, StreamParams(), jobs=jobs)
+    return evolve(TINY_GP, np.random.SeedSequence(seed), evaluator)
+
+
+def _without_time(stats):
+    return [{k: v for k, v in row.items() if k != "seconds"} for row in stats]
+
+
+def test_same_seed_gives_same_best_program_and_statistics(stack):
+    first, second = _run(stack, 11), _run(stack, 11)
+    assert first.best.program.key() == second.best.program.key()
+    assert _without_time(first.stats) == _without_time(second.stats)
+
+
+def test_different_seeds_explore_differently(stack):
+    assert _run(stack, 11).best.program.key() != _run(stack, 12).best.program.key()
+
+
+def test_parallel_evaluation_gives_identical_scores(stack):
+    programs = [random_program(np.random.default_rng(i), 1, 4) for i in range(8)]
+    serial = Evaluator(stack, StreamParams(), jobs=1).scores(programs)
+    parallel = Evaluator(stack, StreamParams(), jobs=2).scores(programs)
+    uncached = Evaluator(stack, StreamParams(), jobs=1, cache_bytes=0).scores(programs)
+    for a, b, c in zip(serial, parallel, uncached):
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(a, c)
+
+
+def _program(efi, evo_c="Ir"):
+    trees = [tree_from_nested("Ir", "EVO_O"), tree_from_nested(evo_c, "EVO_C"),
+             tree_from_nested("Ir", "EVO_S"), tree_from_nested(efi, "EFI")]
+    return Program(trees)
+
+
+def test_constant_map_gets_the_worst_fitness(stack):
+    images, masks = stack.arrays()
+    flat = _program(["sub", "CM_I", "CM_I"])
+    assert score_image(flat, images[0], masks[0], StreamParams()) == WORST
+
+
+def test_failing_primitive_gets_the_worst_fitness_without_stopping(stack, monkeypatch):
+    def broken(a):
+        raise ValueError("numeric trouble")
+
+    monkeypatch.setitem(PRIMITIVES, "thresh", dataclasses.replace(PRIMITIVES["thresh"], function=broken))
+    images, masks = stack.arrays()
+    program = _program(["add", "CM_I", "CM_C"], evo_c=["thresh", "Ir"])
+    assert score_image(program, images[0], masks[0], StreamParams()) == WORST
+
+
+def test_checkpoint_holds_the_whole_state(stack, tmp_path):
+    evaluator = Evaluator(stack, StreamParams())
+    state = evolve(TINY_GP, np.random.SeedSequence(5), evaluator, checkpoint=tmp_path / "ck.json")
+    again = load_checkpoint(tmp_path / "ck.json")
+    assert again.generation == state.generation == TINY_GP.generations
+    assert again.best.program.key() == state.best.program.key()
+    assert again.rng.bit_generator.state == state.rng.bit_generator.state
+
+
+CONFIG = """
+name = "tiny"
+seed = 3
+[data]
+path = "{sample}"
+resolution = [40, 30]
+folds = 3
+[protocol]
+test_folds = [1]
+runs_per_fold = 1
+[gp]
+population = 8
+generations = 6
+init_max_depth = 3
+"""
+
+
+def _evolve_cmd(config, out, *extra):
+    return [sys.executable, "-m", "brainprog", "evolve", str(config), "--out", str(out), "--quiet", *extra]
+
+
+def _generations(path):
+    with open(path) as handle:
+        return [{k: v for k, v in row.items() if k != "seconds"} for row in csv.DictReader(handle)]
+
+
+def test_resume_after_sigkill_matches_an_uninterrupted_run(tmp_path, sample_dir):
+    config = tmp_path / "tiny.toml"
+    config.write_text(CONFIG.replace("{sample}", str(sample_dir / "weizmann_horse")))
+    whole = tmp_path / "whole"
+    subprocess.run(_evolve_cmd(config, whole), check=True, capture_output=True)
+
+    killed = tmp_path / "killed"
+    checkpoint = killed / "fold1" / "run0" / "checkpoint.json"
+    process = subprocess.Popen(_evolve_cmd(config, killed), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and process.poll() is None:
+        if checkpoint.exists() and json.loads(checkpoint.read_text())["generation"] >= 2:
+            break
+        time.sleep(0.02)
+    assert process.poll() is None, "the run finished before it could be killed"
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    assert not (killed / "fold1" / "run0" / "summary.json").exists()
+
+    refused = subprocess.run(_evolve_cmd(config, killed), capture_output=True, text=True)
+    assert refused.returncode == 2 and "--resume" in refused.stderr
+
+    subprocess.run(_evolve_cmd(config, killed, "--resume"), check=True, capture_output=True)
+    run_whole, run_killed = whole / "fold1" / "run0", killed / "fold1" / "run0"
+    assert json.loads((run_killed / "best.json").read_text())["trees"] == \
+        json.loads((run_whole / "best.json").read_text())["trees"]
+    assert _generations(run_killed / "generations.csv") == _generations(run_whole / "generations.csv")
+    summary = json.loads((run_killed / "summary.json").read_text())
+    assert summary["test_f"] == json.loads((run_whole / "summary.json").read_text())["test_f"]
+
+
+def test_a_live_run_locks_its_results_folder(tmp_path):
+    from brainprog.errors import RunDirError
+    from brainprog.jobs import RunLock
+
+    with RunLock(tmp_path):
+        with pytest.raises(RunDirError, match="in use by a live run"):
+            with RunLock(tmp_path):
+                pass
+    (tmp_path / ".lock").write_text("999999999")  # a dead owner: the stale lock is taken over
+    with RunLock(tmp_path):
+        assert (tmp_path / ".lock").read_text() == str(os.getpid())
