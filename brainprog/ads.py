@@ -27,18 +27,18 @@ def colour_channels(rgb):
     Keys: Ir Ig Ib (RGB), Ic Im Iy Ik (CMYK), Ih Is Iv (HSV).
     """
     rgbf = rgb.astype(np.float32) * np.float32(1.0 / 255.0)
-    r, g, b = rgbf[..., 0], rgbf[..., 1], rgbf[..., 2]
+    r, g, b = cv2.split(rgbf)
     v = np.maximum(np.maximum(r, g), b)
     k = np.float32(1.0) - v
-    hsv = cv2.cvtColor(rgbf, cv2.COLOR_RGB2HSV)
+    h, s, _ = cv2.split(cv2.cvtColor(rgbf, cv2.COLOR_RGB2HSV))
     return {
-        "Ir": np.ascontiguousarray(r), "Ig": np.ascontiguousarray(g), "Ib": np.ascontiguousarray(b),
+        "Ir": r, "Ig": g, "Ib": b,
         "Ic": np.divide(v - r, v, out=np.zeros_like(v), where=v > EPS),
         "Im": np.divide(v - g, v, out=np.zeros_like(v), where=v > EPS),
         "Iy": np.divide(v - b, v, out=np.zeros_like(v), where=v > EPS),
         "Ik": k,
-        "Ih": np.ascontiguousarray(hsv[..., 0]) * np.float32(1.0 / 360.0),
-        "Is": np.ascontiguousarray(hsv[..., 1]),
+        "Ih": h * np.float32(1.0 / 360.0),
+        "Is": s,
         "Iv": v,
     }
 
@@ -110,7 +110,7 @@ def conspicuity(visual_map, centres=CENTRES, deltas=DELTAS, cm_level=CM_LEVEL, l
 
     The result is normalised once more with N(.), so the four maps share a scale.
     """
-    pyramid = gaussian_pyramid(finite(visual_map), levels)
+    pyramid = gaussian_pyramid(finite(np.array(visual_map, np.float32)), levels)
     out_shape = pyramid[cm_level].shape
     total = np.zeros(out_shape, np.float32)
     for c in centres:

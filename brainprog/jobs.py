@@ -21,12 +21,11 @@ import time
 from importlib import metadata
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from brainprog import ads
+from brainprog.baselines import baseline_scores
 from brainprog.config import RunConfig
 from brainprog.data import ImageSet
 from brainprog.engine import STAT_COLUMNS, evolve
@@ -34,8 +33,6 @@ from brainprog.errors import RunDirError
 from brainprog.export import write_all_forms
 from brainprog.fitness import Evaluator, ImageStack
 from brainprog.folds import assign_folds, train_test, write_folds_csv
-from brainprog.itti import itti_detect
-from brainprog.stream import StreamParams
 
 PACKAGES = ("numpy", "opencv-contrib-python-headless", "scikit-image", "deap", "joblib", "pandas",
             "matplotlib")
@@ -97,23 +94,6 @@ def open_dataset(config: RunConfig) -> ImageSet:
     if data.kind == "frames":
         return ImageSet.open_frames(data.resolved_path(), every=data.frame_step, on_error=data.on_error)
     return ImageSet.open(data.resolved_path(), on_error=data.on_error)
-
-
-def central_ellipse(shape) -> np.ndarray:
-    """The sanity floor: a centred ellipse half the image's width and half its height."""
-    height, width = shape
-    mask = np.zeros(shape, np.uint8)
-    cv2.ellipse(mask, (width // 2, height // 2), (max(1, width // 4), max(1, height // 4)), 0, 0, 360, 1, -1)
-    return mask.astype(bool)
-
-
-def baseline_scores(stack: ImageStack, params: StreamParams) -> dict:
-    """Mean test F of Itti-Koch and of the central ellipse on an image stack."""
-    images, masks = stack.arrays()
-    itti = [ads.f_measure(itti_detect(np.asarray(img), params).proto_object, np.asarray(m))[0]
-            for img, m in zip(images, masks)]
-    ellipse = [ads.f_measure(central_ellipse(m.shape), np.asarray(m))[0] for m in masks]
-    return {"itti_test_f": float(np.mean(itti)), "ellipse_test_f": float(np.mean(ellipse))}
 
 
 class Experiment:

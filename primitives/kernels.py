@@ -43,9 +43,12 @@ STRUCTURING_ELEMENTS = {
 
 
 def finite(image):
-    """Replace NaN by 0 and clip into [-BOUND, BOUND]; float32."""
-    out = np.nan_to_num(np.asarray(image, dtype=np.float32), nan=0.0, posinf=BOUND, neginf=-BOUND)
-    return np.clip(out, -BOUND, BOUND, out=out)
+    """Clip into [-BOUND, BOUND] and replace NaN by 0; float32 (a float32 input is changed in place)."""
+    out = image if isinstance(image, np.ndarray) and image.dtype == np.float32 else np.asarray(image, np.float32)
+    np.clip(out, -BOUND, BOUND, out=out)
+    if np.isnan(out).any():
+        np.nan_to_num(out, copy=False, nan=0.0)
+    return out
 
 
 # --- arithmetic ---------------------------------------------------------------

@@ -34,9 +34,12 @@ class Primitive:
         return len(self.arg_types)
 
     def __call__(self, *args):
-        """Apply the primitive and clip the result to finite float32."""
+        """Apply the primitive and clip the result to finite float32 (inputs are never modified)."""
         with np.errstate(all="ignore"):
-            return kernels.finite(self.function(*args, *self.params))
+            out = self.function(*args, *self.params)
+        if any(out is arg for arg in args):
+            out = out.copy()
+        return kernels.finite(out)
 
     def call_source(self, arg_sources: list[str]) -> str:
         """Python source of a call to this primitive on the given argument expressions."""
