@@ -179,11 +179,14 @@ def measure(mask: np.ndarray, support: float) -> Measurement | None:
                        mask.astype(bool, copy=False), float(support))
 
 
-def _measure_detection(detection: DetectionLike) -> Measurement | None:
+def _measure_detection(detection: DetectionLike, proto_object: np.ndarray | None = None,
+                       ) -> Measurement | None:
+    """Measure ``detection`` (its proto-object, or ``proto_object`` if given)."""
     # brainprog's own detections flag maps that cannot define a proto-object.
     if getattr(detection, "degenerate", False):
         return None
-    return measure(detection.proto_object, float(detection.peak_value))
+    return measure(detection.proto_object if proto_object is None else proto_object,
+                   float(detection.peak_value))
 
 
 @dataclass(frozen=True)
@@ -239,8 +242,16 @@ class BPTracker(Tracker):
     """A tracker driven by a detector; subclasses define the position filter."""
 
     def __init__(self, detector: Detector, *, reacquire: bool = False,
-                 reacquisition: Reacquisition = Reacquisition()):
+                 reacquisition: Reacquisition = Reacquisition(),
+                 crop_detector: Detector | None = None, crop_scale: tuple[float, float] = (1, 1)):
+        """``crop_detector`` (default: ``detector``) runs on search windows after they are
+        resized by ``crop_scale`` (sx, sy): give a native-size detector and the scale of
+        ``detector``'s evaluation resolution, so that windows are seen at the frames' scale."""
+        if not (crop_scale[0] > 0 and crop_scale[1] > 0):
+            raise ValueError(f"crop_scale must be positive, got {crop_scale}")
         self.detector = detector
+        self.crop_detector = detector if crop_detector is None else crop_detector
+        self.crop_scale = (float(crop_scale[0]), float(crop_scale[1]))
         self.reacquire = reacquire
         self.params = reacquisition
         self._started = False
@@ -336,7 +347,15 @@ class BPTracker(Tracker):
         y0 = int(min(max(at[1] - side / 2, 0), max(height - side, 0)))
         x1, y1 = min(width, x0 + side), min(height, y0 + side)
         crop = np.ascontiguousarray(rgb[y0:y1, x0:x1])
-        local = _measure_detection(self.detector.detect(crop))
+        if self.crop_scale != (1.0, 1.0):
+            size = (max(1, round((x1 - x0) * self.crop_scale[0])),
+                    max(1, round((y1 - y0) * self.crop_scale[1])))
+            found = self.crop_detector.detect(cv2.resize(crop, size, interpolation=cv2.INTER_AREA))
+            proto = cv2.resize(found.proto_object.view(np.uint8), (x1 - x0, y1 - y0),
+                               interpolation=cv2.INTER_NEAREST).view(bool)
+            local = _measure_detection(found, proto)
+        else:
+            local = _measure_detection(self.crop_detector.detect(crop))
         if local is None:
             return None
         mask = np.zeros((height, width), bool)
@@ -523,10 +542,12 @@ class OpenCVTracker(Tracker):
 
 def make_tracker(name: str, detector: Detector | None = None, *, kgain: float = DEFAULT_KGAIN,
                  reacquire: bool = False, reacquisition: Reacquisition = Reacquisition(),
+                 crop_detector: Detector | None = None, crop_scale: tuple[float, float] = (1, 1),
                  ) -> Tracker:
     """A tracker by name (see :data:`TRACKERS`); BP trackers need ``detector``.
 
-    ``kgain`` applies to ``closed``; ``reacquire`` and ``reacquisition`` to the BP trackers.
+    ``kgain`` applies to ``closed``; the other options to the BP trackers (see
+    :class:`BPTracker`).
     """
     if name in _OPENCV_FACTORIES:
         return OpenCVTracker(name)
@@ -536,4 +557,5 @@ def make_tracker(name: str, detector: Detector | None = None, *, kgain: float = 
     if detector is None:
         raise ValueError(f"tracker {name!r} needs a detector")
     extra = {"kgain": kgain} if name == "closed" else {}
-    return classes[name](detector, reacquire=reacquire, reacquisition=reacquisition, **extra)
+    return classes[name](detector, reacquire=reacquire, reacquisition=reacquisition,
+                         crop_detector=crop_detector, crop_scale=crop_scale, **extra)

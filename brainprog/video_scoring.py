@@ -5,10 +5,12 @@ Conventions
 * A frame is **scored** when its ground truth shows the object (a non-empty mask or a box).
   Frames without truth (unannotated, or the object absent) get NaN / None metrics and count
   in no denominator except ``frames``, ``lost_rate`` and ``fps``.
-* Centre-location error: Euclidean distance from the estimated position to the truth centre
-  (mask centroid when there is a mask, else box centre). A scored frame without estimate
-  (the tracker has not found the object yet) has error NaN and fails every precision threshold
-  and the inside test.
+* Centre-location error: Euclidean distance from the estimated position to the truth centre,
+  like with like: when the estimate has a mask (BP trackers: the position is a proto-object
+  centroid) and the truth has one, the truth centre is the mask centroid; otherwise (box
+  trackers, box truth) it is the truth box centre, as in OTB. The two differ for objects
+  like a swan with a raised neck. A scored frame without estimate (the tracker has not found
+  the object yet) has error NaN and fails every precision threshold and the inside test.
 * The estimate's region is its mask when it has one, else its box; the truth's region is its
   mask when it has one, else its box. On these regions, with P the estimate and G the truth:
   precision |P∩G|/|P|, recall |P∩G|/|G|, F = 2PR/(P+R) (0 when P+R = 0), and the area
@@ -37,7 +39,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from brainprog.tracking import Tracker, TrackStep, track
-from brainprog.video import Box, Frame, GroundTruth, VideoSource
+from brainprog.video import Box, Frame, GroundTruth, VideoSource, centre, mask_centroid
 
 PRECISION_THRESHOLDS = np.arange(0, 51, dtype=float)
 """Centre-error thresholds (px) of the precision curve."""
@@ -139,7 +141,10 @@ def score_frame(step: TrackStep, truth: GroundTruth, shape: tuple[int, int]) -> 
         return FrameScore(scored=False, truth_x=NAN, truth_y=NAN, center_error=NAN, inside=None,
                           iou=NAN, f=NAN, precision=NAN, recall=NAN, tp_pct=NAN, fp_pct=NAN,
                           fn_pct=NAN, j=NAN, **common)
-    tx, ty = truth.centre
+    if step.mask is not None and truth.mask is not None:
+        tx, ty = mask_centroid(truth.mask)
+    else:
+        tx, ty = centre(truth.box)
     has_estimate = step.position is not None
     predicted = step.mask if step.mask is not None else box_mask(step.box, shape)
     actual = truth.mask if truth.mask is not None else box_mask(truth.box, shape)
@@ -363,6 +368,7 @@ def plot_errors(scores: Sequence[FrameScore], path: str | Path, *, title: str = 
     lost = [s.index for s in scores if s.lost]
     if lost:
         axes.plot(lost, [0] * len(lost), "kx", ms=4, label="lost")
+    axes.set_ylim(bottom=0)
     axes.set_xlabel("frame")
     axes.set_ylabel("centre error (px)")
     iou_axes = axes.twinx()

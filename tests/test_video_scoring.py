@@ -1,0 +1,275 @@
+"""Known-answer tests of every video metric, the plots, the annotated video and the CLI verbs."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from brainprog.cli import main
+from brainprog.tracking import TrackStep
+from brainprog.video import Frame, GroundTruth
+from brainprog.video_scoring import (AnnotatedVideo, box_iou, box_mask, line_fit, plot_errors,
+                                     plot_precision, plot_trajectory, precision_curve,
+                                     region_scores, score_frame, success_curve, summarize,
+                                     trajectory_stats, write_frames_csv, write_json)
+from test_tracking import linear_path, write_davis
+
+SHAPE = (8, 8)
+
+
+def step(position=None, box=None, mask=None, lost=False, index=0, seconds=0.1):
+    return TrackStep(index, position, box, mask, lost, seconds, "detect")
+
+
+def square(x, y, side, shape=SHAPE):
+    mask = np.zeros(shape, bool)
+    mask[y:y + side, x:x + side] = True
+    return mask
+
+
+def test_box_iou_known_answers():
+    assert box_iou((0, 0, 10, 10), (0, 0, 10, 10)) == 1.0
+    assert box_iou((0, 0, 10, 10), (5, 0, 10, 10)) == pytest.approx(50 / 150)
+    assert box_iou((0, 0, 4, 4), (1, 1, 2, 2)) == pytest.approx(4 / 16)
+    assert box_iou((0, 0, 2, 2), (5, 5, 2, 2)) == 0.0
+    assert box_iou(None, (0, 0, 1, 1)) == 0.0 and box_iou((0, 0, 0, 0), (0, 0, 0, 0)) == 0.0
+
+
+def test_box_mask_rounds_and_clips():
+    mask = box_mask((6.4, -1, 5, 3), SHAPE)
+    assert mask.sum() == 2 * 2 and mask[0:2, 6:8].all()
+    assert not box_mask(None, SHAPE).any()
+
+
+def test_region_scores_half_overlap():
+    """P = 4x4 at x 0..3, G = 4x4 at x 2..5: TP 8, FP 8, FN 8 pixels, union 24."""
+    scores = region_scores(square(0, 0, 4), square(2, 0, 4))
+    assert scores["precision"] == scores["recall"] == scores["f"] == pytest.approx(0.5)
+    assert scores["iou"] == pytest.approx(1 / 3)
+    assert scores["tp_pct"] == scores["fp_pct"] == scores["fn_pct"] == pytest.approx(100 / 3)
+
+
+def test_region_scores_degenerate_cases():
+    empty = np.zeros(SHAPE, bool)
+    both_empty = region_scores(empty, empty)
+    assert both_empty["f"] == 0.0 and both_empty["iou"] == 1.0
+    assert both_empty["tp_pct"] == both_empty["fp_pct"] == both_empty["fn_pct"] == 0.0
+    missed = region_scores(empty, square(0, 0, 2))
+    assert missed["f"] == 0.0 and missed["fn_pct"] == 100.0 and missed["iou"] == 0.0
+    inside = region_scores(square(1, 1, 2), square(0, 0, 4))    # P within G
+    assert inside["precision"] == 1.0 and inside["recall"] == 0.25
+    assert inside["f"] == pytest.approx(2 * 0.25 / 1.25) and inside["fn_pct"] == 75.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.booleans(), min_size=16, max_size=16),
+       st.lists(st.booleans(), min_size=16, max_size=16))
+def test_region_shares_add_to_100(predicted, truth):
+    p, g = np.array(predicted).reshape(4, 4), np.array(truth).reshape(4, 4)
+    scores = region_scores(p, g)
+    total = scores["tp_pct"] + scores["fp_pct"] + scores["fn_pct"]
+    assert total == pytest.approx(100.0 if (p | g).any() else 0.0)
+    assert 0.0 <= scores["f"] <= 1.0 and 0.0 <= scores["iou"] <= 1.0
+
+
+def test_score_frame_with_mask_truth():
+    truth = GroundTruth.from_mask(square(2, 2, 4))          # centroid (3.5, 3.5)
+    score = score_frame(step((6.5, 7.5), box=(2, 2, 4, 4), mask=square(2, 2, 4)), truth, SHAPE)
+    assert score.scored and score.center_error == pytest.approx(5.0)   # 3-4-5
+    assert score.inside is False and score.iou == 1.0 and score.f == 1.0 and score.j == 1.0
+    inside = score_frame(step((4.4, 2.0)), truth, SHAPE)
+    assert inside.inside is True and inside.iou == 0.0 and inside.f == 0.0
+    assert math.isnan(inside.j)                             # no estimated mask
+
+
+def test_centre_error_compares_like_with_like():
+    """An L: a 2x6 bar (x 0..1) plus a 4x2 foot (x 2..5, y 4..5), 20 pixels. Centroid
+    (34/20, 66/20) = (1.7, 3.3); box (0, 0, 6, 6) with centre (2.5, 2.5)."""
+    mask = np.zeros(SHAPE, bool)
+    mask[0:6, 0:2] = True
+    mask[4:6, 2:6] = True
+    truth = GroundTruth.from_mask(mask)
+    with_mask = score_frame(step((2.5, 2.5), box=(0, 0, 6, 6), mask=mask), truth, SHAPE)
+    assert (with_mask.truth_x, with_mask.truth_y) == (pytest.approx(1.7), pytest.approx(3.3))
+    assert with_mask.center_error == pytest.approx(math.hypot(0.8, 0.8))
+    boxed = score_frame(step((2.5, 2.5), box=(0, 0, 6, 6)), truth, SHAPE)
+    assert (boxed.truth_x, boxed.truth_y) == (2.5, 2.5) and boxed.center_error == 0.0
+
+
+def test_score_frame_with_box_truth_and_no_estimate():
+    truth = GroundTruth(box=(2, 2, 4, 4))                   # centre (3.5, 3.5)
+    boxed = score_frame(step((5.4, 3.0), box=(2, 2, 2, 4)), truth, SHAPE)
+    assert boxed.inside is True and boxed.iou == pytest.approx(0.5)
+    assert boxed.f == pytest.approx(2 / 3) and boxed.tp_pct == pytest.approx(50.0)
+    assert score_frame(step((5.6, 3.0)), truth, SHAPE).inside is False
+    none = score_frame(step(None, lost=True), truth, SHAPE)
+    assert none.scored and math.isnan(none.center_error) and none.inside is False
+    assert none.iou == 0.0 and none.fn_pct == 100.0
+
+
+def test_frames_without_truth_are_not_scored():
+    score = score_frame(step((1, 1)), GroundTruth(), SHAPE)
+    assert not score.scored and score.inside is None and math.isnan(score.center_error)
+    summary = summarize([score])
+    assert summary["frames"] == 1 and summary["scored_frames"] == 0
+    assert summary["precision_20px"] is None and summary["inside_rate"] is None
+    assert summary["fps"] == pytest.approx(10.0)
+
+
+def test_precision_and_success_curves():
+    curve = precision_curve([0.0, 10.0, 25.0, math.nan])
+    assert len(curve) == 51
+    assert (curve[0], curve[10], curve[20], curve[25], curve[50]) == (0.25, 0.5, 0.5, 0.75, 0.75)
+    success = success_curve([1.0, 0.62, 0.42, 0.0])
+    # > t for t = 0..0.40: 3 of 4 (9 thresholds); 0.45..0.60: 2 (4); 0.65..0.95: 1 (7); 1.0: 0.
+    assert success.mean() == pytest.approx((9 * 0.75 + 4 * 0.5 + 7 * 0.25) / 21)
+    assert success[10] == 0.5
+    assert not precision_curve([]).any() and not success_curve([]).any()
+
+
+def test_trajectory_stats_known_answers():
+    stats = trajectory_stats([(0, 0), (2, 0), (4, 6), (math.nan, math.nan)])
+    assert stats["n"] == 3 and stats["mean"] == [2.0, 2.0]
+    assert stats["min"] == [0.0, 0.0] and stats["max"] == [4.0, 6.0]
+    assert np.allclose(stats["cov"], [[4.0, 6.0], [6.0, 12.0]])
+    assert trajectory_stats([(1, 2)])["cov"] == [[0.0, 0.0], [0.0, 0.0]]
+    assert trajectory_stats([])["mean"] is None
+
+
+def test_line_fit_known_answers():
+    exact = line_fit([(0, 1), (1, 3), (2, 5)])
+    assert exact["slope"] == pytest.approx(2.0) and exact["intercept"] == pytest.approx(1.0)
+    assert exact["rms_residual"] == pytest.approx(0.0, abs=1e-12)
+    noisy = line_fit([(0, 0), (1, 2), (2, 1)])
+    assert noisy["slope"] == pytest.approx(0.5) and noisy["intercept"] == pytest.approx(0.5)
+    assert noisy["rms_residual"] == pytest.approx(math.sqrt(0.5))
+    vertical = line_fit([(3, 0), (3, 5), (3, 9)])
+    assert vertical["slope"] is None and vertical["rms_residual"] == 0.0
+    assert line_fit([])["rms_residual"] is None
+
+
+def test_summarize_sequence():
+    truth = GroundTruth(box=(0, 0, 10, 10))                 # centre (4.5, 4.5)
+    shape = (40, 40)
+    steps = [step((4.5, 4.5), box=(0, 0, 10, 10), index=0),
+             step((4.5, 19.5), box=(0, 15, 10, 10), index=1),             # 15 px off, IoU 0
+             step((34.5, 4.5), box=(0, 5, 10, 10), index=2),              # 30 px off, IoU 1/3
+             step(None, lost=True, index=3)]
+    summary = summarize([score_frame(s, truth, shape) for s in steps])
+    assert summary["frames"] == summary["scored_frames"] == 4
+    assert summary["precision_20px"] == 0.5
+    assert summary["mean_center_error_px"] == pytest.approx(15.0)       # over 3 estimates
+    assert summary["inside_rate"] == 0.25
+    assert summary["success_rate"] == 0.25
+    assert summary["mean_iou"] == pytest.approx((1 + 0 + 1 / 3 + 0) / 4)
+    assert summary["lost_frames"] == 1 and summary["lost_rate"] == 0.25
+    assert summary["fps"] == pytest.approx(10.0) and summary["davis_j"] is None
+    assert summary["trajectory"]["n"] == 3 and summary["truth_trajectory"]["cov"] == [[0, 0], [0, 0]]
+    assert summary["mean_f"] == pytest.approx((1 + 0 + 0.5 + 0) / 4)
+
+
+def test_empty_sequence_is_defined():
+    summary = summarize([])
+    assert summary["frames"] == 0 and summary["fps"] is None and summary["lost_rate"] is None
+    assert summary["mean_f"] is None and summary["trajectory"]["n"] == 0
+
+
+def test_files_plots_and_annotated_video(tmp_path):
+    truth = GroundTruth.from_mask(square(10, 10, 8, (48, 64)))
+    frames = [Frame(i, np.full((48, 64, 3), 90, np.uint8), truth) for i in range(6)]
+    steps = [step((13.5 + i, 13.5), box=(10 + i, 10, 8, 8), mask=square(10 + i, 10, 8, (48, 64)),
+                  index=i, lost=i == 5) for i in range(6)]
+    scores = [score_frame(s, f.truth, (48, 64)) for s, f in zip(steps, frames)]
+    summary = summarize(scores)
+    write_frames_csv(scores, tmp_path / "frames.csv")
+    rows = list(csv.DictReader((tmp_path / "frames.csv").open()))
+    assert len(rows) == 6 and rows[2]["center_error"] == "2" and rows[5]["lost"] == "1"
+    assert rows[0]["box_w"] == "8" and rows[0]["j"] == "1"
+    write_json({"x": math.nan, **summary}, tmp_path / "s.json")
+    assert json.loads((tmp_path / "s.json").read_text())["x"] is None
+    plot_trajectory(scores, tmp_path / "t.png", size=(64, 48))
+    plot_errors(scores, tmp_path / "e.png")
+    plot_precision(summary, tmp_path / "p.png")
+    video = AnnotatedVideo(tmp_path / "a.mp4", tmp_path / "s.png", size=(64, 48), frames=6,
+                           strip_frames=5)
+    for frame, s in zip(frames, steps):
+        video.add(frame, s)
+    video.close()
+    for name in ("t.png", "e.png", "p.png"):
+        assert cv2.imread(str(tmp_path / name)) is not None
+    capture = cv2.VideoCapture(str(tmp_path / "a.mp4"))
+    assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 6
+    capture.release()
+    strip = cv2.imread(str(tmp_path / "s.png"))
+    assert strip.shape == (2 * 240, 4 * 320, 3)             # 5 thumbnails, rows of 4
+
+
+# -- CLI --------------------------------------------------------------------------------------
+
+
+def test_track_verb_with_a_baseline(tmp_path, capsys):
+    video = write_davis(tmp_path / "square", linear_path(8, velocity=(2.0, 1.0)))
+    out = tmp_path / "out"
+    code = main(["track", "--video", str(video), "--tracker", "csrt", "--out", str(out),
+                 "--json", str(tmp_path / "summary.json")])
+    assert code == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("precision_20px", "inside_rate", "success_rate", "mean_center_error_px",
+                "mean_f", "fps", "frames"):
+        assert key in summary
+    assert summary["frames"] == 8 and summary["precision_20px"] == 1.0
+    for name in ("frames.csv", "summary.json", "trajectory.png", "errors.png", "precision.png",
+                 "annotated.mp4", "strip.png"):
+        assert (out / name).is_file(), name
+    printed = capsys.readouterr().out
+    assert "square · csrt" in printed and "precision@20px 1.000" in printed
+
+
+def test_track_verb_with_the_itti_program(tmp_path, capsys):
+    pytest.importorskip("brainprog.detectors")
+    video = write_davis(tmp_path / "square", linear_path(4))
+    code = main(["track", "--program", "itti", "--video", str(video), "--tracker", "closed",
+                 "--reacquire", "--kgain", "0.4", "--out", str(tmp_path / "out")])
+    assert code == 0
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["kgain"] == 0.4 and summary["reacquire"] is True and summary["frames"] == 4
+
+
+def test_bench_trackers_writes_tables(tmp_path, capsys):
+    videos = tmp_path / "videos"
+    write_davis(videos / "a", linear_path(5, velocity=(2.0, 1.0)))
+    write_davis(videos / "b", linear_path(5, start=(60, 50), velocity=(-2.0, 1.0)), seed=1)
+    out = tmp_path / "bench"
+    assert main(["bench-trackers", "--videos", str(videos), "--trackers", "mil", "csrt",
+                 "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "trackers.csv").open()))
+    assert [(r["sequence"], r["tracker"]) for r in rows] == [
+        ("a", "mil"), ("a", "csrt"), ("b", "mil"), ("b", "csrt"), ("mean", "mil"), ("mean", "csrt")]
+    csrt = [float(r["precision_20px"]) for r in rows if r["tracker"] == "csrt"]
+    assert csrt[2] == pytest.approx((csrt[0] + csrt[1]) / 2)
+    markdown = (out / "trackers.md").read_text()
+    assert "## Means over 2 sequences" in markdown and "| mean | csrt |" in markdown
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["track", "--video", "{tmp}/missing", "--tracker", "csrt"], "no such video file"),
+    (["bench-trackers", "--videos", "{tmp}", "--trackers", "kcf"], "no sequence"),
+])
+def test_cli_bad_input_exits_2_with_one_line(tmp_path, capsys, argv, message):
+    code = main([a.format(tmp=tmp_path) for a in argv])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and err.count("\n") == 1
+
+
+def test_cli_rejects_bad_kgain_and_resolution(tmp_path, capsys):
+    for flag, value in (("--kgain", "1.5"), ("--resolution", "854by480")):
+        with pytest.raises(SystemExit) as exc:
+            main(["track", "--video", str(tmp_path), flag, value])
+        assert exc.value.code == 2
+    assert "kgain must lie in [0, 1]" in capsys.readouterr().err
