@@ -31,7 +31,7 @@ from brainprog.variation import (
 )
 
 CHECKPOINT_VERSION = 1
-STAT_COLUMNS = (["generation", "best", "mean", "median", "evaluated", "dynamic_max_depth", "fitness_distance"]
+STAT_COLUMNS = (["generation", "best", "mean", "median", "new_programs", "dynamic_max_depth", "fitness_distance"]
                 + [f"unique_{k}" for k in KIND_NAMES] + [f"nodes_{k}" for k in KIND_NAMES]
                 + [f"depth_{k}" for k in KIND_NAMES] + ["seconds"])
 
@@ -97,7 +97,7 @@ def breed(population: list, rng, gp: GPConfig, count: int, dynamic_depth: int) -
     return offspring[:count]
 
 
-def generation_stats(state: RunState, evaluated: int, seconds: float) -> dict:
+def generation_stats(state: RunState, new_programs: int, seconds: float) -> dict:
     """One row of generations.csv (papers/001 Fig. 8 statistics)."""
     fits = np.array([ind.fitness for ind in state.population])
     vectors = np.stack([ind.scores for ind in state.population])
@@ -105,7 +105,7 @@ def generation_stats(state: RunState, evaluated: int, seconds: float) -> dict:
     distances = np.sqrt((diffs ** 2).sum(-1))
     n = len(vectors)
     row = {"generation": state.generation, "best": state.best.fitness, "mean": float(fits.mean()),
-           "median": float(np.median(fits)), "evaluated": evaluated,
+           "median": float(np.median(fits)), "new_programs": new_programs,
            "dynamic_max_depth": state.dynamic_max_depth,
            "fitness_distance": float(distances.sum() / (n * (n - 1))) if n > 1 else 0.0}
     for i, kind in enumerate(KIND_NAMES):
@@ -120,18 +120,18 @@ def generation_stats(state: RunState, evaluated: int, seconds: float) -> dict:
 def initial_state(gp: GPConfig, seed_sequence: np.random.SeedSequence, evaluator: Evaluator) -> tuple[RunState, int]:
     rng = np.random.default_rng(seed_sequence)
     programs = [random_program(rng, gp.init_min_depth, gp.init_max_depth) for _ in range(gp.population)]
-    before = evaluator.image_evaluations
     population = [Individual(p, s) for p, s in zip(programs, evaluator.scores(programs))]
     state = RunState(0, population, rng, gp.dynamic_max_depth, best_of(population))
-    return state, (evaluator.image_evaluations - before) // max(1, len(evaluator.stack))
+    return state, len({p.key() for p in programs})
 
 
 def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator) -> int:
-    """Advance ``state`` by one generation; return how many programs were newly evaluated."""
+    """Advance ``state`` by one generation; return how many offspring are new to the population."""
     ranked = sorted(state.population, key=Individual.rank_key, reverse=True)
     elites = ranked[:gp.elitism]
     bred = breed(state.population, state.rng, gp, gp.population - gp.elitism, state.dynamic_max_depth)
-    before = evaluator.image_evaluations
+    parent_keys = {ind.program.key() for ind in state.population}
+    new_programs = len({child.key() for child, _ in bred} - parent_keys)
     scores = evaluator.scores([child for child, _ in bred])
     offspring = []
     for (child, parent), child_scores in zip(bred, scores):
@@ -146,29 +146,32 @@ def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator) -> int:
     state.population = elites + offspring
     state.best = best_of([state.best] + state.population)
     state.generation += 1
-    return (evaluator.image_evaluations - before) // max(1, len(evaluator.stack))
+    return new_programs
 
 
 def evolve(gp: GPConfig, seed_sequence: np.random.SeedSequence, evaluator: Evaluator,
            checkpoint: Path | None = None, resume: bool = False, on_generation=None) -> RunState:
     """Run (or resume) one evolution; ``on_generation(state, row)`` is called after each generation."""
     state = load_checkpoint(checkpoint) if resume and checkpoint and checkpoint.exists() else None
-    if state is None:
+    if state is not None:
+        for ind in state.population + [state.best]:
+            evaluator.remember(ind.program, ind.scores)
+    else:
         started = time.perf_counter()
-        state, evaluated = initial_state(gp, seed_sequence, evaluator)
+        state, new_programs = initial_state(gp, seed_sequence, evaluator)
         state.seconds = time.perf_counter() - started
-        _record(state, evaluated, state.seconds, checkpoint, on_generation)
+        _record(state, new_programs, state.seconds, checkpoint, on_generation)
     while state.generation < gp.generations:
         started = time.perf_counter()
-        evaluated = next_generation(state, gp, evaluator)
+        new_programs = next_generation(state, gp, evaluator)
         elapsed = time.perf_counter() - started
         state.seconds += elapsed
-        _record(state, evaluated, elapsed, checkpoint, on_generation)
+        _record(state, new_programs, elapsed, checkpoint, on_generation)
     return state
 
 
-def _record(state, evaluated, seconds, checkpoint, on_generation):
-    row = generation_stats(state, evaluated, seconds)
+def _record(state, new_programs, seconds, checkpoint, on_generation):
+    row = generation_stats(state, new_programs, seconds)
     state.stats.append(row)
     if checkpoint is not None:
         save_checkpoint(checkpoint, state)

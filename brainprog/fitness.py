@@ -154,6 +154,10 @@ class Evaluator:
         self.cache_misses = 0
         self._pool = Parallel(n_jobs=self.jobs, backend="loky") if self.jobs > 1 else None
 
+    def remember(self, program: Program, scores: np.ndarray) -> None:
+        """Record known scores (from a checkpoint) so the program is not run again."""
+        self._memo[program.key()] = scores
+
     def scores(self, programs: list[Program]) -> list[np.ndarray]:
         """Per-image F vectors of ``programs`` (already-seen programs are not re-run)."""
         todo = {}
