@@ -280,7 +280,7 @@ class _TextTree:
         self.expect("end")
         return node
 
-    def peek(self, value=None) -> bool:
+    def peek(self, value: str) -> bool:
         kind, token, _ = self.tokens[self.pos]
         return kind == "punct" and token == value
 
