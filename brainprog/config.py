@@ -60,9 +60,12 @@ class ProtocolConfig:
     test_folds: tuple[int, ...] = ()
     """Folds used as test sets, 0-based; empty = all folds."""
     runs_per_fold: int = 6
+    final_runs: int = 0
+    """Extra runs trained on every item (no test set): the programs to deploy, in OUT/all/."""
 
     def __post_init__(self):
         _at_least("protocol.runs_per_fold", self.runs_per_fold, 1)
+        _at_least("protocol.final_runs", self.final_runs, 0)
 
 
 @dataclass(frozen=True)

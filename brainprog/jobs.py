@@ -6,6 +6,7 @@ Layout of a results folder::
     OUT/folds.csv              the fold of every item
     OUT/stacks/                training/test images at the evaluation resolution (.npy)
     OUT/fold{f}/run{r}/        config.json, generations.csv, checkpoint.json, best.{json,txt,py}, summary.json
+    OUT/all/run{r}/            the same for runs trained on every item (protocol.final_runs; no test F)
     OUT/results.csv, results.md   papers/001 Tables 5-6: train/test F per fold and run, mean and sigma
     OUT/baselines.csv          Itti-Koch and the central ellipse on the same test folds
 """
@@ -16,6 +17,7 @@ import dataclasses
 import json
 import os
 import platform
+import subprocess
 import sys
 import time
 from importlib import metadata
@@ -47,6 +49,19 @@ def versions() -> dict:
         except metadata.PackageNotFoundError:
             found[name] = None
     return found
+
+
+def source_commit() -> str | None:
+    """The git commit of the running brainprog checkout ('+dirty' if modified), or None."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return head + ("+dirty" if dirty else "")
 
 
 class RunLock:
@@ -126,7 +141,11 @@ class Experiment:
                 train, test = self._stacks(dataset, folds, fold)
                 self._baselines(fold, test)
                 for run in range(self.config.protocol.runs_per_fold):
-                    self._run_one(fold, run, train, test, resume)
+                    self._run_one(f"fold{fold}", run, train, test, resume)
+            if self.config.protocol.final_runs:
+                everything = self._stack("all", dataset, dataset.stems)
+                for run in range(self.config.protocol.final_runs):
+                    self._run_one("all", run, everything, None, resume)
             table = self._tables()
             self._write_experiment_json(started, finished=time.time())
             return table
@@ -139,22 +158,22 @@ class Experiment:
 
     def _write_experiment_json(self, started, finished):
         record = {"config": self.config.as_dict(), "seed": self.config.seed, "versions": versions(),
+                  "source_commit": source_commit(),
                   "jobs": self.jobs, "started": started, "finished": finished,
                   "wall_seconds": None if finished is None else round(finished - started, 2)}
         (self.out / "experiment.json").write_text(json.dumps(record, indent=1) + "\n")
 
     def _stacks(self, dataset, folds, fold):
-        resolution = tuple(self.config.data.resolution)
-        stacks = {}
-        for name, keys in zip(("train", "test"), train_test(folds, fold)):
-            prefix = f"fold{fold}_{name}"
-            stack = ImageStack(self.out / "stacks" / f"{prefix}_images.npy", self.out / "stacks" / f"{prefix}_masks.npy")
-            if not (stack.images_path.exists() and stack.masks_path.exists()):
-                subset = dataset.subset(keys)
-                images, masks = subset.load_all(resolution=resolution)
-                stack = ImageStack.write(self.out / "stacks", prefix, images, masks)
-            stacks[name] = stack
-        return stacks["train"], stacks["test"]
+        train, test = train_test(folds, fold)
+        return self._stack(f"fold{fold}_train", dataset, train), self._stack(f"fold{fold}_test", dataset, test)
+
+    def _stack(self, prefix: str, dataset, keys) -> ImageStack:
+        """The items ``keys`` at the evaluation resolution, written once under OUT/stacks."""
+        stack = ImageStack(self.out / "stacks" / f"{prefix}_images.npy", self.out / "stacks" / f"{prefix}_masks.npy")
+        if stack.images_path.exists() and stack.masks_path.exists():
+            return stack
+        images, masks = dataset.subset(keys).load_all(resolution=tuple(self.config.data.resolution))
+        return ImageStack.write(self.out / "stacks", prefix, images, masks)
 
     def _baselines(self, fold, test):
         path = self.out / f"fold{fold}" / "baselines.json"
@@ -162,22 +181,25 @@ class Experiment:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps({"fold": fold, **baseline_scores(test, self.config.ads)}, indent=1))
 
-    def run_seed(self, fold: int, run: int) -> np.random.SeedSequence:
+    def run_seed(self, group: str, run: int) -> np.random.SeedSequence:
+        """The child seed of one run; ``group`` is 'fold<k>' or 'all' (seeded as fold number k = folds)."""
+        fold = self.config.data.folds if group == "all" else int(group.removeprefix("fold"))
         return np.random.SeedSequence(self.config.seed, spawn_key=(fold, run))
 
-    def _run_one(self, fold, run, train, test, resume):
-        folder = self.out / f"fold{fold}" / f"run{run}"
+    def _run_one(self, group, run, train, test, resume):
+        folder = self.out / group / f"run{run}"
         if (folder / "summary.json").exists():
             return
         folder.mkdir(parents=True, exist_ok=True)
         gp = self.config.gp
-        seed = self.run_seed(fold, run)
+        seed = self.run_seed(group, run)
+        fold = None if group == "all" else int(group.removeprefix("fold"))
         (folder / "config.json").write_text(json.dumps(
             {"config": self.config.as_dict(), "fold": fold, "run": run,
              "seed": {"entropy": seed.entropy, "spawn_key": list(seed.spawn_key)},
              "versions": versions()}, indent=1) + "\n")
         evaluator = Evaluator(train, self.config.ads, jobs=self.jobs, cache_bytes=self.config.cache_mb * 2**20)
-        bar = tqdm(total=gp.generations + 1, desc=f"fold {fold} run {run}", disable=self.quiet,
+        bar = tqdm(total=gp.generations + 1, desc=f"{group} run {run}", disable=self.quiet,
                    unit="gen", leave=True, dynamic_ncols=True)
         checkpoint = folder / "checkpoint.json"
 
@@ -190,10 +212,14 @@ class Experiment:
         state = evolve(gp, seed, evaluator, checkpoint=checkpoint, resume=resume, on_generation=progress)
         bar.close()
         _write_generations(folder / "generations.csv", state.stats)
-        tester = Evaluator(test, self.config.ads, jobs=1, cache_bytes=self.config.cache_mb * 2**20)
-        test_scores = tester.scores([state.best.program])[0]
-        summary = {"fold": fold, "run": run, "train_f": state.best.fitness, "test_f": float(test_scores.mean()),
-                   "test_f_per_image": test_scores.tolist(), "nodes": sum(len(t) for t in state.best.program.trees),
+        test_scores = None
+        if test is not None:
+            tester = Evaluator(test, self.config.ads, jobs=1, cache_bytes=self.config.cache_mb * 2**20)
+            test_scores = tester.scores([state.best.program])[0]
+        summary = {"fold": fold, "run": run, "train_f": state.best.fitness,
+                   "test_f": None if test_scores is None else float(test_scores.mean()),
+                   "test_f_per_image": None if test_scores is None else test_scores.tolist(),
+                   "nodes": sum(len(t) for t in state.best.program.trees),
                    "used_kinds": state.best.program.used_kinds(), "evolution_seconds": round(state.seconds, 2),
                    "session_seconds": round(time.perf_counter() - started, 2),
                    "image_evaluations": evaluator.image_evaluations,
@@ -211,7 +237,12 @@ class Experiment:
             rows.append({k: s[k] for k in ("fold", "run", "train_f", "test_f", "nodes", "evolution_seconds")})
         table = pd.DataFrame(rows).sort_values(["fold", "run"])
         table.to_csv(self.out / "results.csv", index=False)
-        (self.out / "results.md").write_text(results_markdown(table, self._baseline_table()))
+        final = [json.loads(p.read_text()) for p in sorted(self.out.glob("all/run*/summary.json"))]
+        text = results_markdown(table, self._baseline_table())
+        if final:
+            text += ("\nFinal runs, trained on every item (no test set):\n\n| run | train F | nodes |\n|---|---|---|\n"
+                     + "".join(f"| {s['run']} | {s['train_f']:.3f} | {s['nodes']} |\n" for s in final))
+        (self.out / "results.md").write_text(text)
         return table
 
     def _baseline_table(self) -> pd.DataFrame:

@@ -15,14 +15,14 @@ from brainprog.errors import DataError
 
 def register(subparsers) -> None:
     detect = subparsers.add_parser("detect", help="write saliency, conspicuity and proto-object PNGs")
-    detect.add_argument("--program", default="itti", help="'itti' or a program file (JSON)")
+    detect.add_argument("--program", default="itti", help="'itti' or a program file (.json, or the .txt text form)")
     detect.add_argument("inputs", nargs="+", metavar="IMAGE|DIR")
     detect.add_argument("--out", required=True, type=Path)
     detect.add_argument("--resolution", type=parse_resolution, default=None, metavar="WxH")
     detect.set_defaults(func=run_detect)
 
     score = subparsers.add_parser("score", help="F, precision and recall of a program on an image set")
-    score.add_argument("--program", default="itti", help="'itti' or a program file (JSON)")
+    score.add_argument("--program", default="itti", help="'itti' or a program file (.json, or the .txt text form)")
     score.add_argument("--images", required=True, type=Path, help="folder with images/ and masks/")
     score.add_argument("--json", type=Path, default=None, help="write the scores as JSON here")
     score.add_argument("--resolution", type=parse_resolution, default=None, metavar="WxH")
