@@ -225,7 +225,8 @@ def summarize(scores: Sequence[FrameScore]) -> dict:
     Keys: frames, scored_frames, precision_20px, precision_curve (thresholds 0..50 px),
     mean_center_error_px, inside_rate, success_rate, success_auc, success_curve, mean_iou,
     davis_j, mean_f, mean_precision, mean_recall, mean_tp_pct, mean_fp_pct, mean_fn_pct,
-    lost_frames, lost_rate, seconds, fps, trajectory, truth_trajectory, line_fit,
+    first_estimate_frame (index of the first frame with a position; BP trackers need no
+    initial box), lost_frames, lost_rate, seconds, fps, trajectory, truth_trajectory, line_fit,
     truth_line_fit.
     """
     scored = [s for s in scores if s.scored]
@@ -255,6 +256,7 @@ def summarize(scores: Sequence[FrameScore]) -> dict:
         "mean_tp_pct": _mean([s.tp_pct for s in scored]),
         "mean_fp_pct": _mean([s.fp_pct for s in scored]),
         "mean_fn_pct": _mean([s.fn_pct for s in scored]),
+        "first_estimate_frame": next((s.index for s in scores if not math.isnan(s.x)), None),
         "lost_frames": lost,
         "lost_rate": lost / len(scores) if scores else None,
         "seconds": seconds,
