@@ -226,7 +226,8 @@ def summarize(scores: Sequence[FrameScore]) -> dict:
     mean_center_error_px, inside_rate, success_rate, success_auc, success_curve, mean_iou,
     davis_j, mean_f, mean_precision, mean_recall, mean_tp_pct, mean_fp_pct, mean_fn_pct,
     first_estimate_frame (index of the first frame with a position; BP trackers need no
-    initial box), lost_frames, lost_rate, seconds, fps, trajectory, truth_trajectory, line_fit,
+    initial box), modes (frames per tracker mode, e.g. how often re-acquisition acted),
+    lost_frames, lost_rate, seconds, fps, trajectory, truth_trajectory, line_fit,
     truth_line_fit.
     """
     scored = [s for s in scores if s.scored]
@@ -257,6 +258,8 @@ def summarize(scores: Sequence[FrameScore]) -> dict:
         "mean_fp_pct": _mean([s.fp_pct for s in scored]),
         "mean_fn_pct": _mean([s.fn_pct for s in scored]),
         "first_estimate_frame": next((s.index for s in scores if not math.isnan(s.x)), None),
+        "modes": {mode: sum(1 for s in scores if s.mode == mode)
+                  for mode in sorted({s.mode for s in scores})},
         "lost_frames": lost,
         "lost_rate": lost / len(scores) if scores else None,
         "seconds": seconds,

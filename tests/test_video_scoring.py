@@ -169,7 +169,7 @@ def test_summarize_sequence():
     assert summary["success_rate"] == 0.25
     assert summary["mean_iou"] == pytest.approx((1 + 0 + 1 / 3 + 0) / 4)
     assert summary["lost_frames"] == 1 and summary["lost_rate"] == 0.25
-    assert summary["first_estimate_frame"] == 0
+    assert summary["first_estimate_frame"] == 0 and summary["modes"] == {"detect": 4}
     assert summary["fps"] == pytest.approx(10.0) and summary["davis_j"] is None
     assert summary["trajectory"]["n"] == 3 and summary["truth_trajectory"]["cov"] == [[0, 0], [0, 0]]
     assert summary["mean_f"] == pytest.approx((1 + 0 + 0.5 + 0) / 4)
