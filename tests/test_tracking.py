@@ -198,6 +198,19 @@ def test_window_search_ignores_a_far_brighter_distractor():
     assert min(errors_of(opened, centres)[8:11]) > 50.0
 
 
+def test_window_search_at_a_reduced_scale():
+    """Windows resized by crop_scale go to crop_detector; the result maps back to the frame."""
+    centres = linear_path(12)
+    frames, masks = draw(centres, {i: (280.0, 200.0) for i in range(8, 10)})
+    native = BrightDetector()
+    tracker = make_tracker("open", BrightDetector(), reacquire=True, crop_detector=native,
+                           crop_scale=(0.5, 0.5))
+    steps = run(tracker, in_memory(frames, masks))
+    assert [s.mode for s in steps[8:10]] == ["window"] * 2 and native.calls == 2
+    assert max(errors_of(steps, centres)[8:10]) < 1.5
+    assert steps[8].mask.shape == (HEIGHT, WIDTH)
+
+
 def test_reacquisition_gives_up_when_nothing_is_salient():
     """With the square gone, the saccade finds nothing above the collapse level: lost, and the
     IOR map is raised where the tracker looked."""

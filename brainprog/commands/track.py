@@ -46,7 +46,7 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
                         help="BP trackers: window search then saccades with inhibition of "
                              "return when the detection jumps or collapses")
     parser.add_argument("--resolution", type=_resolution, default=None, metavar="WxH",
-                        help="evaluation resolution of the detector (default: the program's)")
+                        help="evaluation resolution of the detector (default: the frame size)")
     parser.add_argument("--on-error", choices=("raise", "skip"), default="raise",
                         help="bad frames or annotations: stop (default) or skip and count")
 
