@@ -25,6 +25,7 @@ import csv
 import math
 import re
 import warnings
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterator, Literal, Sequence
@@ -204,7 +205,7 @@ def _box_truth(box: Box | None) -> Annotation:
     return lambda shape: GroundTruth(box=box)
 
 
-class VideoSource:
+class VideoSource(ABC):
     """A sequence of :class:`Frame` read one at a time (iterate it; it can be iterated again).
 
     Attributes
@@ -265,17 +266,17 @@ class VideoSource:
         self.skipped += count
         warnings.warn(f"skipping {error}", SkippedItemWarning, stacklevel=3)
 
+    @abstractmethod
     def _probe_size(self) -> tuple[int, int]:
         """Frame ``(width, height)``, found when the source is opened."""
-        raise NotImplementedError
 
+    @abstractmethod
     def _read_frames(self) -> Iterator[tuple[int, np.ndarray | None]]:
         """Yield ``(index, rgb)`` per annotated frame, ``(index, None)`` after a skipped error."""
-        raise NotImplementedError
 
+    @abstractmethod
     def _frame_label(self, index: int) -> str:
         """How error messages name frame ``index``."""
-        raise NotImplementedError
 
 
 class FolderSource(VideoSource):
