@@ -17,20 +17,23 @@ class Detector:
     """Runs an ADS instance on frames, optionally at a fixed evaluation resolution.
 
     ``resolution`` is (width, height) or None for the frame's own size; the proto-object
-    and peak are always returned in frame coordinates.
+    and peak are always returned in frame coordinates. ``all_maps`` also computes the
+    conspicuity maps the EFI does not read (for display).
     """
 
     def __init__(self, name: str, *, program: Program | None = None,
-                 params: StreamParams = StreamParams(), resolution: tuple[int, int] | None = None):
+                 params: StreamParams = StreamParams(), resolution: tuple[int, int] | None = None,
+                 all_maps: bool = False):
         self.name = name
         self.program = program
         self.params = params
         self.resolution = resolution
+        self.all_maps = all_maps
 
     def _run(self, rgb: np.ndarray) -> Detection:
         if self.program is None:
             return itti_detect(rgb, self.params)
-        return detect(self.program, rgb, self.params)
+        return detect(self.program, rgb, self.params, all_maps=self.all_maps)
 
     def detect(self, rgb: np.ndarray) -> Detection:
         """Saliency map and proto-object of one HxWx3 uint8 RGB frame."""
@@ -47,10 +50,10 @@ class Detector:
 
 
 def resolve_detector(spec: str, *, resolution: tuple[int, int] | None = None,
-                     params: StreamParams | None = None) -> Detector:
-    """``"itti"`` for the Itti-Koch baseline, or the path of a program file (JSON)."""
+                     params: StreamParams | None = None, all_maps: bool = False) -> Detector:
+    """``"itti"`` for the Itti-Koch baseline, or the path of a program file (.json or .txt)."""
     if spec == "itti":
         return Detector("itti", params=params or StreamParams(), resolution=resolution)
     loaded = load_program_file(Path(spec))
     return Detector(Path(spec).stem, program=loaded.program, params=params or loaded.params,
-                    resolution=resolution)
+                    resolution=resolution, all_maps=all_maps)

@@ -75,7 +75,7 @@ def overlay(rgb: np.ndarray, mask: np.ndarray, peak) -> np.ndarray:
 
 
 def run_detect(args) -> int:
-    detector = resolve_detector(args.program, resolution=args.resolution)
+    detector = resolve_detector(args.program, resolution=args.resolution, all_maps=True)
     args.out.mkdir(parents=True, exist_ok=True)
     for path in _image_paths(args.inputs):
         rgb = read_rgb(path)

@@ -1,0 +1,61 @@
+"""The detect and score verbs on real images; bad input is one line and exit code 2."""
+import json
+
+import cv2
+import numpy as np
+
+from brainprog.cli import main
+from brainprog.paths import experiments_dir
+
+TABLE7 = str(experiments_dir() / "programs" / "table7_dinosaur.json")
+
+
+def test_score_itti_writes_the_json_keys(sample_dir, tmp_path, capsys):
+    out = tmp_path / "itti.json"
+    assert main(["score", "--program", "itti", "--images", str(sample_dir / "weizmann_horse"), "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["n"] == 30 and 0.0 < result["mean_f"] < 1.0
+    assert {"mean_precision", "mean_recall"} <= set(result)
+    assert "mean (n=30)" in capsys.readouterr().out
+
+
+def test_score_with_a_program_file_differs_from_itti(sample_dir, tmp_path):
+    images = str(sample_dir / "weizmann_horse")
+    main(["score", "--program", "itti", "--images", images, "--json", str(tmp_path / "a.json")])
+    main(["score", "--program", TABLE7, "--images", images, "--json", str(tmp_path / "b.json")])
+    a, b = (json.loads((tmp_path / n).read_text()) for n in ("a.json", "b.json"))
+    assert a["n"] == b["n"] and a["mean_f"] != b["mean_f"]
+
+
+def test_detect_writes_maps_and_overlay(sample_dir, tmp_path):
+    image = sorted((sample_dir / "weizmann_horse" / "images").iterdir())[0]
+    assert main(["detect", "--program", TABLE7, str(image), "--out", str(tmp_path)]) == 0
+    for suffix in ("saliency", "proto", "overlay", "CM_I", "CM_O", "CM_C", "CM_S"):
+        written = cv2.imread(str(tmp_path / f"{image.stem}_{suffix}.png"))
+        assert written is not None and written.shape[:2] == cv2.imread(str(image)).shape[:2], suffix
+
+
+def _bad_set(tmp_path, mask):
+    (tmp_path / "images").mkdir()
+    (tmp_path / "masks").mkdir()
+    cv2.imwrite(str(tmp_path / "images" / "a.png"), np.full((20, 30, 3), 90, np.uint8))
+    cv2.imwrite(str(tmp_path / "masks" / "a.png"), mask)
+    return tmp_path
+
+
+def test_score_with_an_empty_mask_fails_in_one_line(tmp_path, capsys):
+    images = _bad_set(tmp_path, np.zeros((20, 30), np.uint8))
+    assert main(["score", "--images", str(images)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "a.png" in err and "empty" in err
+
+
+def test_score_with_a_wrong_size_mask_fails_in_one_line(tmp_path, capsys):
+    images = _bad_set(tmp_path, np.full((10, 30), 255, np.uint8))
+    assert main(["score", "--images", str(images)]) == 2
+    assert "mask is 30x10 but image is 30x20" in capsys.readouterr().err
+
+
+def test_detect_with_a_missing_file(tmp_path, capsys):
+    assert main(["detect", str(tmp_path / "none.jpg"), "--out", str(tmp_path)]) == 2
+    assert "none.jpg: no such file" in capsys.readouterr().err

@@ -1,0 +1,67 @@
+"""Strict experiment configs: unknown keys, wrong types and bad values are one-line errors."""
+import pytest
+
+from brainprog.cli import main
+from brainprog.config import RunConfig, load_config
+from brainprog.errors import ConfigError
+from brainprog.paths import experiments_dir
+
+
+@pytest.mark.parametrize("name", ["demo.toml", "horse_5fold.toml", "davis_frames.toml"])
+def test_shipped_experiments_load(name):
+    config = load_config(experiments_dir() / name)
+    assert isinstance(config, RunConfig) and config.seed is not None
+
+
+def _write(tmp_path, text, suffix=".toml"):
+    path = tmp_path / f"exp{suffix}"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[gp]\npopulaton = 3\n", "unknown key 'gp.populaton'"),
+    ("colour = 1\n", "unknown key 'colour'"),
+    ("[gp]\npopulation = 'many'\n", "gp.population must be int"),
+    ("[gp]\npopulation = 1\n", "gp.population must be >= 2"),
+    ("[gp]\ncrossover_rate = 1.5\n", "gp.crossover_rate must lie in [0, 1]"),
+    ("[gp]\nmax_depth = 5\n", "dynamic_max_depth"),
+    ("[data]\nresolution = [10]\n", "data.resolution"),
+    ("[data]\nkind = 'movie'\n", "data.kind must be one of"),
+    ("[ads]\nproto_threshold = 2.0\n", "proto_threshold must lie in (0, 1]"),
+    ("[ads]\nsmoothing = 2\n", "unknown key 'ads.smoothing'"),
+    ("gp = 3\n", "gp: expected a table"),
+    ("[gp\n", "malformed config"),
+])
+def test_bad_configs_name_the_file_and_the_key(tmp_path, text, message):
+    path = _write(tmp_path, text)
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert str(info.value).startswith(str(path)) and message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_yaml_configs_are_equally_strict(tmp_path):
+    good = load_config(_write(tmp_path, "name: y\ngp:\n  population: 12\n", ".yaml"))
+    assert good.gp.population == 12
+    with pytest.raises(ConfigError, match="unknown key 'gp.pop'"):
+        load_config(_write(tmp_path, "gp:\n  pop: 12\n", ".yml"))
+
+
+def test_missing_config_file(tmp_path):
+    with pytest.raises(ConfigError, match="no such config file"):
+        load_config(tmp_path / "nope.toml")
+
+
+def test_cli_reports_config_errors_in_one_line_with_exit_2(tmp_path, capsys):
+    path = _write(tmp_path, "[gp]\ngenerations = -1\n")
+    assert main(["evolve", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and str(path) in err and "gp.generations" in err
+
+
+def test_resolved_config_round_trips():
+    from brainprog.config import config_from_dict
+
+    config = load_config(experiments_dir() / "horse_5fold.toml")
+    assert config_from_dict(config.as_dict()) == config
