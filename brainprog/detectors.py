@@ -49,11 +49,29 @@ class Detector:
         return replace(found, proto_object=mask, peak=peak)
 
 
-def resolve_detector(spec: str, *, resolution: tuple[int, int] | None = None,
+PROGRAM_RESOLUTION = "program"
+"""``resolve_detector(resolution=...)`` default: the resolution the program was evolved at."""
+
+
+def resolve_detector(spec: str, *, resolution: tuple[int, int] | None | str = PROGRAM_RESOLUTION,
                      params: StreamParams | None = None, all_maps: bool = False) -> Detector:
-    """``"itti"`` for the Itti-Koch baseline, or the path of a program file (.json or .txt)."""
+    """``"itti"`` for the Itti-Koch baseline, or the path of a program file (.json or .txt).
+
+    ``resolution`` is (width, height), None for each frame's own size, or the default
+    ``"program"``: the evaluation resolution recorded in the program file (``meta.resolution``),
+    else the frame's own size.
+    """
     if spec == "itti":
-        return Detector("itti", params=params or StreamParams(), resolution=resolution)
+        native = resolution == PROGRAM_RESOLUTION or resolution is None
+        return Detector("itti", params=params or StreamParams(), resolution=None if native else resolution)
     loaded = load_program_file(Path(spec))
+    if resolution == PROGRAM_RESOLUTION:
+        recorded = loaded.meta.get("resolution")
+        resolution = tuple(recorded) if _is_resolution(recorded) else None
     return Detector(Path(spec).stem, program=loaded.program, params=params or loaded.params,
                     resolution=resolution, all_maps=all_maps)
+
+
+def _is_resolution(value) -> bool:
+    return (isinstance(value, list) and len(value) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) and v >= 8 for v in value))

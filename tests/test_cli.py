@@ -59,3 +59,14 @@ def test_score_with_a_wrong_size_mask_fails_in_one_line(tmp_path, capsys):
 def test_detect_with_a_missing_file(tmp_path, capsys):
     assert main(["detect", str(tmp_path / "none.jpg"), "--out", str(tmp_path)]) == 2
     assert "none.jpg: no such file" in capsys.readouterr().err
+
+
+def test_a_program_runs_at_its_recorded_resolution_by_default(tmp_path):
+    from brainprog.detectors import resolve_detector
+    from brainprog.program_io import load_program_file, save_program_file
+
+    loaded = load_program_file(TABLE7)
+    path = save_program_file(tmp_path / "p.json", loaded.program, meta={"resolution": [64, 48]})
+    assert resolve_detector(str(path)).resolution == (64, 48)
+    assert resolve_detector(str(path), resolution=None).resolution is None
+    assert resolve_detector(TABLE7).resolution is None

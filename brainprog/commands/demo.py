@@ -48,6 +48,6 @@ def run(args) -> int:
     video = sample_dir() / "davis2016-blackswan"
     _banner(f"3/3 track and score: closed loop on {video.name} ({len(list((video / 'frames').iterdir()))} frames)")
     status = cli_main(["track", "--program", str(run_dir / "best.json"), "--video", str(video),
-                       "--tracker", "closed", "--out", str(out / "track"), "--resolution", "214x120"])
+                       "--tracker", "closed", "--out", str(out / "track")])
     print(f"\nall demo output in {out}")
     return status

@@ -9,7 +9,7 @@ import numpy as np
 
 from brainprog import ads
 from brainprog.data import IMAGE_SUFFIXES, ImageSet, read_rgb
-from brainprog.detectors import resolve_detector
+from brainprog.detectors import PROGRAM_RESOLUTION, resolve_detector
 from brainprog.errors import DataError
 
 
@@ -18,14 +18,16 @@ def register(subparsers) -> None:
     detect.add_argument("--program", default="itti", help="'itti' or a program file (.json, or the .txt text form)")
     detect.add_argument("inputs", nargs="+", metavar="IMAGE|DIR")
     detect.add_argument("--out", required=True, type=Path)
-    detect.add_argument("--resolution", type=parse_resolution, default=None, metavar="WxH")
+    detect.add_argument("--resolution", type=parse_resolution, default=None, metavar="WxH",
+                        help="evaluation resolution (default: the program's, or each image's own size)")
     detect.set_defaults(func=run_detect)
 
     score = subparsers.add_parser("score", help="F, precision and recall of a program on an image set")
     score.add_argument("--program", default="itti", help="'itti' or a program file (.json, or the .txt text form)")
     score.add_argument("--images", required=True, type=Path, help="folder with images/ and masks/")
     score.add_argument("--json", type=Path, default=None, help="write the scores as JSON here")
-    score.add_argument("--resolution", type=parse_resolution, default=None, metavar="WxH")
+    score.add_argument("--resolution", type=parse_resolution, default=None, metavar="WxH",
+                       help="evaluation resolution (default: the program's, or each image's own size)")
     score.add_argument("--skip-bad", action="store_true", help="skip unreadable items (counted) instead of stopping")
     score.set_defaults(func=run_score)
 
@@ -75,7 +77,7 @@ def overlay(rgb: np.ndarray, mask: np.ndarray, peak) -> np.ndarray:
 
 
 def run_detect(args) -> int:
-    detector = resolve_detector(args.program, resolution=args.resolution, all_maps=True)
+    detector = resolve_detector(args.program, resolution=args.resolution or PROGRAM_RESOLUTION, all_maps=True)
     args.out.mkdir(parents=True, exist_ok=True)
     for path in _image_paths(args.inputs):
         rgb = read_rgb(path)
@@ -108,7 +110,7 @@ def score_image_set(detector, image_set: ImageSet) -> dict:
 
 
 def run_score(args) -> int:
-    detector = resolve_detector(args.program, resolution=args.resolution)
+    detector = resolve_detector(args.program, resolution=args.resolution or PROGRAM_RESOLUTION)
     image_set = ImageSet.open(args.images, on_error="skip" if args.skip_bad else "raise")
     if args.skip_bad:
         image_set.validate()

@@ -7,7 +7,7 @@ import math
 import re
 from pathlib import Path
 
-from brainprog.detectors import resolve_detector
+from brainprog.detectors import PROGRAM_RESOLUTION, resolve_detector
 from brainprog.errors import DataError
 from brainprog.tracking import (BP_TRACKERS, DEFAULT_KGAIN, TRACKERS, Detector, Tracker,
                                 make_tracker)
@@ -46,7 +46,8 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
                         help="BP trackers: window search then saccades with inhibition of "
                              "return when the detection jumps or collapses")
     parser.add_argument("--resolution", type=_resolution, default=None, metavar="WxH",
-                        help="evaluation resolution of the detector (default: the frame size)")
+                        help="evaluation resolution of the detector (default: the one the program was "
+                             "evolved at, or the frame size)")
     parser.add_argument("--on-error", choices=("raise", "skip"), default="raise",
                         help="bad frames or annotations: stop (default) or skip and count")
 
@@ -86,20 +87,21 @@ def register(subparsers) -> None:
 
 def _tracker(name: str, detectors: tuple[Detector, Detector | None] | None, args,
              size: tuple[int, int]) -> Tracker:
-    """Tracker ``name``; with ``--resolution`` its search windows are scaled like the frames."""
+    """Tracker ``name``; at a reduced resolution its search windows are scaled like the frames."""
     if detectors is None or name not in BP_TRACKERS:
         return make_tracker(name)
     detector, native = detectors
-    scale = (1.0, 1.0) if args.resolution is None else (
-        args.resolution[0] / size[0], args.resolution[1] / size[1])
+    scale = (1.0, 1.0) if detector.resolution is None else (
+        detector.resolution[0] / size[0], detector.resolution[1] / size[1])
     return make_tracker(name, detector, kgain=args.kgain, reacquire=args.reacquire,
                         crop_detector=native, crop_scale=scale)
 
 
 def load_detectors(args) -> tuple[Detector, Detector | None]:
-    """The frame detector and, with ``--resolution``, a native-size one for search windows."""
-    detector = resolve_detector(args.program, resolution=args.resolution)
-    return detector, None if args.resolution is None else resolve_detector(args.program)
+    """The frame detector (at ``--resolution``, default the program's) and, when that is not the
+    frame's own size, a native-size one for search windows."""
+    detector = resolve_detector(args.program, resolution=args.resolution or PROGRAM_RESOLUTION)
+    return detector, None if detector.resolution is None else resolve_detector(args.program, resolution=None)
 
 
 def run_track(args) -> int:
@@ -119,7 +121,8 @@ def run_track(args) -> int:
                "program": args.program if args.tracker in BP_TRACKERS else None,
                "kgain": args.kgain if args.tracker == "closed" else None,
                "reacquire": args.reacquire if args.tracker in BP_TRACKERS else None,
-               "resolution": list(args.resolution) if args.resolution else None, **summary}
+               "resolution": list(detectors[0].resolution) if detectors and detectors[0].resolution else None,
+               **summary}
     write_frames_csv(scores, out / "frames.csv")
     write_json(summary, out / "summary.json")
     if args.json is not None:
