@@ -85,30 +85,31 @@ def register(subparsers) -> None:
     bench.set_defaults(func=run_bench)
 
 
-def _tracker(name: str, detectors: tuple[Detector, Detector | None] | None, args,
-             size: tuple[int, int]) -> Tracker:
-    """Tracker ``name``; at a reduced resolution its search windows are scaled like the frames."""
+def tracker_for(name: str, detectors: tuple[Detector, Detector | None] | None, size: tuple[int, int],
+                *, kgain: float = DEFAULT_KGAIN, reacquire: bool = False) -> Tracker:
+    """Tracker ``name`` for frames of ``size`` (w, h); BP trackers at a reduced resolution get
+    search windows scaled like the frames."""
     if detectors is None or name not in BP_TRACKERS:
         return make_tracker(name)
     detector, native = detectors
     scale = (1.0, 1.0) if detector.resolution is None else (
         detector.resolution[0] / size[0], detector.resolution[1] / size[1])
-    return make_tracker(name, detector, kgain=args.kgain, reacquire=args.reacquire,
-                        crop_detector=native, crop_scale=scale)
+    return make_tracker(name, detector, kgain=kgain, reacquire=reacquire, crop_detector=native,
+                        crop_scale=scale)
 
 
-def load_detectors(args) -> tuple[Detector, Detector | None]:
-    """The frame detector (at ``--resolution``, default the program's) and, when that is not the
+def load_detectors(program: str, resolution: tuple[int, int] | None = None) -> tuple[Detector, Detector | None]:
+    """The frame detector (at ``resolution``, default the program's) and, when that is not the
     frame's own size, a native-size one for search windows."""
-    detector = resolve_detector(args.program, resolution=args.resolution or PROGRAM_RESOLUTION)
-    return detector, None if detector.resolution is None else resolve_detector(args.program, resolution=None)
+    detector = resolve_detector(program, resolution=resolution or PROGRAM_RESOLUTION)
+    return detector, None if detector.resolution is None else resolve_detector(program, resolution=None)
 
 
 def run_track(args) -> int:
     """``brainprog track``."""
     source = open_video(args.video, masks=args.masks, boxes=args.boxes, on_error=args.on_error)
-    detectors = load_detectors(args) if args.tracker in BP_TRACKERS else None
-    tracker = _tracker(args.tracker, detectors, args, source.size)
+    detectors = load_detectors(args.program, args.resolution) if args.tracker in BP_TRACKERS else None
+    tracker = tracker_for(args.tracker, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
     out = args.out or Path("results") / "tracks" / f"{source.name}_{args.tracker}"
     out.mkdir(parents=True, exist_ok=True)
     video = AnnotatedVideo(out / "annotated.mp4", out / "strip.png", size=source.size,
@@ -179,11 +180,12 @@ def run_bench(args) -> int:
     sequences: list[VideoSource] = [open_video(p, on_error=args.on_error)
                                     for p in find_sequences(args.videos)]
     needs_detector = any(name in BP_TRACKERS for name in args.trackers)
-    detectors = load_detectors(args) if needs_detector else None
+    detectors = load_detectors(args.program, args.resolution) if needs_detector else None
     rows = []
     for source in sequences:
         for name in args.trackers:
-            _, summary = evaluate(_tracker(name, detectors, args, source.size), source)
+            tracker = tracker_for(name, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
+            _, summary = evaluate(tracker, source)
             rows.append({"sequence": source.name, "tracker": name,
                          **{key: summary[key] for key in TABLE_COLUMNS}})
             print(f"{source.name:28s} {name:7s} precision@20px {_fmt(summary['precision_20px'])}"
