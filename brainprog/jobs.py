@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from deap import gp
 from tqdm import tqdm
 
 from brainprog.baselines import baseline_scores
@@ -35,6 +36,8 @@ from brainprog.errors import RunDirError
 from brainprog.export import write_all_forms
 from brainprog.fitness import Evaluator, ImageStack
 from brainprog.folds import assign_folds, train_test, write_folds_csv
+from brainprog.program import KIND_NAMES, is_constant
+from brainprog.program_io import load_program_file
 
 PACKAGES = ("numpy", "opencv-contrib-python-headless", "scikit-image", "deap", "joblib", "pandas",
             "matplotlib")
@@ -243,6 +246,8 @@ class Experiment:
             text += ("\nFinal runs, trained on every item (no test set):\n\n| run | train F | nodes |\n|---|---|---|\n"
                      + "".join(f"| {s['run']} | {s['train_f']:.3f} | {s['nodes']} |\n" for s in final))
         (self.out / "results.md").write_text(text)
+        programs = [load_program_file(p).program for p in sorted(self.out.glob("fold*/run*/best.json"))]
+        usage_table(programs).to_csv(self.out / "usage.csv", index=False)
         return table
 
     def _baseline_table(self) -> pd.DataFrame:
@@ -250,6 +255,34 @@ class Experiment:
         table = pd.DataFrame(rows)
         table.to_csv(self.out / "baselines.csv", index=False)
         return table
+
+
+def usage_table(programs: list) -> pd.DataFrame:
+    """papers/001 Fig. 9: how often each function and terminal appears in the best programs.
+
+    A visual-map tree is counted only where the EFI reads its conspicuity map. ``programs`` is
+    the share of best programs using the name at least once in that tree kind.
+    """
+    counts: dict = {}
+    for program in programs:
+        used = set(program.used_kinds()) | {"EFI"}
+        for kind, tree in zip(KIND_NAMES, program.trees):
+            if kind not in used:
+                continue
+            seen = set()
+            for node in tree:
+                if is_constant(node):
+                    continue
+                role = "terminal" if isinstance(node, gp.Terminal) else "function"
+                entry = counts.setdefault((kind, role, node.name), [0, 0])
+                entry[0] += 1
+                if node.name not in seen:
+                    entry[1] += 1
+                    seen.add(node.name)
+    rows = [{"kind": k, "role": r, "name": n, "count": c, "programs": u / max(1, len(programs))}
+            for (k, r, n), (c, u) in counts.items()]
+    columns = ["kind", "role", "name", "count", "programs"]
+    return pd.DataFrame(rows, columns=columns).sort_values(["kind", "role", "count"], ascending=[True, True, False])
 
 
 def results_markdown(table: pd.DataFrame, baselines: pd.DataFrame) -> str:

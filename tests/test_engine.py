@@ -159,3 +159,15 @@ def test_a_live_run_locks_its_results_folder(tmp_path):
     (tmp_path / ".lock").write_text("999999999")  # a dead owner: the stale lock is taken over
     with RunLock(tmp_path):
         assert (tmp_path / ".lock").read_text() == str(os.getpid())
+
+
+def test_usage_table_counts_only_trees_the_efi_reads():
+    from brainprog.jobs import usage_table
+
+    program = _program(["add", "CM_I", "CM_C"], evo_c=["sqrt", "Ig"])
+    table = usage_table([program, program])
+    names = set(zip(table.kind, table.name))
+    assert ("EVO_C", "sqrt") in names and ("EVO_C", "Ig") in names and ("EFI", "add") in names
+    assert not any(kind in ("EVO_O", "EVO_S") for kind in table.kind)
+    row = table[(table.kind == "EFI") & (table.name == "add")].iloc[0]
+    assert row["count"] == 2 and row["programs"] == 1.0
