@@ -7,7 +7,10 @@ import numpy as np
 
 import primitives
 from brainprog import ads
-from brainprog.program import CM_OF_KIND, Program, evaluate_tree, used_maps
+from brainprog.program import CM_OF_KIND, Program, evaluate_tree, tree_key, used_maps
+from primitives.catalogue import COLOUR_CHANNELS, CONSPICUITY_MAPS, OPPONENTS
+
+KIND_OF_CM = {cm: kind for kind, cm in CM_OF_KIND.items()}
 
 
 @dataclass(frozen=True)
@@ -52,13 +55,17 @@ class Detection:
 
 
 class ImageTerminals:
-    """The colour terminals of one image and their derivatives, computed on first use and kept."""
+    """The colour terminals of one image and their derivatives, each computed on first use and kept.
+
+    The ten colour channels are computed together; the opponencies, VM_I and every
+    derivative only when a tree reads them. ``hits``/``misses`` count the lookups
+    served from what was kept and those that had to compute.
+    """
 
     def __init__(self, rgb: np.ndarray):
         self.shape = rgb.shape[:2]
-        self._values = ads.colour_channels(rgb)
-        self._values.update(ads.opponents(self._values))
-        self._values["VM_I"] = ads.intensity(self._values)
+        self._rgb = rgb
+        self._values: dict = {}
         self.hits = 0
         self.misses = 0
 
@@ -68,37 +75,104 @@ class ImageTerminals:
             self.hits += 1
             return value
         self.misses += 1
-        terminal = primitives.TERMINALS[name]
-        value = ads.derived(self._values[terminal.base], terminal.derivative)
-        self._values[name] = value
-        return value
+        return self._compute(name)
+
+    def _compute(self, name: str) -> np.ndarray:
+        value = self._values.get(name)
+        if value is not None:
+            return value
+        if name in COLOUR_CHANNELS:
+            self._values.update(ads.colour_channels(self._rgb))
+        elif name in OPPONENTS:
+            self._compute("Ir")
+            self._values.update(ads.opponents(self._values))
+        elif name == "VM_I":
+            self._compute("Ir")
+            self._values[name] = ads.intensity(self._values)
+        else:
+            terminal = primitives.TERMINALS[name]
+            self._values[name] = ads.derived(self._compute(terminal.base), terminal.derivative)
+        return self._values[name]
 
     def nbytes(self) -> int:
         return sum(v.nbytes for v in self._values.values())
 
 
+def effective_key(program: Program) -> str:
+    """What a program's fitness depends on: its EFI and the visual-map trees whose CMs the EFI reads.
+
+    Programs differing only in unused trees share this key (and every score).
+    """
+    efi = program.tree("EFI")
+    used = used_maps(efi)
+    return " | ".join([tree_key(efi)] + [tree_key(program.tree(kind)) if cm in used else "-"
+                                         for kind, cm in CM_OF_KIND.items()])
+
+
+def _conspicuity_maps(program: Program, terminals: ImageTerminals, params: StreamParams, needed: set[str],
+                      memo) -> tuple[dict, dict]:
+    """The needed CMs and the key of the visual map of each (``memo`` maps (key, None) to a CM)."""
+    maps, keys = {}, {}
+    for cm in CONSPICUITY_MAPS:
+        if cm not in needed:
+            continue
+        tree = None if cm == "CM_I" else program.tree(KIND_OF_CM[cm])
+        key = keys[cm] = "VM_I" if tree is None else tree_key(tree)
+        value = memo.get((key, None))
+        if value is None:
+            visual_map = terminals["VM_I"] if tree is None else evaluate_tree(tree, terminals)
+            value = params.conspicuity(visual_map)
+            memo[(key, None)] = value
+        maps[cm] = value
+    return maps, keys
+
+
 def conspicuity_maps(program: Program, terminals: ImageTerminals, params: StreamParams,
-                     needed: set[str] | None = None) -> dict:
-    """CM_I and the CMs of the visual-map trees (only those in ``needed``, default all)."""
-    needed = {"CM_I", *CM_OF_KIND.values()} if needed is None else needed
-    maps = {}
-    if "CM_I" in needed:
-        maps["CM_I"] = params.conspicuity(terminals["VM_I"])
-    for kind, cm in CM_OF_KIND.items():
-        if cm in needed:
-            maps[cm] = params.conspicuity(evaluate_tree(program.tree(kind), terminals))
-    return maps
+                     needed: set[str] | None = None, memo=None) -> dict:
+    """CM_I and the CMs of the visual-map trees (only those in ``needed``, default all).
+
+    ``memo``: optional per-image mapping (visual-map key, None) -> CM, read and filled, so
+    programs sharing a tree share its CM (see :func:`saliency`).
+    """
+    needed = set(CONSPICUITY_MAPS) if needed is None else needed
+    return _conspicuity_maps(program, terminals, params, needed, {} if memo is None else memo)[0]
+
+
+class IntegrationTerminals:
+    """The EFI's terminals: CMs, and their derivatives computed on first read (kept in ``memo``)."""
+
+    def __init__(self, maps: dict, keys: dict, memo):
+        self._maps = maps
+        self._keys = keys
+        self._memo = memo
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        value = self._maps.get(name)
+        if value is not None:
+            return value
+        terminal = primitives.TERMINALS[name]
+        key = (self._keys[terminal.base], terminal.derivative)
+        value = self._memo.get(key)
+        if value is None:
+            value = ads.derived(self._maps[terminal.base], terminal.derivative)
+            self._memo[key] = value
+        return value
 
 
 def saliency(program: Program, terminals: ImageTerminals, params: StreamParams,
-             all_maps: bool = False) -> tuple[np.ndarray, dict]:
+             all_maps: bool = False, memo=None) -> tuple[np.ndarray, dict]:
     """The saliency map SM = EFI(CMs) and the CMs computed on the way.
 
-    Only the CMs the EFI reads are computed unless ``all_maps``.
+    Only the CMs the EFI reads are computed unless ``all_maps``. ``memo`` is an optional
+    mapping that belongs to this image and these ``params``: keys (visual-map key, None)
+    hold CMs and (visual-map key, derivative) their EFI derivatives, so every program run
+    with the same memo shares them. Stored arrays must never be written to.
     """
+    memo = {} if memo is None else memo
     efi = program.tree("EFI")
-    maps = conspicuity_maps(program, terminals, params, None if all_maps else used_maps(efi))
-    return evaluate_tree(efi, ads.integration_terminals(maps)), maps
+    maps, keys = _conspicuity_maps(program, terminals, params,
+                                   set(CONSPICUITY_MAPS) if all_maps else used_maps(efi), memo)
+    return evaluate_tree(efi, IntegrationTerminals(maps, keys, memo)), maps
 
 
 def detect(program: Program, rgb: np.ndarray, params: StreamParams = StreamParams(),

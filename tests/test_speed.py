@@ -1,0 +1,165 @@
+"""Speed must not change results: cached, memoised, parallel and naive evaluation agree exactly."""
+import os
+import signal
+
+import numpy as np
+import pytest
+
+from brainprog import ads, fitness
+from brainprog.data import ImageSet
+from brainprog.fitness import NUMERIC_FAILURES, WORST, BudgetCache, Evaluator, ImageStack, score_image
+from brainprog.program import CM_OF_KIND, Program, evaluate_tree, used_maps
+from brainprog.program_io import tree_from_nested
+from brainprog.stream import StreamParams, effective_key, saliency
+from brainprog.variation import crossover_chromosome, crossover_subtree, mutate_point, random_program
+from primitives import TERMINALS
+
+PARAMS = StreamParams()
+
+
+@pytest.fixture(scope="module")
+def horses(sample_dir):
+    images, masks = ImageSet.open(sample_dir / "weizmann_horse").load_all(resolution=(80, 60))
+    return np.stack(images[:8]), np.stack(masks[:8])
+
+
+@pytest.fixture(scope="module")
+def stack(horses, tmp_path_factory):
+    return ImageStack.write(tmp_path_factory.mktemp("speed"), "train", list(horses[0]), list(horses[1]))
+
+
+def _population(seed: int, count: int) -> list:
+    """Random programs and their offspring, so trees and subtrees are shared as after crossover."""
+    rng = np.random.default_rng(seed)
+    parents = [random_program(rng, 1, 4) for _ in range(count // 2)]
+    children = []
+    while len(children) < count - len(parents):
+        a, b = (parents[int(i)] for i in rng.integers(len(parents), size=2))
+        a, b = crossover_chromosome(a, b, rng) if rng.random() < 0.5 else crossover_subtree(a, b, rng)
+        children += [a, mutate_point(b, rng)]
+    return parents + children
+
+
+class _EagerTerminals(dict):
+    """The terminals as first written: every channel up front, derivatives on demand."""
+
+    def __missing__(self, name):
+        terminal = TERMINALS[name]
+        self[name] = ads.derived(self[terminal.base], terminal.derivative)
+        return self[name]
+
+
+def _reference_score(program: Program, rgb, truth) -> float:
+    """Straight-line fitness from the ADS functions, nothing shared or cached."""
+    env = _EagerTerminals(ads.colour_channels(rgb))
+    env.update(ads.opponents(env))
+    env["VM_I"] = ads.intensity(env)
+    used = used_maps(program.tree("EFI"))
+    try:
+        with np.errstate(all="ignore"):
+            maps = {"CM_I": PARAMS.conspicuity(env["VM_I"])} if "CM_I" in used else {}
+            maps.update({cm: PARAMS.conspicuity(evaluate_tree(program.tree(kind), env))
+                         for kind, cm in CM_OF_KIND.items() if cm in used})
+            sm = evaluate_tree(program.tree("EFI"), ads.integration_terminals(maps))
+    except NUMERIC_FAILURES:
+        return WORST
+    if ads.is_degenerate(sm):
+        return WORST
+    return ads.f_measure(ads.proto_object(sm, truth.shape, PARAMS.proto_threshold)[0], truth)[0]
+
+
+def test_cached_memoised_parallel_and_naive_scores_are_identical(horses, stack):
+    images, masks = horses
+    first, second = _population(1, 70), _population(2, 70)
+    programs = first + second
+    reference = np.array([[_reference_score(p, images[i], masks[i]) for i in range(len(masks))] for p in programs])
+    naive = np.array([[score_image(p, images[i], masks[i], PARAMS) for i in range(len(masks))] for p in programs])
+    np.testing.assert_array_equal(naive, reference)
+    assert len(np.unique(reference)) > 20
+    variants = {"serial": Evaluator(stack, PARAMS), "parallel": Evaluator(stack, PARAMS, jobs=2),
+                "tiny caches": Evaluator(stack, PARAMS, cache_bytes=300_000, map_cache_bytes=40_000),
+                "no caches": Evaluator(stack, PARAMS, cache_bytes=0, map_cache_bytes=0)}
+    for name, evaluator in variants.items():
+        got = np.array(evaluator.scores(first) + evaluator.scores(second) + evaluator.scores(first[::-1]))
+        np.testing.assert_array_equal(got, np.concatenate([reference, reference[:len(first)][::-1]]), err_msg=name)
+    stats = variants["serial"].cache_stats()
+    assert stats["conspicuity_maps"]["hits"] > 0 and stats["terminals"]["hits"] > 0
+    assert stats["program_memo_hits"] >= len(first)
+
+
+def test_unchanged_and_equivalent_programs_are_not_run_again(stack):
+    evaluator = Evaluator(stack, PARAMS)
+    programs = _population(3, 10)
+    scores = evaluator.scores(programs)
+    ran = evaluator.image_evaluations
+    assert ran == len({effective_key(p) for p in programs}) * len(stack) < len(programs) * len(stack)
+    efi_reads_only_cm_o = Program([programs[0].trees[0], tree_from_nested("Ir", "EVO_C"),
+                                   tree_from_nested("Ir", "EVO_S"), tree_from_nested("CM_O", "EFI")])
+    other_unused_trees = Program([programs[0].trees[0], tree_from_nested("Ig", "EVO_C"),
+                                  tree_from_nested(["open", "Ib"], "EVO_S"), tree_from_nested("CM_O", "EFI")])
+    clones = [Program(list(p.trees)) for p in programs]
+    assert [s.tolist() for s in evaluator.scores(clones)] == [s.tolist() for s in scores]
+    assert evaluator.image_evaluations == ran
+    a, b = evaluator.scores([efi_reads_only_cm_o, other_unused_trees])
+    assert evaluator.image_evaluations == ran + len(stack)
+    np.testing.assert_array_equal(a, b)
+    assert evaluator.cache_stats()["same_used_trees_hits"] >= 1
+
+
+def test_remembered_scores_are_not_recomputed(stack):
+    program = _population(4, 2)[0]
+    evaluator = Evaluator(stack, PARAMS)
+    evaluator.remember(program, np.full(len(stack), 0.5))
+    assert evaluator.scores([program])[0].tolist() == [0.5] * len(stack)
+    assert evaluator.image_evaluations == 0
+
+
+def test_saliency_with_a_shared_memo_equals_saliency_without(horses):
+    from brainprog.stream import ImageTerminals
+
+    images, _ = horses
+    terminals, memo = ImageTerminals(images[0]), {}
+    for program in _population(5, 30):
+        with np.errstate(all="ignore"):
+            try:
+                plain, _ = saliency(program, ImageTerminals(images[0]), PARAMS)
+            except NUMERIC_FAILURES:
+                continue
+            shared, _ = saliency(program, terminals, PARAMS, memo=memo)
+        assert plain.dtype == shared.dtype == np.float32
+        np.testing.assert_array_equal(plain, shared)
+    assert any(key[1] is None for key in memo) and terminals.hits > 0
+
+
+def test_a_rewritten_stack_is_not_served_from_stale_caches(horses, tmp_path):
+    images, masks = horses
+    programs = _population(6, 6)
+    Evaluator(ImageStack.write(tmp_path, "s", list(images[:4]), list(masks[:4])), PARAMS).scores(programs)
+    rewritten = ImageStack.write(tmp_path, "s", list(images[4:]), list(masks[4:]))
+    got = np.array(Evaluator(rewritten, PARAMS).scores(programs))
+    np.testing.assert_array_equal(got, [[score_image(p, images[4 + i], masks[4 + i], PARAMS) for i in range(4)]
+                                        for p in programs])
+
+
+def test_budget_cache_keeps_a_stable_part_and_ages_out_old_rounds():
+    cache = BudgetCache(300)
+    cache.new_round()
+    assert [cache.put(k, k, 100) for k in "abcde"] == [True, True, True, False, False]
+    cache.new_round()
+    assert [cache.get(k) for k in "abcde"] == ["a", "b", "c", None, None]
+    assert not cache.put("d", "d", 100)
+    cache.new_round()
+    cache.get("c")
+    assert cache.put("x", "x", 200) and cache.get("a") is None and cache.get("b") is None
+    assert cache.get("c") == "c" and cache.used_bytes == 300 and not cache.put("huge", "h", 301)
+
+
+def test_a_dead_worker_is_reported_and_replaced(stack):
+    programs = _population(7, 4)
+    expected = Evaluator(stack, PARAMS).scores(programs)
+    Evaluator(stack, PARAMS, jobs=2).scores(programs[:1])
+    os.kill(fitness._WORKERS[1].processes[0].pid, signal.SIGKILL)
+    with pytest.raises(RuntimeError, match="died"):
+        Evaluator(stack, PARAMS, jobs=2).scores(programs)
+    for a, b in zip(Evaluator(stack, PARAMS, jobs=2).scores(programs), expected):
+        np.testing.assert_array_equal(a, b)
