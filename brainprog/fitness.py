@@ -252,8 +252,11 @@ class _Workers:
             self.connections.append(mine)
 
     def send(self, tasks: list) -> None:
-        for connection, task in zip(self.connections, tasks):
-            connection.send(task)
+        for process, connection, task in zip(self.processes, self.connections, tasks):
+            try:
+                connection.send(task)
+            except (BrokenPipeError, ConnectionResetError):
+                raise RuntimeError(self._death(process)) from None
 
     def receive(self, count: int) -> list:
         """The replies of the first ``count`` workers (all are read before any error is raised)."""
@@ -262,12 +265,16 @@ class _Workers:
             try:
                 replies.append(connection.recv())
             except (EOFError, ConnectionResetError):
-                process.join(1.0)
-                replies.append(("error", f"evaluation worker {process.pid} died (exit code {process.exitcode})"))
+                replies.append(("error", self._death(process)))
         for reply in replies:
             if reply[0] != "ok":
                 raise RuntimeError(f"evaluation worker failed:\n{reply[1]}")
         return [reply[1] for reply in replies]
+
+    @staticmethod
+    def _death(process) -> str:
+        process.join(1.0)
+        return f"evaluation worker {process.pid} died (exit code {process.exitcode})"
 
     def close(self) -> None:
         for connection in self.connections:

@@ -158,7 +158,9 @@ def test_a_dead_worker_is_reported_and_replaced(stack):
     programs = _population(7, 4)
     expected = Evaluator(stack, PARAMS).scores(programs)
     Evaluator(stack, PARAMS, jobs=2).scores(programs[:1])
-    os.kill(fitness._WORKERS[1].processes[0].pid, signal.SIGKILL)
+    worker = fitness._WORKERS[1].processes[0]
+    os.kill(worker.pid, signal.SIGKILL)
+    worker.join(10)
     with pytest.raises(RuntimeError, match="died"):
         Evaluator(stack, PARAMS, jobs=2).scores(programs)
     for a, b in zip(Evaluator(stack, PARAMS, jobs=2).scores(programs), expected):
