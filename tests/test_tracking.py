@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -12,18 +11,11 @@ import pytest
 from brainprog.errors import DataError
 from brainprog.tracking import (ClosedLoopTracker, KalmanTracker, OpenLoopTracker, Reacquisition,
                                 make_tracker, measure, track)
+from brainprog.stream import Detection
 from brainprog.video import Frame, GroundTruth, open_video
 from brainprog.video_scoring import evaluate
 
 WIDTH, HEIGHT, SIDE = 320, 240, 15
-
-
-@dataclass
-class Detection:
-    saliency: np.ndarray
-    proto_object: np.ndarray
-    peak: tuple[int, int]
-    peak_value: float
 
 
 class BrightDetector:
@@ -47,7 +39,7 @@ class BrightDetector:
             proto = labels == labels[py, px]
         else:
             proto = np.zeros(grey.shape, bool)
-        return Detection(saliency, proto, (int(px), int(py)), float(np.abs(saliency).max()))
+        return Detection(saliency, proto, (int(px), int(py)), float(np.abs(saliency).max()), False)
 
 
 def background(seed: int = 0) -> np.ndarray:
