@@ -18,10 +18,12 @@ line is ``naive_over_engine=<ratio> engine_over_standalone=<ratio>``.
 from __future__ import annotations
 
 import argparse
+import cProfile
 import dataclasses
 import importlib.util
 import json
 import os
+import pstats
 import subprocess
 import sys
 import tempfile
@@ -93,12 +95,12 @@ def realistic_run(config, images, masks, folder: Path, seed: int) -> Run:
     return Run(seed, recorder.batches[:-1], [ind.program for ind in state.population])
 
 
-_STACK_NUMBERS = iter(range(10**9))
+_NUMBERS = iter(range(10**9))
 
 
 def fresh_stack(folder: Path, images, masks) -> ImageStack:
     """A new stack file, so no process has cached anything of it."""
-    return ImageStack.write(folder, f"s{next(_STACK_NUMBERS)}", list(images), list(masks))
+    return ImageStack.write(folder, f"s{next(_NUMBERS)}", list(images), list(masks))
 
 
 def timed(fn) -> float:
@@ -125,7 +127,7 @@ def load_modules(population, params, folder: Path) -> list:
     """Every program exported as a standalone Python module (brainprog.export) and imported."""
     modules = []
     for program in population:
-        number = next(_STACK_NUMBERS)
+        number = next(_NUMBERS)
         path = export_program(program, params, "python", folder / f"program{number}.py")
         spec = importlib.util.spec_from_file_location(f"exported_program{number}", path)
         module = importlib.util.module_from_spec(spec)
@@ -145,7 +147,7 @@ def item1(config, images, masks, runs: list, folder: Path, blocks: int) -> dict:
     size = f"{images.shape[2]}x{images.shape[1]}"
     print(f"### Item 1: one generation (generation {GENERATION}), population 30, {len(masks)} images at {size}, "
           f"1 core, {blocks} interleaved block(s) per seed\n")
-    print("| seed | programs run / 30 | (a) naive s | (b) Evaluator warm s | (b') Evaluator cold s | "
+    print("| seed | programs run | (a) naive s | (b) Evaluator warm s | (b') Evaluator cold s | "
           "(c) standalone s | (a)/(b) | (b)/(c) | (b')/(c) |\n|---|---|---|---|---|---|---|---|---|")
     totals = Counter()
     for run in runs:
@@ -173,6 +175,37 @@ def item1(config, images, masks, runs: list, folder: Path, blocks: int) -> dict:
           f"{totals['ran'] / totals['warm']:.0f}), Evaluator cold {n / totals['cold']:.0f}, "
           f"standalone {n / totals['standalone']:.0f}.\n")
     return totals
+
+
+def item1_profile(config, images, masks, runs: list, folder: Path) -> None:
+    """Where the warm generation's time goes (cProfile, cumulative seconds of the main parts)."""
+    profile = cProfile.Profile()
+    total = 0.0
+    for run in runs:
+        evaluator = Evaluator(fresh_stack(folder, images, masks), config.ads)
+        for batch in run.history:
+            evaluator.scores(batch)
+        started = time.perf_counter()
+        profile.runcall(evaluator.scores, run.population)
+        total += time.perf_counter() - started
+    stats = pstats.Stats(profile).stats
+    parts = {"conspicuity (pyramid, centre-surround, N(.))": ("ads.py", "conspicuity"),
+             "proto-object (upsample, threshold, components)": ("ads.py", "proto_object"),
+             "all primitives (kernel + output protection)": ("registry.py", "__call__"),
+             "output protection (kernels.finite, in primitives and the ADS)": ("kernels.py", "finite"),
+             "EFI derivative terminals (ads.derived)": ("ads.py", "derived"),
+             "degeneracy checks": ("ads.py", "is_degenerate"), "F-measure": ("ads.py", "f_measure")}
+    kernels = {}
+    for (path, _, name), (_, _, _, cumulative, _) in stats.items():
+        if path.endswith("kernels.py") and name != "finite":
+            kernels[name] = kernels.get(name, 0.0) + cumulative
+    print(f"Where generation 5's time goes (all seeds, cProfile, {total:.2f} s profiled; calls overlap):\n")
+    print("| part | share |\n|---|---|")
+    for label, (file, function) in parts.items():
+        seconds = sum(v[3] for (path, _, name), v in stats.items() if path.endswith(file) and name == function)
+        print(f"| {label} | {seconds / total:.0%} |")
+    top = sorted(kernels.items(), key=lambda kv: -kv[1])[:6]
+    print("| costliest kernels: " + ", ".join(f"{name} {seconds / total:.1%}" for name, seconds in top) + " | |\n")
 
 
 def _subtree_keys(tree) -> list:
@@ -254,13 +287,16 @@ def item2(runs: list, folder: Path) -> None:
     config, images, masks = horse_train((640, 480))
     images, masks = images[:24], masks[:24]
     print("### Item 2: image-evaluations per second per core at 640x480 (first 24 training images, upscaled)\n")
-    print("| seed | naive | Evaluator warm | programs actually run | standalone |\n|---|---|---|---|---|")
+    print("| seed | naive | Evaluator warm | programs actually run | warm, no terminal cache | standalone |"
+          "\n|---|---|---|---|---|---|")
     for run in runs[:1]:
         n = len(masks) * len(run.population)
         t_naive = naive(run.population, images, masks, config.ads)
         _, warm, _, ran = engine_generation(fresh_stack(folder, images, masks), config.ads, run)
+        _, uncached, _, _ = engine_generation(fresh_stack(folder, images, masks), config.ads, run, cache_bytes=0)
         t_alone = standalone(load_modules(run.population, config.ads, folder), images, masks)
-        print(f"| {run.seed} | {n / t_naive:.0f} | {n / warm:.0f} | {ran / warm:.0f} | {n / t_alone:.0f} |")
+        print(f"| {run.seed} | {n / t_naive:.0f} | {n / warm:.0f} | {ran / warm:.0f} | {n / uncached:.0f} | "
+              f"{n / t_alone:.0f} |")
     print()
 
 
@@ -360,6 +396,7 @@ def main() -> None:
         totals = item1(config, images, masks, runs, folder, blocks=1 if args.quick else 4) if "1" in items else None
         if "1" in items and not args.quick:
             item1_ablation(config, images, masks, runs, folder)
+            item1_profile(config, images, masks, runs, folder)
             item1_subtrees(images, runs)
         if "2" in items:
             item2(runs, folder)
