@@ -1,6 +1,6 @@
 """Speed of fitness evaluation (issue 6): naive, brainprog's Evaluator, exported standalone modules.
 
-    python benchmarks/evaluation.py [--quick] [--items 1,2,3,4] [--seeds 6,7,8]
+    python benchmarks/evaluation.py [--quick] [--items 1,2,3,4,5] [--seeds 6,7,8]
 
 1. One generation of population 30 on the horse fold-0 training set at the horse_5fold resolution,
    side by side: (a) naive (every individual from scratch), (b) the Evaluator, warm as in a run
@@ -9,6 +9,7 @@
 2. Image-evaluations per second per core at 640x480 (the horse size is item 1's).
 3. Cost against the number of images, and 2 workers against 1.
 4. Peak resident memory of a 1,000-frame DAVIS job (a subprocess; /proc VmHWM of every process).
+5. An estimate of the horse_5fold wall time: one of its 30 runs (fold 0, run 0), 1 and 2 workers.
 
 Populations are real: generation 5 of an engine run (horse_5fold GP settings) on every 8th training
 image, one run per seed. Before the timed generation the Evaluator replays every batch that run
@@ -322,6 +323,20 @@ def item3(config, images, masks, run: Run, folder: Path) -> None:
           f"{best[1][1] / best[2][1]:.2f}x\n")
 
 
+def item5(config, images, masks, folder: Path) -> None:
+    """One run of the horse_5fold protocol (fold 0, run 0, its seed) with 1 and 2 workers."""
+    print("### Item 5 (estimate): one horse_5fold run, fold 0 run 0 (population 30, 30 generations)\n")
+    print("| workers | evolution s | x 30 runs, min | best train F |\n|---|---|---|---|")
+    for jobs in (1, 2):
+        evaluator = Evaluator(fresh_stack(folder, images, masks), config.ads, jobs=jobs,
+                              cache_bytes=config.cache_mb * 2**20)
+        started = time.perf_counter()
+        state = evolve(config.gp, np.random.SeedSequence(config.seed, spawn_key=(0, 0)), evaluator)
+        seconds = time.perf_counter() - started
+        print(f"| {jobs} | {seconds:.1f} | {seconds * 30 / 60:.1f} | {state.best.fitness!r} |")
+    print()
+
+
 def _peak_kib(pid: int) -> int:
     with open(f"/proc/{pid}/status") as handle:
         return next(int(line.split()[1]) for line in handle if line.startswith("VmHWM:"))
@@ -376,7 +391,7 @@ def item4() -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="item 1, one seed, 32 images (under a minute)")
-    parser.add_argument("--items", default="1,2,3,4")
+    parser.add_argument("--items", default="1,2,3,4,5")
     parser.add_argument("--seeds", default="6,7,8")
     parser.add_argument("--memory-job", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -402,6 +417,8 @@ def main() -> None:
             item2(runs, folder)
         if "3" in items:
             item3(config, images, masks, runs[0], folder)
+        if "5" in items:
+            item5(config, images, masks, folder)
     if "4" in items:
         item4()
     print(f"load average at end {os.getloadavg()[0]:.2f}")
