@@ -38,7 +38,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 from deap import gp  # noqa: E402
 
-from _common import best_time, machine  # noqa: E402
+from _common import machine  # noqa: E402
 from brainprog import ads  # noqa: E402
 from brainprog.config import GPConfig, load_config  # noqa: E402
 from brainprog.data import ImageSet  # noqa: E402
@@ -240,7 +240,7 @@ def item1_subtrees(images, runs: list) -> None:
     print("Subtree memo inside a generation (not kept): the visual-map trees each generation adds (whole "
           "trees seen before are served by the CM cache), on 40 images, plain vs sharing every subtree "
           "that occurs in two of them:\n")
-    print("| seed | new trees (gens 0-5) | shared subtrees | plain ms/image | memoised ms/image (best of 3 each) |"
+    print("| seed | new trees (gens 0-5) | shared subtrees | plain ms/image | memoised ms/image (best of 3, interleaved) |"
           "\n|---|---|---|---|---|")
     terminals = [ImageTerminals(image) for image in images[:40]]
     for run in runs:
@@ -260,9 +260,14 @@ def item1_subtrees(images, runs: list) -> None:
             with np.errstate(all="ignore"):
                 for environment in terminals:
                     [evaluate_tree(t, environment) for t in trees]
-                plain += best_time(lambda: [evaluate_tree(t, e) for e in terminals for t in trees], repeat=3)
-                memoised += best_time(lambda: [[_evaluate_with_memo(t, e, memo, p) for t, p in zip(trees, plans)]
-                                               for e, memo in ((e, {}) for e in terminals)], repeat=3)
+                best = [np.inf, np.inf]
+                for _ in range(3):
+                    best[0] = min(best[0], timed(lambda: [evaluate_tree(t, e) for e in terminals for t in trees]))
+                    best[1] = min(best[1], timed(lambda: [[_evaluate_with_memo(t, e, memo, p)
+                                                           for t, p in zip(trees, plans)]
+                                                          for e, memo in ((e, {}) for e in terminals)]))
+                plain += best[0]
+                memoised += best[1]
         print(f"| {run.seed} | {new_trees} | {shared} | {plain * 1e3 / len(terminals):.2f} | "
               f"{memoised * 1e3 / len(terminals):.2f} |")
     print()
