@@ -55,9 +55,6 @@ class BudgetCache:
         self.hits = 0
         self.misses = 0
 
-    def __len__(self) -> int:
-        return len(self._entries)
-
     def new_round(self) -> None:
         self.round += 1
 
