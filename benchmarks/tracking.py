@@ -23,7 +23,7 @@ import time  # noqa: E402
 import cv2  # noqa: E402
 
 from _common import machine  # noqa: E402
-from brainprog.detectors import resolve_detector  # noqa: E402
+from brainprog.detectors import PROGRAM_RESOLUTION, resolve_detector  # noqa: E402
 from brainprog.paths import project_root, shared_data_dir  # noqa: E402
 from brainprog.tracking import DEFAULT_KGAIN, make_tracker  # noqa: E402
 from brainprog.video import open_video  # noqa: E402
@@ -88,6 +88,10 @@ def main(argv=None) -> int:
     parser.add_argument("--sequences", nargs="+", help="sequence folder names (default: all)")
     parser.add_argument("--reacquire", action="store_true", help="enable re-acquisition")
     parser.add_argument("--kgain", type=float, default=DEFAULT_KGAIN)
+    parser.add_argument("--native", dest="resolution", action="store_const", const=None,
+                        default=PROGRAM_RESOLUTION,
+                        help="run the detector on the full 854x480 frames instead of at the "
+                             "resolution the program was evolved at")
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)
     shared = shared_data_dir()
@@ -99,14 +103,14 @@ def main(argv=None) -> int:
              or sorted(p.name for p in videos.iterdir() if (p / "frames").is_dir()))
     program = args.program or default_program()
     print(f"# closed-loop tracker, program {program}, kGain {args.kgain}, reacquire "
-          f"{args.reacquire}, cv2 threads {cv2.getNumThreads()}")
+          f"{args.reacquire}, detector resolution {args.resolution}, cv2 threads {cv2.getNumThreads()}")
     print(f"# {machine()}")
     print(f"{'sequence':28s} {'frames':>6s} {'fps':>7s} {'ADS ms':>7s} {'rest ms':>7s} "
           f"{'decode ms':>9s} {'prec@20':>7s}")
     frames = seconds = 0.0
     for name in names:
         source = open_video(videos / name)
-        detector = TimedDetector(resolve_detector(program))
+        detector = TimedDetector(resolve_detector(program, resolution=args.resolution))
         tracker = make_tracker("closed", detector, kgain=args.kgain, reacquire=args.reacquire)
         timed = TimedFrames(source)
         _, summary = evaluate(tracker, timed)
