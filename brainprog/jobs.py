@@ -226,7 +226,7 @@ class Experiment:
                    "used_kinds": state.best.program.used_kinds(), "evolution_seconds": round(state.seconds, 2),
                    "session_seconds": round(time.perf_counter() - started, 2),
                    "image_evaluations": evaluator.image_evaluations,
-                   "terminal_cache": {"hits": evaluator.cache_hits, "misses": evaluator.cache_misses},
+                   "caches": evaluator.cache_stats(),
                    "resolution": list(self.config.data.resolution)}
         write_all_forms(folder / "best", state.best.program, self.config.ads,
                         {"experiment": self.config.name, "fold": fold, "run": run, "train_f": summary["train_f"],
