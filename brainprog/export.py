@@ -17,7 +17,7 @@ from deap import gp
 from brainprog import __version__, ads
 from brainprog.errors import ProgramError
 from brainprog.program import CM_OF_KIND, KIND_NAMES, Program, is_constant, tree_text, used_maps
-from brainprog.program_io import ADS_LABEL, json_default, save_program_file, write_text_atomic
+from brainprog.program_io import ADS_LABEL, RESOLUTION_LABEL, json_default, save_program_file, write_text_atomic
 from brainprog.simplify import simplify as simplify_program
 from brainprog.stream import StreamParams
 from primitives import PRIMITIVES, TERMINALS, kernels
@@ -77,8 +77,12 @@ def program_text(program: Program, params: StreamParams | None = None, meta: dic
               "(brainprog show / detect / score --program FILE.txt); '#' lines are comments.",
               *summary_lines(program), *(f"simplified: {n}" for n in notes),
               *(f"meta {line}" for line in _meta_lines(meta))]
-    return "\n".join([*(f"# {line}" for line in header), *program.text_lines(),
-                      f"{ADS_LABEL:<5} = {json.dumps(params.as_dict())}"]) + "\n"
+    resolution = (meta or {}).get("resolution")
+    lines = [*(f"# {line}" for line in header), *program.text_lines(),
+             f"{ADS_LABEL:<5} = {json.dumps(params.as_dict())}"]
+    if resolution is not None:
+        lines.append(f"{RESOLUTION_LABEL} = {json.dumps(list(resolution))}")
+    return "\n".join(lines) + "\n"
 
 
 # --- the standalone Python module ----------------------------------------------

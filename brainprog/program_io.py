@@ -42,6 +42,8 @@ MAX_CONSTANT = 1.0e6
 TEXT_SUFFIX = ".txt"
 """Program files with this suffix are read in the text form, all others as JSON."""
 ADS_LABEL = "ADS"
+RESOLUTION_LABEL = "RESOLUTION"
+"""Text-form line holding the evaluation resolution [width, height] the program was evolved at."""
 """Label of the text form's skeleton-parameter line."""
 UNUSED_MARK = "[unused]"
 """What :meth:`Program.text_lines` appends to a tree whose conspicuity map the EFI ignores."""
@@ -380,20 +382,24 @@ def tree_from_text(source: str, kind_name: str) -> gp.PrimitiveTree:
 
 def program_from_text(text: str) -> LoadedProgram:
     """Parse the text form of a program; ``ValueError`` names the line and the problem."""
-    trees, params = {}, None
+    trees, params, meta = {}, None, {}
     for number, line in enumerate(text.splitlines(), 1):
         stripped = line.strip()
         if not stripped or stripped.startswith("#"):
             continue
         label, sep, body = (part.strip() for part in stripped.partition("="))
-        if not sep or label not in (*KIND_NAMES, ADS_LABEL):
+        if not sep or label not in (*KIND_NAMES, ADS_LABEL, RESOLUTION_LABEL):
             raise ValueError(f"line {number}: expected 'KIND = tree' with KIND one of "
-                             f"{', '.join(KIND_NAMES)}, or '{ADS_LABEL} = {{...}}'")
-        if label in trees or (label == ADS_LABEL and params is not None):
+                             f"{', '.join(KIND_NAMES)}, or '{ADS_LABEL} = {{...}}', "
+                             f"or '{RESOLUTION_LABEL} = [width, height]'")
+        if (label in trees or (label == ADS_LABEL and params is not None)
+                or (label == RESOLUTION_LABEL and "resolution" in meta)):
             raise ValueError(f"line {number}: a second {label} line")
         try:
             if label == ADS_LABEL:
                 params = _params_from_dict(json.loads(body))
+            elif label == RESOLUTION_LABEL:
+                meta["resolution"] = _resolution_from_json(body)
             else:
                 body = body[:-len(UNUSED_MARK)] if body.endswith(UNUSED_MARK) else body
                 trees[label] = tree_from_text(body, label)
@@ -404,7 +410,15 @@ def program_from_text(text: str) -> LoadedProgram:
     missing = [kind for kind in KIND_NAMES if kind not in trees]
     if missing:
         raise ValueError(f"no line for {', '.join(missing)}")
-    return LoadedProgram(Program([trees[kind] for kind in KIND_NAMES]), params or StreamParams())
+    return LoadedProgram(Program([trees[kind] for kind in KIND_NAMES]), params or StreamParams(), meta)
+
+
+def _resolution_from_json(body: str) -> list[int]:
+    value = json.loads(body)
+    if not (isinstance(value, list) and len(value) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) and 8 <= v <= 100_000 for v in value)):
+        raise ValueError("expected [width, height], two integers >= 8")
+    return value
 
 
 def _one_line(exc: Exception) -> str:

@@ -70,3 +70,18 @@ def test_a_program_runs_at_its_recorded_resolution_by_default(tmp_path):
     assert resolve_detector(str(path)).resolution == (64, 48)
     assert resolve_detector(str(path), resolution=None).resolution is None
     assert resolve_detector(TABLE7).resolution is None
+
+
+def test_text_and_json_forms_of_a_program_score_the_same(tmp_path, sample_dir):
+    from brainprog.export import write_all_forms
+    from brainprog.program_io import load_program_file
+
+    loaded = load_program_file(TABLE7)
+    write_all_forms(tmp_path / "best", loaded.program, loaded.params, {"resolution": [64, 48]})
+    assert load_program_file(tmp_path / "best.txt").meta["resolution"] == [64, 48]
+    images = str(sample_dir / "weizmann_horse")
+    for form in ("json", "txt"):
+        main(["score", "--program", str(tmp_path / f"best.{form}"), "--images", images,
+              "--json", str(tmp_path / f"{form}.scores")])
+    scores = [json.loads((tmp_path / f"{form}.scores").read_text())["mean_f"] for form in ("json", "txt")]
+    assert scores[0] == scores[1]
