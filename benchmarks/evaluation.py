@@ -147,7 +147,7 @@ def item1(config, images, masks, runs: list, folder: Path, blocks: int) -> dict:
     params = config.ads
     size = f"{images.shape[2]}x{images.shape[1]}"
     print(f"### Item 1: one generation (generation {GENERATION}), population 30, {len(masks)} images at {size}, "
-          f"1 core, {blocks} interleaved block(s) per seed\n")
+          f"1 core, {blocks} interleaved block(s) per seed, best of 2 per block\n")
     print("| seed | programs run | (a) naive s | (b) Evaluator warm s | (b') Evaluator cold s | "
           "(c) standalone s | (a)/(b) | (b)/(c) | (b')/(c) |\n|---|---|---|---|---|---|---|---|---|")
     totals = Counter()
@@ -156,13 +156,16 @@ def item1(config, images, masks, runs: list, folder: Path, blocks: int) -> dict:
         times = Counter()
         for block in np.array_split(np.arange(len(masks)), blocks):
             imgs, msks = images[block], masks[block]
-            times["naive"] += naive(run.population, imgs, msks, params)
-            _, warm, _, ran = engine_generation(fresh_stack(folder, imgs, msks), params, run)
-            times["warm"] += warm
+            best = dict.fromkeys(("naive", "warm", "standalone", "cold"), np.inf)
+            for _ in range(2):  # best of 2: the first calls of a process pay for growing its heap
+                best["naive"] = min(best["naive"], naive(run.population, imgs, msks, params))
+                _, warm, _, ran = engine_generation(fresh_stack(folder, imgs, msks), params, run)
+                best["warm"] = min(best["warm"], warm)
+                best["standalone"] = min(best["standalone"], standalone(modules, imgs, msks))
+                cold = Evaluator(fresh_stack(folder, imgs, msks), params)
+                best["cold"] = min(best["cold"], timed(lambda: cold.scores(run.population)))
+            times.update(best)
             times["ran"] += ran
-            times["standalone"] += standalone(modules, imgs, msks)
-            cold = Evaluator(fresh_stack(folder, imgs, msks), params)
-            times["cold"] += timed(lambda: cold.scores(run.population))
         totals.update(times)
         print(f"| {run.seed} | {times['ran'] // len(masks)} | {times['naive']:.2f} | {times['warm']:.2f} | "
               f"{times['cold']:.2f} | {times['standalone']:.2f} | {times['naive'] / times['warm']:.2f} | "
