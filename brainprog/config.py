@@ -124,7 +124,9 @@ class RunConfig:
     gp: GPConfig = field(default_factory=GPConfig)
     ads: StreamParams = field(default_factory=StreamParams)
     cache_mb: int = 512
-    """Byte budget of each worker's terminal cache."""
+    """Budget (MiB, all processes together) of the per-image colour-terminal cache."""
+    map_cache_mb: int = 256
+    """Budget (MiB, all processes together) of the per-image conspicuity-map cache."""
 
     def as_dict(self) -> dict:
         return _to_plain(dataclasses.asdict(self))

@@ -328,16 +328,6 @@ class Evaluator:
                                      "terminal_misses", "image_hits", "image_misses", "map_hits",
                                      "map_misses"), 0)
 
-    @property
-    def cache_hits(self) -> int:
-        """Terminal lookups served from the per-image caches."""
-        return self.counts["terminal_hits"]
-
-    @property
-    def cache_misses(self) -> int:
-        """Terminal lookups that had to compute."""
-        return self.counts["terminal_misses"]
-
     def cache_stats(self) -> dict:
         """Counters of every cache, with hit rates (for a run's summary)."""
         c = self.counts

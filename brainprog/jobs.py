@@ -189,6 +189,10 @@ class Experiment:
         fold = self.config.data.folds if group == "all" else int(group.removeprefix("fold"))
         return np.random.SeedSequence(self.config.seed, spawn_key=(fold, run))
 
+    def _evaluator(self, stack: ImageStack, jobs: int) -> Evaluator:
+        return Evaluator(stack, self.config.ads, jobs=jobs, cache_bytes=self.config.cache_mb * 2**20,
+                         map_cache_bytes=self.config.map_cache_mb * 2**20)
+
     def _run_one(self, group, run, train, test, resume):
         folder = self.out / group / f"run{run}"
         if (folder / "summary.json").exists():
@@ -201,7 +205,7 @@ class Experiment:
             {"config": self.config.as_dict(), "fold": fold, "run": run,
              "seed": {"entropy": seed.entropy, "spawn_key": list(seed.spawn_key)},
              "versions": versions()}, indent=1) + "\n")
-        evaluator = Evaluator(train, self.config.ads, jobs=self.jobs, cache_bytes=self.config.cache_mb * 2**20)
+        evaluator = self._evaluator(train, self.jobs)
         bar = tqdm(total=gp.generations + 1, desc=f"{group} run {run}", disable=self.quiet,
                    unit="gen", leave=True, dynamic_ncols=True)
         checkpoint = folder / "checkpoint.json"
@@ -217,7 +221,7 @@ class Experiment:
         _write_generations(folder / "generations.csv", state.stats)
         test_scores = None
         if test is not None:
-            tester = Evaluator(test, self.config.ads, jobs=1, cache_bytes=self.config.cache_mb * 2**20)
+            tester = self._evaluator(test, 1)
             test_scores = tester.scores([state.best.program])[0]
         summary = {"fold": fold, "run": run, "train_f": state.best.fitness,
                    "test_f": None if test_scores is None else float(test_scores.mean()),
