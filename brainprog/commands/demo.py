@@ -28,17 +28,19 @@ def run(args) -> int:
     out = args.out or project_root() / "results" / "demo"
     if (out / "experiment.json").exists():
         shutil.rmtree(out)
+    folds = len(config.protocol.test_folds) or config.data.folds
     _banner(f"1/3 evolve: {config.gp.population} programs x {config.gp.generations} generations, "
-            f"{config.protocol.runs_per_fold} run(s), sample horses at {config.data.resolution[0]}x"
-            f"{config.data.resolution[1]}")
+            f"{folds} fold(s) x {config.protocol.runs_per_fold} run(s), sample horses at "
+            f"{config.data.resolution[0]}x{config.data.resolution[1]}")
     table = Experiment(config, out, jobs=args.jobs).run()
+    print("\n" + (out / "results.md").read_text().split("\n\n")[0])
     best = table.loc[table.train_f.idxmax()]
     run_dir = out / f"fold{int(best.fold)}" / f"run{int(best.run)}"
     baselines = json.loads((out / f"fold{int(best.fold)}" / "baselines.json").read_text())
     print(f"\nbest program (fold {int(best.fold)}, run {int(best.run)}):")
     print((run_dir / "best.txt").read_text())
-    print(f"test F on the held-out fold:  evolved {best.test_f:.3f}   Itti-Koch {baselines['itti_test_f']:.3f}"
-          f"   central ellipse {baselines['ellipse_test_f']:.3f}")
+    print(f"its test F on its held-out fold:  evolved {best.test_f:.3f}   Itti-Koch "
+          f"{baselines['itti_test_f']:.3f}   central ellipse {baselines['ellipse_test_f']:.3f}")
 
     _banner("2/3 export: the three forms of the best program")
     for suffix, what in ((".txt", "readable text"), (".py", "standalone numpy/OpenCV module"),
