@@ -118,6 +118,7 @@ class Experiment:
     """One configured experiment writing into one results folder."""
 
     def __init__(self, config: RunConfig, out: Path, *, jobs: int = 1, quiet: bool = False):
+        self.seed_given = config.seed is not None
         if config.seed is None:
             config = dataclasses.replace(config, seed=int(np.random.SeedSequence().entropy % 2**32))
         self.config = config
@@ -154,8 +155,13 @@ class Experiment:
             return table
 
     def _check_same_config(self):
+        """On resume: the config must be the recorded one; a seed drawn afresh yields to the recorded."""
         earlier = json.loads((self.out / "experiment.json").read_text())
-        if earlier["config"] != self.config.as_dict() | {"seed": earlier["config"]["seed"]}:
+        recorded_seed = earlier["config"]["seed"]
+        if self.seed_given and self.config.seed != recorded_seed:
+            raise RunDirError(f"{self.out}: --resume with seed {self.config.seed}, but the experiment was "
+                              f"started with seed {recorded_seed}")
+        if earlier["config"] != self.config.as_dict() | {"seed": recorded_seed}:
             raise RunDirError(f"{self.out}: --resume with a different config than the one recorded")
         self.config = dataclasses.replace(self.config, seed=earlier["config"]["seed"])
 

@@ -171,3 +171,15 @@ def test_usage_table_counts_only_trees_the_efi_reads():
     assert not any(kind in ("EVO_O", "EVO_S") for kind in table.kind)
     row = table[(table.kind == "EFI") & (table.name == "add")].iloc[0]
     assert row["count"] == 2 and row["programs"] == 1.0
+
+
+def test_resume_refuses_another_seed_or_config(tmp_path, sample_dir):
+    config = tmp_path / "tiny.toml"
+    config.write_text(CONFIG.replace("{sample}", str(sample_dir / "weizmann_horse")).replace("generations = 6", "generations = 1"))
+    out = tmp_path / "out"
+    subprocess.run(_evolve_cmd(config, out), check=True, capture_output=True)
+    other_seed = subprocess.run(_evolve_cmd(config, out, "--resume", "--seed", "4"), capture_output=True, text=True)
+    assert other_seed.returncode == 2 and "started with seed 3" in other_seed.stderr
+    config.write_text(config.read_text().replace("population = 8", "population = 9"))
+    other_config = subprocess.run(_evolve_cmd(config, out, "--resume"), capture_output=True, text=True)
+    assert other_config.returncode == 2 and "different config" in other_config.stderr
