@@ -176,3 +176,23 @@ def test_verb_errors_exit_2_with_one_line(tmp_path, capsys, argv, message):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("brainprog: error: ") and message in err and err.count("\n") == 1
+
+
+def test_exported_script_runs_at_the_recorded_resolution_like_brainprog(tmp_path, sample_dir):
+    from brainprog.detectors import resolve_detector
+    from brainprog.export import write_all_forms
+
+    data = json.loads(TABLE7.read_text())
+    data["trees"]["EFI"] = ["sub", "CM_C", ["half", "CM_I"]]
+    (tmp_path / "p.json").write_text(json.dumps(data))
+    loaded = load_program_file(tmp_path / "p.json")
+    write_all_forms(tmp_path / "best", loaded.program, loaded.params, {"resolution": [64, 48]})
+    image = sample_dir / "weizmann_horse" / "images" / "horse001.jpg"
+    subprocess.run([sys.executable, str(tmp_path / "best.py"), str(image), str(tmp_path / "out.png")],
+                   check=True, capture_output=True)
+    written = cv2.imread(str(tmp_path / "out.png"), cv2.IMREAD_UNCHANGED) == 255
+    rgb = cv2.cvtColor(cv2.imread(str(image)), cv2.COLOR_BGR2RGB)
+    expected = resolve_detector(str(tmp_path / "best.json")).detect(rgb).proto_object
+    np.testing.assert_array_equal(written, expected)
+    native = detect(loaded.program, rgb, loaded.params).proto_object
+    assert not np.array_equal(written, native)

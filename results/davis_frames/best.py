@@ -18,7 +18,9 @@ Meta test_f: null
 Meta resolution: [214, 120]
 
 Use: python THIS.py IMAGE OUT.png  (writes the proto-object as a 0/255 PNG), or import it:
-saliency_map(rgb) -> float32 array, proto_object(rgb) -> bool array (rgb: HxWx3 uint8).
+saliency_map(rgb) -> float32 array, proto_object(rgb) -> bool array (rgb: HxWx3 uint8),
+both at the image's own size; proto_object_as_evolved(rgb) runs at EVALUATION_RESOLUTION
+(the size the program was evolved at), as brainprog detect/track and the script do.
 The program is at the end of this file, after the fixed skeleton (brainprog's
 primitives/kernels.py and brainprog/ads.py, verbatim but for their docstrings and imports).
 """
@@ -453,12 +455,25 @@ def saliency_map(rgb):
 
 
 def proto_object(rgb):
-    """The proto-object (HxW bool mask) of an HxWx3 uint8 RGB image."""
+    """The proto-object (HxW bool mask) of an HxWx3 uint8 RGB image, at the image's own size."""
     return skeleton_proto_object(saliency_map(rgb), rgb.shape[:2], 0.3)[0]
 
 
+EVALUATION_RESOLUTION = (214, 120)
+"""(width, height) the program was evolved at, or None: what brainprog detect/track run it at."""
+
+
+def proto_object_as_evolved(rgb):
+    """The proto-object computed at EVALUATION_RESOLUTION and mapped back to the image's size."""
+    size = (rgb.shape[1], rgb.shape[0])
+    if EVALUATION_RESOLUTION is None or size == EVALUATION_RESOLUTION:
+        return proto_object(rgb)
+    small = proto_object(cv2.resize(rgb, EVALUATION_RESOLUTION, interpolation=cv2.INTER_AREA))
+    return cv2.resize(small.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST).astype(bool)
+
+
 def main(argv):
-    """python THIS.py IMAGE OUT.png: write the proto-object of IMAGE as a 0/255 PNG."""
+    """python THIS.py IMAGE OUT.png: write the proto-object of IMAGE (as evolved) as a 0/255 PNG."""
     if len(argv) != 3:
         print(f"usage: python {argv[0]} IMAGE OUT.png", file=sys.stderr)
         return 2
@@ -466,7 +481,7 @@ def main(argv):
     if bgr is None:
         print(f"{argv[0]}: cannot read image {argv[1]}", file=sys.stderr)
         return 2
-    mask = proto_object(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+    mask = proto_object_as_evolved(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
     try:
         written = cv2.imwrite(argv[2], mask.astype(np.uint8) * 255)
     except cv2.error:
