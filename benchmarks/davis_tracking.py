@@ -11,13 +11,13 @@ ground-truth box; the BP trackers start from nothing. Writes tracking_cv.csv and
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 from pathlib import Path
 
 from _common import machine
-from brainprog.commands.track import TABLE_COLUMNS, load_detectors, tracker_for
+from brainprog.commands.track import (TABLE_COLUMNS, load_detectors, markdown_table, mean_row, tracker_for,
+                                      write_table_csv)
 from brainprog.folds import read_folds_csv
 from brainprog.paths import shared_data_dir
 from brainprog.tracking import BP_TRACKERS
@@ -40,16 +40,6 @@ def fold_programs(experiment: Path) -> dict[str, Path]:
     return {group: best[fold][1] for group, fold in fold_of_group.items()}
 
 
-def _markdown(rows: list[dict]) -> str:
-    head = ("sequence", "tracker") + TABLE_COLUMNS
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for row in rows:
-        cells = [f"{row[k]:.3f}" if isinstance(row[k], float) else ("–" if row[k] is None else str(row[k]))
-                 for k in head]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--experiment", type=Path, required=True, help="a davis_frames results folder")
@@ -70,25 +60,15 @@ def main() -> None:
             rows.append({"sequence": sequence, "tracker": name, **{k: summary[k] for k in TABLE_COLUMNS}})
             print(f"{sequence:28s} {name:7s} precision@20px {summary['precision_20px'] or 0:.3f} "
                   f"success {summary['success_rate'] or 0:.3f}", flush=True)
-    means = []
-    for name in args.trackers:
-        mine = [r for r in rows if r["tracker"] == name]
-        mean = {"sequence": "mean", "tracker": name}
-        for key in TABLE_COLUMNS:
-            values = [r[key] for r in mine if r[key] is not None]
-            mean[key] = sum(values) / len(values) if values else None
-        means.append(mean)
+    means = [mean_row(name, [r for r in rows if r["tracker"] == name]) for name in args.trackers]
     out = args.out or args.experiment
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "tracking_cv.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=("sequence", "tracker") + TABLE_COLUMNS)
-        writer.writeheader()
-        writer.writerows(rows + means)
+    write_table_csv(out / "tracking_cv.csv", rows + means)
     text = (f"# Cross-validated tracking on {len(programs)} DAVIS sequences\n\nmachine: {machine()}; "
             f"reacquire {args.reacquire}; each sequence tracked by its held-out fold's best program.\n\n"
-            f"## Means\n\n{_markdown(means)}\n## Per sequence\n\n{_markdown(rows)}")
+            f"## Means\n\n{markdown_table(means)}\n## Per sequence\n\n{markdown_table(rows)}")
     (out / "tracking_cv.md").write_text(text)
-    print("\n" + _markdown(means))
+    print("\n" + markdown_table(means))
 
 
 if __name__ == "__main__":

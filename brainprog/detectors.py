@@ -9,7 +9,7 @@ import numpy as np
 
 from brainprog.itti import itti_detect
 from brainprog.program import Program
-from brainprog.program_io import load_program_file
+from brainprog.program_io import is_resolution, load_program_file
 from brainprog.stream import Detection, StreamParams, detect
 
 
@@ -67,11 +67,7 @@ def resolve_detector(spec: str, *, resolution: tuple[int, int] | None | str = PR
     loaded = load_program_file(Path(spec))
     if resolution == PROGRAM_RESOLUTION:
         recorded = loaded.meta.get("resolution")
-        resolution = tuple(recorded) if _is_resolution(recorded) else None
+        resolution = tuple(recorded) if is_resolution(recorded) else None
     return Detector(Path(spec).stem, program=loaded.program, params=params or loaded.params,
                     resolution=resolution, all_maps=all_maps)
 
-
-def _is_resolution(value) -> bool:
-    return (isinstance(value, list) and len(value) == 2
-            and all(isinstance(v, int) and not isinstance(v, bool) and v >= 8 for v in value))

@@ -38,6 +38,7 @@ from brainprog.fitness import Evaluator, ImageStack
 from brainprog.folds import assign_folds, train_test, write_folds_csv
 from brainprog.program import KIND_NAMES, is_constant
 from brainprog.program_io import load_program_file
+from brainprog.variation import size
 
 PACKAGES = ("numpy", "opencv-contrib-python-headless", "scikit-image", "deap", "joblib", "pandas",
             "matplotlib")
@@ -232,7 +233,7 @@ class Experiment:
         summary = {"fold": fold, "run": run, "train_f": state.best.fitness,
                    "test_f": None if test_scores is None else float(test_scores.mean()),
                    "test_f_per_image": None if test_scores is None else test_scores.tolist(),
-                   "nodes": sum(len(t) for t in state.best.program.trees),
+                   "nodes": size(state.best.program),
                    "used_kinds": state.best.program.used_kinds(), "evolution_seconds": round(state.seconds, 2),
                    "session_seconds": round(time.perf_counter() - started, 2),
                    "image_evaluations": evaluator.image_evaluations,

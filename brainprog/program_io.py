@@ -413,10 +413,15 @@ def program_from_text(text: str) -> LoadedProgram:
     return LoadedProgram(Program([trees[kind] for kind in KIND_NAMES]), params or StreamParams(), meta)
 
 
+def is_resolution(value) -> bool:
+    """True for an evaluation resolution as files hold it: [width, height], integers in [8, 100000]."""
+    return (isinstance(value, list) and len(value) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) and 8 <= v <= 100_000 for v in value))
+
+
 def _resolution_from_json(body: str) -> list[int]:
     value = json.loads(body)
-    if not (isinstance(value, list) and len(value) == 2
-            and all(isinstance(v, int) and not isinstance(v, bool) and 8 <= v <= 100_000 for v in value)):
+    if not is_resolution(value):
         raise ValueError("expected [width, height], two integers >= 8")
     return value
 

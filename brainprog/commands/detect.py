@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 
 from brainprog import ads
+from brainprog.commands import parse_resolution
 from brainprog.data import IMAGE_SUFFIXES, ImageSet, read_rgb
 from brainprog.detectors import PROGRAM_RESOLUTION, resolve_detector
 from brainprog.errors import DataError
@@ -30,17 +31,6 @@ def register(subparsers) -> None:
                        help="evaluation resolution (default: the program's, or each image's own size)")
     score.add_argument("--skip-bad", action="store_true", help="skip unreadable items (counted) instead of stopping")
     score.set_defaults(func=run_score)
-
-
-def parse_resolution(text: str) -> tuple[int, int]:
-    """'320x240' -> (320, 240)."""
-    try:
-        width, height = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise ValueError(f"resolution must look like 320x240, got {text!r}") from None
-    if width < 8 or height < 8:
-        raise ValueError(f"resolution must be at least 8x8, got {text!r}")
-    return width, height
 
 
 def _image_paths(inputs: list[str]) -> list[Path]:

@@ -4,9 +4,9 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-import re
 from pathlib import Path
 
+from brainprog.commands import parse_resolution
 from brainprog.detectors import PROGRAM_RESOLUTION, resolve_detector
 from brainprog.errors import DataError
 from brainprog.tracking import (BP_TRACKERS, DEFAULT_KGAIN, TRACKERS, Detector, Tracker,
@@ -18,13 +18,6 @@ from brainprog.video_scoring import (AnnotatedVideo, evaluate, plot_errors, plot
 TABLE_COLUMNS = ("precision_20px", "inside_rate", "success_rate", "success_auc",
                  "mean_center_error_px", "mean_f", "davis_j", "lost_rate", "fps", "frames")
 """Summary keys reported by ``bench-trackers``, in table order."""
-
-
-def _resolution(text: str) -> tuple[int, int]:
-    match = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*", text)
-    if not match or 0 in (int(match[1]), int(match[2])):
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT like 854x480, got {text!r}")
-    return int(match[1]), int(match[2])
 
 
 def _kgain(text: str) -> float:
@@ -45,7 +38,7 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--reacquire", action="store_true",
                         help="BP trackers: window search then saccades with inhibition of "
                              "return when the detection jumps or collapses")
-    parser.add_argument("--resolution", type=_resolution, default=None, metavar="WxH",
+    parser.add_argument("--resolution", type=parse_resolution, default=None, metavar="WxH",
                         help="evaluation resolution of the detector (default: the one the program was "
                              "evolved at, or the frame size)")
     parser.add_argument("--on-error", choices=("raise", "skip"), default="raise",
@@ -190,25 +183,31 @@ def run_bench(args) -> int:
                          **{key: summary[key] for key in TABLE_COLUMNS}})
             print(f"{source.name:28s} {name:7s} precision@20px {_fmt(summary['precision_20px'])}"
                   f"  success {_fmt(summary['success_rate'])}  fps {_fmt(summary['fps'], 1)}")
-    means = [_mean_row(name, [r for r in rows if r["tracker"] == name]) for name in args.trackers]
+    means = [mean_row(name, [r for r in rows if r["tracker"] == name]) for name in args.trackers]
     args.out.mkdir(parents=True, exist_ok=True)
-    with (args.out / "trackers.csv").open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=("sequence", "tracker") + TABLE_COLUMNS)
-        writer.writeheader()
-        for row in rows + means:
-            writer.writerow({k: "" if v is None else v for k, v in row.items()})
+    write_table_csv(args.out / "trackers.csv", rows + means)
     settings = (f"program `{args.program}`, kGain {args.kgain}, reacquire {args.reacquire}, "
                 f"resolution {'x'.join(map(str, args.resolution)) if args.resolution else 'default'}")
     (args.out / "trackers.md").write_text(
         f"# Trackers on {args.videos}\n\n{settings}.\n\n## Means over {len(sequences)} "
-        f"sequences\n\n{_markdown(means)}\n## Per sequence\n\n{_markdown(rows)}")
+        f"sequences\n\n{markdown_table(means)}\n## Per sequence\n\n{markdown_table(rows)}")
     print()
-    print(_markdown(means), end="")
+    print(markdown_table(means), end="")
     print(f"wrote {args.out / 'trackers.csv'} and {args.out / 'trackers.md'}")
     return 0
 
 
-def _mean_row(name: str, rows: list[dict]) -> dict:
+def write_table_csv(path: Path, rows: list[dict]) -> None:
+    """Rows of (sequence, tracker, TABLE_COLUMNS...) as CSV, None as an empty cell."""
+    with path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=("sequence", "tracker") + TABLE_COLUMNS)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: "" if v is None else v for k, v in row.items()})
+
+
+def mean_row(name: str, rows: list[dict]) -> dict:
+    """The 'mean' row of one tracker over its per-sequence rows (None-valued cells skipped)."""
     mean = {"sequence": "mean", "tracker": name}
     for key in TABLE_COLUMNS:
         values = [r[key] for r in rows if r[key] is not None]
@@ -216,7 +215,8 @@ def _mean_row(name: str, rows: list[dict]) -> dict:
     return mean
 
 
-def _markdown(rows: list[dict]) -> str:
+def markdown_table(rows: list[dict]) -> str:
+    """Rows of (sequence, tracker, TABLE_COLUMNS...) as a Markdown table."""
     header = ("sequence", "tracker") + TABLE_COLUMNS
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for row in rows:
