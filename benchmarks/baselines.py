@@ -12,14 +12,14 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
 from _common import machine
-from brainprog import ads
-from brainprog.data import ImageSet
-from brainprog.itti import itti_saliency
-from brainprog.baselines import central_ellipse
+
+from brainprog.ads import skeleton
+from brainprog.ads.itti import itti_saliency
+from brainprog.ads.saliency import ImageTerminals, StreamParams
+from brainprog.datasets.images import ImageSet
 from brainprog.paths import shared_data_dir
-from brainprog.stream import ImageTerminals, StreamParams
+from brainprog.protocol.baselines import central_ellipse
 
 THRESHOLDS = (0.2, 0.3, 0.4, 0.5, 0.6)
 
@@ -40,9 +40,9 @@ def main() -> None:
         rgb, truth = image_set.load(index)
         sm, _ = itti_saliency(ImageTerminals(rgb), params)
         for threshold in THRESHOLDS:
-            mask, _ = ads.proto_object(sm, truth.shape, threshold)
-            scores[threshold].append(ads.f_measure(mask, truth))
-        ellipse.append(ads.f_measure(central_ellipse(truth.shape), truth))
+            mask, _ = skeleton.proto_object(sm, truth.shape, threshold)
+            scores[threshold].append(skeleton.f_measure(mask, truth))
+        ellipse.append(skeleton.f_measure(central_ellipse(truth.shape), truth))
     print(f"machine: {machine()}; images: {args.images} (n={len(image_set)}, native size)\n")
     print("| detector | proto_threshold | mean F | mean precision | mean recall |\n|---|---|---|---|---|")
     for threshold, rows in scores.items():

@@ -16,13 +16,13 @@ import sys
 from pathlib import Path
 
 from _common import machine
-from brainprog.commands.track import (TABLE_COLUMNS, load_detectors, markdown_table, mean_row, tracker_for,
-                                      write_table_csv)
-from brainprog.folds import read_folds_csv
+
+from brainprog.cli.track import TABLE_COLUMNS, load_detectors, markdown_table, mean_row, tracker_for, write_table_csv
+from brainprog.datasets.folds import read_folds_csv
+from brainprog.datasets.videos import open_video
 from brainprog.paths import shared_data_dir
-from brainprog.tracking import BP_TRACKERS
-from brainprog.video import open_video
-from brainprog.video_scoring import evaluate
+from brainprog.tracking.scoring import evaluate
+from brainprog.tracking.trackers import BP_TRACKERS
 
 
 def fold_programs(experiment: Path) -> dict[str, Path]:

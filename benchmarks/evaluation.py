@@ -36,20 +36,20 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
+from _common import machine  # noqa: E402
 from deap import gp  # noqa: E402
 
-from _common import machine  # noqa: E402
-from brainprog import ads  # noqa: E402
-from brainprog.config import GPConfig, load_config  # noqa: E402
-from brainprog.data import ImageSet  # noqa: E402
-from brainprog.engine import evolve  # noqa: E402
-from brainprog.export import export_program  # noqa: E402
-from brainprog.fitness import Evaluator, ImageStack, score_image  # noqa: E402
-from brainprog.folds import assign_folds, train_test  # noqa: E402
+from brainprog.ads import skeleton  # noqa: E402
+from brainprog.ads.saliency import ImageTerminals, effective_key  # noqa: E402
+from brainprog.datasets.folds import assign_folds, train_test  # noqa: E402
+from brainprog.datasets.images import ImageSet  # noqa: E402
+from brainprog.evolution.engine import evolve  # noqa: E402
+from brainprog.evolution.fitness import Evaluator, ImageStack, score_image  # noqa: E402
 from brainprog.paths import experiments_dir, shared_data_dir  # noqa: E402
-from brainprog.program import evaluate_tree, tree_key  # noqa: E402
-from brainprog.stream import ImageTerminals, effective_key  # noqa: E402
-from primitives import PRIMITIVES  # noqa: E402
+from brainprog.primitives import PRIMITIVES  # noqa: E402
+from brainprog.programs.export import export_program  # noqa: E402
+from brainprog.programs.trees import evaluate_tree, tree_key  # noqa: E402
+from brainprog.protocol.config import GPConfig, load_config  # noqa: E402
 
 GENERATION = 5
 """The timed generation; the Evaluator has scored generations 0 to GENERATION - 1 before."""
@@ -125,7 +125,7 @@ def naive(population, images, masks, params) -> float:
 
 
 def load_modules(population, params, folder: Path) -> list:
-    """Every program exported as a standalone Python module (brainprog.export) and imported."""
+    """Every program exported as a standalone Python module (brainprog.programs.export) and imported."""
     modules = []
     for program in population:
         number = next(_NUMBERS)
@@ -138,7 +138,7 @@ def load_modules(population, params, folder: Path) -> list:
 
 
 def standalone(modules, images, masks) -> float:
-    return timed(lambda: [ads.f_measure(m.proto_object(images[i]), masks[i]) for m in modules
+    return timed(lambda: [skeleton.f_measure(m.proto_object(images[i]), masks[i]) for m in modules
                           for i in range(len(masks))])
 
 
@@ -193,12 +193,12 @@ def item1_profile(config, images, masks, runs: list, folder: Path) -> None:
         profile.runcall(evaluator.scores, run.population)
         total += time.perf_counter() - started
     stats = pstats.Stats(profile).stats
-    parts = {"conspicuity (pyramid, centre-surround, N(.))": ("ads.py", "conspicuity"),
-             "proto-object (upsample, threshold, components)": ("ads.py", "proto_object"),
+    parts = {"conspicuity (pyramid, centre-surround, N(.))": ("skeleton.py", "conspicuity"),
+             "proto-object (upsample, threshold, components)": ("skeleton.py", "proto_object"),
              "all primitives (kernel + output protection)": ("registry.py", "__call__"),
              "output protection (kernels.finite, in primitives and the ADS)": ("kernels.py", "finite"),
-             "EFI derivative terminals (ads.derived)": ("ads.py", "derived"),
-             "degeneracy checks": ("ads.py", "is_degenerate"), "F-measure": ("ads.py", "f_measure")}
+             "EFI derivative terminals (skeleton.derived)": ("skeleton.py", "derived"),
+             "degeneracy checks": ("skeleton.py", "is_degenerate"), "F-measure": ("skeleton.py", "f_measure")}
     kernels = {}
     for (path, _, name), (_, _, _, cumulative, _) in stats.items():
         if path.endswith("kernels.py") and name != "finite":
@@ -324,7 +324,7 @@ def item3(config, images, masks, run: Run, folder: Path) -> None:
     for jobs in (1, 2, 1, 2):
         before, warm, _, _ = engine_generation(fresh_stack(folder, images, masks), config.ads, run, jobs=jobs)
         best[jobs] = min(best.get(jobs, (np.inf,)), (before + warm, warm))
-    print(f"\n| workers | whole replay s (best of 2) | generation 5 s |\n|---|---|---|")
+    print("\n| workers | whole replay s (best of 2) | generation 5 s |\n|---|---|---|")
     for jobs, (whole, warm) in best.items():
         print(f"| {jobs} | {whole:.2f} | {warm:.3f} |")
     print(f"\n2 workers over 1: whole replay {best[1][0] / best[2][0]:.2f}x, generation 5 "

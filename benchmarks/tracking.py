@@ -21,13 +21,13 @@ import sys  # noqa: E402
 import time  # noqa: E402
 
 import cv2  # noqa: E402
-
 from _common import machine  # noqa: E402
-from brainprog.detectors import PROGRAM_RESOLUTION, resolve_detector  # noqa: E402
+
+from brainprog.datasets.videos import open_video  # noqa: E402
 from brainprog.paths import project_root, shared_data_dir  # noqa: E402
-from brainprog.tracking import DEFAULT_KGAIN, make_tracker  # noqa: E402
-from brainprog.video import open_video  # noqa: E402
-from brainprog.video_scoring import evaluate  # noqa: E402
+from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector  # noqa: E402
+from brainprog.tracking.scoring import evaluate  # noqa: E402
+from brainprog.tracking.trackers import DEFAULT_KGAIN, make_tracker  # noqa: E402
 
 QUICK_SEQUENCE = "davis2016-blackswan"
 

@@ -2,12 +2,12 @@
 
 ``TREE_KINDS`` lists them in genome order: EVO_O, EVO_C, EVO_S, EFI.
 """
-from primitives import catalogue  # noqa: F401  (registers every primitive)
-from primitives.colour import KIND as EVO_C
-from primitives.integration import KIND as EFI
-from primitives.orientation import KIND as EVO_O
-from primitives.registry import CONSTANT, IMAGE, PRIMITIVES, TERMINALS, Primitive, Terminal, TreeKind
-from primitives.shape import KIND as EVO_S
+from brainprog.primitives import catalogue  # noqa: F401  (registers every primitive)
+from brainprog.primitives.colour import KIND as EVO_C
+from brainprog.primitives.integration import KIND as EFI
+from brainprog.primitives.orientation import KIND as EVO_O
+from brainprog.primitives.registry import CONSTANT, IMAGE, PRIMITIVES, TERMINALS, Primitive, Terminal, TreeKind
+from brainprog.primitives.shape import KIND as EVO_S
 
 TREE_KINDS = (EVO_O, EVO_C, EVO_S, EFI)
 KINDS_BY_NAME = {kind.name: kind for kind in TREE_KINDS}

@@ -3,8 +3,8 @@
 One row per primitive: name, kernel, argument types, readable template, summary.
 The tree-kind modules (orientation, colour, shape, integration) pick from these.
 """
-from primitives import kernels as k
-from primitives.registry import CONSTANT, IMAGE, declare, declare_terminal
+from brainprog.primitives import kernels as k
+from brainprog.primitives.registry import CONSTANT, IMAGE, declare, declare_terminal
 
 I1, I2 = (IMAGE,), (IMAGE, IMAGE)
 

@@ -1,6 +1,6 @@
 """EVO_C: the colour operator (papers/001 Table 2, plus exp(x, k) of Table 7)."""
-from primitives.catalogue import COLOUR_CHANNELS, OPPONENTS
-from primitives.registry import TreeKind
+from brainprog.primitives.catalogue import COLOUR_CHANNELS, OPPONENTS
+from brainprog.primitives.registry import TreeKind
 
 FUNCTIONS = ("add", "sub", "mul", "div", "abs_add", "abs_sub", "sqrt", "square", "log2", "exp",
              "exp_k", "complement", "thresh")

@@ -1,6 +1,6 @@
 """EVO_O: the orientation operator (papers/001 Table 1, plus supr and exp(x, k))."""
-from primitives.catalogue import COLOUR_CHANNELS, ORIENTATION_DERIVATIVES
-from primitives.registry import TreeKind
+from brainprog.primitives.catalogue import COLOUR_CHANNELS, ORIENTATION_DERIVATIVES
+from brainprog.primitives.registry import TreeKind
 
 FUNCTIONS = ("add", "abs_add", "sub", "abs_sub", "abs", "mul", "div", "square", "sqrt", "log2",
              "half", "Dx", "Dy", "G1", "G2", "supr", "exp_k")

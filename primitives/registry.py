@@ -1,12 +1,12 @@
 """The primitive registry: every function and terminal of every tree kind, declared once."""
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
-from primitives import kernels
+from brainprog.primitives import kernels
 
 IMAGE = "image"
 """Argument/return type of image-valued nodes."""

@@ -1,6 +1,6 @@
 """EVO_S: the shape operator (papers/001 Table 3, plus perim of Table 7)."""
-from primitives.catalogue import COLOUR_CHANNELS
-from primitives.registry import TreeKind
+from brainprog.primitives.catalogue import COLOUR_CHANNELS
+from brainprog.primitives.registry import TreeKind
 
 FUNCTIONS = ("add", "sub", "mul", "div", "round", "floor", "ceil",
              "dilate_diamond", "dilate_square", "dilate_disk",

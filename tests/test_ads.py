@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from brainprog import ads
-from brainprog.itti import itti_detect
-from brainprog.stream import StreamParams
+from brainprog.ads import skeleton
+from brainprog.ads.itti import itti_detect
+from brainprog.ads.saliency import StreamParams
 
 
 def test_f_measure_known_answers():
@@ -12,15 +12,15 @@ def test_f_measure_known_answers():
     truth[:, :5] = True  # 50 pixels
     pred = np.zeros((10, 10), bool)
     pred[:, 3:8] = True  # 50 pixels, 20 overlap
-    f, p, r = ads.f_measure(pred, truth)
+    f, p, r = skeleton.f_measure(pred, truth)
     assert p == pytest.approx(0.4) and r == pytest.approx(0.4) and f == pytest.approx(0.4)
-    assert ads.f_measure(truth, truth) == (1.0, 1.0, 1.0)
+    assert skeleton.f_measure(truth, truth) == (1.0, 1.0, 1.0)
 
 
 def test_f_measure_of_empty_prediction_is_zero():
     truth = np.ones((4, 4), bool)
-    assert ads.f_measure(np.zeros((4, 4), bool), truth) == (0.0, 0.0, 0.0)
-    assert ads.f_measure(np.zeros((4, 4), bool), np.zeros((4, 4), bool)) == (0.0, 0.0, 0.0)
+    assert skeleton.f_measure(np.zeros((4, 4), bool), truth) == (0.0, 0.0, 0.0)
+    assert skeleton.f_measure(np.zeros((4, 4), bool), np.zeros((4, 4), bool)) == (0.0, 0.0, 0.0)
 
 
 def _square_scene(height=120, width=160, top=40, left=60, side=30):
@@ -34,7 +34,7 @@ def _square_scene(height=120, width=160, top=40, left=60, side=30):
 def test_conspicuity_maximum_lies_inside_a_bright_square():
     rgb, truth = _square_scene()
     params = StreamParams()
-    cm = params.conspicuity(ads.intensity(ads.colour_channels(rgb)))
+    cm = params.conspicuity(skeleton.intensity(skeleton.colour_channels(rgb)))
     py, px = np.unravel_index(np.argmax(cm), cm.shape)
     scale_y, scale_x = truth.shape[0] / cm.shape[0], truth.shape[1] / cm.shape[1]
     assert truth[int((py + 0.5) * scale_y), int((px + 0.5) * scale_x)]
@@ -43,18 +43,18 @@ def test_conspicuity_maximum_lies_inside_a_bright_square():
 def test_proto_object_of_a_synthetic_scene_matches_its_object():
     rgb, truth = _square_scene()
     found = itti_detect(rgb)
-    f, _, _ = ads.f_measure(found.proto_object, truth)
+    f, _, _ = skeleton.f_measure(found.proto_object, truth)
     assert f > 0.7
     assert truth[found.peak[1], found.peak[0]]
 
 
 def test_constant_saliency_gives_a_single_pixel_proto_object():
-    mask, peak = ads.proto_object(np.ones((5, 5), np.float32), (20, 20))
-    assert mask.sum() == 1 and ads.is_degenerate(np.ones((5, 5), np.float32))
+    mask, peak = skeleton.proto_object(np.ones((5, 5), np.float32), (20, 20))
+    assert mask.sum() == 1 and skeleton.is_degenerate(np.ones((5, 5), np.float32))
 
 
 def test_itti_normalize_of_constant_map_is_zero():
-    assert not ads.itti_normalize(np.full((8, 8), 3.0, np.float32)).any()
+    assert not skeleton.itti_normalize(np.full((8, 8), 3.0, np.float32)).any()
 
 
 def test_itti_normalize_promotes_a_single_peak_over_many():
@@ -63,14 +63,14 @@ def test_itti_normalize_promotes_a_single_peak_over_many():
     many = np.zeros((32, 32), np.float32)
     many[4::8, 4::8] = 1.0
     many[16, 16] = 1.0
-    assert ads.itti_normalize(one).max() > ads.itti_normalize(many).max()
+    assert skeleton.itti_normalize(one).max() > skeleton.itti_normalize(many).max()
 
 
 @pytest.mark.parametrize("shape", [(1, 1), (3, 2), (7, 300), (480, 854)])
 def test_pyramid_and_detection_cope_with_any_size(shape):
     rgb = np.random.default_rng(0).integers(0, 256, (*shape, 3), dtype=np.uint8)
-    pyramid = ads.gaussian_pyramid(np.zeros(shape, np.float32))
-    assert len(pyramid) == ads.PYRAMID_LEVELS and all(min(p.shape) >= 1 for p in pyramid)
+    pyramid = skeleton.gaussian_pyramid(np.zeros(shape, np.float32))
+    assert len(pyramid) == skeleton.PYRAMID_LEVELS and all(min(p.shape) >= 1 for p in pyramid)
     found = itti_detect(rgb)
     assert found.proto_object.shape == shape and found.proto_object.any()
     assert np.all(np.isfinite(found.saliency))

@@ -62,8 +62,8 @@ def test_detect_with_a_missing_file(tmp_path, capsys):
 
 
 def test_a_program_runs_at_its_recorded_resolution_by_default(tmp_path):
-    from brainprog.detectors import resolve_detector
-    from brainprog.program_io import load_program_file, save_program_file
+    from brainprog.programs.files import load_program_file, save_program_file
+    from brainprog.tracking.detectors import resolve_detector
 
     loaded = load_program_file(TABLE7)
     path = save_program_file(tmp_path / "p.json", loaded.program, meta={"resolution": [64, 48]})
@@ -73,8 +73,8 @@ def test_a_program_runs_at_its_recorded_resolution_by_default(tmp_path):
 
 
 def test_text_and_json_forms_of_a_program_score_the_same(tmp_path, sample_dir):
-    from brainprog.export import write_all_forms
-    from brainprog.program_io import load_program_file
+    from brainprog.programs.export import write_all_forms
+    from brainprog.programs.files import load_program_file
 
     loaded = load_program_file(TABLE7)
     write_all_forms(tmp_path / "best", loaded.program, loaded.params, {"resolution": [64, 48]})

@@ -2,9 +2,9 @@
 import pytest
 
 from brainprog.cli import main
-from brainprog.config import RunConfig, load_config
 from brainprog.errors import ConfigError
 from brainprog.paths import experiments_dir
+from brainprog.protocol.config import RunConfig, load_config
 
 
 @pytest.mark.parametrize("name", ["demo.toml", "horse_5fold.toml", "davis_frames.toml"])
@@ -61,7 +61,7 @@ def test_cli_reports_config_errors_in_one_line_with_exit_2(tmp_path, capsys):
 
 
 def test_resolved_config_round_trips():
-    from brainprog.config import config_from_dict
+    from brainprog.protocol.config import config_from_dict
 
     config = load_config(experiments_dir() / "horse_5fold.toml")
     assert config_from_dict(config.as_dict()) == config

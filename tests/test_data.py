@@ -5,7 +5,7 @@ import cv2
 import numpy as np
 import pytest
 
-from brainprog.data import ImageSet, SkippedItemWarning, read_mask, read_rgb
+from brainprog.datasets.images import ImageSet, SkippedItemWarning, read_mask, read_rgb
 from brainprog.errors import ConfigError, DataError
 
 

@@ -7,20 +7,19 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from brainprog.config import GPConfig
-from brainprog.data import ImageSet
-from brainprog.engine import evolve, load_checkpoint
-from brainprog.fitness import WORST, Evaluator, ImageStack, score_image
-from brainprog.program import Program
-from brainprog.program_io import tree_from_nested
-from brainprog.stream import StreamParams
-from brainprog.variation import random_program
-from primitives import PRIMITIVES
+from brainprog.ads.saliency import StreamParams
+from brainprog.datasets.images import ImageSet
+from brainprog.evolution.engine import evolve, load_checkpoint
+from brainprog.evolution.fitness import WORST, Evaluator, ImageStack, score_image
+from brainprog.evolution.variation import random_program
+from brainprog.primitives import PRIMITIVES
+from brainprog.programs.files import tree_from_nested
+from brainprog.programs.trees import Program
+from brainprog.protocol.config import GPConfig
 
 TINY_GP = GPConfig(population=6, generations=3, init_max_depth=3)
 
@@ -150,7 +149,7 @@ def test_resume_after_sigkill_matches_an_uninterrupted_run(tmp_path, sample_dir)
 
 def test_a_live_run_locks_its_results_folder(tmp_path):
     from brainprog.errors import RunDirError
-    from brainprog.jobs import RunLock
+    from brainprog.protocol.experiment import RunLock
 
     with RunLock(tmp_path):
         with pytest.raises(RunDirError, match="in use by a live run"):
@@ -162,7 +161,7 @@ def test_a_live_run_locks_its_results_folder(tmp_path):
 
 
 def test_usage_table_counts_only_trees_the_efi_reads():
-    from brainprog.jobs import usage_table
+    from brainprog.protocol.experiment import usage_table
 
     program = _program(["add", "CM_I", "CM_C"], evo_c=["sqrt", "Ig"])
     table = usage_table([program, program])

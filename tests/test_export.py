@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 from brainprog import paths
+from brainprog.ads.saliency import StreamParams, detect
 from brainprog.cli import main
-from brainprog.data import read_rgb
+from brainprog.datasets.images import read_rgb
 from brainprog.errors import ProgramError
-from brainprog.export import export_program, program_python, write_all_forms
-from brainprog.program_io import load_program_file, save_program_file
-from brainprog.stream import StreamParams, detect
-from brainprog.variation import random_program
+from brainprog.evolution.variation import random_program
+from brainprog.programs.export import export_program, program_python, write_all_forms
+from brainprog.programs.files import load_program_file, save_program_file
 
 TABLE7 = paths.experiments_dir() / "programs" / "table7_dinosaur.json"
 PARAMS = [StreamParams(), StreamParams(levels=7, centres=(1, 3), deltas=(2,), cm_level=1, proto_threshold=0.55)]
@@ -179,8 +179,8 @@ def test_verb_errors_exit_2_with_one_line(tmp_path, capsys, argv, message):
 
 
 def test_exported_script_runs_at_the_recorded_resolution_like_brainprog(tmp_path, sample_dir):
-    from brainprog.detectors import resolve_detector
-    from brainprog.export import write_all_forms
+    from brainprog.programs.export import write_all_forms
+    from brainprog.tracking.detectors import resolve_detector
 
     data = json.loads(TABLE7.read_text())
     data["trees"]["EFI"] = ["sub", "CM_C", ["half", "CM_I"]]

@@ -5,9 +5,7 @@ import cv2
 import numpy as np
 import pytest
 
-from brainprog.data import ImageSet
-from brainprog.errors import ConfigError, DataError
-from brainprog.folds import (
+from brainprog.datasets.folds import (
     assign_folds,
     folds_for,
     read_folds_csv,
@@ -16,6 +14,8 @@ from brainprog.folds import (
     write_folds_csv,
     write_sample_horse_folds,
 )
+from brainprog.datasets.images import ImageSet
+from brainprog.errors import ConfigError, DataError
 
 KEYS = [f"item{i:02d}" for i in range(23)]
 # Groups of uneven size, like video sequences of different lengths.

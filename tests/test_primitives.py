@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
-import primitives
-from brainprog import ads
-from brainprog.stream import ImageTerminals
-from primitives import CONSTANT, PRIMITIVES, TREE_KINDS
-from primitives.registry import declare
+from brainprog import primitives
+from brainprog.ads import skeleton
+from brainprog.ads.saliency import ImageTerminals
+from brainprog.primitives import CONSTANT, PRIMITIVES, TREE_KINDS
+from brainprog.primitives.registry import declare
 
 SHAPE = (48, 64)
 
@@ -71,18 +71,18 @@ def test_every_colour_and_derivative_terminal_is_finite(rgb_kind):
 
 def test_colour_channels_lie_in_unit_interval():
     rgb = np.random.default_rng(2).integers(0, 256, (*SHAPE, 3), dtype=np.uint8)
-    for name, channel in ads.colour_channels(rgb).items():
+    for name, channel in skeleton.colour_channels(rgb).items():
         assert channel.min() >= 0.0 and channel.max() <= 1.0, name
 
 
 def test_known_colour_values():
     rgb = np.zeros((1, 1, 3), np.uint8)
     rgb[0, 0] = (255, 0, 0)
-    ch = ads.colour_channels(rgb)
+    ch = skeleton.colour_channels(rgb)
     assert ch["Ir"][0, 0] == 1.0 and ch["Ig"][0, 0] == 0.0
     assert ch["Ic"][0, 0] == 0.0 and ch["Im"][0, 0] == 1.0 and ch["Iy"][0, 0] == 1.0
     assert ch["Ik"][0, 0] == 0.0 and ch["Ih"][0, 0] == 0.0 and ch["Is"][0, 0] == pytest.approx(1.0, abs=1e-6)
-    opp = ads.opponents(ch)
+    opp = skeleton.opponents(ch)
     assert opp["rgopon"][0, 0] > 0 and opp["byopon"][0, 0] == 0
 
 

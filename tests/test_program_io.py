@@ -10,13 +10,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import primitives
-from brainprog import paths
-from brainprog.data import read_rgb
+from brainprog import paths, primitives
+from brainprog.ads.saliency import StreamParams, detect
+from brainprog.datasets.images import read_rgb
 from brainprog.errors import ProgramError
-from brainprog.export import program_text
-from brainprog.program import KIND_NAMES
-from brainprog.program_io import (
+from brainprog.evolution.variation import random_program
+from brainprog.programs.export import program_text
+from brainprog.programs.files import (
     load_program_file,
     program_from_dict,
     program_from_text,
@@ -24,8 +24,7 @@ from brainprog.program_io import (
     save_program_file,
     tree_from_text,
 )
-from brainprog.stream import StreamParams, detect
-from brainprog.variation import random_program
+from brainprog.programs.trees import KIND_NAMES
 
 TABLE7 = paths.experiments_dir() / "programs" / "table7_dinosaur.json"
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

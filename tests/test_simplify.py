@@ -2,13 +2,14 @@
 import numpy as np
 import pytest
 
-from brainprog import ads, paths
-from brainprog.data import read_rgb
-from brainprog.program import KIND_NAMES, Program, evaluate_tree
-from brainprog.program_io import load_program_file, tree_from_nested, tree_to_nested
-from brainprog.simplify import RULES, nonnegative, simplify
-from brainprog.stream import ImageTerminals, detect
-from brainprog.variation import generate_tree, random_program
+from brainprog import paths
+from brainprog.ads import skeleton
+from brainprog.ads.saliency import ImageTerminals, detect
+from brainprog.datasets.images import read_rgb
+from brainprog.evolution.variation import generate_tree, random_program
+from brainprog.programs.files import load_program_file, tree_from_nested, tree_to_nested
+from brainprog.programs.simplify import RULES, nonnegative, simplify
+from brainprog.programs.trees import KIND_NAMES, Program, evaluate_tree
 
 TABLE7 = paths.experiments_dir() / "programs" / "table7_dinosaur.json"
 RULE_NAMES = [rule.name for rule in RULES]
@@ -38,9 +39,9 @@ def environments(sample_dir):
     found = []
     for path in sorted(folder.iterdir())[::6]:
         terminals = ImageTerminals(read_rgb(path))
-        maps = {cm: ads.conspicuity(terminals[channel]) for cm, channel in
+        maps = {cm: skeleton.conspicuity(terminals[channel]) for cm, channel in
                 (("CM_I", "VM_I"), ("CM_O", "Dx_Iv"), ("CM_C", "rgopon"), ("CM_S", "G2_Is"))}
-        found.append((terminals, ads.integration_terminals(maps)))
+        found.append((terminals, skeleton.integration_terminals(maps)))
     return found
 
 

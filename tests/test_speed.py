@@ -5,14 +5,15 @@ import signal
 import numpy as np
 import pytest
 
-from brainprog import ads, fitness
-from brainprog.data import ImageSet
-from brainprog.fitness import NUMERIC_FAILURES, WORST, BudgetCache, Evaluator, ImageStack, score_image
-from brainprog.program import CM_OF_KIND, Program, evaluate_tree, used_maps
-from brainprog.program_io import tree_from_nested
-from brainprog.stream import StreamParams, effective_key, saliency
-from brainprog.variation import crossover_chromosome, crossover_subtree, mutate_point, random_program
-from primitives import TERMINALS
+from brainprog.ads import skeleton
+from brainprog.ads.saliency import StreamParams, effective_key, saliency
+from brainprog.datasets.images import ImageSet
+from brainprog.evolution import fitness
+from brainprog.evolution.fitness import NUMERIC_FAILURES, WORST, BudgetCache, Evaluator, ImageStack, score_image
+from brainprog.evolution.variation import crossover_chromosome, crossover_subtree, mutate_point, random_program
+from brainprog.primitives import TERMINALS
+from brainprog.programs.files import tree_from_nested
+from brainprog.programs.trees import CM_OF_KIND, Program, evaluate_tree, used_maps
 
 PARAMS = StreamParams()
 
@@ -45,27 +46,27 @@ class _EagerTerminals(dict):
 
     def __missing__(self, name):
         terminal = TERMINALS[name]
-        self[name] = ads.derived(self[terminal.base], terminal.derivative)
+        self[name] = skeleton.derived(self[terminal.base], terminal.derivative)
         return self[name]
 
 
 def _reference_score(program: Program, rgb, truth) -> float:
     """Straight-line fitness from the ADS functions, nothing shared or cached."""
-    env = _EagerTerminals(ads.colour_channels(rgb))
-    env.update(ads.opponents(env))
-    env["VM_I"] = ads.intensity(env)
+    env = _EagerTerminals(skeleton.colour_channels(rgb))
+    env.update(skeleton.opponents(env))
+    env["VM_I"] = skeleton.intensity(env)
     used = used_maps(program.tree("EFI"))
     try:
         with np.errstate(all="ignore"):
             maps = {"CM_I": PARAMS.conspicuity(env["VM_I"])} if "CM_I" in used else {}
             maps.update({cm: PARAMS.conspicuity(evaluate_tree(program.tree(kind), env))
                          for kind, cm in CM_OF_KIND.items() if cm in used})
-            sm = evaluate_tree(program.tree("EFI"), ads.integration_terminals(maps))
+            sm = evaluate_tree(program.tree("EFI"), skeleton.integration_terminals(maps))
     except NUMERIC_FAILURES:
         return WORST
-    if ads.is_degenerate(sm):
+    if skeleton.is_degenerate(sm):
         return WORST
-    return ads.f_measure(ads.proto_object(sm, truth.shape, PARAMS.proto_threshold)[0], truth)[0]
+    return skeleton.f_measure(skeleton.proto_object(sm, truth.shape, PARAMS.proto_threshold)[0], truth)[0]
 
 
 def test_cached_memoised_parallel_and_naive_scores_are_identical(horses, stack):
@@ -115,7 +116,7 @@ def test_remembered_scores_are_not_recomputed(stack):
 
 
 def test_saliency_with_a_shared_memo_equals_saliency_without(horses):
-    from brainprog.stream import ImageTerminals
+    from brainprog.ads.saliency import ImageTerminals
 
     images, _ = horses
     terminals, memo = ImageTerminals(images[0]), {}

@@ -8,12 +8,19 @@ import cv2
 import numpy as np
 import pytest
 
+from brainprog.ads.saliency import Detection
+from brainprog.datasets.videos import Frame, GroundTruth, open_video
 from brainprog.errors import DataError
-from brainprog.tracking import (ClosedLoopTracker, KalmanTracker, OpenLoopTracker, Reacquisition,
-                                make_tracker, measure, track)
-from brainprog.stream import Detection
-from brainprog.video import Frame, GroundTruth, open_video
-from brainprog.video_scoring import evaluate
+from brainprog.tracking.scoring import evaluate
+from brainprog.tracking.trackers import (
+    ClosedLoopTracker,
+    KalmanTracker,
+    OpenLoopTracker,
+    Reacquisition,
+    make_tracker,
+    measure,
+    track,
+)
 
 WIDTH, HEIGHT, SIDE = 320, 240, 15
 
@@ -252,7 +259,7 @@ SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "videos" / "d
 
 
 def test_itti_detector_tracks_a_shared_davis_sequence():
-    detectors = pytest.importorskip("brainprog.detectors")
+    detectors = pytest.importorskip("brainprog.tracking.detectors")
     if not SHARED.is_dir():
         pytest.skip("../shared/data not available")
     source = open_video(SHARED)

@@ -4,9 +4,7 @@ from deap import gp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from brainprog.program import KIND_NAMES, Constant, Image, Program, primitive_set
-from brainprog.program_io import program_from_dict, program_to_dict
-from brainprog.variation import (
+from brainprog.evolution.variation import (
     crossover_chromosome,
     crossover_subtree,
     generate_tree,
@@ -15,6 +13,8 @@ from brainprog.variation import (
     mutate_tree,
     random_program,
 )
+from brainprog.programs.files import program_from_dict, program_to_dict
+from brainprog.programs.trees import KIND_NAMES, Constant, Image, Program, primitive_set
 
 seeds = st.integers(0, 2**32 - 1)
 

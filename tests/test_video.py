@@ -7,8 +7,8 @@ import cv2
 import numpy as np
 import pytest
 
+from brainprog.datasets.videos import GroundTruth, box_from_mask, centre, mask_centroid, open_video
 from brainprog.errors import DataError
-from brainprog.video import GroundTruth, box_from_mask, centre, mask_centroid, open_video
 
 W, H = 48, 32
 

@@ -10,15 +10,28 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_tracking import linear_path, write_davis
 
 from brainprog.cli import main
-from brainprog.tracking import TrackStep
-from brainprog.video import Frame, GroundTruth
-from brainprog.video_scoring import (AnnotatedVideo, box_iou, box_mask, line_fit, plot_errors,
-                                     plot_precision, plot_trajectory, precision_curve,
-                                     region_scores, score_frame, success_curve, summarize,
-                                     trajectory_stats, write_frames_csv, write_json)
-from test_tracking import linear_path, write_davis
+from brainprog.datasets.videos import Frame, GroundTruth
+from brainprog.tracking.scoring import (
+    AnnotatedVideo,
+    box_iou,
+    box_mask,
+    line_fit,
+    plot_errors,
+    plot_precision,
+    plot_trajectory,
+    precision_curve,
+    region_scores,
+    score_frame,
+    success_curve,
+    summarize,
+    trajectory_stats,
+    write_frames_csv,
+    write_json,
+)
+from brainprog.tracking.trackers import TrackStep
 
 SHAPE = (8, 8)
 
@@ -234,7 +247,7 @@ def test_track_verb_with_a_baseline(tmp_path, capsys):
 
 
 def test_track_verb_with_the_itti_program(tmp_path, capsys):
-    pytest.importorskip("brainprog.detectors")
+    pytest.importorskip("brainprog.tracking.detectors")
     video = write_davis(tmp_path / "square", linear_path(4))
     code = main(["track", "--program", "itti", "--video", str(video), "--tracker", "closed",
                  "--reacquire", "--kgain", "0.4", "--out", str(tmp_path / "out")])

@@ -1,0 +1,1 @@
+"""The artificial dorsal stream: the fixed skeleton, a program run in it, and Itti-Koch."""

@@ -1,0 +1,191 @@
+"""Running a program inside the artificial dorsal stream: terminals, visual maps, CMs, SM, proto-object."""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from brainprog import primitives
+from brainprog.ads import skeleton
+from brainprog.primitives.catalogue import COLOUR_CHANNELS, CONSPICUITY_MAPS, OPPONENTS
+from brainprog.programs.trees import CM_OF_KIND, Program, evaluate_tree, tree_key, used_maps
+
+KIND_OF_CM = {cm: kind for kind, cm in CM_OF_KIND.items()}
+
+
+@dataclass(frozen=True)
+class StreamParams:
+    """The fixed skeleton's parameters (recorded with every result)."""
+
+    levels: int = skeleton.PYRAMID_LEVELS
+    centres: tuple[int, ...] = skeleton.CENTRES
+    deltas: tuple[int, ...] = skeleton.DELTAS
+    cm_level: int = skeleton.CM_LEVEL
+    proto_threshold: float = skeleton.PROTO_THRESHOLD
+
+    def __post_init__(self):
+        if self.levels < 2:
+            raise ValueError(f"levels must be >= 2, got {self.levels}")
+        if not all(0 <= c < self.levels for c in self.centres) or not self.centres:
+            raise ValueError(f"centres must lie in [0, {self.levels - 1}], got {self.centres}")
+        if not self.deltas or min(self.deltas) < 1:
+            raise ValueError(f"deltas must be >= 1, got {self.deltas}")
+        if not 0 <= self.cm_level < self.levels:
+            raise ValueError(f"cm_level must lie in [0, {self.levels - 1}], got {self.cm_level}")
+        if not 0.0 < self.proto_threshold <= 1.0:
+            raise ValueError(f"proto_threshold must lie in (0, 1], got {self.proto_threshold}")
+
+    def as_dict(self) -> dict:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    def conspicuity(self, visual_map):
+        return skeleton.conspicuity(visual_map, self.centres, self.deltas, self.cm_level, self.levels)
+
+
+@dataclass
+class Detection:
+    """What the ADS makes of one image."""
+
+    saliency: np.ndarray
+    proto_object: np.ndarray
+    peak: tuple[int, int]
+    peak_value: float
+    degenerate: bool
+    conspicuity: dict = field(default_factory=dict)
+
+
+class ImageTerminals:
+    """The colour terminals of one image and their derivatives, each computed on first use and kept.
+
+    The ten colour channels are computed together; the opponencies, VM_I and every
+    derivative only when a tree reads them. ``hits``/``misses`` count the lookups
+    served from what was kept and those that had to compute.
+    """
+
+    def __init__(self, rgb: np.ndarray):
+        self.shape = rgb.shape[:2]
+        self._rgb = rgb
+        self._values: dict = {}
+        self.hits = 0
+        self.misses = 0
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        value = self._values.get(name)
+        if value is not None:
+            self.hits += 1
+            return value
+        self.misses += 1
+        return self._compute(name)
+
+    def _compute(self, name: str) -> np.ndarray:
+        value = self._values.get(name)
+        if value is not None:
+            return value
+        if name in COLOUR_CHANNELS:
+            self._values.update(skeleton.colour_channels(self._rgb))
+        elif name in OPPONENTS:
+            self._compute("Ir")
+            self._values.update(skeleton.opponents(self._values))
+        elif name == "VM_I":
+            self._compute("Ir")
+            self._values[name] = skeleton.intensity(self._values)
+        else:
+            terminal = primitives.TERMINALS[name]
+            self._values[name] = skeleton.derived(self._compute(terminal.base), terminal.derivative)
+        return self._values[name]
+
+    def nbytes(self) -> int:
+        return sum(v.nbytes for v in self._values.values())
+
+
+def effective_key(program: Program) -> str:
+    """What a program's fitness depends on: its EFI and the visual-map trees whose CMs the EFI reads.
+
+    Programs differing only in unused trees share this key (and every score).
+    """
+    efi = program.tree("EFI")
+    used = used_maps(efi)
+    return " | ".join([tree_key(efi)] + [tree_key(program.tree(kind)) if cm in used else "-"
+                                         for kind, cm in CM_OF_KIND.items()])
+
+
+def _conspicuity_maps(program: Program, terminals: ImageTerminals, params: StreamParams, needed: set[str],
+                      memo) -> tuple[dict, dict]:
+    """The needed CMs and the key of the visual map of each (``memo`` maps (key, None) to a CM)."""
+    maps, keys = {}, {}
+    for cm in CONSPICUITY_MAPS:
+        if cm not in needed:
+            continue
+        tree = None if cm == "CM_I" else program.tree(KIND_OF_CM[cm])
+        key = keys[cm] = "VM_I" if tree is None else tree_key(tree)
+        value = memo.get((key, None))
+        if value is None:
+            visual_map = terminals["VM_I"] if tree is None else evaluate_tree(tree, terminals)
+            value = params.conspicuity(visual_map)
+            memo[(key, None)] = value
+        maps[cm] = value
+    return maps, keys
+
+
+def conspicuity_maps(program: Program, terminals: ImageTerminals, params: StreamParams,
+                     needed: set[str] | None = None, memo=None) -> dict:
+    """CM_I and the CMs of the visual-map trees (only those in ``needed``, default all).
+
+    ``memo``: optional per-image mapping (visual-map key, None) -> CM, read and filled, so
+    programs sharing a tree share its CM (see :func:`saliency`).
+    """
+    needed = set(CONSPICUITY_MAPS) if needed is None else needed
+    return _conspicuity_maps(program, terminals, params, needed, {} if memo is None else memo)[0]
+
+
+class IntegrationTerminals:
+    """The EFI's terminals: CMs, and their derivatives computed on first read (kept in ``memo``)."""
+
+    def __init__(self, maps: dict, keys: dict, memo):
+        self._maps = maps
+        self._keys = keys
+        self._memo = memo
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        value = self._maps.get(name)
+        if value is not None:
+            return value
+        terminal = primitives.TERMINALS[name]
+        key = (self._keys[terminal.base], terminal.derivative)
+        value = self._memo.get(key)
+        if value is None:
+            value = skeleton.derived(self._maps[terminal.base], terminal.derivative)
+            self._memo[key] = value
+        return value
+
+
+def saliency(program: Program, terminals: ImageTerminals, params: StreamParams,
+             all_maps: bool = False, memo=None) -> tuple[np.ndarray, dict]:
+    """The saliency map SM = EFI(CMs) and the CMs computed on the way.
+
+    Only the CMs the EFI reads are computed unless ``all_maps``. ``memo`` is an optional
+    mapping that belongs to this image and these ``params``: keys (visual-map key, None)
+    hold CMs and (visual-map key, derivative) their EFI derivatives, so every program run
+    with the same memo shares them. Stored arrays must never be written to.
+    """
+    memo = {} if memo is None else memo
+    efi = program.tree("EFI")
+    maps, keys = _conspicuity_maps(program, terminals, params,
+                                   set(CONSPICUITY_MAPS) if all_maps else used_maps(efi), memo)
+    return evaluate_tree(efi, IntegrationTerminals(maps, keys, memo)), maps
+
+
+def detect(program: Program, rgb: np.ndarray, params: StreamParams = StreamParams(),
+           terminals: ImageTerminals | None = None, all_maps: bool = False) -> Detection:
+    """Run ``program`` on an HxWx3 uint8 RGB image."""
+    terminals = ImageTerminals(rgb) if terminals is None else terminals
+    sm, maps = saliency(program, terminals, params, all_maps)
+    return detection_from_saliency(sm, terminals.shape, params, maps)
+
+
+def detection_from_saliency(sm: np.ndarray, shape, params: StreamParams, maps: dict) -> Detection:
+    """Proto-object and peak of a saliency map, for an image of ``shape`` (height, width)."""
+    mask, peak = skeleton.proto_object(sm, shape, params.proto_threshold)
+    degenerate = skeleton.is_degenerate(sm)
+    peak_value = 0.0 if degenerate else float(np.abs(sm).max())
+    return Detection(sm, mask, peak, peak_value, degenerate, maps)

@@ -1,0 +1,170 @@
+"""The fixed artificial dorsal stream (ADS), with NumPy and OpenCV only.
+
+Colour terminals, the centre-surround operator with Itti's normalisation N(.),
+the proto-object and the F-measure. Exported standalone programs copy this
+module verbatim (minus the kernels import), so it depends on nothing else.
+"""
+import cv2
+import numpy as np
+
+from brainprog.primitives.kernels import BOUND, EPS, dx, dxx, dxy, dy, dyy, finite, gauss1, gauss2
+
+PYRAMID_LEVELS = 9
+CENTRES = (2, 3, 4)
+DELTAS = (3, 4)
+CM_LEVEL = 2
+"""Pyramid level at which conspicuity maps, the saliency map and the EFI live."""
+PROTO_THRESHOLD = 0.3
+"""Share of the peak |SM| a pixel needs to join the proto-object (chosen on Itti-Koch, horse set)."""
+
+DERIVATIVE_KERNELS = {"dx": dx, "dy": dy, "dxx": dxx, "dyy": dyy, "dxy": dxy,
+                      "gauss1": gauss1, "gauss2": gauss2}
+
+
+def colour_channels(rgb):
+    """The ten colour terminals of an HxWx3 uint8 RGB image, float32 in [0, 1].
+
+    Keys: Ir Ig Ib (RGB), Ic Im Iy Ik (CMYK), Ih Is Iv (HSV).
+    """
+    rgbf = rgb.astype(np.float32) * np.float32(1.0 / 255.0)
+    r, g, b = cv2.split(rgbf)
+    v = np.maximum(np.maximum(r, g), b)
+    k = np.float32(1.0) - v
+    h, s, _ = cv2.split(cv2.cvtColor(rgbf, cv2.COLOR_RGB2HSV))
+    return {
+        "Ir": r, "Ig": g, "Ib": b,
+        "Ic": np.divide(v - r, v, out=np.zeros_like(v), where=v > EPS),
+        "Im": np.divide(v - g, v, out=np.zeros_like(v), where=v > EPS),
+        "Iy": np.divide(v - b, v, out=np.zeros_like(v), where=v > EPS),
+        "Ik": k,
+        "Ih": h * np.float32(1.0 / 360.0),
+        "Is": s,
+        "Iv": v,
+    }
+
+
+def intensity(channels):
+    """VM_I = (Ir + Ig + Ib) / 3, the fixed intensity visual map."""
+    return (channels["Ir"] + channels["Ig"] + channels["Ib"]) * np.float32(1.0 / 3.0)
+
+
+def opponents(channels):
+    """Itti-Koch broadly tuned red-green and blue-yellow opponencies (rgopon, byopon).
+
+    Hue is decoupled from intensity by dividing by it where it exceeds a tenth of its maximum.
+    """
+    r, g, b = channels["Ir"], channels["Ig"], channels["Ib"]
+    lum = intensity(channels)
+    bright = lum > max(float(lum.max()) * 0.1, EPS)
+    scale = np.divide(np.float32(1.0), lum, out=np.zeros_like(lum), where=bright)
+    rn, gn, bn = r * scale, g * scale, b * scale
+    red = np.maximum(rn - (gn + bn) * 0.5, 0.0)
+    green = np.maximum(gn - (rn + bn) * 0.5, 0.0)
+    blue = np.maximum(bn - (rn + gn) * 0.5, 0.0)
+    yellow = np.maximum((rn + gn) * 0.5 - np.abs(rn - gn) * 0.5 - bn, 0.0)
+    return {"rgopon": finite(red - green), "byopon": finite(blue - yellow)}
+
+
+def derived(image, kernel_name):
+    """A derivative or smoothing of a base map (the derivative terminals)."""
+    return finite(DERIVATIVE_KERNELS[kernel_name](image))
+
+
+def gaussian_pyramid(image, levels=PYRAMID_LEVELS):
+    """Dyadic Gaussian pyramid; a level never shrinks below 1x1 (it repeats the previous one)."""
+    pyramid = [image]
+    for _ in range(1, levels):
+        prev = pyramid[-1]
+        h, w = prev.shape
+        if h < 2 or w < 2:
+            pyramid.append(prev)
+        else:
+            pyramid.append(cv2.pyrDown(prev, dstsize=((w + 1) // 2, (h + 1) // 2)))
+    return pyramid
+
+
+def resize_to(image, shape):
+    """Bilinear resize to (height, width) (no-op when already that size)."""
+    if image.shape == tuple(shape):
+        return image
+    return cv2.resize(image, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
+
+
+def itti_normalize(image):
+    """Itti's N(.): scale to [0, 1], then multiply by (1 - m)^2, m = mean of the other local maxima.
+
+    A constant map gives zeros.
+    """
+    low, high = float(image.min()), float(image.max())
+    if not high - low > EPS:
+        return np.zeros_like(image)
+    scaled = (image - np.float32(low)) * np.float32(1.0 / (high - low))
+    peaks = (scaled == cv2.dilate(scaled, np.ones((3, 3), np.uint8))) & (scaled > 0.05)
+    values = scaled[peaks]
+    mean_others = (float(values.sum()) - 1.0) / (values.size - 1) if values.size > 1 else 0.0
+    return scaled * np.float32((1.0 - mean_others) ** 2)
+
+
+def conspicuity(visual_map, centres=CENTRES, deltas=DELTAS, cm_level=CM_LEVEL, levels=PYRAMID_LEVELS):
+    """Centre-surround of one visual map: sum over c, s = c + delta of N(|VM(c) - VM(s)|) at cm_level.
+
+    The result is normalised once more with N(.), so the four maps share a scale.
+    """
+    pyramid = gaussian_pyramid(finite(np.array(visual_map, np.float32)), levels)
+    out_shape = pyramid[cm_level].shape
+    total = np.zeros(out_shape, np.float32)
+    for c in centres:
+        for delta in deltas:
+            s = min(c + delta, levels - 1)
+            contrast = np.abs(pyramid[c] - resize_to(pyramid[s], pyramid[c].shape))
+            total += resize_to(itti_normalize(contrast), out_shape)
+    return itti_normalize(total)
+
+
+def integration_terminals(conspicuity_maps):
+    """The EFI terminals: each CM_d and its derivatives Dx, Dy, Dxx, Dyy, Dxy."""
+    terminals = {}
+    for name, cmap in conspicuity_maps.items():
+        terminals[name] = cmap
+        for prefix, kernel_name in (("Dx", "dx"), ("Dy", "dy"), ("Dxx", "dxx"), ("Dyy", "dyy"),
+                                    ("Dxy", "dxy")):
+            terminals[f"{prefix}_{name}"] = derived(cmap, kernel_name)
+    return terminals
+
+
+def is_degenerate(saliency):
+    """True when a saliency map cannot define a proto-object (constant, or not finite)."""
+    if not np.all(np.isfinite(saliency)):
+        return True
+    magnitude = np.abs(saliency)
+    return not float(magnitude.max()) - float(magnitude.min()) > EPS * max(1.0, float(magnitude.max()))
+
+
+def proto_object(saliency, shape, threshold=PROTO_THRESHOLD):
+    """The proto-object: spread from the peak of |SM| over the connected region above threshold * peak.
+
+    ``saliency`` is upsampled to ``shape`` (height, width) first. Returns (mask, (x, y) of the peak).
+    A degenerate map gives the single peak pixel.
+    """
+    magnitude = resize_to(np.abs(np.clip(saliency, -BOUND, BOUND)).astype(np.float32), shape)
+    peak_index = int(np.argmax(magnitude))
+    py, px = divmod(peak_index, shape[1])
+    peak = float(magnitude[py, px])
+    if is_degenerate(saliency) or not peak > 0.0:
+        mask = np.zeros(shape, bool)
+        mask[py, px] = True
+        return mask, (px, py)
+    above = (magnitude >= np.float32(threshold * peak)).astype(np.uint8)
+    _, labels = cv2.connectedComponents(above, connectivity=8)
+    return labels == labels[py, px], (px, py)
+
+
+def f_measure(predicted, truth):
+    """(F, precision, recall) of a predicted mask against a truth mask; 0 where undefined."""
+    overlap = float(np.count_nonzero(predicted & truth))
+    n_pred = float(np.count_nonzero(predicted))
+    n_true = float(np.count_nonzero(truth))
+    precision = overlap / n_pred if n_pred else 0.0
+    recall = overlap / n_true if n_true else 0.0
+    total = precision + recall
+    return (2.0 * precision * recall / total if total else 0.0), precision, recall

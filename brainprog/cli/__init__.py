@@ -1,0 +1,4 @@
+"""Command-line interface: ``brainprog VERB ...``, one module per verb."""
+from brainprog.cli.main import main
+
+__all__ = ["main"]

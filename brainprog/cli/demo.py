@@ -1,0 +1,55 @@
+"""``brainprog demo``: the main job on the shipped sample -- evolve, export, track, score."""
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+from brainprog.paths import experiments_dir, project_root, sample_dir
+from brainprog.protocol.config import load_config
+from brainprog.protocol.experiment import Experiment
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("demo", help="short evolution, export, tracking and scoring on the sample")
+    parser.add_argument("--out", type=Path, default=None, help="results folder (default results/demo, replaced)")
+    parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    parser.set_defaults(func=run)
+
+
+def _banner(text: str) -> None:
+    print(f"\n== {text} " + "=" * max(0, 70 - len(text)))
+
+
+def run(args) -> int:
+    from brainprog.cli import main as cli_main
+
+    config = load_config(experiments_dir() / "demo.toml")
+    out = args.out or project_root() / "results" / "demo"
+    if (out / "experiment.json").exists():
+        shutil.rmtree(out)
+    folds = len(config.protocol.test_folds) or config.data.folds
+    _banner(f"1/3 evolve: {config.gp.population} programs x {config.gp.generations} generations, "
+            f"{folds} fold(s) x {config.protocol.runs_per_fold} run(s), sample horses at "
+            f"{config.data.resolution[0]}x{config.data.resolution[1]}")
+    table = Experiment(config, out, jobs=args.jobs).run()
+    print("\n" + (out / "results.md").read_text().split("\n\n")[0])
+    best = table.loc[table.train_f.idxmax()]
+    run_dir = out / f"fold{int(best.fold)}" / f"run{int(best.run)}"
+    baselines = json.loads((out / f"fold{int(best.fold)}" / "baselines.json").read_text())
+    print(f"\nbest program (fold {int(best.fold)}, run {int(best.run)}):")
+    print((run_dir / "best.txt").read_text())
+    print(f"its test F on its held-out fold:  evolved {best.test_f:.3f}   Itti-Koch "
+          f"{baselines['itti_test_f']:.3f}   central ellipse {baselines['ellipse_test_f']:.3f}")
+
+    _banner("2/3 export: the three forms of the best program")
+    for suffix, what in ((".txt", "readable text"), (".py", "standalone numpy/OpenCV module"),
+                         (".json", "program file (loaded back by brainprog)")):
+        print(f"  {run_dir / ('best' + suffix)}   {what}")
+
+    video = sample_dir() / "davis2016-blackswan"
+    _banner(f"3/3 track and score: closed loop on {video.name} ({len(list((video / 'frames').iterdir()))} frames)")
+    status = cli_main(["track", "--program", str(run_dir / "best.json"), "--video", str(video),
+                       "--tracker", "closed", "--out", str(out / "track")])
+    print(f"\nall demo output in {out}")
+    return status

@@ -1,0 +1,1 @@
+"""Reading data: image sets, videos, and fold splits."""

@@ -1,0 +1,233 @@
+"""Deterministic k-fold splits, optionally grouped, and their CSV files.
+
+A split is a mapping ``{item: fold}`` with folds ``0 … k-1``. It is computed from the
+sorted item keys and a seed only, so the same set and seed always give the same split.
+Grouped splits keep every item of a group (e.g. all frames of one video) in one fold.
+The CSV form has the columns ``item,group,fold``, one row per item, sorted by item.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import warnings
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+import numpy as np
+
+from brainprog.datasets.images import ImageSet
+from brainprog.errors import ConfigError, DataError
+from brainprog.paths import project_root, sample_dir
+
+CSV_COLUMNS = ("item", "group", "fold")
+
+
+def assign_folds(
+    keys: Iterable[str],
+    *,
+    k: int = 5,
+    seed: int = 0,
+    groups: Mapping[str, str] | None = None,
+) -> dict[str, int]:
+    """Assign each key to one of ``k`` folds.
+
+    The sorted groups (each key is its own group when ``groups`` is None) are shuffled
+    with ``numpy.random.default_rng(seed)``, then stably sorted by size, largest first,
+    and each is given to the fold with the fewest items so far (lowest fold on ties).
+    Without groups this is a seeded round-robin: fold sizes differ by at most one.
+
+    Parameters
+    ----------
+    keys : iterable of str
+        Unique item keys; their order does not matter.
+    k : int
+        Number of folds, at least 2 and at most the number of groups.
+    seed : int
+        Seed of the shuffle.
+    groups : mapping of str to str, optional
+        Group of each key; all keys of one group land in the same fold.
+
+    Returns
+    -------
+    dict
+        ``{key: fold}``, folds in ``0 … k-1``, keys in sorted order.
+
+    Raises
+    ------
+    ConfigError
+        ``k`` is not an integer of at least 2.
+    DataError
+        Duplicate keys, a key without group, or fewer groups than ``k``.
+    """
+    keys = list(keys)
+    if len(set(keys)) != len(keys):
+        raise DataError("cannot assign folds: item keys are not unique")
+    if not isinstance(k, (int, np.integer)) or k < 2:
+        raise ConfigError(f"number of folds k must be an integer of at least 2, got {k!r}")
+    if groups is None:
+        groups = {key: key for key in keys}
+    missing = [key for key in keys if key not in groups]
+    if missing:
+        raise DataError(f"cannot assign folds: item {missing[0]!r} has no group")
+    members: dict[str, list[str]] = {}
+    for key in sorted(keys):
+        members.setdefault(groups[key], []).append(key)
+    names = sorted(members)
+    if k > len(names):
+        unit = "items" if all(len(m) == 1 for m in members.values()) else "groups"
+        raise DataError(f"cannot make {k} folds from {len(names)} {unit}")
+    rng = np.random.default_rng(seed)
+    shuffled = [names[i] for i in rng.permutation(len(names))]
+    shuffled.sort(key=lambda name: -len(members[name]))
+    sizes = [0] * k
+    mapping: dict[str, int] = {}
+    for name in shuffled:
+        fold = sizes.index(min(sizes))
+        sizes[fold] += len(members[name])
+        for key in members[name]:
+            mapping[key] = fold
+    return {key: mapping[key] for key in sorted(mapping)}
+
+
+def train_test(mapping: Mapping[str, int], test_fold: int) -> tuple[list[str], list[str]]:
+    """Split keys into training (every other fold) and testing (``test_fold``).
+
+    Returns
+    -------
+    train_keys, test_keys : list of str
+        Both sorted.
+
+    Raises
+    ------
+    ConfigError
+        ``test_fold`` is not one of the mapping's folds.
+    """
+    folds = sorted(set(mapping.values()))
+    if test_fold not in folds:
+        raise ConfigError(f"test fold {test_fold!r} does not exist; the folds are {folds}")
+    train = sorted(key for key, fold in mapping.items() if fold != test_fold)
+    test = sorted(key for key, fold in mapping.items() if fold == test_fold)
+    return train, test
+
+
+def write_folds_csv(
+    path: str | Path, mapping: Mapping[str, int], groups: Mapping[str, str] | None = None
+) -> Path:
+    """Write a split as CSV (``item,group,fold``, sorted by item); returns the path.
+
+    ``groups`` defaults to each item being its own group. Parent folders are created.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(CSV_COLUMNS)
+        for item in sorted(mapping):
+            group = item if groups is None else groups[item]
+            writer.writerow((item, group, int(mapping[item])))
+    return path
+
+
+def read_folds_csv(path: str | Path) -> tuple[dict[str, int], dict[str, str]]:
+    """Read a split written by :func:`write_folds_csv`.
+
+    Returns
+    -------
+    mapping : dict
+        ``{item: fold}``.
+    groups : dict
+        ``{item: group}``.
+
+    Raises
+    ------
+    DataError
+        Missing or unreadable file, wrong header, a row without three fields, an empty
+        item or group, a fold that is not a non-negative integer, a repeated item, a
+        group spread over several folds, or no rows.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise DataError(f"{path}: folds file not found") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataError(f"{path}: cannot read folds file ({exc})") from exc
+    rows = csv.reader(io.StringIO(text, newline=""), strict=True)
+    try:
+        header = next(rows, None)
+        if header is None or tuple(h.strip() for h in header) != CSV_COLUMNS:
+            found = "nothing" if header is None else ",".join(header)
+            raise DataError(f"{path}: expected the header {','.join(CSV_COLUMNS)}, found {found}")
+        mapping: dict[str, int] = {}
+        groups: dict[str, str] = {}
+        fold_of_group: dict[str, int] = {}
+        for row in rows:
+            where = f"{path}: line {rows.line_num}"
+            if not row:
+                continue
+            if len(row) != 3:
+                raise DataError(f"{where} has {len(row)} fields, expected 3 (item,group,fold)")
+            item, group, fold_text = (field.strip() for field in row)
+            if not item or not group:
+                raise DataError(f"{where} has an empty item or group")
+            if not (fold_text.isascii() and fold_text.isdigit()):
+                raise DataError(f"{where}: fold {fold_text!r} is not a non-negative integer")
+            fold = int(fold_text)
+            if item in mapping:
+                raise DataError(f"{where}: item {item!r} appears twice")
+            if fold_of_group.setdefault(group, fold) != fold:
+                raise DataError(
+                    f"{where}: group {group!r} is in folds {fold_of_group[group]} and {fold}"
+                )
+            mapping[item] = fold
+            groups[item] = group
+    except csv.Error as exc:
+        raise DataError(f"{path}: line {rows.line_num}: malformed CSV ({exc})") from exc
+    if not mapping:
+        raise DataError(f"{path}: folds file has no rows")
+    return mapping, groups
+
+
+def folds_for(
+    image_set: ImageSet, *, k: int = 5, seed: int = 0, cache_dir: str | Path
+) -> dict[str, int]:
+    """The ``k``-fold split of ``image_set``, cached as ``cache_dir/folds_k{k}_seed{seed}.csv``.
+
+    An existing file is used when it lists exactly the set's items with the same groups
+    and ``k`` folds; otherwise the split is computed with :func:`assign_folds` (grouped by
+    :attr:`ImageItem.group`) and the file is (re)written, with a warning if it existed.
+
+    Raises
+    ------
+    DataError
+        The existing file is malformed (it is left untouched), or the set is too small.
+    """
+    path = Path(cache_dir) / f"folds_k{k}_seed{seed}.csv"
+    groups = image_set.groups
+    if path.exists():
+        mapping, cached_groups = read_folds_csv(path)
+        if cached_groups == groups and set(mapping.values()) == set(range(k)):
+            return mapping
+        warnings.warn(f"{path}: does not match the image set {image_set.root}; rewriting it",
+                      stacklevel=2)
+    mapping = assign_folds(image_set.stems, k=k, seed=seed, groups=groups)
+    write_folds_csv(path, mapping, groups)
+    return mapping
+
+
+def sample_horse_folds_path() -> Path:
+    """The checked-in 5-fold split of the shipped horse sample."""
+    return project_root() / "data" / "annotations" / "sample_horse_folds.csv"
+
+
+def write_sample_horse_folds(path: str | Path | None = None) -> Path:
+    """Compute the 5-fold, seed-0 split of ``data/sample/weizmann_horse`` and write it.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        Where to write; default :func:`sample_horse_folds_path`.
+    """
+    image_set = ImageSet.open(sample_dir() / "weizmann_horse")
+    mapping = assign_folds(image_set.stems, k=5, seed=0)
+    return write_folds_csv(path or sample_horse_folds_path(), mapping)

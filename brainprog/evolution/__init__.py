@@ -1,0 +1,1 @@
+"""Brain programming: variation, the engine, fitness evaluation."""

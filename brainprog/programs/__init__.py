@@ -1,0 +1,1 @@
+"""Programs: trees, program files, text form, export, simplification."""

@@ -1,0 +1,123 @@
+"""Programs: four typed trees [EVO_O, EVO_C, EVO_S, EFI] over DEAP's gp module.
+
+Trees are :class:`deap.gp.PrimitiveTree` objects over one
+:class:`deap.gp.PrimitiveSetTyped` per tree kind. They are run by a small
+interpreter (:func:`evaluate_tree`), never compiled through ``eval``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+from deap import gp
+
+from brainprog import primitives
+from brainprog.primitives import CONSTANT, IMAGE, PRIMITIVES, TREE_KINDS, TreeKind
+
+
+class Image:
+    """DEAP type token of image-valued nodes."""
+
+
+class Constant:
+    """DEAP type token of ephemeral constants (floats in [0, 1])."""
+
+
+TYPE_TOKENS = {IMAGE: Image, CONSTANT: Constant}
+KIND_NAMES = tuple(kind.name for kind in TREE_KINDS)
+CM_OF_KIND = {"EVO_O": "CM_O", "EVO_C": "CM_C", "EVO_S": "CM_S"}
+"""The conspicuity map each visual-map tree feeds."""
+
+
+@cache
+def primitive_set(kind_name: str) -> gp.PrimitiveSetTyped:
+    """The DEAP primitive set of one tree kind (built once)."""
+    kind: TreeKind = primitives.KINDS_BY_NAME[kind_name]
+    pset = gp.PrimitiveSetTyped(kind_name, [], Image)
+    for prim in kind.primitives():
+        pset.addPrimitive(prim, [TYPE_TOKENS[t] for t in prim.arg_types], Image, name=prim.name)
+    for terminal in kind.terminal_list():
+        pset.addTerminal(terminal.name, Image, name=terminal.name)
+    return pset
+
+
+def constant_node(value: float) -> gp.Terminal:
+    """A constant leaf holding ``value`` (rounded to two decimals for readable programs)."""
+    return gp.Terminal(round(float(value), 2), False, Constant)
+
+
+def is_constant(node) -> bool:
+    return isinstance(node, gp.Terminal) and node.ret is Constant
+
+
+def evaluate_tree(tree, environment):
+    """Run a tree: terminals are looked up in ``environment`` (a mapping name -> image)."""
+    stack = []
+    for node in reversed(tree):
+        if isinstance(node, gp.Terminal):
+            stack.append(node.value if node.ret is Constant else environment[node.name])
+        else:
+            args = [stack.pop() for _ in range(node.arity)]
+            stack.append(PRIMITIVES[node.name](*args))
+    return stack[0]
+
+
+def tree_text(tree) -> str:
+    """Readable form of a tree, with each primitive's template (papers/001 Table 7 style)."""
+    stack = []
+    for node in reversed(tree):
+        if isinstance(node, gp.Terminal):
+            stack.append(repr(node.value) if node.ret is Constant else primitives.TERMINALS[node.name].text)
+        else:
+            args = [stack.pop() for _ in range(node.arity)]
+            stack.append(PRIMITIVES[node.name].text.format(*args))
+    text = stack[0]
+    return text[1:-1] if text.startswith("(") and text.endswith(")") and _balanced(text[1:-1]) else text
+
+
+def _balanced(text: str) -> bool:
+    depth = 0
+    for char in text:
+        depth += {"(": 1, ")": -1}.get(char, 0)
+        if depth < 0:
+            return False
+    return depth == 0
+
+
+def tree_key(tree) -> str:
+    """A string identifying a tree's structure and constants exactly."""
+    return " ".join(repr(n.value) if is_constant(n) else n.name for n in tree)
+
+
+def used_maps(efi_tree) -> set[str]:
+    """The conspicuity maps (CM_I, CM_O, CM_C, CM_S) an EFI tree reads."""
+    return {primitives.TERMINALS[n.name].base for n in efi_tree
+            if isinstance(n, gp.Terminal) and not is_constant(n)}
+
+
+@dataclass
+class Program:
+    """A brain program: one tree per kind, in the order EVO_O, EVO_C, EVO_S, EFI."""
+
+    trees: list
+
+    def __post_init__(self):
+        if len(self.trees) != len(KIND_NAMES):
+            raise ValueError(f"a program has {len(KIND_NAMES)} trees, got {len(self.trees)}")
+
+    def tree(self, kind_name: str):
+        return self.trees[KIND_NAMES.index(kind_name)]
+
+    def used_kinds(self) -> list[str]:
+        """The visual-map trees whose conspicuity map the EFI uses."""
+        maps = used_maps(self.tree("EFI"))
+        return [kind for kind, cm in CM_OF_KIND.items() if cm in maps]
+
+    def key(self) -> str:
+        return " | ".join(tree_key(t) for t in self.trees)
+
+    def text_lines(self) -> list[str]:
+        """The four lines of papers/001 Table 7, unused trees marked."""
+        used = set(self.used_kinds()) | {"EFI"}
+        return [f"{kind:<5} = {tree_text(tree)}" + ("" if kind in used else "    [unused]")
+                for kind, tree in zip(KIND_NAMES, self.trees)]

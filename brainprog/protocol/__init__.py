@@ -1,0 +1,1 @@
+"""Experiments: configs, the protocol, tables and baselines."""

@@ -1,0 +1,224 @@
+"""Experiment configuration: TOML or YAML files loaded into strict dataclasses.
+
+An unknown key, a wrong type or an out-of-range value is a :class:`ConfigError`
+naming the file and the key. Every default is documented on its field.
+"""
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import get_type_hints
+
+import yaml
+
+from brainprog.ads.saliency import StreamParams
+from brainprog.errors import ConfigError
+from brainprog.paths import project_root, shared_data_dir
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    """Which images, at which resolution, split how."""
+
+    kind: str = "images"
+    """'images' (a folder with images/ and masks/) or 'frames' (DAVIS-style sequences, grouped folds)."""
+    path: str = "data/sample/weizmann_horse"
+    """Relative paths resolve against the project root; '{shared}' expands to ../shared/data."""
+    resolution: tuple[int, int] = (160, 120)
+    """Evaluation resolution (width, height): every image and mask is resized to it."""
+    folds: int = 5
+    fold_seed: int = 0
+    frame_step: int = 1
+    """For 'frames': keep every n-th frame."""
+    on_error: str = "raise"
+    """'raise' stops at the first bad item; 'skip' drops it with a warning and a count."""
+
+    def __post_init__(self):
+        _choice("data.kind", self.kind, ("images", "frames"))
+        _choice("data.on_error", self.on_error, ("raise", "skip"))
+        if len(self.resolution) != 2 or min(self.resolution) < 8:
+            raise ValueError(f"data.resolution must be [width, height] >= 8, got {list(self.resolution)}")
+        _at_least("data.folds", self.folds, 2)
+        _at_least("data.frame_step", self.frame_step, 1)
+
+    def resolved_path(self) -> Path:
+        if "{shared}" in self.path:
+            shared = shared_data_dir()
+            if shared is None:
+                raise ConfigError(f"data.path {self.path!r} needs ../shared/data, which does not exist here")
+            return Path(self.path.replace("{shared}", str(shared)))
+        path = Path(self.path)
+        return path if path.is_absolute() else project_root() / path
+
+
+@dataclass(frozen=True)
+class ProtocolConfig:
+    """Cross-validation: which test folds to run, and how many independent runs per fold."""
+
+    test_folds: tuple[int, ...] = ()
+    """Folds used as test sets, 0-based; empty = all folds."""
+    runs_per_fold: int = 6
+    final_runs: int = 0
+    """Extra runs trained on every item (no test set): the programs to deploy, in OUT/all/."""
+
+    def __post_init__(self):
+        _at_least("protocol.runs_per_fold", self.runs_per_fold, 1)
+        _at_least("protocol.final_runs", self.final_runs, 0)
+
+
+@dataclass(frozen=True)
+class GPConfig:
+    """Genetic-programming parameters (papers/001 does not print them; these are the BP group's usual)."""
+
+    population: int = 30
+    generations: int = 30
+    tournament: int = 3
+    elitism: int = 1
+    crossover_rate: float = 0.8
+    """Chance that a pair of parents is recombined."""
+    chromosome_crossover_share: float = 0.3
+    """Of crossovers, the share done at chromosome level (one-point over the tree list); rest subtree."""
+    mutation_rate: float = 0.3
+    """Chance that an offspring is mutated."""
+    whole_tree_mutation_share: float = 0.2
+    """Of mutations, the share that replaces a whole tree (chromosome level)."""
+    point_mutation_share: float = 0.3
+    """Of mutations, the share that replaces one node; the rest are subtree mutations."""
+    init_min_depth: int = 1
+    init_max_depth: int = 4
+    subtree_mutation_depth: int = 3
+    dynamic_max_depth: int = 7
+    """Initial dynamic depth limit (papers/001); raised only by a new best individual."""
+    max_depth: int = 9
+    """Hard depth limit, never exceeded."""
+
+    def __post_init__(self):
+        _at_least("gp.population", self.population, 2)
+        _at_least("gp.generations", self.generations, 0)
+        _at_least("gp.tournament", self.tournament, 1)
+        if not 0 <= self.elitism < self.population:
+            raise ValueError(f"gp.elitism must lie in [0, population), got {self.elitism}")
+        for name in ("crossover_rate", "chromosome_crossover_share", "mutation_rate",
+                     "whole_tree_mutation_share", "point_mutation_share"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"gp.{name} must lie in [0, 1], got {value}")
+        if self.whole_tree_mutation_share + self.point_mutation_share > 1.0:
+            raise ValueError("gp.whole_tree_mutation_share + gp.point_mutation_share must be <= 1")
+        if not 0 <= self.init_min_depth <= self.init_max_depth <= self.dynamic_max_depth <= self.max_depth:
+            raise ValueError("need 0 <= gp.init_min_depth <= gp.init_max_depth <= gp.dynamic_max_depth"
+                             " <= gp.max_depth")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """A whole experiment."""
+
+    name: str = "experiment"
+    seed: int | None = None
+    """Master seed; drawn and recorded when absent."""
+    data: DataConfig = field(default_factory=DataConfig)
+    protocol: ProtocolConfig = field(default_factory=ProtocolConfig)
+    gp: GPConfig = field(default_factory=GPConfig)
+    ads: StreamParams = field(default_factory=StreamParams)
+    cache_mb: int = 512
+    """Budget (MiB, all processes together) of the per-image colour-terminal cache."""
+    map_cache_mb: int = 256
+    """Budget (MiB, all processes together) of the per-image conspicuity-map cache."""
+
+    def as_dict(self) -> dict:
+        return _to_plain(dataclasses.asdict(self))
+
+
+def _to_plain(value):
+    if isinstance(value, dict):
+        return {k: _to_plain(v) for k, v in value.items()}
+    if isinstance(value, (tuple, list)):
+        return [_to_plain(v) for v in value]
+    return value
+
+
+def _choice(name, value, options):
+    if value not in options:
+        raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")
+
+
+def _at_least(name, value, low):
+    if value < low:
+        raise ValueError(f"{name} must be >= {low}, got {value}")
+
+
+def _build(cls, data, where: str):
+    """Instantiate dataclass ``cls`` from a mapping, rejecting unknown keys and wrong types."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where or 'top level'}: expected a table of keys, got {type(data).__name__}")
+    hints = get_type_hints(cls)
+    fields = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - fields)
+    if unknown:
+        prefix = f"{where}." if where else ""
+        raise ConfigError(f"unknown key '{prefix}{unknown[0]}' (known: {', '.join(sorted(fields))})")
+    values = {}
+    for key, raw in data.items():
+        name = f"{where}.{key}" if where else key
+        hint = hints[key]
+        if dataclasses.is_dataclass(hint):
+            values[key] = _build(hint, raw, name)
+        else:
+            values[key] = _coerce(raw, hint, name)
+    try:
+        return cls(**values)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+def _coerce(raw, hint, name):
+    text = str(hint)
+    if text.startswith("tuple"):
+        if not isinstance(raw, list) or not all(isinstance(v, int) and not isinstance(v, bool) for v in raw):
+            raise ConfigError(f"{name} must be a list of integers, got {raw!r}")
+        return tuple(raw)
+    if hint is bool or hint is str:
+        ok = isinstance(raw, hint)
+    elif hint is int or text == "int | None":
+        ok = (isinstance(raw, int) and not isinstance(raw, bool)) or (raw is None and "None" in text)
+    elif hint is float:
+        ok = isinstance(raw, (int, float)) and not isinstance(raw, bool)
+        raw = float(raw) if ok else raw
+    else:
+        ok = True
+    if not ok:
+        expected = text.replace(" | None", "") if "None" in text else hint.__name__
+        raise ConfigError(f"{name} must be {expected}, got {raw!r}")
+    return raw
+
+
+def load_config(path: Path) -> RunConfig:
+    """Read a TOML (.toml) or YAML (.yaml/.yml) experiment file; errors name the file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such config file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read config ({exc.__class__.__name__})") from None
+    try:
+        if path.suffix == ".toml":
+            data = tomllib.loads(text)
+        elif path.suffix in (".yaml", ".yml"):
+            data = yaml.safe_load(text) or {}
+        else:
+            raise ConfigError(f"{path}: config must be .toml, .yaml or .yml")
+    except (tomllib.TOMLDecodeError, yaml.YAMLError) as exc:
+        raise ConfigError(f"{path}: malformed config ({str(exc).splitlines()[0]})") from None
+    try:
+        return config_from_dict(data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+def config_from_dict(data: dict) -> RunConfig:
+    """Build a RunConfig from plain data (as written to a results folder's config.json)."""
+    return _build(RunConfig, data, "")

@@ -1,0 +1,1 @@
+"""Trackers: detectors, trackers, and their scoring on videos."""
