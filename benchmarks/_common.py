@@ -1,4 +1,5 @@
 """Shared helpers of the benchmark scripts: timing and machine description."""
+
 from __future__ import annotations
 
 import os
@@ -27,4 +28,6 @@ def machine() -> str:
         cpu = names[0] if names else cpu
     except OSError:
         pass
-    return f"{date.today().isoformat()}, {cpu}, {len(os.sched_getaffinity(0))} cores, Python {platform.python_version()}"
+    return (
+        f"{date.today().isoformat()}, {cpu}, {len(os.sched_getaffinity(0))} cores, Python {platform.python_version()}"
+    )

@@ -6,6 +6,7 @@ Per primitive at 640x480: the registered primitive (kernel + protection) next to
 NumPy/OpenCV kernel it wraps; OpenCV morphology next to scikit-image's; full ADS time per image
 (Itti-Koch and random evolved-style programs) at 640x480 and at the horse set's median size.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -47,10 +48,16 @@ def morphology_table(repeat: int) -> list[str]:
     kernel = disk.astype(np.uint8)
     rows = [
         ("grayscale erosion, disk r=2", lambda: cv2.erode(image, kernel), lambda: morphology.erosion(image, disk)),
-        ("grayscale opening, disk r=2", lambda: cv2.morphologyEx(image, cv2.MORPH_OPEN, kernel),
-         lambda: morphology.opening(image, disk)),
-        ("skeleton (brainprog's bounded Lantuejoul vs skimage.skeletonize)",
-         lambda: PRIMITIVES["skeleton"](image), lambda: morphology.skeletonize(binary)),
+        (
+            "grayscale opening, disk r=2",
+            lambda: cv2.morphologyEx(image, cv2.MORPH_OPEN, kernel),
+            lambda: morphology.opening(image, disk),
+        ),
+        (
+            "skeleton (brainprog's bounded Lantuejoul vs skimage.skeletonize)",
+            lambda: PRIMITIVES["skeleton"](image),
+            lambda: morphology.skeletonize(binary),
+        ),
     ]
     lines = ["| operation at 640x480 | OpenCV / brainprog (ms) | scikit-image (ms) | ratio |", "|---|---|---|---|"]
     for label, ours, theirs in rows:
@@ -62,8 +69,11 @@ def morphology_table(repeat: int) -> list[str]:
 def ads_table(repeat: int) -> list[str]:
     rng = np.random.default_rng(2)
     programs = [random_program(np.random.default_rng(i), 2, 5) for i in range(20)]
-    lines = ["| image size | Itti-Koch (ms/image) | evolved-style programs, mean of 20 (ms/image) | "
-             "colour terminals only (ms) |", "|---|---|---|---|"]
+    lines = [
+        "| image size | Itti-Koch (ms/image) | evolved-style programs, mean of 20 (ms/image) | "
+        "colour terminals only (ms) |",
+        "|---|---|---|---|",
+    ]
     for label, shape in SIZES.items():
         rgb = rng.integers(0, 256, (*shape, 3), dtype=np.uint8)
         itti = best_time(lambda: itti_detect(rgb), repeat=repeat)

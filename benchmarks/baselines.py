@@ -5,6 +5,7 @@
 Mean F / precision / recall of the Itti-Koch baseline for several proto-object thresholds
 (the ADS default was chosen from this sweep) and of the central-ellipse floor.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -27,8 +28,7 @@ THRESHOLDS = (0.2, 0.3, 0.4, 0.5, 0.6)
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     shared = shared_data_dir()
-    parser.add_argument("--images", type=Path,
-                        default=shared / "images" / "weizmann_horse" if shared else None)
+    parser.add_argument("--images", type=Path, default=shared / "images" / "weizmann_horse" if shared else None)
     args = parser.parse_args()
     if args.images is None:
         sys.exit("no --images given and ../shared/data is not available")

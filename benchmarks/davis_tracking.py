@@ -8,6 +8,7 @@ that sequence, so no program is scored on a sequence it was trained on (folds gr
 sequence, read from RESULTS_DIR/folds.csv). OpenCV baselines start from the first frame's
 ground-truth box; the BP trackers start from nothing. Writes tracking_cv.csv and .md.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -54,19 +55,25 @@ def main() -> None:
         source = open_video(args.videos / sequence)
         detectors = load_detectors(str(program))
         for name in args.trackers:
-            tracker = tracker_for(name, detectors if name in BP_TRACKERS else None, source.size,
-                                  reacquire=args.reacquire)
+            tracker = tracker_for(
+                name, detectors if name in BP_TRACKERS else None, source.size, reacquire=args.reacquire
+            )
             _, summary = evaluate(tracker, source)
             rows.append({"sequence": sequence, "tracker": name, **{k: summary[k] for k in TABLE_COLUMNS}})
-            print(f"{sequence:28s} {name:7s} precision@20px {summary['precision_20px'] or 0:.3f} "
-                  f"success {summary['success_rate'] or 0:.3f}", flush=True)
+            print(
+                f"{sequence:28s} {name:7s} precision@20px {summary['precision_20px'] or 0:.3f} "
+                f"success {summary['success_rate'] or 0:.3f}",
+                flush=True,
+            )
     means = [mean_row(name, [r for r in rows if r["tracker"] == name]) for name in args.trackers]
     out = args.out or args.experiment
     out.mkdir(parents=True, exist_ok=True)
     write_table_csv(out / "tracking_cv.csv", rows + means)
-    text = (f"# Cross-validated tracking on {len(programs)} DAVIS sequences\n\nmachine: {machine()}; "
-            f"reacquire {args.reacquire}; each sequence tracked by its held-out fold's best program.\n\n"
-            f"## Means\n\n{markdown_table(means)}\n## Per sequence\n\n{markdown_table(rows)}")
+    text = (
+        f"# Cross-validated tracking on {len(programs)} DAVIS sequences\n\nmachine: {machine()}; "
+        f"reacquire {args.reacquire}; each sequence tracked by its held-out fold's best program.\n\n"
+        f"## Means\n\n{markdown_table(means)}\n## Per sequence\n\n{markdown_table(rows)}"
+    )
     (out / "tracking_cv.md").write_text(text)
     print("\n" + markdown_table(means))
 

@@ -16,6 +16,7 @@ image, one run per seed. Before the timed generation the Evaluator replays every
 asked for (generations 0-4), as in a run. ``--quick`` runs item 1 for one seed on 32 images; its last
 line is ``naive_over_engine=<ratio> engine_over_standalone=<ratio>``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -85,7 +86,8 @@ def horse_train(resolution=None):
     dataset = ImageSet.open(config.data.resolved_path())
     folds = assign_folds(dataset.stems, k=config.data.folds, seed=config.data.fold_seed)
     images, masks = dataset.subset(train_test(folds, 0)[0]).load_all(
-        resolution=resolution or tuple(config.data.resolution))
+        resolution=resolution or tuple(config.data.resolution)
+    )
     return config, np.stack(images), np.stack(masks)
 
 
@@ -138,18 +140,23 @@ def load_modules(population, params, folder: Path) -> list:
 
 
 def standalone(modules, images, masks) -> float:
-    return timed(lambda: [skeleton.f_measure(m.proto_object(images[i]), masks[i]) for m in modules
-                          for i in range(len(masks))])
+    return timed(
+        lambda: [skeleton.f_measure(m.proto_object(images[i]), masks[i]) for m in modules for i in range(len(masks))]
+    )
 
 
 def item1(config, images, masks, runs: list, folder: Path, blocks: int) -> dict:
     """Naive, warm and cold Evaluator, standalone: per seed, interleaved over blocks of images."""
     params = config.ads
     size = f"{images.shape[2]}x{images.shape[1]}"
-    print(f"### Item 1: one generation (generation {GENERATION}), population 30, {len(masks)} images at {size}, "
-          f"1 core, {blocks} interleaved block(s) per seed, best of 2 per block\n")
-    print("| seed | programs run | (a) naive s | (b) Evaluator warm s | (b') Evaluator cold s | "
-          "(c) standalone s | (a)/(b) | (b)/(c) | (b')/(c) |\n|---|---|---|---|---|---|---|---|---|")
+    print(
+        f"### Item 1: one generation (generation {GENERATION}), population 30, {len(masks)} images at {size}, "
+        f"1 core, {blocks} interleaved block(s) per seed, best of 2 per block\n"
+    )
+    print(
+        "| seed | programs run | (a) naive s | (b) Evaluator warm s | (b') Evaluator cold s | "
+        "(c) standalone s | (a)/(b) | (b)/(c) | (b')/(c) |\n|---|---|---|---|---|---|---|---|---|"
+    )
     totals = Counter()
     for run in runs:
         modules = load_modules(run.population, params, folder)
@@ -167,17 +174,23 @@ def item1(config, images, masks, runs: list, folder: Path, blocks: int) -> dict:
             times.update(best)
             times["ran"] += ran
         totals.update(times)
-        print(f"| {run.seed} | {times['ran'] // len(masks)} | {times['naive']:.2f} | {times['warm']:.2f} | "
-              f"{times['cold']:.2f} | {times['standalone']:.2f} | {times['naive'] / times['warm']:.2f} | "
-              f"{times['warm'] / times['standalone']:.2f} | {times['cold'] / times['standalone']:.2f} |")
+        print(
+            f"| {run.seed} | {times['ran'] // len(masks)} | {times['naive']:.2f} | {times['warm']:.2f} | "
+            f"{times['cold']:.2f} | {times['standalone']:.2f} | {times['naive'] / times['warm']:.2f} | "
+            f"{times['warm'] / times['standalone']:.2f} | {times['cold'] / times['standalone']:.2f} |"
+        )
     n = len(masks) * 30 * len(runs)
-    print(f"| all | {totals['ran'] // len(masks)} | {totals['naive']:.2f} | {totals['warm']:.2f} | "
-          f"{totals['cold']:.2f} | {totals['standalone']:.2f} | {totals['naive'] / totals['warm']:.2f} | "
-          f"{totals['warm'] / totals['standalone']:.2f} | {totals['cold'] / totals['standalone']:.2f} |\n")
-    print(f"Image-evaluations per second at {size}, 1 core (population x images / seconds): naive "
-          f"{n / totals['naive']:.0f}, Evaluator warm {n / totals['warm']:.0f} (programs actually run: "
-          f"{totals['ran'] / totals['warm']:.0f}), Evaluator cold {n / totals['cold']:.0f}, "
-          f"standalone {n / totals['standalone']:.0f}.\n")
+    print(
+        f"| all | {totals['ran'] // len(masks)} | {totals['naive']:.2f} | {totals['warm']:.2f} | "
+        f"{totals['cold']:.2f} | {totals['standalone']:.2f} | {totals['naive'] / totals['warm']:.2f} | "
+        f"{totals['warm'] / totals['standalone']:.2f} | {totals['cold'] / totals['standalone']:.2f} |\n"
+    )
+    print(
+        f"Image-evaluations per second at {size}, 1 core (population x images / seconds): naive "
+        f"{n / totals['naive']:.0f}, Evaluator warm {n / totals['warm']:.0f} (programs actually run: "
+        f"{totals['ran'] / totals['warm']:.0f}), Evaluator cold {n / totals['cold']:.0f}, "
+        f"standalone {n / totals['standalone']:.0f}.\n"
+    )
     return totals
 
 
@@ -193,12 +206,15 @@ def item1_profile(config, images, masks, runs: list, folder: Path) -> None:
         profile.runcall(evaluator.scores, run.population)
         total += time.perf_counter() - started
     stats = pstats.Stats(profile).stats
-    parts = {"conspicuity (pyramid, centre-surround, N(.))": ("skeleton.py", "conspicuity"),
-             "proto-object (upsample, threshold, components)": ("skeleton.py", "proto_object"),
-             "all primitives (kernel + output protection)": ("registry.py", "__call__"),
-             "output protection (kernels.finite, in primitives and the ADS)": ("kernels.py", "finite"),
-             "EFI derivative terminals (skeleton.derived)": ("skeleton.py", "derived"),
-             "degeneracy checks": ("skeleton.py", "is_degenerate"), "F-measure": ("skeleton.py", "f_measure")}
+    parts = {
+        "conspicuity (pyramid, centre-surround, N(.))": ("skeleton.py", "conspicuity"),
+        "proto-object (upsample, threshold, components)": ("skeleton.py", "proto_object"),
+        "all primitives (kernel + output protection)": ("registry.py", "__call__"),
+        "output protection (kernels.finite, in primitives and the ADS)": ("kernels.py", "finite"),
+        "EFI derivative terminals (skeleton.derived)": ("skeleton.py", "derived"),
+        "degeneracy checks": ("skeleton.py", "is_degenerate"),
+        "F-measure": ("skeleton.py", "f_measure"),
+    }
     kernels = {}
     for (path, _, name), (_, _, _, cumulative, _) in stats.items():
         if path.endswith("kernels.py") and name != "finite":
@@ -213,12 +229,14 @@ def item1_profile(config, images, masks, runs: list, folder: Path) -> None:
 
 
 def _subtree_keys(tree) -> list:
-    return [tree_key(tree[tree.searchSubtree(i)]) if isinstance(tree[i], gp.Primitive) else None
-            for i in range(len(tree))]
+    return [
+        tree_key(tree[tree.searchSubtree(i)]) if isinstance(tree[i], gp.Primitive) else None for i in range(len(tree))
+    ]
 
 
 def _evaluate_with_memo(tree, environment, memo: dict, keys: list):
     """evaluate_tree, but subtrees whose key is in ``keys`` come from / go to ``memo``."""
+
     def run(i):
         key = keys[i]
         if key in memo:
@@ -240,11 +258,16 @@ def _evaluate_with_memo(tree, environment, memo: dict, keys: list):
 
 def item1_subtrees(images, runs: list) -> None:
     """Visual-map trees new in each generation, evaluated plainly and with a per-image subtree memo."""
-    print("Subtree memo inside a generation (not kept): the visual-map trees each generation adds (whole "
-          "trees seen before are served by the CM cache), on 40 images, plain vs sharing every subtree "
-          "that occurs in two of them:\n")
-    print("| seed | new trees (gens 0-5) | shared subtrees | plain ms/image | memoised ms/image (best of 3, interleaved) |"
-          "\n|---|---|---|---|---|")
+    print(
+        "Subtree memo inside a generation (not kept): the visual-map trees each generation adds (whole "
+        "trees seen before are served by the CM cache), on 40 images, plain vs sharing every subtree "
+        "that occurs in two of them:\n"
+    )
+    print(
+        "| seed | new trees (gens 0-5) | shared subtrees | plain ms/image "
+        "| memoised ms/image (best of 3, interleaved) |"
+        "\n|---|---|---|---|---|"
+    )
     terminals = [ImageTerminals(image) for image in images[:40]]
     for run in runs:
         seen_programs, seen_trees, plain, memoised, new_trees, shared = set(), set(), 0.0, 0.0, 0, 0
@@ -266,26 +289,40 @@ def item1_subtrees(images, runs: list) -> None:
                 best = [np.inf, np.inf]
                 for _ in range(3):
                     best[0] = min(best[0], timed(lambda: [evaluate_tree(t, e) for e in terminals for t in trees]))
-                    best[1] = min(best[1], timed(lambda: [[_evaluate_with_memo(t, e, memo, p)
-                                                           for t, p in zip(trees, plans)]
-                                                          for e, memo in ((e, {}) for e in terminals)]))
+                    best[1] = min(
+                        best[1],
+                        timed(
+                            lambda: [
+                                [_evaluate_with_memo(t, e, memo, p) for t, p in zip(trees, plans)]
+                                for e, memo in ((e, {}) for e in terminals)
+                            ]
+                        ),
+                    )
                 plain += best[0]
                 memoised += best[1]
-        print(f"| {run.seed} | {new_trees} | {shared} | {plain * 1e3 / len(terminals):.2f} | "
-              f"{memoised * 1e3 / len(terminals):.2f} |")
+        print(
+            f"| {run.seed} | {new_trees} | {shared} | {plain * 1e3 / len(terminals):.2f} | "
+            f"{memoised * 1e3 / len(terminals):.2f} |"
+        )
     print()
 
 
 def item1_ablation(config, images, masks, runs: list, folder: Path) -> None:
     """The warm generation with the terminal cache and/or the CM cache switched off (budget 0)."""
-    variants = {"both caches (default)": {}, "no terminal cache": {"cache_bytes": 0},
-                "no CM cache": {"map_cache_bytes": 0}, "neither": {"cache_bytes": 0, "map_cache_bytes": 0}}
+    variants = {
+        "both caches (default)": {},
+        "no terminal cache": {"cache_bytes": 0},
+        "no CM cache": {"map_cache_bytes": 0},
+        "neither": {"cache_bytes": 0, "map_cache_bytes": 0},
+    }
     times = Counter()
     for run in runs:
         for name, options in variants.items():
             times[name] += engine_generation(fresh_stack(folder, images, masks), config.ads, run, **options)[1]
-    print("Which caches pay: generation 5 of every seed, all images, each cache switched off (the memo of "
-          "programs and of used trees stays):\n")
+    print(
+        "Which caches pay: generation 5 of every seed, all images, each cache switched off (the memo of "
+        "programs and of used trees stays):\n"
+    )
     print("| Evaluator | seconds | ratio to default |\n|---|---|---|")
     for name in variants:
         print(f"| {name} | {times[name]:.2f} | {times[name] / times['both caches (default)']:.2f} |")
@@ -296,22 +333,25 @@ def item2(runs: list, folder: Path) -> None:
     config, images, masks = horse_train((640, 480))
     images, masks = images[:24], masks[:24]
     print("### Item 2: image-evaluations per second per core at 640x480 (first 24 training images, upscaled)\n")
-    print("| seed | naive | Evaluator warm | programs actually run | warm, no terminal cache | standalone |"
-          "\n|---|---|---|---|---|---|")
+    print(
+        "| seed | naive | Evaluator warm | programs actually run | warm, no terminal cache | standalone |"
+        "\n|---|---|---|---|---|---|"
+    )
     for run in runs[:1]:
         n = len(masks) * len(run.population)
         t_naive = naive(run.population, images, masks, config.ads)
         _, warm, _, ran = engine_generation(fresh_stack(folder, images, masks), config.ads, run)
         _, uncached, _, _ = engine_generation(fresh_stack(folder, images, masks), config.ads, run, cache_bytes=0)
         t_alone = standalone(load_modules(run.population, config.ads, folder), images, masks)
-        print(f"| {run.seed} | {n / t_naive:.0f} | {n / warm:.0f} | {ran / warm:.0f} | {n / uncached:.0f} | "
-              f"{n / t_alone:.0f} |")
+        print(
+            f"| {run.seed} | {n / t_naive:.0f} | {n / warm:.0f} | {ran / warm:.0f} | {n / uncached:.0f} | "
+            f"{n / t_alone:.0f} |"
+        )
     print()
 
 
 def item3(config, images, masks, run: Run, folder: Path) -> None:
-    print("### Item 3: scaling (one seed; whole replay = generations 0-5 from cold caches; best of 2, "
-          "interleaved)\n")
+    print("### Item 3: scaling (one seed; whole replay = generations 0-5 from cold caches; best of 2, interleaved)\n")
     print("| images | whole replay s | per image ms | generation 5 s | per image ms |\n|---|---|---|---|---|")
     best = {}
     for count in (49, 98, 196) * 2:
@@ -327,8 +367,10 @@ def item3(config, images, masks, run: Run, folder: Path) -> None:
     print("\n| workers | whole replay s (best of 2) | generation 5 s |\n|---|---|---|")
     for jobs, (whole, warm) in best.items():
         print(f"| {jobs} | {whole:.2f} | {warm:.3f} |")
-    print(f"\n2 workers over 1: whole replay {best[1][0] / best[2][0]:.2f}x, generation 5 "
-          f"{best[1][1] / best[2][1]:.2f}x\n")
+    print(
+        f"\n2 workers over 1: whole replay {best[1][0] / best[2][0]:.2f}x, generation 5 "
+        f"{best[1][1] / best[2][1]:.2f}x\n"
+    )
 
 
 def item5(config, images, masks, folder: Path) -> None:
@@ -336,8 +378,9 @@ def item5(config, images, masks, folder: Path) -> None:
     print("### Item 5 (estimate): one horse_5fold run, fold 0 run 0 (population 30, 30 generations)\n")
     print("| workers | evolution s | x 30 runs, min | best train F |\n|---|---|---|---|")
     for jobs in (1, 2):
-        evaluator = Evaluator(fresh_stack(folder, images, masks), config.ads, jobs=jobs,
-                              cache_bytes=config.cache_mb * 2**20)
+        evaluator = Evaluator(
+            fresh_stack(folder, images, masks), config.ads, jobs=jobs, cache_bytes=config.cache_mb * 2**20
+        )
         started = time.perf_counter()
         state = evolve(config.gp, np.random.SeedSequence(config.seed, spawn_key=(0, 0)), evaluator)
         seconds = time.perf_counter() - started
@@ -377,18 +420,28 @@ def memory_job() -> None:
         evolve(GPConfig(population=30, generations=3), np.random.SeedSequence(1), evaluator)
         peaks = {"parent": _peak_kib(os.getpid())}
         peaks.update({f"child {pid}": _peak_kib(pid) for pid in _children(os.getpid())})
-    print(json.dumps({"frames": len(frames), "resolution": list(config.data.resolution),
-                      "seconds": round(time.perf_counter() - started, 1), "peak_kib": peaks,
-                      "caches": evaluator.cache_stats()}))
+    print(
+        json.dumps(
+            {
+                "frames": len(frames),
+                "resolution": list(config.data.resolution),
+                "seconds": round(time.perf_counter() - started, 1),
+                "peak_kib": peaks,
+                "caches": evaluator.cache_stats(),
+            }
+        )
+    )
 
 
 def item4() -> None:
     out = subprocess.run([sys.executable, __file__, "--memory-job"], check=True, capture_output=True, text=True)
     result = json.loads(out.stdout.strip().splitlines()[-1])
     total = sum(result["peak_kib"].values()) / 2**20
-    print(f"### Item 4: peak resident memory, {result['frames']} DAVIS frames at "
-          f"{result['resolution'][0]}x{result['resolution'][1]}, population 30, generations 0-3, 2 workers "
-          f"(davis_frames cache_mb)\n")
+    print(
+        f"### Item 4: peak resident memory, {result['frames']} DAVIS frames at "
+        f"{result['resolution'][0]}x{result['resolution'][1]}, population 30, generations 0-3, 2 workers "
+        f"(davis_frames cache_mb)\n"
+    )
     print("| process | peak RSS (VmHWM) MiB |\n|---|---|")
     for name, kib in result["peak_kib"].items():
         print(f"| {name} | {kib / 1024:.0f} |")
@@ -408,7 +461,7 @@ def main() -> None:
         memory_job()
         return
     items = {"1"} if args.quick else set(args.items.split(","))
-    seeds = [int(s) for s in args.seeds.split(",")][:1 if args.quick else None]
+    seeds = [int(s) for s in args.seeds.split(",")][: 1 if args.quick else None]
     print(f"machine: {machine()}; load average at start {os.getloadavg()[0]:.2f}\n")
     config, images, masks = horse_train()
     with tempfile.TemporaryDirectory() as tmp:
@@ -431,8 +484,10 @@ def main() -> None:
         item4()
     print(f"load average at end {os.getloadavg()[0]:.2f}")
     if totals is not None:
-        print(f"naive_over_engine={totals['naive'] / totals['warm']:.2f} "
-              f"engine_over_standalone={totals['warm'] / totals['standalone']:.2f}")
+        print(
+            f"naive_over_engine={totals['naive'] / totals['warm']:.2f} "
+            f"engine_over_standalone={totals['warm'] / totals['standalone']:.2f}"
+        )
 
 
 if __name__ == "__main__":

@@ -8,12 +8,12 @@ The program defaults to ``results/davis_frames/best.json`` if it exists, else
 is split into the detector (the ADS) and the rest of the tracker; decoding the JPEG frames is
 timed apart and not counted in the tracker's fps.
 """
+
 from __future__ import annotations
 
 import os
 
-for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                  "NUMEXPR_NUM_THREADS"):
+for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
     os.environ[_variable] = "1"
 
 import argparse  # noqa: E402
@@ -83,15 +83,18 @@ class TimedFrames:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help=f"only {QUICK_SEQUENCE}")
-    parser.add_argument("--program", default=None, help="program file or 'itti' (default: best "
-                                                        "of results/, else itti)")
+    parser.add_argument("--program", default=None, help="program file or 'itti' (default: best of results/, else itti)")
     parser.add_argument("--sequences", nargs="+", help="sequence folder names (default: all)")
     parser.add_argument("--reacquire", action="store_true", help="enable re-acquisition")
     parser.add_argument("--kgain", type=float, default=DEFAULT_KGAIN)
-    parser.add_argument("--native", dest="resolution", action="store_const", const=None,
-                        default=PROGRAM_RESOLUTION,
-                        help="run the detector on the full 854x480 frames instead of at the "
-                             "resolution the program was evolved at")
+    parser.add_argument(
+        "--native",
+        dest="resolution",
+        action="store_const",
+        const=None,
+        default=PROGRAM_RESOLUTION,
+        help="run the detector on the full 854x480 frames instead of at the resolution the program was evolved at",
+    )
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)
     shared = shared_data_dir()
@@ -99,14 +102,20 @@ def main(argv=None) -> int:
         print("../shared/data not found: nothing to time", file=sys.stderr)
         return 1
     videos = shared / "videos"
-    names = ([QUICK_SEQUENCE] if args.quick else args.sequences
-             or sorted(p.name for p in videos.iterdir() if (p / "frames").is_dir()))
+    names = (
+        [QUICK_SEQUENCE]
+        if args.quick
+        else args.sequences or sorted(p.name for p in videos.iterdir() if (p / "frames").is_dir())
+    )
     program = args.program or default_program()
-    print(f"# closed-loop tracker, program {program}, kGain {args.kgain}, reacquire "
-          f"{args.reacquire}, detector resolution {args.resolution}, cv2 threads {cv2.getNumThreads()}")
+    print(
+        f"# closed-loop tracker, program {program}, kGain {args.kgain}, reacquire "
+        f"{args.reacquire}, detector resolution {args.resolution}, cv2 threads {cv2.getNumThreads()}"
+    )
     print(f"# {machine()}")
-    print(f"{'sequence':28s} {'frames':>6s} {'fps':>7s} {'ADS ms':>7s} {'rest ms':>7s} "
-          f"{'decode ms':>9s} {'prec@20':>7s}")
+    print(
+        f"{'sequence':28s} {'frames':>6s} {'fps':>7s} {'ADS ms':>7s} {'rest ms':>7s} {'decode ms':>9s} {'prec@20':>7s}"
+    )
     frames = seconds = 0.0
     for name in names:
         source = open_video(videos / name)
@@ -118,9 +127,11 @@ def main(argv=None) -> int:
         frames += n
         seconds += spent
         precision = summary["precision_20px"]
-        print(f"{name:28s} {n:6d} {n / spent:7.1f} {1000 * detector.seconds / n:7.1f} "
-              f"{1000 * (spent - detector.seconds) / n:7.2f} {1000 * timed.seconds / n:9.1f} "
-              f"{precision if precision is not None else float('nan'):7.3f}")
+        print(
+            f"{name:28s} {n:6d} {n / spent:7.1f} {1000 * detector.seconds / n:7.1f} "
+            f"{1000 * (spent - detector.seconds) / n:7.2f} {1000 * timed.seconds / n:9.1f} "
+            f"{precision if precision is not None else float('nan'):7.3f}"
+        )
     print(f"fps={frames / seconds:.1f}")
     return 0
 

@@ -1,4 +1,5 @@
 """``python -m brainprog``."""
+
 import sys
 
 from brainprog.cli import main

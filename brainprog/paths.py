@@ -1,4 +1,5 @@
 """Where the project's shipped files live (computed on call, never at import)."""
+
 from pathlib import Path
 
 

@@ -3,6 +3,7 @@
 One row per primitive: name, kernel, argument types, readable template, summary.
 The tree-kind modules (orientation, colour, shape, integration) pick from these.
 """
+
 from brainprog.primitives import kernels as k
 from brainprog.primitives.registry import CONSTANT, IMAGE, declare, declare_terminal
 
@@ -37,12 +38,25 @@ declare("G2", k.gauss2, I1, "G2({0})", "Gaussian smoothing, sigma 2")
 
 # Morphology
 for _shape in ("diamond", "square", "disk"):
-    declare(f"dilate_{_shape}", k.dilate, I1, f"dilation_{_shape}({{0}})",
-            f"grayscale dilation by a {_shape}", params=(_shape,))
-    declare(f"erode_{_shape}", k.erode, I1, f"erosion_{_shape}({{0}})",
-            f"grayscale erosion by a {_shape}", params=(_shape,))
-    declare(f"hitmiss_{_shape}", k.hit_or_miss, I1, f"hit-miss_{_shape}({{0}})",
-            f"grayscale hit-or-miss with a {_shape} and its ring", params=(_shape,))
+    declare(
+        f"dilate_{_shape}",
+        k.dilate,
+        I1,
+        f"dilation_{_shape}({{0}})",
+        f"grayscale dilation by a {_shape}",
+        params=(_shape,),
+    )
+    declare(
+        f"erode_{_shape}", k.erode, I1, f"erosion_{_shape}({{0}})", f"grayscale erosion by a {_shape}", params=(_shape,)
+    )
+    declare(
+        f"hitmiss_{_shape}",
+        k.hit_or_miss,
+        I1,
+        f"hit-miss_{_shape}({{0}})",
+        f"grayscale hit-or-miss with a {_shape} and its ring",
+        params=(_shape,),
+    )
 declare("skeleton", k.skeleton, I1, "skeleton({0})", "morphological skeleton of the above-mean region")
 declare("boundary", k.boundary, I1, "boundary({0})", "image minus its 3x3 erosion")
 declare("perim", k.perim, I1, "perim({0})", "perimeter of the above-mean region")
@@ -53,13 +67,24 @@ declare("close", k.closing, I1, "close({0})", "closing by a disk of diameter 5")
 
 # Terminals
 COLOUR_CHANNELS = {
-    "Ir": "red (RGB)", "Ig": "green (RGB)", "Ib": "blue (RGB)",
-    "Ic": "cyan (CMYK)", "Im": "magenta (CMYK)", "Iy": "yellow (CMYK)", "Ik": "black (CMYK)",
-    "Ih": "hue (HSV)", "Is": "saturation (HSV)", "Iv": "value (HSV)",
+    "Ir": "red (RGB)",
+    "Ig": "green (RGB)",
+    "Ib": "blue (RGB)",
+    "Ic": "cyan (CMYK)",
+    "Im": "magenta (CMYK)",
+    "Iy": "yellow (CMYK)",
+    "Ik": "black (CMYK)",
+    "Ih": "hue (HSV)",
+    "Is": "saturation (HSV)",
+    "Iv": "value (HSV)",
 }
 OPPONENTS = {"rgopon": "red-green opponency (Itti-Koch)", "byopon": "blue-yellow opponency (Itti-Koch)"}
-CONSPICUITY_MAPS = {"CM_I": "intensity conspicuity map", "CM_O": "orientation conspicuity map",
-                    "CM_C": "colour conspicuity map", "CM_S": "shape conspicuity map"}
+CONSPICUITY_MAPS = {
+    "CM_I": "intensity conspicuity map",
+    "CM_O": "orientation conspicuity map",
+    "CM_C": "colour conspicuity map",
+    "CM_S": "shape conspicuity map",
+}
 ORIENTATION_DERIVATIVES = ("Dx", "Dy", "Dxx", "Dyy", "Dxy", "G1", "G2")
 INTEGRATION_DERIVATIVES = ("Dx", "Dy", "Dxx", "Dyy", "Dxy")
 

@@ -6,6 +6,7 @@ shape (the caller clips the result into ``[-BOUND, BOUND]`` with :func:`finite`)
 This module is copied verbatim into exported standalone programs, so it must not
 import anything but NumPy and OpenCV.
 """
+
 import cv2
 import numpy as np
 
@@ -19,8 +20,7 @@ SKELETON_MAX_ITERATIONS = 16
 """Erosion steps of the morphological skeleton (bounds its cost)."""
 
 _DIAMOND3 = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
-_DIAMOND5 = np.array([[0, 0, 1, 0, 0], [0, 1, 1, 1, 0], [1, 1, 1, 1, 1],
-                      [0, 1, 1, 1, 0], [0, 0, 1, 0, 0]], np.uint8)
+_DIAMOND5 = np.array([[0, 0, 1, 0, 0], [0, 1, 1, 1, 0], [1, 1, 1, 1, 1], [0, 1, 1, 1, 0], [0, 0, 1, 0, 0]], np.uint8)
 _SQUARE3 = np.ones((3, 3), np.uint8)
 _SQUARE5 = np.ones((5, 5), np.uint8)
 _DISK5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
@@ -52,6 +52,7 @@ def finite(image):
 
 
 # --- arithmetic ---------------------------------------------------------------
+
 
 def add(a, b):
     return a + b
@@ -132,6 +133,7 @@ def ceil(a):
 
 # --- derivatives and smoothing ------------------------------------------------
 
+
 def dx(a):
     return cv2.Sobel(a, cv2.CV_32F, 1, 0, ksize=3, scale=0.125, borderType=cv2.BORDER_REFLECT)
 
@@ -161,6 +163,7 @@ def gauss2(a):
 
 
 # --- morphology (grayscale, OpenCV) --------------------------------------------
+
 
 def dilate(a, shape):
     return cv2.dilate(a, STRUCTURING_ELEMENTS[shape][0], borderType=cv2.BORDER_REFLECT)
@@ -218,8 +221,7 @@ def skeleton(a):
     for _ in range(SKELETON_MAX_ITERATIONS):
         if not region.any():
             break
-        opened = cv2.morphologyEx(region, cv2.MORPH_OPEN, _DIAMOND3, borderType=cv2.BORDER_CONSTANT,
-                                  borderValue=0)
+        opened = cv2.morphologyEx(region, cv2.MORPH_OPEN, _DIAMOND3, borderType=cv2.BORDER_CONSTANT, borderValue=0)
         skel |= region - opened
         region = cv2.erode(region, _DIAMOND3, borderType=cv2.BORDER_CONSTANT, borderValue=0)
     return skel.astype(np.float32)

@@ -1,4 +1,5 @@
 """The primitive registry: every function and terminal of every tree kind, declared once."""
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -89,8 +90,7 @@ def declare_terminal(base: str, summary: str, derivative: str | None = None) -> 
         terminal = Terminal(base, base, None, base, summary)
     else:
         kernel_name, what = DERIVATIVES[derivative]
-        terminal = Terminal(f"{derivative}_{base}", base, kernel_name,
-                            f"{derivative}({base})", f"{what} of {base}")
+        terminal = Terminal(f"{derivative}_{base}", base, kernel_name, f"{derivative}({base})", f"{what} of {base}")
     if terminal.name in TERMINALS or terminal.name in PRIMITIVES:
         raise ValueError(f"terminal {terminal.name!r} is declared twice")
     TERMINALS[terminal.name] = terminal

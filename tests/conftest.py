@@ -1,4 +1,5 @@
 """Shared fixtures: the shipped sample and, when present, ../shared/data."""
+
 from pathlib import Path
 
 import pytest

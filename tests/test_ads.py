@@ -1,4 +1,5 @@
 """Known-answer tests of the fixed skeleton: F-measure, centre-surround, proto-object."""
+
 import numpy as np
 import pytest
 
@@ -25,9 +26,9 @@ def test_f_measure_of_empty_prediction_is_zero():
 
 def _square_scene(height=120, width=160, top=40, left=60, side=30):
     rgb = np.full((height, width, 3), 60, np.uint8)
-    rgb[top:top + side, left:left + side] = 230
+    rgb[top : top + side, left : left + side] = 230
     truth = np.zeros((height, width), bool)
-    truth[top:top + side, left:left + side] = True
+    truth[top : top + side, left : left + side] = True
     return rgb, truth
 
 

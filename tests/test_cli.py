@@ -1,4 +1,5 @@
 """The detect and score verbs on real images; bad input is one line and exit code 2."""
+
 import json
 
 import cv2
@@ -81,7 +82,16 @@ def test_text_and_json_forms_of_a_program_score_the_same(tmp_path, sample_dir):
     assert load_program_file(tmp_path / "best.txt").meta["resolution"] == [64, 48]
     images = str(sample_dir / "weizmann_horse")
     for form in ("json", "txt"):
-        main(["score", "--program", str(tmp_path / f"best.{form}"), "--images", images,
-              "--json", str(tmp_path / f"{form}.scores")])
+        main(
+            [
+                "score",
+                "--program",
+                str(tmp_path / f"best.{form}"),
+                "--images",
+                images,
+                "--json",
+                str(tmp_path / f"{form}.scores"),
+            ]
+        )
     scores = [json.loads((tmp_path / f"{form}.scores").read_text())["mean_f"] for form in ("json", "txt")]
     assert scores[0] == scores[1]

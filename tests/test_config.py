@@ -1,4 +1,5 @@
 """Strict experiment configs: unknown keys, wrong types and bad values are one-line errors."""
+
 import pytest
 
 from brainprog.cli import main
@@ -19,20 +20,23 @@ def _write(tmp_path, text, suffix=".toml"):
     return path
 
 
-@pytest.mark.parametrize("text, message", [
-    ("[gp]\npopulaton = 3\n", "unknown key 'gp.populaton'"),
-    ("colour = 1\n", "unknown key 'colour'"),
-    ("[gp]\npopulation = 'many'\n", "gp.population must be int"),
-    ("[gp]\npopulation = 1\n", "gp.population must be >= 2"),
-    ("[gp]\ncrossover_rate = 1.5\n", "gp.crossover_rate must lie in [0, 1]"),
-    ("[gp]\nmax_depth = 5\n", "dynamic_max_depth"),
-    ("[data]\nresolution = [10]\n", "data.resolution"),
-    ("[data]\nkind = 'movie'\n", "data.kind must be one of"),
-    ("[ads]\nproto_threshold = 2.0\n", "proto_threshold must lie in (0, 1]"),
-    ("[ads]\nsmoothing = 2\n", "unknown key 'ads.smoothing'"),
-    ("gp = 3\n", "gp: expected a table"),
-    ("[gp\n", "malformed config"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[gp]\npopulaton = 3\n", "unknown key 'gp.populaton'"),
+        ("colour = 1\n", "unknown key 'colour'"),
+        ("[gp]\npopulation = 'many'\n", "gp.population must be int"),
+        ("[gp]\npopulation = 1\n", "gp.population must be >= 2"),
+        ("[gp]\ncrossover_rate = 1.5\n", "gp.crossover_rate must lie in [0, 1]"),
+        ("[gp]\nmax_depth = 5\n", "dynamic_max_depth"),
+        ("[data]\nresolution = [10]\n", "data.resolution"),
+        ("[data]\nkind = 'movie'\n", "data.kind must be one of"),
+        ("[ads]\nproto_threshold = 2.0\n", "proto_threshold must lie in (0, 1]"),
+        ("[ads]\nsmoothing = 2\n", "unknown key 'ads.smoothing'"),
+        ("gp = 3\n", "gp: expected a table"),
+        ("[gp\n", "malformed config"),
+    ],
+)
 def test_bad_configs_name_the_file_and_the_key(tmp_path, text, message):
     path = _write(tmp_path, text)
     with pytest.raises(ConfigError) as info:

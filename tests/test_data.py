@@ -1,4 +1,5 @@
 """Image and mask reading, image sets, DAVIS frame sets: real files written to tmp_path."""
+
 from pathlib import Path
 
 import cv2
@@ -17,7 +18,7 @@ def write_pair(root: Path, stem: str, *, size=(40, 30), image_ext=".jpg", mask_e
     rng = np.random.default_rng(len(stem))
     image = rng.integers(0, 256, (height, width, 3), dtype=np.uint8)
     mask = np.zeros((height, width), np.uint8)
-    mask[height // 4: 3 * height // 4, width // 4: 3 * width // 4] = 255
+    mask[height // 4 : 3 * height // 4, width // 4 : 3 * width // 4] = 255
     image_path = root / "images" / f"{stem}{image_ext}"
     mask_path = root / "masks" / f"{stem}{mask_ext}"
     cv2.imwrite(str(image_path), image)

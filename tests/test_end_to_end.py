@@ -1,4 +1,5 @@
 """End-to-end checks on the shipped sample and on the shared horse set."""
+
 import json
 
 import pytest
@@ -23,8 +24,20 @@ def test_demo_experiment_end_to_end(tmp_path):
 def test_itti_koch_on_all_shared_horses_matches_the_recorded_figure(shared_data, tmp_path):
     """benchmarks/RESULTS.md records mean F 0.543 for Itti-Koch on the 245 horses."""
     out = tmp_path / "itti.json"
-    assert main(["score", "--program", "itti", "--images", str(shared_data / "images" / "weizmann_horse"),
-                 "--json", str(out)]) == 0
+    assert (
+        main(
+            [
+                "score",
+                "--program",
+                "itti",
+                "--images",
+                str(shared_data / "images" / "weizmann_horse"),
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
     result = json.loads(out.read_text())
     assert result["n"] == 245
     assert result["mean_f"] == pytest.approx(0.543, abs=0.0005)

@@ -1,4 +1,5 @@
 """The evolutionary engine: determinism, parallel equivalence, worst fitness, resume after SIGKILL."""
+
 import csv
 import dataclasses
 import json
@@ -60,8 +61,12 @@ def test_parallel_evaluation_gives_identical_scores(stack):
 
 
 def _program(efi, evo_c="Ir"):
-    trees = [tree_from_nested("Ir", "EVO_O"), tree_from_nested(evo_c, "EVO_C"),
-             tree_from_nested("Ir", "EVO_S"), tree_from_nested(efi, "EFI")]
+    trees = [
+        tree_from_nested("Ir", "EVO_O"),
+        tree_from_nested(evo_c, "EVO_C"),
+        tree_from_nested("Ir", "EVO_S"),
+        tree_from_nested(efi, "EFI"),
+    ]
     return Program(trees)
 
 
@@ -140,8 +145,10 @@ def test_resume_after_sigkill_matches_an_uninterrupted_run(tmp_path, sample_dir)
 
     subprocess.run(_evolve_cmd(config, killed, "--resume"), check=True, capture_output=True)
     run_whole, run_killed = whole / "fold1" / "run0", killed / "fold1" / "run0"
-    assert json.loads((run_killed / "best.json").read_text())["trees"] == \
-        json.loads((run_whole / "best.json").read_text())["trees"]
+    assert (
+        json.loads((run_killed / "best.json").read_text())["trees"]
+        == json.loads((run_whole / "best.json").read_text())["trees"]
+    )
     assert _generations(run_killed / "generations.csv") == _generations(run_whole / "generations.csv")
     summary = json.loads((run_killed / "summary.json").read_text())
     assert summary["test_f"] == json.loads((run_whole / "summary.json").read_text())["test_f"]
@@ -174,7 +181,9 @@ def test_usage_table_counts_only_trees_the_efi_reads():
 
 def test_resume_refuses_another_seed_or_config(tmp_path, sample_dir):
     config = tmp_path / "tiny.toml"
-    config.write_text(CONFIG.replace("{sample}", str(sample_dir / "weizmann_horse")).replace("generations = 6", "generations = 1"))
+    config.write_text(
+        CONFIG.replace("{sample}", str(sample_dir / "weizmann_horse")).replace("generations = 6", "generations = 1")
+    )
     out = tmp_path / "out"
     subprocess.run(_evolve_cmd(config, out), check=True, capture_output=True)
     other_seed = subprocess.run(_evolve_cmd(config, out, "--resume", "--seed", "4"), capture_output=True, text=True)

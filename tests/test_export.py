@@ -1,4 +1,5 @@
 """Export: the standalone module equals the interpreter; text, JSON, all forms; export and show verbs."""
+
 import ast
 import importlib.util
 import json
@@ -82,10 +83,16 @@ def test_exported_script_writes_the_proto_object_without_brainprog(tmp_path, sam
     program = load_program_file(tmp_path / "p.json").program
     script = export_program(program, loaded.params, "python", tmp_path / "best.py")
     image = sample_dir / "weizmann_horse" / "images" / "horse001.jpg"
-    blocked = ("import runpy, sys; sys.modules['brainprog'] = sys.modules['primitives'] = None; "
-               "sys.argv = sys.argv[1:]; runpy.run_path(sys.argv[0], run_name='__main__')")
-    subprocess.run([sys.executable, "-c", blocked, str(script), str(image), str(tmp_path / "out.png")],
-                   check=True, cwd=tmp_path, capture_output=True)
+    blocked = (
+        "import runpy, sys; sys.modules['brainprog'] = sys.modules['primitives'] = None; "
+        "sys.argv = sys.argv[1:]; runpy.run_path(sys.argv[0], run_name='__main__')"
+    )
+    subprocess.run(
+        [sys.executable, "-c", blocked, str(script), str(image), str(tmp_path / "out.png")],
+        check=True,
+        cwd=tmp_path,
+        capture_output=True,
+    )
     written = cv2.imread(str(tmp_path / "out.png"), cv2.IMREAD_UNCHANGED)
     expected = detect(program, cv2.cvtColor(cv2.imread(str(image)), cv2.COLOR_BGR2RGB)).proto_object
     assert set(np.unique(written)) <= {0, 255}
@@ -95,8 +102,9 @@ def test_exported_script_writes_the_proto_object_without_brainprog(tmp_path, sam
 def test_exported_script_reports_bad_arguments(tmp_path):
     script = export_program(load_program_file(TABLE7).program, None, "python", tmp_path / "best.py")
     usage = subprocess.run([sys.executable, str(script)], capture_output=True, text=True)
-    missing = subprocess.run([sys.executable, str(script), str(tmp_path / "none.png"), "out.png"],
-                             capture_output=True, text=True)
+    missing = subprocess.run(
+        [sys.executable, str(script), str(tmp_path / "none.png"), "out.png"], capture_output=True, text=True
+    )
     assert usage.returncode == 2 and "usage" in usage.stderr
     assert missing.returncode == 2 and "cannot read image" in missing.stderr
 
@@ -121,8 +129,9 @@ def test_write_all_forms_into_a_run_folder_and_to_a_prefix(tmp_path, images):
     assert exact.program.key() == program.key() and exact.params == params and exact.meta == {"test_f": 0.5}
     from_text = load_program_file(tmp_path / "best.txt")
     assert from_text.params == params
-    np.testing.assert_array_equal(detect(from_text.program, images[0], params).saliency,
-                                  detect(program, images[0], params).saliency)
+    np.testing.assert_array_equal(
+        detect(from_text.program, images[0], params).saliency, detect(program, images[0], params).saliency
+    )
     assert_same_as_interpreter(import_module(tmp_path / "best.py"), program, params, images[0])
     prefixed = write_all_forms(tmp_path / "runs" / "fold1_run0", program, params)
     assert sorted(p.name for p in prefixed.values()) == ["fold1_run0.json", "fold1_run0.py", "fold1_run0.txt"]
@@ -144,6 +153,7 @@ def test_unknown_export_format_is_a_program_error(tmp_path):
 
 # --- the export and show verbs ----------------------------------------------------
 
+
 def test_export_verb_from_a_run_folder_in_every_format(tmp_path, capsys):
     run = tmp_path / "run0"
     save_program_file(run / "best.json", load_program_file(TABLE7).program)
@@ -162,13 +172,16 @@ def test_show_verb_prints_the_readable_form(capsys):
     assert "EFI   = |(Dx(Dx(CM_C))" in out and "reads CM_C" in out and "nodes, depth" in out
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["show", "{tmp}/missing.json"], "no such program file"),
-    (["show", "{tmp}/bad.json"], "not valid JSON"),
-    (["show", "{tmp}"], "without best.json"),
-    (["export", "{table7}", "--out", "{tmp}/x.pdf"], "cannot tell the format"),
-    (["export", "{tmp}/bad.txt", "--out", "{tmp}/x.py"], "unknown function"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["show", "{tmp}/missing.json"], "no such program file"),
+        (["show", "{tmp}/bad.json"], "not valid JSON"),
+        (["show", "{tmp}"], "without best.json"),
+        (["export", "{table7}", "--out", "{tmp}/x.pdf"], "cannot tell the format"),
+        (["export", "{tmp}/bad.txt", "--out", "{tmp}/x.py"], "unknown function"),
+    ],
+)
 def test_verb_errors_exit_2_with_one_line(tmp_path, capsys, argv, message):
     (tmp_path / "bad.json").write_text('{"format": ')
     (tmp_path / "bad.txt").write_text("EVO_O = blur(Ir)\n")
@@ -188,8 +201,11 @@ def test_exported_script_runs_at_the_recorded_resolution_like_brainprog(tmp_path
     loaded = load_program_file(tmp_path / "p.json")
     write_all_forms(tmp_path / "best", loaded.program, loaded.params, {"resolution": [64, 48]})
     image = sample_dir / "weizmann_horse" / "images" / "horse001.jpg"
-    subprocess.run([sys.executable, str(tmp_path / "best.py"), str(image), str(tmp_path / "out.png")],
-                   check=True, capture_output=True)
+    subprocess.run(
+        [sys.executable, str(tmp_path / "best.py"), str(image), str(tmp_path / "out.png")],
+        check=True,
+        capture_output=True,
+    )
     written = cv2.imread(str(tmp_path / "out.png"), cv2.IMREAD_UNCHANGED) == 255
     rgb = cv2.cvtColor(cv2.imread(str(image)), cv2.COLOR_BGR2RGB)
     expected = resolve_detector(str(tmp_path / "best.json")).detect(rgb).proto_object

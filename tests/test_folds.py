@@ -1,4 +1,5 @@
 """Deterministic, balanced, grouped k-fold splits and their CSV files."""
+
 from collections import Counter
 
 import cv2
@@ -85,8 +86,7 @@ def test_csv_round_trip(tmp_path):
 
 def test_csv_round_trip_without_groups(tmp_path):
     mapping = assign_folds(KEYS)
-    assert read_folds_csv(write_folds_csv(tmp_path / "f.csv", mapping)) == (
-        mapping, {key: key for key in KEYS})
+    assert read_folds_csv(write_folds_csv(tmp_path / "f.csv", mapping)) == (mapping, {key: key for key in KEYS})
 
 
 @pytest.mark.parametrize(

@@ -1,4 +1,5 @@
 """Every registered primitive and terminal: finite float32 output of the right shape."""
+
 import numpy as np
 import pytest
 
@@ -58,10 +59,12 @@ def test_declaring_a_name_twice_is_an_error():
 @pytest.mark.parametrize("rgb_kind", ["random", "black", "white", "grey"])
 def test_every_colour_and_derivative_terminal_is_finite(rgb_kind):
     rng = np.random.default_rng(1)
-    rgb = {"random": rng.integers(0, 256, (*SHAPE, 3), dtype=np.uint8),
-           "black": np.zeros((*SHAPE, 3), np.uint8),
-           "white": np.full((*SHAPE, 3), 255, np.uint8),
-           "grey": np.full((*SHAPE, 3), 128, np.uint8)}[rgb_kind]
+    rgb = {
+        "random": rng.integers(0, 256, (*SHAPE, 3), dtype=np.uint8),
+        "black": np.zeros((*SHAPE, 3), np.uint8),
+        "white": np.full((*SHAPE, 3), 255, np.uint8),
+        "grey": np.full((*SHAPE, 3), 128, np.uint8),
+    }[rgb_kind]
     terminals = ImageTerminals(rgb)
     kinds = [k for k in TREE_KINDS if k.name != "EFI"]
     for name in {t for k in kinds for t in k.terminals}:

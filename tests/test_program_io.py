@@ -1,4 +1,5 @@
 """Program files: JSON and text round trips, hand edits, one-line errors, and a fuzzed loader."""
+
 import builtins
 import contextlib
 import json
@@ -39,8 +40,10 @@ def images(sample_dir):
 @contextlib.contextmanager
 def no_code_execution():
     """Make eval, exec, compile and pickle.loads fail loudly inside the block."""
+
     def refuse(*args, **kwargs):
         raise AssertionError("the program loader tried to run code")
+
     with contextlib.ExitStack() as stack:
         for name in ("eval", "exec", "compile"):
             stack.enter_context(mock.patch.object(builtins, name, refuse))
@@ -94,16 +97,19 @@ def test_every_primitive_template_is_read_back_from_text():
             assert str(tree_from_text(text, kind.name)) == f"{name}({expected})", text
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("|Ir - Ig|", "abs_sub(Ir, Ig)"),
-    ("|(Ir - Ig)|", "abs(sub(Ir, Ig))"),
-    ("||Ir| + |Ig||", "abs_add(abs(Ir), abs(Ig))"),
-    ("Ir - Ig * Ib + Ir/2", "add(sub(Ir, mul(Ig, Ib)), half(Ir))"),
-    ("(Ir + Ig)^2", "square(add(Ir, Ig))"),
-    ("Dx(Dx(Ib))", "Dx(Dx_Ib)"),
-    ("G1(Ir)", "G1_Ir"),
-    ("exp(Ir, -0.5)", "exp_k(Ir, -0.5)"),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("|Ir - Ig|", "abs_sub(Ir, Ig)"),
+        ("|(Ir - Ig)|", "abs(sub(Ir, Ig))"),
+        ("||Ir| + |Ig||", "abs_add(abs(Ir), abs(Ig))"),
+        ("Ir - Ig * Ib + Ir/2", "add(sub(Ir, mul(Ig, Ib)), half(Ir))"),
+        ("(Ir + Ig)^2", "square(add(Ir, Ig))"),
+        ("Dx(Dx(Ib))", "Dx(Dx_Ib)"),
+        ("G1(Ir)", "G1_Ir"),
+        ("exp(Ir, -0.5)", "exp_k(Ir, -0.5)"),
+    ],
+)
 def test_text_parser_follows_the_templates(text, expected):
     assert str(tree_from_text(text, "EVO_O")) == expected
 
@@ -150,7 +156,7 @@ BAD_JSON = {
     "number where an image goes": (_with_tree("EVO_O", ["abs", 0.5]), "expected an image"),
     "image where a constant goes": (_with_tree("EVO_C", ["exp_k", "Ir", "Ig"]), "expected a number"),
     "infinite constant": (_with_tree("EVO_C", ["exp_k", "Ir", 1e999]), "not a finite number"),
-    "huge integer constant": (_with_tree("EVO_C", ["exp_k", "Ir", 10 ** 400]), "not a finite number"),
+    "huge integer constant": (_with_tree("EVO_C", ["exp_k", "Ir", 10**400]), "not a finite number"),
     "boolean constant": (_with_tree("EVO_C", ["exp_k", "Ir", True]), "expected a number"),
     "tree nested too deeply": (_with_tree("EVO_O", _deep(100)), "nested deeper than 64"),
     "truncated": (TABLE7.read_text()[:120], "not valid JSON"),
@@ -163,9 +169,9 @@ BAD_JSON = {
     "missing tree": (json.dumps({**table7_dict(), "trees": {"EVO_O": "Ir"}}), "must map exactly"),
     "unknown key": (json.dumps({**table7_dict(), "extra": 1}), "unknown key"),
     "ads of the wrong type": (json.dumps({**table7_dict(), "ads": {"centres": [2.5]}}), "list of 1 to 16 integers"),
-    "ads out of range": (json.dumps({**table7_dict(), "ads": {"levels": 10 ** 9}}), "levels must be <= 16"),
+    "ads out of range": (json.dumps({**table7_dict(), "ads": {"levels": 10**9}}), "levels must be <= 16"),
     "ads invalid": (json.dumps({**table7_dict(), "ads": {"proto_threshold": 0}}), "proto_threshold"),
-    "meta not an object": (json.dumps({**table7_dict(), "meta": []}), "\"meta\" must be an object"),
+    "meta not an object": (json.dumps({**table7_dict(), "meta": []}), '"meta" must be an object'),
 }
 
 
@@ -181,7 +187,7 @@ def test_bad_json_program_is_one_line_naming_file_and_problem(tmp_path, case):
 
 
 BAD_TEXT = {
-    "unknown function": ("EVO_O = blur(Ir)", "unknown function \"blur\""),
+    "unknown function": ("EVO_O = blur(Ir)", 'unknown function "blur"'),
     "wrong arity": ("EVO_O = supr(Ir)", "supr takes 2 argument(s), got 1"),
     "python code": ("EVO_O = __import__('os').system('true')", "unexpected character"),
     "unknown name": ("EVO_O = __import__", "is not a terminal of EVO_O"),
@@ -189,7 +195,7 @@ BAD_TEXT = {
     "duplicate": ("EVO_O = Ir", "a second EVO_O line"),
     "unbalanced": ("EVO_O = supr(Ir, Ig", "expected ')'"),
     "bad label": ("EVO_X = Ir", "expected 'KIND = tree'"),
-    "bad ADS": ("ADS = {\"levels\": \"nine\"}", "levels must be an integer"),
+    "bad ADS": ('ADS = {"levels": "nine"}', "levels must be an integer"),
     "nested too deeply": ("EVO_O = " + "(" * 200 + "Ir" + ")" * 200, "nested deeper than 64"),
 }
 
@@ -215,8 +221,12 @@ def test_bad_text_program_is_one_line_naming_file_and_problem(tmp_path, case):
 
 @pytest.mark.parametrize("suffix", [".json", ".txt"])
 def test_unreadable_files_are_one_line_errors(tmp_path, suffix):
-    cases = {"missing": None, "not UTF-8": b"\xff\xfe\x00garbage", "folder": "dir",
-             "too large": b" " * (4 * 1024 * 1024 + 1)}
+    cases = {
+        "missing": None,
+        "not UTF-8": b"\xff\xfe\x00garbage",
+        "folder": "dir",
+        "too large": b" " * (4 * 1024 * 1024 + 1),
+    }
     for what, content in cases.items():
         path = tmp_path / f"{what}{suffix}"
         if content == "dir":
@@ -247,14 +257,24 @@ def test_loader_never_runs_code_from_a_file(tmp_path):
 
 # --- fuzzing ----------------------------------------------------------------------
 
-NAMES = sorted(primitives.PRIMITIVES) + sorted(primitives.TERMINALS)[:20] + [
-    "format", "version", "trees", "ads", "meta", "brainprog-program", *KIND_NAMES, "__import__", "eval"]
+NAMES = (
+    sorted(primitives.PRIMITIVES)
+    + sorted(primitives.TERMINALS)[:20]
+    + ["format", "version", "trees", "ads", "meta", "brainprog-program", *KIND_NAMES, "__import__", "eval"]
+)
 json_values = st.recursive(
-    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=True) | st.text(max_size=8)
+    st.none()
+    | st.booleans()
+    | st.integers()
+    | st.floats(allow_nan=True)
+    | st.text(max_size=8)
     | st.sampled_from(NAMES),
-    lambda children: st.lists(children, max_size=4) | st.dictionaries(
-        st.sampled_from(NAMES) | st.text(max_size=4), children, max_size=4),
-    max_leaves=25)
+    lambda children: (
+        st.lists(children, max_size=4)
+        | st.dictionaries(st.sampled_from(NAMES) | st.text(max_size=4), children, max_size=4)
+    ),
+    max_leaves=25,
+)
 
 
 def _only_value_errors(data) -> None:
@@ -270,8 +290,7 @@ def _only_value_errors(data) -> None:
 def test_fuzz_arbitrary_json_values(data):
     _only_value_errors(data)
     _only_value_errors({"format": "brainprog-program", "version": 1, "trees": data})
-    _only_value_errors({"format": "brainprog-program", "version": 1, "ads": data,
-                        "trees": table7_dict()["trees"]})
+    _only_value_errors({"format": "brainprog-program", "version": 1, "ads": data, "trees": table7_dict()["trees"]})
 
 
 def _positions(tree, path=()):
@@ -291,8 +310,12 @@ def _replace(tree, path, value):
 
 
 @FUZZ
-@given(kind=st.sampled_from(KIND_NAMES), pick=st.integers(0, 10 ** 6), value=json_values,
-       top=st.sampled_from(["format", "version", "trees", "ads", "meta", None]))
+@given(
+    kind=st.sampled_from(KIND_NAMES),
+    pick=st.integers(0, 10**6),
+    value=json_values,
+    top=st.sampled_from(["format", "version", "trees", "ads", "meta", None]),
+)
 def test_fuzz_mutations_of_a_valid_program(kind, pick, value, top):
     data = table7_dict()
     positions = list(_positions(data["trees"][kind]))
@@ -303,8 +326,9 @@ def test_fuzz_mutations_of_a_valid_program(kind, pick, value, top):
 
 
 @FUZZ
-@given(content=st.binary(max_size=200) | st.text(max_size=200).map(str.encode),
-       suffix=st.sampled_from([".json", ".txt"]))
+@given(
+    content=st.binary(max_size=200) | st.text(max_size=200).map(str.encode), suffix=st.sampled_from([".json", ".txt"])
+)
 def test_fuzz_random_file_contents(tmp_path, content, suffix):
     path = tmp_path / f"fuzz{suffix}"
     path.write_bytes(content)
@@ -317,11 +341,14 @@ TABLE7_TEXT = program_text(load_program_file(TABLE7).program)
 
 
 @FUZZ
-@given(start=st.integers(0, len(TABLE7_TEXT)), length=st.integers(0, 12),
-       insert=st.text(alphabet="()|,+-*/^ 0.5xIrgbCM_OSDeptn#=\n[]", max_size=6))
+@given(
+    start=st.integers(0, len(TABLE7_TEXT)),
+    length=st.integers(0, 12),
+    insert=st.text(alphabet="()|,+-*/^ 0.5xIrgbCM_OSDeptn#=\n[]", max_size=6),
+)
 def test_fuzz_edits_of_the_text_form(tmp_path, start, length, insert):
     path = tmp_path / "edited.txt"
-    path.write_text(TABLE7_TEXT[:start] + insert + TABLE7_TEXT[start + length:])
+    path.write_text(TABLE7_TEXT[:start] + insert + TABLE7_TEXT[start + length :])
     try:
         with no_code_execution():
             loaded = load_program_file(path)

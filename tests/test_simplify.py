@@ -1,4 +1,5 @@
 """Every simplification rule is proved by equal interpreter outputs on real images."""
+
 import numpy as np
 import pytest
 
@@ -14,20 +15,34 @@ from brainprog.programs.trees import KIND_NAMES, Program, evaluate_tree
 TABLE7 = paths.experiments_dir() / "programs" / "table7_dinosaur.json"
 RULE_NAMES = [rule.name for rule in RULES]
 PATTERNS = [  # (kind, pattern with X and Y standing for random subtrees, the rule it exercises)
-    ("EVO_O", ["abs", ["abs", "X"]], 0), ("EVO_O", ["abs", ["sqrt", "X"]], 0),
-    ("EVO_O", ["abs", ["square", "X"]], 0), ("EVO_O", ["abs", ["exp_k", "X", 0.7]], 0),
-    ("EVO_O", ["abs", ["abs_add", "X", "Y"]], 0), ("EVO_O", ["abs", ["abs_sub", "X", "Y"]], 0),
-    ("EVO_O", ["abs", ["supr", ["abs", "X"], "Y"]], 0), ("EVO_O", ["abs", ["supr", "X", ["sqrt", "Y"]]], 0),
-    ("EVO_O", ["abs", ["add", ["square", "X"], "Ir"]], 0), ("EVO_O", ["abs", ["mul", ["abs", "X"], "Iv"]], 0),
-    ("EVO_O", ["abs", ["div", ["sqrt", "X"], ["abs", "Y"]]], 0), ("EVO_O", ["abs", ["half", ["abs", "X"]]], 0),
-    ("EVO_O", ["abs", "Ih"], 0), ("EFI", ["abs", "CM_C"], 0), ("EFI", ["abs", ["add", "CM_I", ["abs", "X"]]], 0),
-    ("EVO_O", ["sqrt", ["abs", "X"]], 1), ("EVO_O", ["log2", ["abs", "X"]], 1),
-    ("EVO_O", ["square", ["abs", "X"]], 1), ("EFI", ["log2", ["abs", "X"]], 1),
-    ("EVO_O", ["supr", "X", "X"], 2), ("EFI", ["supr", "X", "X"], 2),
-    ("EVO_S", ["round", ["floor", "X"]], 3), ("EVO_S", ["ceil", ["round", "X"]], 3),
-    ("EVO_S", ["floor", ["ceil", "X"]], 3), ("EVO_S", ["round", ["perim", "X"]], 3),
+    ("EVO_O", ["abs", ["abs", "X"]], 0),
+    ("EVO_O", ["abs", ["sqrt", "X"]], 0),
+    ("EVO_O", ["abs", ["square", "X"]], 0),
+    ("EVO_O", ["abs", ["exp_k", "X", 0.7]], 0),
+    ("EVO_O", ["abs", ["abs_add", "X", "Y"]], 0),
+    ("EVO_O", ["abs", ["abs_sub", "X", "Y"]], 0),
+    ("EVO_O", ["abs", ["supr", ["abs", "X"], "Y"]], 0),
+    ("EVO_O", ["abs", ["supr", "X", ["sqrt", "Y"]]], 0),
+    ("EVO_O", ["abs", ["add", ["square", "X"], "Ir"]], 0),
+    ("EVO_O", ["abs", ["mul", ["abs", "X"], "Iv"]], 0),
+    ("EVO_O", ["abs", ["div", ["sqrt", "X"], ["abs", "Y"]]], 0),
+    ("EVO_O", ["abs", ["half", ["abs", "X"]]], 0),
+    ("EVO_O", ["abs", "Ih"], 0),
+    ("EFI", ["abs", "CM_C"], 0),
+    ("EFI", ["abs", ["add", "CM_I", ["abs", "X"]]], 0),
+    ("EVO_O", ["sqrt", ["abs", "X"]], 1),
+    ("EVO_O", ["log2", ["abs", "X"]], 1),
+    ("EVO_O", ["square", ["abs", "X"]], 1),
+    ("EFI", ["log2", ["abs", "X"]], 1),
+    ("EVO_O", ["supr", "X", "X"], 2),
+    ("EFI", ["supr", "X", "X"], 2),
+    ("EVO_S", ["round", ["floor", "X"]], 3),
+    ("EVO_S", ["ceil", ["round", "X"]], 3),
+    ("EVO_S", ["floor", ["ceil", "X"]], 3),
+    ("EVO_S", ["round", ["perim", "X"]], 3),
     ("EVO_S", ["ceil", ["skeleton", "X"]], 3),
-    ("EVO_S", ["open", ["open", "X"]], 4), ("EVO_S", ["close", ["close", "X"]], 4),
+    ("EVO_S", ["open", ["open", "X"]], 4),
+    ("EVO_S", ["close", ["close", "X"]], 4),
     ("EVO_C", ["exp_k", "X", 1.0], 5),
 ]
 
@@ -39,8 +54,10 @@ def environments(sample_dir):
     found = []
     for path in sorted(folder.iterdir())[::6]:
         terminals = ImageTerminals(read_rgb(path))
-        maps = {cm: skeleton.conspicuity(terminals[channel]) for cm, channel in
-                (("CM_I", "VM_I"), ("CM_O", "Dx_Iv"), ("CM_C", "rgopon"), ("CM_S", "G2_Is"))}
+        maps = {
+            cm: skeleton.conspicuity(terminals[channel])
+            for cm, channel in (("CM_I", "VM_I"), ("CM_O", "Dx_Iv"), ("CM_C", "rgopon"), ("CM_S", "G2_Is"))
+        }
         found.append((terminals, skeleton.integration_terminals(maps)))
     return found
 
@@ -113,8 +130,10 @@ def test_dead_trees_of_table7_are_replaced_and_reported(environments, sample_dir
     program = load_program_file(TABLE7).program
     result = simplify(program)
     assert [str(t) for t in result.program.trees[::2]] == ["Ir", "Ir"]
-    assert result.lines() == ["EVO_O: unused tree (the EFI does not read CM_O), 3 node(s) removed",
-                              "EVO_S: unused tree (the EFI does not read CM_S), 6 node(s) removed"]
+    assert result.lines() == [
+        "EVO_O: unused tree (the EFI does not read CM_O), 3 node(s) removed",
+        "EVO_S: unused tree (the EFI does not read CM_S), 6 node(s) removed",
+    ]
     assert "[unused]" in result.program.text_lines()[0]
     rgb = read_rgb(sample_dir / "weizmann_horse" / "images" / "horse001.jpg")
     np.testing.assert_array_equal(detect(result.program, rgb).saliency, detect(program, rgb).saliency)
@@ -122,7 +141,11 @@ def test_dead_trees_of_table7_are_replaced_and_reported(environments, sample_dir
 
 
 def test_rules_that_do_not_hold_are_not_applied():
-    for kind, nested in [("EVO_C", ["thresh", ["thresh", "Ir"]]), ("EVO_C", ["complement", ["complement", "Ir"]]),
-                         ("EVO_O", ["abs", ["sub", "Ir", "Ig"]]), ("EVO_O", ["abs", "Dx_Ir"]),
-                         ("EVO_C", ["exp_k", "Ir", 0.99])]:
+    for kind, nested in [
+        ("EVO_C", ["thresh", ["thresh", "Ir"]]),
+        ("EVO_C", ["complement", ["complement", "Ir"]]),
+        ("EVO_O", ["abs", ["sub", "Ir", "Ig"]]),
+        ("EVO_O", ["abs", "Dx_Ir"]),
+        ("EVO_C", ["exp_k", "Ir", 0.99]),
+    ]:
         assert simplify(_program_with(kind, tree_from_nested(nested, kind)), dead_trees=False).removals == []

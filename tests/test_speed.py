@@ -1,4 +1,5 @@
 """Speed must not change results: cached, memoised, parallel and naive evaluation agree exactly."""
+
 import os
 import signal
 
@@ -59,8 +60,13 @@ def _reference_score(program: Program, rgb, truth) -> float:
     try:
         with np.errstate(all="ignore"):
             maps = {"CM_I": PARAMS.conspicuity(env["VM_I"])} if "CM_I" in used else {}
-            maps.update({cm: PARAMS.conspicuity(evaluate_tree(program.tree(kind), env))
-                         for kind, cm in CM_OF_KIND.items() if cm in used})
+            maps.update(
+                {
+                    cm: PARAMS.conspicuity(evaluate_tree(program.tree(kind), env))
+                    for kind, cm in CM_OF_KIND.items()
+                    if cm in used
+                }
+            )
             sm = evaluate_tree(program.tree("EFI"), skeleton.integration_terminals(maps))
     except NUMERIC_FAILURES:
         return WORST
@@ -77,12 +83,15 @@ def test_cached_memoised_parallel_and_naive_scores_are_identical(horses, stack):
     naive = np.array([[score_image(p, images[i], masks[i], PARAMS) for i in range(len(masks))] for p in programs])
     np.testing.assert_array_equal(naive, reference)
     assert len(np.unique(reference)) > 20
-    variants = {"serial": Evaluator(stack, PARAMS), "parallel": Evaluator(stack, PARAMS, jobs=2),
-                "tiny caches": Evaluator(stack, PARAMS, cache_bytes=300_000, map_cache_bytes=40_000),
-                "no caches": Evaluator(stack, PARAMS, cache_bytes=0, map_cache_bytes=0)}
+    variants = {
+        "serial": Evaluator(stack, PARAMS),
+        "parallel": Evaluator(stack, PARAMS, jobs=2),
+        "tiny caches": Evaluator(stack, PARAMS, cache_bytes=300_000, map_cache_bytes=40_000),
+        "no caches": Evaluator(stack, PARAMS, cache_bytes=0, map_cache_bytes=0),
+    }
     for name, evaluator in variants.items():
         got = np.array(evaluator.scores(first) + evaluator.scores(second) + evaluator.scores(first[::-1]))
-        np.testing.assert_array_equal(got, np.concatenate([reference, reference[:len(first)][::-1]]), err_msg=name)
+        np.testing.assert_array_equal(got, np.concatenate([reference, reference[: len(first)][::-1]]), err_msg=name)
     stats = variants["serial"].cache_stats()
     assert stats["conspicuity_maps"]["hits"] > 0 and stats["terminals"]["hits"] > 0
     assert stats["program_memo_hits"] >= len(first)
@@ -94,10 +103,22 @@ def test_unchanged_and_equivalent_programs_are_not_run_again(stack):
     scores = evaluator.scores(programs)
     ran = evaluator.image_evaluations
     assert ran == len({effective_key(p) for p in programs}) * len(stack) < len(programs) * len(stack)
-    efi_reads_only_cm_o = Program([programs[0].trees[0], tree_from_nested("Ir", "EVO_C"),
-                                   tree_from_nested("Ir", "EVO_S"), tree_from_nested("CM_O", "EFI")])
-    other_unused_trees = Program([programs[0].trees[0], tree_from_nested("Ig", "EVO_C"),
-                                  tree_from_nested(["open", "Ib"], "EVO_S"), tree_from_nested("CM_O", "EFI")])
+    efi_reads_only_cm_o = Program(
+        [
+            programs[0].trees[0],
+            tree_from_nested("Ir", "EVO_C"),
+            tree_from_nested("Ir", "EVO_S"),
+            tree_from_nested("CM_O", "EFI"),
+        ]
+    )
+    other_unused_trees = Program(
+        [
+            programs[0].trees[0],
+            tree_from_nested("Ig", "EVO_C"),
+            tree_from_nested(["open", "Ib"], "EVO_S"),
+            tree_from_nested("CM_O", "EFI"),
+        ]
+    )
     clones = [Program(list(p.trees)) for p in programs]
     assert [s.tolist() for s in evaluator.scores(clones)] == [s.tolist() for s in scores]
     assert evaluator.image_evaluations == ran
@@ -138,8 +159,9 @@ def test_a_rewritten_stack_is_not_served_from_stale_caches(horses, tmp_path):
     Evaluator(ImageStack.write(tmp_path, "s", list(images[:4]), list(masks[:4])), PARAMS).scores(programs)
     rewritten = ImageStack.write(tmp_path, "s", list(images[4:]), list(masks[4:]))
     got = np.array(Evaluator(rewritten, PARAMS).scores(programs))
-    np.testing.assert_array_equal(got, [[score_image(p, images[4 + i], masks[4 + i], PARAMS) for i in range(4)]
-                                        for p in programs])
+    np.testing.assert_array_equal(
+        got, [[score_image(p, images[4 + i], masks[4 + i], PARAMS) for i in range(4)] for p in programs]
+    )
 
 
 def test_budget_cache_keeps_a_stable_part_and_ages_out_old_rounds():

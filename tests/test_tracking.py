@@ -1,4 +1,5 @@
 """Trackers on real synthetic videos written to disk, with a tiny real detector."""
+
 from __future__ import annotations
 
 import math
@@ -37,8 +38,7 @@ class BrightDetector:
         self.calls += 1
         grey = rgb.astype(np.float32).mean(axis=2)
         height, width = grey.shape
-        saliency = cv2.resize(grey, (max(1, width // 2), max(1, height // 2)),
-                              interpolation=cv2.INTER_AREA) / 255.0
+        saliency = cv2.resize(grey, (max(1, width // 2), max(1, height // 2)), interpolation=cv2.INTER_AREA) / 255.0
         py, px = np.unravel_index(int(np.argmax(grey)), grey.shape)
         above = (grey >= self.threshold).astype(np.uint8)
         if above[py, px]:
@@ -52,8 +52,11 @@ class BrightDetector:
 def background(seed: int = 0) -> np.ndarray:
     """A smooth random texture in [40, 120]."""
     rng = np.random.default_rng(seed)
-    noise = cv2.resize(rng.uniform(40, 120, (HEIGHT // 8, WIDTH // 8)).astype(np.float32),
-                       (WIDTH, HEIGHT), interpolation=cv2.INTER_CUBIC)
+    noise = cv2.resize(
+        rng.uniform(40, 120, (HEIGHT // 8, WIDTH // 8)).astype(np.float32),
+        (WIDTH, HEIGHT),
+        interpolation=cv2.INTER_CUBIC,
+    )
     return np.clip(noise, 40, 120).astype(np.uint8)
 
 
@@ -67,12 +70,12 @@ def draw(centres, distractors=None, seed: int = 0):
         mask = np.zeros((HEIGHT, WIDTH), bool)
         if c is not None:
             x0, y0 = int(round(c[0] - (SIDE - 1) / 2)), int(round(c[1] - (SIDE - 1) / 2))
-            image[y0:y0 + SIDE, x0:x0 + SIDE] = (230, 220, 200)
-            mask[y0:y0 + SIDE, x0:x0 + SIDE] = True
+            image[y0 : y0 + SIDE, x0 : x0 + SIDE] = (230, 220, 200)
+            mask[y0 : y0 + SIDE, x0 : x0 + SIDE] = True
         if distractors and index in distractors:
             d = distractors[index]
             x0, y0 = int(round(d[0] - (SIDE - 1) / 2)), int(round(d[1] - (SIDE - 1) / 2))
-            image[y0:y0 + SIDE, x0:x0 + SIDE] = 255
+            image[y0 : y0 + SIDE, x0 : x0 + SIDE] = 255
         frames.append(image)
         masks.append(mask)
     return frames, masks
@@ -84,8 +87,11 @@ def write_davis(folder: Path, centres, distractors=None, seed: int = 0) -> Path:
     (folder / "masks").mkdir()
     frames, masks = draw(centres, distractors, seed)
     for i, (rgb, mask) in enumerate(zip(frames, masks)):
-        cv2.imwrite(str(folder / "frames" / f"{i:05d}.jpg"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
-                    [cv2.IMWRITE_JPEG_QUALITY, 95])
+        cv2.imwrite(
+            str(folder / "frames" / f"{i:05d}.jpg"),
+            cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
+            [cv2.IMWRITE_JPEG_QUALITY, 95],
+        )
         cv2.imwrite(str(folder / "masks" / f"{i:05d}.png"), mask.astype(np.uint8) * 255)
     return folder
 
@@ -95,8 +101,10 @@ def linear_path(n, start=(30.0, 30.0), velocity=(4.0, 2.0)):
 
 
 def errors_of(steps, centres):
-    return [math.dist(s.position, c) if (s.position is not None and c is not None) else math.nan
-            for s, c in zip(steps, centres)]
+    return [
+        math.dist(s.position, c) if (s.position is not None and c is not None) else math.nan
+        for s, c in zip(steps, centres)
+    ]
 
 
 def run(tracker, frames):
@@ -144,15 +152,15 @@ def test_closed_loop_matches_equations_11_to_13():
 def test_closed_loop_kgain_one_overshoots_and_zero_averages():
     frames, masks = draw([(20, 30), (40, 30), (40, 30)])
     mean = run(ClosedLoopTracker(BrightDetector(), kgain=0.0), in_memory(frames, masks))
-    assert mean[1].position[0] == pytest.approx(30.0)          # kW = 1/2: running mean
-    assert mean[2].position[0] == pytest.approx(30 + 10 / 3)   # kW = 1/3
+    assert mean[1].position[0] == pytest.approx(30.0)  # kW = 1/2: running mean
+    assert mean[2].position[0] == pytest.approx(30 + 10 / 3)  # kW = 1/3
     with pytest.raises(ValueError):
         ClosedLoopTracker(BrightDetector(), kgain=1.5)
 
 
 def test_kalman_learns_constant_velocity_and_coasts():
     centres = linear_path(16)
-    visible = centres[:12] + [None] * 4       # the square vanishes for the last 4 frames
+    visible = centres[:12] + [None] * 4  # the square vanishes for the last 4 frames
     frames, masks = draw(visible)
     tracker = KalmanTracker(BrightDetector())
     steps = run(tracker, in_memory(frames, masks))
@@ -189,8 +197,7 @@ def test_window_search_ignores_a_far_brighter_distractor():
     centres = linear_path(14)
     distractors = {i: (280.0, 200.0) for i in range(8, 11)}
     frames, masks = draw(centres, distractors)
-    steps = run(make_tracker("closed", BrightDetector(), reacquire=True),
-                in_memory(frames, masks))
+    steps = run(make_tracker("closed", BrightDetector(), reacquire=True), in_memory(frames, masks))
     assert [s.mode for s in steps[8:11]] == ["window"] * 3
     assert max(errors_of(steps, centres)[8:11]) < 6.0
     opened = run(make_tracker("open", BrightDetector()), in_memory(frames, masks))
@@ -202,8 +209,7 @@ def test_window_search_at_a_reduced_scale():
     centres = linear_path(12)
     frames, masks = draw(centres, {i: (280.0, 200.0) for i in range(8, 10)})
     native = BrightDetector()
-    tracker = make_tracker("open", BrightDetector(), reacquire=True, crop_detector=native,
-                           crop_scale=(0.5, 0.5))
+    tracker = make_tracker("open", BrightDetector(), reacquire=True, crop_detector=native, crop_scale=(0.5, 0.5))
     steps = run(tracker, in_memory(frames, masks))
     assert [s.mode for s in steps[8:10]] == ["window"] * 2 and native.calls == 2
     assert max(errors_of(steps, centres)[8:10]) < 1.5
@@ -214,8 +220,7 @@ def test_reacquisition_gives_up_when_nothing_is_salient():
     """With the square gone, the saccade finds nothing above the collapse level: lost, and the
     IOR map is raised where the tracker looked."""
     frames, masks = draw(linear_path(4) + [None] * 2)
-    tracker = OpenLoopTracker(BrightDetector(), reacquire=True,
-                              reacquisition=Reacquisition(collapse=0.9))
+    tracker = OpenLoopTracker(BrightDetector(), reacquire=True, reacquisition=Reacquisition(collapse=0.9))
     steps = run(tracker, in_memory(frames, masks))
     assert [s.mode for s in steps] == ["detect"] * 4 + ["lost"] * 2
     assert steps[-1].position == pytest.approx(linear_path(4)[-1], abs=0.5)

@@ -1,4 +1,5 @@
 """Property tests: every generated or varied tree is well typed and within depth limits."""
+
 import numpy as np
 from deap import gp
 from hypothesis import given, settings

@@ -1,4 +1,5 @@
 """Video input: the three layouts, streaming, and every DataError case, on real files."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -16,13 +17,13 @@ W, H = 48, 32
 def frame_image(i: int) -> np.ndarray:
     """BGR frame i: grey level (20 + 10 i) mod 200 with a white 6x4 block at x = 5 + 3 i, y = 7."""
     image = np.full((H, W, 3), (20 + 10 * i) % 200, np.uint8)
-    image[7:11, 5 + 3 * i:11 + 3 * i] = 255
+    image[7:11, 5 + 3 * i : 11 + 3 * i] = 255
     return image
 
 
 def block_mask(i: int) -> np.ndarray:
     mask = np.zeros((H, W), np.uint8)
-    mask[7:11, 5 + 3 * i:11 + 3 * i] = 255
+    mask[7:11, 5 + 3 * i : 11 + 3 * i] = 255
     return mask
 
 
@@ -68,7 +69,7 @@ def test_davis_folder_streams_frames_and_masks(tmp_path):
     source = open_video(write_davis(tmp_path / "seq"))
     assert (len(source), source.name, source.size, source.annotated) == (4, "seq", (W, H), True)
     frames = iter(source)
-    assert not isinstance(frames, (list, tuple))   # a generator: one frame at a time
+    assert not isinstance(frames, (list, tuple))  # a generator: one frame at a time
     first = next(frames)
     assert first.index == 0 and first.rgb.shape == (H, W, 3) and first.rgb.dtype == np.uint8
     assert tuple(first.rgb[0, 0]) == (20, 20, 20)
@@ -76,7 +77,7 @@ def test_davis_folder_streams_frames_and_masks(tmp_path):
     rest = list(frames)
     assert [f.index for f in rest] == [1, 2, 3]
     assert rest[-1].truth.box == (14, 7, 6, 4) and rest[-1].truth.centre == (16.5, 8.5)
-    assert len(list(source)) == 4 and source.skipped == 0   # iterable again
+    assert len(list(source)) == 4 and source.skipped == 0  # iterable again
 
 
 def test_shared_davis_sequence_opens():
@@ -96,7 +97,7 @@ def test_video_file_with_boxes_csv(tmp_path):
     frames = list(source)
     assert [f.truth.box for f in frames][2] == (11.0, 7.0, 6.0, 4.0)
     assert frames[2].truth.mask is None and frames[2].truth.centre == (13.5, 8.5)
-    assert abs(int(frames[3].rgb[0, 0, 0]) - 50) <= 8   # decoded, lossy codec
+    assert abs(int(frames[3].rgb[0, 0, 0]) - 50) <= 8  # decoded, lossy codec
 
 
 def test_video_file_with_mask_folder_and_sidecars(tmp_path):
@@ -107,7 +108,7 @@ def test_video_file_with_mask_folder_and_sidecars(tmp_path):
         cv2.imwrite(str(masks / f"m{i}.png"), block_mask(i))
     explicit = list(open_video(video, masks=masks))
     assert explicit[1].truth.box == (8, 7, 6, 4)
-    sidecar = open_video(video)                       # finds clip_masks/ by itself
+    sidecar = open_video(video)  # finds clip_masks/ by itself
     assert sidecar.annotated and [f.truth.box for f in sidecar] == [f.truth.box for f in explicit]
     (tmp_path / "clip.csv").write_text("frame,x,y,w,h\n0,1,1,2,2\n")
     with pytest.raises(DataError, match="both clip_masks/ and clip.csv"):
@@ -124,7 +125,7 @@ def test_otb_layout_comma_and_whitespace(tmp_path):
     source = open_video(write_otb(tmp_path / "otb", ["5,7,6,4", "8\t7 6  4", "0,0,0,0"]))
     frames = list(source)
     assert [f.truth.box for f in frames] == [(5.0, 7.0, 6.0, 4.0), (8.0, 7.0, 6.0, 4.0), None]
-    assert frames[0].rgb.shape == (H, W, 3)          # grey JPEGs come out RGB
+    assert frames[0].rgb.shape == (H, W, 3)  # grey JPEGs come out RGB
     nan = open_video(write_otb(tmp_path / "otb2", ["5,7,6,4", "NaN,NaN,NaN,NaN", "1,1,2,2"]))
     assert [f.truth.has_object for f in nan] == [True, False, True]
 
@@ -192,8 +193,7 @@ def test_unreadable_frame(tmp_path):
 
 
 def test_truncated_video_file(tmp_path):
-    writer = cv2.VideoWriter(str(tmp_path / "clip.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 10,
-                             (W, H))
+    writer = cv2.VideoWriter(str(tmp_path / "clip.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 10, (W, H))
     for i in range(30):
         writer.write(frame_image(i))
     writer.release()
@@ -201,7 +201,7 @@ def test_truncated_video_file(tmp_path):
     cut = tmp_path / "cut.avi"
     cut.write_bytes(data[: len(data) // 2])
     source = open_video(cut)
-    assert len(source) == 30                     # what the header declares
+    assert len(source) == 30  # what the header declares
     with pytest.raises(DataError, match=r"cut\.avi: cannot read frame \d+ \(the file declares 30"):
         list(source)
     skipping = open_video(cut, on_error="skip")
@@ -221,20 +221,22 @@ def test_bad_masks(tmp_path):
     with pytest.raises(DataError, match=r"00001\.png: mask is 48x33 but frame is 48x32"):
         list(open_video(root))
     cv2.imwrite(str(root / "masks" / "00001.png"), np.zeros((H, W), np.uint8))
-    empty = list(open_video(root))[1].truth       # an empty mask means the object is absent
+    empty = list(open_video(root))[1].truth  # an empty mask means the object is absent
     assert empty.box is None and not empty.has_object
 
 
-@pytest.mark.parametrize("text, message", [
-    ("frame,x,y,w,h\n0,1,2,3,4\n1,1,2,three,4\n", r"boxes\.csv: line 3: expected 'frame,x,y,w,h'"),
-    ("frame,x,y,w,h\n0,1,2,3\n", r"line 2: expected"),
-    ("frame,x,y\n0,1,2\n", r"line 1: expected the header 'frame,x,y,w,h'"),
-    ("frame,x,y,w,h\n0,1,2,3,4\n0,1,2,3,4\n", r"line 3: frame 0 appears twice"),
-    ("frame,x,y,w,h\n-1,1,2,3,4\n", r"line 2: frame index -1 is negative"),
-    ("frame,x,y,w,h\n0,1,2,3,4\n2,1,2,3,4\n", r"missing annotation: no row for frame 1"),
-    ("frame,x,y,w,h\n0,1,2,3,4\n1,1,2,3,4\n2,1,2,3,4\n9,1,2,3,4\n",
-     r"box for frame 9 but the video has 3 frames"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("frame,x,y,w,h\n0,1,2,3,4\n1,1,2,three,4\n", r"boxes\.csv: line 3: expected 'frame,x,y,w,h'"),
+        ("frame,x,y,w,h\n0,1,2,3\n", r"line 2: expected"),
+        ("frame,x,y\n0,1,2\n", r"line 1: expected the header 'frame,x,y,w,h'"),
+        ("frame,x,y,w,h\n0,1,2,3,4\n0,1,2,3,4\n", r"line 3: frame 0 appears twice"),
+        ("frame,x,y,w,h\n-1,1,2,3,4\n", r"line 2: frame index -1 is negative"),
+        ("frame,x,y,w,h\n0,1,2,3,4\n2,1,2,3,4\n", r"missing annotation: no row for frame 1"),
+        ("frame,x,y,w,h\n0,1,2,3,4\n1,1,2,3,4\n2,1,2,3,4\n9,1,2,3,4\n", r"box for frame 9 but the video has 3 frames"),
+    ],
+)
 def test_malformed_boxes_csv(tmp_path, text, message):
     video = write_mp4(tmp_path / "clip.mp4", n=3)
     boxes = tmp_path / "boxes.csv"

@@ -1,4 +1,5 @@
 """Known-answer tests of every video metric, the plots, the annotated video and the CLI verbs."""
+
 from __future__ import annotations
 
 import csv
@@ -42,7 +43,7 @@ def step(position=None, box=None, mask=None, lost=False, index=0, seconds=0.1):
 
 def square(x, y, side, shape=SHAPE):
     mask = np.zeros(shape, bool)
-    mask[y:y + side, x:x + side] = True
+    mask[y : y + side, x : x + side] = True
     return mask
 
 
@@ -75,14 +76,13 @@ def test_region_scores_degenerate_cases():
     assert both_empty["tp_pct"] == both_empty["fp_pct"] == both_empty["fn_pct"] == 0.0
     missed = region_scores(empty, square(0, 0, 2))
     assert missed["f"] == 0.0 and missed["fn_pct"] == 100.0 and missed["iou"] == 0.0
-    inside = region_scores(square(1, 1, 2), square(0, 0, 4))    # P within G
+    inside = region_scores(square(1, 1, 2), square(0, 0, 4))  # P within G
     assert inside["precision"] == 1.0 and inside["recall"] == 0.25
     assert inside["f"] == pytest.approx(2 * 0.25 / 1.25) and inside["fn_pct"] == 75.0
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(st.booleans(), min_size=16, max_size=16),
-       st.lists(st.booleans(), min_size=16, max_size=16))
+@given(st.lists(st.booleans(), min_size=16, max_size=16), st.lists(st.booleans(), min_size=16, max_size=16))
 def test_region_shares_add_to_100(predicted, truth):
     p, g = np.array(predicted).reshape(4, 4), np.array(truth).reshape(4, 4)
     scores = region_scores(p, g)
@@ -92,13 +92,13 @@ def test_region_shares_add_to_100(predicted, truth):
 
 
 def test_score_frame_with_mask_truth():
-    truth = GroundTruth.from_mask(square(2, 2, 4))          # centroid (3.5, 3.5)
+    truth = GroundTruth.from_mask(square(2, 2, 4))  # centroid (3.5, 3.5)
     score = score_frame(step((6.5, 7.5), box=(2, 2, 4, 4), mask=square(2, 2, 4)), truth, SHAPE)
-    assert score.scored and score.center_error == pytest.approx(5.0)   # 3-4-5
+    assert score.scored and score.center_error == pytest.approx(5.0)  # 3-4-5
     assert score.inside is False and score.iou == 1.0 and score.f == 1.0 and score.j == 1.0
     inside = score_frame(step((4.4, 2.0)), truth, SHAPE)
     assert inside.inside is True and inside.iou == 0.0 and inside.f == 0.0
-    assert math.isnan(inside.j)                             # no estimated mask
+    assert math.isnan(inside.j)  # no estimated mask
 
 
 def test_centre_error_compares_like_with_like():
@@ -116,7 +116,7 @@ def test_centre_error_compares_like_with_like():
 
 
 def test_score_frame_with_box_truth_and_no_estimate():
-    truth = GroundTruth(box=(2, 2, 4, 4))                   # centre (3.5, 3.5)
+    truth = GroundTruth(box=(2, 2, 4, 4))  # centre (3.5, 3.5)
     boxed = score_frame(step((5.4, 3.0), box=(2, 2, 2, 4)), truth, SHAPE)
     assert boxed.inside is True and boxed.iou == pytest.approx(0.5)
     assert boxed.f == pytest.approx(2 / 3) and boxed.tp_pct == pytest.approx(50.0)
@@ -168,16 +168,18 @@ def test_line_fit_known_answers():
 
 
 def test_summarize_sequence():
-    truth = GroundTruth(box=(0, 0, 10, 10))                 # centre (4.5, 4.5)
+    truth = GroundTruth(box=(0, 0, 10, 10))  # centre (4.5, 4.5)
     shape = (40, 40)
-    steps = [step((4.5, 4.5), box=(0, 0, 10, 10), index=0),
-             step((4.5, 19.5), box=(0, 15, 10, 10), index=1),             # 15 px off, IoU 0
-             step((34.5, 4.5), box=(0, 5, 10, 10), index=2),              # 30 px off, IoU 1/3
-             step(None, lost=True, index=3)]
+    steps = [
+        step((4.5, 4.5), box=(0, 0, 10, 10), index=0),
+        step((4.5, 19.5), box=(0, 15, 10, 10), index=1),  # 15 px off, IoU 0
+        step((34.5, 4.5), box=(0, 5, 10, 10), index=2),  # 30 px off, IoU 1/3
+        step(None, lost=True, index=3),
+    ]
     summary = summarize([score_frame(s, truth, shape) for s in steps])
     assert summary["frames"] == summary["scored_frames"] == 4
     assert summary["precision_20px"] == 0.5
-    assert summary["mean_center_error_px"] == pytest.approx(15.0)       # over 3 estimates
+    assert summary["mean_center_error_px"] == pytest.approx(15.0)  # over 3 estimates
     assert summary["inside_rate"] == 0.25
     assert summary["success_rate"] == 0.25
     assert summary["mean_iou"] == pytest.approx((1 + 0 + 1 / 3 + 0) / 4)
@@ -198,8 +200,10 @@ def test_empty_sequence_is_defined():
 def test_files_plots_and_annotated_video(tmp_path):
     truth = GroundTruth.from_mask(square(10, 10, 8, (48, 64)))
     frames = [Frame(i, np.full((48, 64, 3), 90, np.uint8), truth) for i in range(6)]
-    steps = [step((13.5 + i, 13.5), box=(10 + i, 10, 8, 8), mask=square(10 + i, 10, 8, (48, 64)),
-                  index=i, lost=i == 5) for i in range(6)]
+    steps = [
+        step((13.5 + i, 13.5), box=(10 + i, 10, 8, 8), mask=square(10 + i, 10, 8, (48, 64)), index=i, lost=i == 5)
+        for i in range(6)
+    ]
     scores = [score_frame(s, f.truth, (48, 64)) for s, f in zip(steps, frames)]
     summary = summarize(scores)
     write_frames_csv(scores, tmp_path / "frames.csv")
@@ -211,8 +215,7 @@ def test_files_plots_and_annotated_video(tmp_path):
     plot_trajectory(scores, tmp_path / "t.png", size=(64, 48))
     plot_errors(scores, tmp_path / "e.png")
     plot_precision(summary, tmp_path / "p.png")
-    video = AnnotatedVideo(tmp_path / "a.mp4", tmp_path / "s.png", size=(64, 48), frames=6,
-                           strip_frames=5)
+    video = AnnotatedVideo(tmp_path / "a.mp4", tmp_path / "s.png", size=(64, 48), frames=6, strip_frames=5)
     for frame, s in zip(frames, steps):
         video.add(frame, s)
     video.close()
@@ -222,7 +225,7 @@ def test_files_plots_and_annotated_video(tmp_path):
     assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 6
     capture.release()
     strip = cv2.imread(str(tmp_path / "s.png"))
-    assert strip.shape == (2 * 240, 4 * 320, 3)             # 5 thumbnails, rows of 4
+    assert strip.shape == (2 * 240, 4 * 320, 3)  # 5 thumbnails, rows of 4
 
 
 # -- CLI --------------------------------------------------------------------------------------
@@ -231,16 +234,33 @@ def test_files_plots_and_annotated_video(tmp_path):
 def test_track_verb_with_a_baseline(tmp_path, capsys):
     video = write_davis(tmp_path / "square", linear_path(8, velocity=(2.0, 1.0)))
     out = tmp_path / "out"
-    code = main(["track", "--video", str(video), "--tracker", "csrt", "--out", str(out),
-                 "--json", str(tmp_path / "summary.json")])
+    code = main(
+        [
+            "track",
+            "--video",
+            str(video),
+            "--tracker",
+            "csrt",
+            "--out",
+            str(out),
+            "--json",
+            str(tmp_path / "summary.json"),
+        ]
+    )
     assert code == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
-    for key in ("precision_20px", "inside_rate", "success_rate", "mean_center_error_px",
-                "mean_f", "fps", "frames"):
+    for key in ("precision_20px", "inside_rate", "success_rate", "mean_center_error_px", "mean_f", "fps", "frames"):
         assert key in summary
     assert summary["frames"] == 8 and summary["precision_20px"] == 1.0
-    for name in ("frames.csv", "summary.json", "trajectory.png", "errors.png", "precision.png",
-                 "annotated.mp4", "strip.png"):
+    for name in (
+        "frames.csv",
+        "summary.json",
+        "trajectory.png",
+        "errors.png",
+        "precision.png",
+        "annotated.mp4",
+        "strip.png",
+    ):
         assert (out / name).is_file(), name
     printed = capsys.readouterr().out
     assert "square · csrt" in printed and "precision@20px 1.000" in printed
@@ -249,8 +269,22 @@ def test_track_verb_with_a_baseline(tmp_path, capsys):
 def test_track_verb_with_the_itti_program(tmp_path, capsys):
     pytest.importorskip("brainprog.tracking.detectors")
     video = write_davis(tmp_path / "square", linear_path(4))
-    code = main(["track", "--program", "itti", "--video", str(video), "--tracker", "closed",
-                 "--reacquire", "--kgain", "0.4", "--out", str(tmp_path / "out")])
+    code = main(
+        [
+            "track",
+            "--program",
+            "itti",
+            "--video",
+            str(video),
+            "--tracker",
+            "closed",
+            "--reacquire",
+            "--kgain",
+            "0.4",
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     assert code == 0
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["kgain"] == 0.4 and summary["reacquire"] is True and summary["frames"] == 4
@@ -261,21 +295,29 @@ def test_bench_trackers_writes_tables(tmp_path, capsys):
     write_davis(videos / "a", linear_path(5, velocity=(2.0, 1.0)))
     write_davis(videos / "b", linear_path(5, start=(60, 50), velocity=(-2.0, 1.0)), seed=1)
     out = tmp_path / "bench"
-    assert main(["bench-trackers", "--videos", str(videos), "--trackers", "mil", "csrt",
-                 "--out", str(out)]) == 0
+    assert main(["bench-trackers", "--videos", str(videos), "--trackers", "mil", "csrt", "--out", str(out)]) == 0
     rows = list(csv.DictReader((out / "trackers.csv").open()))
     assert [(r["sequence"], r["tracker"]) for r in rows] == [
-        ("a", "mil"), ("a", "csrt"), ("b", "mil"), ("b", "csrt"), ("mean", "mil"), ("mean", "csrt")]
+        ("a", "mil"),
+        ("a", "csrt"),
+        ("b", "mil"),
+        ("b", "csrt"),
+        ("mean", "mil"),
+        ("mean", "csrt"),
+    ]
     csrt = [float(r["precision_20px"]) for r in rows if r["tracker"] == "csrt"]
     assert csrt[2] == pytest.approx((csrt[0] + csrt[1]) / 2)
     markdown = (out / "trackers.md").read_text()
     assert "## Means over 2 sequences" in markdown and "| mean | csrt |" in markdown
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["track", "--video", "{tmp}/missing", "--tracker", "csrt"], "no such video file"),
-    (["bench-trackers", "--videos", "{tmp}", "--trackers", "kcf"], "no sequence"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["track", "--video", "{tmp}/missing", "--tracker", "csrt"], "no such video file"),
+        (["bench-trackers", "--videos", "{tmp}", "--trackers", "kcf"], "no sequence"),
+    ],
+)
 def test_cli_bad_input_exits_2_with_one_line(tmp_path, capsys, argv, message):
     code = main([a.format(tmp=tmp_path) for a in argv])
     err = capsys.readouterr().err

@@ -4,6 +4,7 @@ Intensity, colour opponency (red-green, blue-yellow) and Gabor orientation at
 0, 45, 90 and 135 degrees, each through the same centre-surround operator and
 N(.); SM = (N(CM_I) + N(CM_O) + N(CM_C)) / 3; the same proto-object spreading.
 """
+
 from __future__ import annotations
 
 import cv2
@@ -14,8 +15,9 @@ from brainprog.ads.saliency import Detection, ImageTerminals, StreamParams, dete
 
 GABOR_ANGLES = (0.0, 45.0, 90.0, 135.0)
 GABOR_KERNELS = tuple(
-    cv2.getGaborKernel((9, 9), sigma=2.0, theta=np.deg2rad(a), lambd=5.0, gamma=1.0, psi=0.0,
-                       ktype=cv2.CV_32F) for a in GABOR_ANGLES)
+    cv2.getGaborKernel((9, 9), sigma=2.0, theta=np.deg2rad(a), lambd=5.0, gamma=1.0, psi=0.0, ktype=cv2.CV_32F)
+    for a in GABOR_ANGLES
+)
 
 
 def gabor_energy(image: np.ndarray, kernel: np.ndarray) -> np.ndarray:
@@ -30,12 +32,15 @@ def itti_saliency(terminals: ImageTerminals, params: StreamParams) -> tuple[np.n
     cm_o = skeleton.itti_normalize(sum(params.conspicuity(gabor_energy(lum, k)) for k in GABOR_KERNELS))
     cm_c = skeleton.itti_normalize(params.conspicuity(terminals["rgopon"]) + params.conspicuity(terminals["byopon"]))
     maps = {"CM_I": cm_i, "CM_O": cm_o, "CM_C": cm_c}
-    sm = (skeleton.itti_normalize(cm_i) + skeleton.itti_normalize(cm_o) + skeleton.itti_normalize(cm_c)) / np.float32(3.0)
+    sm = (skeleton.itti_normalize(cm_i) + skeleton.itti_normalize(cm_o) + skeleton.itti_normalize(cm_c)) / np.float32(
+        3.0
+    )
     return sm, maps
 
 
-def itti_detect(rgb: np.ndarray, params: StreamParams = StreamParams(),
-                terminals: ImageTerminals | None = None) -> Detection:
+def itti_detect(
+    rgb: np.ndarray, params: StreamParams = StreamParams(), terminals: ImageTerminals | None = None
+) -> Detection:
     """Run the Itti-Koch baseline on an HxWx3 uint8 RGB image."""
     terminals = ImageTerminals(rgb) if terminals is None else terminals
     sm, maps = itti_saliency(terminals, params)

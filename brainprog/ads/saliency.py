@@ -1,4 +1,5 @@
 """Running a program inside the artificial dorsal stream: terminals, visual maps, CMs, SM, proto-object."""
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
@@ -105,12 +106,14 @@ def effective_key(program: Program) -> str:
     """
     efi = program.tree("EFI")
     used = used_maps(efi)
-    return " | ".join([tree_key(efi)] + [tree_key(program.tree(kind)) if cm in used else "-"
-                                         for kind, cm in CM_OF_KIND.items()])
+    return " | ".join(
+        [tree_key(efi)] + [tree_key(program.tree(kind)) if cm in used else "-" for kind, cm in CM_OF_KIND.items()]
+    )
 
 
-def _conspicuity_maps(program: Program, terminals: ImageTerminals, params: StreamParams, needed: set[str],
-                      memo) -> tuple[dict, dict]:
+def _conspicuity_maps(
+    program: Program, terminals: ImageTerminals, params: StreamParams, needed: set[str], memo
+) -> tuple[dict, dict]:
     """The needed CMs and the key of the visual map of each (``memo`` maps (key, None) to a CM)."""
     maps, keys = {}, {}
     for cm in CONSPICUITY_MAPS:
@@ -127,8 +130,9 @@ def _conspicuity_maps(program: Program, terminals: ImageTerminals, params: Strea
     return maps, keys
 
 
-def conspicuity_maps(program: Program, terminals: ImageTerminals, params: StreamParams,
-                     needed: set[str] | None = None, memo=None) -> dict:
+def conspicuity_maps(
+    program: Program, terminals: ImageTerminals, params: StreamParams, needed: set[str] | None = None, memo=None
+) -> dict:
     """CM_I and the CMs of the visual-map trees (only those in ``needed``, default all).
 
     ``memo``: optional per-image mapping (visual-map key, None) -> CM, read and filled, so
@@ -159,8 +163,9 @@ class IntegrationTerminals:
         return value
 
 
-def saliency(program: Program, terminals: ImageTerminals, params: StreamParams,
-             all_maps: bool = False, memo=None) -> tuple[np.ndarray, dict]:
+def saliency(
+    program: Program, terminals: ImageTerminals, params: StreamParams, all_maps: bool = False, memo=None
+) -> tuple[np.ndarray, dict]:
     """The saliency map SM = EFI(CMs) and the CMs computed on the way.
 
     Only the CMs the EFI reads are computed unless ``all_maps``. ``memo`` is an optional
@@ -170,13 +175,19 @@ def saliency(program: Program, terminals: ImageTerminals, params: StreamParams,
     """
     memo = {} if memo is None else memo
     efi = program.tree("EFI")
-    maps, keys = _conspicuity_maps(program, terminals, params,
-                                   set(CONSPICUITY_MAPS) if all_maps else used_maps(efi), memo)
+    maps, keys = _conspicuity_maps(
+        program, terminals, params, set(CONSPICUITY_MAPS) if all_maps else used_maps(efi), memo
+    )
     return evaluate_tree(efi, IntegrationTerminals(maps, keys, memo)), maps
 
 
-def detect(program: Program, rgb: np.ndarray, params: StreamParams = StreamParams(),
-           terminals: ImageTerminals | None = None, all_maps: bool = False) -> Detection:
+def detect(
+    program: Program,
+    rgb: np.ndarray,
+    params: StreamParams = StreamParams(),
+    terminals: ImageTerminals | None = None,
+    all_maps: bool = False,
+) -> Detection:
     """Run ``program`` on an HxWx3 uint8 RGB image."""
     terminals = ImageTerminals(rgb) if terminals is None else terminals
     sm, maps = saliency(program, terminals, params, all_maps)

@@ -4,6 +4,7 @@ Colour terminals, the centre-surround operator with Itti's normalisation N(.),
 the proto-object and the F-measure. Exported standalone programs copy this
 module verbatim (minus the kernels import), so it depends on nothing else.
 """
+
 import cv2
 import numpy as np
 
@@ -17,8 +18,7 @@ CM_LEVEL = 2
 PROTO_THRESHOLD = 0.3
 """Share of the peak |SM| a pixel needs to join the proto-object (chosen on Itti-Koch, horse set)."""
 
-DERIVATIVE_KERNELS = {"dx": dx, "dy": dy, "dxx": dxx, "dyy": dyy, "dxy": dxy,
-                      "gauss1": gauss1, "gauss2": gauss2}
+DERIVATIVE_KERNELS = {"dx": dx, "dy": dy, "dxx": dxx, "dyy": dyy, "dxy": dxy, "gauss1": gauss1, "gauss2": gauss2}
 
 
 def colour_channels(rgb):
@@ -32,7 +32,9 @@ def colour_channels(rgb):
     k = np.float32(1.0) - v
     h, s, _ = cv2.split(cv2.cvtColor(rgbf, cv2.COLOR_RGB2HSV))
     return {
-        "Ir": r, "Ig": g, "Ib": b,
+        "Ir": r,
+        "Ig": g,
+        "Ib": b,
         "Ic": np.divide(v - r, v, out=np.zeros_like(v), where=v > EPS),
         "Im": np.divide(v - g, v, out=np.zeros_like(v), where=v > EPS),
         "Iy": np.divide(v - b, v, out=np.zeros_like(v), where=v > EPS),
@@ -126,8 +128,7 @@ def integration_terminals(conspicuity_maps):
     terminals = {}
     for name, cmap in conspicuity_maps.items():
         terminals[name] = cmap
-        for prefix, kernel_name in (("Dx", "dx"), ("Dy", "dy"), ("Dxx", "dxx"), ("Dyy", "dyy"),
-                                    ("Dxy", "dxy")):
+        for prefix, kernel_name in (("Dx", "dx"), ("Dy", "dy"), ("Dxx", "dxx"), ("Dyy", "dyy"), ("Dxy", "dxy")):
             terminals[f"{prefix}_{name}"] = derived(cmap, kernel_name)
     return terminals
 

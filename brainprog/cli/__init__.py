@@ -1,4 +1,5 @@
 """Command-line interface: ``brainprog VERB ...``, one module per verb."""
+
 from brainprog.cli.main import main
 
 __all__ = ["main"]

@@ -1,4 +1,5 @@
 """``brainprog demo``: the main job on the shipped sample -- evolve, export, track, score."""
+
 from __future__ import annotations
 
 import json
@@ -29,9 +30,11 @@ def run(args) -> int:
     if (out / "experiment.json").exists():
         shutil.rmtree(out)
     folds = len(config.protocol.test_folds) or config.data.folds
-    _banner(f"1/3 evolve: {config.gp.population} programs x {config.gp.generations} generations, "
-            f"{folds} fold(s) x {config.protocol.runs_per_fold} run(s), sample horses at "
-            f"{config.data.resolution[0]}x{config.data.resolution[1]}")
+    _banner(
+        f"1/3 evolve: {config.gp.population} programs x {config.gp.generations} generations, "
+        f"{folds} fold(s) x {config.protocol.runs_per_fold} run(s), sample horses at "
+        f"{config.data.resolution[0]}x{config.data.resolution[1]}"
+    )
     table = Experiment(config, out, jobs=args.jobs).run()
     print("\n" + (out / "results.md").read_text().split("\n\n")[0])
     best = table.loc[table.train_f.idxmax()]
@@ -39,17 +42,33 @@ def run(args) -> int:
     baselines = json.loads((out / f"fold{int(best.fold)}" / "baselines.json").read_text())
     print(f"\nbest program (fold {int(best.fold)}, run {int(best.run)}):")
     print((run_dir / "best.txt").read_text())
-    print(f"its test F on its held-out fold:  evolved {best.test_f:.3f}   Itti-Koch "
-          f"{baselines['itti_test_f']:.3f}   central ellipse {baselines['ellipse_test_f']:.3f}")
+    print(
+        f"its test F on its held-out fold:  evolved {best.test_f:.3f}   Itti-Koch "
+        f"{baselines['itti_test_f']:.3f}   central ellipse {baselines['ellipse_test_f']:.3f}"
+    )
 
     _banner("2/3 export: the three forms of the best program")
-    for suffix, what in ((".txt", "readable text"), (".py", "standalone numpy/OpenCV module"),
-                         (".json", "program file (loaded back by brainprog)")):
+    for suffix, what in (
+        (".txt", "readable text"),
+        (".py", "standalone numpy/OpenCV module"),
+        (".json", "program file (loaded back by brainprog)"),
+    ):
         print(f"  {run_dir / ('best' + suffix)}   {what}")
 
     video = sample_dir() / "davis2016-blackswan"
     _banner(f"3/3 track and score: closed loop on {video.name} ({len(list((video / 'frames').iterdir()))} frames)")
-    status = cli_main(["track", "--program", str(run_dir / "best.json"), "--video", str(video),
-                       "--tracker", "closed", "--out", str(out / "track")])
+    status = cli_main(
+        [
+            "track",
+            "--program",
+            str(run_dir / "best.json"),
+            "--video",
+            str(video),
+            "--tracker",
+            "closed",
+            "--out",
+            str(out / "track"),
+        ]
+    )
     print(f"\nall demo output in {out}")
     return status

@@ -1,4 +1,5 @@
 """``brainprog detect`` and ``brainprog score``: run a program (or Itti-Koch) on images."""
+
 from __future__ import annotations
 
 import json
@@ -19,16 +20,26 @@ def register(subparsers) -> None:
     detect.add_argument("--program", default="itti", help="'itti' or a program file (.json, or the .txt text form)")
     detect.add_argument("inputs", nargs="+", metavar="IMAGE|DIR")
     detect.add_argument("--out", required=True, type=Path)
-    detect.add_argument("--resolution", type=parse_resolution, default=None, metavar="WxH",
-                        help="evaluation resolution (default: the program's, or each image's own size)")
+    detect.add_argument(
+        "--resolution",
+        type=parse_resolution,
+        default=None,
+        metavar="WxH",
+        help="evaluation resolution (default: the program's, or each image's own size)",
+    )
     detect.set_defaults(func=run_detect)
 
     score = subparsers.add_parser("score", help="F, precision and recall of a program on an image set")
     score.add_argument("--program", default="itti", help="'itti' or a program file (.json, or the .txt text form)")
     score.add_argument("--images", required=True, type=Path, help="folder with images/ and masks/")
     score.add_argument("--json", type=Path, default=None, help="write the scores as JSON here")
-    score.add_argument("--resolution", type=parse_resolution, default=None, metavar="WxH",
-                       help="evaluation resolution (default: the program's, or each image's own size)")
+    score.add_argument(
+        "--resolution",
+        type=parse_resolution,
+        default=None,
+        metavar="WxH",
+        help="evaluation resolution (default: the program's, or each image's own size)",
+    )
     score.add_argument("--skip-bad", action="store_true", help="skip unreadable items (counted) instead of stopping")
     score.set_defaults(func=run_score)
 
@@ -73,15 +84,21 @@ def run_detect(args) -> int:
         rgb = read_rgb(path)
         found = detector.detect(rgb)
         size = (rgb.shape[1], rgb.shape[0])
-        cv2.imwrite(str(args.out / f"{path.stem}_saliency.png"),
-                    cv2.resize(to_png(np.abs(found.saliency)), size, interpolation=cv2.INTER_LINEAR))
+        cv2.imwrite(
+            str(args.out / f"{path.stem}_saliency.png"),
+            cv2.resize(to_png(np.abs(found.saliency)), size, interpolation=cv2.INTER_LINEAR),
+        )
         for name, cmap in found.conspicuity.items():
-            cv2.imwrite(str(args.out / f"{path.stem}_{name}.png"),
-                        cv2.resize(to_png(cmap), size, interpolation=cv2.INTER_LINEAR))
+            cv2.imwrite(
+                str(args.out / f"{path.stem}_{name}.png"),
+                cv2.resize(to_png(cmap), size, interpolation=cv2.INTER_LINEAR),
+            )
         cv2.imwrite(str(args.out / f"{path.stem}_proto.png"), found.proto_object.astype(np.uint8) * 255)
         cv2.imwrite(str(args.out / f"{path.stem}_overlay.png"), overlay(rgb, found.proto_object, found.peak))
-        print(f"{path.name}: peak at {found.peak}, proto-object {int(found.proto_object.sum())} px"
-              + (" (degenerate saliency map)" if found.degenerate else ""))
+        print(
+            f"{path.name}: peak at {found.peak}, proto-object {int(found.proto_object.sum())} px"
+            + (" (degenerate saliency map)" if found.degenerate else "")
+        )
     print(f"wrote PNGs to {args.out}")
     return 0
 
@@ -94,9 +111,15 @@ def score_image_set(detector, image_set: ImageSet) -> dict:
         f, p, r = skeleton.f_measure(detector.detect(rgb).proto_object, truth)
         rows.append({"image": item.stem, "f": f, "precision": p, "recall": r})
     n = len(rows)
-    return {"program": detector.name, "n": n,
-            "mean_f": sum(r["f"] for r in rows) / n, "mean_precision": sum(r["precision"] for r in rows) / n,
-            "mean_recall": sum(r["recall"] for r in rows) / n, "skipped": len(image_set.skipped), "images": rows}
+    return {
+        "program": detector.name,
+        "n": n,
+        "mean_f": sum(r["f"] for r in rows) / n,
+        "mean_precision": sum(r["precision"] for r in rows) / n,
+        "mean_recall": sum(r["recall"] for r in rows) / n,
+        "skipped": len(image_set.skipped),
+        "images": rows,
+    }
 
 
 def run_score(args) -> int:
@@ -108,8 +131,10 @@ def run_score(args) -> int:
     print(f"{'image':<24} {'F':>6} {'P':>6} {'R':>6}")
     for row in result["images"]:
         print(f"{row['image']:<24} {row['f']:6.3f} {row['precision']:6.3f} {row['recall']:6.3f}")
-    print(f"{'mean (n=' + str(result['n']) + ')':<24} {result['mean_f']:6.3f} "
-          f"{result['mean_precision']:6.3f} {result['mean_recall']:6.3f}")
+    print(
+        f"{'mean (n=' + str(result['n']) + ')':<24} {result['mean_f']:6.3f} "
+        f"{result['mean_precision']:6.3f} {result['mean_recall']:6.3f}"
+    )
     if result["skipped"]:
         print(f"skipped {result['skipped']} bad item(s)")
     if args.json:

@@ -1,4 +1,5 @@
 """``brainprog evolve CONFIG``: run an experiment's folds x runs, resumable."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -36,8 +37,7 @@ def run(args) -> int:
     print((out / "results.md").read_text())
     best = table.loc[table.train_f.idxmax()]
     best_dir = out / f"fold{int(best.fold)}" / f"run{int(best.run)}"
-    print(f"best run: fold {int(best.fold)} run {int(best.run)} (train F {best.train_f:.3f}, "
-          f"test F {best.test_f:.3f})")
+    print(f"best run: fold {int(best.fold)} run {int(best.run)} (train F {best.train_f:.3f}, test F {best.test_f:.3f})")
     print((best_dir / "best.txt").read_text())
     print(f"results in {out}")
     return 0

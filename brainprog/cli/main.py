@@ -5,6 +5,7 @@ Each verb lives in a module of ``brainprog.cli`` that exposes
 User errors (:class:`~brainprog.errors.BrainprogError`) print one line and exit 2;
 ``--debug`` shows the traceback instead.
 """
+
 from __future__ import annotations
 
 import argparse

@@ -1,4 +1,5 @@
 """CLI verbs, one module each (see brainprog.cli), and the argument types they share."""
+
 import argparse
 import re
 

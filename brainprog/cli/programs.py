@@ -1,4 +1,5 @@
 """``brainprog export`` and ``brainprog show``: evolved programs as text, Python or JSON."""
+
 from __future__ import annotations
 
 import argparse
@@ -14,19 +15,33 @@ RUN_PROGRAM = "best.json"
 
 
 def register(subparsers) -> None:
-    export = subparsers.add_parser("export", help="write a program as readable text, a standalone "
-                                                  "Python module or JSON")
-    export.add_argument("source", type=Path, metavar="RUN_DIR|PROGRAM",
-                        help=f"a run folder (its {RUN_PROGRAM}) or a program file (.json, or .txt text form)")
-    export.add_argument("--format", choices=FORMATS, default=None,
-                        help="output form (default: from the suffix of --out: .txt, .py, .json)")
+    export = subparsers.add_parser(
+        "export", help="write a program as readable text, a standalone Python module or JSON"
+    )
+    export.add_argument(
+        "source",
+        type=Path,
+        metavar="RUN_DIR|PROGRAM",
+        help=f"a run folder (its {RUN_PROGRAM}) or a program file (.json, or .txt text form)",
+    )
+    export.add_argument(
+        "--format",
+        choices=FORMATS,
+        default=None,
+        help="output form (default: from the suffix of --out: .txt, .py, .json)",
+    )
     export.add_argument("--out", type=Path, required=True, metavar="FILE")
-    export.add_argument("--simplify", action=argparse.BooleanOptionalAction, default=None,
-                        help="apply the exact simplifications (default: yes for text and python, no for json)")
+    export.add_argument(
+        "--simplify",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="apply the exact simplifications (default: yes for text and python, no for json)",
+    )
     export.set_defaults(func=run_export)
 
-    show = subparsers.add_parser("show", help="print a program's readable form, node counts, depths "
-                                              "and the conspicuity maps its EFI uses")
+    show = subparsers.add_parser(
+        "show", help="print a program's readable form, node counts, depths and the conspicuity maps its EFI uses"
+    )
     show.add_argument("source", type=Path, metavar="RUN_DIR|PROGRAM")
     show.set_defaults(func=run_show)
 
@@ -46,8 +61,7 @@ def output_format(requested: str | None, out: Path) -> str:
         return requested
     by_suffix = {suffix: fmt for fmt, suffix in SUFFIXES.items()}
     if out.suffix.lower() not in by_suffix:
-        raise ProgramError(f"{out}: cannot tell the format from the suffix; give --format "
-                           f"{'|'.join(FORMATS)}")
+        raise ProgramError(f"{out}: cannot tell the format from the suffix; give --format {'|'.join(FORMATS)}")
     return by_suffix[out.suffix.lower()]
 
 

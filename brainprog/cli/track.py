@@ -1,4 +1,5 @@
 """``brainprog track`` and ``brainprog bench-trackers``: follow an object through videos and score it."""
+
 from __future__ import annotations
 
 import argparse
@@ -21,8 +22,18 @@ from brainprog.tracking.scoring import (
 )
 from brainprog.tracking.trackers import BP_TRACKERS, DEFAULT_KGAIN, TRACKERS, Detector, Tracker, make_tracker
 
-TABLE_COLUMNS = ("precision_20px", "inside_rate", "success_rate", "success_auc",
-                 "mean_center_error_px", "mean_f", "davis_j", "lost_rate", "fps", "frames")
+TABLE_COLUMNS = (
+    "precision_20px",
+    "inside_rate",
+    "success_rate",
+    "success_auc",
+    "mean_center_error_px",
+    "mean_f",
+    "davis_j",
+    "lost_rate",
+    "fps",
+    "frames",
+)
 """Summary keys reported by ``bench-trackers``, in table order."""
 
 
@@ -37,64 +48,98 @@ def _kgain(text: str) -> float:
 
 
 def _add_common(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--program", default="itti",
-                        help="'itti' (hand-designed baseline) or a program file (default: itti)")
-    parser.add_argument("--kgain", type=_kgain, default=DEFAULT_KGAIN,
-                        help=f"kGain of the closed-loop filter, in [0, 1] (default {DEFAULT_KGAIN})")
-    parser.add_argument("--reacquire", action="store_true",
-                        help="BP trackers: window search then saccades with inhibition of "
-                             "return when the detection jumps or collapses")
-    parser.add_argument("--resolution", type=parse_resolution, default=None, metavar="WxH",
-                        help="evaluation resolution of the detector (default: the one the program was "
-                             "evolved at, or the frame size)")
-    parser.add_argument("--on-error", choices=("raise", "skip"), default="raise",
-                        help="bad frames or annotations: stop (default) or skip and count")
+    parser.add_argument(
+        "--program", default="itti", help="'itti' (hand-designed baseline) or a program file (default: itti)"
+    )
+    parser.add_argument(
+        "--kgain",
+        type=_kgain,
+        default=DEFAULT_KGAIN,
+        help=f"kGain of the closed-loop filter, in [0, 1] (default {DEFAULT_KGAIN})",
+    )
+    parser.add_argument(
+        "--reacquire",
+        action="store_true",
+        help="BP trackers: window search then saccades with inhibition of return when the detection jumps or collapses",
+    )
+    parser.add_argument(
+        "--resolution",
+        type=parse_resolution,
+        default=None,
+        metavar="WxH",
+        help="evaluation resolution of the detector (default: the one the program was evolved at, or the frame size)",
+    )
+    parser.add_argument(
+        "--on-error",
+        choices=("raise", "skip"),
+        default="raise",
+        help="bad frames or annotations: stop (default) or skip and count",
+    )
 
 
 def register(subparsers) -> None:
     """Add the ``track`` and ``bench-trackers`` verbs."""
     parser = subparsers.add_parser(
-        "track", help="track the object of a video and score it against its ground truth",
+        "track",
+        help="track the object of a video and score it against its ground truth",
         description="Track an object through a video (DAVIS or OTB folder, or a video file) "
-                    "and write per-frame CSV, JSON summary, plots and an annotated video.")
+        "and write per-frame CSV, JSON summary, plots and an annotated video.",
+    )
     _add_common(parser)
-    parser.add_argument("--video", required=True, type=Path,
-                        help="DAVIS folder (frames/ + masks/), OTB folder (img/ + "
-                             "groundtruth_rect.txt), frame folder or video file")
+    parser.add_argument(
+        "--video",
+        required=True,
+        type=Path,
+        help="DAVIS folder (frames/ + masks/), OTB folder (img/ + groundtruth_rect.txt), frame folder or video file",
+    )
     parser.add_argument("--masks", type=Path, help="mask folder for a video file or frame folder")
     parser.add_argument("--boxes", type=Path, help="CSV of boxes (frame,x,y,w,h) for a video file")
-    parser.add_argument("--tracker", choices=TRACKERS, default="closed",
-                        help="tracker (default: closed)")
+    parser.add_argument("--tracker", choices=TRACKERS, default="closed", help="tracker (default: closed)")
     parser.add_argument("--json", type=Path, help="also write the JSON summary here")
-    parser.add_argument("--out", type=Path,
-                        help="output folder (default: results/tracks/<sequence>_<tracker>)")
+    parser.add_argument("--out", type=Path, help="output folder (default: results/tracks/<sequence>_<tracker>)")
     parser.set_defaults(func=run_track)
 
     bench = subparsers.add_parser(
-        "bench-trackers", help="run every tracker on every sequence of a folder",
+        "bench-trackers",
+        help="run every tracker on every sequence of a folder",
         description="Run trackers on every sequence of a folder; write one table (CSV and "
-                    "Markdown) with per-tracker means.")
+        "Markdown) with per-tracker means.",
+    )
     _add_common(bench)
-    bench.add_argument("--videos", required=True, type=Path,
-                       help="folder of sequences (DAVIS/OTB folders or video files)")
-    bench.add_argument("--trackers", nargs="+", choices=TRACKERS, default=list(TRACKERS),
-                       help="trackers to run (default: all)")
-    bench.add_argument("--out", type=Path, default=Path("results/bench_trackers"),
-                       help="output folder (default: results/bench_trackers)")
+    bench.add_argument(
+        "--videos", required=True, type=Path, help="folder of sequences (DAVIS/OTB folders or video files)"
+    )
+    bench.add_argument(
+        "--trackers", nargs="+", choices=TRACKERS, default=list(TRACKERS), help="trackers to run (default: all)"
+    )
+    bench.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/bench_trackers"),
+        help="output folder (default: results/bench_trackers)",
+    )
     bench.set_defaults(func=run_bench)
 
 
-def tracker_for(name: str, detectors: tuple[Detector, Detector | None] | None, size: tuple[int, int],
-                *, kgain: float = DEFAULT_KGAIN, reacquire: bool = False) -> Tracker:
+def tracker_for(
+    name: str,
+    detectors: tuple[Detector, Detector | None] | None,
+    size: tuple[int, int],
+    *,
+    kgain: float = DEFAULT_KGAIN,
+    reacquire: bool = False,
+) -> Tracker:
     """Tracker ``name`` for frames of ``size`` (w, h); BP trackers at a reduced resolution get
     search windows scaled like the frames."""
     if detectors is None or name not in BP_TRACKERS:
         return make_tracker(name)
     detector, native = detectors
-    scale = (1.0, 1.0) if detector.resolution is None else (
-        detector.resolution[0] / size[0], detector.resolution[1] / size[1])
-    return make_tracker(name, detector, kgain=kgain, reacquire=reacquire, crop_detector=native,
-                        crop_scale=scale)
+    scale = (
+        (1.0, 1.0)
+        if detector.resolution is None
+        else (detector.resolution[0] / size[0], detector.resolution[1] / size[1])
+    )
+    return make_tracker(name, detector, kgain=kgain, reacquire=reacquire, crop_detector=native, crop_scale=scale)
 
 
 def load_detectors(program: str, resolution: tuple[int, int] | None = None) -> tuple[Detector, Detector | None]:
@@ -111,18 +156,21 @@ def run_track(args) -> int:
     tracker = tracker_for(args.tracker, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
     out = args.out or Path("results") / "tracks" / f"{source.name}_{args.tracker}"
     out.mkdir(parents=True, exist_ok=True)
-    video = AnnotatedVideo(out / "annotated.mp4", out / "strip.png", size=source.size,
-                           frames=len(source))
+    video = AnnotatedVideo(out / "annotated.mp4", out / "strip.png", size=source.size, frames=len(source))
     try:
         scores, summary = evaluate(tracker, source, video=video)
     finally:
         video.close()
-    summary = {"sequence": source.name, "video": str(source.path), "tracker": args.tracker,
-               "program": args.program if args.tracker in BP_TRACKERS else None,
-               "kgain": args.kgain if args.tracker == "closed" else None,
-               "reacquire": args.reacquire if args.tracker in BP_TRACKERS else None,
-               "resolution": list(detectors[0].resolution) if detectors and detectors[0].resolution else None,
-               **summary}
+    summary = {
+        "sequence": source.name,
+        "video": str(source.path),
+        "tracker": args.tracker,
+        "program": args.program if args.tracker in BP_TRACKERS else None,
+        "kgain": args.kgain if args.tracker == "closed" else None,
+        "reacquire": args.reacquire if args.tracker in BP_TRACKERS else None,
+        "resolution": list(detectors[0].resolution) if detectors and detectors[0].resolution else None,
+        **summary,
+    }
     write_frames_csv(scores, out / "frames.csv")
     write_json(summary, out / "summary.json")
     if args.json is not None:
@@ -133,8 +181,10 @@ def run_track(args) -> int:
     plot_errors(scores, out / "errors.png", title=title)
     plot_precision(summary, out / "precision.png", title=title)
     print(format_summary(summary))
-    print(f"  wrote {out}/ (frames.csv, summary.json, trajectory.png, errors.png, "
-          f"precision.png, annotated.mp4, strip.png)")
+    print(
+        f"  wrote {out}/ (frames.csv, summary.json, trajectory.png, errors.png, "
+        f"precision.png, annotated.mp4, strip.png)"
+    )
     return 0
 
 
@@ -148,17 +198,20 @@ def _fmt(value, digits: int = 3) -> str:
 
 def format_summary(summary: dict) -> str:
     """A short, readable summary of one tracking run."""
-    who = summary["tracker"] + (f" (program {summary['program']})" if summary.get("program")
-                                else "")
-    head = (f"{summary['sequence']} · {who}: {summary['frames']} frames "
-            f"({summary['scored_frames']} scored, {summary['skipped']} skipped), "
-            f"{_fmt(summary['fps'], 1)} fps")
-    body = (f"  precision@20px {_fmt(summary['precision_20px'])}  "
-            f"inside {_fmt(summary['inside_rate'])}  "
-            f"success {_fmt(summary['success_rate'])} (AUC {_fmt(summary['success_auc'])})  "
-            f"mean error {_fmt(summary['mean_center_error_px'], 1)} px  "
-            f"mean F {_fmt(summary['mean_f'])}  J {_fmt(summary['davis_j'])}  "
-            f"lost {summary['lost_frames']}")
+    who = summary["tracker"] + (f" (program {summary['program']})" if summary.get("program") else "")
+    head = (
+        f"{summary['sequence']} · {who}: {summary['frames']} frames "
+        f"({summary['scored_frames']} scored, {summary['skipped']} skipped), "
+        f"{_fmt(summary['fps'], 1)} fps"
+    )
+    body = (
+        f"  precision@20px {_fmt(summary['precision_20px'])}  "
+        f"inside {_fmt(summary['inside_rate'])}  "
+        f"success {_fmt(summary['success_rate'])} (AUC {_fmt(summary['success_auc'])})  "
+        f"mean error {_fmt(summary['mean_center_error_px'], 1)} px  "
+        f"mean F {_fmt(summary['mean_f'])}  J {_fmt(summary['davis_j'])}  "
+        f"lost {summary['lost_frames']}"
+    )
     return head + "\n" + body
 
 
@@ -166,9 +219,12 @@ def find_sequences(folder: Path) -> list[Path]:
     """Sequences in ``folder``: sub-folders with ``frames/`` or ``img/``, and video files."""
     if not folder.is_dir():
         raise DataError(f"{folder}: videos folder not found")
-    found = sorted(p for p in folder.iterdir()
-                   if (p.is_dir() and ((p / "frames").is_dir() or (p / "img").is_dir()))
-                   or (p.is_file() and p.suffix.lower() in VIDEO_SUFFIXES))
+    found = sorted(
+        p
+        for p in folder.iterdir()
+        if (p.is_dir() and ((p / "frames").is_dir() or (p / "img").is_dir()))
+        or (p.is_file() and p.suffix.lower() in VIDEO_SUFFIXES)
+    )
     if not found:
         raise DataError(f"{folder}: no sequence (sub-folder with frames/ or img/, or video file)")
     return found
@@ -176,8 +232,7 @@ def find_sequences(folder: Path) -> list[Path]:
 
 def run_bench(args) -> int:
     """``brainprog bench-trackers``."""
-    sequences: list[VideoSource] = [open_video(p, on_error=args.on_error)
-                                    for p in find_sequences(args.videos)]
+    sequences: list[VideoSource] = [open_video(p, on_error=args.on_error) for p in find_sequences(args.videos)]
     needs_detector = any(name in BP_TRACKERS for name in args.trackers)
     detectors = load_detectors(args.program, args.resolution) if needs_detector else None
     rows = []
@@ -185,18 +240,22 @@ def run_bench(args) -> int:
         for name in args.trackers:
             tracker = tracker_for(name, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
             _, summary = evaluate(tracker, source)
-            rows.append({"sequence": source.name, "tracker": name,
-                         **{key: summary[key] for key in TABLE_COLUMNS}})
-            print(f"{source.name:28s} {name:7s} precision@20px {_fmt(summary['precision_20px'])}"
-                  f"  success {_fmt(summary['success_rate'])}  fps {_fmt(summary['fps'], 1)}")
+            rows.append({"sequence": source.name, "tracker": name, **{key: summary[key] for key in TABLE_COLUMNS}})
+            print(
+                f"{source.name:28s} {name:7s} precision@20px {_fmt(summary['precision_20px'])}"
+                f"  success {_fmt(summary['success_rate'])}  fps {_fmt(summary['fps'], 1)}"
+            )
     means = [mean_row(name, [r for r in rows if r["tracker"] == name]) for name in args.trackers]
     args.out.mkdir(parents=True, exist_ok=True)
     write_table_csv(args.out / "trackers.csv", rows + means)
-    settings = (f"program `{args.program}`, kGain {args.kgain}, reacquire {args.reacquire}, "
-                f"resolution {'x'.join(map(str, args.resolution)) if args.resolution else 'default'}")
+    settings = (
+        f"program `{args.program}`, kGain {args.kgain}, reacquire {args.reacquire}, "
+        f"resolution {'x'.join(map(str, args.resolution)) if args.resolution else 'default'}"
+    )
     (args.out / "trackers.md").write_text(
         f"# Trackers on {args.videos}\n\n{settings}.\n\n## Means over {len(sequences)} "
-        f"sequences\n\n{markdown_table(means)}\n## Per sequence\n\n{markdown_table(rows)}")
+        f"sequences\n\n{markdown_table(means)}\n## Per sequence\n\n{markdown_table(rows)}"
+    )
     print()
     print(markdown_table(means), end="")
     print(f"wrote {args.out / 'trackers.csv'} and {args.out / 'trackers.md'}")
@@ -227,7 +286,8 @@ def markdown_table(rows: list[dict]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for row in rows:
         cells = [row["sequence"], row["tracker"]] + [
-            _fmt(row[key], 0 if key == "frames" else (1 if key in ("fps", "mean_center_error_px")
-                                                      else 3)) for key in TABLE_COLUMNS]
+            _fmt(row[key], 0 if key == "frames" else (1 if key in ("fps", "mean_center_error_px") else 3))
+            for key in TABLE_COLUMNS
+        ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -5,6 +5,7 @@ sorted item keys and a seed only, so the same set and seed always give the same 
 Grouped splits keep every item of a group (e.g. all frames of one video) in one fold.
 The CSV form has the columns ``item,group,fold``, one row per item, sorted by item.
 """
+
 from __future__ import annotations
 
 import csv
@@ -110,9 +111,7 @@ def train_test(mapping: Mapping[str, int], test_fold: int) -> tuple[list[str], l
     return train, test
 
 
-def write_folds_csv(
-    path: str | Path, mapping: Mapping[str, int], groups: Mapping[str, str] | None = None
-) -> Path:
+def write_folds_csv(path: str | Path, mapping: Mapping[str, int], groups: Mapping[str, str] | None = None) -> Path:
     """Write a split as CSV (``item,group,fold``, sorted by item); returns the path.
 
     ``groups`` defaults to each item being its own group. Parent folders are created.
@@ -176,9 +175,7 @@ def read_folds_csv(path: str | Path) -> tuple[dict[str, int], dict[str, str]]:
             if item in mapping:
                 raise DataError(f"{where}: item {item!r} appears twice")
             if fold_of_group.setdefault(group, fold) != fold:
-                raise DataError(
-                    f"{where}: group {group!r} is in folds {fold_of_group[group]} and {fold}"
-                )
+                raise DataError(f"{where}: group {group!r} is in folds {fold_of_group[group]} and {fold}")
             mapping[item] = fold
             groups[item] = group
     except csv.Error as exc:
@@ -188,9 +185,7 @@ def read_folds_csv(path: str | Path) -> tuple[dict[str, int], dict[str, str]]:
     return mapping, groups
 
 
-def folds_for(
-    image_set: ImageSet, *, k: int = 5, seed: int = 0, cache_dir: str | Path
-) -> dict[str, int]:
+def folds_for(image_set: ImageSet, *, k: int = 5, seed: int = 0, cache_dir: str | Path) -> dict[str, int]:
     """The ``k``-fold split of ``image_set``, cached as ``cache_dir/folds_k{k}_seed{seed}.csv``.
 
     An existing file is used when it lists exactly the set's items with the same groups
@@ -208,8 +203,7 @@ def folds_for(
         mapping, cached_groups = read_folds_csv(path)
         if cached_groups == groups and set(mapping.values()) == set(range(k)):
             return mapping
-        warnings.warn(f"{path}: does not match the image set {image_set.root}; rewriting it",
-                      stacklevel=2)
+        warnings.warn(f"{path}: does not match the image set {image_set.root}; rewriting it", stacklevel=2)
     mapping = assign_folds(image_set.stems, k=k, seed=seed, groups=groups)
     write_folds_csv(path, mapping, groups)
     return mapping

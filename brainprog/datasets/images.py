@@ -8,6 +8,7 @@ sequence (:meth:`ImageSet.open_frames`).
 Every problem with a file is reported as a :class:`~brainprog.errors.DataError` whose
 message is one line: the file's path, a colon, and what is wrong with it.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -133,16 +134,13 @@ def read_mask(path: str | Path, *, shape: tuple[int, ...] | None = None) -> np.n
     raw = _decode(path, cv2.IMREAD_GRAYSCALE)
     height, width = raw.shape[:2]
     if shape is not None and (height, width) != tuple(shape[:2]):
-        raise ItemError(
-            path, f"mask is {width}x{height} but image is {shape[1]}x{shape[0]}"
-        )
+        raise ItemError(path, f"mask is {width}x{height} but image is {shape[1]}x{shape[0]}")
     values = [int(v) for v in np.unique(raw)]
     if not (set(values) <= {0, 255} or set(values) <= {0, 1}):
         listing = "" if len(values) > 4 else f" ({', '.join(map(str, values))})"
         raise ItemError(
             path,
-            f"mask is not binary: it has {len(values)} distinct values{listing}; "
-            "expected 0 and 255 (or 0 and 1)",
+            f"mask is not binary: it has {len(values)} distinct values{listing}; expected 0 and 255 (or 0 and 1)",
         )
     if values == [0]:
         raise ItemError(path, "mask is empty (no object pixels)")
@@ -152,13 +150,8 @@ def read_mask(path: str | Path, *, shape: tuple[int, ...] | None = None) -> np.n
 def _check_resolution(resolution: Sequence[int] | None) -> tuple[int, int] | None:
     if resolution is None:
         return None
-    if (
-        len(resolution) != 2
-        or not all(isinstance(v, (int, np.integer)) and v > 0 for v in resolution)
-    ):
-        raise ConfigError(
-            f"resolution must be (width, height) with two positive integers, got {resolution!r}"
-        )
+    if len(resolution) != 2 or not all(isinstance(v, (int, np.integer)) and v > 0 for v in resolution):
+        raise ConfigError(f"resolution must be (width, height) with two positive integers, got {resolution!r}")
     return int(resolution[0]), int(resolution[1])
 
 
@@ -301,14 +294,15 @@ class ImageSet:
         image_set = cls([], root=videos_root, on_error=on_error)
         for name in names:
             image_set._add_pairs(
-                videos_root / name / "frames", videos_root / name / "masks",
-                group=name, every=int(every),
+                videos_root / name / "frames",
+                videos_root / name / "masks",
+                group=name,
+                every=int(every),
             )
         image_set._require_items(f"no sequence with frames and masks in {videos_root}")
         return image_set
 
-    def _add_pairs(self, images_dir: Path, masks_dir: Path, *, group: str | None,
-                   every: int = 1) -> None:
+    def _add_pairs(self, images_dir: Path, masks_dir: Path, *, group: str | None, every: int = 1) -> None:
         _require_dir(images_dir, images_dir.name + "/")
         _require_dir(masks_dir, masks_dir.name + "/")
         images = _image_files(images_dir)
@@ -327,8 +321,7 @@ class ImageSet:
                 self._fail(ItemError(image_paths[0], f"no mask with stem {stem!r} in {masks_dir}"))
             else:
                 key = stem if group is None else f"{group}/{stem}"
-                items.append(ImageItem(key, image_paths[0], mask_paths[0],
-                                       key if group is None else group))
+                items.append(ImageItem(key, image_paths[0], mask_paths[0], key if group is None else group))
         for stem in sorted(set(masks) - set(images)):
             self._fail(ItemError(masks[stem][0], f"no image with stem {stem!r} in {images_dir}"))
         self.items = tuple(sorted(self.items + tuple(items), key=lambda item: item.stem))
@@ -382,15 +375,12 @@ class ImageSet:
         by_stem = {item.stem: item for item in self.items}
         unknown = [s for s in stems if s not in by_stem]
         if unknown:
-            raise DataError(
-                f"{self.root}: {len(unknown)} item(s) not in this image set, e.g. {unknown[0]!r}"
-            )
+            raise DataError(f"{self.root}: {len(unknown)} item(s) not in this image set, e.g. {unknown[0]!r}")
         return ImageSet([by_stem[s] for s in stems], root=self.root, on_error=self.on_error)
 
     # -- loading ----------------------------------------------------------------------
 
-    def load(self, index: int, *, resolution: Sequence[int] | None = None
-             ) -> tuple[np.ndarray, np.ndarray]:
+    def load(self, index: int, *, resolution: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Load item ``index`` as ``(rgb, mask)``.
 
         Parameters
@@ -424,12 +414,10 @@ class ImageSet:
         rgb = cv2.resize(rgb, size, interpolation=cv2.INTER_AREA)
         mask = cv2.resize(mask.view(np.uint8), size, interpolation=cv2.INTER_NEAREST) > 0
         if not mask.any():
-            raise ItemError(item.mask_path,
-                            f"mask is empty after resizing to {size[0]}x{size[1]}")
+            raise ItemError(item.mask_path, f"mask is empty after resizing to {size[0]}x{size[1]}")
         return rgb, mask
 
-    def load_all(self, *, resolution: Sequence[int] | None = None
-                 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    def load_all(self, *, resolution: Sequence[int] | None = None) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """Load every item; returns ``(rgbs, masks)`` aligned with :attr:`items`.
 
         With ``on_error="skip"`` bad items are dropped from the set (so the lists
@@ -458,8 +446,7 @@ class ImageSet:
         self._load_each(None, lambda rgb, mask: None)
         return self
 
-    def _load_each(self, resolution: Sequence[int] | None,
-                   consume: Callable[[np.ndarray, np.ndarray], None]) -> None:
+    def _load_each(self, resolution: Sequence[int] | None, consume: Callable[[np.ndarray, np.ndarray], None]) -> None:
         """Load every item, pass it to ``consume``; drop (or raise on) bad items."""
         good = []
         for index, item in enumerate(self.items):

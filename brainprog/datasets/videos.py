@@ -19,6 +19,7 @@ Errors are :class:`~brainprog.errors.DataError` naming the file. With ``on_error
 a frame with an unreadable file or a missing or bad annotation is dropped with a
 :class:`~brainprog.data.SkippedItemWarning` and counted in :attr:`VideoSource.skipped`.
 """
+
 from __future__ import annotations
 
 import csv
@@ -110,8 +111,9 @@ def _natural_key(path: Path) -> list:
 def _image_files(folder: Path) -> list[Path]:
     if not folder.is_dir():
         raise DataError(f"{folder}: folder not found")
-    files = [p for p in folder.iterdir()
-             if p.is_file() and not p.name.startswith(".") and p.suffix.lower() in IMAGE_SUFFIXES]
+    files = [
+        p for p in folder.iterdir() if p.is_file() and not p.name.startswith(".") and p.suffix.lower() in IMAGE_SUFFIXES
+    ]
     return sorted(files, key=_natural_key)
 
 
@@ -130,12 +132,12 @@ def read_mask(path: Path, shape: tuple[int, int]) -> np.ndarray:
     if raw is None:
         raise ItemError(path, "cannot decode mask (corrupt file or not an image)")
     if raw.shape != tuple(shape):
-        raise ItemError(path, f"mask is {raw.shape[1]}x{raw.shape[0]} but frame is "
-                              f"{shape[1]}x{shape[0]}")
+        raise ItemError(path, f"mask is {raw.shape[1]}x{raw.shape[0]} but frame is {shape[1]}x{shape[0]}")
     values = set(int(v) for v in np.unique(raw))
     if not (values <= {0, 255} or values <= {0, 1}):
-        raise ItemError(path, f"mask is not binary: it has {len(values)} distinct values; "
-                              "expected 0 and 255 (or 0 and 1)")
+        raise ItemError(
+            path, f"mask is not binary: it has {len(values)} distinct values; expected 0 and 255 (or 0 and 1)"
+        )
     return raw > 0
 
 
@@ -148,8 +150,7 @@ def read_boxes_csv(path: Path) -> dict[int, Box | None]:
         reader = csv.reader(handle)
         header = [cell.strip().lower() for cell in next(reader, [])]
         if header != ["frame", "x", "y", "w", "h"]:
-            raise DataError(f"{path}: line 1: expected the header 'frame,x,y,w,h', "
-                            f"got {','.join(header)!r}")
+            raise DataError(f"{path}: line 1: expected the header 'frame,x,y,w,h', got {','.join(header)!r}")
         for row in reader:
             line = reader.line_num
             if not row or all(not cell.strip() for cell in row):
@@ -160,8 +161,10 @@ def read_boxes_csv(path: Path) -> dict[int, Box | None]:
                 frame = int(row[0])
                 values = [float(cell) for cell in row[1:]]
             except ValueError:
-                raise DataError(f"{path}: line {line}: expected 'frame,x,y,w,h' with an integer "
-                                f"frame and four numbers, got {','.join(row)!r}") from None
+                raise DataError(
+                    f"{path}: line {line}: expected 'frame,x,y,w,h' with an integer "
+                    f"frame and four numbers, got {','.join(row)!r}"
+                ) from None
             if frame < 0:
                 raise DataError(f"{path}: line {line}: frame index {frame} is negative")
             if frame in boxes:
@@ -184,8 +187,9 @@ def read_otb_groundtruth(path: Path) -> list[Box | None]:
                 raise ValueError
             values = [float(c) for c in cells]
         except ValueError:
-            raise DataError(f"{path}: line {line_number}: expected four numbers x,y,w,h, "
-                            f"got {line.strip()!r}") from None
+            raise DataError(
+                f"{path}: line {line_number}: expected four numbers x,y,w,h, got {line.strip()!r}"
+            ) from None
         boxes.append(_valid_box(values))
     return boxes
 
@@ -224,8 +228,9 @@ class VideoSource(ABC):
         iteration, those found bad while reading.
     """
 
-    def __init__(self, path: Path, annotations: dict[int, Annotation], *, annotated: bool,
-                 on_error: OnError, skipped: int):
+    def __init__(
+        self, path: Path, annotations: dict[int, Annotation], *, annotated: bool, on_error: OnError, skipped: int
+    ):
         self.path = path
         self.name = path.stem if path.is_file() else path.name
         self.annotated = annotated
@@ -241,8 +246,10 @@ class VideoSource(ABC):
         return len(self._annotations)
 
     def __repr__(self) -> str:
-        return (f"{type(self).__name__}({str(self.path)!r}, {len(self)} frames, "
-                f"{self.size[0]}x{self.size[1]}, {self.skipped} skipped)")
+        return (
+            f"{type(self).__name__}({str(self.path)!r}, {len(self)} frames, "
+            f"{self.size[0]}x{self.size[1]}, {self.skipped} skipped)"
+        )
 
     def __iter__(self) -> Iterator[Frame]:
         self.skipped = self._skipped_at_open
@@ -252,9 +259,10 @@ class VideoSource(ABC):
                 continue
             try:
                 if rgb.shape[:2] != shape:
-                    raise ItemError(self._frame_label(index),
-                                    f"frame is {rgb.shape[1]}x{rgb.shape[0]} but the sequence "
-                                    f"is {self.size[0]}x{self.size[1]}")
+                    raise ItemError(
+                        self._frame_label(index),
+                        f"frame is {rgb.shape[1]}x{rgb.shape[0]} but the sequence is {self.size[0]}x{self.size[1]}",
+                    )
                 truth = self._annotations[index](shape)
             except DataError as exc:
                 self._fail(exc)
@@ -283,8 +291,7 @@ class VideoSource(ABC):
 class FolderSource(VideoSource):
     """Frames stored as image files, one per frame (index = position in name order)."""
 
-    def __init__(self, path: Path, frames: Sequence[Path], annotations: dict[int, Annotation],
-                 **kwargs):
+    def __init__(self, path: Path, frames: Sequence[Path], annotations: dict[int, Annotation], **kwargs):
         self._frames = list(frames)
         super().__init__(path, annotations, **kwargs)
 
@@ -317,16 +324,14 @@ class FolderSource(VideoSource):
 class FileSource(VideoSource):
     """Frames decoded from a video file with OpenCV (index = decoding order from 0)."""
 
-    def __init__(self, path: Path, frame_count: int, annotations: dict[int, Annotation],
-                 **kwargs):
+    def __init__(self, path: Path, frame_count: int, annotations: dict[int, Annotation], **kwargs):
         self._count = frame_count
         super().__init__(path, annotations, **kwargs)
 
     def _probe_size(self) -> tuple[int, int]:
         capture = _open_capture(self.path)
         try:
-            return (int(capture.get(cv2.CAP_PROP_FRAME_WIDTH)),
-                    int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT)))
+            return (int(capture.get(cv2.CAP_PROP_FRAME_WIDTH)), int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT)))
         finally:
             capture.release()
 
@@ -337,9 +342,13 @@ class FileSource(VideoSource):
                 ok, bgr = capture.read()
                 if not ok or bgr is None:
                     lost = sum(1 for i in self._annotations if i >= index)
-                    self._fail(DataError(f"{self.path}: cannot read frame {index} (the file "
-                                         f"declares {self._count} frames); {lost} frame(s) lost"),
-                               count=lost)
+                    self._fail(
+                        DataError(
+                            f"{self.path}: cannot read frame {index} (the file "
+                            f"declares {self._count} frames); {lost} frame(s) lost"
+                        ),
+                        count=lost,
+                    )
                     return
                 if index in self._annotations:
                     yield index, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
@@ -364,32 +373,39 @@ def _warn_or_raise(message: str, on_error: OnError) -> None:
     warnings.warn(message, SkippedItemWarning, stacklevel=4)
 
 
-def _by_position(label: Path, count: int, truths: Sequence[Annotation], what: str,
-                 on_error: OnError) -> tuple[dict[int, Annotation], int]:
+def _by_position(
+    label: Path, count: int, truths: Sequence[Annotation], what: str, on_error: OnError
+) -> tuple[dict[int, Annotation], int]:
     """Pair frame i with annotation i; return the annotations by frame index and the skips."""
     kept = min(count, len(truths))
     if count != len(truths):
-        _warn_or_raise(f"{label}: {count} frames but {len(truths)} {what}; every frame needs "
-                       f"exactly one annotation", on_error)
+        _warn_or_raise(
+            f"{label}: {count} frames but {len(truths)} {what}; every frame needs exactly one annotation", on_error
+        )
     return dict(enumerate(truths[:kept])), count - kept
 
 
-def _by_stem(frames: Sequence[Path], masks_dir: Path, on_error: OnError,
-             ) -> tuple[dict[int, Annotation], int]:
+def _by_stem(
+    frames: Sequence[Path],
+    masks_dir: Path,
+    on_error: OnError,
+) -> tuple[dict[int, Annotation], int]:
     """Pair frames with the masks of the same stem (DAVIS); return annotations and skips."""
     masks = {m.stem: m for m in _image_files(masks_dir)}
     frame_stems = {f.stem for f in frames}
     orphans = sorted(stem for stem in masks if stem not in frame_stems)
     if orphans:
-        _warn_or_raise(f"{masks[orphans[0]]}: mask has no frame with stem {orphans[0]!r} "
-                       f"({len(frames)} frames, {len(masks)} masks)", on_error)
+        _warn_or_raise(
+            f"{masks[orphans[0]]}: mask has no frame with stem {orphans[0]!r} "
+            f"({len(frames)} frames, {len(masks)} masks)",
+            on_error,
+        )
     annotations, skipped = {}, 0
     for index, frame in enumerate(frames):
         if frame.stem in masks:
             annotations[index] = _mask_truth(masks[frame.stem])
         else:
-            _warn_or_raise(f"{frame}: missing annotation: no mask with stem {frame.stem!r} "
-                           f"in {masks_dir}", on_error)
+            _warn_or_raise(f"{frame}: missing annotation: no mask with stem {frame.stem!r} in {masks_dir}", on_error)
             skipped += 1
     return annotations, skipped
 
@@ -399,8 +415,9 @@ def _by_row(csv_path: Path, count: int, on_error: OnError) -> tuple[dict[int, An
     boxes = read_boxes_csv(csv_path)
     beyond = sorted(i for i in boxes if i >= count)
     if beyond:
-        _warn_or_raise(f"{csv_path}: box for frame {beyond[0]} but the video has {count} frames "
-                       f"(0..{count - 1})", on_error)
+        _warn_or_raise(
+            f"{csv_path}: box for frame {beyond[0]} but the video has {count} frames (0..{count - 1})", on_error
+        )
     annotations, skipped = {}, 0
     for index in range(count):
         if index in boxes:
@@ -418,8 +435,9 @@ def _sidecar(path: Path) -> tuple[Path | None, Path | None]:
     return (masks if masks.is_dir() else None), (boxes if boxes.is_file() else None)
 
 
-def open_video(path: str | Path, *, masks: str | Path | None = None,
-               boxes: str | Path | None = None, on_error: OnError = "raise") -> VideoSource:
+def open_video(
+    path: str | Path, *, masks: str | Path | None = None, boxes: str | Path | None = None, on_error: OnError = "raise"
+) -> VideoSource:
     """Open a sequence for streaming (see the module docstring for the layouts).
 
     Parameters
@@ -448,8 +466,9 @@ def open_video(path: str | Path, *, masks: str | Path | None = None,
     boxes = None if boxes is None else Path(boxes)
     if path.is_file():
         if path.suffix.lower() not in VIDEO_SUFFIXES:
-            raise DataError(f"{path}: not a video file (expected one of "
-                            f"{', '.join(VIDEO_SUFFIXES)}) or a sequence folder")
+            raise DataError(
+                f"{path}: not a video file (expected one of {', '.join(VIDEO_SUFFIXES)}) or a sequence folder"
+            )
         capture = _open_capture(path)
         count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
         capture.release()
@@ -458,17 +477,25 @@ def open_video(path: str | Path, *, masks: str | Path | None = None,
         if masks is None and boxes is None:
             masks, boxes = _sidecar(path)
             if masks is not None and boxes is not None:
-                raise DataError(f"{path}: both {masks.name}/ and {boxes.name} lie next to it; "
-                                "pass masks= or boxes= to choose")
+                raise DataError(
+                    f"{path}: both {masks.name}/ and {boxes.name} lie next to it; pass masks= or boxes= to choose"
+                )
         if masks is not None:
-            annotations, skipped = _by_position(masks, count, [
-                _mask_truth(m) for m in _image_files(masks)], "masks", on_error)
+            annotations, skipped = _by_position(
+                masks, count, [_mask_truth(m) for m in _image_files(masks)], "masks", on_error
+            )
         elif boxes is not None:
             annotations, skipped = _by_row(boxes, count, on_error)
         else:
             annotations, skipped = dict.fromkeys(range(count), _no_truth), 0
-        return FileSource(path, count, annotations, skipped=skipped,
-                          annotated=masks is not None or boxes is not None, on_error=on_error)
+        return FileSource(
+            path,
+            count,
+            annotations,
+            skipped=skipped,
+            annotated=masks is not None or boxes is not None,
+            on_error=on_error,
+        )
     if not path.is_dir():
         raise DataError(f"{path}: no such video file or sequence folder")
     otb_truth = path / "groundtruth_rect.txt"
@@ -479,16 +506,19 @@ def open_video(path: str | Path, *, masks: str | Path | None = None,
     else:
         frames = _image_files(path)
     if masks is not None:
-        annotations, skipped = _by_position(masks, len(frames), [
-            _mask_truth(m) for m in _image_files(masks)], "masks", on_error)
+        annotations, skipped = _by_position(
+            masks, len(frames), [_mask_truth(m) for m in _image_files(masks)], "masks", on_error
+        )
     elif boxes is not None:
         annotations, skipped = _by_row(boxes, len(frames), on_error)
     elif (path / "frames").is_dir():
         annotations, skipped = _by_stem(frames, path / "masks", on_error)
     elif (path / "img").is_dir():
-        annotations, skipped = _by_position(otb_truth, len(frames), [
-            _box_truth(b) for b in read_otb_groundtruth(otb_truth)], "boxes", on_error)
+        annotations, skipped = _by_position(
+            otb_truth, len(frames), [_box_truth(b) for b in read_otb_groundtruth(otb_truth)], "boxes", on_error
+        )
     else:
         annotations, skipped = dict.fromkeys(range(len(frames)), _no_truth), 0
-    return FolderSource(path, frames, annotations, annotated=_no_truth not in annotations.values(),
-                        skipped=skipped, on_error=on_error)
+    return FolderSource(
+        path, frames, annotations, annotated=_no_truth not in annotations.values(), skipped=skipped, on_error=on_error
+    )

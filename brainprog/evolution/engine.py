@@ -4,6 +4,7 @@ State that decides the future (population, scores, random generator state,
 dynamic depth limit, best so far) is written to ``checkpoint.json`` after each
 generation, so ``resume`` continues exactly where a killed run stopped.
 """
+
 from __future__ import annotations
 
 import json
@@ -31,9 +32,13 @@ from brainprog.programs.trees import KIND_NAMES, Program, tree_key
 from brainprog.protocol.config import GPConfig
 
 CHECKPOINT_VERSION = 1
-STAT_COLUMNS = (["generation", "best", "mean", "median", "new_programs", "dynamic_max_depth", "fitness_distance"]
-                + [f"unique_{k}" for k in KIND_NAMES] + [f"nodes_{k}" for k in KIND_NAMES]
-                + [f"depth_{k}" for k in KIND_NAMES] + ["seconds"])
+STAT_COLUMNS = (
+    ["generation", "best", "mean", "median", "new_programs", "dynamic_max_depth", "fitness_distance"]
+    + [f"unique_{k}" for k in KIND_NAMES]
+    + [f"nodes_{k}" for k in KIND_NAMES]
+    + [f"depth_{k}" for k in KIND_NAMES]
+    + ["seconds"]
+)
 
 
 @dataclass
@@ -102,12 +107,17 @@ def generation_stats(state: RunState, new_programs: int, seconds: float) -> dict
     fits = np.array([ind.fitness for ind in state.population])
     vectors = np.stack([ind.scores for ind in state.population])
     diffs = vectors[:, None, :] - vectors[None, :, :]
-    distances = np.sqrt((diffs ** 2).sum(-1))
+    distances = np.sqrt((diffs**2).sum(-1))
     n = len(vectors)
-    row = {"generation": state.generation, "best": state.best.fitness, "mean": float(fits.mean()),
-           "median": float(np.median(fits)), "new_programs": new_programs,
-           "dynamic_max_depth": state.dynamic_max_depth,
-           "fitness_distance": float(distances.sum() / (n * (n - 1))) if n > 1 else 0.0}
+    row = {
+        "generation": state.generation,
+        "best": state.best.fitness,
+        "mean": float(fits.mean()),
+        "median": float(np.median(fits)),
+        "new_programs": new_programs,
+        "dynamic_max_depth": state.dynamic_max_depth,
+        "fitness_distance": float(distances.sum() / (n * (n - 1))) if n > 1 else 0.0,
+    }
     for i, kind in enumerate(KIND_NAMES):
         trees = [ind.program.trees[i] for ind in state.population]
         row[f"unique_{kind}"] = len({tree_key(t) for t in trees}) / n
@@ -128,7 +138,7 @@ def initial_state(gp: GPConfig, seed_sequence: np.random.SeedSequence, evaluator
 def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator) -> int:
     """Advance ``state`` by one generation; return how many offspring are new to the population."""
     ranked = sorted(state.population, key=Individual.rank_key, reverse=True)
-    elites = ranked[:gp.elitism]
+    elites = ranked[: gp.elitism]
     bred = breed(state.population, state.rng, gp, gp.population - gp.elitism, state.dynamic_max_depth)
     parent_keys = {ind.program.key() for ind in state.population}
     new_programs = len({child.key() for child, _ in bred} - parent_keys)
@@ -149,8 +159,14 @@ def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator) -> int:
     return new_programs
 
 
-def evolve(gp: GPConfig, seed_sequence: np.random.SeedSequence, evaluator: Evaluator,
-           checkpoint: Path | None = None, resume: bool = False, on_generation=None) -> RunState:
+def evolve(
+    gp: GPConfig,
+    seed_sequence: np.random.SeedSequence,
+    evaluator: Evaluator,
+    checkpoint: Path | None = None,
+    resume: bool = False,
+    on_generation=None,
+) -> RunState:
     """Run (or resume) one evolution; ``on_generation(state, row)`` is called after each generation."""
     state = load_checkpoint(checkpoint) if resume and checkpoint and checkpoint.exists() else None
     if state is not None:

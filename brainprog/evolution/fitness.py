@@ -13,6 +13,7 @@ always gets the same shard of the images, so its per-image caches stay warm:
 both under byte budgets, with hits and misses counted. Programs already scored, or
 differing from one already scored only in trees their EFI does not read, are not run.
 """
+
 from __future__ import annotations
 
 import atexit
@@ -110,8 +111,14 @@ class _ImageMemo:
         self.cache.put((self.prefix, key), value, value.nbytes)
 
 
-def score_image(program: Program, rgb: np.ndarray, truth: np.ndarray, params: StreamParams,
-                terminals: ImageTerminals | None = None, memo=None) -> float:
+def score_image(
+    program: Program,
+    rgb: np.ndarray,
+    truth: np.ndarray,
+    params: StreamParams,
+    terminals: ImageTerminals | None = None,
+    memo=None,
+) -> float:
     """F-measure of the program's proto-object on one image; WORST if degenerate or failing.
 
     ``terminals`` and ``memo`` (see :func:`brainprog.stream.saliency`) may carry what
@@ -181,8 +188,9 @@ def _caches(terminal_bytes: int, map_bytes: int) -> tuple[BudgetCache, BudgetCac
     return _CACHES[key]
 
 
-def _score_shard(programs: list, stack: ImageStack, params: StreamParams, start: int, stop: int,
-                 budgets: tuple[int, int]) -> tuple[np.ndarray, dict]:
+def _score_shard(
+    programs: list, stack: ImageStack, params: StreamParams, start: int, stop: int, budgets: tuple[int, int]
+) -> tuple[np.ndarray, dict]:
     """Scores (programs x images start..stop) of one process's shard, plus its cache counters."""
     images, masks = stack.arrays()
     identity = stack.identity()
@@ -205,9 +213,14 @@ def _score_shard(programs: list, stack: ImageStack, params: StreamParams, start:
         lookups[1] += terminals.misses - misses
         if terminals.nbytes():
             terminal_cache.put(image_key, terminals, terminals.nbytes())
-    counts = {"terminal_hits": lookups[0], "terminal_misses": lookups[1],
-              "image_hits": terminal_cache.hits - before[0], "image_misses": terminal_cache.misses - before[1],
-              "map_hits": map_cache.hits - before[2], "map_misses": map_cache.misses - before[3]}
+    counts = {
+        "terminal_hits": lookups[0],
+        "terminal_misses": lookups[1],
+        "image_hits": terminal_cache.hits - before[0],
+        "image_misses": terminal_cache.misses - before[1],
+        "map_hits": map_cache.hits - before[2],
+        "map_misses": map_cache.misses - before[3],
+    }
     return scores, counts
 
 
@@ -241,8 +254,7 @@ class _Workers:
         self.processes, self.connections = [], []
         for _ in range(count):
             mine, theirs = context.Pipe()
-            process = context.Process(target=_worker_main, args=(theirs,), daemon=True,
-                                      name="brainprog-evaluator")
+            process = context.Process(target=_worker_main, args=(theirs,), daemon=True, name="brainprog-evaluator")
             process.start()
             theirs.close()
             self.processes.append(process)
@@ -314,8 +326,15 @@ class Evaluator:
     budgets of all processes together for the terminal and conspicuity-map caches.
     """
 
-    def __init__(self, stack: ImageStack, params: StreamParams, *, jobs: int = 1,
-                 cache_bytes: int = 512 * 2**20, map_cache_bytes: int = 256 * 2**20):
+    def __init__(
+        self,
+        stack: ImageStack,
+        params: StreamParams,
+        *,
+        jobs: int = 1,
+        cache_bytes: int = 512 * 2**20,
+        map_cache_bytes: int = 256 * 2**20,
+    ):
         self.stack = stack
         self.params = params
         self.jobs = max(1, min(int(jobs), len(stack)))
@@ -324,9 +343,20 @@ class Evaluator:
         self._memo: dict[str, np.ndarray] = {}
         self._effective: dict[str, np.ndarray] = {}
         self.image_evaluations = 0
-        self.counts = dict.fromkeys(("programs", "memo_hits", "effective_hits", "terminal_hits",
-                                     "terminal_misses", "image_hits", "image_misses", "map_hits",
-                                     "map_misses"), 0)
+        self.counts = dict.fromkeys(
+            (
+                "programs",
+                "memo_hits",
+                "effective_hits",
+                "terminal_hits",
+                "terminal_misses",
+                "image_hits",
+                "image_misses",
+                "map_hits",
+                "map_misses",
+            ),
+            0,
+        )
 
     def cache_stats(self) -> dict:
         """Counters of every cache, with hit rates (for a run's summary)."""
@@ -335,14 +365,27 @@ class Evaluator:
         def rate(hits, misses):
             return round(hits / (hits + misses), 4) if hits + misses else None
 
-        return {"programs": c["programs"], "program_memo_hits": c["memo_hits"],
-                "same_used_trees_hits": c["effective_hits"], "image_evaluations": self.image_evaluations,
-                "terminals": {"hits": c["terminal_hits"], "misses": c["terminal_misses"],
-                              "hit_rate": rate(c["terminal_hits"], c["terminal_misses"])},
-                "images_kept": {"hits": c["image_hits"], "misses": c["image_misses"],
-                                "hit_rate": rate(c["image_hits"], c["image_misses"])},
-                "conspicuity_maps": {"hits": c["map_hits"], "misses": c["map_misses"],
-                                     "hit_rate": rate(c["map_hits"], c["map_misses"])}}
+        return {
+            "programs": c["programs"],
+            "program_memo_hits": c["memo_hits"],
+            "same_used_trees_hits": c["effective_hits"],
+            "image_evaluations": self.image_evaluations,
+            "terminals": {
+                "hits": c["terminal_hits"],
+                "misses": c["terminal_misses"],
+                "hit_rate": rate(c["terminal_hits"], c["terminal_misses"]),
+            },
+            "images_kept": {
+                "hits": c["image_hits"],
+                "misses": c["image_misses"],
+                "hit_rate": rate(c["image_hits"], c["image_misses"]),
+            },
+            "conspicuity_maps": {
+                "hits": c["map_hits"],
+                "misses": c["map_misses"],
+                "hit_rate": rate(c["map_hits"], c["map_misses"]),
+            },
+        }
 
     def remember(self, program: Program, scores: np.ndarray) -> None:
         """Record known scores (from a checkpoint) so the program is not run again."""

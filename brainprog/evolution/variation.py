@@ -6,6 +6,7 @@ Every operator takes a ``numpy.random.Generator``; none uses the global
 (its issues #7, #579). Subtree crossover and mutation only exchange subtrees of
 the same type, so every tree stays well typed.
 """
+
 from __future__ import annotations
 
 from deap import gp
@@ -91,8 +92,8 @@ def crossover_subtree(a: Program, b: Program, rng) -> tuple[Program, Program]:
     if ia is None or ib is None:
         return a, b
     sa, sb = ta.searchSubtree(ia), tb.searchSubtree(ib)
-    new_a = gp.PrimitiveTree(ta[:sa.start] + tb[sb] + ta[sa.stop:])
-    new_b = gp.PrimitiveTree(tb[:sb.start] + ta[sa] + tb[sb.stop:])
+    new_a = gp.PrimitiveTree(ta[: sa.start] + tb[sb] + ta[sa.stop :])
+    new_b = gp.PrimitiveTree(tb[: sb.start] + ta[sa] + tb[sb.stop :])
     trees_a, trees_b = list(a.trees), list(b.trees)
     trees_a[index], trees_b[index] = new_a, new_b
     return Program(trees_a), Program(trees_b)
@@ -114,7 +115,7 @@ def mutate_subtree(program: Program, rng, max_subtree_depth: int) -> Program:
     span = tree.searchSubtree(at)
     fresh = generate_tree(KIND_NAMES[index], rng, 0, max_subtree_depth, "grow")
     trees = list(program.trees)
-    trees[index] = gp.PrimitiveTree(tree[:span.start] + list(fresh) + tree[span.stop:])
+    trees[index] = gp.PrimitiveTree(tree[: span.start] + list(fresh) + tree[span.stop :])
     return Program(trees)
 
 

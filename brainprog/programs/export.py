@@ -5,6 +5,7 @@ and ``brainprog/ads/skeleton.py`` and spells the program out as one named line p
 The text and Python forms are simplified by default (exact rewrites, see
 :mod:`brainprog.programs.simplify`); the JSON form is the program as given unless asked.
 """
+
 from __future__ import annotations
 
 import ast
@@ -47,8 +48,13 @@ def summary_lines(program: Program) -> list[str]:
     for kind, tree in zip(KIND_NAMES, program.trees):
         nodes, depth = tree_size(tree)
         cm = CM_OF_KIND.get(kind)
-        role = (f"reads {', '.join(_cm_order(used))}" if cm is None
-                else f"gives {cm}" if cm in used else f"unused (the EFI does not read {cm})")
+        role = (
+            f"reads {', '.join(_cm_order(used))}"
+            if cm is None
+            else f"gives {cm}"
+            if cm in used
+            else f"unused (the EFI does not read {cm})"
+        )
         lines.append(f"{kind:<5} {nodes:>3} node{'s' if nodes != 1 else ' '}, depth {depth:>2}, {role}")
     return lines
 
@@ -57,36 +63,47 @@ def _meta_lines(meta: dict | None) -> list[str]:
     lines = []
     for key, value in (meta or {}).items():
         text = json.dumps(value, default=json_default)
-        lines.append(f"{json.dumps(str(key))[1:-1]}: "
-                     f"{text if len(text) <= META_WIDTH else text[:META_WIDTH - 3] + '...'}")
+        lines.append(
+            f"{json.dumps(str(key))[1:-1]}: {text if len(text) <= META_WIDTH else text[: META_WIDTH - 3] + '...'}"
+        )
     return lines
 
 
 def _params_line(params: StreamParams) -> str:
-    return (f"levels {params.levels}, centres {tuple(params.centres)}, deltas {tuple(params.deltas)}, "
-            f"CM level {params.cm_level}, proto-object threshold {params.proto_threshold}")
+    return (
+        f"levels {params.levels}, centres {tuple(params.centres)}, deltas {tuple(params.deltas)}, "
+        f"CM level {params.cm_level}, proto-object threshold {params.proto_threshold}"
+    )
 
 
-def program_text(program: Program, params: StreamParams | None = None, meta: dict | None = None,
-                 notes: list[str] = ()) -> str:
+def program_text(
+    program: Program, params: StreamParams | None = None, meta: dict | None = None, notes: list[str] = ()
+) -> str:
     """The readable form: a commented header, the four Table 7 lines and the ``ADS`` line.
 
     :func:`brainprog.program_io.load_program_file` reads it back (files ending in .txt).
     """
     params = params or StreamParams()
-    header = [f"brainprog {__version__} program, papers/001 Table 7 form. Edit a tree and load the file back",
-              "(brainprog show / detect / score --program FILE.txt); '#' lines are comments.",
-              *summary_lines(program), *(f"simplified: {n}" for n in notes),
-              *(f"meta {line}" for line in _meta_lines(meta))]
+    header = [
+        f"brainprog {__version__} program, papers/001 Table 7 form. Edit a tree and load the file back",
+        "(brainprog show / detect / score --program FILE.txt); '#' lines are comments.",
+        *summary_lines(program),
+        *(f"simplified: {n}" for n in notes),
+        *(f"meta {line}" for line in _meta_lines(meta)),
+    ]
     resolution = (meta or {}).get("resolution")
-    lines = [*(f"# {line}" for line in header), *program.text_lines(),
-             f"{ADS_LABEL:<5} = {json.dumps(params.as_dict())}"]
+    lines = [
+        *(f"# {line}" for line in header),
+        *program.text_lines(),
+        f"{ADS_LABEL:<5} = {json.dumps(params.as_dict())}",
+    ]
     if resolution is not None:
         lines.append(f"{RESOLUTION_LABEL} = {json.dumps(list(resolution))}")
     return "\n".join(lines) + "\n"
 
 
 # --- the standalone Python module ----------------------------------------------
+
 
 def _embedded_source(module) -> str:
     """A module's source minus its docstring and its cv2 / numpy / primitives.kernels imports."""
@@ -95,7 +112,8 @@ def _embedded_source(module) -> str:
     for index, node in enumerate(ast.parse(source).body):
         docstring = index == 0 and isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)
         imports = (isinstance(node, ast.Import) and all(a.name in ("cv2", "numpy") for a in node.names)) or (
-            isinstance(node, ast.ImportFrom) and node.module == "brainprog.primitives.kernels")
+            isinstance(node, ast.ImportFrom) and node.module == "brainprog.primitives.kernels"
+        )
         if docstring or imports:
             drop.update(range(node.lineno, node.end_lineno + 1))
     lines = [line for number, line in enumerate(source.splitlines(), 1) if number not in drop]
@@ -116,8 +134,11 @@ def _tree_function(kind_name: str, tree) -> list[str]:
             terminal = TERMINALS[node.name]
             if node.name not in seen:
                 seen.add(node.name)
-                value = (f'{source}["{terminal.base}"]' if terminal.derivative is None
-                         else f'derived({source}["{terminal.base}"], "{terminal.derivative}")')
+                value = (
+                    f'{source}["{terminal.base}"]'
+                    if terminal.derivative is None
+                    else f'derived({source}["{terminal.base}"], "{terminal.derivative}")'
+                )
                 body.append(f"    {node.name} = {value}  # {terminal.summary}")
             return node.name, index + 1
         prim = PRIMITIVES[node.name]
@@ -131,13 +152,23 @@ def _tree_function(kind_name: str, tree) -> list[str]:
         return variable, after
 
     result, _ = emit(0)
-    return [f"def {kind_name.lower()}({source}):", f'    """{kind_name} = {tree_text(tree)}"""',
-            *body, f"    return {result}", "", ""]
+    return [
+        f"def {kind_name.lower()}({source}):",
+        f'    """{kind_name} = {tree_text(tree)}"""',
+        *body,
+        f"    return {result}",
+        "",
+        "",
+    ]
 
 
 def _uses_opponents(program: Program, kinds: list[str]) -> bool:
-    return any(TERMINALS[node.name].base in OPPONENTS for kind in kinds for node in program.tree(kind)
-               if isinstance(node, gp.Terminal) and not is_constant(node))
+    return any(
+        TERMINALS[node.name].base in OPPONENTS
+        for kind in kinds
+        for node in program.tree(kind)
+        if isinstance(node, gp.Terminal) and not is_constant(node)
+    )
 
 
 _MAIN = '''
@@ -173,8 +204,9 @@ def _resolution_literal(meta: dict | None) -> str:
     return "None" if resolution is None else repr(tuple(int(v) for v in resolution))
 
 
-def program_python(program: Program, params: StreamParams | None = None, meta: dict | None = None,
-                   notes: list[str] = ()) -> str:
+def program_python(
+    program: Program, params: StreamParams | None = None, meta: dict | None = None, notes: list[str] = ()
+) -> str:
     """Source of a standalone module computing the program's saliency map and proto-object.
 
     Only the conspicuity maps the EFI reads are computed, as in :func:`brainprog.stream.saliency`.
@@ -182,25 +214,49 @@ def program_python(program: Program, params: StreamParams | None = None, meta: d
     params = params or StreamParams()
     used = _cm_order(used_maps(program.tree("EFI")))
     kinds = [kind for kind, cm in CM_OF_KIND.items() if cm in used]
-    doc = [f"Brain program exported by brainprog {__version__}: standalone, NumPy and OpenCV only.", "",
-           *program.text_lines(), "", *summary_lines(program), f"Skeleton: {_params_line(params)}.",
-           *(f"Simplified: {n}" for n in notes), *(f"Meta {line}" for line in _meta_lines(meta)), "",
-           "Use: python THIS.py IMAGE OUT.png  (writes the proto-object as a 0/255 PNG), or import it:",
-           "saliency_map(rgb) -> float32 array, proto_object(rgb) -> bool array (rgb: HxWx3 uint8),",
-           "both at the image's own size; proto_object_as_evolved(rgb) runs at EVALUATION_RESOLUTION",
-           "(the size the program was evolved at), as brainprog detect/track and the script do.",
-           "The program is at the end of this file, after the fixed skeleton (brainprog's",
-           "primitives/kernels.py and brainprog/ads/skeleton.py, verbatim but for their docstrings and imports)."]
-    cs = f"centres={tuple(params.centres)!r}, deltas={tuple(params.deltas)!r}, " \
-         f"cm_level={params.cm_level!r}, levels={params.levels!r}"
+    doc = [
+        f"Brain program exported by brainprog {__version__}: standalone, NumPy and OpenCV only.",
+        "",
+        *program.text_lines(),
+        "",
+        *summary_lines(program),
+        f"Skeleton: {_params_line(params)}.",
+        *(f"Simplified: {n}" for n in notes),
+        *(f"Meta {line}" for line in _meta_lines(meta)),
+        "",
+        "Use: python THIS.py IMAGE OUT.png  (writes the proto-object as a 0/255 PNG), or import it:",
+        "saliency_map(rgb) -> float32 array, proto_object(rgb) -> bool array (rgb: HxWx3 uint8),",
+        "both at the image's own size; proto_object_as_evolved(rgb) runs at EVALUATION_RESOLUTION",
+        "(the size the program was evolved at), as brainprog detect/track and the script do.",
+        "The program is at the end of this file, after the fixed skeleton (brainprog's",
+        "primitives/kernels.py and brainprog/ads/skeleton.py, verbatim but for their docstrings and imports).",
+    ]
+    cs = (
+        f"centres={tuple(params.centres)!r}, deltas={tuple(params.deltas)!r}, "
+        f"cm_level={params.cm_level!r}, levels={params.levels!r}"
+    )
     visual_maps = {"CM_I": "intensity(channels)", **{cm: f"{k.lower()}(channels)" for k, cm in CM_OF_KIND.items()}}
     maps = [f'        "{cm}": conspicuity({visual_maps[cm]}, {cs}),' for cm in used]
-    lines = ['r"""' + "\n".join(doc) + '\n"""', "import sys", "", "import cv2", "import numpy as np", "",
-             f"# ---- {kernels.__name__} ----", _embedded_source(kernels), "", "",
-             f"# ---- {skeleton.__name__} ----", _embedded_source(skeleton), "", "",
-             "# ---- the program ----",
-             "skeleton_proto_object = proto_object  # skeleton.proto_object(saliency, shape, threshold)",
-             "", ""]
+    lines = [
+        'r"""' + "\n".join(doc) + '\n"""',
+        "import sys",
+        "",
+        "import cv2",
+        "import numpy as np",
+        "",
+        f"# ---- {kernels.__name__} ----",
+        _embedded_source(kernels),
+        "",
+        "",
+        f"# ---- {skeleton.__name__} ----",
+        _embedded_source(skeleton),
+        "",
+        "",
+        "# ---- the program ----",
+        "skeleton_proto_object = proto_object  # skeleton.proto_object(saliency, shape, threshold)",
+        "",
+        "",
+    ]
     for kind in [*kinds, "EFI"]:
         lines += _tree_function(kind, program.tree(kind))
     lines += [
@@ -208,18 +264,26 @@ def program_python(program: Program, params: StreamParams | None = None, meta: d
         f'    """The conspicuity maps the EFI reads ({", ".join(used)}) of an HxWx3 uint8 RGB image."""',
         "    channels = colour_channels(rgb)",
         *(["    channels.update(opponents(channels))"] if _uses_opponents(program, kinds) else []),
-        "    return {", *maps, "    }", "", "",
+        "    return {",
+        *maps,
+        "    }",
+        "",
+        "",
         "def saliency_map(rgb):",
         f'    """The saliency map SM (float32, pyramid level {params.cm_level}) of an HxWx3 uint8 RGB image."""',
         '    with np.errstate(all="ignore"):',
-        "        return efi(conspicuity_maps(rgb))", "", "",
+        "        return efi(conspicuity_maps(rgb))",
+        "",
+        "",
         "def proto_object(rgb):",
         '    """The proto-object (HxW bool mask) of an HxWx3 uint8 RGB image, at the image\'s own size."""',
         f"    return skeleton_proto_object(saliency_map(rgb), rgb.shape[:2], {params.proto_threshold!r})[0]",
-        "", "",
+        "",
+        "",
         f"EVALUATION_RESOLUTION = {_resolution_literal(meta)}",
         '"""(width, height) the program was evolved at, or None: what brainprog detect/track run it at."""',
-        "", "",
+        "",
+        "",
         "def proto_object_as_evolved(rgb):",
         '    """The proto-object computed at EVALUATION_RESOLUTION and mapped back to the image\'s size."""',
         "    size = (rgb.shape[1], rgb.shape[0])",
@@ -233,8 +297,16 @@ def program_python(program: Program, params: StreamParams | None = None, meta: d
 
 # --- writing --------------------------------------------------------------------
 
-def export_program(program: Program, params: StreamParams | None, fmt: str, path: Path,
-                   meta: dict | None = None, *, simplify: bool | None = None) -> Path:
+
+def export_program(
+    program: Program,
+    params: StreamParams | None,
+    fmt: str,
+    path: Path,
+    meta: dict | None = None,
+    *,
+    simplify: bool | None = None,
+) -> Path:
     """Write ``program`` to ``path`` in one form: ``text``, ``python`` or ``json``.
 
     ``simplify`` (default: yes for text and python, no for json) applies the exact rewrites;
@@ -249,14 +321,16 @@ def export_program(program: Program, params: StreamParams | None, fmt: str, path
         simplified = simplify_program(program, dead_trees=fmt == "json")
         program, notes = simplified.program, simplified.lines()
     if fmt == "json":
-        return save_program_file(path, program, params=params,
-                                 meta={**(meta or {}), "simplified": notes} if notes else meta)
+        return save_program_file(
+            path, program, params=params, meta={**(meta or {}), "simplified": notes} if notes else meta
+        )
     write = program_text if fmt == "text" else program_python
     return write_text_atomic(path, write(program, params, meta, notes))
 
 
-def write_all_forms(run_dir_or_prefix: Path, program: Program, params: StreamParams | None,
-                    meta: dict | None = None) -> dict[str, Path]:
+def write_all_forms(
+    run_dir_or_prefix: Path, program: Program, params: StreamParams | None, meta: dict | None = None
+) -> dict[str, Path]:
     """Write best.json (as given), best.py and best.txt (simplified) into a run folder.
 
     An existing folder gets ``best.*``; any other path is a prefix (``out/run3`` -> ``out/run3.json`` ...).

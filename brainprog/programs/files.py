@@ -11,6 +11,7 @@ comments and an optional ``ADS = {...}`` line holds the skeleton parameters as J
 Either way, loading checks every name against the tree kind's whitelist, every
 arity and every argument type; any problem is one line naming the file and the problem.
 """
+
 from __future__ import annotations
 
 import json
@@ -100,8 +101,7 @@ def tree_from_nested(data, kind_name: str) -> gp.PrimitiveTree:
             for index in reversed(range(prim.arity)):
                 todo.append((args[index], prim.arg_types[index], f"{where}/{name}[{index}]", depth + 1))
         else:
-            raise ValueError(f"{_at(where)}: expected an image (terminal name or [function, ...]), "
-                             f"got {_show(item)}")
+            raise ValueError(f"{_at(where)}: expected an image (terminal name or [function, ...]), got {_show(item)}")
     return gp.PrimitiveTree(nodes)
 
 
@@ -132,10 +132,10 @@ def _show(item, limit: int = 40) -> str:
     elif isinstance(item, str) or item is None or isinstance(item, (bool, float)):
         text = json.dumps(item)
     elif isinstance(item, int):
-        text = str(item) if abs(item) < 10 ** limit else "a huge integer"
+        text = str(item) if abs(item) < 10**limit else "a huge integer"
     else:
         text = type(item).__name__
-    return text if len(text) <= limit else text[:limit - 3] + "..."
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def program_to_dict(program: Program, *, params: StreamParams | None = None, meta: dict | None = None) -> dict:
@@ -152,19 +152,18 @@ def program_to_dict(program: Program, *, params: StreamParams | None = None, met
 def program_from_dict(data) -> LoadedProgram:
     """Parse the JSON form of a program; ``ValueError`` says what is wrong."""
     if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise ValueError(f"not a brainprog program (missing \"format\": \"{FORMAT}\")")
+        raise ValueError(f'not a brainprog program (missing "format": "{FORMAT}")')
     version = data.get("version")
     if not isinstance(version, int) or isinstance(version, bool) or version < 1:
         raise ValueError(f"invalid version {_show(version)}")
     if version > VERSION:
-        raise ValueError(f"written by a newer brainprog (format version {_show(version)}; "
-                         f"this one reads {VERSION})")
+        raise ValueError(f"written by a newer brainprog (format version {_show(version)}; this one reads {VERSION})")
     unknown = set(data) - {"format", "version", "trees", "ads", "meta"}
     if unknown:
         raise ValueError(f"unknown key(s) {_show(sorted(unknown))}")
     trees = data.get("trees")
     if not isinstance(trees, dict) or set(trees) != set(KIND_NAMES):
-        raise ValueError(f"\"trees\" must map exactly {list(KIND_NAMES)} to trees")
+        raise ValueError(f'"trees" must map exactly {list(KIND_NAMES)} to trees')
     program = Program([tree_from_nested(trees[kind], kind) for kind in KIND_NAMES])
     return LoadedProgram(program, _params_from_dict(data.get("ads", {})), _meta(data.get("meta", {})))
 
@@ -176,36 +175,35 @@ def _is_int(value) -> bool:
 def _params_from_dict(data) -> StreamParams:
     """Skeleton parameters from JSON, each value type-checked before StreamParams validates it."""
     if not isinstance(data, dict):
-        raise ValueError("\"ads\" must be an object")
+        raise ValueError('"ads" must be an object')
     unknown = set(data) - set(StreamParams.__dataclass_fields__)
     if unknown:
-        raise ValueError(f"\"ads\": unknown key(s) {_show(sorted(unknown))}")
+        raise ValueError(f'"ads": unknown key(s) {_show(sorted(unknown))}')
     values = {}
     for key, value in data.items():
         if key in ("centres", "deltas"):
-            if not isinstance(value, list) or not 0 < len(value) <= MAX_LEVELS \
-                    or not all(_is_int(v) for v in value):
-                raise ValueError(f"\"ads\": {key} must be a list of 1 to {MAX_LEVELS} integers")
+            if not isinstance(value, list) or not 0 < len(value) <= MAX_LEVELS or not all(_is_int(v) for v in value):
+                raise ValueError(f'"ads": {key} must be a list of 1 to {MAX_LEVELS} integers')
             values[key] = tuple(value)
         elif key in ("levels", "cm_level"):
             if not _is_int(value):
-                raise ValueError(f"\"ads\": {key} must be an integer, got {_show(value)}")
+                raise ValueError(f'"ads": {key} must be an integer, got {_show(value)}')
             values[key] = value
         else:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"\"ads\": {key} must be a number, got {_show(value)}")
+                raise ValueError(f'"ads": {key} must be a number, got {_show(value)}')
             values[key] = float(value)
     if values.get("levels", 0) > MAX_LEVELS:
-        raise ValueError(f"\"ads\": levels must be <= {MAX_LEVELS}, got {_show(values['levels'])}")
+        raise ValueError(f'"ads": levels must be <= {MAX_LEVELS}, got {_show(values["levels"])}')
     try:
         return StreamParams(**values)
     except ValueError as exc:
-        raise ValueError(f"\"ads\": {exc}") from None
+        raise ValueError(f'"ads": {exc}') from None
 
 
 def _meta(data) -> dict:
     if not isinstance(data, dict):
-        raise ValueError("\"meta\" must be an object")
+        raise ValueError('"meta" must be an object')
     return data
 
 
@@ -239,9 +237,11 @@ _TERMINAL_BY_TEXT = {t.text: t.name for t in TERMINALS.values()}
 _SPACE = re.compile(r"\s*")
 _TOKEN = re.compile(
     r"(?:(?P<number>(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)"
-    r"|(?P<name>" + "".join(re.escape(n) + "|" for n in sorted(
-        (n for n in _CALL_NAMES if "-" in n), key=len, reverse=True)) + r"[A-Za-z_][A-Za-z0-9_]*)"
-    r"|(?P<punct>[()|,+\-*/^]))")
+    r"|(?P<name>"
+    + "".join(re.escape(n) + "|" for n in sorted((n for n in _CALL_NAMES if "-" in n), key=len, reverse=True))
+    + r"[A-Za-z_][A-Za-z0-9_]*)"
+    r"|(?P<punct>[()|,+\-*/^]))"
+)
 
 
 def _tokenize(source: str) -> list[tuple[str, object, int]]:
@@ -370,8 +370,9 @@ class _TextTree:
             return [prim, *args]
         arities = sorted(a for n, a in _CALLS if n == name)
         if arities:
-            raise ValueError(f"column {column}: {name} takes {' or '.join(map(str, arities))} "
-                             f"argument(s), got {len(args)}")
+            raise ValueError(
+                f"column {column}: {name} takes {' or '.join(map(str, arities))} argument(s), got {len(args)}"
+            )
         raise ValueError(f"column {column}: unknown function {_show(name)}")
 
 
@@ -389,11 +390,16 @@ def program_from_text(text: str) -> LoadedProgram:
             continue
         label, sep, body = (part.strip() for part in stripped.partition("="))
         if not sep or label not in (*KIND_NAMES, ADS_LABEL, RESOLUTION_LABEL):
-            raise ValueError(f"line {number}: expected 'KIND = tree' with KIND one of "
-                             f"{', '.join(KIND_NAMES)}, or '{ADS_LABEL} = {{...}}', "
-                             f"or '{RESOLUTION_LABEL} = [width, height]'")
-        if (label in trees or (label == ADS_LABEL and params is not None)
-                or (label == RESOLUTION_LABEL and "resolution" in meta)):
+            raise ValueError(
+                f"line {number}: expected 'KIND = tree' with KIND one of "
+                f"{', '.join(KIND_NAMES)}, or '{ADS_LABEL} = {{...}}', "
+                f"or '{RESOLUTION_LABEL} = [width, height]'"
+            )
+        if (
+            label in trees
+            or (label == ADS_LABEL and params is not None)
+            or (label == RESOLUTION_LABEL and "resolution" in meta)
+        ):
             raise ValueError(f"line {number}: a second {label} line")
         try:
             if label == ADS_LABEL:
@@ -401,7 +407,7 @@ def program_from_text(text: str) -> LoadedProgram:
             elif label == RESOLUTION_LABEL:
                 meta["resolution"] = _resolution_from_json(body)
             else:
-                body = body[:-len(UNUSED_MARK)] if body.endswith(UNUSED_MARK) else body
+                body = body[: -len(UNUSED_MARK)] if body.endswith(UNUSED_MARK) else body
                 trees[label] = tree_from_text(body, label)
         except RecursionError:
             raise ValueError(f"line {number} ({label}): nested too deeply") from None
@@ -415,8 +421,11 @@ def program_from_text(text: str) -> LoadedProgram:
 
 def is_resolution(value) -> bool:
     """True for an evaluation resolution as files hold it: [width, height], integers in [8, 100000]."""
-    return (isinstance(value, list) and len(value) == 2
-            and all(isinstance(v, int) and not isinstance(v, bool) and 8 <= v <= 100_000 for v in value))
+    return (
+        isinstance(value, list)
+        and len(value) == 2
+        and all(isinstance(v, int) and not isinstance(v, bool) and 8 <= v <= 100_000 for v in value)
+    )
 
 
 def _resolution_from_json(body: str) -> list[int]:
@@ -432,6 +441,7 @@ def _one_line(exc: Exception) -> str:
 
 
 # --- files ----------------------------------------------------------------------
+
 
 def load_program_file(path: Path) -> LoadedProgram:
     """Read a program file (text form if it ends in .txt, else JSON).
@@ -457,8 +467,10 @@ def load_program_file(path: Path) -> LoadedProgram:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise ProgramError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}); "
-                           f"text-form programs must end in {TEXT_SUFFIX}") from None
+        raise ProgramError(
+            f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}); "
+            f"text-form programs must end in {TEXT_SUFFIX}"
+        ) from None
     except ValueError as exc:
         raise ProgramError(f"{path}: not valid JSON ({_one_line(exc)})") from None
     except RecursionError:
@@ -488,11 +500,16 @@ def write_text_atomic(path: Path, text: str) -> Path:
     return path
 
 
-def save_program_file(path: Path, program: Program, *, params: StreamParams | None = None,
-                      meta: dict | None = None) -> Path:
+def save_program_file(
+    path: Path, program: Program, *, params: StreamParams | None = None, meta: dict | None = None
+) -> Path:
     """Write a program file (JSON, one line per tree for hand editing) atomically."""
     data = program_to_dict(program, params=params, meta=meta)
     trees = ",\n".join(f"  {json.dumps(kind)}: {json.dumps(tree)}" for kind, tree in data["trees"].items())
-    fields = [f" {json.dumps(key)}: {json.dumps(value, default=json_default)}" if key != "trees"
-              else f' "trees": {{\n{trees}\n }}' for key, value in data.items()]
+    fields = [
+        f" {json.dumps(key)}: {json.dumps(value, default=json_default)}"
+        if key != "trees"
+        else f' "trees": {{\n{trees}\n }}'
+        for key, value in data.items()
+    ]
     return write_text_atomic(path, "{\n" + ",\n".join(fields) + "\n}\n")

@@ -5,6 +5,7 @@ checks each on real images). Our type system has no image-valued constant
 subtrees (every image subtree reads a terminal), so constant folding is limited
 to the one constant-argument case, ``exp(x, 1.0) -> exp(x)``.
 """
+
 from __future__ import annotations
 
 from collections import Counter
@@ -55,18 +56,23 @@ class Rule:
 
 
 RULES = (
-    Rule("abs(x) -> x for x >= 0",
-         lambda n, f: n[1] if n[0] == "abs" and nonnegative(n[1]) else None),
-    Rule("f(|x|) -> f(x) for f in sqrt, log2, square",
-         lambda n, f: [n[0], n[1][1]] if n[0] in EVEN_OF_ABS and _head(n[1]) == "abs" else None),
-    Rule("supr(x, x) -> x",
-         lambda n, f: n[1] if n[0] == "supr" and n[1] == n[2] else None),
-    Rule("round/floor/ceil(x) -> x for integer-valued x",
-         lambda n, f: n[1] if n[0] in ("round", "floor", "ceil") and _head(n[1]) in INTEGER_VALUED else None),
-    Rule("open(open(x)) -> open(x), close(close(x)) -> close(x)",
-         lambda n, f: n[1] if n[0] in IDEMPOTENT and _head(n[1]) == n[0] else None),
-    Rule("exp(x, 1.0) -> exp(x)",
-         lambda n, f: ["exp", n[1]] if n[0] == "exp_k" and n[2] == 1.0 and "exp" in f else None),
+    Rule("abs(x) -> x for x >= 0", lambda n, f: n[1] if n[0] == "abs" and nonnegative(n[1]) else None),
+    Rule(
+        "f(|x|) -> f(x) for f in sqrt, log2, square",
+        lambda n, f: [n[0], n[1][1]] if n[0] in EVEN_OF_ABS and _head(n[1]) == "abs" else None,
+    ),
+    Rule("supr(x, x) -> x", lambda n, f: n[1] if n[0] == "supr" and n[1] == n[2] else None),
+    Rule(
+        "round/floor/ceil(x) -> x for integer-valued x",
+        lambda n, f: n[1] if n[0] in ("round", "floor", "ceil") and _head(n[1]) in INTEGER_VALUED else None,
+    ),
+    Rule(
+        "open(open(x)) -> open(x), close(close(x)) -> close(x)",
+        lambda n, f: n[1] if n[0] in IDEMPOTENT and _head(n[1]) == n[0] else None,
+    ),
+    Rule(
+        "exp(x, 1.0) -> exp(x)", lambda n, f: ["exp", n[1]] if n[0] == "exp_k" and n[2] == 1.0 and "exp" in f else None
+    ),
 )
 
 
@@ -95,8 +101,12 @@ class Simplified:
         for removal in self.removals:
             counts[removal.kind, removal.what] += 1
             nodes[removal.kind, removal.what] += removal.nodes
-        return [f"{kind}: {what}" + (f" (x{counts[kind, what]})" if counts[kind, what] > 1 else "")
-                + f", {nodes[kind, what]} node(s) removed" for kind, what in counts]
+        return [
+            f"{kind}: {what}"
+            + (f" (x{counts[kind, what]})" if counts[kind, what] > 1 else "")
+            + f", {nodes[kind, what]} node(s) removed"
+            for kind, what in counts
+        ]
 
 
 def _size(node) -> int:
@@ -134,8 +144,7 @@ def simplify(program: Program, *, dead_trees: bool = True) -> Simplified:
         for index, kind_name in enumerate(KIND_NAMES):
             cm = CM_OF_KIND.get(kind_name)
             if cm is not None and cm not in used and len(trees[index]) > 1:
-                removals.append(Removal(kind_name, f"unused tree (the EFI does not read {cm})",
-                                        len(trees[index]) - 1))
+                removals.append(Removal(kind_name, f"unused tree (the EFI does not read {cm})", len(trees[index]) - 1))
                 first = primitives.KINDS_BY_NAME[kind_name].terminals[0]
                 trees[index] = tree_from_nested(first, kind_name)
     return Simplified(Program(trees), removals)

@@ -4,6 +4,7 @@ Trees are :class:`deap.gp.PrimitiveTree` objects over one
 :class:`deap.gp.PrimitiveSetTyped` per tree kind. They are run by a small
 interpreter (:func:`evaluate_tree`), never compiled through ``eval``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -91,8 +92,7 @@ def tree_key(tree) -> str:
 
 def used_maps(efi_tree) -> set[str]:
     """The conspicuity maps (CM_I, CM_O, CM_C, CM_S) an EFI tree reads."""
-    return {primitives.TERMINALS[n.name].base for n in efi_tree
-            if isinstance(n, gp.Terminal) and not is_constant(n)}
+    return {primitives.TERMINALS[n.name].base for n in efi_tree if isinstance(n, gp.Terminal) and not is_constant(n)}
 
 
 @dataclass
@@ -119,5 +119,7 @@ class Program:
     def text_lines(self) -> list[str]:
         """The four lines of papers/001 Table 7, unused trees marked."""
         used = set(self.used_kinds()) | {"EFI"}
-        return [f"{kind:<5} = {tree_text(tree)}" + ("" if kind in used else "    [unused]")
-                for kind, tree in zip(KIND_NAMES, self.trees)]
+        return [
+            f"{kind:<5} = {tree_text(tree)}" + ("" if kind in used else "    [unused]")
+            for kind, tree in zip(KIND_NAMES, self.trees)
+        ]

@@ -1,4 +1,5 @@
 """Non-evolved references scored on the same test folds: Itti-Koch and a central ellipse."""
+
 from __future__ import annotations
 
 import cv2
@@ -21,7 +22,9 @@ def central_ellipse(shape) -> np.ndarray:
 def baseline_scores(stack: ImageStack, params: StreamParams) -> dict:
     """Mean test F of Itti-Koch and of the central ellipse on an image stack."""
     images, masks = stack.arrays()
-    itti = [skeleton.f_measure(itti_detect(np.asarray(img), params).proto_object, np.asarray(m))[0]
-            for img, m in zip(images, masks)]
+    itti = [
+        skeleton.f_measure(itti_detect(np.asarray(img), params).proto_object, np.asarray(m))[0]
+        for img, m in zip(images, masks)
+    ]
     ellipse = [skeleton.f_measure(central_ellipse(m.shape), np.asarray(m))[0] for m in masks]
     return {"itti_test_f": float(np.mean(itti)), "ellipse_test_f": float(np.mean(ellipse))}

@@ -3,6 +3,7 @@
 An unknown key, a wrong type or an out-of-range value is a :class:`ConfigError`
 naming the file and the key. Every default is documented on its field.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -100,16 +101,20 @@ class GPConfig:
         _at_least("gp.tournament", self.tournament, 1)
         if not 0 <= self.elitism < self.population:
             raise ValueError(f"gp.elitism must lie in [0, population), got {self.elitism}")
-        for name in ("crossover_rate", "chromosome_crossover_share", "mutation_rate",
-                     "whole_tree_mutation_share", "point_mutation_share"):
+        for name in (
+            "crossover_rate",
+            "chromosome_crossover_share",
+            "mutation_rate",
+            "whole_tree_mutation_share",
+            "point_mutation_share",
+        ):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"gp.{name} must lie in [0, 1], got {value}")
         if self.whole_tree_mutation_share + self.point_mutation_share > 1.0:
             raise ValueError("gp.whole_tree_mutation_share + gp.point_mutation_share must be <= 1")
         if not 0 <= self.init_min_depth <= self.init_max_depth <= self.dynamic_max_depth <= self.max_depth:
-            raise ValueError("need 0 <= gp.init_min_depth <= gp.init_max_depth <= gp.dynamic_max_depth"
-                             " <= gp.max_depth")
+            raise ValueError("need 0 <= gp.init_min_depth <= gp.init_max_depth <= gp.dynamic_max_depth <= gp.max_depth")
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ Layout of a results folder::
     OUT/results.csv, results.md   papers/001 Tables 5-6: train/test F per fold and run, mean and sigma
     OUT/baselines.csv          Itti-Koch and the central ellipse on the same test folds
 """
+
 from __future__ import annotations
 
 import csv
@@ -40,8 +41,7 @@ from brainprog.programs.trees import KIND_NAMES, is_constant
 from brainprog.protocol.baselines import baseline_scores
 from brainprog.protocol.config import RunConfig
 
-PACKAGES = ("numpy", "opencv-contrib-python-headless", "scikit-image", "deap", "joblib", "pandas",
-            "matplotlib")
+PACKAGES = ("numpy", "opencv-contrib-python-headless", "scikit-image", "deap", "joblib", "pandas", "matplotlib")
 
 
 def versions() -> dict:
@@ -59,10 +59,15 @@ def source_commit() -> str | None:
     """The git commit of the running brainprog checkout ('+dirty' if modified), or None."""
     root = Path(__file__).resolve().parents[2]
     try:
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
-                              check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, check=True).stdout.strip()
+        head = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return None
     return head + ("+dirty" if dirty else "")
@@ -130,15 +135,20 @@ class Experiment:
     def run(self, *, resume: bool = False) -> pd.DataFrame:
         """Run every (test fold, run) pair not yet finished; return the results table."""
         if not resume and (self.out / "experiment.json").exists():
-            raise RunDirError(f"{self.out}: holds an earlier experiment; pass --resume to continue it "
-                              "or choose another --out")
+            raise RunDirError(
+                f"{self.out}: holds an earlier experiment; pass --resume to continue it or choose another --out"
+            )
         with RunLock(self.out):
             if resume and (self.out / "experiment.json").exists():
                 self._check_same_config()
             started = time.time()
             dataset = open_dataset(self.config)
-            folds = assign_folds(dataset.stems, k=self.config.data.folds, seed=self.config.data.fold_seed,
-                                 groups=dataset.groups if self.config.data.kind == "frames" else None)
+            folds = assign_folds(
+                dataset.stems,
+                k=self.config.data.folds,
+                seed=self.config.data.fold_seed,
+                groups=dataset.groups if self.config.data.kind == "frames" else None,
+            )
             write_folds_csv(self.out / "folds.csv", folds, dataset.groups)
             self._write_experiment_json(started, finished=None)
             test_folds = self.config.protocol.test_folds or tuple(range(self.config.data.folds))
@@ -160,17 +170,25 @@ class Experiment:
         earlier = json.loads((self.out / "experiment.json").read_text())
         recorded_seed = earlier["config"]["seed"]
         if self.seed_given and self.config.seed != recorded_seed:
-            raise RunDirError(f"{self.out}: --resume with seed {self.config.seed}, but the experiment was "
-                              f"started with seed {recorded_seed}")
+            raise RunDirError(
+                f"{self.out}: --resume with seed {self.config.seed}, but the experiment was "
+                f"started with seed {recorded_seed}"
+            )
         if earlier["config"] != self.config.as_dict() | {"seed": recorded_seed}:
             raise RunDirError(f"{self.out}: --resume with a different config than the one recorded")
         self.config = dataclasses.replace(self.config, seed=earlier["config"]["seed"])
 
     def _write_experiment_json(self, started, finished):
-        record = {"config": self.config.as_dict(), "seed": self.config.seed, "versions": versions(),
-                  "source_commit": source_commit(),
-                  "jobs": self.jobs, "started": started, "finished": finished,
-                  "wall_seconds": None if finished is None else round(finished - started, 2)}
+        record = {
+            "config": self.config.as_dict(),
+            "seed": self.config.seed,
+            "versions": versions(),
+            "source_commit": source_commit(),
+            "jobs": self.jobs,
+            "started": started,
+            "finished": finished,
+            "wall_seconds": None if finished is None else round(finished - started, 2),
+        }
         (self.out / "experiment.json").write_text(json.dumps(record, indent=1) + "\n")
 
     def _stacks(self, dataset, folds, fold):
@@ -197,8 +215,13 @@ class Experiment:
         return np.random.SeedSequence(self.config.seed, spawn_key=(fold, run))
 
     def _evaluator(self, stack: ImageStack, jobs: int) -> Evaluator:
-        return Evaluator(stack, self.config.ads, jobs=jobs, cache_bytes=self.config.cache_mb * 2**20,
-                         map_cache_bytes=self.config.map_cache_mb * 2**20)
+        return Evaluator(
+            stack,
+            self.config.ads,
+            jobs=jobs,
+            cache_bytes=self.config.cache_mb * 2**20,
+            map_cache_bytes=self.config.map_cache_mb * 2**20,
+        )
 
     def _run_one(self, group, run, train, test, resume):
         folder = self.out / group / f"run{run}"
@@ -208,13 +231,28 @@ class Experiment:
         gp = self.config.gp
         seed = self.run_seed(group, run)
         fold = None if group == "all" else int(group.removeprefix("fold"))
-        (folder / "config.json").write_text(json.dumps(
-            {"config": self.config.as_dict(), "fold": fold, "run": run,
-             "seed": {"entropy": seed.entropy, "spawn_key": list(seed.spawn_key)},
-             "versions": versions()}, indent=1) + "\n")
+        (folder / "config.json").write_text(
+            json.dumps(
+                {
+                    "config": self.config.as_dict(),
+                    "fold": fold,
+                    "run": run,
+                    "seed": {"entropy": seed.entropy, "spawn_key": list(seed.spawn_key)},
+                    "versions": versions(),
+                },
+                indent=1,
+            )
+            + "\n"
+        )
         evaluator = self._evaluator(train, self.jobs)
-        bar = tqdm(total=gp.generations + 1, desc=f"{group} run {run}", disable=self.quiet,
-                   unit="gen", leave=True, dynamic_ncols=True)
+        bar = tqdm(
+            total=gp.generations + 1,
+            desc=f"{group} run {run}",
+            disable=self.quiet,
+            unit="gen",
+            leave=True,
+            dynamic_ncols=True,
+        )
         checkpoint = folder / "checkpoint.json"
 
         def progress(state, row):
@@ -230,18 +268,33 @@ class Experiment:
         if test is not None:
             tester = self._evaluator(test, 1)
             test_scores = tester.scores([state.best.program])[0]
-        summary = {"fold": fold, "run": run, "train_f": state.best.fitness,
-                   "test_f": None if test_scores is None else float(test_scores.mean()),
-                   "test_f_per_image": None if test_scores is None else test_scores.tolist(),
-                   "nodes": size(state.best.program),
-                   "used_kinds": state.best.program.used_kinds(), "evolution_seconds": round(state.seconds, 2),
-                   "session_seconds": round(time.perf_counter() - started, 2),
-                   "image_evaluations": evaluator.image_evaluations,
-                   "caches": evaluator.cache_stats(),
-                   "resolution": list(self.config.data.resolution)}
-        write_all_forms(folder / "best", state.best.program, self.config.ads,
-                        {"experiment": self.config.name, "fold": fold, "run": run, "train_f": summary["train_f"],
-                         "test_f": summary["test_f"], "resolution": summary["resolution"]})
+        summary = {
+            "fold": fold,
+            "run": run,
+            "train_f": state.best.fitness,
+            "test_f": None if test_scores is None else float(test_scores.mean()),
+            "test_f_per_image": None if test_scores is None else test_scores.tolist(),
+            "nodes": size(state.best.program),
+            "used_kinds": state.best.program.used_kinds(),
+            "evolution_seconds": round(state.seconds, 2),
+            "session_seconds": round(time.perf_counter() - started, 2),
+            "image_evaluations": evaluator.image_evaluations,
+            "caches": evaluator.cache_stats(),
+            "resolution": list(self.config.data.resolution),
+        }
+        write_all_forms(
+            folder / "best",
+            state.best.program,
+            self.config.ads,
+            {
+                "experiment": self.config.name,
+                "fold": fold,
+                "run": run,
+                "train_f": summary["train_f"],
+                "test_f": summary["test_f"],
+                "resolution": summary["resolution"],
+            },
+        )
         (folder / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
 
     def _tables(self) -> pd.DataFrame:
@@ -254,8 +307,10 @@ class Experiment:
         final = [json.loads(p.read_text()) for p in sorted(self.out.glob("all/run*/summary.json"))]
         text = results_markdown(table, self._baseline_table())
         if final:
-            text += ("\nFinal runs, trained on every item (no test set):\n\n| run | train F | nodes |\n|---|---|---|\n"
-                     + "".join(f"| {s['run']} | {s['train_f']:.3f} | {s['nodes']} |\n" for s in final))
+            text += (
+                "\nFinal runs, trained on every item (no test set):\n\n| run | train F | nodes |\n|---|---|---|\n"
+                + "".join(f"| {s['run']} | {s['train_f']:.3f} | {s['nodes']} |\n" for s in final)
+            )
         (self.out / "results.md").write_text(text)
         programs = [load_program_file(p).program for p in sorted(self.out.glob("fold*/run*/best.json"))]
         usage_table(programs).to_csv(self.out / "usage.csv", index=False)
@@ -290,27 +345,39 @@ def usage_table(programs: list) -> pd.DataFrame:
                 if node.name not in seen:
                     entry[1] += 1
                     seen.add(node.name)
-    rows = [{"kind": k, "role": r, "name": n, "count": c, "programs": u / max(1, len(programs))}
-            for (k, r, n), (c, u) in counts.items()]
+    rows = [
+        {"kind": k, "role": r, "name": n, "count": c, "programs": u / max(1, len(programs))}
+        for (k, r, n), (c, u) in counts.items()
+    ]
     columns = ["kind", "role", "name", "count", "programs"]
     return pd.DataFrame(rows, columns=columns).sort_values(["kind", "role", "count"], ascending=[True, True, False])
 
 
 def results_markdown(table: pd.DataFrame, baselines: pd.DataFrame) -> str:
     """papers/001 Tables 5-6: per fold and run, train and test F; mean and sigma per fold."""
-    lines = ["| fold | runs | train F (mean ± σ) | test F (mean ± σ) | best run test F | Itti-Koch test F | "
-             "central ellipse test F |", "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| fold | runs | train F (mean ± σ) | test F (mean ± σ) | best run test F | Itti-Koch test F | "
+        "central ellipse test F |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for fold, group in table.groupby("fold"):
         base = baselines[baselines["fold"] == fold]
         itti = f"{base['itti_test_f'].iloc[0]:.3f}" if len(base) else "–"
         ellipse = f"{base['ellipse_test_f'].iloc[0]:.3f}" if len(base) else "–"
-        lines.append(f"| {fold} | {len(group)} | {group.train_f.mean():.3f} ± {group.train_f.std(ddof=0):.3f} | "
-                     f"{group.test_f.mean():.3f} ± {group.test_f.std(ddof=0):.3f} | "
-                     f"{group.loc[group.train_f.idxmax(), 'test_f']:.3f} | {itti} | {ellipse} |")
-    lines.append(f"| all | {len(table)} | {table.train_f.mean():.3f} ± {table.train_f.std(ddof=0):.3f} | "
-                 f"{table.test_f.mean():.3f} ± {table.test_f.std(ddof=0):.3f} | | "
-                 + (f"{baselines.itti_test_f.mean():.3f} | {baselines.ellipse_test_f.mean():.3f} |"
-                    if len(baselines) else "– | – |"))
+        lines.append(
+            f"| {fold} | {len(group)} | {group.train_f.mean():.3f} ± {group.train_f.std(ddof=0):.3f} | "
+            f"{group.test_f.mean():.3f} ± {group.test_f.std(ddof=0):.3f} | "
+            f"{group.loc[group.train_f.idxmax(), 'test_f']:.3f} | {itti} | {ellipse} |"
+        )
+    lines.append(
+        f"| all | {len(table)} | {table.train_f.mean():.3f} ± {table.train_f.std(ddof=0):.3f} | "
+        f"{table.test_f.mean():.3f} ± {table.test_f.std(ddof=0):.3f} | | "
+        + (
+            f"{baselines.itti_test_f.mean():.3f} | {baselines.ellipse_test_f.mean():.3f} |"
+            if len(baselines)
+            else "– | – |"
+        )
+    )
     lines += ["", "Per run:", "", "| fold | run | train F | test F | nodes |", "|---|---|---|---|---|"]
     lines += [f"| {r.fold} | {r.run} | {r.train_f:.3f} | {r.test_f:.3f} | {r.nodes} |" for r in table.itertuples()]
     return "\n".join(lines) + "\n"

@@ -1,4 +1,5 @@
 """Detectors: anything with ``detect(rgb) -> Detection``, by name (``itti``) or program file."""
+
 from __future__ import annotations
 
 from dataclasses import replace
@@ -21,9 +22,15 @@ class Detector:
     conspicuity maps the EFI does not read (for display).
     """
 
-    def __init__(self, name: str, *, program: Program | None = None,
-                 params: StreamParams = StreamParams(), resolution: tuple[int, int] | None = None,
-                 all_maps: bool = False):
+    def __init__(
+        self,
+        name: str,
+        *,
+        program: Program | None = None,
+        params: StreamParams = StreamParams(),
+        resolution: tuple[int, int] | None = None,
+        all_maps: bool = False,
+    ):
         self.name = name
         self.program = program
         self.params = params
@@ -42,8 +49,9 @@ class Detector:
             return self._run(rgb)
         small = cv2.resize(rgb, self.resolution, interpolation=cv2.INTER_AREA)
         found = self._run(small)
-        mask = cv2.resize(found.proto_object.astype(np.uint8), (width, height),
-                          interpolation=cv2.INTER_NEAREST).astype(bool)
+        mask = cv2.resize(found.proto_object.astype(np.uint8), (width, height), interpolation=cv2.INTER_NEAREST).astype(
+            bool
+        )
         sx, sy = width / self.resolution[0], height / self.resolution[1]
         peak = (min(int(found.peak[0] * sx), width - 1), min(int(found.peak[1] * sy), height - 1))
         return replace(found, proto_object=mask, peak=peak)
@@ -53,8 +61,13 @@ PROGRAM_RESOLUTION = "program"
 """``resolve_detector(resolution=...)`` default: the resolution the program was evolved at."""
 
 
-def resolve_detector(spec: str, *, resolution: tuple[int, int] | None | str = PROGRAM_RESOLUTION,
-                     params: StreamParams | None = None, all_maps: bool = False) -> Detector:
+def resolve_detector(
+    spec: str,
+    *,
+    resolution: tuple[int, int] | None | str = PROGRAM_RESOLUTION,
+    params: StreamParams | None = None,
+    all_maps: bool = False,
+) -> Detector:
     """``"itti"`` for the Itti-Koch baseline, or the path of a program file (.json or .txt).
 
     ``resolution`` is (width, height), None for each frame's own size, or the default
@@ -68,6 +81,10 @@ def resolve_detector(spec: str, *, resolution: tuple[int, int] | None | str = PR
     if resolution == PROGRAM_RESOLUTION:
         recorded = loaded.meta.get("resolution")
         resolution = tuple(recorded) if is_resolution(recorded) else None
-    return Detector(Path(spec).stem, program=loaded.program, params=params or loaded.params,
-                    resolution=resolution, all_maps=all_maps)
-
+    return Detector(
+        Path(spec).stem,
+        program=loaded.program,
+        params=params or loaded.params,
+        resolution=resolution,
+        all_maps=all_maps,
+    )

@@ -24,6 +24,7 @@ Conventions
   is their mean; ``success_rate`` is success(0.5).
 * Undefined summary values (no scored frame, no time measured) are None (JSON null).
 """
+
 from __future__ import annotations
 
 import csv
@@ -89,9 +90,15 @@ def region_scores(predicted: np.ndarray, truth: np.ndarray) -> dict[str, float]:
     recall = tp / n_true if n_true else 0.0
     f = 2 * precision * recall / (precision + recall) if precision + recall > 0 else 0.0
     share = 100.0 / union if union else 0.0
-    return {"f": f, "precision": precision, "recall": recall,
-            "iou": tp / union if union else 1.0,
-            "tp_pct": tp * share, "fp_pct": fp * share, "fn_pct": fn * share}
+    return {
+        "f": f,
+        "precision": precision,
+        "recall": recall,
+        "iou": tp / union if union else 1.0,
+        "tp_pct": tp * share,
+        "fp_pct": fp * share,
+        "fn_pct": fn * share,
+    }
 
 
 @dataclass(frozen=True)
@@ -135,12 +142,33 @@ def _inside(position: tuple[float, float], truth: GroundTruth) -> bool:
 def score_frame(step: TrackStep, truth: GroundTruth, shape: tuple[int, int]) -> FrameScore:
     """Score one tracker output against its frame's ground truth (frame ``shape`` = (H, W))."""
     x, y = step.position if step.position is not None else (NAN, NAN)
-    common = {"index": step.index, "x": x, "y": y, "box": step.box, "lost": step.lost,
-              "seconds": step.seconds, "mode": step.mode, "truth_box": truth.box}
+    common = {
+        "index": step.index,
+        "x": x,
+        "y": y,
+        "box": step.box,
+        "lost": step.lost,
+        "seconds": step.seconds,
+        "mode": step.mode,
+        "truth_box": truth.box,
+    }
     if not truth.has_object:
-        return FrameScore(scored=False, truth_x=NAN, truth_y=NAN, center_error=NAN, inside=None,
-                          iou=NAN, f=NAN, precision=NAN, recall=NAN, tp_pct=NAN, fp_pct=NAN,
-                          fn_pct=NAN, j=NAN, **common)
+        return FrameScore(
+            scored=False,
+            truth_x=NAN,
+            truth_y=NAN,
+            center_error=NAN,
+            inside=None,
+            iou=NAN,
+            f=NAN,
+            precision=NAN,
+            recall=NAN,
+            tp_pct=NAN,
+            fp_pct=NAN,
+            fn_pct=NAN,
+            j=NAN,
+            **common,
+        )
     if step.mask is not None and truth.mask is not None:
         tx, ty = mask_centroid(truth.mask)
     else:
@@ -151,12 +179,21 @@ def score_frame(step: TrackStep, truth: GroundTruth, shape: tuple[int, int]) -> 
     region = region_scores(predicted, actual)
     both_masks = step.mask is not None and truth.mask is not None
     return FrameScore(
-        scored=True, truth_x=tx, truth_y=ty,
+        scored=True,
+        truth_x=tx,
+        truth_y=ty,
         center_error=math.hypot(x - tx, y - ty) if has_estimate else NAN,
         inside=_inside(step.position, truth) if has_estimate else False,
-        iou=box_iou(step.box, truth.box), f=region["f"], precision=region["precision"],
-        recall=region["recall"], tp_pct=region["tp_pct"], fp_pct=region["fp_pct"],
-        fn_pct=region["fn_pct"], j=region["iou"] if both_masks else NAN, **common)
+        iou=box_iou(step.box, truth.box),
+        f=region["f"],
+        precision=region["precision"],
+        recall=region["recall"],
+        tp_pct=region["tp_pct"],
+        fp_pct=region["fp_pct"],
+        fn_pct=region["fn_pct"],
+        j=region["iou"] if both_masks else NAN,
+        **common,
+    )
 
 
 def precision_curve(errors: Sequence[float], thresholds=PRECISION_THRESHOLDS) -> np.ndarray:
@@ -186,8 +223,13 @@ def trajectory_stats(points: Sequence[Sequence[float]]) -> dict:
     if n == 0:
         return {"n": 0, "mean": None, "min": None, "max": None, "cov": None}
     cov = np.cov(array, rowvar=False) if n > 1 else np.zeros((2, 2))
-    return {"n": n, "mean": array.mean(axis=0).tolist(), "min": array.min(axis=0).tolist(),
-            "max": array.max(axis=0).tolist(), "cov": cov.tolist()}
+    return {
+        "n": n,
+        "mean": array.mean(axis=0).tolist(),
+        "min": array.min(axis=0).tolist(),
+        "max": array.max(axis=0).tolist(),
+        "cov": cov.tolist(),
+    }
 
 
 def line_fit(points: Sequence[Sequence[float]]) -> dict:
@@ -204,14 +246,12 @@ def line_fit(points: Sequence[Sequence[float]]) -> dict:
         return {"n": 0, "slope": None, "intercept": None, "rms_residual": None}
     x, y = array[:, 0], array[:, 1]
     spread = float(np.sum((x - x.mean()) ** 2))
-    if n < 2 or spread <= 1e-12 * max(1.0, float(np.sum(x ** 2))):
-        return {"n": n, "slope": None, "intercept": None,
-                "rms_residual": float(np.sqrt(np.mean((x - x.mean()) ** 2)))}
+    if n < 2 or spread <= 1e-12 * max(1.0, float(np.sum(x**2))):
+        return {"n": n, "slope": None, "intercept": None, "rms_residual": float(np.sqrt(np.mean((x - x.mean()) ** 2)))}
     slope = float(np.sum((x - x.mean()) * (y - y.mean())) / spread)
     intercept = float(y.mean() - slope * x.mean())
     residual = y - (slope * x + intercept)
-    return {"n": n, "slope": slope, "intercept": intercept,
-            "rms_residual": float(np.sqrt(np.mean(residual ** 2)))}
+    return {"n": n, "slope": slope, "intercept": intercept, "rms_residual": float(np.sqrt(np.mean(residual**2)))}
 
 
 def _mean(values) -> float | None:
@@ -258,8 +298,7 @@ def summarize(scores: Sequence[FrameScore]) -> dict:
         "mean_fp_pct": _mean([s.fp_pct for s in scored]),
         "mean_fn_pct": _mean([s.fn_pct for s in scored]),
         "first_estimate_frame": next((s.index for s in scores if not math.isnan(s.x)), None),
-        "modes": {mode: sum(1 for s in scores if s.mode == mode)
-                  for mode in sorted({s.mode for s in scores})},
+        "modes": {mode: sum(1 for s in scores if s.mode == mode) for mode in sorted({s.mode for s in scores})},
         "lost_frames": lost,
         "lost_rate": lost / len(scores) if scores else None,
         "seconds": seconds,
@@ -271,8 +310,12 @@ def summarize(scores: Sequence[FrameScore]) -> dict:
     }
 
 
-def evaluate(tracker: Tracker, source: VideoSource, *, video: AnnotatedVideo | None = None,
-             ) -> tuple[list[FrameScore], dict]:
+def evaluate(
+    tracker: Tracker,
+    source: VideoSource,
+    *,
+    video: AnnotatedVideo | None = None,
+) -> tuple[list[FrameScore], dict]:
     """Track ``source`` with ``tracker``, scoring (and optionally rendering) frame by frame.
 
     Returns the per-frame scores and :func:`summarize`'s summary, plus ``skipped``.
@@ -290,10 +333,35 @@ def evaluate(tracker: Tracker, source: VideoSource, *, video: AnnotatedVideo | N
 
 # -- files ----------------------------------------------------------------------------------
 
-CSV_COLUMNS = ("index", "scored", "x", "y", "box_x", "box_y", "box_w", "box_h", "truth_x",
-               "truth_y", "truth_box_x", "truth_box_y", "truth_box_w", "truth_box_h",
-               "center_error", "inside", "iou", "f", "precision", "recall", "tp_pct", "fp_pct",
-               "fn_pct", "j", "lost", "mode", "seconds")
+CSV_COLUMNS = (
+    "index",
+    "scored",
+    "x",
+    "y",
+    "box_x",
+    "box_y",
+    "box_w",
+    "box_h",
+    "truth_x",
+    "truth_y",
+    "truth_box_x",
+    "truth_box_y",
+    "truth_box_w",
+    "truth_box_h",
+    "center_error",
+    "inside",
+    "iou",
+    "f",
+    "precision",
+    "recall",
+    "tp_pct",
+    "fp_pct",
+    "fn_pct",
+    "j",
+    "lost",
+    "mode",
+    "seconds",
+)
 
 
 def _cell(value) -> str:
@@ -322,6 +390,7 @@ def write_frames_csv(scores: Sequence[FrameScore], path: str | Path) -> None:
 
 def write_json(summary: dict, path: str | Path) -> None:
     """Write a summary as JSON (NaN becomes null)."""
+
     def clean(value):
         if isinstance(value, float) and not math.isfinite(value):
             return None
@@ -330,6 +399,7 @@ def write_json(summary: dict, path: str | Path) -> None:
         if isinstance(value, (list, tuple)):
             return [clean(v) for v in value]
         return value
+
     Path(path).write_text(json.dumps(clean(summary), indent=2) + "\n")
 
 
@@ -341,15 +411,14 @@ def _save(figure: Figure, path: str | Path) -> None:
     figure.savefig(path, dpi=100, bbox_inches="tight")
 
 
-def plot_trajectory(scores: Sequence[FrameScore], path: str | Path, *, title: str = "",
-                    size: tuple[int, int] | None = None) -> None:
+def plot_trajectory(
+    scores: Sequence[FrameScore], path: str | Path, *, title: str = "", size: tuple[int, int] | None = None
+) -> None:
     """Estimated path against the ground-truth centres, in image coordinates (y down)."""
     figure = Figure(figsize=(6, 4.5))
     axes = figure.add_subplot()
-    axes.plot([s.truth_x for s in scores], [s.truth_y for s in scores], "g.-", lw=1, ms=3,
-              label="ground truth")
-    axes.plot([s.x for s in scores], [s.y for s in scores], "r.-", lw=1, ms=3,
-              label="estimate")
+    axes.plot([s.truth_x for s in scores], [s.truth_y for s in scores], "g.-", lw=1, ms=3, label="ground truth")
+    axes.plot([s.x for s in scores], [s.y for s in scores], "r.-", lw=1, ms=3, label="estimate")
     if size is not None:
         axes.set_xlim(0, size[0])
         axes.set_ylim(size[1], 0)
@@ -397,8 +466,7 @@ def plot_precision(summary: dict, path: str | Path, *, title: str = "") -> None:
     axes.set_xlabel("location error threshold (px)")
     axes.set_ylabel("precision")
     value = summary["precision_20px"]
-    default = ("precision (no scored frame)" if value is None
-               else f"precision at {PRECISION_AT:g} px = {value:.3f}")
+    default = "precision (no scored frame)" if value is None else f"precision at {PRECISION_AT:g} px = {value:.3f}"
     axes.set_title(title or default)
     _save(figure, path)
 
@@ -411,22 +479,21 @@ def annotate(frame: Frame, step: TrackStep) -> np.ndarray:
     cross, proto-object contour in yellow) and a status line."""
     image = cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR)
     if frame.truth.mask is not None:
-        contours, _ = cv2.findContours(frame.truth.mask.astype(np.uint8), cv2.RETR_EXTERNAL,
-                                       cv2.CHAIN_APPROX_SIMPLE)
+        contours, _ = cv2.findContours(frame.truth.mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         cv2.drawContours(image, contours, -1, (0, 200, 0), 1)
     if frame.truth.box is not None:
         x, y, w, h = (int(round(v)) for v in frame.truth.box)
         cv2.rectangle(image, (x, y), (x + w - 1, y + h - 1), (0, 200, 0), 2)
     if step.mask is not None:
-        contours, _ = cv2.findContours(step.mask.astype(np.uint8), cv2.RETR_EXTERNAL,
-                                       cv2.CHAIN_APPROX_SIMPLE)
+        contours, _ = cv2.findContours(step.mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         cv2.drawContours(image, contours, -1, (0, 230, 255), 1)
     if step.box is not None:
         x, y, w, h = (int(round(v)) for v in step.box)
         cv2.rectangle(image, (x, y), (x + w - 1, y + h - 1), (0, 0, 255), 2)
     if step.position is not None:
-        cv2.drawMarker(image, (int(round(step.position[0])), int(round(step.position[1]))),
-                       (0, 0, 255), cv2.MARKER_CROSS, 16, 2)
+        cv2.drawMarker(
+            image, (int(round(step.position[0])), int(round(step.position[1]))), (0, 0, 255), cv2.MARKER_CROSS, 16, 2
+        )
     status = f"#{frame.index} {step.mode}{' LOST' if step.lost else ''}"
     cv2.putText(image, status, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 3)
     cv2.putText(image, status, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1)
@@ -437,17 +504,23 @@ class AnnotatedVideo:
     """Writes an annotated mp4 (``mp4v``) and a PNG strip of evenly spaced frames, frame by
     frame as tracking goes (nothing but the strip's thumbnails is kept in memory)."""
 
-    def __init__(self, video_path: str | Path | None, strip_path: str | Path | None, *,
-                 size: tuple[int, int], frames: int, fps: float = 10.0, strip_frames: int = 8,
-                 thumb_width: int = 320):
+    def __init__(
+        self,
+        video_path: str | Path | None,
+        strip_path: str | Path | None,
+        *,
+        size: tuple[int, int],
+        frames: int,
+        fps: float = 10.0,
+        strip_frames: int = 8,
+        thumb_width: int = 320,
+    ):
         self.strip_path = None if strip_path is None else Path(strip_path)
         self._writer = None
         if video_path is not None:
-            self._writer = cv2.VideoWriter(str(video_path), cv2.VideoWriter_fourcc(*"mp4v"),
-                                           fps, tuple(size))
+            self._writer = cv2.VideoWriter(str(video_path), cv2.VideoWriter_fourcc(*"mp4v"), fps, tuple(size))
         count = min(strip_frames, frames)
-        self._wanted = set(np.linspace(0, frames - 1, count).round().astype(int).tolist()) \
-            if count > 0 else set()
+        self._wanted = set(np.linspace(0, frames - 1, count).round().astype(int).tolist()) if count > 0 else set()
         self._thumb_size = (thumb_width, max(1, round(thumb_width * size[1] / size[0])))
         self._thumbs: list[np.ndarray] = []
         self._position = 0
@@ -468,6 +541,6 @@ class AnnotatedVideo:
         if self.strip_path is not None and self._thumbs:
             per_row = 4
             blank = np.zeros_like(self._thumbs[0])
-            rows = [self._thumbs[i:i + per_row] for i in range(0, len(self._thumbs), per_row)]
+            rows = [self._thumbs[i : i + per_row] for i in range(0, len(self._thumbs), per_row)]
             rows = [np.hstack(row + [blank] * (per_row - len(row))) for row in rows]
             cv2.imwrite(str(self.strip_path), np.vstack(rows))

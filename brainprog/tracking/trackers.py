@@ -22,6 +22,7 @@ Every tracker reports per frame a position ``(x, y)``, a box ``(x, y, w, h)`` (t
 proto-object's bounding box for BP trackers), a mask when it has one (the proto-object), a
 lost flag and the time it spent (see :func:`track`).
 """
+
 from __future__ import annotations
 
 import math
@@ -53,10 +54,10 @@ DEFAULT_K0 = 1.0
 class DetectionLike(Protocol):
     """What a detector returns for one frame (see ``brainprog.detectors.Detection``)."""
 
-    saliency: np.ndarray      # float32 map, any size (scaled to the frame when needed)
+    saliency: np.ndarray  # float32 map, any size (scaled to the frame when needed)
     proto_object: np.ndarray  # bool, frame height x width
-    peak: tuple[int, int]     # (x, y) of max |saliency| in frame pixels
-    peak_value: float         # max |saliency|
+    peak: tuple[int, int]  # (x, y) of max |saliency| in frame pixels
+    peak_value: float  # max |saliency|
 
 
 class Detector(Protocol):
@@ -139,15 +140,21 @@ def track(tracker: Tracker, frames: Iterable[Frame]) -> Iterator[tuple[Frame, Tr
         if tracker.needs_initial_box and not started:
             if frame.truth.box is None:
                 where = f"{frames.path}: " if isinstance(frames, VideoSource) else ""
-                raise DataError(f"{where}tracker {tracker.name!r} needs an initial box but "
-                                f"the first frame ({frame.index}) has no ground-truth object")
+                raise DataError(
+                    f"{where}tracker {tracker.name!r} needs an initial box but "
+                    f"the first frame ({frame.index}) has no ground-truth object"
+                )
             estimate = tracker.init(frame.rgb, frame.truth.box)
         else:
             estimate = tracker.update(frame.rgb)
         seconds = time.perf_counter() - begin
         started = True
-        yield frame, TrackStep(frame.index, estimate.position, estimate.box, estimate.mask,
-                               estimate.lost, seconds, estimate.mode)
+        yield (
+            frame,
+            TrackStep(
+                frame.index, estimate.position, estimate.box, estimate.mask, estimate.lost, seconds, estimate.mode
+            ),
+        )
 
 
 # -- brain-programming trackers --------------------------------------------------------------
@@ -176,18 +183,20 @@ def measure(mask: np.ndarray, support: float) -> Measurement | None:
     if moments["m00"] <= 0:
         return None
     position = (moments["m10"] / moments["m00"], moments["m01"] / moments["m00"])
-    return Measurement(position, tuple(int(v) for v in cv2.boundingRect(mask8)),
-                       mask.astype(bool, copy=False), float(support))
+    return Measurement(
+        position, tuple(int(v) for v in cv2.boundingRect(mask8)), mask.astype(bool, copy=False), float(support)
+    )
 
 
-def _measure_detection(detection: DetectionLike, proto_object: np.ndarray | None = None,
-                       ) -> Measurement | None:
+def _measure_detection(
+    detection: DetectionLike,
+    proto_object: np.ndarray | None = None,
+) -> Measurement | None:
     """Measure ``detection`` (its proto-object, or ``proto_object`` if given)."""
     # brainprog's own detections flag maps that cannot define a proto-object.
     if getattr(detection, "degenerate", False):
         return None
-    return measure(detection.proto_object if proto_object is None else proto_object,
-                   float(detection.peak_value))
+    return measure(detection.proto_object if proto_object is None else proto_object, float(detection.peak_value))
 
 
 @dataclass(frozen=True)
@@ -242,9 +251,15 @@ class Reacquisition:
 class BPTracker(Tracker):
     """A tracker driven by a detector; subclasses define the position filter."""
 
-    def __init__(self, detector: Detector, *, reacquire: bool = False,
-                 reacquisition: Reacquisition = Reacquisition(),
-                 crop_detector: Detector | None = None, crop_scale: tuple[float, float] = (1, 1)):
+    def __init__(
+        self,
+        detector: Detector,
+        *,
+        reacquire: bool = False,
+        reacquisition: Reacquisition = Reacquisition(),
+        crop_detector: Detector | None = None,
+        crop_scale: tuple[float, float] = (1, 1),
+    ):
         """``crop_detector`` (default: ``detector``) runs on search windows after they are
         resized by ``crop_scale`` (sx, sy): give a native-size detector and the scale of
         ``detector``'s evaluation resolution, so that windows are seen at the frames' scale."""
@@ -256,9 +271,9 @@ class BPTracker(Tracker):
         self.reacquire = reacquire
         self.params = reacquisition
         self._started = False
-        self._level = 0.0   # running saliency support of accepted measurements
-        self._size = 0.0    # running object diagonal
-        self._side = 0.0    # running larger side of the object's box
+        self._level = 0.0  # running saliency support of accepted measurements
+        self._size = 0.0  # running object diagonal
+        self._side = 0.0  # running larger side of the object's box
         self._since_good = 0
         self._ior: np.ndarray | None = None
 
@@ -306,8 +321,7 @@ class BPTracker(Tracker):
     # -- helpers ------------------------------------------------------------------------
 
     def _estimate(self, found: Measurement, position, mode: str) -> Estimate:
-        return Estimate((float(position[0]), float(position[1])), found.box, found.mask,
-                        False, mode)
+        return Estimate((float(position[0]), float(position[1])), found.box, found.mask, False, mode)
 
     def _restart(self, found: Measurement) -> None:
         self._start(found.position)
@@ -325,11 +339,9 @@ class BPTracker(Tracker):
 
     def _plausible(self, found: Measurement, prediction) -> bool:
         shape = found.mask.shape
-        limit = max(self.params.max_jump * self._size,
-                    self.params.min_jump * math.hypot(shape[0], shape[1]))
+        limit = max(self.params.max_jump * self._size, self.params.min_jump * math.hypot(shape[0], shape[1]))
         jump = math.dist(found.position, prediction)
-        return (jump <= limit * (1 + self._since_good)
-                and found.support >= self.params.collapse * self._level)
+        return jump <= limit * (1 + self._since_good) and found.support >= self.params.collapse * self._level
 
     def _support(self, saliency: np.ndarray, frame_shape, box) -> float:
         """Max |S| of the full-frame map inside ``box`` (frame pixels)."""
@@ -349,11 +361,11 @@ class BPTracker(Tracker):
         x1, y1 = min(width, x0 + side), min(height, y0 + side)
         crop = np.ascontiguousarray(rgb[y0:y1, x0:x1])
         if self.crop_scale != (1.0, 1.0):
-            size = (max(1, round((x1 - x0) * self.crop_scale[0])),
-                    max(1, round((y1 - y0) * self.crop_scale[1])))
+            size = (max(1, round((x1 - x0) * self.crop_scale[0])), max(1, round((y1 - y0) * self.crop_scale[1])))
             found = self.crop_detector.detect(cv2.resize(crop, size, interpolation=cv2.INTER_AREA))
-            proto = cv2.resize(found.proto_object.view(np.uint8), (x1 - x0, y1 - y0),
-                               interpolation=cv2.INTER_NEAREST).view(bool)
+            proto = cv2.resize(
+                found.proto_object.view(np.uint8), (x1 - x0, y1 - y0), interpolation=cv2.INTER_NEAREST
+            ).view(bool)
             local = _measure_detection(found, proto)
         else:
             local = _measure_detection(self.crop_detector.detect(crop))
@@ -431,8 +443,7 @@ class ClosedLoopTracker(BPTracker):
 
     name = "closed"
 
-    def __init__(self, detector: Detector, *, kgain: float = DEFAULT_KGAIN,
-                 k0: float = DEFAULT_K0, **kwargs):
+    def __init__(self, detector: Detector, *, kgain: float = DEFAULT_KGAIN, k0: float = DEFAULT_K0, **kwargs):
         if not (math.isfinite(kgain) and 0.0 <= kgain <= 1.0):
             raise ValueError(f"kgain must lie in [0, 1], got {kgain}")
         if not (math.isfinite(k0) and k0 > 0):
@@ -464,8 +475,7 @@ class KalmanTracker(BPTracker):
 
     name = "kalman"
 
-    def __init__(self, detector: Detector, *, process_noise: float = 1.0,
-                 measurement_noise: float = 25.0, **kwargs):
+    def __init__(self, detector: Detector, *, process_noise: float = 1.0, measurement_noise: float = 25.0, **kwargs):
         if not (process_noise > 0 and measurement_noise > 0):
             raise ValueError("process_noise and measurement_noise must be > 0")
         super().__init__(detector, **kwargs)
@@ -473,8 +483,7 @@ class KalmanTracker(BPTracker):
 
     def _start(self, position):
         kf = cv2.KalmanFilter(4, 2, 0, cv2.CV_64F)
-        kf.transitionMatrix = np.array([[1, 0, 1, 0], [0, 1, 0, 1], [0, 0, 1, 0], [0, 0, 0, 1]],
-                                       np.float64)
+        kf.transitionMatrix = np.array([[1, 0, 1, 0], [0, 1, 0, 1], [0, 0, 1, 0], [0, 0, 0, 1]], np.float64)
         kf.measurementMatrix = np.eye(2, 4, dtype=np.float64)
         g = np.array([[0.25, 0, 0.5, 0], [0, 0.25, 0, 0.5], [0.5, 0, 1, 0], [0, 0.5, 0, 1]])
         kf.processNoiseCov = self.process_noise * g
@@ -541,10 +550,16 @@ class OpenCVTracker(Tracker):
         return Estimate(self._position, box, None, False, "track")
 
 
-def make_tracker(name: str, detector: Detector | None = None, *, kgain: float = DEFAULT_KGAIN,
-                 reacquire: bool = False, reacquisition: Reacquisition = Reacquisition(),
-                 crop_detector: Detector | None = None, crop_scale: tuple[float, float] = (1, 1),
-                 ) -> Tracker:
+def make_tracker(
+    name: str,
+    detector: Detector | None = None,
+    *,
+    kgain: float = DEFAULT_KGAIN,
+    reacquire: bool = False,
+    reacquisition: Reacquisition = Reacquisition(),
+    crop_detector: Detector | None = None,
+    crop_scale: tuple[float, float] = (1, 1),
+) -> Tracker:
     """A tracker by name (see :data:`TRACKERS`); BP trackers need ``detector``.
 
     ``kgain`` applies to ``closed``; the other options to the BP trackers (see
@@ -558,5 +573,11 @@ def make_tracker(name: str, detector: Detector | None = None, *, kgain: float = 
     if detector is None:
         raise ValueError(f"tracker {name!r} needs a detector")
     extra = {"kgain": kgain} if name == "closed" else {}
-    return classes[name](detector, reacquire=reacquire, reacquisition=reacquisition,
-                         crop_detector=crop_detector, crop_scale=crop_scale, **extra)
+    return classes[name](
+        detector,
+        reacquire=reacquire,
+        reacquisition=reacquisition,
+        crop_detector=crop_detector,
+        crop_scale=crop_scale,
+        **extra,
+    )
