@@ -45,7 +45,9 @@ from brainprog.ads.saliency import ImageTerminals, effective_key  # noqa: E402
 from brainprog.datasets.folds import assign_folds, train_test  # noqa: E402
 from brainprog.datasets.images import ImageSet  # noqa: E402
 from brainprog.evolution.engine import evolve  # noqa: E402
-from brainprog.evolution.fitness import Evaluator, ImageStack, score_image  # noqa: E402
+from brainprog.evolution.evaluator import Evaluator  # noqa: E402
+from brainprog.evolution.fitness import score_image  # noqa: E402
+from brainprog.evolution.stacks import ImageStack  # noqa: E402
 from brainprog.paths import experiments_dir, shared_data_dir  # noqa: E402
 from brainprog.primitives import PRIMITIVES  # noqa: E402
 from brainprog.programs.export import export_program  # noqa: E402

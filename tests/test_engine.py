@@ -15,7 +15,9 @@ import pytest
 from brainprog.ads.saliency import StreamParams
 from brainprog.datasets.images import ImageSet
 from brainprog.evolution.engine import evolve, load_checkpoint
-from brainprog.evolution.fitness import WORST, Evaluator, ImageStack, score_image
+from brainprog.evolution.evaluator import Evaluator
+from brainprog.evolution.fitness import WORST, score_image
+from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import random_program
 from brainprog.primitives import PRIMITIVES
 from brainprog.programs.files import tree_from_nested

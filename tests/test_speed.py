@@ -9,8 +9,11 @@ import pytest
 from brainprog.ads import skeleton
 from brainprog.ads.saliency import StreamParams, effective_key, saliency
 from brainprog.datasets.images import ImageSet
-from brainprog.evolution import fitness
-from brainprog.evolution.fitness import NUMERIC_FAILURES, WORST, BudgetCache, Evaluator, ImageStack, score_image
+from brainprog.evolution import workers
+from brainprog.evolution.caches import BudgetCache
+from brainprog.evolution.evaluator import Evaluator
+from brainprog.evolution.fitness import NUMERIC_FAILURES, WORST, score_image
+from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import crossover_chromosome, crossover_subtree, mutate_point, random_program
 from brainprog.primitives import TERMINALS
 from brainprog.programs.files import tree_from_nested
@@ -181,7 +184,7 @@ def test_a_dead_worker_is_reported_and_replaced(stack):
     programs = _population(7, 4)
     expected = Evaluator(stack, PARAMS).scores(programs)
     Evaluator(stack, PARAMS, jobs=2).scores(programs[:1])
-    worker = fitness._WORKERS[1].processes[0]
+    worker = workers.POOLS[1].processes[0]
     os.kill(worker.pid, signal.SIGKILL)
     worker.join(10)
     with pytest.raises(RuntimeError, match="died"):

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from brainprog.evolution.fitness import Evaluator
+from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.variation import (
     copy_program,
     crossover_chromosome,

@@ -8,7 +8,7 @@ import numpy as np
 from brainprog.ads import skeleton
 from brainprog.ads.itti import itti_detect
 from brainprog.ads.saliency import StreamParams
-from brainprog.evolution.fitness import ImageStack
+from brainprog.evolution.stacks import ImageStack
 
 
 def central_ellipse(shape) -> np.ndarray:

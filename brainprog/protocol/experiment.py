@@ -33,7 +33,8 @@ from brainprog.datasets.folds import assign_folds, train_test, write_folds_csv
 from brainprog.datasets.images import ImageSet
 from brainprog.errors import RunDirError
 from brainprog.evolution.engine import STAT_COLUMNS, evolve
-from brainprog.evolution.fitness import Evaluator, ImageStack
+from brainprog.evolution.evaluator import Evaluator
+from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import size
 from brainprog.programs.export import write_all_forms
 from brainprog.programs.files import load_program_file

@@ -1,0 +1,145 @@
+"""The :class:`Evaluator` is the single mapping hook of evolution: it scores a batch
+of programs on an image stack, serially or with worker processes (``jobs``), with
+the same result whatever the number of workers. Images live in one ``.npy`` file
+that every process memory-maps, so they are never pickled per task. Each process
+always gets the same shard of the images, so its per-image caches stay warm:
+
+* the colour terminals and their derivatives of each image (:class:`ImageTerminals`),
+* the conspicuity maps of visual-map trees and their EFI derivatives, by tree key,
+  for a whole run (offspring share most trees with their parents),
+
+both under byte budgets, with hits and misses counted. Programs already scored, or
+differing from one already scored only in trees their EFI does not read, are not run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from brainprog.ads.saliency import StreamParams, effective_key
+from brainprog.evolution.fitness import score_shard
+from brainprog.evolution.stacks import ImageStack
+from brainprog.evolution.workers import drop_pool, shared_pool
+from brainprog.programs.files import program_to_dict
+from brainprog.programs.trees import Program
+
+
+class Evaluator:
+    """Scores programs on an image stack: per-image F-measures, memoised by program.
+
+    ``jobs`` processes (the caller and ``jobs - 1`` workers) each score every program on
+    one contiguous shard of the images. ``cache_bytes`` and ``map_cache_bytes`` are the
+    budgets of all processes together for the terminal and conspicuity-map caches.
+    """
+
+    def __init__(
+        self,
+        stack: ImageStack,
+        params: StreamParams,
+        *,
+        jobs: int = 1,
+        cache_bytes: int = 512 * 2**20,
+        map_cache_bytes: int = 256 * 2**20,
+    ):
+        self.stack = stack
+        self.params = params
+        self.jobs = max(1, min(int(jobs), len(stack)))
+        self.cache_bytes = cache_bytes
+        self.map_cache_bytes = map_cache_bytes
+        self._memo: dict[str, np.ndarray] = {}
+        self._effective: dict[str, np.ndarray] = {}
+        self.image_evaluations = 0
+        self.counts = dict.fromkeys(
+            (
+                "programs",
+                "memo_hits",
+                "effective_hits",
+                "terminal_hits",
+                "terminal_misses",
+                "image_hits",
+                "image_misses",
+                "map_hits",
+                "map_misses",
+            ),
+            0,
+        )
+
+    def cache_stats(self) -> dict:
+        """Counters of every cache, with hit rates (for a run's summary)."""
+        c = self.counts
+
+        def rate(hits, misses):
+            return round(hits / (hits + misses), 4) if hits + misses else None
+
+        return {
+            "programs": c["programs"],
+            "program_memo_hits": c["memo_hits"],
+            "same_used_trees_hits": c["effective_hits"],
+            "image_evaluations": self.image_evaluations,
+            "terminals": {
+                "hits": c["terminal_hits"],
+                "misses": c["terminal_misses"],
+                "hit_rate": rate(c["terminal_hits"], c["terminal_misses"]),
+            },
+            "images_kept": {
+                "hits": c["image_hits"],
+                "misses": c["image_misses"],
+                "hit_rate": rate(c["image_hits"], c["image_misses"]),
+            },
+            "conspicuity_maps": {
+                "hits": c["map_hits"],
+                "misses": c["map_misses"],
+                "hit_rate": rate(c["map_hits"], c["map_misses"]),
+            },
+        }
+
+    def remember(self, program: Program, scores: np.ndarray) -> None:
+        """Record known scores (from a checkpoint) so the program is not run again."""
+        self._memo[program.key()] = scores
+        self._effective[effective_key(program)] = scores
+
+    def scores(self, programs: list[Program]) -> list[np.ndarray]:
+        """Per-image F vectors of ``programs`` (already-seen programs are not re-run)."""
+        keys = [program.key() for program in programs]
+        todo: dict[str, Program] = {}
+        waiting = {}
+        for key, program in zip(keys, programs):
+            self.counts["programs"] += 1
+            if key in self._memo or key in waiting:
+                self.counts["memo_hits"] += 1
+                continue
+            effective = effective_key(program)
+            if effective in self._effective or effective in todo:
+                self.counts["effective_hits"] += 1
+            else:
+                todo[effective] = program
+            waiting[key] = effective
+        if todo:
+            for effective, result in zip(todo, self._run(list(todo.values()))):
+                self._effective[effective] = result
+            self.image_evaluations += len(todo) * len(self.stack)
+        for key, effective in waiting.items():
+            self._memo[key] = self._effective[effective]
+        return [self._memo[key] for key in keys]
+
+    def _run(self, programs: list[Program]) -> list[np.ndarray]:
+        bounds = np.linspace(0, len(self.stack), self.jobs + 1).astype(int)
+        budgets = (self.cache_bytes // self.jobs, self.map_cache_bytes // self.jobs)
+        shards = [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+        workers = shared_pool(self.jobs - 1) if self.jobs > 1 else None
+        try:
+            if workers is not None:
+                dicts = [program_to_dict(p) for p in programs]
+                workers.send([(dicts, self.stack, self.params, *shard, budgets) for shard in shards[1:]])
+            outputs = [score_shard(programs, self.stack, self.params, *shards[0], budgets)]
+            if workers is not None:
+                outputs += workers.receive(len(shards) - 1)
+        except BaseException:
+            if workers is not None:
+                drop_pool(self.jobs - 1)
+            raise
+        for _, counts in outputs:
+            for name, value in counts.items():
+                self.counts[name] += value
+        table = np.concatenate([scores for scores, _ in outputs], axis=1)
+        return list(table)
