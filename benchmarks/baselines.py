@@ -19,6 +19,7 @@ from brainprog.ads import skeleton
 from brainprog.ads.itti import itti_saliency
 from brainprog.ads.saliency import ImageTerminals, StreamParams
 from brainprog.datasets.images import ImageSet
+from brainprog.metrics import f_measure
 from brainprog.paths import shared_data_dir
 from brainprog.protocol.baselines import central_ellipse
 
@@ -41,8 +42,8 @@ def main() -> None:
         sm, _ = itti_saliency(ImageTerminals(rgb), params)
         for threshold in THRESHOLDS:
             mask, _ = skeleton.proto_object(sm, truth.shape, threshold)
-            scores[threshold].append(skeleton.f_measure(mask, truth))
-        ellipse.append(skeleton.f_measure(central_ellipse(truth.shape), truth))
+            scores[threshold].append(f_measure(mask, truth))
+        ellipse.append(f_measure(central_ellipse(truth.shape), truth))
     print(f"machine: {machine()}; images: {args.images} (n={len(image_set)}, native size)\n")
     print("| detector | proto_threshold | mean F | mean precision | mean recall |\n|---|---|---|---|---|")
     for threshold, rows in scores.items():

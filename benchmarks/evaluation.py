@@ -40,7 +40,6 @@ import numpy as np  # noqa: E402
 from _common import machine  # noqa: E402
 from deap import gp  # noqa: E402
 
-from brainprog.ads import skeleton  # noqa: E402
 from brainprog.ads.saliency import ImageTerminals, effective_key  # noqa: E402
 from brainprog.datasets.folds import assign_folds, train_test  # noqa: E402
 from brainprog.datasets.images import ImageSet  # noqa: E402
@@ -48,6 +47,7 @@ from brainprog.evolution.engine import evolve  # noqa: E402
 from brainprog.evolution.evaluator import Evaluator  # noqa: E402
 from brainprog.evolution.fitness import score_image  # noqa: E402
 from brainprog.evolution.stacks import ImageStack  # noqa: E402
+from brainprog.metrics import f_measure
 from brainprog.paths import experiments_dir, shared_data_dir  # noqa: E402
 from brainprog.primitives import PRIMITIVES  # noqa: E402
 from brainprog.programs.export import export_program  # noqa: E402
@@ -142,9 +142,7 @@ def load_modules(population, params, folder: Path) -> list:
 
 
 def standalone(modules, images, masks) -> float:
-    return timed(
-        lambda: [skeleton.f_measure(m.proto_object(images[i]), masks[i]) for m in modules for i in range(len(masks))]
-    )
+    return timed(lambda: [f_measure(m.proto_object(images[i]), masks[i]) for m in modules for i in range(len(masks))])
 
 
 def item1(config, images, masks, runs: list, folder: Path, blocks: int) -> dict:
@@ -215,7 +213,7 @@ def item1_profile(config, images, masks, runs: list, folder: Path) -> None:
         "output protection (kernels.finite, in primitives and the ADS)": ("kernels.py", "finite"),
         "EFI derivative terminals (skeleton.derived)": ("skeleton.py", "derived"),
         "degeneracy checks": ("skeleton.py", "is_degenerate"),
-        "F-measure": ("skeleton.py", "f_measure"),
+        "F-measure": ("metrics.py", "f_measure"),
     }
     kernels = {}
     for (path, _, name), (_, _, _, cumulative, _) in stats.items():

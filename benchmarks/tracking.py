@@ -26,8 +26,9 @@ from _common import machine  # noqa: E402
 from brainprog.datasets.videos import open_video  # noqa: E402
 from brainprog.paths import project_root, shared_data_dir  # noqa: E402
 from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector  # noqa: E402
+from brainprog.tracking.filters import DEFAULT_KGAIN  # noqa: E402
 from brainprog.tracking.scoring import evaluate  # noqa: E402
-from brainprog.tracking.trackers import DEFAULT_KGAIN, make_tracker  # noqa: E402
+from brainprog.tracking.trackers import make_tracker  # noqa: E402
 
 QUICK_SEQUENCE = "davis2016-blackswan"
 

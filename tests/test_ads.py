@@ -6,6 +6,7 @@ import pytest
 from brainprog.ads import skeleton
 from brainprog.ads.itti import itti_detect
 from brainprog.ads.saliency import StreamParams
+from brainprog.metrics import f_measure
 
 
 def test_f_measure_known_answers():
@@ -13,15 +14,15 @@ def test_f_measure_known_answers():
     truth[:, :5] = True  # 50 pixels
     pred = np.zeros((10, 10), bool)
     pred[:, 3:8] = True  # 50 pixels, 20 overlap
-    f, p, r = skeleton.f_measure(pred, truth)
+    f, p, r = f_measure(pred, truth)
     assert p == pytest.approx(0.4) and r == pytest.approx(0.4) and f == pytest.approx(0.4)
-    assert skeleton.f_measure(truth, truth) == (1.0, 1.0, 1.0)
+    assert f_measure(truth, truth) == (1.0, 1.0, 1.0)
 
 
 def test_f_measure_of_empty_prediction_is_zero():
     truth = np.ones((4, 4), bool)
-    assert skeleton.f_measure(np.zeros((4, 4), bool), truth) == (0.0, 0.0, 0.0)
-    assert skeleton.f_measure(np.zeros((4, 4), bool), np.zeros((4, 4), bool)) == (0.0, 0.0, 0.0)
+    assert f_measure(np.zeros((4, 4), bool), truth) == (0.0, 0.0, 0.0)
+    assert f_measure(np.zeros((4, 4), bool), np.zeros((4, 4), bool)) == (0.0, 0.0, 0.0)
 
 
 def _square_scene(height=120, width=160, top=40, left=60, side=30):
@@ -44,7 +45,7 @@ def test_conspicuity_maximum_lies_inside_a_bright_square():
 def test_proto_object_of_a_synthetic_scene_matches_its_object():
     rgb, truth = _square_scene()
     found = itti_detect(rgb)
-    f, _, _ = skeleton.f_measure(found.proto_object, truth)
+    f, _, _ = f_measure(found.proto_object, truth)
     assert f > 0.7
     assert truth[found.peak[1], found.peak[0]]
 

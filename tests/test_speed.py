@@ -15,6 +15,7 @@ from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.fitness import NUMERIC_FAILURES, WORST, score_image
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import crossover_chromosome, crossover_subtree, mutate_point, random_program
+from brainprog.metrics import f_measure
 from brainprog.primitives import TERMINALS
 from brainprog.programs.files import tree_from_nested
 from brainprog.programs.trees import CM_OF_KIND, Program, evaluate_tree, used_maps
@@ -75,7 +76,7 @@ def _reference_score(program: Program, rgb, truth) -> float:
         return WORST
     if skeleton.is_degenerate(sm):
         return WORST
-    return skeleton.f_measure(skeleton.proto_object(sm, truth.shape, PARAMS.proto_threshold)[0], truth)[0]
+    return f_measure(skeleton.proto_object(sm, truth.shape, PARAMS.proto_threshold)[0], truth)[0]
 
 
 def test_cached_memoised_parallel_and_naive_scores_are_identical(horses, stack):

@@ -12,16 +12,10 @@ import pytest
 from brainprog.ads.saliency import Detection
 from brainprog.datasets.videos import Frame, GroundTruth, open_video
 from brainprog.errors import DataError
+from brainprog.tracking.detectors import measure
+from brainprog.tracking.reacquisition import Reacquisition
 from brainprog.tracking.scoring import evaluate
-from brainprog.tracking.trackers import (
-    ClosedLoopTracker,
-    KalmanTracker,
-    OpenLoopTracker,
-    Reacquisition,
-    make_tracker,
-    measure,
-    track,
-)
+from brainprog.tracking.trackers import make_tracker, track
 
 WIDTH, HEIGHT, SIDE = 320, 240, 15
 
@@ -139,37 +133,37 @@ def test_closed_loop_matches_equations_11_to_13():
     r0 = m0; kW1 = 1/2 + 1/4 -> r1 = (17.5, 20); k2 = 1/2, kW2 = 1/3 + 1/4 = 7/12 ->
     r2 = (17.5 + 7/12 * 2.5, 20 + 7/12 * 20)."""
     frames, _ = draw([(10, 20), (20, 20), (20, 40)])
-    tracker = ClosedLoopTracker(BrightDetector(), kgain=0.25)
+    tracker = make_tracker("closed", BrightDetector(), kgain=0.25)
     steps = run(tracker, in_memory(frames, _))
     expected = [(10.0, 20.0), (17.5, 20.0), (17.5 + 7 / 12 * 2.5, 20.0 + 7 / 12 * 20.0)]
     for step, want in zip(steps, expected):
         assert step.position == pytest.approx(want, abs=1e-9)
-    assert tracker._k == pytest.approx([1 / 3, 1 / 3])
+    assert tracker.filter._k == pytest.approx([1 / 3, 1 / 3])
     # The box is the proto-object's bounding box, not the filtered one.
     assert steps[2].box == (13, 33, SIDE, SIDE)
 
 
 def test_closed_loop_kgain_one_overshoots_and_zero_averages():
     frames, masks = draw([(20, 30), (40, 30), (40, 30)])
-    mean = run(ClosedLoopTracker(BrightDetector(), kgain=0.0), in_memory(frames, masks))
+    mean = run(make_tracker("closed", BrightDetector(), kgain=0.0), in_memory(frames, masks))
     assert mean[1].position[0] == pytest.approx(30.0)  # kW = 1/2: running mean
     assert mean[2].position[0] == pytest.approx(30 + 10 / 3)  # kW = 1/3
     with pytest.raises(ValueError):
-        ClosedLoopTracker(BrightDetector(), kgain=1.5)
+        make_tracker("closed", BrightDetector(), kgain=1.5)
 
 
 def test_kalman_learns_constant_velocity_and_coasts():
     centres = linear_path(16)
     visible = centres[:12] + [None] * 4  # the square vanishes for the last 4 frames
     frames, masks = draw(visible)
-    tracker = KalmanTracker(BrightDetector())
+    tracker = make_tracker("kalman", BrightDetector())
     steps = run(tracker, in_memory(frames, masks))
-    assert tracker.velocity == pytest.approx((4.0, 2.0), abs=0.3)
+    assert tracker.filter.velocity == pytest.approx((4.0, 2.0), abs=0.3)
     assert all(s.lost for s in steps[12:]) and not any(s.lost for s in steps[:12])
     coast = errors_of(steps[12:], centres[12:])
     assert max(coast) < 3.0
     # The closed loop holds its last position instead, so its error grows with the motion.
-    held = run(ClosedLoopTracker(BrightDetector()), in_memory(frames, masks))
+    held = run(make_tracker("closed", BrightDetector()), in_memory(frames, masks))
     assert errors_of(held[15:], centres[15:])[0] > 15.0
 
 
@@ -220,11 +214,11 @@ def test_reacquisition_gives_up_when_nothing_is_salient():
     """With the square gone, the saccade finds nothing above the collapse level: lost, and the
     IOR map is raised where the tracker looked."""
     frames, masks = draw(linear_path(4) + [None] * 2)
-    tracker = OpenLoopTracker(BrightDetector(), reacquire=True, reacquisition=Reacquisition(collapse=0.9))
+    tracker = make_tracker("open", BrightDetector(), reacquire=True, reacquisition=Reacquisition(collapse=0.9))
     steps = run(tracker, in_memory(frames, masks))
     assert [s.mode for s in steps] == ["detect"] * 4 + ["lost"] * 2
     assert steps[-1].position == pytest.approx(linear_path(4)[-1], abs=0.5)
-    assert tracker._ior.max() > 0.5
+    assert tracker.reacquirer._ior.max() > 0.5
 
 
 def test_measure_centroid_and_box():

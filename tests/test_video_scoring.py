@@ -15,23 +15,11 @@ from test_tracking import linear_path, write_davis
 
 from brainprog.cli import main
 from brainprog.datasets.videos import Frame, GroundTruth
-from brainprog.tracking.scoring import (
-    AnnotatedVideo,
-    box_iou,
-    box_mask,
-    line_fit,
-    plot_errors,
-    plot_precision,
-    plot_trajectory,
-    precision_curve,
-    region_scores,
-    score_frame,
-    success_curve,
-    summarize,
-    trajectory_stats,
-    write_frames_csv,
-    write_json,
-)
+from brainprog.metrics import box_iou, box_mask, precision_curve, region_scores, success_curve
+from brainprog.tracking.outputs import write_frames_csv, write_json
+from brainprog.tracking.plots import plot_errors, plot_precision, plot_trajectory
+from brainprog.tracking.rendering import AnnotatedVideo
+from brainprog.tracking.scoring import line_fit, score_frame, summarize, trajectory_stats
 from brainprog.tracking.trackers import TrackStep
 
 SHAPE = (8, 8)

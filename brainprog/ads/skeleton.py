@@ -158,14 +158,3 @@ def proto_object(saliency, shape, threshold=PROTO_THRESHOLD):
     above = (magnitude >= np.float32(threshold * peak)).astype(np.uint8)
     _, labels = cv2.connectedComponents(above, connectivity=8)
     return labels == labels[py, px], (px, py)
-
-
-def f_measure(predicted, truth):
-    """(F, precision, recall) of a predicted mask against a truth mask; 0 where undefined."""
-    overlap = float(np.count_nonzero(predicted & truth))
-    n_pred = float(np.count_nonzero(predicted))
-    n_true = float(np.count_nonzero(truth))
-    precision = overlap / n_pred if n_pred else 0.0
-    recall = overlap / n_true if n_true else 0.0
-    total = precision + recall
-    return (2.0 * precision * recall / total if total else 0.0), precision, recall

@@ -8,10 +8,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from brainprog.ads import skeleton
 from brainprog.cli.options import parse_resolution
 from brainprog.datasets.images import IMAGE_SUFFIXES, ImageSet, read_rgb
 from brainprog.errors import DataError
+from brainprog.metrics import f_measure
 from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector
 
 
@@ -108,7 +108,7 @@ def score_image_set(detector, image_set: ImageSet) -> dict:
     rows = []
     for index, item in enumerate(image_set):
         rgb, truth = image_set.load(index)
-        f, p, r = skeleton.f_measure(detector.detect(rgb).proto_object, truth)
+        f, p, r = f_measure(detector.detect(rgb).proto_object, truth)
         rows.append({"image": item.stem, "f": f, "precision": p, "recall": r})
     n = len(rows)
     return {

@@ -10,17 +10,13 @@ from pathlib import Path
 from brainprog.cli.options import parse_resolution
 from brainprog.datasets.videos import VIDEO_SUFFIXES, VideoSource, open_video
 from brainprog.errors import DataError
-from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector
-from brainprog.tracking.scoring import (
-    AnnotatedVideo,
-    evaluate,
-    plot_errors,
-    plot_precision,
-    plot_trajectory,
-    write_frames_csv,
-    write_json,
-)
-from brainprog.tracking.trackers import BP_TRACKERS, DEFAULT_KGAIN, TRACKERS, Detector, Tracker, make_tracker
+from brainprog.tracking.detectors import PROGRAM_RESOLUTION, Detector, resolve_detector
+from brainprog.tracking.filters import DEFAULT_KGAIN
+from brainprog.tracking.outputs import write_frames_csv, write_json
+from brainprog.tracking.plots import plot_errors, plot_precision, plot_trajectory
+from brainprog.tracking.rendering import AnnotatedVideo
+from brainprog.tracking.scoring import evaluate
+from brainprog.tracking.trackers import BP_TRACKERS, TRACKERS, Tracker, make_tracker
 
 TABLE_COLUMNS = (
     "precision_20px",

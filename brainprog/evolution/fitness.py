@@ -9,6 +9,7 @@ from brainprog.ads import skeleton
 from brainprog.ads.saliency import ImageTerminals, StreamParams, saliency
 from brainprog.evolution.caches import ImageMemo, process_caches
 from brainprog.evolution.stacks import ImageStack
+from brainprog.metrics import f_measure
 from brainprog.programs.trees import Program
 
 WORST = 0.0
@@ -39,7 +40,7 @@ def score_image(
     if skeleton.is_degenerate(sm):
         return WORST
     mask, _ = skeleton.proto_object(sm, truth.shape, params.proto_threshold)
-    return skeleton.f_measure(mask, truth)[0]
+    return f_measure(mask, truth)[0]
 
 
 def score_shard(

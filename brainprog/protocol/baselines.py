@@ -5,10 +5,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from brainprog.ads import skeleton
 from brainprog.ads.itti import itti_detect
 from brainprog.ads.saliency import StreamParams
 from brainprog.evolution.stacks import ImageStack
+from brainprog.metrics import f_measure
 
 
 def central_ellipse(shape) -> np.ndarray:
@@ -23,8 +23,7 @@ def baseline_scores(stack: ImageStack, params: StreamParams) -> dict:
     """Mean test F of Itti-Koch and of the central ellipse on an image stack."""
     images, masks = stack.arrays()
     itti = [
-        skeleton.f_measure(itti_detect(np.asarray(img), params).proto_object, np.asarray(m))[0]
-        for img, m in zip(images, masks)
+        f_measure(itti_detect(np.asarray(img), params).proto_object, np.asarray(m))[0] for img, m in zip(images, masks)
     ]
-    ellipse = [skeleton.f_measure(central_ellipse(m.shape), np.asarray(m))[0] for m in masks]
+    ellipse = [f_measure(central_ellipse(m.shape), np.asarray(m))[0] for m in masks]
     return {"itti_test_f": float(np.mean(itti)), "ellipse_test_f": float(np.mean(ellipse))}

@@ -1,9 +1,16 @@
-"""Detectors: anything with ``detect(rgb) -> Detection``, by name (``itti``) or program file."""
+"""Detectors: anything with ``detect(rgb) -> Detection``, by name (``itti``) or program file.
+
+A :class:`Detector` is the concept (the protocol the trackers need); :class:`ADSDetector`
+runs an artificial dorsal stream (an evolved program or Itti-Koch) as one. A detection is
+measured in frame coordinates by :func:`measure_detection`.
+"""
 
 from __future__ import annotations
 
-from dataclasses import replace
+import math
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Protocol
 
 import cv2
 import numpy as np
@@ -14,7 +21,14 @@ from brainprog.programs.files import is_resolution, load_program_file
 from brainprog.programs.trees import Program
 
 
-class Detector:
+class Detector(Protocol):
+    """Anything with ``detect(rgb) -> Detection`` (rgb: H x W x 3 uint8; the proto-object and
+    peak in frame pixels, the saliency map at any size)."""
+
+    def detect(self, rgb: np.ndarray) -> Detection: ...
+
+
+class ADSDetector:
     """Runs an ADS instance on frames, optionally at a fixed evaluation resolution.
 
     ``resolution`` is (width, height) or None for the frame's own size; the proto-object
@@ -67,7 +81,7 @@ def resolve_detector(
     resolution: tuple[int, int] | None | str = PROGRAM_RESOLUTION,
     params: StreamParams | None = None,
     all_maps: bool = False,
-) -> Detector:
+) -> ADSDetector:
     """``"itti"`` for the Itti-Koch baseline, or the path of a program file (.json or .txt).
 
     ``resolution`` is (width, height), None for each frame's own size, or the default
@@ -76,15 +90,50 @@ def resolve_detector(
     """
     if spec == "itti":
         native = resolution == PROGRAM_RESOLUTION or resolution is None
-        return Detector("itti", params=params or StreamParams(), resolution=None if native else resolution)
+        return ADSDetector("itti", params=params or StreamParams(), resolution=None if native else resolution)
     loaded = load_program_file(Path(spec))
     if resolution == PROGRAM_RESOLUTION:
         recorded = loaded.meta.get("resolution")
         resolution = tuple(recorded) if is_resolution(recorded) else None
-    return Detector(
+    return ADSDetector(
         Path(spec).stem,
         program=loaded.program,
         params=params or loaded.params,
         resolution=resolution,
         all_maps=all_maps,
     )
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """A proto-object measured in frame coordinates, with its saliency support."""
+
+    position: tuple[float, float]
+    box: tuple[int, int, int, int]
+    mask: np.ndarray
+    support: float
+
+    @property
+    def diagonal(self) -> float:
+        return math.hypot(self.box[2], self.box[3])
+
+
+def measure(mask: np.ndarray, support: float) -> Measurement | None:
+    """Centroid (papers/001 Eq. 9) and bounding box of a proto-object; None if empty or unsupported."""
+    if not (math.isfinite(support) and support > 0.0):
+        return None
+    mask8 = mask.view(np.uint8) if mask.dtype == np.bool_ else (mask > 0).astype(np.uint8)
+    moments = cv2.moments(mask8, binaryImage=True)
+    if moments["m00"] <= 0:
+        return None
+    position = (moments["m10"] / moments["m00"], moments["m01"] / moments["m00"])
+    return Measurement(
+        position, tuple(int(v) for v in cv2.boundingRect(mask8)), mask.astype(bool, copy=False), float(support)
+    )
+
+
+def measure_detection(detection: Detection, proto_object: np.ndarray | None = None) -> Measurement | None:
+    """Measure ``detection`` (its proto-object, or ``proto_object`` if given); None if degenerate."""
+    if detection.degenerate:
+        return None
+    return measure(detection.proto_object if proto_object is None else proto_object, float(detection.peak_value))

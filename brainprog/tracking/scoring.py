@@ -1,4 +1,4 @@
-"""Scoring trackers on videos (DESIGN.md §6): per-frame metrics, per-sequence summaries, plots.
+"""Scoring trackers on videos (DESIGN.md §6): per-frame scores and per-sequence summaries.
 
 Conventions
 -----------
@@ -27,78 +27,29 @@ Conventions
 
 from __future__ import annotations
 
-import csv
-import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, fields
-from pathlib import Path
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import cv2
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
-from brainprog.datasets.videos import Box, Frame, GroundTruth, VideoSource, centre, mask_centroid
+from brainprog.datasets.videos import Box, GroundTruth, VideoSource, centre, mask_centroid
+from brainprog.metrics import (
+    PRECISION_AT,
+    PRECISION_THRESHOLDS,
+    box_iou,
+    box_mask,
+    precision_curve,
+    region_scores,
+    success_curve,
+)
 from brainprog.tracking.trackers import Tracker, TrackStep, track
 
-PRECISION_THRESHOLDS = np.arange(0, 51, dtype=float)
-"""Centre-error thresholds (px) of the precision curve."""
-SUCCESS_THRESHOLDS = np.linspace(0.0, 1.0, 21)
-"""IoU thresholds of the success curve (OTB)."""
-PRECISION_AT = 20.0
-"""The reported precision threshold (px)."""
+if TYPE_CHECKING:
+    from brainprog.tracking.rendering import AnnotatedVideo
+
 NAN = float("nan")
-
-
-def box_iou(a: Box | None, b: Box | None) -> float:
-    """Intersection over union of two boxes ``(x, y, w, h)``; 0 if either is None or empty."""
-    if a is None or b is None:
-        return 0.0
-    ax, ay, aw, ah = (float(v) for v in a)
-    bx, by, bw, bh = (float(v) for v in b)
-    iw = max(0.0, min(ax + aw, bx + bw) - max(ax, bx))
-    ih = max(0.0, min(ay + ah, by + bh) - max(ay, by))
-    inter = iw * ih
-    union = max(aw, 0.0) * max(ah, 0.0) + max(bw, 0.0) * max(bh, 0.0) - inter
-    return inter / union if union > 0 else 0.0
-
-
-def box_mask(box: Box | None, shape: tuple[int, int]) -> np.ndarray:
-    """A boolean mask of ``shape`` (H, W) with the pixels of ``box`` (rounded, clipped) set."""
-    mask = np.zeros(shape, bool)
-    if box is not None:
-        x0, y0 = max(0, int(round(box[0]))), max(0, int(round(box[1])))
-        x1 = min(shape[1], int(round(box[0] + box[2])))
-        y1 = min(shape[0], int(round(box[1] + box[3])))
-        mask[y0:y1, x0:x1] = True
-    return mask
-
-
-def region_scores(predicted: np.ndarray, truth: np.ndarray) -> dict[str, float]:
-    """F-measure, precision, recall, IoU and the TP / FP / FN shares (% of |P ∪ G|).
-
-    Every value is 0 where its denominator is 0, except IoU: 1 when both regions are empty
-    (the DAVIS convention).
-    """
-    tp = float(np.count_nonzero(predicted & truth))
-    n_pred = float(np.count_nonzero(predicted))
-    n_true = float(np.count_nonzero(truth))
-    fp, fn = n_pred - tp, n_true - tp
-    union = tp + fp + fn
-    precision = tp / n_pred if n_pred else 0.0
-    recall = tp / n_true if n_true else 0.0
-    f = 2 * precision * recall / (precision + recall) if precision + recall > 0 else 0.0
-    share = 100.0 / union if union else 0.0
-    return {
-        "f": f,
-        "precision": precision,
-        "recall": recall,
-        "iou": tp / union if union else 1.0,
-        "tp_pct": tp * share,
-        "fp_pct": fp * share,
-        "fn_pct": fn * share,
-    }
 
 
 @dataclass(frozen=True)
@@ -194,23 +145,6 @@ def score_frame(step: TrackStep, truth: GroundTruth, shape: tuple[int, int]) -> 
         j=region["iou"] if both_masks else NAN,
         **common,
     )
-
-
-def precision_curve(errors: Sequence[float], thresholds=PRECISION_THRESHOLDS) -> np.ndarray:
-    """Share of ``errors`` ≤ each threshold (NaN errors fail); empty input gives zeros."""
-    errors = np.asarray(errors, float)
-    if errors.size == 0:
-        return np.zeros(len(thresholds))
-    finite = np.where(np.isnan(errors), np.inf, errors)
-    return (finite[None, :] <= np.asarray(thresholds, float)[:, None]).mean(axis=1)
-
-
-def success_curve(ious: Sequence[float], thresholds=SUCCESS_THRESHOLDS) -> np.ndarray:
-    """Share of ``ious`` > each threshold (OTB); empty input gives zeros."""
-    ious = np.asarray(ious, float)
-    if ious.size == 0:
-        return np.zeros(len(thresholds))
-    return (ious[None, :] > np.asarray(thresholds, float)[:, None]).mean(axis=1)
 
 
 def trajectory_stats(points: Sequence[Sequence[float]]) -> dict:
@@ -329,218 +263,3 @@ def evaluate(
     summary = summarize(scores)
     summary["skipped"] = source.skipped
     return scores, summary
-
-
-# -- files ----------------------------------------------------------------------------------
-
-CSV_COLUMNS = (
-    "index",
-    "scored",
-    "x",
-    "y",
-    "box_x",
-    "box_y",
-    "box_w",
-    "box_h",
-    "truth_x",
-    "truth_y",
-    "truth_box_x",
-    "truth_box_y",
-    "truth_box_w",
-    "truth_box_h",
-    "center_error",
-    "inside",
-    "iou",
-    "f",
-    "precision",
-    "recall",
-    "tp_pct",
-    "fp_pct",
-    "fn_pct",
-    "j",
-    "lost",
-    "mode",
-    "seconds",
-)
-
-
-def _cell(value) -> str:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return ""
-    if isinstance(value, bool):
-        return str(int(value))
-    if isinstance(value, float):
-        return f"{value:.6g}"
-    return str(value)
-
-
-def write_frames_csv(scores: Sequence[FrameScore], path: str | Path) -> None:
-    """One row per frame (columns :data:`CSV_COLUMNS`; empty cell = undefined)."""
-    with Path(path).open("w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(CSV_COLUMNS)
-        for score in scores:
-            row = {f.name: getattr(score, f.name) for f in fields(score)}
-            for key in ("box", "truth_box"):
-                box = row.pop(key)
-                for part, value in zip("xywh", box if box is not None else (None,) * 4):
-                    row[f"{key}_{part}"] = value
-            writer.writerow([_cell(row[column]) for column in CSV_COLUMNS])
-
-
-def write_json(summary: dict, path: str | Path) -> None:
-    """Write a summary as JSON (NaN becomes null)."""
-
-    def clean(value):
-        if isinstance(value, float) and not math.isfinite(value):
-            return None
-        if isinstance(value, dict):
-            return {k: clean(v) for k, v in value.items()}
-        if isinstance(value, (list, tuple)):
-            return [clean(v) for v in value]
-        return value
-
-    Path(path).write_text(json.dumps(clean(summary), indent=2) + "\n")
-
-
-# -- plots ----------------------------------------------------------------------------------
-
-
-def _save(figure: Figure, path: str | Path) -> None:
-    FigureCanvasAgg(figure)
-    figure.savefig(path, dpi=100, bbox_inches="tight")
-
-
-def plot_trajectory(
-    scores: Sequence[FrameScore], path: str | Path, *, title: str = "", size: tuple[int, int] | None = None
-) -> None:
-    """Estimated path against the ground-truth centres, in image coordinates (y down)."""
-    figure = Figure(figsize=(6, 4.5))
-    axes = figure.add_subplot()
-    axes.plot([s.truth_x for s in scores], [s.truth_y for s in scores], "g.-", lw=1, ms=3, label="ground truth")
-    axes.plot([s.x for s in scores], [s.y for s in scores], "r.-", lw=1, ms=3, label="estimate")
-    if size is not None:
-        axes.set_xlim(0, size[0])
-        axes.set_ylim(size[1], 0)
-    else:
-        axes.invert_yaxis()
-    axes.set_aspect("equal", adjustable="datalim" if size is None else "box")
-    axes.set_xlabel("x (px)")
-    axes.set_ylabel("y (px)")
-    axes.set_title(title or "trajectory")
-    axes.legend(loc="best")
-    _save(figure, path)
-
-
-def plot_errors(scores: Sequence[FrameScore], path: str | Path, *, title: str = "") -> None:
-    """Centre-location error and box IoU over time; lost frames marked."""
-    figure = Figure(figsize=(7, 3.5))
-    axes = figure.add_subplot()
-    index = [s.index for s in scores]
-    axes.plot(index, [s.center_error for s in scores], "b-", lw=1, label="centre error (px)")
-    axes.axhline(PRECISION_AT, color="grey", ls=":", lw=1)
-    lost = [s.index for s in scores if s.lost]
-    if lost:
-        axes.plot(lost, [0] * len(lost), "kx", ms=4, label="lost")
-    axes.set_ylim(bottom=0)
-    axes.set_xlabel("frame")
-    axes.set_ylabel("centre error (px)")
-    iou_axes = axes.twinx()
-    iou_axes.plot(index, [s.iou for s in scores], "m-", lw=0.8, alpha=0.6)
-    iou_axes.set_ylim(0, 1)
-    iou_axes.set_ylabel("box IoU", color="m")
-    axes.set_title(title or "error over time")
-    axes.legend(loc="upper left")
-    _save(figure, path)
-
-
-def plot_precision(summary: dict, path: str | Path, *, title: str = "") -> None:
-    """The precision curve (share of frames within t px of the truth, t = 0..50)."""
-    figure = Figure(figsize=(5, 4))
-    axes = figure.add_subplot()
-    curve = summary["precision_curve"] or [0.0] * len(PRECISION_THRESHOLDS)
-    axes.plot(PRECISION_THRESHOLDS, curve, "b-")
-    axes.axvline(PRECISION_AT, color="grey", ls=":", lw=1)
-    axes.set_xlim(0, PRECISION_THRESHOLDS[-1])
-    axes.set_ylim(0, 1.02)
-    axes.set_xlabel("location error threshold (px)")
-    axes.set_ylabel("precision")
-    value = summary["precision_20px"]
-    default = "precision (no scored frame)" if value is None else f"precision at {PRECISION_AT:g} px = {value:.3f}"
-    axes.set_title(title or default)
-    _save(figure, path)
-
-
-# -- annotated video ------------------------------------------------------------------------
-
-
-def annotate(frame: Frame, step: TrackStep) -> np.ndarray:
-    """The frame as BGR with the truth (green box / contour), the estimate (red box and
-    cross, proto-object contour in yellow) and a status line."""
-    image = cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR)
-    if frame.truth.mask is not None:
-        contours, _ = cv2.findContours(frame.truth.mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        cv2.drawContours(image, contours, -1, (0, 200, 0), 1)
-    if frame.truth.box is not None:
-        x, y, w, h = (int(round(v)) for v in frame.truth.box)
-        cv2.rectangle(image, (x, y), (x + w - 1, y + h - 1), (0, 200, 0), 2)
-    if step.mask is not None:
-        contours, _ = cv2.findContours(step.mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        cv2.drawContours(image, contours, -1, (0, 230, 255), 1)
-    if step.box is not None:
-        x, y, w, h = (int(round(v)) for v in step.box)
-        cv2.rectangle(image, (x, y), (x + w - 1, y + h - 1), (0, 0, 255), 2)
-    if step.position is not None:
-        cv2.drawMarker(
-            image, (int(round(step.position[0])), int(round(step.position[1]))), (0, 0, 255), cv2.MARKER_CROSS, 16, 2
-        )
-    status = f"#{frame.index} {step.mode}{' LOST' if step.lost else ''}"
-    cv2.putText(image, status, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 3)
-    cv2.putText(image, status, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1)
-    return image
-
-
-class AnnotatedVideo:
-    """Writes an annotated mp4 (``mp4v``) and a PNG strip of evenly spaced frames, frame by
-    frame as tracking goes (nothing but the strip's thumbnails is kept in memory)."""
-
-    def __init__(
-        self,
-        video_path: str | Path | None,
-        strip_path: str | Path | None,
-        *,
-        size: tuple[int, int],
-        frames: int,
-        fps: float = 10.0,
-        strip_frames: int = 8,
-        thumb_width: int = 320,
-    ):
-        self.strip_path = None if strip_path is None else Path(strip_path)
-        self._writer = None
-        if video_path is not None:
-            self._writer = cv2.VideoWriter(str(video_path), cv2.VideoWriter_fourcc(*"mp4v"), fps, tuple(size))
-        count = min(strip_frames, frames)
-        self._wanted = set(np.linspace(0, frames - 1, count).round().astype(int).tolist()) if count > 0 else set()
-        self._thumb_size = (thumb_width, max(1, round(thumb_width * size[1] / size[0])))
-        self._thumbs: list[np.ndarray] = []
-        self._position = 0
-
-    def add(self, frame: Frame, step: TrackStep) -> None:
-        """Annotate and write one frame."""
-        image = annotate(frame, step)
-        if self._writer is not None:
-            self._writer.write(image)
-        if self._position in self._wanted:
-            self._thumbs.append(cv2.resize(image, self._thumb_size, interpolation=cv2.INTER_AREA))
-        self._position += 1
-
-    def close(self) -> None:
-        """Finish the video and write the strip (rows of four thumbnails)."""
-        if self._writer is not None:
-            self._writer.release()
-        if self.strip_path is not None and self._thumbs:
-            per_row = 4
-            blank = np.zeros_like(self._thumbs[0])
-            rows = [self._thumbs[i : i + per_row] for i in range(0, len(self._thumbs), per_row)]
-            rows = [np.hstack(row + [blank] * (per_row - len(row))) for row in rows]
-            cv2.imwrite(str(self.strip_path), np.vstack(rows))
