@@ -12,7 +12,6 @@ ground-truth box; the BP trackers start from nothing. Writes tracking_cv.csv and
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -22,23 +21,21 @@ from brainprog.cli.track import TABLE_COLUMNS, load_detectors, markdown_table, m
 from brainprog.datasets.folds import read_folds_csv
 from brainprog.datasets.videos import open_video
 from brainprog.paths import shared_data_dir
+from brainprog.protocol.results import ResultsFolder
 from brainprog.tracking.scoring import evaluate
 from brainprog.tracking.trackers import BP_TRACKERS
 
 
 def fold_programs(experiment: Path) -> dict[str, Path]:
     """Sequence name -> best.json of the best run (training F) of the fold that tests it."""
-    mapping, groups = read_folds_csv(experiment / "folds.csv")
+    folder = ResultsFolder(experiment)
+    mapping, groups = read_folds_csv(folder.folds_csv)
     fold_of_group = {groups[item]: fold for item, fold in mapping.items()}
-    best = {}
-    for summary_path in experiment.glob("fold*/run*/summary.json"):
-        summary = json.loads(summary_path.read_text())
-        if summary["fold"] not in best or summary["train_f"] > best[summary["fold"]][0]:
-            best[summary["fold"]] = (summary["train_f"], summary_path.parent / "best.json")
+    best = folder.best_per_fold()
     missing = sorted({f for f in fold_of_group.values() if f not in best})
     if missing:
         sys.exit(f"{experiment}: no finished run for fold(s) {missing}")
-    return {group: best[fold][1] for group, fold in fold_of_group.items()}
+    return {group: best[fold].program for group, fold in fold_of_group.items()}
 
 
 def main() -> None:

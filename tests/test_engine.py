@@ -158,7 +158,7 @@ def test_resume_after_sigkill_matches_an_uninterrupted_run(tmp_path, sample_dir)
 
 def test_a_live_run_locks_its_results_folder(tmp_path):
     from brainprog.errors import RunDirError
-    from brainprog.protocol.experiment import RunLock
+    from brainprog.protocol.locking import RunLock
 
     with RunLock(tmp_path):
         with pytest.raises(RunDirError, match="in use by a live run"):
@@ -170,7 +170,7 @@ def test_a_live_run_locks_its_results_folder(tmp_path):
 
 
 def test_usage_table_counts_only_trees_the_efi_reads():
-    from brainprog.protocol.experiment import usage_table
+    from brainprog.protocol.tables import usage_table
 
     program = _program(["add", "CM_I", "CM_C"], evo_c=["sqrt", "Ig"])
     table = usage_table([program, program])

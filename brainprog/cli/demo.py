@@ -35,15 +35,16 @@ def run(args) -> int:
         f"{folds} fold(s) x {config.protocol.runs_per_fold} run(s), sample horses at "
         f"{config.data.resolution[0]}x{config.data.resolution[1]}"
     )
-    table = Experiment(config, out, jobs=args.jobs).run()
+    experiment = Experiment(config, out, jobs=args.jobs)
+    experiment.run()
     print("\n" + (out / "results.md").read_text().split("\n\n")[0])
-    best = table.loc[table.train_f.idxmax()]
-    run_dir = out / f"fold{int(best.fold)}" / f"run{int(best.run)}"
-    baselines = json.loads((out / f"fold{int(best.fold)}" / "baselines.json").read_text())
-    print(f"\nbest program (fold {int(best.fold)}, run {int(best.run)}):")
+    best = experiment.folder.best_run()
+    run_dir = best.folder
+    baselines = json.loads(experiment.folder.baselines_json(best.group).read_text())
+    print(f"\nbest program (fold {best.group}, run {best.run}):")
     print((run_dir / "best.txt").read_text())
     print(
-        f"its test F on its held-out fold:  evolved {best.test_f:.3f}   Itti-Koch "
+        f"its test F on its held-out fold:  evolved {best.summary['test_f']:.3f}   Itti-Koch "
         f"{baselines['itti_test_f']:.3f}   central ellipse {baselines['ellipse_test_f']:.3f}"
     )
 

@@ -33,11 +33,16 @@ def run(args) -> int:
         config = dataclasses.replace(config, seed=args.seed)
     out = args.out or project_root() / "results" / config.name
     experiment = Experiment(config, out, jobs=default_jobs(args.jobs), quiet=args.quiet)
-    table = experiment.run(resume=args.resume)
+    experiment.run(resume=args.resume)
+    folder = experiment.folder
     print((out / "results.md").read_text())
-    best = table.loc[table.train_f.idxmax()]
-    best_dir = out / f"fold{int(best.fold)}" / f"run{int(best.run)}"
-    print(f"best run: fold {int(best.fold)} run {int(best.run)} (train F {best.train_f:.3f}, test F {best.test_f:.3f})")
-    print((best_dir / "best.txt").read_text())
+    best = folder.best_run()
+    print(
+        f"best run: fold {best.group} run {best.run} (train F {best.train_f:.3f}, test F {best.summary['test_f']:.3f})"
+    )
+    handed_on = folder.handed_on()
+    where = "trained on every item" if handed_on.group == "all" else f"fold {handed_on.group} run {handed_on.run}"
+    print(f"the program handed on ({where}), in {out / 'best.txt'}:")
+    print((out / "best.txt").read_text())
     print(f"results in {out}")
     return 0

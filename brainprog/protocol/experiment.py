@@ -1,117 +1,34 @@
-"""Evolution jobs: the k-fold protocol of papers/001 (folds x runs), results folders, locking.
+"""Evolution jobs: the k-fold protocol of papers/001 (folds x runs) written into a results folder.
 
-Layout of a results folder::
-
-    OUT/experiment.json        resolved config, master seed, versions, timings
-    OUT/folds.csv              the fold of every item
-    OUT/stacks/                training/test images at the evaluation resolution (.npy)
-    OUT/fold{f}/run{r}/        config.json, generations.csv, checkpoint.json, best.{json,txt,py}, summary.json
-    OUT/all/run{r}/            the same for runs trained on every item (protocol.final_runs; no test F)
-    OUT/results.csv, results.md   papers/001 Tables 5-6: train/test F per fold and run, mean and sigma
-    OUT/baselines.csv          Itti-Koch and the central ellipse on the same test folds
+The folder's layout is :class:`brainprog.protocol.results.ResultsFolder`'s.
 """
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
-import os
-import platform
-import subprocess
-import sys
 import time
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from deap import gp
 from tqdm import tqdm
 
 from brainprog.datasets.folds import assign_folds, train_test, write_folds_csv
 from brainprog.datasets.images import ImageSet
 from brainprog.errors import RunDirError
-from brainprog.evolution.engine import STAT_COLUMNS, evolve
+from brainprog.evolution.engine import evolve
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import size
 from brainprog.programs.export import write_all_forms
 from brainprog.programs.files import load_program_file
-from brainprog.programs.trees import KIND_NAMES, is_constant
 from brainprog.protocol.baselines import baseline_scores
 from brainprog.protocol.config import RunConfig
-
-PACKAGES = ("numpy", "opencv-contrib-python-headless", "scikit-image", "deap", "joblib", "pandas", "matplotlib")
-
-
-def versions() -> dict:
-    """Versions of Python, brainprog and its main dependencies."""
-    found = {"python": sys.version.split()[0], "platform": platform.platform()}
-    for name in ("brainprog",) + PACKAGES:
-        try:
-            found[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            found[name] = None
-    return found
-
-
-def source_commit() -> str | None:
-    """The git commit of the running brainprog checkout ('+dirty' if modified), or None."""
-    root = Path(__file__).resolve().parents[2]
-    try:
-        head = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None
-    return head + ("+dirty" if dirty else "")
-
-
-class RunLock:
-    """An exclusive lock on a results folder (a file holding the owner's PID)."""
-
-    def __init__(self, folder: Path):
-        self.path = Path(folder) / ".lock"
-
-    def __enter__(self):
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        try:
-            fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        except FileExistsError:
-            owner = self._owner()
-            if owner is not None and _alive(owner):
-                raise RunDirError(f"{self.path.parent}: in use by a live run (pid {owner})") from None
-            self.path.unlink(missing_ok=True)
-            fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        with os.fdopen(fd, "w") as handle:
-            handle.write(str(os.getpid()))
-        return self
-
-    def __exit__(self, *exc):
-        self.path.unlink(missing_ok=True)
-
-    def _owner(self) -> int | None:
-        try:
-            return int(self.path.read_text().strip())
-        except (OSError, ValueError):
-            return None
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
+from brainprog.protocol.locking import RunLock
+from brainprog.protocol.provenance import source_commit, versions
+from brainprog.protocol.results import FINAL, ResultsFolder
+from brainprog.protocol.tables import results_markdown, usage_table, write_generations
 
 
 def open_dataset(config: RunConfig) -> ImageSet:
@@ -130,17 +47,18 @@ class Experiment:
             config = dataclasses.replace(config, seed=int(np.random.SeedSequence().entropy % 2**32))
         self.config = config
         self.out = Path(out)
+        self.folder = ResultsFolder(self.out)
         self.jobs = jobs
         self.quiet = quiet
 
     def run(self, *, resume: bool = False) -> pd.DataFrame:
         """Run every (test fold, run) pair not yet finished; return the results table."""
-        if not resume and (self.out / "experiment.json").exists():
+        if not resume and self.folder.experiment_json.exists():
             raise RunDirError(
                 f"{self.out}: holds an earlier experiment; pass --resume to continue it or choose another --out"
             )
         with RunLock(self.out):
-            if resume and (self.out / "experiment.json").exists():
+            if resume and self.folder.experiment_json.exists():
                 self._check_same_config()
             started = time.time()
             dataset = open_dataset(self.config)
@@ -150,25 +68,26 @@ class Experiment:
                 seed=self.config.data.fold_seed,
                 groups=dataset.groups if self.config.data.kind == "frames" else None,
             )
-            write_folds_csv(self.out / "folds.csv", folds, dataset.groups)
+            write_folds_csv(self.folder.folds_csv, folds, dataset.groups)
             self._write_experiment_json(started, finished=None)
             test_folds = self.config.protocol.test_folds or tuple(range(self.config.data.folds))
             for fold in test_folds:
                 train, test = self._stacks(dataset, folds, fold)
                 self._baselines(fold, test)
                 for run in range(self.config.protocol.runs_per_fold):
-                    self._run_one(f"fold{fold}", run, train, test, resume)
+                    self._run_one(fold, run, train, test, resume)
             if self.config.protocol.final_runs:
-                everything = self._stack("all", dataset, dataset.stems)
+                everything = self._stack(FINAL, dataset, dataset.stems)
                 for run in range(self.config.protocol.final_runs):
-                    self._run_one("all", run, everything, None, resume)
+                    self._run_one(FINAL, run, everything, None, resume)
             table = self._tables()
+            self.folder.write_best()
             self._write_experiment_json(started, finished=time.time())
             return table
 
     def _check_same_config(self):
         """On resume: the config must be the recorded one; a seed drawn afresh yields to the recorded."""
-        earlier = json.loads((self.out / "experiment.json").read_text())
+        earlier = json.loads(self.folder.experiment_json.read_text())
         recorded_seed = earlier["config"]["seed"]
         if self.seed_given and self.config.seed != recorded_seed:
             raise RunDirError(
@@ -190,7 +109,7 @@ class Experiment:
             "finished": finished,
             "wall_seconds": None if finished is None else round(finished - started, 2),
         }
-        (self.out / "experiment.json").write_text(json.dumps(record, indent=1) + "\n")
+        self.folder.experiment_json.write_text(json.dumps(record, indent=1) + "\n")
 
     def _stacks(self, dataset, folds, fold):
         train, test = train_test(folds, fold)
@@ -198,21 +117,22 @@ class Experiment:
 
     def _stack(self, prefix: str, dataset, keys) -> ImageStack:
         """The items ``keys`` at the evaluation resolution, written once under OUT/stacks."""
-        stack = ImageStack(self.out / "stacks" / f"{prefix}_images.npy", self.out / "stacks" / f"{prefix}_masks.npy")
+        stacks = self.folder.stacks
+        stack = ImageStack(stacks / f"{prefix}_images.npy", stacks / f"{prefix}_masks.npy")
         if stack.images_path.exists() and stack.masks_path.exists():
             return stack
         images, masks = dataset.subset(keys).load_all(resolution=tuple(self.config.data.resolution))
-        return ImageStack.write(self.out / "stacks", prefix, images, masks)
+        return ImageStack.write(stacks, prefix, images, masks)
 
     def _baselines(self, fold, test):
-        path = self.out / f"fold{fold}" / "baselines.json"
+        path = self.folder.baselines_json(fold)
         if not path.exists():
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps({"fold": fold, **baseline_scores(test, self.config.ads)}, indent=1))
 
-    def run_seed(self, group: str, run: int) -> np.random.SeedSequence:
-        """The child seed of one run; ``group`` is 'fold<k>' or 'all' (seeded as fold number k = folds)."""
-        fold = self.config.data.folds if group == "all" else int(group.removeprefix("fold"))
+    def run_seed(self, group: int | str, run: int) -> np.random.SeedSequence:
+        """The child seed of one run; ``group`` is a fold or ``"all"`` (seeded as fold number k = folds)."""
+        fold = self.config.data.folds if group == FINAL else int(group)
         return np.random.SeedSequence(self.config.seed, spawn_key=(fold, run))
 
     def _evaluator(self, stack: ImageStack, jobs: int) -> Evaluator:
@@ -225,13 +145,13 @@ class Experiment:
         )
 
     def _run_one(self, group, run, train, test, resume):
-        folder = self.out / group / f"run{run}"
+        folder = self.folder.run_dir(group, run)
         if (folder / "summary.json").exists():
             return
         folder.mkdir(parents=True, exist_ok=True)
         gp = self.config.gp
         seed = self.run_seed(group, run)
-        fold = None if group == "all" else int(group.removeprefix("fold"))
+        fold = None if group == FINAL else int(group)
         (folder / "config.json").write_text(
             json.dumps(
                 {
@@ -248,7 +168,7 @@ class Experiment:
         evaluator = self._evaluator(train, self.jobs)
         bar = tqdm(
             total=gp.generations + 1,
-            desc=f"{group} run {run}",
+            desc=f"{'all' if fold is None else f'fold{fold}'} run {run}",
             disable=self.quiet,
             unit="gen",
             leave=True,
@@ -264,7 +184,7 @@ class Experiment:
         started = time.perf_counter()
         state = evolve(gp, seed, evaluator, checkpoint=checkpoint, resume=resume, on_generation=progress)
         bar.close()
-        _write_generations(folder / "generations.csv", state.stats)
+        write_generations(folder / "generations.csv", state.stats)
         test_scores = None
         if test is not None:
             tester = self._evaluator(test, 1)
@@ -299,13 +219,12 @@ class Experiment:
         (folder / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
 
     def _tables(self) -> pd.DataFrame:
-        rows = []
-        for path in sorted(self.out.glob("fold*/run*/summary.json")):
-            s = json.loads(path.read_text())
-            rows.append({k: s[k] for k in ("fold", "run", "train_f", "test_f", "nodes", "evolution_seconds")})
+        columns = ("fold", "run", "train_f", "test_f", "nodes", "evolution_seconds")
+        runs = self.folder.runs()
+        rows = [{k: r.summary[k] for k in columns} for r in runs]
         table = pd.DataFrame(rows).sort_values(["fold", "run"])
         table.to_csv(self.out / "results.csv", index=False)
-        final = [json.loads(p.read_text()) for p in sorted(self.out.glob("all/run*/summary.json"))]
+        final = [r.summary for r in self.folder.runs(final=True)]
         text = results_markdown(table, self._baseline_table())
         if final:
             text += (
@@ -313,80 +232,13 @@ class Experiment:
                 + "".join(f"| {s['run']} | {s['train_f']:.3f} | {s['nodes']} |\n" for s in final)
             )
         (self.out / "results.md").write_text(text)
-        programs = [load_program_file(p).program for p in sorted(self.out.glob("fold*/run*/best.json"))]
+        programs = [load_program_file(r.program).program for r in runs]
         usage_table(programs).to_csv(self.out / "usage.csv", index=False)
         return table
 
     def _baseline_table(self) -> pd.DataFrame:
-        rows = [json.loads(p.read_text()) for p in sorted(self.out.glob("fold*/baselines.json"))]
+        folds = sorted({r.group for r in self.folder.runs()})
+        rows = [json.loads(self.folder.baselines_json(f).read_text()) for f in folds]
         table = pd.DataFrame(rows)
         table.to_csv(self.out / "baselines.csv", index=False)
         return table
-
-
-def usage_table(programs: list) -> pd.DataFrame:
-    """papers/001 Fig. 9: how often each function and terminal appears in the best programs.
-
-    A visual-map tree is counted only where the EFI reads its conspicuity map. ``programs`` is
-    the share of best programs using the name at least once in that tree kind.
-    """
-    counts: dict = {}
-    for program in programs:
-        used = set(program.used_kinds()) | {"EFI"}
-        for kind, tree in zip(KIND_NAMES, program.trees):
-            if kind not in used:
-                continue
-            seen = set()
-            for node in tree:
-                if is_constant(node):
-                    continue
-                role = "terminal" if isinstance(node, gp.Terminal) else "function"
-                entry = counts.setdefault((kind, role, node.name), [0, 0])
-                entry[0] += 1
-                if node.name not in seen:
-                    entry[1] += 1
-                    seen.add(node.name)
-    rows = [
-        {"kind": k, "role": r, "name": n, "count": c, "programs": u / max(1, len(programs))}
-        for (k, r, n), (c, u) in counts.items()
-    ]
-    columns = ["kind", "role", "name", "count", "programs"]
-    return pd.DataFrame(rows, columns=columns).sort_values(["kind", "role", "count"], ascending=[True, True, False])
-
-
-def results_markdown(table: pd.DataFrame, baselines: pd.DataFrame) -> str:
-    """papers/001 Tables 5-6: per fold and run, train and test F; mean and sigma per fold."""
-    lines = [
-        "| fold | runs | train F (mean ± σ) | test F (mean ± σ) | best run test F | Itti-Koch test F | "
-        "central ellipse test F |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for fold, group in table.groupby("fold"):
-        base = baselines[baselines["fold"] == fold]
-        itti = f"{base['itti_test_f'].iloc[0]:.3f}" if len(base) else "–"
-        ellipse = f"{base['ellipse_test_f'].iloc[0]:.3f}" if len(base) else "–"
-        lines.append(
-            f"| {fold} | {len(group)} | {group.train_f.mean():.3f} ± {group.train_f.std(ddof=0):.3f} | "
-            f"{group.test_f.mean():.3f} ± {group.test_f.std(ddof=0):.3f} | "
-            f"{group.loc[group.train_f.idxmax(), 'test_f']:.3f} | {itti} | {ellipse} |"
-        )
-    lines.append(
-        f"| all | {len(table)} | {table.train_f.mean():.3f} ± {table.train_f.std(ddof=0):.3f} | "
-        f"{table.test_f.mean():.3f} ± {table.test_f.std(ddof=0):.3f} | | "
-        + (
-            f"{baselines.itti_test_f.mean():.3f} | {baselines.ellipse_test_f.mean():.3f} |"
-            if len(baselines)
-            else "– | – |"
-        )
-    )
-    lines += ["", "Per run:", "", "| fold | run | train F | test F | nodes |", "|---|---|---|---|---|"]
-    lines += [f"| {r.fold} | {r.run} | {r.train_f:.3f} | {r.test_f:.3f} | {r.nodes} |" for r in table.itertuples()]
-    return "\n".join(lines) + "\n"
-
-
-def _write_generations(path: Path, stats: list) -> None:
-    with open(path, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=STAT_COLUMNS)
-        writer.writeheader()
-        for row in stats:
-            writer.writerow({k: row[k] for k in STAT_COLUMNS})

@@ -1,0 +1,40 @@
+"""What a results folder records about how it was made: package versions and the source commit."""
+
+from __future__ import annotations
+
+import platform
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+
+PACKAGES = ("numpy", "opencv-contrib-python-headless", "scikit-image", "deap", "joblib", "pandas", "matplotlib")
+
+
+def versions() -> dict:
+    """Versions of Python, brainprog and its main dependencies."""
+    found = {"python": sys.version.split()[0], "platform": platform.platform()}
+    for name in ("brainprog",) + PACKAGES:
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            found[name] = None
+    return found
+
+
+def source_commit() -> str | None:
+    """The git commit of the running brainprog checkout ('+dirty' if modified), or None."""
+    root = Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return head + ("+dirty" if dirty else "")

@@ -1,0 +1,117 @@
+"""The results folder of an evolution experiment, as one object that knows its layout.
+
+Layout::
+
+    OUT/experiment.json        resolved config, master seed, versions, timings
+    OUT/folds.csv              the fold of every item
+    OUT/stacks/                training/test images at the evaluation resolution (.npy)
+    OUT/fold{f}/baselines.json Itti-Koch and the central ellipse on fold f's test set
+    OUT/fold{f}/run{r}/        config.json, generations.csv, checkpoint.json, best.{json,txt,py}, summary.json
+    OUT/all/run{r}/            the same for runs trained on every item (protocol.final_runs; no test F)
+    OUT/results.csv, results.md   papers/001 Tables 5-6: train/test F per fold and run, mean and sigma
+    OUT/baselines.csv          the baselines of every test fold
+    OUT/usage.csv              papers/001 Fig. 9: primitive use in the best programs
+    OUT/best.{json,txt,py}     the program the experiment hands on (see :meth:`ResultsFolder.handed_on`)
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+from brainprog.errors import RunDirError
+
+FINAL = "all"
+"""The group name of the runs trained on every item."""
+PROGRAM_FORMS = (".json", ".txt", ".py")
+"""Suffixes of a best program's three forms."""
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """One finished run: its group (a fold number, or ``"all"``), run number, folder and summary."""
+
+    group: int | str
+    run: int
+    folder: Path
+    summary: dict
+
+    @property
+    def train_f(self) -> float:
+        return float(self.summary["train_f"])
+
+    @property
+    def program(self) -> Path:
+        """The run's best program file."""
+        return self.folder / "best.json"
+
+
+class ResultsFolder:
+    """Paths of an experiment's results folder, its finished runs, and the program it hands on."""
+
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+
+    @property
+    def experiment_json(self) -> Path:
+        return self.root / "experiment.json"
+
+    @property
+    def folds_csv(self) -> Path:
+        return self.root / "folds.csv"
+
+    @property
+    def stacks(self) -> Path:
+        return self.root / "stacks"
+
+    def group_dir(self, group: int | str) -> Path:
+        """``fold{f}`` for a test fold, ``all`` for the final runs."""
+        return self.root / (FINAL if group == FINAL else f"fold{int(group)}")
+
+    def run_dir(self, group: int | str, run: int) -> Path:
+        return self.group_dir(group) / f"run{run}"
+
+    def baselines_json(self, fold: int) -> Path:
+        return self.group_dir(fold) / "baselines.json"
+
+    def runs(self, *, final: bool = False) -> list[RunRecord]:
+        """Finished runs (those with a summary), cross-validation runs or final runs, in order."""
+        pattern = f"{FINAL}/run*/summary.json" if final else "fold*/run*/summary.json"
+        records = []
+        for path in self.root.glob(pattern):
+            summary = json.loads(path.read_text())
+            group = FINAL if final else int(summary["fold"])
+            records.append(RunRecord(group, int(summary["run"]), path.parent, summary))
+        return sorted(records, key=lambda r: (str(r.group), r.run) if final else (r.group, r.run))
+
+    def best_run(self, *, fold: int | None = None, final: bool = False) -> RunRecord:
+        """The run with the highest training F (the first of equals), of one fold or of all."""
+        candidates = [r for r in self.runs(final=final) if fold is None or r.group == fold]
+        if not candidates:
+            where = "final runs" if final else ("runs" if fold is None else f"runs of fold {fold}")
+            raise RunDirError(f"{self.root}: no finished {where}")
+        return max(candidates, key=lambda r: (r.train_f, -_order(r)))
+
+    def best_per_fold(self) -> dict[int, RunRecord]:
+        """The best run (by training F) of every fold with a finished run."""
+        return {fold: self.best_run(fold=fold) for fold in sorted({r.group for r in self.runs()})}
+
+    def handed_on(self) -> RunRecord:
+        """The program to deploy: the best final run (trained on every item) if any, else the best run."""
+        return self.best_run(final=True) if self.runs(final=True) else self.best_run()
+
+    def write_best(self) -> RunRecord:
+        """Copy the handed-on program's three forms to OUT/best.*; return its run."""
+        record = self.handed_on()
+        for suffix in PROGRAM_FORMS:
+            source = record.folder / f"best{suffix}"
+            if source.is_file():
+                shutil.copyfile(source, self.root / f"best{suffix}")
+        return record
+
+
+def _order(record: RunRecord) -> int:
+    group = -1 if record.group == FINAL else int(record.group)
+    return group * 100_000 + record.run
