@@ -6,7 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from brainprog.datasets.images import ImageSet, SkippedItemWarning, read_mask, read_rgb
+from brainprog.datasets.images import ImageSet
+from brainprog.datasets.readers import SkippedItemWarning, read_mask, read_rgb
 from brainprog.errors import ConfigError, DataError
 
 

@@ -13,7 +13,7 @@ import pytest
 from brainprog import paths
 from brainprog.ads.saliency import StreamParams, detect
 from brainprog.cli import main
-from brainprog.datasets.images import read_rgb
+from brainprog.datasets.readers import read_rgb
 from brainprog.errors import ProgramError
 from brainprog.evolution.variation import random_program
 from brainprog.programs.export import export_program, program_python, write_all_forms

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from brainprog import paths, primitives
 from brainprog.ads.saliency import StreamParams, detect
-from brainprog.datasets.images import read_rgb
+from brainprog.datasets.readers import read_rgb
 from brainprog.errors import ProgramError
 from brainprog.evolution.variation import random_program
 from brainprog.programs.export import program_text

@@ -6,7 +6,7 @@ import pytest
 from brainprog import paths
 from brainprog.ads import skeleton
 from brainprog.ads.saliency import ImageTerminals, detect
-from brainprog.datasets.images import read_rgb
+from brainprog.datasets.readers import read_rgb
 from brainprog.evolution.variation import generate_tree, random_program
 from brainprog.programs.files import load_program_file, tree_from_nested, tree_to_nested
 from brainprog.programs.simplify import RULES, nonnegative, simplify

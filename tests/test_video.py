@@ -218,7 +218,7 @@ def test_bad_masks(tmp_path):
     with pytest.raises(DataError, match=r"00001\.png: mask is not binary: it has 3 distinct"):
         list(open_video(root))
     cv2.imwrite(str(root / "masks" / "00001.png"), np.zeros((H + 1, W), np.uint8))
-    with pytest.raises(DataError, match=r"00001\.png: mask is 48x33 but frame is 48x32"):
+    with pytest.raises(DataError, match=r"00001\.png: mask is 48x33 but image is 48x32"):
         list(open_video(root))
     cv2.imwrite(str(root / "masks" / "00001.png"), np.zeros((H, W), np.uint8))
     empty = list(open_video(root))[1].truth  # an empty mask means the object is absent

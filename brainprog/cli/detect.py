@@ -9,7 +9,8 @@ import cv2
 import numpy as np
 
 from brainprog.cli.options import parse_resolution
-from brainprog.datasets.images import IMAGE_SUFFIXES, ImageSet, read_rgb
+from brainprog.datasets.images import ImageSet
+from brainprog.datasets.readers import IMAGE_SUFFIXES, read_rgb
 from brainprog.errors import DataError
 from brainprog.metrics import f_measure
 from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector

@@ -8,8 +8,8 @@ import math
 from pathlib import Path
 
 from brainprog.cli.options import parse_resolution
-from brainprog.datasets.videos import VIDEO_SUFFIXES, VideoSource, open_video
-from brainprog.errors import DataError
+from brainprog.datasets.readers import find_sequences
+from brainprog.datasets.videos import VideoSource, open_video
 from brainprog.tracking.detectors import PROGRAM_RESOLUTION, Detector, resolve_detector
 from brainprog.tracking.filters import DEFAULT_KGAIN
 from brainprog.tracking.outputs import write_frames_csv, write_json
@@ -209,21 +209,6 @@ def format_summary(summary: dict) -> str:
         f"lost {summary['lost_frames']}"
     )
     return head + "\n" + body
-
-
-def find_sequences(folder: Path) -> list[Path]:
-    """Sequences in ``folder``: sub-folders with ``frames/`` or ``img/``, and video files."""
-    if not folder.is_dir():
-        raise DataError(f"{folder}: videos folder not found")
-    found = sorted(
-        p
-        for p in folder.iterdir()
-        if (p.is_dir() and ((p / "frames").is_dir() or (p / "img").is_dir()))
-        or (p.is_file() and p.suffix.lower() in VIDEO_SUFFIXES)
-    )
-    if not found:
-        raise DataError(f"{folder}: no sequence (sub-folder with frames/ or img/, or video file)")
-    return found
 
 
 def run_bench(args) -> int:

@@ -1,150 +1,34 @@
-"""Still-image data: reading images and masks, and image sets with validation.
+"""Image sets: images with their object masks, paired by stem, validated and loaded.
 
 An *image set* is a folder with ``images/`` and ``masks/``; an image and its mask share a
 stem (``images/horse001.jpg`` ↔ ``masks/horse001.png``). DAVIS-style video folders
 (``<seq>/frames/*`` + ``<seq>/masks/*``) open as an image set whose items are grouped by
 sequence (:meth:`ImageSet.open_frames`).
 
-Every problem with a file is reported as a :class:`~brainprog.errors.DataError` whose
-message is one line: the file's path, a colon, and what is wrong with it.
+Files are read by :mod:`brainprog.datasets.readers`, whose rules and one-line errors apply.
 """
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 import cv2
 import numpy as np
 
+from brainprog.datasets.readers import (
+    SEQUENCE_FRAMES,
+    SEQUENCE_MASKS,
+    ErrorPolicy,
+    ItemError,
+    OnError,
+    is_sequence,
+    list_images,
+    read_mask,
+    read_rgb,
+)
 from brainprog.errors import ConfigError, DataError
-
-IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
-"""File suffixes (case-insensitive) recognised as images or masks."""
-
-OnError = Literal["raise", "skip"]
-
-_JPEG_SOI = b"\xff\xd8"
-_JPEG_EOI = b"\xff\xd9"
-# Bytes that may legitimately follow a JPEG's end-of-image marker (padding, camera trailers).
-_JPEG_TRAILER_WINDOW = 4096
-
-
-class ItemError(DataError):
-    """A problem with one file of a data set.
-
-    Parameters
-    ----------
-    path : Path
-        The offending file.
-    reason : str
-        What is wrong with it, one line.
-    """
-
-    def __init__(self, path: Path, reason: str):
-        super().__init__(f"{path}: {reason}")
-        self.path = Path(path)
-        self.reason = reason
-
-
-class SkippedItemWarning(UserWarning):
-    """An item of a data set was dropped because ``on_error="skip"``."""
-
-
-def _read_bytes(path: Path) -> bytes:
-    if not path.exists():
-        raise ItemError(path, "file not found")
-    if not path.is_file():
-        raise ItemError(path, "not a file")
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise ItemError(path, f"cannot read file ({exc.strerror or exc})") from exc
-    if not data:
-        raise ItemError(path, "file is empty (0 bytes)")
-    return data
-
-
-def _decode(path: Path, flags: int) -> np.ndarray:
-    data = _read_bytes(path)
-    if data.startswith(_JPEG_SOI) and _JPEG_EOI not in data[-_JPEG_TRAILER_WINDOW:]:
-        raise ItemError(path, "JPEG file is truncated (no end-of-image marker)")
-    image = cv2.imdecode(np.frombuffer(data, np.uint8), flags | cv2.IMREAD_IGNORE_ORIENTATION)
-    if image is None or image.size == 0:
-        raise ItemError(path, "cannot decode image (corrupt file or not an image)")
-    return image
-
-
-def read_rgb(path: str | Path) -> np.ndarray:
-    """Read an image file as RGB.
-
-    Grayscale files are replicated to three channels, an alpha channel is dropped and
-    16-bit files are scaled to 8 bits. EXIF orientation is ignored, so the pixels are
-    those stored in the file, in the same layout as their mask.
-
-    Parameters
-    ----------
-    path : str or Path
-        Any format OpenCV decodes (see :data:`IMAGE_SUFFIXES`).
-
-    Returns
-    -------
-    numpy.ndarray
-        ``uint8`` array of shape ``(H, W, 3)``, channels in RGB order.
-
-    Raises
-    ------
-    DataError
-        The file is missing, empty, truncated or cannot be decoded.
-    """
-    bgr = _decode(Path(path), cv2.IMREAD_COLOR)
-    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-
-
-def read_mask(path: str | Path, *, shape: tuple[int, ...] | None = None) -> np.ndarray:
-    """Read a binary object mask.
-
-    The file is read as 8-bit grayscale. Accepted values are 0 (background) and one
-    object value, 255 or 1: a mask whose distinct values are a non-empty-object subset of
-    {0, 255} or of {0, 1}. Anything else (JPEG compression noise, label maps, 1/255
-    masks) is rejected rather than thresholded.
-
-    Parameters
-    ----------
-    path : str or Path
-        The mask file.
-    shape : tuple of int, optional
-        The image's ``(H, W[, C])`` shape; the mask must have the same height and width.
-
-    Returns
-    -------
-    numpy.ndarray
-        ``bool`` array of shape ``(H, W)``, True on the object.
-
-    Raises
-    ------
-    DataError
-        The file is missing or unreadable, its size differs from ``shape``, it has no
-        object pixels, or it is not binary.
-    """
-    path = Path(path)
-    raw = _decode(path, cv2.IMREAD_GRAYSCALE)
-    height, width = raw.shape[:2]
-    if shape is not None and (height, width) != tuple(shape[:2]):
-        raise ItemError(path, f"mask is {width}x{height} but image is {shape[1]}x{shape[0]}")
-    values = [int(v) for v in np.unique(raw)]
-    if not (set(values) <= {0, 255} or set(values) <= {0, 1}):
-        listing = "" if len(values) > 4 else f" ({', '.join(map(str, values))})"
-        raise ItemError(
-            path,
-            f"mask is not binary: it has {len(values)} distinct values{listing}; expected 0 and 255 (or 0 and 1)",
-        )
-    if values == [0]:
-        raise ItemError(path, "mask is empty (no object pixels)")
-    return raw > 0
 
 
 def _check_resolution(resolution: Sequence[int] | None) -> tuple[int, int] | None:
@@ -176,12 +60,11 @@ class ImageItem:
     group: str
 
 
-def _image_files(folder: Path) -> dict[str, list[Path]]:
-    """Image files of ``folder`` by stem (hidden files and other suffixes ignored)."""
+def _images_by_stem(folder: Path) -> dict[str, list[Path]]:
+    """Image files of ``folder`` by stem (see :func:`~brainprog.datasets.readers.list_images`)."""
     by_stem: dict[str, list[Path]] = {}
-    for path in sorted(folder.iterdir()):
-        if path.is_file() and not path.name.startswith(".") and path.suffix.lower() in IMAGE_SUFFIXES:
-            by_stem.setdefault(path.stem, []).append(path)
+    for path in list_images(folder):
+        by_stem.setdefault(path.stem, []).append(path)
     return by_stem
 
 
@@ -211,15 +94,22 @@ class ImageSet:
         on_error: OnError = "raise",
         skipped: Sequence[tuple[Path, str]] = (),
     ):
-        if on_error not in ("raise", "skip"):
-            raise ValueError(f"on_error must be 'raise' or 'skip', got {on_error!r}")
         self.root = Path(root)
-        self.on_error: OnError = on_error
+        self.errors = ErrorPolicy(on_error)
+        self.errors.skipped.extend(skipped)
         self.items: tuple[ImageItem, ...] = tuple(sorted(items, key=lambda item: item.stem))
-        self.skipped: list[tuple[Path, str]] = list(skipped)
         stems = [item.stem for item in self.items]
         if len(set(stems)) != len(stems):
             raise ValueError("item stems must be unique")
+
+    @property
+    def on_error(self) -> OnError:
+        return self.errors.on_error
+
+    @property
+    def skipped(self) -> list[tuple[Path, str]]:
+        """Bad items dropped so far, as ``(path, reason)``."""
+        return self.errors.skipped
 
     # -- construction -----------------------------------------------------------------
 
@@ -286,7 +176,7 @@ class ImageSet:
         if not isinstance(every, (int, np.integer)) or every < 1:
             raise ConfigError(f"every must be a positive integer, got {every!r}")
         if sequences is None:
-            names = [p.name for p in sorted(videos_root.iterdir()) if (p / "frames").is_dir()]
+            names = [p.name for p in sorted(videos_root.iterdir()) if is_sequence(p)]
         else:
             names = list(sequences)
             for name in names:
@@ -294,8 +184,8 @@ class ImageSet:
         image_set = cls([], root=videos_root, on_error=on_error)
         for name in names:
             image_set._add_pairs(
-                videos_root / name / "frames",
-                videos_root / name / "masks",
+                videos_root / name / SEQUENCE_FRAMES,
+                videos_root / name / SEQUENCE_MASKS,
                 group=name,
                 every=int(every),
             )
@@ -305,8 +195,8 @@ class ImageSet:
     def _add_pairs(self, images_dir: Path, masks_dir: Path, *, group: str | None, every: int = 1) -> None:
         _require_dir(images_dir, images_dir.name + "/")
         _require_dir(masks_dir, masks_dir.name + "/")
-        images = _image_files(images_dir)
-        masks = _image_files(masks_dir)
+        images = _images_by_stem(images_dir)
+        masks = _images_by_stem(masks_dir)
         items = []
         for stem in sorted(images)[::every]:
             image_paths = images[stem]
@@ -327,11 +217,7 @@ class ImageSet:
         self.items = tuple(sorted(self.items + tuple(items), key=lambda item: item.stem))
 
     def _fail(self, error: ItemError) -> None:
-        """Raise ``error``, or record and warn about it when skipping."""
-        if self.on_error == "raise":
-            raise error
-        self.skipped.append((error.path, error.reason))
-        warnings.warn(f"skipping {error}", SkippedItemWarning, stacklevel=3)
+        self.errors.fail(error)
 
     def _require_items(self, message: str) -> None:
         if self.items:

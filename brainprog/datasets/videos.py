@@ -17,7 +17,7 @@ non-positive width or height, or NaN (OTB's way to mark an absent target), means
 
 Errors are :class:`~brainprog.errors.DataError` naming the file. With ``on_error="skip"``
 a frame with an unreadable file or a missing or bad annotation is dropped with a
-:class:`~brainprog.data.SkippedItemWarning` and counted in :attr:`VideoSource.skipped`.
+:class:`~brainprog.datasets.readers.SkippedItemWarning` and counted in :attr:`VideoSource.skipped`.
 """
 
 from __future__ import annotations
@@ -25,25 +25,31 @@ from __future__ import annotations
 import csv
 import math
 import re
-import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 import cv2
 import numpy as np
 
-from brainprog.datasets.images import IMAGE_SUFFIXES, ItemError, SkippedItemWarning, read_rgb
+from brainprog.datasets.readers import (
+    OTB_FRAMES,
+    SEQUENCE_FRAMES,
+    SEQUENCE_MASKS,
+    VIDEO_SUFFIXES,
+    ErrorPolicy,
+    ItemError,
+    OnError,
+    is_sequence,
+    list_images,
+    read_mask,
+    read_rgb,
+)
 from brainprog.errors import DataError
 
-OnError = Literal["raise", "skip"]
 Box = tuple[float, float, float, float]
 """An axis-aligned box ``(x, y, w, h)`` in pixels, ``(x, y)`` its top-left corner."""
-
-VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".m4v", ".webm", ".mpg", ".mpeg", ".wmv")
-"""File suffixes (case-insensitive) opened as video files."""
 
 
 def box_from_mask(mask: np.ndarray) -> tuple[int, int, int, int] | None:
@@ -104,41 +110,11 @@ class Frame:
     truth: GroundTruth
 
 
-def _natural_key(path: Path) -> list:
-    return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", path.name)]
-
-
-def _image_files(folder: Path) -> list[Path]:
-    if not folder.is_dir():
-        raise DataError(f"{folder}: folder not found")
-    files = [
-        p for p in folder.iterdir() if p.is_file() and not p.name.startswith(".") and p.suffix.lower() in IMAGE_SUFFIXES
-    ]
-    return sorted(files, key=_natural_key)
-
-
 def _valid_box(values: Sequence[float]) -> Box | None:
     x, y, w, h = (float(v) for v in values)
     if not all(math.isfinite(v) for v in (x, y, w, h)) or w <= 0 or h <= 0:
         return None
     return x, y, w, h
-
-
-def read_mask(path: Path, shape: tuple[int, int]) -> np.ndarray:
-    """Read a per-frame mask (0 / one object value, possibly empty) of frame shape ``(H, W)``."""
-    if not path.is_file():
-        raise ItemError(path, "mask file not found")
-    raw = cv2.imdecode(np.fromfile(str(path), np.uint8), cv2.IMREAD_GRAYSCALE)
-    if raw is None:
-        raise ItemError(path, "cannot decode mask (corrupt file or not an image)")
-    if raw.shape != tuple(shape):
-        raise ItemError(path, f"mask is {raw.shape[1]}x{raw.shape[0]} but frame is {shape[1]}x{shape[0]}")
-    values = set(int(v) for v in np.unique(raw))
-    if not (values <= {0, 255} or values <= {0, 1}):
-        raise ItemError(
-            path, f"mask is not binary: it has {len(values)} distinct values; expected 0 and 255 (or 0 and 1)"
-        )
-    return raw > 0
 
 
 def read_boxes_csv(path: Path) -> dict[int, Box | None]:
@@ -203,7 +179,7 @@ def _no_truth(shape: tuple[int, int]) -> GroundTruth:
 
 
 def _mask_truth(path: Path) -> Annotation:
-    return lambda shape: GroundTruth.from_mask(read_mask(path, shape))
+    return lambda shape: GroundTruth.from_mask(read_mask(path, shape=shape, allow_empty=True))
 
 
 def _box_truth(box: Box | None) -> Annotation:
@@ -234,7 +210,7 @@ class VideoSource(ABC):
         self.path = path
         self.name = path.stem if path.is_file() else path.name
         self.annotated = annotated
-        self.on_error = on_error
+        self.errors = ErrorPolicy(on_error)
         self._annotations = dict(sorted(annotations.items()))
         self._skipped_at_open = skipped
         self.skipped = skipped
@@ -269,11 +245,13 @@ class VideoSource(ABC):
                 continue
             yield Frame(index, rgb, truth)
 
+    @property
+    def on_error(self) -> OnError:
+        return self.errors.on_error
+
     def _fail(self, error: DataError, count: int = 1) -> None:
-        if self.on_error == "raise":
-            raise error
+        self.errors.fail(error, count=count)
         self.skipped += count
-        warnings.warn(f"skipping {error}", SkippedItemWarning, stacklevel=3)
 
     @abstractmethod
     def _probe_size(self) -> tuple[int, int]:
@@ -368,9 +346,7 @@ def _open_capture(path: Path) -> cv2.VideoCapture:
 
 
 def _warn_or_raise(message: str, on_error: OnError) -> None:
-    if on_error == "raise":
-        raise DataError(message)
-    warnings.warn(message, SkippedItemWarning, stacklevel=4)
+    ErrorPolicy(on_error).fail(DataError(message))
 
 
 def _by_position(
@@ -391,7 +367,7 @@ def _by_stem(
     on_error: OnError,
 ) -> tuple[dict[int, Annotation], int]:
     """Pair frames with the masks of the same stem (DAVIS); return annotations and skips."""
-    masks = {m.stem: m for m in _image_files(masks_dir)}
+    masks = {m.stem: m for m in list_images(masks_dir)}
     frame_stems = {f.stem for f in frames}
     orphans = sorted(stem for stem in masks if stem not in frame_stems)
     if orphans:
@@ -482,7 +458,7 @@ def open_video(
                 )
         if masks is not None:
             annotations, skipped = _by_position(
-                masks, count, [_mask_truth(m) for m in _image_files(masks)], "masks", on_error
+                masks, count, [_mask_truth(m) for m in list_images(masks)], "masks", on_error
             )
         elif boxes is not None:
             annotations, skipped = _by_row(boxes, count, on_error)
@@ -499,21 +475,21 @@ def open_video(
     if not path.is_dir():
         raise DataError(f"{path}: no such video file or sequence folder")
     otb_truth = path / "groundtruth_rect.txt"
-    if (path / "frames").is_dir():
-        frames = _image_files(path / "frames")
-    elif (path / "img").is_dir():
-        frames = _image_files(path / "img")
+    if is_sequence(path):
+        frames = list_images(path / SEQUENCE_FRAMES)
+    elif (path / OTB_FRAMES).is_dir():
+        frames = list_images(path / OTB_FRAMES)
     else:
-        frames = _image_files(path)
+        frames = list_images(path)
     if masks is not None:
         annotations, skipped = _by_position(
-            masks, len(frames), [_mask_truth(m) for m in _image_files(masks)], "masks", on_error
+            masks, len(frames), [_mask_truth(m) for m in list_images(masks)], "masks", on_error
         )
     elif boxes is not None:
         annotations, skipped = _by_row(boxes, len(frames), on_error)
-    elif (path / "frames").is_dir():
-        annotations, skipped = _by_stem(frames, path / "masks", on_error)
-    elif (path / "img").is_dir():
+    elif is_sequence(path):
+        annotations, skipped = _by_stem(frames, path / SEQUENCE_MASKS, on_error)
+    elif (path / OTB_FRAMES).is_dir():
         annotations, skipped = _by_position(
             otb_truth, len(frames), [_box_truth(b) for b in read_otb_groundtruth(otb_truth)], "boxes", on_error
         )
