@@ -20,7 +20,7 @@ from brainprog.evolution.fitness import WORST, score_image
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import random_program
 from brainprog.primitives import PRIMITIVES
-from brainprog.programs.files import tree_from_nested
+from brainprog.programs.json_form import tree_from_nested
 from brainprog.programs.trees import Program
 from brainprog.protocol.config import GPConfig
 

@@ -16,15 +16,9 @@ from brainprog.ads.saliency import StreamParams, detect
 from brainprog.datasets.readers import read_rgb
 from brainprog.errors import ProgramError
 from brainprog.evolution.variation import random_program
-from brainprog.programs.export import program_text
-from brainprog.programs.files import (
-    load_program_file,
-    program_from_dict,
-    program_from_text,
-    program_to_dict,
-    save_program_file,
-    tree_from_text,
-)
+from brainprog.programs.files import load_program_file, save_program_file
+from brainprog.programs.json_form import program_from_dict, program_to_dict
+from brainprog.programs.text_form import program_from_text, program_text, tree_from_text
 from brainprog.programs.trees import KIND_NAMES
 
 TABLE7 = paths.experiments_dir() / "programs" / "table7_dinosaur.json"

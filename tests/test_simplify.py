@@ -8,7 +8,8 @@ from brainprog.ads import skeleton
 from brainprog.ads.saliency import ImageTerminals, detect
 from brainprog.datasets.readers import read_rgb
 from brainprog.evolution.variation import generate_tree, random_program
-from brainprog.programs.files import load_program_file, tree_from_nested, tree_to_nested
+from brainprog.programs.files import load_program_file
+from brainprog.programs.json_form import tree_from_nested, tree_to_nested
 from brainprog.programs.simplify import RULES, nonnegative, simplify
 from brainprog.programs.trees import KIND_NAMES, Program, evaluate_tree
 

@@ -17,7 +17,7 @@ from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import crossover_chromosome, crossover_subtree, mutate_point, random_program
 from brainprog.metrics import f_measure
 from brainprog.primitives import TERMINALS
-from brainprog.programs.files import tree_from_nested
+from brainprog.programs.json_form import tree_from_nested
 from brainprog.programs.trees import CM_OF_KIND, Program, evaluate_tree, used_maps
 
 PARAMS = StreamParams()

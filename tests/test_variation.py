@@ -14,7 +14,7 @@ from brainprog.evolution.variation import (
     mutate_tree,
     random_program,
 )
-from brainprog.programs.files import program_from_dict, program_to_dict
+from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.programs.trees import KIND_NAMES, Constant, Image, Program, primitive_set
 
 seeds = st.integers(0, 2**32 - 1)

@@ -7,8 +7,10 @@ import sys
 from pathlib import Path
 
 from brainprog.errors import ProgramError
-from brainprog.programs.export import FORMATS, SUFFIXES, export_program, program_text
-from brainprog.programs.files import LoadedProgram, load_program_file
+from brainprog.programs.export import FORMATS, SUFFIXES, export_program
+from brainprog.programs.files import load_program_file
+from brainprog.programs.json_form import LoadedProgram
+from brainprog.programs.text_form import program_text
 
 RUN_PROGRAM = "best.json"
 """The program file of a run folder."""

@@ -27,7 +27,7 @@ from brainprog.evolution.variation import (
     random_program,
     size,
 )
-from brainprog.programs.files import program_from_dict, program_to_dict
+from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.programs.trees import KIND_NAMES, Program, tree_key
 from brainprog.protocol.config import GPConfig
 

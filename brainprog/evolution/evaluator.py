@@ -20,7 +20,7 @@ from brainprog.ads.saliency import StreamParams, effective_key
 from brainprog.evolution.fitness import score_shard
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.workers import drop_pool, shared_pool
-from brainprog.programs.files import program_to_dict
+from brainprog.programs.json_form import program_to_dict
 from brainprog.programs.trees import Program
 
 

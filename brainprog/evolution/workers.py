@@ -15,7 +15,7 @@ import cv2
 from joblib.externals.loky.backend.context import get_context
 
 from brainprog.evolution.fitness import score_shard
-from brainprog.programs.files import program_from_dict
+from brainprog.programs.json_form import program_from_dict
 
 
 def _worker_main(connection) -> None:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import ast
 import inspect
-import json
 from pathlib import Path
 
 from deap import gp
@@ -20,86 +19,17 @@ from brainprog.ads import skeleton
 from brainprog.ads.saliency import StreamParams
 from brainprog.errors import ProgramError
 from brainprog.primitives import PRIMITIVES, TERMINALS, kernels
-from brainprog.primitives.catalogue import CONSPICUITY_MAPS, OPPONENTS
-from brainprog.programs.files import ADS_LABEL, RESOLUTION_LABEL, json_default, save_program_file, write_text_atomic
+from brainprog.primitives.catalogue import OPPONENTS
+from brainprog.programs.files import save_program_file, write_text_atomic
 from brainprog.programs.simplify import simplify as simplify_program
-from brainprog.programs.trees import CM_OF_KIND, KIND_NAMES, Program, is_constant, tree_text, used_maps
+from brainprog.programs.text_form import cm_order, meta_lines, params_line, program_text, summary_lines
+from brainprog.programs.trees import CM_OF_KIND, Program, is_constant, tree_text, used_maps
 
 FORMATS = ("text", "python", "json")
 SUFFIXES = {"text": ".txt", "python": ".py", "json": ".json"}
 META_WIDTH = 160
 """Longest metadata value shown in the text and Python headers (the JSON form keeps it all)."""
 _VARIABLE_PREFIX = {"EVO_O": "o", "EVO_C": "c", "EVO_S": "s", "EFI": "e"}
-
-
-def tree_size(tree) -> tuple[int, int]:
-    """(nodes, depth) of a tree; a lone terminal has depth 0."""
-    return len(tree), tree.height
-
-
-def _cm_order(maps) -> list[str]:
-    return [cm for cm in CONSPICUITY_MAPS if cm in maps]
-
-
-def summary_lines(program: Program) -> list[str]:
-    """Per tree: node count, depth, and which conspicuity map it feeds or the EFI reads."""
-    used = used_maps(program.tree("EFI"))
-    lines = []
-    for kind, tree in zip(KIND_NAMES, program.trees):
-        nodes, depth = tree_size(tree)
-        cm = CM_OF_KIND.get(kind)
-        role = (
-            f"reads {', '.join(_cm_order(used))}"
-            if cm is None
-            else f"gives {cm}"
-            if cm in used
-            else f"unused (the EFI does not read {cm})"
-        )
-        lines.append(f"{kind:<5} {nodes:>3} node{'s' if nodes != 1 else ' '}, depth {depth:>2}, {role}")
-    return lines
-
-
-def _meta_lines(meta: dict | None) -> list[str]:
-    lines = []
-    for key, value in (meta or {}).items():
-        text = json.dumps(value, default=json_default)
-        lines.append(
-            f"{json.dumps(str(key))[1:-1]}: {text if len(text) <= META_WIDTH else text[: META_WIDTH - 3] + '...'}"
-        )
-    return lines
-
-
-def _params_line(params: StreamParams) -> str:
-    return (
-        f"levels {params.levels}, centres {tuple(params.centres)}, deltas {tuple(params.deltas)}, "
-        f"CM level {params.cm_level}, proto-object threshold {params.proto_threshold}"
-    )
-
-
-def program_text(
-    program: Program, params: StreamParams | None = None, meta: dict | None = None, notes: list[str] = ()
-) -> str:
-    """The readable form: a commented header, the four Table 7 lines and the ``ADS`` line.
-
-    :func:`brainprog.program_io.load_program_file` reads it back (files ending in .txt).
-    """
-    params = params or StreamParams()
-    header = [
-        f"brainprog {__version__} program, papers/001 Table 7 form. Edit a tree and load the file back",
-        "(brainprog show / detect / score --program FILE.txt); '#' lines are comments.",
-        *summary_lines(program),
-        *(f"simplified: {n}" for n in notes),
-        *(f"meta {line}" for line in _meta_lines(meta)),
-    ]
-    resolution = (meta or {}).get("resolution")
-    lines = [
-        *(f"# {line}" for line in header),
-        *program.text_lines(),
-        f"{ADS_LABEL:<5} = {json.dumps(params.as_dict())}",
-    ]
-    if resolution is not None:
-        lines.append(f"{RESOLUTION_LABEL} = {json.dumps(list(resolution))}")
-    return "\n".join(lines) + "\n"
 
 
 # --- the standalone Python module ----------------------------------------------
@@ -212,7 +142,7 @@ def program_python(
     Only the conspicuity maps the EFI reads are computed, as in :func:`brainprog.stream.saliency`.
     """
     params = params or StreamParams()
-    used = _cm_order(used_maps(program.tree("EFI")))
+    used = cm_order(used_maps(program.tree("EFI")))
     kinds = [kind for kind, cm in CM_OF_KIND.items() if cm in used]
     doc = [
         f"Brain program exported by brainprog {__version__}: standalone, NumPy and OpenCV only.",
@@ -220,9 +150,9 @@ def program_python(
         *program.text_lines(),
         "",
         *summary_lines(program),
-        f"Skeleton: {_params_line(params)}.",
+        f"Skeleton: {params_line(params)}.",
         *(f"Simplified: {n}" for n in notes),
-        *(f"Meta {line}" for line in _meta_lines(meta)),
+        *(f"Meta {line}" for line in meta_lines(meta)),
         "",
         "Use: python THIS.py IMAGE OUT.png  (writes the proto-object as a 0/255 PNG), or import it:",
         "saliency_map(rgb) -> float32 array, proto_object(rgb) -> bool array (rgb: HxWx3 uint8),",

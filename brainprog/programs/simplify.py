@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 from brainprog import primitives
 from brainprog.primitives.catalogue import COLOUR_CHANNELS, CONSPICUITY_MAPS
-from brainprog.programs.files import tree_from_nested, tree_to_nested
+from brainprog.programs.json_form import tree_from_nested, tree_to_nested
 from brainprog.programs.trees import CM_OF_KIND, KIND_NAMES, Program, used_maps
 
 ALWAYS_NONNEGATIVE = frozenset({"abs", "abs_add", "abs_sub", "square", "sqrt", "exp_k"})

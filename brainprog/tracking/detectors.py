@@ -17,7 +17,8 @@ import numpy as np
 
 from brainprog.ads.itti import itti_detect
 from brainprog.ads.saliency import Detection, StreamParams, detect
-from brainprog.programs.files import is_resolution, load_program_file
+from brainprog.programs.files import load_program_file
+from brainprog.programs.json_form import is_resolution
 from brainprog.programs.trees import Program
 
 
