@@ -17,13 +17,14 @@ from pathlib import Path
 
 from _common import machine
 
-from brainprog.cli.track import TABLE_COLUMNS, load_detectors, markdown_table, mean_row, tracker_for, write_table_csv
 from brainprog.datasets.folds import read_folds_csv
 from brainprog.datasets.videos import open_video
 from brainprog.paths import shared_data_dir
 from brainprog.protocol.results import ResultsFolder
+from brainprog.tracking.detectors import load_detectors
 from brainprog.tracking.scoring import evaluate
-from brainprog.tracking.trackers import BP_TRACKERS
+from brainprog.tracking.tables import TABLE_COLUMNS, markdown_table, mean_row, write_table_csv
+from brainprog.tracking.trackers import BP_TRACKERS, tracker_for
 
 
 def fold_programs(experiment: Path) -> dict[str, Path]:

@@ -1,24 +1,62 @@
-"""Where the project's shipped files live (computed on call, never at import)."""
+"""Where brainprog's own files live: the sample installed with the package, and the checkout's folders.
+
+Everything is computed on call, never at import. Relative paths given by a user resolve
+against the working directory, or, in a config file, against the config file's folder.
+"""
+
+from __future__ import annotations
 
 from pathlib import Path
 
+from brainprog.errors import ConfigError
 
-def project_root() -> Path:
-    """The folder holding ``brainprog/``, ``data/`` and ``experiments/``."""
-    return Path(__file__).resolve().parent.parent
+SHARED = "{shared}"
+"""In a config's ``data.path``: the ``../shared/data`` folder next to a brainprog checkout."""
+
+
+def package_dir() -> Path:
+    """The installed ``brainprog`` package."""
+    return Path(__file__).resolve().parent
 
 
 def sample_dir() -> Path:
-    """The small real sample shipped with the project (``data/sample``)."""
-    return project_root() / "data" / "sample"
+    """The small real sample installed with the package (``brainprog/sample``)."""
+    return package_dir() / "sample"
 
 
-def experiments_dir() -> Path:
-    """The folder of experiment configs (``experiments/``)."""
-    return project_root() / "experiments"
+def demo_config() -> Path:
+    """The config of ``brainprog demo`` (next to the sample it reads)."""
+    return sample_dir() / "demo.toml"
+
+
+def checkout_root() -> Path | None:
+    """The brainprog checkout the package runs from (the folder with ``pyproject.toml``), or None."""
+    root = package_dir().parent
+    return root if (root / "pyproject.toml").is_file() and (root / "experiments").is_dir() else None
+
+
+def experiments_dir() -> Path | None:
+    """The checkout's folder of experiment configs (``experiments/``), or None outside a checkout."""
+    root = checkout_root()
+    return None if root is None else root / "experiments"
 
 
 def shared_data_dir() -> Path | None:
-    """``../shared/data`` next to the project checkout, if it exists."""
-    candidate = project_root().parent / "shared" / "data"
-    return candidate if candidate.is_dir() else None
+    """``../shared/data`` next to the checkout, if there is a checkout and that folder exists."""
+    root = checkout_root()
+    candidate = None if root is None else root.parent / "shared" / "data"
+    return candidate if candidate is not None and candidate.is_dir() else None
+
+
+def expand_shared(path: str) -> Path:
+    """``path`` with ``{shared}`` expanded; a clear error where there is no ``../shared/data``."""
+    if SHARED not in path:
+        return Path(path)
+    shared = shared_data_dir()
+    if shared is None:
+        where = "outside a brainprog checkout" if checkout_root() is None else f"next to {checkout_root()}"
+        raise ConfigError(
+            f"data.path {path!r}: {SHARED} means ../shared/data next to a brainprog checkout, "
+            f"and there is none {where}; give the data's folder instead"
+        )
+    return Path(path.replace(SHARED, str(shared)))

@@ -5,11 +5,12 @@ from pathlib import Path
 import pytest
 
 from brainprog import paths
+from brainprog.primitives import TERMINALS
 
 
 @pytest.fixture(scope="session")
 def sample_dir() -> Path:
-    """``data/sample`` of the checkout (always present)."""
+    """The sample installed with the package (``brainprog/sample``, always present)."""
     return paths.sample_dir()
 
 
@@ -20,3 +21,18 @@ def shared_data() -> Path:
     if found is None:
         pytest.skip("../shared/data is not available")
     return found
+
+
+def eager_efi_terminals(maps: dict) -> dict:
+    """Every EFI terminal computed eagerly from the conspicuity maps (the naive reference)."""
+    found = dict(maps)
+    for terminal in TERMINALS.values():
+        if terminal.base in maps and terminal.derivative is not None:
+            found[terminal.name] = terminal.derive(maps[terminal.base])
+    return found
+
+
+@pytest.fixture(scope="session")
+def efi_terminals():
+    """:func:`eager_efi_terminals`, for tests that compare against a straight-line reference."""
+    return eager_efi_terminals

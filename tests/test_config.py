@@ -4,14 +4,34 @@ import pytest
 
 from brainprog.cli import main
 from brainprog.errors import ConfigError
-from brainprog.paths import experiments_dir
+from brainprog.paths import demo_config, experiments_dir, sample_dir
 from brainprog.protocol.config import RunConfig, load_config
 
 
-@pytest.mark.parametrize("name", ["demo.toml", "horse_5fold.toml", "davis_frames.toml"])
-def test_shipped_experiments_load(name):
+@pytest.mark.parametrize("name", ["horse_5fold.toml", "davis_frames.toml"])
+def test_checkout_experiments_load(name):
     config = load_config(experiments_dir() / name)
     assert isinstance(config, RunConfig) and config.seed is not None
+
+
+def test_the_demo_config_reads_the_sample_next_to_it():
+    config = load_config(demo_config())
+    assert config.data.resolved_path() == sample_dir() / "weizmann_horse"
+
+
+def test_a_relative_data_path_resolves_against_the_config_file(tmp_path, monkeypatch):
+    (tmp_path / "configs").mkdir()
+    path = _write(tmp_path / "configs", "[data]\npath = '../horses'\n")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert load_config(path).data.resolved_path() == tmp_path / "horses"
+
+
+def test_a_config_without_data_path_is_refused_when_run(tmp_path, capsys):
+    path = _write(tmp_path, "name = 'empty'\n")
+    assert main(["evolve", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "data.path is not set" in capsys.readouterr().err
 
 
 def _write(tmp_path, text, suffix=".toml"):

@@ -5,20 +5,62 @@ import json
 import pytest
 
 from brainprog.cli import main
-from brainprog.paths import experiments_dir
+from brainprog.protocol.results import ResultsFolder
+
+TINY = """
+name = "tiny"
+seed = 11
+[data]
+path = "{horses}"
+resolution = [64, 48]
+folds = 3
+[protocol]
+runs_per_fold = 1
+final_runs = 1
+[gp]
+population = 10
+generations = 3
+"""
 
 
-def test_demo_experiment_end_to_end(tmp_path):
-    out = tmp_path / "demo"
-    assert main(["evolve", str(experiments_dir() / "demo.toml"), "--out", str(out), "--jobs", "2", "--quiet"]) == 0
+def _evolve(tmp_path, name: str, jobs: int, sample_dir) -> ResultsFolder:
+    config = tmp_path / f"{name}.toml"
+    config.write_text(TINY.replace("{horses}", str(sample_dir / "weizmann_horse")))
+    out = tmp_path / name
+    assert main(["evolve", str(config), "--out", str(out), "--jobs", str(jobs), "--quiet"]) == 0
+    return ResultsFolder(out)
+
+
+def test_a_tiny_experiment_end_to_end_is_reproducible(tmp_path, sample_dir):
+    """Every file of the layout is written, and the same config and seed give the same programs and
+    numbers with one process and with two."""
+    one, two = _evolve(tmp_path, "one", 1, sample_dir), _evolve(tmp_path, "two", 2, sample_dir)
     for name in ("experiment.json", "folds.csv", "results.csv", "results.md", "baselines.csv", "usage.csv"):
-        assert (out / name).is_file(), name
-    for fold in range(5):
-        folder = out / f"fold{fold}" / "run0"
-        summary = json.loads((folder / "summary.json").read_text())
-        assert 0.0 <= summary["test_f"] <= 1.0 and summary["train_f"] > 0.0
+        assert (one.root / name).is_file(), name
+    runs = one.runs()
+    assert [(r.group, r.run) for r in runs] == [(0, 0), (1, 0), (2, 0)]
+    for record in runs + one.runs(final=True):
         for form in ("best.json", "best.py", "best.txt", "generations.csv", "config.json"):
-            assert (folder / form).is_file(), form
+            assert (record.folder / form).is_file(), form
+        assert 0.0 < record.train_f <= 1.0
+    for a, b in zip(runs, two.runs(), strict=True):
+        numbers = ("test_f", "nodes", "test_f_per_image")
+        assert a.train_f == b.train_f and all(a.summary[k] == b.summary[k] for k in numbers)
+        assert (a.folder / "best.txt").read_text() == (b.folder / "best.txt").read_text()
+    handed_on = one.handed_on()
+    assert handed_on.group == "all" and (one.root / "best.json").read_text() == handed_on.program.read_text()
+
+
+def test_score_of_a_run_on_its_test_fold_equals_the_recorded_test_f(tmp_path, sample_dir):
+    folder = _evolve(tmp_path, "scored", 2, sample_dir)
+    for record in folder.runs():
+        result = tmp_path / f"fold{record.group}.json"
+        argv = ["score", "--program", str(record.program), "--images", str(sample_dir / "weizmann_horse")]
+        argv += ["--folds", str(folder.folds_csv), "--fold", str(record.group), "--json", str(result)]
+        assert main(argv) == 0
+        scores = json.loads(result.read_text())
+        assert [row["f"] for row in scores["images"]] == record.summary["test_f_per_image"]
+        assert scores["mean_f"] == record.summary["test_f"]
 
 
 def test_itti_koch_on_all_shared_horses_matches_the_recorded_figure(shared_data, tmp_path):

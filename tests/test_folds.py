@@ -10,10 +10,8 @@ from brainprog.datasets.folds import (
     assign_folds,
     folds_for,
     read_folds_csv,
-    sample_horse_folds_path,
     train_test,
     write_folds_csv,
-    write_sample_horse_folds,
 )
 from brainprog.datasets.images import ImageSet
 from brainprog.errors import ConfigError, DataError
@@ -129,44 +127,37 @@ def make_set(root, n=6):
 def test_folds_for_writes_then_reads_cache(tmp_path):
     image_set = make_set(tmp_path / "set")
     cache = tmp_path / "results"
-    mapping = folds_for(image_set, k=3, seed=0, cache_dir=cache)
-    path = cache / "folds_k3_seed0.csv"
+    mapping = folds_for(image_set, k=3, seed=0, path=cache / "folds.csv")
+    path = cache / "folds.csv"
     assert read_folds_csv(path)[0] == mapping
     edited = {stem: (fold + 1) % 3 for stem, fold in mapping.items()}
     write_folds_csv(path, edited)
-    assert folds_for(image_set, k=3, seed=0, cache_dir=cache) == edited
+    assert folds_for(image_set, k=3, seed=0, path=cache / "folds.csv") == edited
 
 
 def test_folds_for_rewrites_a_stale_cache(tmp_path):
     cache = tmp_path / "results"
-    folds_for(make_set(tmp_path / "small", n=4), k=3, seed=0, cache_dir=cache)
+    folds_for(make_set(tmp_path / "small", n=4), k=3, seed=0, path=cache / "folds.csv")
     bigger = make_set(tmp_path / "big", n=6)
     with pytest.warns(UserWarning, match="does not match"):
-        mapping = folds_for(bigger, k=3, seed=0, cache_dir=cache)
+        mapping = folds_for(bigger, k=3, seed=0, path=cache / "folds.csv")
     assert sorted(mapping) == bigger.stems
-    assert read_folds_csv(cache / "folds_k3_seed0.csv")[0] == mapping
+    assert read_folds_csv(cache / "folds.csv")[0] == mapping
 
 
 def test_folds_for_refuses_a_malformed_cache(tmp_path):
     cache = tmp_path / "results"
     cache.mkdir()
-    (cache / "folds_k5_seed0.csv").write_text("garbage\n")
+    (cache / "folds.csv").write_text("garbage\n")
     with pytest.raises(DataError, match="expected the header"):
-        folds_for(make_set(tmp_path / "set"), k=5, seed=0, cache_dir=cache)
-    assert (cache / "folds_k5_seed0.csv").read_text() == "garbage\n"
+        folds_for(make_set(tmp_path / "set"), k=5, seed=0, path=cache / "folds.csv")
+    assert (cache / "folds.csv").read_text() == "garbage\n"
 
 
 def test_folds_for_video_frames_groups_sequences(sample_dir, tmp_path):
     frames = ImageSet.open_frames(sample_dir)
     with pytest.raises(DataError, match="cannot make 2 folds from 1 groups"):
-        folds_for(frames, k=2, seed=0, cache_dir=tmp_path)
-
-
-def test_checked_in_sample_folds_are_fresh(tmp_path):
-    fresh = write_sample_horse_folds(tmp_path / "fresh.csv")
-    assert sample_horse_folds_path().read_text() == fresh.read_text()
-    mapping, _ = read_folds_csv(fresh)
-    assert len(mapping) == 30 and sorted(Counter(mapping.values()).values()) == [6] * 5
+        folds_for(frames, k=2, seed=0, path=tmp_path / "folds.csv")
 
 
 def test_shared_davis_folds_keep_sequences_together(shared_data):

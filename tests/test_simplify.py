@@ -49,7 +49,7 @@ PATTERNS = [  # (kind, pattern with X and Y standing for random subtrees, the ru
 
 
 @pytest.fixture(scope="module")
-def environments(sample_dir):
+def environments(sample_dir, efi_terminals):
     """Per real image: the colour terminals, and EFI terminals from conspicuity maps of real channels."""
     folder = sample_dir / "weizmann_horse" / "images"
     found = []
@@ -59,7 +59,7 @@ def environments(sample_dir):
             cm: skeleton.conspicuity(terminals[channel])
             for cm, channel in (("CM_I", "VM_I"), ("CM_O", "Dx_Iv"), ("CM_C", "rgopon"), ("CM_S", "G2_Is"))
         }
-        found.append((terminals, skeleton.integration_terminals(maps)))
+        found.append((terminals, efi_terminals(maps)))
     return found
 
 

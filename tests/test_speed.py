@@ -51,11 +51,11 @@ class _EagerTerminals(dict):
 
     def __missing__(self, name):
         terminal = TERMINALS[name]
-        self[name] = skeleton.derived(self[terminal.base], terminal.derivative)
+        self[name] = terminal.derive(self[terminal.base])
         return self[name]
 
 
-def _reference_score(program: Program, rgb, truth) -> float:
+def _reference_score(program: Program, rgb, truth, efi_terminals) -> float:
     """Straight-line fitness from the ADS functions, nothing shared or cached."""
     env = _EagerTerminals(skeleton.colour_channels(rgb))
     env.update(skeleton.opponents(env))
@@ -71,7 +71,7 @@ def _reference_score(program: Program, rgb, truth) -> float:
                     if cm in used
                 }
             )
-            sm = evaluate_tree(program.tree("EFI"), skeleton.integration_terminals(maps))
+            sm = evaluate_tree(program.tree("EFI"), efi_terminals(maps))
     except NUMERIC_FAILURES:
         return WORST
     if skeleton.is_degenerate(sm):
@@ -79,11 +79,13 @@ def _reference_score(program: Program, rgb, truth) -> float:
     return f_measure(skeleton.proto_object(sm, truth.shape, PARAMS.proto_threshold)[0], truth)[0]
 
 
-def test_cached_memoised_parallel_and_naive_scores_are_identical(horses, stack):
+def test_cached_memoised_parallel_and_naive_scores_are_identical(horses, stack, efi_terminals):
     images, masks = horses
     first, second = _population(1, 70), _population(2, 70)
     programs = first + second
-    reference = np.array([[_reference_score(p, images[i], masks[i]) for i in range(len(masks))] for p in programs])
+    reference = np.array(
+        [[_reference_score(p, images[i], masks[i], efi_terminals) for i in range(len(masks))] for p in programs]
+    )
     naive = np.array([[score_image(p, images[i], masks[i], PARAMS) for i in range(len(masks))] for p in programs])
     np.testing.assert_array_equal(naive, reference)
     assert len(np.unique(reference)) > 20

@@ -16,7 +16,8 @@ from test_tracking import linear_path, write_davis
 from brainprog.cli import main
 from brainprog.datasets.videos import Frame, GroundTruth
 from brainprog.metrics import box_iou, box_mask, precision_curve, region_scores, success_curve
-from brainprog.tracking.outputs import write_frames_csv, write_json
+from brainprog.records import write_json
+from brainprog.tracking.outputs import write_frames_csv
 from brainprog.tracking.plots import plot_errors, plot_precision, plot_trajectory
 from brainprog.tracking.rendering import AnnotatedVideo
 from brainprog.tracking.scoring import line_fit, score_frame, summarize, trajectory_stats
@@ -198,7 +199,7 @@ def test_files_plots_and_annotated_video(tmp_path):
     rows = list(csv.DictReader((tmp_path / "frames.csv").open()))
     assert len(rows) == 6 and rows[2]["center_error"] == "2" and rows[5]["lost"] == "1"
     assert rows[0]["box_w"] == "8" and rows[0]["j"] == "1"
-    write_json({"x": math.nan, **summary}, tmp_path / "s.json")
+    write_json(tmp_path / "s.json", {"x": math.nan, **summary})
     assert json.loads((tmp_path / "s.json").read_text())["x"] is None
     plot_trajectory(scores, tmp_path / "t.png", size=(64, 48))
     plot_errors(scores, tmp_path / "e.png")
@@ -317,4 +318,4 @@ def test_cli_rejects_bad_kgain_and_resolution(tmp_path, capsys):
         with pytest.raises(SystemExit) as exc:
             main(["track", "--video", str(tmp_path), flag, value])
         assert exc.value.code == 2
-    assert "kgain must lie in [0, 1]" in capsys.readouterr().err
+    assert "--kgain: expected a number in [0, 1]" in capsys.readouterr().err

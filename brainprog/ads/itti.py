@@ -7,6 +7,8 @@ N(.); SM = (N(CM_I) + N(CM_O) + N(CM_C)) / 3; the same proto-object spreading.
 
 from __future__ import annotations
 
+import json
+
 import cv2
 import numpy as np
 
@@ -45,3 +47,17 @@ def itti_detect(
     terminals = ImageTerminals(rgb) if terminals is None else terminals
     sm, maps = itti_saliency(terminals, params)
     return detection_from_saliency(sm, terminals.shape, params, maps)
+
+
+def itti_text(params: StreamParams = StreamParams()) -> str:
+    """The Itti-Koch stream in the text form's layout, for ``brainprog show itti`` (not loadable)."""
+    angles = ", ".join(f"{a:g}" for a in GABOR_ANGLES)
+    return (
+        "# The hand-designed Itti-Koch stream (brainprog's baseline), built in: it is not a program file,\n"
+        "# since its orientation channel uses Gabor filters, which are not primitives.\n"
+        "VM_I  = (Ir + Ig + Ib)/3\n"
+        f"VM_O  = |Gabor(VM_I, theta)|, theta in {{{angles}}} degrees, one conspicuity map each, summed and N()\n"
+        "VM_C  = rgopon and byopon, one conspicuity map each, summed and N()\n"
+        "EFI   = (N(CM_I) + N(CM_O) + N(CM_C)) / 3\n"
+        f"ADS   = {json.dumps(params.as_dict())}\n"
+    )

@@ -92,7 +92,7 @@ class ImageTerminals:
             self._values[name] = skeleton.intensity(self._values)
         else:
             terminal = primitives.TERMINALS[name]
-            self._values[name] = skeleton.derived(self._compute(terminal.base), terminal.derivative)
+            self._values[name] = terminal.derive(self._compute(terminal.base))
         return self._values[name]
 
     def nbytes(self) -> int:
@@ -130,18 +130,6 @@ def _conspicuity_maps(
     return maps, keys
 
 
-def conspicuity_maps(
-    program: Program, terminals: ImageTerminals, params: StreamParams, needed: set[str] | None = None, memo=None
-) -> dict:
-    """CM_I and the CMs of the visual-map trees (only those in ``needed``, default all).
-
-    ``memo``: optional per-image mapping (visual-map key, None) -> CM, read and filled, so
-    programs sharing a tree share its CM (see :func:`saliency`).
-    """
-    needed = set(CONSPICUITY_MAPS) if needed is None else needed
-    return _conspicuity_maps(program, terminals, params, needed, {} if memo is None else memo)[0]
-
-
 class IntegrationTerminals:
     """The EFI's terminals: CMs, and their derivatives computed on first read (kept in ``memo``)."""
 
@@ -158,7 +146,7 @@ class IntegrationTerminals:
         key = (self._keys[terminal.base], terminal.derivative)
         value = self._memo.get(key)
         if value is None:
-            value = skeleton.derived(self._maps[terminal.base], terminal.derivative)
+            value = terminal.derive(self._maps[terminal.base])
             self._memo[key] = value
         return value
 

@@ -8,7 +8,7 @@ module verbatim (minus the kernels import), so it depends on nothing else.
 import cv2
 import numpy as np
 
-from brainprog.primitives.kernels import BOUND, EPS, dx, dxx, dxy, dy, dyy, finite, gauss1, gauss2
+from brainprog.primitives.kernels import BOUND, EPS, finite
 
 PYRAMID_LEVELS = 9
 CENTRES = (2, 3, 4)
@@ -17,8 +17,6 @@ CM_LEVEL = 2
 """Pyramid level at which conspicuity maps, the saliency map and the EFI live."""
 PROTO_THRESHOLD = 0.3
 """Share of the peak |SM| a pixel needs to join the proto-object (chosen on Itti-Koch, horse set)."""
-
-DERIVATIVE_KERNELS = {"dx": dx, "dy": dy, "dxx": dxx, "dyy": dyy, "dxy": dxy, "gauss1": gauss1, "gauss2": gauss2}
 
 
 def colour_channels(rgb):
@@ -65,11 +63,6 @@ def opponents(channels):
     blue = np.maximum(bn - (rn + gn) * 0.5, 0.0)
     yellow = np.maximum((rn + gn) * 0.5 - np.abs(rn - gn) * 0.5 - bn, 0.0)
     return {"rgopon": finite(red - green), "byopon": finite(blue - yellow)}
-
-
-def derived(image, kernel_name):
-    """A derivative or smoothing of a base map (the derivative terminals)."""
-    return finite(DERIVATIVE_KERNELS[kernel_name](image))
 
 
 def gaussian_pyramid(image, levels=PYRAMID_LEVELS):
@@ -121,16 +114,6 @@ def conspicuity(visual_map, centres=CENTRES, deltas=DELTAS, cm_level=CM_LEVEL, l
             contrast = np.abs(pyramid[c] - resize_to(pyramid[s], pyramid[c].shape))
             total += resize_to(itti_normalize(contrast), out_shape)
     return itti_normalize(total)
-
-
-def integration_terminals(conspicuity_maps):
-    """The EFI terminals: each CM_d and its derivatives Dx, Dy, Dxx, Dyy, Dxy."""
-    terminals = {}
-    for name, cmap in conspicuity_maps.items():
-        terminals[name] = cmap
-        for prefix, kernel_name in (("Dx", "dx"), ("Dy", "dy"), ("Dxx", "dxx"), ("Dyy", "dyy"), ("Dxy", "dxy")):
-            terminals[f"{prefix}_{name}"] = derived(cmap, kernel_name)
-    return terminals
 
 
 def is_degenerate(saliency):

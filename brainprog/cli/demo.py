@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
-import json
-import shutil
 from pathlib import Path
 
-from brainprog.paths import experiments_dir, project_root, sample_dir
-from brainprog.protocol.config import load_config
-from brainprog.protocol.experiment import Experiment
+from brainprog.cli.options import default_out
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("demo", help="short evolution, export, tracking and scoring on the sample")
-    parser.add_argument("--out", type=Path, default=None, help="results folder (default results/demo, replaced)")
+    parser = subparsers.add_parser("demo", help="short evolution, export, tracking and scoring on the shipped sample")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="results folder (default: results/demo in the working directory; a finished demo there is shown again)",
+    )
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     parser.set_defaults(func=run)
 
@@ -23,12 +24,15 @@ def _banner(text: str) -> None:
 
 
 def run(args) -> int:
-    from brainprog.cli import main as cli_main
+    import json
 
-    config = load_config(experiments_dir() / "demo.toml")
-    out = args.out or project_root() / "results" / "demo"
-    if (out / "experiment.json").exists():
-        shutil.rmtree(out)
+    from brainprog.cli.main import main as cli_main
+    from brainprog.paths import demo_config, sample_dir
+    from brainprog.protocol.config import load_config
+    from brainprog.protocol.experiment import Experiment
+
+    config = load_config(demo_config())
+    out = args.out or default_out("demo")
     folds = len(config.protocol.test_folds) or config.data.folds
     _banner(
         f"1/3 evolve: {config.gp.population} programs x {config.gp.generations} generations, "
@@ -36,13 +40,14 @@ def run(args) -> int:
         f"{config.data.resolution[0]}x{config.data.resolution[1]}"
     )
     experiment = Experiment(config, out, jobs=args.jobs)
-    experiment.run()
+    if experiment.folder.experiment_json.exists():
+        print(f"(continuing, or showing again, the demo in {out}; delete that folder to run it afresh)")
+    experiment.run(resume=True)
     print("\n" + (out / "results.md").read_text().split("\n\n")[0])
     best = experiment.folder.best_run()
-    run_dir = best.folder
     baselines = json.loads(experiment.folder.baselines_json(best.group).read_text())
     print(f"\nbest program (fold {best.group}, run {best.run}):")
-    print((run_dir / "best.txt").read_text())
+    print((best.folder / "best.txt").read_text())
     print(
         f"its test F on its held-out fold:  evolved {best.summary['test_f']:.3f}   Itti-Koch "
         f"{baselines['itti_test_f']:.3f}   central ellipse {baselines['ellipse_test_f']:.3f}"
@@ -54,7 +59,7 @@ def run(args) -> int:
         (".py", "standalone numpy/OpenCV module"),
         (".json", "program file (loaded back by brainprog)"),
     ):
-        print(f"  {run_dir / ('best' + suffix)}   {what}")
+        print(f"  {best.folder / ('best' + suffix)}   {what}")
 
     video = sample_dir() / "davis2016-blackswan"
     _banner(f"3/3 track and score: closed loop on {video.name} ({len(list((video / 'frames').iterdir()))} frames)")
@@ -62,7 +67,7 @@ def run(args) -> int:
         [
             "track",
             "--program",
-            str(run_dir / "best.json"),
+            str(best.program),
             "--video",
             str(video),
             "--tracker",

@@ -1,35 +1,36 @@
 """Command-line interface: ``brainprog VERB ...`` (also ``python -m brainprog``).
 
-Each verb lives in a module of ``brainprog.cli`` that exposes
-``register(subparsers)``; the parser it adds sets ``func(args) -> int``.
-User errors (:class:`~brainprog.errors.BrainprogError`) print one line and exit 2;
-``--debug`` shows the traceback instead.
+Each verb lives in a module of ``brainprog.cli`` that exposes ``register(subparsers)``;
+the parser it adds sets ``func(args) -> int``. Verb modules import the heavy libraries
+inside ``func``, so ``brainprog --help`` is fast. User errors
+(:class:`~brainprog.errors.BrainprogError`) print one line and exit 2; ``--debug`` shows
+the traceback instead. A closed output pipe (``| head``) ends the command quietly.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
+from brainprog import __version__
 from brainprog.errors import BrainprogError
 
-COMMAND_MODULES = (
-    "brainprog.cli.detect",
-    "brainprog.cli.evolve",
-    "brainprog.cli.programs",
-    "brainprog.cli.track",
-    "brainprog.cli.demo",
-)
+VERB_MODULES = ("detect", "score", "evolve", "export", "show", "track", "bench", "demo")
+"""Modules of ``brainprog.cli``, one per verb, in the order ``--help`` lists them."""
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with every registered verb."""
-    parser = argparse.ArgumentParser(prog="brainprog", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="brainprog", description="Brain programming: evolved artificial dorsal streams for attention and tracking."
+    )
+    parser.add_argument("--version", action="version", version=f"brainprog {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="VERB")
-    for module_name in COMMAND_MODULES:
-        importlib.import_module(module_name).register(subparsers)
+    for name in VERB_MODULES:
+        importlib.import_module(f"brainprog.cli.{name}").register(subparsers)
     return parser
 
 
@@ -44,6 +45,10 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"brainprog: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader went away (``| head``): stop quietly, and keep Python from complaining at exit.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print("brainprog: interrupted", file=sys.stderr)
         return 130

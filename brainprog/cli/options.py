@@ -1,7 +1,17 @@
-"""CLI verbs, one module each (see brainprog.cli), and the argument types they share."""
+"""Options and outputs shared by the verbs; only the standard library is imported here."""
+
+from __future__ import annotations
 
 import argparse
+import math
 import re
+import sys
+from pathlib import Path
+
+from brainprog.records import json_text, write_json
+
+STDOUT = "-"
+"""``--json -`` writes to standard output."""
 
 
 def parse_resolution(text: str) -> tuple[int, int]:
@@ -13,3 +23,76 @@ def parse_resolution(text: str) -> tuple[int, int]:
     if width < 8 or height < 8:
         raise argparse.ArgumentTypeError(f"resolution must be at least 8x8, got {text!r}")
     return width, height
+
+
+def parse_unit_interval(text: str) -> float:
+    """argparse type: a number in [0, 1]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}") from None
+    if not (math.isfinite(value) and 0.0 <= value <= 1.0):
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}")
+    return value
+
+
+def add_program(parser: argparse.ArgumentParser, *, default: str | None = "itti") -> None:
+    """``--program``: ``itti`` (the hand-designed baseline) or a program file."""
+    parser.add_argument(
+        "--program",
+        default=default,
+        required=default is None,
+        metavar="itti|PROGRAM",
+        help="'itti' (the hand-designed Itti-Koch stream) or a program file (.json, or the .txt text form)"
+        + (f" (default: {default})" if default else ""),
+    )
+
+
+def add_resolution(parser: argparse.ArgumentParser) -> None:
+    """``--resolution WxH``: the evaluation resolution of the detector."""
+    parser.add_argument(
+        "--resolution",
+        type=parse_resolution,
+        default=None,
+        metavar="WxH",
+        help="evaluation resolution (default: the one the program was evolved at, else each image's own size)",
+    )
+
+
+def add_json(parser: argparse.ArgumentParser) -> None:
+    """``--json FILE|-``: the verb's numbers as JSON (``-``: standard output)."""
+    parser.add_argument(
+        "--json", default=None, metavar="FILE|-", help="also write the numbers as JSON to FILE ('-': standard output)"
+    )
+
+
+def add_skip_bad(parser: argparse.ArgumentParser) -> None:
+    """``--skip-bad``: skip bad items (and count them) instead of stopping at the first."""
+    parser.add_argument(
+        "--skip-bad", action="store_true", help="skip unreadable or badly annotated items (counted) instead of stopping"
+    )
+
+
+def on_error(args) -> str:
+    """The data layer's ``on_error`` for ``--skip-bad``."""
+    return "skip" if args.skip_bad else "raise"
+
+
+def human_output(args):
+    """Where a verb prints its readable report: standard error when ``--json -`` takes standard output."""
+    return sys.stderr if getattr(args, "json", None) == STDOUT else sys.stdout
+
+
+def write_json_output(destination: str | None, data: dict) -> None:
+    """Write ``data`` as JSON to ``destination`` (a path, ``-`` for standard output, None for nowhere)."""
+    if destination is None:
+        return
+    if destination == STDOUT:
+        sys.stdout.write(json_text(data))
+    else:
+        write_json(destination, data)
+
+
+def default_out(*parts: str) -> Path:
+    """A default output folder: ``results/...`` under the working directory."""
+    return Path.cwd().joinpath("results", *parts)

@@ -1,55 +1,30 @@
-"""``brainprog track`` and ``brainprog bench-trackers``: follow an object through videos and score it."""
+"""``brainprog track``: follow the object of one video and score it against its ground truth."""
 
 from __future__ import annotations
 
 import argparse
-import csv
-import math
 from pathlib import Path
 
-from brainprog.cli.options import parse_resolution
-from brainprog.datasets.readers import find_sequences
-from brainprog.datasets.videos import VideoSource, open_video
-from brainprog.tracking.detectors import PROGRAM_RESOLUTION, Detector, resolve_detector
-from brainprog.tracking.filters import DEFAULT_KGAIN
-from brainprog.tracking.outputs import write_frames_csv, write_json
-from brainprog.tracking.plots import plot_errors, plot_precision, plot_trajectory
-from brainprog.tracking.rendering import AnnotatedVideo
-from brainprog.tracking.scoring import evaluate
-from brainprog.tracking.trackers import BP_TRACKERS, TRACKERS, Tracker, make_tracker
-
-TABLE_COLUMNS = (
-    "precision_20px",
-    "inside_rate",
-    "success_rate",
-    "success_auc",
-    "mean_center_error_px",
-    "mean_f",
-    "davis_j",
-    "lost_rate",
-    "fps",
-    "frames",
+from brainprog.cli.options import (
+    add_json,
+    add_program,
+    add_resolution,
+    add_skip_bad,
+    default_out,
+    human_output,
+    on_error,
+    parse_unit_interval,
+    write_json_output,
 )
-"""Summary keys reported by ``bench-trackers``, in table order."""
+from brainprog.tracking.registry import DEFAULT_KGAIN, TRACKERS
 
 
-def _kgain(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"kgain must be a number, got {text!r}") from None
-    if not (math.isfinite(value) and 0.0 <= value <= 1.0):
-        raise argparse.ArgumentTypeError(f"kgain must lie in [0, 1], got {text!r}")
-    return value
-
-
-def _add_common(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--program", default="itti", help="'itti' (hand-designed baseline) or a program file (default: itti)"
-    )
+def add_tracking_options(parser: argparse.ArgumentParser) -> None:
+    """The detector and filter options shared by ``track`` and ``bench-trackers``."""
+    add_program(parser)
     parser.add_argument(
         "--kgain",
-        type=_kgain,
+        type=parse_unit_interval,
         default=DEFAULT_KGAIN,
         help=f"kGain of the closed-loop filter, in [0, 1] (default {DEFAULT_KGAIN})",
     )
@@ -58,30 +33,19 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="BP trackers: window search then saccades with inhibition of return when the detection jumps or collapses",
     )
-    parser.add_argument(
-        "--resolution",
-        type=parse_resolution,
-        default=None,
-        metavar="WxH",
-        help="evaluation resolution of the detector (default: the one the program was evolved at, or the frame size)",
-    )
-    parser.add_argument(
-        "--on-error",
-        choices=("raise", "skip"),
-        default="raise",
-        help="bad frames or annotations: stop (default) or skip and count",
-    )
+    add_resolution(parser)
+    add_skip_bad(parser)
+    add_json(parser)
 
 
 def register(subparsers) -> None:
-    """Add the ``track`` and ``bench-trackers`` verbs."""
     parser = subparsers.add_parser(
         "track",
         help="track the object of a video and score it against its ground truth",
         description="Track an object through a video (DAVIS or OTB folder, or a video file) "
         "and write per-frame CSV, JSON summary, plots and an annotated video.",
     )
-    _add_common(parser)
+    add_tracking_options(parser)
     parser.add_argument(
         "--video",
         required=True,
@@ -90,185 +54,36 @@ def register(subparsers) -> None:
     )
     parser.add_argument("--masks", type=Path, help="mask folder for a video file or frame folder")
     parser.add_argument("--boxes", type=Path, help="CSV of boxes (frame,x,y,w,h) for a video file")
-    parser.add_argument("--tracker", choices=TRACKERS, default="closed", help="tracker (default: closed)")
-    parser.add_argument("--json", type=Path, help="also write the JSON summary here")
-    parser.add_argument("--out", type=Path, help="output folder (default: results/tracks/<sequence>_<tracker>)")
-    parser.set_defaults(func=run_track)
-
-    bench = subparsers.add_parser(
-        "bench-trackers",
-        help="run every tracker on every sequence of a folder",
-        description="Run trackers on every sequence of a folder; write one table (CSV and "
-        "Markdown) with per-tracker means.",
+    parser.add_argument("--tracker", choices=tuple(TRACKERS), default="closed", help="tracker (default: closed)")
+    parser.add_argument(
+        "--out", type=Path, help="output folder (default: results/tracks/<sequence>_<tracker> in the working directory)"
     )
-    _add_common(bench)
-    bench.add_argument(
-        "--videos", required=True, type=Path, help="folder of sequences (DAVIS/OTB folders or video files)"
-    )
-    bench.add_argument(
-        "--trackers", nargs="+", choices=TRACKERS, default=list(TRACKERS), help="trackers to run (default: all)"
-    )
-    bench.add_argument(
-        "--out",
-        type=Path,
-        default=Path("results/bench_trackers"),
-        help="output folder (default: results/bench_trackers)",
-    )
-    bench.set_defaults(func=run_bench)
+    parser.set_defaults(func=run)
 
 
-def tracker_for(
-    name: str,
-    detectors: tuple[Detector, Detector | None] | None,
-    size: tuple[int, int],
-    *,
-    kgain: float = DEFAULT_KGAIN,
-    reacquire: bool = False,
-) -> Tracker:
-    """Tracker ``name`` for frames of ``size`` (w, h); BP trackers at a reduced resolution get
-    search windows scaled like the frames."""
-    if detectors is None or name not in BP_TRACKERS:
-        return make_tracker(name)
-    detector, native = detectors
-    scale = (
-        (1.0, 1.0)
-        if detector.resolution is None
-        else (detector.resolution[0] / size[0], detector.resolution[1] / size[1])
-    )
-    return make_tracker(name, detector, kgain=kgain, reacquire=reacquire, crop_detector=native, crop_scale=scale)
+def run(args) -> int:
+    from brainprog.datasets.videos import open_video
+    from brainprog.tracking.detectors import load_detectors
+    from brainprog.tracking.registry import BP_TRACKERS
+    from brainprog.tracking.runner import OUTPUT_FILES, track_to_folder
+    from brainprog.tracking.tables import format_summary
+    from brainprog.tracking.trackers import tracker_for
 
-
-def load_detectors(program: str, resolution: tuple[int, int] | None = None) -> tuple[Detector, Detector | None]:
-    """The frame detector (at ``resolution``, default the program's) and, when that is not the
-    frame's own size, a native-size one for search windows."""
-    detector = resolve_detector(program, resolution=resolution or PROGRAM_RESOLUTION)
-    return detector, None if detector.resolution is None else resolve_detector(program, resolution=None)
-
-
-def run_track(args) -> int:
-    """``brainprog track``."""
-    source = open_video(args.video, masks=args.masks, boxes=args.boxes, on_error=args.on_error)
-    detectors = load_detectors(args.program, args.resolution) if args.tracker in BP_TRACKERS else None
+    source = open_video(args.video, masks=args.masks, boxes=args.boxes, on_error=on_error(args))
+    bp = args.tracker in BP_TRACKERS
+    detectors = load_detectors(args.program, args.resolution) if bp else None
     tracker = tracker_for(args.tracker, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
-    out = args.out or Path("results") / "tracks" / f"{source.name}_{args.tracker}"
-    out.mkdir(parents=True, exist_ok=True)
-    video = AnnotatedVideo(out / "annotated.mp4", out / "strip.png", size=source.size, frames=len(source))
-    try:
-        scores, summary = evaluate(tracker, source, video=video)
-    finally:
-        video.close()
-    summary = {
-        "sequence": source.name,
-        "video": str(source.path),
+    out = args.out or default_out("tracks", f"{source.name}_{args.tracker}")
+    settings = {
         "tracker": args.tracker,
-        "program": args.program if args.tracker in BP_TRACKERS else None,
+        "program": args.program if bp else None,
         "kgain": args.kgain if args.tracker == "closed" else None,
-        "reacquire": args.reacquire if args.tracker in BP_TRACKERS else None,
+        "reacquire": args.reacquire if bp else None,
         "resolution": list(detectors[0].resolution) if detectors and detectors[0].resolution else None,
-        **summary,
     }
-    write_frames_csv(scores, out / "frames.csv")
-    write_json(summary, out / "summary.json")
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        write_json(summary, args.json)
-    title = f"{source.name} · {args.tracker}"
-    plot_trajectory(scores, out / "trajectory.png", title=title, size=source.size)
-    plot_errors(scores, out / "errors.png", title=title)
-    plot_precision(summary, out / "precision.png", title=title)
-    print(format_summary(summary))
-    print(
-        f"  wrote {out}/ (frames.csv, summary.json, trajectory.png, errors.png, "
-        f"precision.png, annotated.mp4, strip.png)"
-    )
+    _, summary = track_to_folder(tracker, source, out, settings=settings)
+    report = human_output(args)
+    print(format_summary(summary), file=report)
+    print(f"  wrote {out}/ ({', '.join(OUTPUT_FILES)})", file=report)
+    write_json_output(args.json, summary)
     return 0
-
-
-def _fmt(value, digits: int = 3) -> str:
-    if value is None:
-        return "–"
-    if isinstance(value, int):
-        return str(value)
-    return f"{value:.{digits}f}"
-
-
-def format_summary(summary: dict) -> str:
-    """A short, readable summary of one tracking run."""
-    who = summary["tracker"] + (f" (program {summary['program']})" if summary.get("program") else "")
-    head = (
-        f"{summary['sequence']} · {who}: {summary['frames']} frames "
-        f"({summary['scored_frames']} scored, {summary['skipped']} skipped), "
-        f"{_fmt(summary['fps'], 1)} fps"
-    )
-    body = (
-        f"  precision@20px {_fmt(summary['precision_20px'])}  "
-        f"inside {_fmt(summary['inside_rate'])}  "
-        f"success {_fmt(summary['success_rate'])} (AUC {_fmt(summary['success_auc'])})  "
-        f"mean error {_fmt(summary['mean_center_error_px'], 1)} px  "
-        f"mean F {_fmt(summary['mean_f'])}  J {_fmt(summary['davis_j'])}  "
-        f"lost {summary['lost_frames']}"
-    )
-    return head + "\n" + body
-
-
-def run_bench(args) -> int:
-    """``brainprog bench-trackers``."""
-    sequences: list[VideoSource] = [open_video(p, on_error=args.on_error) for p in find_sequences(args.videos)]
-    needs_detector = any(name in BP_TRACKERS for name in args.trackers)
-    detectors = load_detectors(args.program, args.resolution) if needs_detector else None
-    rows = []
-    for source in sequences:
-        for name in args.trackers:
-            tracker = tracker_for(name, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
-            _, summary = evaluate(tracker, source)
-            rows.append({"sequence": source.name, "tracker": name, **{key: summary[key] for key in TABLE_COLUMNS}})
-            print(
-                f"{source.name:28s} {name:7s} precision@20px {_fmt(summary['precision_20px'])}"
-                f"  success {_fmt(summary['success_rate'])}  fps {_fmt(summary['fps'], 1)}"
-            )
-    means = [mean_row(name, [r for r in rows if r["tracker"] == name]) for name in args.trackers]
-    args.out.mkdir(parents=True, exist_ok=True)
-    write_table_csv(args.out / "trackers.csv", rows + means)
-    settings = (
-        f"program `{args.program}`, kGain {args.kgain}, reacquire {args.reacquire}, "
-        f"resolution {'x'.join(map(str, args.resolution)) if args.resolution else 'default'}"
-    )
-    (args.out / "trackers.md").write_text(
-        f"# Trackers on {args.videos}\n\n{settings}.\n\n## Means over {len(sequences)} "
-        f"sequences\n\n{markdown_table(means)}\n## Per sequence\n\n{markdown_table(rows)}"
-    )
-    print()
-    print(markdown_table(means), end="")
-    print(f"wrote {args.out / 'trackers.csv'} and {args.out / 'trackers.md'}")
-    return 0
-
-
-def write_table_csv(path: Path, rows: list[dict]) -> None:
-    """Rows of (sequence, tracker, TABLE_COLUMNS...) as CSV, None as an empty cell."""
-    with path.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=("sequence", "tracker") + TABLE_COLUMNS)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: "" if v is None else v for k, v in row.items()})
-
-
-def mean_row(name: str, rows: list[dict]) -> dict:
-    """The 'mean' row of one tracker over its per-sequence rows (None-valued cells skipped)."""
-    mean = {"sequence": "mean", "tracker": name}
-    for key in TABLE_COLUMNS:
-        values = [r[key] for r in rows if r[key] is not None]
-        mean[key] = sum(values) / len(values) if values else None
-    return mean
-
-
-def markdown_table(rows: list[dict]) -> str:
-    """Rows of (sequence, tracker, TABLE_COLUMNS...) as a Markdown table."""
-    header = ("sequence", "tracker") + TABLE_COLUMNS
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for row in rows:
-        cells = [row["sequence"], row["tracker"]] + [
-            _fmt(row[key], 0 if key == "frames" else (1 if key in ("fps", "mean_center_error_px") else 3))
-            for key in TABLE_COLUMNS
-        ]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"

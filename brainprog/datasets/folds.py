@@ -18,7 +18,6 @@ import numpy as np
 
 from brainprog.datasets.images import ImageSet
 from brainprog.errors import ConfigError, DataError
-from brainprog.paths import project_root, sample_dir
 
 CSV_COLUMNS = ("item", "group", "fold")
 
@@ -185,19 +184,20 @@ def read_folds_csv(path: str | Path) -> tuple[dict[str, int], dict[str, str]]:
     return mapping, groups
 
 
-def folds_for(image_set: ImageSet, *, k: int = 5, seed: int = 0, cache_dir: str | Path) -> dict[str, int]:
-    """The ``k``-fold split of ``image_set``, cached as ``cache_dir/folds_k{k}_seed{seed}.csv``.
+def folds_for(image_set: ImageSet, *, k: int = 5, seed: int = 0, path: str | Path) -> dict[str, int]:
+    """The ``k``-fold split of ``image_set``, kept in the CSV file ``path`` (an experiment's folds.csv).
 
     An existing file is used when it lists exactly the set's items with the same groups
-    and ``k`` folds; otherwise the split is computed with :func:`assign_folds` (grouped by
-    :attr:`ImageItem.group`) and the file is (re)written, with a warning if it existed.
+    and ``k`` folds, so a split edited by hand is kept, also on resume; otherwise the split
+    is computed with :func:`assign_folds` (grouped by :attr:`ImageItem.group`) and the file
+    is (re)written, with a warning if it existed.
 
     Raises
     ------
     DataError
         The existing file is malformed (it is left untouched), or the set is too small.
     """
-    path = Path(cache_dir) / f"folds_k{k}_seed{seed}.csv"
+    path = Path(path)
     groups = image_set.groups
     if path.exists():
         mapping, cached_groups = read_folds_csv(path)
@@ -207,21 +207,3 @@ def folds_for(image_set: ImageSet, *, k: int = 5, seed: int = 0, cache_dir: str 
     mapping = assign_folds(image_set.stems, k=k, seed=seed, groups=groups)
     write_folds_csv(path, mapping, groups)
     return mapping
-
-
-def sample_horse_folds_path() -> Path:
-    """The checked-in 5-fold split of the shipped horse sample."""
-    return project_root() / "data" / "annotations" / "sample_horse_folds.csv"
-
-
-def write_sample_horse_folds(path: str | Path | None = None) -> Path:
-    """Compute the 5-fold, seed-0 split of ``data/sample/weizmann_horse`` and write it.
-
-    Parameters
-    ----------
-    path : str or Path, optional
-        Where to write; default :func:`sample_horse_folds_path`.
-    """
-    image_set = ImageSet.open(sample_dir() / "weizmann_horse")
-    mapping = assign_folds(image_set.stems, k=5, seed=0)
-    return write_folds_csv(path or sample_horse_folds_path(), mapping)

@@ -18,6 +18,32 @@ NUMERIC_FAILURES = (ValueError, ArithmeticError, cv2.error)
 """Exceptions inside a primitive that give the worst fitness instead of stopping the run."""
 
 
+def image_scores(
+    program: Program,
+    rgb: np.ndarray,
+    truth: np.ndarray,
+    params: StreamParams,
+    terminals: ImageTerminals | None = None,
+    memo=None,
+) -> tuple[float, float, float]:
+    """(F, precision, recall) of the program's proto-object on one image; all WORST if the map
+    is degenerate or a primitive fails.
+
+    ``terminals`` and ``memo`` (see :func:`brainprog.ads.saliency.saliency`) may carry what
+    other programs computed on the same image; the scores are the same either way.
+    """
+    terminals = ImageTerminals(rgb) if terminals is None else terminals
+    try:
+        with np.errstate(all="ignore"):
+            sm, _ = saliency(program, terminals, params, memo=memo)
+    except NUMERIC_FAILURES:
+        return WORST, WORST, WORST
+    if skeleton.is_degenerate(sm):
+        return WORST, WORST, WORST
+    mask, _ = skeleton.proto_object(sm, truth.shape, params.proto_threshold)
+    return f_measure(mask, truth)
+
+
 def score_image(
     program: Program,
     rgb: np.ndarray,
@@ -26,21 +52,8 @@ def score_image(
     terminals: ImageTerminals | None = None,
     memo=None,
 ) -> float:
-    """F-measure of the program's proto-object on one image; WORST if degenerate or failing.
-
-    ``terminals`` and ``memo`` (see :func:`brainprog.stream.saliency`) may carry what
-    other programs computed on the same image; the score is the same either way.
-    """
-    terminals = ImageTerminals(rgb) if terminals is None else terminals
-    try:
-        with np.errstate(all="ignore"):
-            sm, _ = saliency(program, terminals, params, memo=memo)
-    except NUMERIC_FAILURES:
-        return WORST
-    if skeleton.is_degenerate(sm):
-        return WORST
-    mask, _ = skeleton.proto_object(sm, truth.shape, params.proto_threshold)
-    return f_measure(mask, truth)[0]
+    """The fitness of a program on one image: the F of :func:`image_scores`."""
+    return image_scores(program, rgb, truth, params, terminals, memo)[0]
 
 
 def score_shard(

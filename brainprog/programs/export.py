@@ -67,7 +67,7 @@ def _tree_function(kind_name: str, tree) -> list[str]:
                 value = (
                     f'{source}["{terminal.base}"]'
                     if terminal.derivative is None
-                    else f'derived({source}["{terminal.base}"], "{terminal.derivative}")'
+                    else f'finite({terminal.derivative}({source}["{terminal.base}"]))'
                 )
                 body.append(f"    {node.name} = {value}  # {terminal.summary}")
             return node.name, index + 1

@@ -16,7 +16,7 @@ import yaml
 
 from brainprog.ads.saliency import StreamParams
 from brainprog.errors import ConfigError
-from brainprog.paths import project_root, shared_data_dir
+from brainprog.paths import SHARED, expand_shared
 
 
 @dataclass(frozen=True)
@@ -25,8 +25,9 @@ class DataConfig:
 
     kind: str = "images"
     """'images' (a folder with images/ and masks/) or 'frames' (DAVIS-style sequences, grouped folds)."""
-    path: str = "data/sample/weizmann_horse"
-    """Relative paths resolve against the project root; '{shared}' expands to ../shared/data."""
+    path: str = ""
+    """The data's folder. In a config file a relative path resolves against the file's folder (elsewhere
+    against the working directory); '{shared}' expands to ../shared/data next to a brainprog checkout."""
     resolution: tuple[int, int] = (160, 120)
     """Evaluation resolution (width, height): every image and mask is resized to it."""
     folds: int = 5
@@ -45,13 +46,10 @@ class DataConfig:
         _at_least("data.frame_step", self.frame_step, 1)
 
     def resolved_path(self) -> Path:
-        if "{shared}" in self.path:
-            shared = shared_data_dir()
-            if shared is None:
-                raise ConfigError(f"data.path {self.path!r} needs ../shared/data, which does not exist here")
-            return Path(self.path.replace("{shared}", str(shared)))
-        path = Path(self.path)
-        return path if path.is_absolute() else project_root() / path
+        """The data's folder (see :attr:`path`); a ConfigError when it is not set."""
+        if not self.path:
+            raise ConfigError("data.path is not set: give the folder of the images (or of the sequences)")
+        return expand_shared(self.path).absolute()
 
 
 @dataclass(frozen=True)
@@ -219,9 +217,19 @@ def load_config(path: Path) -> RunConfig:
     except (tomllib.TOMLDecodeError, yaml.YAMLError) as exc:
         raise ConfigError(f"{path}: malformed config ({str(exc).splitlines()[0]})") from None
     try:
-        return config_from_dict(data)
+        config = config_from_dict(data)
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
+    return _relative_to(config, path.parent)
+
+
+def _relative_to(config: RunConfig, folder: Path) -> RunConfig:
+    """``config`` with a relative ``data.path`` made absolute against ``folder`` (the config file's)."""
+    data_path = config.data.path
+    if not data_path or SHARED in data_path or Path(data_path).is_absolute():
+        return config
+    data = dataclasses.replace(config.data, path=str((folder / data_path).resolve()))
+    return dataclasses.replace(config, data=data)
 
 
 def config_from_dict(data: dict) -> RunConfig:

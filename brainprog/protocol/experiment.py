@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from brainprog.datasets.folds import assign_folds, train_test, write_folds_csv
+from brainprog.datasets.folds import folds_for, train_test
 from brainprog.datasets.images import ImageSet
 from brainprog.errors import RunDirError
 from brainprog.evolution.engine import evolve
@@ -62,13 +62,9 @@ class Experiment:
                 self._check_same_config()
             started = time.time()
             dataset = open_dataset(self.config)
-            folds = assign_folds(
-                dataset.stems,
-                k=self.config.data.folds,
-                seed=self.config.data.fold_seed,
-                groups=dataset.groups if self.config.data.kind == "frames" else None,
+            folds = folds_for(
+                dataset, k=self.config.data.folds, seed=self.config.data.fold_seed, path=self.folder.folds_csv
             )
-            write_folds_csv(self.folder.folds_csv, folds, dataset.groups)
             self._write_experiment_json(started, finished=None)
             test_folds = self.config.protocol.test_folds or tuple(range(self.config.data.folds))
             for fold in test_folds:

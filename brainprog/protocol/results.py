@@ -25,6 +25,8 @@ from brainprog.errors import RunDirError
 
 FINAL = "all"
 """The group name of the runs trained on every item."""
+RUN_PROGRAM = "best.json"
+"""The program file of a run folder."""
 PROGRAM_FORMS = (".json", ".txt", ".py")
 """Suffixes of a best program's three forms."""
 
@@ -45,7 +47,7 @@ class RunRecord:
     @property
     def program(self) -> Path:
         """The run's best program file."""
-        return self.folder / "best.json"
+        return self.folder / RUN_PROGRAM
 
 
 class ResultsFolder:

@@ -17,9 +17,11 @@ import numpy as np
 
 from brainprog.ads.itti import itti_detect
 from brainprog.ads.saliency import Detection, StreamParams, detect
+from brainprog.errors import ProgramError
 from brainprog.programs.files import load_program_file
-from brainprog.programs.json_form import is_resolution
+from brainprog.programs.json_form import LoadedProgram, is_resolution
 from brainprog.programs.trees import Program
+from brainprog.protocol.results import RUN_PROGRAM
 
 
 class Detector(Protocol):
@@ -76,6 +78,15 @@ PROGRAM_RESOLUTION = "program"
 """``resolve_detector(resolution=...)`` default: the resolution the program was evolved at."""
 
 
+def load_program_source(source: Path) -> LoadedProgram:
+    """The program of a program file, or of a run folder (its best.json)."""
+    if source.is_dir():
+        if not (source / RUN_PROGRAM).is_file():
+            raise ProgramError(f"{source}: a folder without {RUN_PROGRAM}, not a run folder")
+        source = source / RUN_PROGRAM
+    return load_program_file(source)
+
+
 def resolve_detector(
     spec: str,
     *,
@@ -83,7 +94,7 @@ def resolve_detector(
     params: StreamParams | None = None,
     all_maps: bool = False,
 ) -> ADSDetector:
-    """``"itti"`` for the Itti-Koch baseline, or the path of a program file (.json or .txt).
+    """``"itti"`` for the Itti-Koch baseline, or the path of a program file (.json or .txt) or run folder.
 
     ``resolution`` is (width, height), None for each frame's own size, or the default
     ``"program"``: the evaluation resolution recorded in the program file (``meta.resolution``),
@@ -92,7 +103,7 @@ def resolve_detector(
     if spec == "itti":
         native = resolution == PROGRAM_RESOLUTION or resolution is None
         return ADSDetector("itti", params=params or StreamParams(), resolution=None if native else resolution)
-    loaded = load_program_file(Path(spec))
+    loaded = load_program_source(Path(spec))
     if resolution == PROGRAM_RESOLUTION:
         recorded = loaded.meta.get("resolution")
         resolution = tuple(recorded) if is_resolution(recorded) else None
@@ -138,3 +149,10 @@ def measure_detection(detection: Detection, proto_object: np.ndarray | None = No
     if detection.degenerate:
         return None
     return measure(detection.proto_object if proto_object is None else proto_object, float(detection.peak_value))
+
+
+def load_detectors(program: str, resolution: tuple[int, int] | None = None) -> tuple[ADSDetector, ADSDetector | None]:
+    """The frame detector (at ``resolution``, default the program's) and, when that is not the
+    frame's own size, a native-size one for search windows."""
+    detector = resolve_detector(program, resolution=resolution or PROGRAM_RESOLUTION)
+    return detector, None if detector.resolution is None else resolve_detector(program, resolution=None)

@@ -18,12 +18,7 @@ from abc import ABC, abstractmethod
 import cv2
 import numpy as np
 
-DEFAULT_KGAIN = 0.5
-"""Default kGain of papers/001 Eq. 13. As t grows kW_t tends to kGain, so the closed loop
-becomes exponential smoothing with weight kGain on each new centroid: 0.5 cuts white
-centroid noise to a third of its variance for a lag of about one frame's motion."""
-DEFAULT_K0 = 1.0
-"""Initial k_t of Eq. 13 (the paper initialises it without giving the value)."""
+from brainprog.tracking.registry import DEFAULT_K0, DEFAULT_KGAIN
 
 Point = tuple[float, float]
 

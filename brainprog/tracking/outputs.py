@@ -1,9 +1,8 @@
-"""Files of a tracked sequence: the per-frame CSV and the summary JSON."""
+"""Files of a tracked sequence: the per-frame CSV (the summary JSON is :func:`brainprog.records.write_json`)."""
 
 from __future__ import annotations
 
 import csv
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import fields
@@ -64,18 +63,3 @@ def write_frames_csv(scores: Sequence[FrameScore], path: str | Path) -> None:
                 for part, value in zip("xywh", box if box is not None else (None,) * 4):
                     row[f"{key}_{part}"] = value
             writer.writerow([_cell(row[column]) for column in CSV_COLUMNS])
-
-
-def write_json(summary: dict, path: str | Path) -> None:
-    """Write a summary as JSON (NaN becomes null)."""
-
-    def clean(value):
-        if isinstance(value, float) and not math.isfinite(value):
-            return None
-        if isinstance(value, dict):
-            return {k: clean(v) for k, v in value.items()}
-        if isinstance(value, (list, tuple)):
-            return [clean(v) for v in value]
-        return value
-
-    Path(path).write_text(json.dumps(clean(summary), indent=2) + "\n")

@@ -1,4 +1,4 @@
-"""Annotated frames of a tracked sequence: an mp4 and a strip of thumbnails."""
+"""Pictures of what a detector and a tracker saw: maps as PNG, overlays, annotated frames, video and strip."""
 
 from __future__ import annotations
 
@@ -9,6 +9,24 @@ import numpy as np
 
 from brainprog.datasets.videos import Frame
 from brainprog.tracking.trackers import TrackStep
+
+
+def to_png(image: np.ndarray) -> np.ndarray:
+    """A float map scaled to 0-255 uint8 (constant maps give black)."""
+    low, high = float(image.min()), float(image.max())
+    scaled = (image - low) / (high - low) if high > low else np.zeros_like(image)
+    return (scaled * 255).astype(np.uint8)
+
+
+def overlay(rgb: np.ndarray, mask: np.ndarray, peak) -> np.ndarray:
+    """The image with the proto-object tinted, outlined, and its peak marked (BGR for cv2)."""
+    bgr = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
+    tinted = bgr.copy()
+    tinted[mask] = (0.5 * tinted[mask] + 0.5 * np.array([0, 0, 255])).astype(np.uint8)
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    cv2.drawContours(tinted, contours, -1, (0, 255, 255), 1)
+    cv2.drawMarker(tinted, tuple(int(v) for v in peak), (255, 255, 0), cv2.MARKER_CROSS, 9, 2)
+    return tinted
 
 
 def annotate(frame: Frame, step: TrackStep) -> np.ndarray:

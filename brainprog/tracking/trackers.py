@@ -30,8 +30,9 @@ import numpy as np
 from brainprog.datasets.videos import Box, Frame, VideoSource, centre
 from brainprog.errors import DataError
 from brainprog.tracking.detectors import Detector, Measurement, measure_detection
-from brainprog.tracking.filters import DEFAULT_KGAIN, ClosedLoop, Kalman, OpenLoop, PositionFilter
+from brainprog.tracking.filters import ClosedLoop, Kalman, OpenLoop, PositionFilter
 from brainprog.tracking.reacquisition import Reacquirer, Reacquisition
+from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN, TRACKERS
 
 
 @dataclass(frozen=True)
@@ -217,27 +218,6 @@ class OpenCVTracker(Tracker):
         return Estimate(self._position, box, None, False, "track")
 
 
-@dataclass(frozen=True)
-class TrackerEntry:
-    """One tracker of the registry: what it is and whether it runs a detector."""
-
-    summary: str
-    needs_detector: bool
-
-
-TRACKERS: dict[str, TrackerEntry] = {
-    "open": TrackerEntry("the proto-object's centroid on every frame (papers/001 Eq. 9-10)", True),
-    "closed": TrackerEntry("the prediction filter of papers/001 Eq. 11-13", True),
-    "kalman": TrackerEntry("a constant-velocity Kalman filter on the centroid", True),
-    "mil": TrackerEntry("OpenCV's MIL tracker, given the first frame's box", False),
-    "csrt": TrackerEntry("OpenCV's CSRT tracker, given the first frame's box", False),
-    "kcf": TrackerEntry("OpenCV's KCF tracker, given the first frame's box", False),
-}
-"""Every tracker by name, for :func:`make_tracker` and the CLI."""
-BP_TRACKERS = tuple(name for name, entry in TRACKERS.items() if entry.needs_detector)
-"""The trackers driven by a detector (no initial box needed)."""
-
-
 def make_tracker(
     name: str,
     detector: Detector | None = None,
@@ -267,3 +247,24 @@ def make_tracker(
             detector if crop_detector is None else crop_detector, params=reacquisition, crop_scale=crop_scale
         )
     return BPTracker(name, detector, position_filter, reacquirer=reacquirer)
+
+
+def tracker_for(
+    name: str,
+    detectors: tuple[Detector, Detector | None] | None,
+    size: tuple[int, int],
+    *,
+    kgain: float = DEFAULT_KGAIN,
+    reacquire: bool = False,
+) -> Tracker:
+    """Tracker ``name`` for frames of ``size`` (w, h); BP trackers at a reduced resolution get
+    search windows scaled like the frames."""
+    if detectors is None or name not in BP_TRACKERS:
+        return make_tracker(name)
+    detector, native = detectors
+    scale = (
+        (1.0, 1.0)
+        if detector.resolution is None
+        else (detector.resolution[0] / size[0], detector.resolution[1] / size[1])
+    )
+    return make_tracker(name, detector, kgain=kgain, reacquire=reacquire, crop_detector=native, crop_scale=scale)

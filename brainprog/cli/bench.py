@@ -1,0 +1,75 @@
+"""``brainprog bench-trackers``: every tracker on every sequence of a folder, in one table."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from brainprog.cli.options import default_out, human_output, on_error, write_json_output
+from brainprog.cli.track import add_tracking_options
+from brainprog.tracking.registry import TRACKERS
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "bench-trackers",
+        help="run every tracker on every sequence of a folder",
+        description="Run trackers on every sequence of a folder; write one table (CSV and "
+        "Markdown) with per-tracker means.",
+    )
+    add_tracking_options(parser)
+    parser.add_argument(
+        "--videos", required=True, type=Path, help="folder of sequences (DAVIS/OTB folders or video files)"
+    )
+    parser.add_argument(
+        "--trackers", nargs="+", choices=tuple(TRACKERS), default=list(TRACKERS), help="trackers to run (default: all)"
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output folder (default: results/bench_trackers in the working directory)",
+    )
+    parser.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from brainprog.datasets.readers import find_sequences
+    from brainprog.datasets.videos import open_video
+    from brainprog.tracking.detectors import load_detectors
+    from brainprog.tracking.registry import BP_TRACKERS
+    from brainprog.tracking.scoring import evaluate
+    from brainprog.tracking.tables import TABLE_COLUMNS, fmt, markdown_table, mean_row, write_table_csv
+    from brainprog.tracking.trackers import tracker_for
+
+    report = human_output(args)
+    out = args.out or default_out("bench_trackers")
+    sequences = [open_video(p, on_error=on_error(args)) for p in find_sequences(args.videos)]
+    needs_detector = any(name in BP_TRACKERS for name in args.trackers)
+    detectors = load_detectors(args.program, args.resolution) if needs_detector else None
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for source in sequences:
+        for name in args.trackers:
+            tracker = tracker_for(name, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
+            _, summary = evaluate(tracker, source)
+            rows.append({"sequence": source.name, "tracker": name, **{key: summary[key] for key in TABLE_COLUMNS}})
+            print(
+                f"{source.name:28s} {name:7s} precision@20px {fmt(summary['precision_20px'])}"
+                f"  success {fmt(summary['success_rate'])}  fps {fmt(summary['fps'], 1)}",
+                file=report,
+            )
+    means = [mean_row(name, [r for r in rows if r["tracker"] == name]) for name in args.trackers]
+    write_table_csv(out / "trackers.csv", rows + means)
+    settings = (
+        f"program `{args.program}`, kGain {args.kgain}, reacquire {args.reacquire}, "
+        f"resolution {'x'.join(map(str, args.resolution)) if args.resolution else 'default'}"
+    )
+    (out / "trackers.md").write_text(
+        f"# Trackers on {args.videos}\n\n{settings}.\n\n## Means over {len(sequences)} "
+        f"sequences\n\n{markdown_table(means)}\n## Per sequence\n\n{markdown_table(rows)}"
+    )
+    print(file=report)
+    print(markdown_table(means), end="", file=report)
+    print(f"wrote {out / 'trackers.csv'} and {out / 'trackers.md'}", file=report)
+    write_json_output(args.json, {"sequences": rows, "means": means})
+    return 0

@@ -1,0 +1,73 @@
+"""``brainprog export``: a program as readable text, a standalone Python module or JSON."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from brainprog.protocol.results import RUN_PROGRAM
+
+ITTI = "itti"
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "export", help="write a program as readable text, a standalone Python module or JSON"
+    )
+    parser.add_argument(
+        "source",
+        metavar="itti|RUN_DIR|PROGRAM",
+        help=f"'itti' (text form only), a run folder (its {RUN_PROGRAM}) or a program file (.json, or .txt text form)",
+    )
+    parser.add_argument(
+        "--format",
+        choices=("text", "python", "json"),
+        default=None,
+        help="output form (default: from the suffix of --out: .txt, .py, .json)",
+    )
+    parser.add_argument("--out", type=Path, required=True, metavar="FILE", help="the file to write")
+    parser.add_argument(
+        "--simplify",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="apply the exact simplifications (default: yes for text and python, no for json)",
+    )
+    parser.set_defaults(func=run)
+
+
+def output_format(requested: str | None, out: Path) -> str:
+    """The requested format, else the one the suffix of ``out`` names."""
+    from brainprog.errors import ProgramError
+    from brainprog.programs.export import FORMATS, SUFFIXES
+
+    if requested is not None:
+        return requested
+    by_suffix = {suffix: fmt for fmt, suffix in SUFFIXES.items()}
+    if out.suffix.lower() not in by_suffix:
+        raise ProgramError(f"{out}: cannot tell the format from the suffix; give --format {'|'.join(FORMATS)}")
+    return by_suffix[out.suffix.lower()]
+
+
+def run(args) -> int:
+    from brainprog.ads.itti import itti_text
+    from brainprog.errors import ProgramError
+    from brainprog.programs.export import export_program
+    from brainprog.programs.files import write_text_atomic
+    from brainprog.tracking.detectors import load_program_source
+
+    fmt = output_format(args.format, args.out)
+    try:
+        if args.source == ITTI:
+            if fmt != "text":
+                raise ProgramError(
+                    "itti: the Itti-Koch stream is built in (Gabor filters are no primitives), so it has a text "
+                    "form only; use --format text"
+                )
+            path = write_text_atomic(args.out, itti_text())
+        else:
+            loaded = load_program_source(Path(args.source))
+            path = export_program(loaded.program, loaded.params, fmt, args.out, loaded.meta, simplify=args.simplify)
+    except OSError as exc:
+        raise ProgramError(f"{args.out}: cannot write ({exc.strerror or exc.__class__.__name__})") from None
+    print(f"wrote {path} ({fmt})")
+    return 0

@@ -1,0 +1,36 @@
+"""``brainprog show``: a program's readable form, node counts, depths and the maps its EFI reads."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from brainprog.protocol.results import RUN_PROGRAM
+
+ITTI = "itti"
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "show", help="print a program's readable form, node counts, depths and the conspicuity maps its EFI uses"
+    )
+    parser.add_argument(
+        "source",
+        metavar="itti|RUN_DIR|PROGRAM",
+        help=f"'itti', a run folder (its {RUN_PROGRAM}) or a program file (.json, or the .txt text form)",
+    )
+    parser.set_defaults(func=run)
+
+
+def run(args) -> int:
+    import sys
+
+    from brainprog.ads.itti import itti_text
+    from brainprog.programs.text_form import program_text
+    from brainprog.tracking.detectors import load_program_source
+
+    if args.source == ITTI:
+        sys.stdout.write(itti_text())
+        return 0
+    loaded = load_program_source(Path(args.source))
+    sys.stdout.write(program_text(loaded.program, loaded.params, loaded.meta))
+    return 0
