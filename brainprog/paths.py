@@ -29,6 +29,16 @@ def demo_config() -> Path:
     return sample_dir() / "demo.toml"
 
 
+BUILTIN_PROGRAMS = {"table7": "table7_dinosaur.json"}
+"""Program files installed with the package, by the name ``--program`` accepts:
+``table7`` is papers/001 Table 7 (the toy-dinosaur tracker) as transcribed."""
+
+
+def builtin_program(name: str) -> Path:
+    """The file of a built-in program (see :data:`BUILTIN_PROGRAMS`)."""
+    return sample_dir() / BUILTIN_PROGRAMS[name]
+
+
 def checkout_root() -> Path | None:
     """The brainprog checkout the package runs from (the folder with ``pyproject.toml``), or None."""
     root = package_dir().parent

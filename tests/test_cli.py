@@ -1,14 +1,17 @@
 """The detect and score verbs on real images; bad input is one line and exit code 2."""
 
 import json
+import subprocess
+import sys
 
 import cv2
 import numpy as np
 
+import brainprog
 from brainprog.cli import main
-from brainprog.paths import experiments_dir
+from brainprog.paths import builtin_program
 
-TABLE7 = str(experiments_dir() / "programs" / "table7_dinosaur.json")
+TABLE7 = str(builtin_program("table7"))
 
 
 def test_score_itti_writes_the_json_keys(sample_dir, tmp_path, capsys):
@@ -95,3 +98,42 @@ def test_text_and_json_forms_of_a_program_score_the_same(tmp_path, sample_dir):
         )
     scores = [json.loads((tmp_path / f"{form}.scores").read_text())["mean_f"] for form in ("json", "txt")]
     assert scores[0] == scores[1]
+
+
+def test_version_and_help_import_no_heavy_library():
+    """``brainprog --help`` builds every verb's parser without NumPy, OpenCV or matplotlib."""
+    code = (
+        "import sys; from brainprog.cli.main import build_parser; build_parser().format_help(); "
+        "print(sorted(m for m in ('numpy', 'cv2', 'matplotlib', 'pandas', 'deap') if m in sys.modules))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]"
+    version = subprocess.run([sys.executable, "-m", "brainprog", "--version"], capture_output=True, text=True)
+    assert version.returncode == 0 and version.stdout.strip() == f"brainprog {brainprog.__version__}"
+
+
+def test_json_to_standard_output_is_the_only_thing_there(sample_dir, capsys):
+    assert main(["score", "--program", "table7", "--images", str(sample_dir / "weizmann_horse"), "--json", "-"]) == 0
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    assert result["n"] == 30 and result["program"] == "table7" and "mean (n=30)" in captured.err
+
+
+def test_a_closed_pipe_ends_quietly(sample_dir):
+    """``brainprog show ... | head -1``: exit 0, nothing on standard error."""
+    show = subprocess.Popen(
+        [sys.executable, "-m", "brainprog", "show", "table7"], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    show.stdout.readline()
+    show.stdout.close()
+    _, err = show.communicate()
+    assert show.returncode == 0 and err == b""
+
+
+def test_itti_is_accepted_by_show_and_export(tmp_path, capsys):
+    assert main(["show", "itti"]) == 0
+    assert "Gabor" in capsys.readouterr().out
+    assert main(["export", "itti", "--out", str(tmp_path / "itti.txt")]) == 0
+    assert "EFI   = (N(CM_I) + N(CM_O) + N(CM_C)) / 3" in (tmp_path / "itti.txt").read_text()
+    assert main(["export", "itti", "--out", str(tmp_path / "itti.py")]) == 2
+    assert "text form only" in capsys.readouterr().err

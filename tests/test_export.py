@@ -19,7 +19,7 @@ from brainprog.evolution.variation import random_program
 from brainprog.programs.export import export_program, program_python, write_all_forms
 from brainprog.programs.files import load_program_file, save_program_file
 
-TABLE7 = paths.experiments_dir() / "programs" / "table7_dinosaur.json"
+TABLE7 = paths.builtin_program("table7")
 PARAMS = [StreamParams(), StreamParams(levels=7, centres=(1, 3), deltas=(2,), cm_level=1, proto_threshold=0.55)]
 
 

@@ -21,7 +21,7 @@ from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.programs.text_form import program_from_text, program_text, tree_from_text
 from brainprog.programs.trees import KIND_NAMES
 
-TABLE7 = paths.experiments_dir() / "programs" / "table7_dinosaur.json"
+TABLE7 = paths.builtin_program("table7")
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 

@@ -13,7 +13,7 @@ from brainprog.programs.json_form import tree_from_nested, tree_to_nested
 from brainprog.programs.simplify import RULES, nonnegative, simplify
 from brainprog.programs.trees import KIND_NAMES, Program, evaluate_tree
 
-TABLE7 = paths.experiments_dir() / "programs" / "table7_dinosaur.json"
+TABLE7 = paths.builtin_program("table7")
 RULE_NAMES = [rule.name for rule in RULES]
 PATTERNS = [  # (kind, pattern with X and Y standing for random subtrees, the rule it exercises)
     ("EVO_O", ["abs", ["abs", "X"]], 0),

@@ -16,7 +16,22 @@ def register(subparsers) -> None:
         help="results folder (default: results/demo in the working directory; a finished demo there is shown again)",
     )
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    parser.add_argument(
+        "--quick", action="store_true", help="a seconds-long version (3 folds, 10 programs x 3 generations at 64x48)"
+    )
     parser.set_defaults(func=run)
+
+
+def quick(config):
+    """The demo's config shrunk to seconds: 3 folds, 10 programs x 3 generations at 64x48."""
+    import dataclasses
+
+    return dataclasses.replace(
+        config,
+        name="demo-quick",
+        data=dataclasses.replace(config.data, folds=3, resolution=(64, 48)),
+        gp=dataclasses.replace(config.gp, population=10, generations=3),
+    )
 
 
 def _banner(text: str) -> None:
@@ -32,7 +47,9 @@ def run(args) -> int:
     from brainprog.protocol.experiment import Experiment
 
     config = load_config(demo_config())
-    out = args.out or default_out("demo")
+    if args.quick:
+        config = quick(config)
+    out = args.out or default_out("demo-quick" if args.quick else "demo")
     folds = len(config.protocol.test_folds) or config.data.folds
     _banner(
         f"1/3 evolve: {config.gp.population} programs x {config.gp.generations} generations, "

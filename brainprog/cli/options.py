@@ -42,9 +42,9 @@ def add_program(parser: argparse.ArgumentParser, *, default: str | None = "itti"
         "--program",
         default=default,
         required=default is None,
-        metavar="itti|PROGRAM",
-        help="'itti' (the hand-designed Itti-Koch stream) or a program file (.json, or the .txt text form)"
-        + (f" (default: {default})" if default else ""),
+        metavar="itti|table7|PROGRAM",
+        help="'itti' (the hand-designed Itti-Koch stream), 'table7' (papers/001 Table 7), "
+        "a program file (.json or .txt) or a run folder" + (f" (default: {default})" if default else ""),
     )
 
 

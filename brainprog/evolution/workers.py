@@ -12,7 +12,7 @@ import signal
 import traceback
 
 import cv2
-from joblib.externals.loky.backend.context import get_context
+from loky.backend.context import get_context
 
 from brainprog.evolution.fitness import score_shard
 from brainprog.programs.json_form import program_from_dict

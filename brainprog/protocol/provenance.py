@@ -8,7 +8,7 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-PACKAGES = ("numpy", "opencv-contrib-python-headless", "scikit-image", "deap", "joblib", "pandas", "matplotlib")
+PACKAGES = ("numpy", "opencv-contrib-python-headless", "scikit-image", "deap", "loky", "pandas", "matplotlib")
 
 
 def versions() -> dict:

@@ -18,6 +18,7 @@ import numpy as np
 from brainprog.ads.itti import itti_detect
 from brainprog.ads.saliency import Detection, StreamParams, detect
 from brainprog.errors import ProgramError
+from brainprog.paths import BUILTIN_PROGRAMS, builtin_program
 from brainprog.programs.files import load_program_file
 from brainprog.programs.json_form import LoadedProgram, is_resolution
 from brainprog.programs.trees import Program
@@ -78,8 +79,11 @@ PROGRAM_RESOLUTION = "program"
 """``resolve_detector(resolution=...)`` default: the resolution the program was evolved at."""
 
 
-def load_program_source(source: Path) -> LoadedProgram:
-    """The program of a program file, or of a run folder (its best.json)."""
+def load_program_source(source: str | Path) -> LoadedProgram:
+    """The program of a built-in name (``table7``), a program file, or a run folder (its best.json)."""
+    if str(source) in BUILTIN_PROGRAMS:
+        source = builtin_program(str(source))
+    source = Path(source)
     if source.is_dir():
         if not (source / RUN_PROGRAM).is_file():
             raise ProgramError(f"{source}: a folder without {RUN_PROGRAM}, not a run folder")
@@ -103,12 +107,12 @@ def resolve_detector(
     if spec == "itti":
         native = resolution == PROGRAM_RESOLUTION or resolution is None
         return ADSDetector("itti", params=params or StreamParams(), resolution=None if native else resolution)
-    loaded = load_program_source(Path(spec))
+    loaded = load_program_source(spec)
     if resolution == PROGRAM_RESOLUTION:
         recorded = loaded.meta.get("resolution")
         resolution = tuple(recorded) if is_resolution(recorded) else None
     return ADSDetector(
-        Path(spec).stem,
+        spec if spec in BUILTIN_PROGRAMS else Path(spec).stem,
         program=loaded.program,
         params=params or loaded.params,
         resolution=resolution,
