@@ -5,20 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from brainprog.protocol.results import RUN_PROGRAM
-
-ITTI = "itti"
+from brainprog.cli.options import ITTI, add_program_source
 
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "export", help="write a program as readable text, a standalone Python module or JSON"
     )
-    parser.add_argument(
-        "source",
-        metavar="itti|RUN_DIR|PROGRAM",
-        help=f"'itti' (text form only), a run folder (its {RUN_PROGRAM}) or a program file (.json, or .txt text form)",
-    )
+    add_program_source(parser)
     parser.add_argument(
         "--format",
         choices=("text", "python", "json"),

@@ -48,6 +48,20 @@ def add_program(parser: argparse.ArgumentParser, *, default: str | None = "itti"
     )
 
 
+ITTI = "itti"
+"""The name of the hand-designed Itti-Koch stream wherever a program is asked for."""
+
+
+def add_program_source(parser: argparse.ArgumentParser) -> None:
+    """The positional ``source`` of ``show`` and ``export``: ``itti``, a built-in name, a file or a run folder."""
+    parser.add_argument(
+        "source",
+        metavar="itti|table7|PROGRAM|RUN_DIR",
+        help="'itti', 'table7' (papers/001 Table 7), a program file (.json, or the .txt text form) "
+        "or a run folder (its best.json)",
+    )
+
+
 def add_resolution(parser: argparse.ArgumentParser) -> None:
     """``--resolution WxH``: the evaluation resolution of the detector."""
     parser.add_argument(

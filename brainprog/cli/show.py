@@ -4,20 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from brainprog.protocol.results import RUN_PROGRAM
-
-ITTI = "itti"
+from brainprog.cli.options import ITTI, add_program_source
 
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "show", help="print a program's readable form, node counts, depths and the conspicuity maps its EFI uses"
     )
-    parser.add_argument(
-        "source",
-        metavar="itti|RUN_DIR|PROGRAM",
-        help=f"'itti', a run folder (its {RUN_PROGRAM}) or a program file (.json, or the .txt text form)",
-    )
+    add_program_source(parser)
     parser.set_defaults(func=run)
 
 

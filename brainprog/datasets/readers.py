@@ -145,16 +145,6 @@ def _decode(path: Path, flags: int) -> np.ndarray:
     return image
 
 
-def _decode(path: Path, flags: int) -> np.ndarray:
-    data = _read_bytes(path)
-    if data.startswith(_JPEG_SOI) and _JPEG_EOI not in data[-_JPEG_TRAILER_WINDOW:]:
-        raise ItemError(path, "JPEG file is truncated (no end-of-image marker)")
-    image = cv2.imdecode(np.frombuffer(data, np.uint8), flags | cv2.IMREAD_IGNORE_ORIENTATION)
-    if image is None or image.size == 0:
-        raise ItemError(path, "cannot decode image (corrupt file or not an image)")
-    return image
-
-
 def read_rgb(path: str | Path) -> np.ndarray:
     """Read an image file as RGB.
 
