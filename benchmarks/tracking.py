@@ -24,7 +24,7 @@ import cv2  # noqa: E402
 from _common import machine  # noqa: E402
 
 from brainprog.datasets.videos import open_video  # noqa: E402
-from brainprog.paths import project_root, shared_data_dir  # noqa: E402
+from brainprog.paths import checkout_root, shared_data_dir  # noqa: E402
 from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector  # noqa: E402
 from brainprog.tracking.filters import DEFAULT_KGAIN  # noqa: E402
 from brainprog.tracking.scoring import evaluate  # noqa: E402
@@ -36,7 +36,7 @@ QUICK_SEQUENCE = "davis2016-blackswan"
 def default_program() -> str:
     """The best checked-in program, or ``itti`` when there is none."""
     for candidate in ("davis_frames", "horse_5fold"):
-        path = project_root() / "results" / candidate / "best.json"
+        path = checkout_root() / "results" / candidate / "best.json"
         if path.is_file():
             return str(path)
     return "itti"
