@@ -137,3 +137,17 @@ def test_itti_is_accepted_by_show_and_export(tmp_path, capsys):
     assert "EFI   = (N(CM_I) + N(CM_O) + N(CM_C)) / 3" in (tmp_path / "itti.txt").read_text()
     assert main(["export", "itti", "--out", str(tmp_path / "itti.py")]) == 2
     assert "text form only" in capsys.readouterr().err
+
+
+def test_every_argument_of_every_verb_has_help():
+    from brainprog.cli.main import build_parser
+
+    parser = build_parser()
+    verbs = next(a for a in parser._actions if a.dest == "command").choices
+    missing = [
+        f"{verb} {action.dest}"
+        for verb, sub in verbs.items()
+        for action in sub._actions
+        if action.dest != "help" and not action.help
+    ]
+    assert missing == []
