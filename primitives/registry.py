@@ -58,6 +58,10 @@ class Terminal:
     text: str
     summary: str
 
+    def derive(self, image: np.ndarray) -> np.ndarray:
+        """This terminal's derivative (or smoothing) of a base map, protected like every primitive."""
+        return kernels.finite(getattr(kernels, self.derivative)(image))
+
 
 PRIMITIVES: dict[str, Primitive] = {}
 TERMINALS: dict[str, Terminal] = {}
