@@ -17,8 +17,8 @@ from brainprog.cli import main
 from brainprog.datasets.videos import Frame, GroundTruth
 from brainprog.metrics import box_iou, box_mask, precision_curve, region_scores, success_curve
 from brainprog.records import write_json
-from brainprog.tracking.outputs import write_frames_csv
-from brainprog.tracking.plots import plot_errors, plot_precision, plot_trajectory
+from brainprog.tracking.outputs import read_frames_csv, write_frames_csv
+from brainprog.tracking.plots import errors_figure, precision_figure, save_figure, success_figure, trajectory_figure
 from brainprog.tracking.rendering import AnnotatedVideo
 from brainprog.tracking.scoring import line_fit, score_frame, summarize, trajectory_stats
 from brainprog.tracking.trackers import TrackStep
@@ -201,20 +201,26 @@ def test_files_plots_and_annotated_video(tmp_path):
     assert rows[0]["box_w"] == "8" and rows[0]["j"] == "1"
     write_json(tmp_path / "s.json", {"x": math.nan, **summary})
     assert json.loads((tmp_path / "s.json").read_text())["x"] is None
-    plot_trajectory(scores, tmp_path / "t.png", size=(64, 48))
-    plot_errors(scores, tmp_path / "e.png")
-    plot_precision(summary, tmp_path / "p.png")
-    video = AnnotatedVideo(tmp_path / "a.mp4", tmp_path / "s.png", size=(64, 48), frames=6, strip_frames=5)
+    table = read_frames_csv(tmp_path / "frames.csv")
+    save_figure(trajectory_figure(table, title="t", size=(64, 48)), tmp_path / "t.png")
+    save_figure(errors_figure(table, title="e"), tmp_path / "e.png")
+    save_figure(precision_figure({"square": [summary]}, title="p"), tmp_path / "p.png")
+    save_figure(success_figure({"square": [summary]}, title="s"), tmp_path / "u.png")
+    video = AnnotatedVideo(tmp_path / "a", tmp_path / "s.png", size=(64, 48), frames=6, strip_frames=5)
     for frame, s in zip(frames, steps):
         video.add(frame, s)
     video.close()
-    for name in ("t.png", "e.png", "p.png"):
+    for name in ("t.png", "e.png", "p.png", "u.png"):
         assert cv2.imread(str(tmp_path / name)) is not None
-    capture = cv2.VideoCapture(str(tmp_path / "a.mp4"))
-    assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 6
+    assert video.video_path.suffix in (".mp4", ".webm") and video.codec in ("H.264", "VP8")
+    capture = cv2.VideoCapture(str(video.video_path))
+    count = 0
+    while capture.read()[0]:
+        count += 1
     capture.release()
+    assert count == 6
     strip = cv2.imread(str(tmp_path / "s.png"))
-    assert strip.shape == (2 * 240, 4 * 320, 3)  # 5 thumbnails, rows of 4
+    assert strip.shape[1] == 4 * 320 and strip.shape[0] > 2 * 240  # 5 thumbnails, rows of 4, a legend band
 
 
 # -- CLI --------------------------------------------------------------------------------------
@@ -247,10 +253,11 @@ def test_track_verb_with_a_baseline(tmp_path, capsys):
         "trajectory.png",
         "errors.png",
         "precision.png",
-        "annotated.mp4",
+        "success.png",
         "strip.png",
     ):
         assert (out / name).is_file(), name
+    assert len(list(out.glob("annotated.*"))) == 1
     printed = capsys.readouterr().out
     assert "square · csrt" in printed and "precision@20px 1.000" in printed
 

@@ -14,7 +14,8 @@ def register(subparsers) -> None:
         "bench-trackers",
         help="run every tracker on every sequence of a folder",
         description="Run trackers on every sequence of a folder; write one table (CSV and "
-        "Markdown) with per-tracker means.",
+        "Markdown) with per-tracker means, and each run's summary as runs/SEQUENCE/TRACKER/summary.json "
+        "(with its precision and success curves, for brainprog report).",
     )
     add_tracking_options(parser)
     parser.add_argument(
@@ -35,10 +36,11 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from brainprog.datasets.readers import find_sequences
     from brainprog.datasets.videos import open_video
+    from brainprog.records import write_json
     from brainprog.tracking.detectors import load_detectors
     from brainprog.tracking.registry import BP_TRACKERS
     from brainprog.tracking.scoring import evaluate
-    from brainprog.tracking.tables import TABLE_COLUMNS, fmt, markdown_table, mean_row, write_table_csv
+    from brainprog.tracking.tables import BENCH_RUNS, TABLE_COLUMNS, fmt, markdown_table, mean_row, write_table_csv
     from brainprog.tracking.trackers import tracker_for
 
     report = human_output(args)
@@ -52,6 +54,8 @@ def run(args) -> int:
         for name in args.trackers:
             tracker = tracker_for(name, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
             _, summary = evaluate(tracker, source)
+            summary = {"sequence": source.name, "tracker": name, "size": list(source.size), **summary}
+            write_json(out / BENCH_RUNS / source.name / name / "summary.json", summary)
             rows.append({"sequence": source.name, "tracker": name, **{key: summary[key] for key in TABLE_COLUMNS}})
             print(
                 f"{source.name:28s} {name:7s} precision@20px {fmt(summary['precision_20px'])}"

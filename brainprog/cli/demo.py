@@ -76,5 +76,9 @@ def run(args) -> int:
             str(out / "track"),
         ]
     )
-    print(f"\nall demo output in {out}")
+    from brainprog.reports.build import write_report
+
+    print(f"\nall demo output in {out}\nreport: {write_report(out, out / 'report')[1]}")
+    if status == 0:
+        print(f"tracking report: {write_report(out / 'track', out / 'track' / 'report')[1]}")
     return status

@@ -8,9 +8,20 @@ from brainprog.cli.options import add_json, add_program, add_resolution, human_o
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("detect", help="write saliency, conspicuity and proto-object PNGs of images")
+    parser = subparsers.add_parser(
+        "detect",
+        help="write saliency, conspicuity and proto-object PNGs of images",
+        description="Write saliency, conspicuity and proto-object PNGs and an overlay of each image. An image "
+        "with a mask of the same stem in a masks/ folder beside its images/ folder (an image set) gets the "
+        "ground truth drawn in its overlay and its F printed.",
+    )
     add_program(parser)
-    parser.add_argument("inputs", nargs="+", metavar="IMAGE|DIR", help="image files, or folders of images")
+    parser.add_argument(
+        "inputs",
+        nargs="+",
+        metavar="IMAGE|DIR",
+        help="image files, image folders, or image sets (images/ + masks/)",
+    )
     parser.add_argument("--out", required=True, type=Path, help="folder for the PNGs")
     add_resolution(parser)
     add_json(parser)
@@ -23,6 +34,8 @@ def _image_paths(inputs: list[str]) -> list[Path]:
 
     paths = []
     for item in map(Path, inputs):
+        if item.is_dir() and (item / "images").is_dir() and not list_images(item):
+            item = item / "images"
         if item.is_dir():
             found = list_images(item)
             if not found:
@@ -35,12 +48,23 @@ def _image_paths(inputs: list[str]) -> list[Path]:
     return paths
 
 
+def _mask_of(image: Path) -> Path | None:
+    """The mask of an image in an image set (``../masks/<stem>.*`` beside ``images/``), or None."""
+    from brainprog.datasets.readers import list_images
+
+    masks = image.parent.parent / "masks"
+    if image.parent.name != "images" or not masks.is_dir():
+        return None
+    return next((path for path in list_images(masks) if path.stem == image.stem), None)
+
+
 def run(args) -> int:
     out = human_output(args)
     import cv2
     import numpy as np
 
-    from brainprog.datasets.readers import read_rgb
+    from brainprog.datasets.readers import read_mask, read_rgb
+    from brainprog.metrics import f_measure
     from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector
     from brainprog.tracking.rendering import overlay, to_png
 
@@ -61,13 +85,26 @@ def run(args) -> int:
                 cv2.resize(to_png(cmap), size, interpolation=cv2.INTER_LINEAR),
             )
         cv2.imwrite(str(args.out / f"{path.stem}_proto.png"), found.proto_object.astype(np.uint8) * 255)
-        cv2.imwrite(str(args.out / f"{path.stem}_overlay.png"), overlay(rgb, found.proto_object, found.peak))
+        mask_path = _mask_of(path)
+        truth = None if mask_path is None else read_mask(mask_path, shape=rgb.shape)
+        f = None if truth is None else f_measure(found.proto_object, truth)[0]
+        cv2.imwrite(
+            str(args.out / f"{path.stem}_overlay.png"), overlay(rgb, found.proto_object, found.peak, truth=truth, f=f)
+        )
         pixels = int(found.proto_object.sum())
         rows.append(
-            {"image": str(path), "peak": list(found.peak), "proto_pixels": pixels, "degenerate": found.degenerate}
+            {
+                "image": str(path),
+                "peak": list(found.peak),
+                "proto_pixels": pixels,
+                "degenerate": found.degenerate,
+                "mask": None if mask_path is None else str(mask_path),
+                "f": f,
+            }
         )
         print(
             f"{path.name}: peak at {found.peak}, proto-object {pixels} px"
+            + ("" if f is None else f", F {f:.3f} against {mask_path.name}")
             + (" (degenerate saliency map)" if found.degenerate else ""),
             file=out,
         )

@@ -17,7 +17,7 @@ import sys
 from brainprog import __version__
 from brainprog.errors import BrainprogError
 
-VERB_MODULES = ("detect", "score", "evolve", "export", "show", "track", "bench", "demo")
+VERB_MODULES = ("detect", "score", "evolve", "export", "show", "track", "bench", "report", "demo")
 """Modules of ``brainprog.cli``, one per verb, in the order ``--help`` lists them."""
 
 

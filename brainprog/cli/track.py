@@ -43,7 +43,8 @@ def register(subparsers) -> None:
         "track",
         help="track the object of a video and score it against its ground truth",
         description="Track an object through a video (DAVIS or OTB folder, or a video file) "
-        "and write per-frame CSV, JSON summary, plots and an annotated video.",
+        "and write per-frame CSV, JSON summary, plots and an annotated video (H.264 .mp4 or VP8 .webm, "
+        "whichever the installed OpenCV can write).",
     )
     add_tracking_options(parser)
     parser.add_argument(
@@ -65,7 +66,7 @@ def run(args) -> int:
     from brainprog.datasets.videos import open_video
     from brainprog.tracking.detectors import load_detectors
     from brainprog.tracking.registry import BP_TRACKERS
-    from brainprog.tracking.runner import OUTPUT_FILES, track_to_folder
+    from brainprog.tracking.runner import output_files, track_to_folder
     from brainprog.tracking.tables import format_summary
     from brainprog.tracking.trackers import tracker_for
 
@@ -84,6 +85,6 @@ def run(args) -> int:
     _, summary = track_to_folder(tracker, source, out, settings=settings)
     report = human_output(args)
     print(format_summary(summary), file=report)
-    print(f"  wrote {out}/ ({', '.join(OUTPUT_FILES)})", file=report)
+    print(f"  wrote {out}/ ({', '.join(output_files())})", file=report)
     write_json_output(args.json, summary)
     return 0

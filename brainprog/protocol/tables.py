@@ -42,31 +42,55 @@ def usage_table(programs: list) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=columns).sort_values(["kind", "role", "count"], ascending=[True, True, False])
 
 
-def results_markdown(table: pd.DataFrame, baselines: pd.DataFrame) -> str:
-    """papers/001 Tables 5-6: per fold and run, train and test F; mean and sigma per fold."""
-    lines = [
-        "| fold | runs | train F (mean ± σ) | test F (mean ± σ) | best run test F | Itti-Koch test F | "
-        "central ellipse test F |",
-        "|---|---|---|---|---|---|---|",
-    ]
+FOLD_HEADER = [
+    "fold",
+    "runs",
+    "train F (mean ± σ)",
+    "test F (mean ± σ)",
+    "best run test F",
+    "Itti-Koch test F",
+    "central ellipse test F",
+]
+"""Columns of :func:`fold_rows`."""
+
+
+def fold_rows(table: pd.DataFrame, baselines: pd.DataFrame) -> list[list[str]]:
+    """papers/001 Tables 5-6 per fold (and 'all'): train and test F mean ± σ, the best run's test F
+    (best by training F), and the baselines on the same test fold; cells formatted."""
+    rows = []
     for fold, group in table.groupby("fold"):
         base = baselines[baselines["fold"] == fold]
         itti = f"{base['itti_test_f'].iloc[0]:.3f}" if len(base) else "–"
         ellipse = f"{base['ellipse_test_f'].iloc[0]:.3f}" if len(base) else "–"
-        lines.append(
-            f"| {fold} | {len(group)} | {group.train_f.mean():.3f} ± {group.train_f.std(ddof=0):.3f} | "
-            f"{group.test_f.mean():.3f} ± {group.test_f.std(ddof=0):.3f} | "
-            f"{group.loc[group.train_f.idxmax(), 'test_f']:.3f} | {itti} | {ellipse} |"
+        rows.append(
+            [
+                str(fold),
+                str(len(group)),
+                f"{group.train_f.mean():.3f} ± {group.train_f.std(ddof=0):.3f}",
+                f"{group.test_f.mean():.3f} ± {group.test_f.std(ddof=0):.3f}",
+                f"{group.loc[group.train_f.idxmax(), 'test_f']:.3f}",
+                itti,
+                ellipse,
+            ]
         )
-    lines.append(
-        f"| all | {len(table)} | {table.train_f.mean():.3f} ± {table.train_f.std(ddof=0):.3f} | "
-        f"{table.test_f.mean():.3f} ± {table.test_f.std(ddof=0):.3f} | | "
-        + (
-            f"{baselines.itti_test_f.mean():.3f} | {baselines.ellipse_test_f.mean():.3f} |"
-            if len(baselines)
-            else "– | – |"
-        )
+    rows.append(
+        [
+            "all",
+            str(len(table)),
+            f"{table.train_f.mean():.3f} ± {table.train_f.std(ddof=0):.3f}",
+            f"{table.test_f.mean():.3f} ± {table.test_f.std(ddof=0):.3f}",
+            "",
+            f"{baselines.itti_test_f.mean():.3f}" if len(baselines) else "–",
+            f"{baselines.ellipse_test_f.mean():.3f}" if len(baselines) else "–",
+        ]
     )
+    return rows
+
+
+def results_markdown(table: pd.DataFrame, baselines: pd.DataFrame) -> str:
+    """papers/001 Tables 5-6: per fold and run, train and test F; mean and sigma per fold."""
+    lines = ["| " + " | ".join(FOLD_HEADER) + " |", "|" + "---|" * len(FOLD_HEADER)]
+    lines += ["| " + " | ".join(row) + " |" for row in fold_rows(table, baselines)]
     lines += ["", "Per run:", "", "| fold | run | train F | test F | nodes |", "|---|---|---|---|---|"]
     lines += [f"| {r.fold} | {r.run} | {r.train_f:.3f} | {r.test_f:.3f} | {r.nodes} |" for r in table.itertuples()]
     return "\n".join(lines) + "\n"

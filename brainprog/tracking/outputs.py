@@ -1,4 +1,5 @@
-"""Files of a tracked sequence: the per-frame CSV (the summary JSON is :func:`brainprog.records.write_json`)."""
+"""Files of a tracked sequence: the per-frame CSV, written and read back (the summary JSON is
+:func:`brainprog.records.write_json`)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,9 @@ from collections.abc import Sequence
 from dataclasses import fields
 from pathlib import Path
 
+import pandas as pd
+
+from brainprog.errors import DataError
 from brainprog.tracking.scoring import FrameScore
 
 CSV_COLUMNS = (
@@ -63,3 +67,15 @@ def write_frames_csv(scores: Sequence[FrameScore], path: str | Path) -> None:
                 for part, value in zip("xywh", box if box is not None else (None,) * 4):
                     row[f"{key}_{part}"] = value
             writer.writerow([_cell(row[column]) for column in CSV_COLUMNS])
+
+
+def read_frames_csv(path: str | Path) -> pd.DataFrame:
+    """The table of a ``frames.csv`` (empty cells as NaN); a one-line DataError when it is unusable."""
+    try:
+        table = pd.read_csv(path)
+    except (OSError, ValueError) as exc:
+        raise DataError(f"{path}: cannot read the per-frame table ({exc.__class__.__name__})") from None
+    missing = [c for c in CSV_COLUMNS if c not in table.columns]
+    if missing:
+        raise DataError(f"{path}: not a frames.csv of brainprog (no column {missing[0]!r})")
+    return table

@@ -1,7 +1,15 @@
-"""Pictures of what a detector and a tracker saw: maps as PNG, overlays, annotated frames, video and strip."""
+"""Pictures of what a detector and a tracker saw: maps as PNG, overlays, annotated frames, video and strip.
+
+Colours (BGR, the same everywhere, each explained by a legend band under the picture): ground
+truth green, the tracker's estimate red, the proto-object yellow, the saliency peak cyan.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import os
+import tempfile
 from pathlib import Path
 
 import cv2
@@ -9,6 +17,95 @@ import numpy as np
 
 from brainprog.datasets.videos import Frame
 from brainprog.tracking.trackers import TrackStep
+
+TRUTH = (0, 200, 0)
+ESTIMATE = (0, 0, 255)
+PROTO_OBJECT = (0, 230, 255)
+PEAK = (255, 255, 0)
+TRACKING_LEGEND = (
+    ("ground truth", TRUTH),
+    ("estimate (box, cross)", ESTIMATE),
+    ("proto-object", PROTO_OBJECT),
+)
+"""The legend of annotated frames and strips."""
+
+BROWSER_CODECS = (("avc1", ".mp4", "H.264"), ("VP80", ".webm", "VP8"))
+"""Browser-playable codecs, in order of preference (VP9 is left out: libvpx-vp9 through OpenCV
+takes minutes for a short clip)."""
+
+
+@contextlib.contextmanager
+def _quiet_native_stderr():
+    """Send what native code (FFmpeg) writes to standard error to the null device meanwhile."""
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def _video_writer(path: str | Path, fourcc: str, fps: float, size: tuple[int, int]) -> cv2.VideoWriter:
+    with _quiet_native_stderr():
+        return cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), fps, tuple(size))
+
+
+@functools.cache
+def browser_codec() -> tuple[str, str, str]:
+    """The first of :data:`BROWSER_CODECS` the installed OpenCV can write: (fourcc, suffix, name).
+
+    Probed once per process by writing a tiny clip in a temporary folder (FFmpeg's complaints
+    about a missing encoder go to the null device). ``("mp4v", ".mp4", "MPEG-4 Part 2")``, not
+    playable in browsers, when none works.
+    """
+    with tempfile.TemporaryDirectory() as folder:
+        for fourcc, suffix, name in BROWSER_CODECS:
+            path = os.path.join(folder, f"probe{suffix}")
+            writer = _video_writer(path, fourcc, 10.0, (16, 16))
+            opened = writer.isOpened()
+            if opened:
+                writer.write(np.zeros((16, 16, 3), np.uint8))
+            writer.release()
+            if opened and os.path.getsize(path) > 0:
+                return fourcc, suffix, name
+    return "mp4v", ".mp4", "MPEG-4 Part 2"
+
+
+def legend_band(width: int, entries, *, text: str = "") -> np.ndarray:
+    """A white band ``width`` px wide explaining ``entries`` ((label, BGR colour), ...) with
+    coloured swatches, wrapped over as many rows as it needs; ``text`` follows the entries."""
+    scale = float(np.clip(width / 900, 0.35, 0.55))
+    font, thickness = cv2.FONT_HERSHEY_SIMPLEX, 1
+    line = int(round(28 * scale / 0.55))
+    swatch = int(round(line * 0.6))
+    items = [(label, colour) for label, colour in entries] + ([(text, None)] if text else [])
+    rows, row, used = [], [], 4
+    for label, colour in items:
+        needed = (swatch + 4 if colour is not None else 0) + cv2.getTextSize(label, font, scale, thickness)[0][0] + 14
+        if row and used + needed > width:
+            rows.append(row)
+            row, used = [], 4
+        row.append((label, colour, used))
+        used += needed
+    rows.append(row)
+    band = np.full((line * len(rows) + 4, width, 3), 255, np.uint8)
+    for number, row in enumerate(rows):
+        middle = 2 + number * line + line // 2
+        for label, colour, x in row:
+            if colour is not None:
+                cv2.rectangle(band, (x, middle - swatch // 2), (x + swatch, middle + swatch // 2), colour, -1)
+                cv2.rectangle(band, (x, middle - swatch // 2), (x + swatch, middle + swatch // 2), (60, 60, 60), 1)
+                x += swatch + 4
+            baseline = middle + cv2.getTextSize(label, font, scale, thickness)[0][1] // 2
+            cv2.putText(band, label, (x, baseline), font, scale, (0, 0, 0), thickness, cv2.LINE_AA)
+    return band
+
+
+def with_legend(image: np.ndarray, entries, *, text: str = "") -> np.ndarray:
+    """``image`` (BGR) with :func:`legend_band` under it."""
+    return np.vstack([image, legend_band(image.shape[1], entries, text=text)])
 
 
 def to_png(image: np.ndarray) -> np.ndarray:
@@ -18,15 +115,21 @@ def to_png(image: np.ndarray) -> np.ndarray:
     return (scaled * 255).astype(np.uint8)
 
 
-def overlay(rgb: np.ndarray, mask: np.ndarray, peak) -> np.ndarray:
-    """The image with the proto-object tinted, outlined, and its peak marked (BGR for cv2)."""
+def overlay(rgb: np.ndarray, mask: np.ndarray, peak, *, truth: np.ndarray | None = None, f: float | None = None):
+    """The image with the proto-object tinted yellow and outlined, its peak marked, the ground
+    truth outlined in green when given, and a legend band (with F when given) under it (BGR)."""
     bgr = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
     tinted = bgr.copy()
-    tinted[mask] = (0.5 * tinted[mask] + 0.5 * np.array([0, 0, 255])).astype(np.uint8)
+    tinted[mask] = (0.55 * tinted[mask] + 0.45 * np.array(PROTO_OBJECT)).astype(np.uint8)
     contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    cv2.drawContours(tinted, contours, -1, (0, 255, 255), 1)
-    cv2.drawMarker(tinted, tuple(int(v) for v in peak), (255, 255, 0), cv2.MARKER_CROSS, 9, 2)
-    return tinted
+    cv2.drawContours(tinted, contours, -1, PROTO_OBJECT, 1)
+    entries = [("proto-object", PROTO_OBJECT), ("saliency peak", PEAK)]
+    if truth is not None:
+        contours, _ = cv2.findContours(truth.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        cv2.drawContours(tinted, contours, -1, TRUTH, 2)
+        entries.append(("ground truth", TRUTH))
+    cv2.drawMarker(tinted, tuple(int(v) for v in peak), PEAK, cv2.MARKER_CROSS, 9, 2)
+    return with_legend(tinted, entries, text="" if f is None else f"F = {f:.3f}")
 
 
 def annotate(frame: Frame, step: TrackStep) -> np.ndarray:
@@ -35,19 +138,19 @@ def annotate(frame: Frame, step: TrackStep) -> np.ndarray:
     image = cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR)
     if frame.truth.mask is not None:
         contours, _ = cv2.findContours(frame.truth.mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        cv2.drawContours(image, contours, -1, (0, 200, 0), 1)
+        cv2.drawContours(image, contours, -1, TRUTH, 1)
     if frame.truth.box is not None:
         x, y, w, h = (int(round(v)) for v in frame.truth.box)
-        cv2.rectangle(image, (x, y), (x + w - 1, y + h - 1), (0, 200, 0), 2)
+        cv2.rectangle(image, (x, y), (x + w - 1, y + h - 1), TRUTH, 2)
     if step.mask is not None:
         contours, _ = cv2.findContours(step.mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        cv2.drawContours(image, contours, -1, (0, 230, 255), 1)
+        cv2.drawContours(image, contours, -1, PROTO_OBJECT, 1)
     if step.box is not None:
         x, y, w, h = (int(round(v)) for v in step.box)
-        cv2.rectangle(image, (x, y), (x + w - 1, y + h - 1), (0, 0, 255), 2)
+        cv2.rectangle(image, (x, y), (x + w - 1, y + h - 1), ESTIMATE, 2)
     if step.position is not None:
         cv2.drawMarker(
-            image, (int(round(step.position[0])), int(round(step.position[1]))), (0, 0, 255), cv2.MARKER_CROSS, 16, 2
+            image, (int(round(step.position[0])), int(round(step.position[1]))), ESTIMATE, cv2.MARKER_CROSS, 16, 2
         )
     status = f"#{frame.index} {step.mode}{' LOST' if step.lost else ''}"
     cv2.putText(image, status, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 3)
@@ -56,12 +159,14 @@ def annotate(frame: Frame, step: TrackStep) -> np.ndarray:
 
 
 class AnnotatedVideo:
-    """Writes an annotated mp4 (``mp4v``) and a PNG strip of evenly spaced frames, frame by
-    frame as tracking goes (nothing but the strip's thumbnails is kept in memory)."""
+    """Writes an annotated video in a browser-playable codec (:func:`browser_codec`; the file is
+    ``video_stem`` plus the codec's suffix, see :attr:`video_path`) and a PNG strip of evenly
+    spaced frames, frame by frame as tracking goes (nothing but the strip's thumbnails is kept in
+    memory). Video frames and the strip carry the :data:`TRACKING_LEGEND` band."""
 
     def __init__(
         self,
-        video_path: str | Path | None,
+        video_stem: str | Path | None,
         strip_path: str | Path | None,
         *,
         size: tuple[int, int],
@@ -72,8 +177,14 @@ class AnnotatedVideo:
     ):
         self.strip_path = None if strip_path is None else Path(strip_path)
         self._writer = None
-        if video_path is not None:
-            self._writer = cv2.VideoWriter(str(video_path), cv2.VideoWriter_fourcc(*"mp4v"), fps, tuple(size))
+        self.video_path = None
+        self.codec = None
+        self._band = legend_band(size[0], TRACKING_LEGEND)
+        if video_stem is not None:
+            fourcc, suffix, self.codec = browser_codec()
+            self.video_path = Path(video_stem).with_suffix(suffix)
+            frame_size = (size[0], size[1] + self._band.shape[0])
+            self._writer = _video_writer(self.video_path, fourcc, fps, frame_size)
         count = min(strip_frames, frames)
         self._wanted = set(np.linspace(0, frames - 1, count).round().astype(int).tolist()) if count > 0 else set()
         self._thumb_size = (thumb_width, max(1, round(thumb_width * size[1] / size[0])))
@@ -84,13 +195,13 @@ class AnnotatedVideo:
         """Annotate and write one frame."""
         image = annotate(frame, step)
         if self._writer is not None:
-            self._writer.write(image)
+            self._writer.write(np.vstack([image, self._band]))
         if self._position in self._wanted:
             self._thumbs.append(cv2.resize(image, self._thumb_size, interpolation=cv2.INTER_AREA))
         self._position += 1
 
     def close(self) -> None:
-        """Finish the video and write the strip (rows of four thumbnails)."""
+        """Finish the video and write the strip (rows of four thumbnails, a legend band under them)."""
         if self._writer is not None:
             self._writer.release()
         if self.strip_path is not None and self._thumbs:
@@ -98,4 +209,4 @@ class AnnotatedVideo:
             blank = np.zeros_like(self._thumbs[0])
             rows = [self._thumbs[i : i + per_row] for i in range(0, len(self._thumbs), per_row)]
             rows = [np.hstack(row + [blank] * (per_row - len(row))) for row in rows]
-            cv2.imwrite(str(self.strip_path), np.vstack(rows))
+            cv2.imwrite(str(self.strip_path), with_legend(np.vstack(rows), TRACKING_LEGEND))

@@ -6,44 +6,51 @@ from pathlib import Path
 
 from brainprog.datasets.videos import VideoSource
 from brainprog.records import write_json
-from brainprog.tracking.outputs import write_frames_csv
-from brainprog.tracking.plots import plot_errors, plot_precision, plot_trajectory
-from brainprog.tracking.rendering import AnnotatedVideo
+from brainprog.tracking.outputs import read_frames_csv, write_frames_csv
+from brainprog.tracking.plots import errors_figure, precision_figure, save_figure, success_figure, trajectory_figure
+from brainprog.tracking.rendering import AnnotatedVideo, browser_codec
 from brainprog.tracking.scoring import FrameScore, evaluate
 from brainprog.tracking.trackers import Tracker
 
-OUTPUT_FILES = (
-    "frames.csv",
-    "summary.json",
-    "trajectory.png",
-    "errors.png",
-    "precision.png",
-    "annotated.mp4",
-    "strip.png",
-)
-"""What :func:`track_to_folder` writes into its folder."""
+PLOTS = ("trajectory.png", "errors.png", "precision.png", "success.png")
+"""The figures :func:`track_to_folder` draws."""
+
+
+def output_files() -> tuple[str, ...]:
+    """What :func:`track_to_folder` writes into its folder (the video's suffix is its codec's)."""
+    return ("frames.csv", "summary.json", *PLOTS, "annotated" + browser_codec()[1], "strip.png")
+
+
+def draw_track_plots(frames, summary: dict, out: Path, *, size: tuple[int, int] | None) -> list[Path]:
+    """The :data:`PLOTS` of one tracked sequence (``frames``: its frames.csv table) into ``out``."""
+    title = f"{summary['sequence']} · {summary['tracker']}"
+    figures = (
+        trajectory_figure(frames, title=title, size=size),
+        errors_figure(frames, title=title),
+        precision_figure({summary["tracker"]: [summary]}, title=summary["sequence"]),
+        success_figure({summary["tracker"]: [summary]}, title=summary["sequence"]),
+    )
+    return [save_figure(figure, out / name) for figure, name in zip(figures, PLOTS)]
 
 
 def track_to_folder(
     tracker: Tracker, source: VideoSource, out: str | Path, *, settings: dict
 ) -> tuple[list[FrameScore], dict]:
-    """Track ``source``, score every frame, and write :data:`OUTPUT_FILES` into ``out``.
+    """Track ``source``, score every frame, and write :func:`output_files` into ``out``.
 
     ``settings`` (tracker name, program, options) head the summary. Returns the per-frame
     scores and the summary as written to ``summary.json``.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    video = AnnotatedVideo(out / "annotated.mp4", out / "strip.png", size=source.size, frames=len(source))
+    video = AnnotatedVideo(out / "annotated", out / "strip.png", size=source.size, frames=len(source))
     try:
         scores, summary = evaluate(tracker, source, video=video)
     finally:
         video.close()
-    summary = {"sequence": source.name, "video": str(source.path), **settings, **summary}
+    summary = {"sequence": source.name, "video": str(source.path), "size": list(source.size), **settings, **summary}
+    summary.setdefault("tracker", tracker.name)
     write_frames_csv(scores, out / "frames.csv")
     write_json(out / "summary.json", summary)
-    title = f"{source.name} · {settings.get('tracker', tracker.name)}"
-    plot_trajectory(scores, out / "trajectory.png", title=title, size=source.size)
-    plot_errors(scores, out / "errors.png", title=title)
-    plot_precision(summary, out / "precision.png", title=title)
+    draw_track_plots(read_frames_csv(out / "frames.csv"), summary, out, size=source.size)
     return scores, summary

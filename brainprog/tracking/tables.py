@@ -18,6 +18,8 @@ TABLE_COLUMNS = (
     "frames",
 )
 """Summary keys reported by ``bench-trackers``, in table order."""
+BENCH_RUNS = "runs"
+"""The folder of a bench's per-sequence summaries: ``runs/<sequence>/<tracker>/summary.json``."""
 
 
 def fmt(value, digits: int = 3) -> str:

@@ -1,0 +1,196 @@
+"""The report of an evolution results folder: papers/001 Fig. 8, Fig. 9, Tables 5-7, detection
+examples, and the run's config, seed, versions and timings."""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from brainprog.errors import BrainprogError
+from brainprog.programs.trees import KIND_NAMES
+from brainprog.protocol.results import ResultsFolder, RunRecord
+from brainprog.protocol.tables import FOLD_HEADER, fold_rows
+from brainprog.reports import figures
+from brainprog.reports.detection import example_figure, test_examples
+from brainprog.reports.pages import Page
+from brainprog.tracking.plots import save_figure
+
+
+def _generations(records: list[RunRecord]) -> pd.DataFrame:
+    tables = []
+    for record in records:
+        path = record.folder / "generations.csv"
+        if path.is_file():
+            tables.append(pd.read_csv(path).assign(run_label=f"{record.group}/{record.run}"))
+    return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
+
+
+def _flatten(data: dict, prefix: str = "") -> list[list[str]]:
+    rows = []
+    for key, value in data.items():
+        if isinstance(value, dict):
+            rows += _flatten(value, f"{prefix}{key}.")
+        else:
+            rows.append([f"{prefix}{key}", json.dumps(value) if isinstance(value, list | tuple) else str(value)])
+    return rows
+
+
+def _when(stamp) -> str:
+    return "–" if stamp is None else time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime(float(stamp)))
+
+
+def _fig8(page: Page, out: Path, table: pd.DataFrame, config: dict) -> None:
+    page.heading("Evolution statistics (papers/001 Fig. 8)")
+    if table.empty:
+        page.note("No run has a generations.csv yet: nothing to plot.")
+        return
+    max_depth = int(config.get("gp", {}).get("max_depth", 0)) or int(table["dynamic_max_depth"].max())
+    for name, figure, caption in (
+        ("fitness", figures.fitness_figure(table), "Fig. 8 a: best, mean and median training F per generation."),
+        (
+            "diversity",
+            figures.diversity_figure(table),
+            "Fig. 8 b: unique trees per kind (% of the population) and the mean Euclidean distance between "
+            "the individuals' per-image F vectors (fitness space).",
+        ),
+        (
+            "complexity",
+            figures.complexity_figure(table, max_depth=max_depth),
+            "Fig. 8 c-d: mean nodes and mean depth of each tree kind, with the depth limits.",
+        ),
+    ):
+        save_figure(figure, out / "figures" / f"{name}.png")
+        page.figure(f"figures/{name}.png", caption)
+
+
+def _fig9(page: Page, out: Path, root: Path, runs: list[RunRecord]) -> None:
+    page.heading("Functions and terminals of the best programs (papers/001 Fig. 9)")
+    path = root / "usage.csv"
+    if not path.is_file() or not runs:
+        page.note(f"{path.name} is not written yet (it is written when the experiment finishes).")
+        return
+    usage = pd.read_csv(path)
+    readers = {kind: sum(kind in r.summary.get("used_kinds", ()) for r in runs) for kind in KIND_NAMES}
+    figure = figures.usage_figure(usage, programs=len(runs), readers=readers)
+    save_figure(figure, out / "figures" / "usage.png")
+    page.figure(
+        "figures/usage.png",
+        f"Fig. 9: share of the {len(runs)} best programs (one per cross-validation run) that use each function "
+        "and terminal, per tree kind; a visual-map tree is counted only where the EFI reads its map. "
+        "n× is the number of nodes.",
+    )
+
+
+def _tables(page: Page, out: Path, root: Path, runs: list[RunRecord]) -> None:
+    page.heading("Training and test F (papers/001 Tables 5-6)")
+    if not (root / "results.csv").is_file():
+        page.note("results.csv is not written yet (it is written when the experiment finishes).")
+        return
+    results = pd.read_csv(root / "results.csv")
+    baselines = pd.read_csv(root / "baselines.csv") if (root / "baselines.csv").is_file() else pd.DataFrame()
+    if baselines.empty:
+        baselines = pd.DataFrame(columns=["fold", "itti_test_f", "ellipse_test_f"])
+    page.table(FOLD_HEADER, fold_rows(results, baselines), caption="Per test fold; σ over the fold's runs.")
+    save_figure(figures.test_f_figure(results, baselines), out / "figures" / "test_f.png")
+    page.figure("figures/test_f.png", "Training and test F of every run, and the two baselines on each test fold.")
+    page.table(
+        ["fold", "run", "train F", "test F", "nodes", "evolution (s)"],
+        [
+            [r.fold, r.run, f"{r.train_f:.3f}", f"{r.test_f:.3f}", r.nodes, f"{r.evolution_seconds:.1f}"]
+            for r in results.itertuples()
+        ],
+        caption="Per run.",
+    )
+
+
+def _table7(page: Page, root: Path, folder: ResultsFolder) -> None:
+    page.heading("The best program (papers/001 Table 7 form)")
+    best = root / "best.txt"
+    if not best.is_file():
+        page.note("best.txt is not written yet (it is written when the experiment finishes).")
+        return
+    record = folder.handed_on()
+    where = "a final run trained on every item" if record.group == "all" else f"fold {record.group}"
+    test = record.summary.get("test_f")
+    page.text(
+        f"Handed-on program: {where}, run {record.run}, training F {record.train_f:.3f}"
+        + (f", test F {test:.3f} on its held-out fold." if test is not None else " (no test set).")
+    )
+    page.code(best.read_text(encoding="utf-8").rstrip())
+
+
+def _detections(page: Page, out: Path, config: dict, folder: ResultsFolder, runs: list[RunRecord]) -> None:
+    page.heading("Detection examples")
+    scored = [r for r in runs if r.summary.get("test_f_per_image")]
+    if not scored:
+        page.note("No cross-validation run with per-image test F: no detection examples.")
+        return
+    record = folder.best_run()
+    try:
+        examples = test_examples(config, folder, record)
+    except BrainprogError as exc:
+        page.note(f"Detection examples skipped: the images are not reachable ({exc}).")
+        return
+    page.text(
+        f"The best run by training F (fold {record.group}, run {record.run}) on the best and the worst image "
+        f"of its held-out fold, at the evaluation resolution {config['data']['resolution'][0]}×"
+        f"{config['data']['resolution'][1]}."
+    )
+    for label, example, recorded in examples:
+        name = "example_" + re.sub(r"[^A-Za-z0-9_.-]", "_", example.stem) + ".png"
+        save_figure(example_figure(example, label=label), out / "figures" / name)
+        f = example.scores[0]
+        caption = f"{label}: {example.stem}, F {f:.3f}. Top: input, |SM| with its peak, proto-object against truth; "
+        caption += "bottom: the four conspicuity maps on one colour scale."
+        page.figure(f"figures/{name}", caption)
+        if abs(f - recorded) > 1e-6:
+            page.note(f"{example.stem}: F recomputed here is {f:.4f}, the run recorded {recorded:.4f}.")
+
+
+def _provenance(page: Page, record: dict, runs: list[RunRecord]) -> None:
+    page.heading("Config, seed, versions, timings")
+    seconds = [r.summary.get("evolution_seconds") or 0.0 for r in runs]
+    page.table(
+        ["what", "value"],
+        [
+            ["seed", record.get("seed")],
+            ["source commit", record.get("source_commit") or "–"],
+            ["worker processes", record.get("jobs")],
+            ["started", _when(record.get("started"))],
+            ["finished", _when(record.get("finished"))],
+            ["wall time (s)", record.get("wall_seconds") or "–"],
+            ["runs finished", len(runs)],
+            ["evolution time per run (s, mean)", f"{sum(seconds) / len(seconds):.1f}" if seconds else "–"],
+        ],
+    )
+    page.table(["package", "version"], [[k, v] for k, v in record.get("versions", {}).items()], caption="Versions.")
+    page.table(["key", "value"], _flatten(record["config"]), caption="Resolved config (experiment.json).")
+
+
+def evolution_page(root: Path, out: Path) -> Page:
+    """The report page of the evolution results folder ``root``; figures go to ``out/figures``."""
+    folder = ResultsFolder(root)
+    record = json.loads(folder.experiment_json.read_text(encoding="utf-8"))
+    config = record["config"]
+    runs = folder.runs()
+    every = runs + folder.runs(final=True)
+    page = Page(f"Evolution report: {config.get('name', root.name)}")
+    gp = config.get("gp", {})
+    page.text(
+        f"Results folder {root}: {len(runs)} cross-validation run(s) and {len(every) - len(runs)} final run(s) "
+        f"finished; population {gp.get('population')}, {gp.get('generations')} generations, evaluation "
+        f"resolution {'×'.join(map(str, config['data']['resolution']))}, seed {record.get('seed')}."
+    )
+    if record.get("finished") is None:
+        page.note("The experiment has not finished (or is running): the tables below cover the finished runs.")
+    _fig8(page, out, _generations(every), config)
+    _fig9(page, out, root, runs)
+    _tables(page, out, root, runs)
+    _table7(page, root, folder)
+    _detections(page, out, config, folder, runs)
+    _provenance(page, record, every)
+    return page

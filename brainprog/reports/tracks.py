@@ -1,0 +1,237 @@
+"""The reports of tracking folders: one tracked sequence (``brainprog track``; a taught model is
+one plus its program) and a bench of trackers on sequences (``brainprog bench-trackers``)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import cv2
+import pandas as pd
+
+from brainprog.errors import BrainprogError, DataError
+from brainprog.programs.files import load_program_file
+from brainprog.programs.text_form import program_text
+from brainprog.reports.pages import Page
+from brainprog.tracking.outputs import read_frames_csv
+from brainprog.tracking.plots import precision_figure, save_figure, success_figure
+from brainprog.tracking.runner import PLOTS, draw_track_plots
+from brainprog.tracking.tables import BENCH_RUNS, TABLE_COLUMNS, fmt
+
+CODEC_NAMES = {"avc1": "H.264", "h264": "H.264", "vp80": "VP8", "vp90": "VP9", "mp4v": "MPEG-4 Part 2"}
+
+
+def read_summary(path: Path) -> dict:
+    """A tracking summary.json; a one-line DataError when it is unusable."""
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise DataError(f"{path}: cannot read the tracking summary ({exc.__class__.__name__})") from None
+
+
+def _copy(source: Path, out: Path) -> str:
+    """Copy ``source`` into ``out`` (unless it is already there); return its name for the page."""
+    target = out / source.name
+    if source.resolve() != target.resolve():
+        shutil.copyfile(source, target)
+    return source.name
+
+
+def _codec(path: Path) -> str:
+    capture = cv2.VideoCapture(str(path))
+    code = int(capture.get(cv2.CAP_PROP_FOURCC))
+    capture.release()
+    fourcc = "".join(chr((code >> 8 * i) & 0xFF) for i in range(4)).strip("\0 ").lower()
+    return CODEC_NAMES.get(fourcc, fourcc or "unknown codec")
+
+
+DIGITS = {"frames": 0, "fps": 1, "mean_center_error_px": 1}
+
+
+def _row(summary: dict) -> list[str]:
+    return [fmt(summary.get(key), DIGITS.get(key, 3)) for key in TABLE_COLUMNS]
+
+
+def _cells(row, columns) -> list[str]:
+    """The cells of a trackers.csv row (read as text), numbers formatted like ``_row``."""
+    return [fmt(float(row[c]), DIGITS.get(c, 3)) if row[c] != "" else "–" for c in columns]
+
+
+def _vector(values) -> str:
+    return "–" if values is None else "[" + ", ".join(f"{v:.1f}" for v in values) + "]"
+
+
+def _covariance(matrix) -> str:
+    return "–" if matrix is None else "[" + "; ".join(", ".join(f"{v:.1f}" for v in row) for row in matrix) + "]"
+
+
+def _fit(fit: dict) -> str:
+    if not fit or fit.get("n", 0) == 0:
+        return "–"
+    if fit.get("slope") is None:
+        return f"vertical, rms {fit['rms_residual']:.1f} px"
+    return f"y = {fit['slope']:.3f} x + {fit['intercept']:.1f}, rms {fit['rms_residual']:.1f} px"
+
+
+STATISTICS_HEADER = [
+    "sequence",
+    "tracker",
+    "path",
+    "frames",
+    "mean (px)",
+    "min (px)",
+    "max (px)",
+    "covariance (px²)",
+    "line fit",
+]
+
+
+def _statistics_rows(summary: dict) -> list[list[str]]:
+    """papers/001 Tables 8-10: mean, min, max and covariance of the estimated and the true path."""
+    rows = []
+    for what, stats, fit in (
+        ("estimate", summary.get("trajectory") or {}, summary.get("line_fit") or {}),
+        ("ground truth", summary.get("truth_trajectory") or {}, summary.get("truth_line_fit") or {}),
+    ):
+        rows.append(
+            [
+                summary.get("sequence", "–"),
+                summary.get("tracker", "–"),
+                what,
+                str(stats.get("n", 0)),
+                _vector(stats.get("mean")),
+                _vector(stats.get("min")),
+                _vector(stats.get("max")),
+                _covariance(stats.get("cov")),
+                _fit(fit),
+            ]
+        )
+    return rows
+
+
+def _model_program(root: Path, model: dict) -> Path | None:
+    named = model.get("program")
+    candidates = [root / named] if isinstance(named, str) else []
+    candidates += [root / name for name in ("program.json", "best.json", "program.txt", "best.txt")]
+    return next((path for path in candidates if path.is_file()), None)
+
+
+def track_page(root: Path, out: Path) -> Page:
+    """The report page of the track folder ``root`` (a taught-model folder: also its model and program)."""
+    summary = read_summary(root / "summary.json")
+    frames = read_frames_csv(root / "frames.csv")
+    model_path = root / "model.json"
+    kind = "Taught model" if model_path.is_file() else "Tracking"
+    page = Page(f"{kind} report: {summary.get('sequence', root.name)} · {summary.get('tracker', '?')}")
+    settings = [f"{key} {summary[key]}" for key in ("program", "kgain", "reacquire") if summary.get(key) is not None]
+    page.text(
+        f"Track folder {root}: video {summary.get('video', '–')}, {summary.get('frames')} frames "
+        f"({summary.get('scored_frames')} scored against ground truth), first estimate on frame "
+        f"{summary.get('first_estimate_frame')}" + (f"; {', '.join(settings)}." if settings else ".")
+    )
+    if model_path.is_file():
+        _model_section(page, root, model_path)
+    page.heading("Scores")
+    page.table(["tracker", *TABLE_COLUMNS], [[summary.get("tracker", "?"), *_row(summary)]])
+    page.heading("Trajectory and error over time")
+    size = summary.get("size")
+    figures = draw_track_plots(frames, summary, out / "figures", size=tuple(size) if size else None)
+    captions = dict(
+        zip(
+            PLOTS,
+            (
+                "Estimated centre (red) against the ground-truth centre (green), image coordinates.",
+                "Centre-location error and box IoU per frame; the dotted line is the 20 px precision threshold.",
+                "OTB precision plot: share of scored frames whose centre error is within the threshold.",
+                "OTB success plot: share of scored frames whose box IoU exceeds the threshold; AUC in the legend.",
+            ),
+        )
+    )
+    for path in figures:
+        if path.name == PLOTS[2]:
+            page.heading("Precision and success (OTB)")
+        page.figure(f"figures/{path.name}", captions[path.name])
+    page.heading("Trajectory statistics (papers/001 Tables 8-10)")
+    page.table(STATISTICS_HEADER, _statistics_rows(summary), caption="In image pixels; line fit y = a x + b.")
+    page.heading("Annotated frames")
+    if (root / "strip.png").is_file():
+        page.figure(_copy(root / "strip.png", out), "Evenly spaced annotated frames (legend under them).")
+    videos = sorted(root.glob("annotated.*"))
+    if videos:
+        codec = _codec(videos[0])
+        page.video(_copy(videos[0], out), f"The annotated video ({codec}, {videos[0].suffix})")
+        if codec not in ("H.264", "VP8", "VP9"):
+            page.note(f"{videos[0].name} is {codec}, which browsers do not play; track again to get H.264 or VP8.")
+    else:
+        page.note(f"{root} holds no annotated video.")
+    return page
+
+
+def _model_section(page: Page, root: Path, model_path: Path) -> None:
+    page.heading("Taught model")
+    try:
+        model = json.loads(model_path.read_text(encoding="utf-8"))
+    except ValueError:
+        page.note(f"{model_path}: not valid JSON.")
+        return
+    program = _model_program(root, model) if isinstance(model, dict) else None
+    if program is None:
+        page.note(f"No program file found next to {model_path.name}.")
+    else:
+        try:
+            loaded = load_program_file(program)
+            page.text(f"Program {program.name}:")
+            page.code(program_text(loaded.program, params=loaded.params, meta=loaded.meta).rstrip())
+        except BrainprogError as exc:
+            page.note(str(exc))
+    page.code(json.dumps(model, indent=1)[:4000])
+
+
+def bench_page(root: Path, out: Path) -> Page:
+    """The report page of the bench folder ``root`` (``trackers.csv``, per-sequence summaries)."""
+    try:
+        table = pd.read_csv(root / "trackers.csv", dtype=str, keep_default_na=False)
+    except (OSError, ValueError) as exc:
+        raise DataError(f"{root / 'trackers.csv'}: cannot read the bench table ({exc.__class__.__name__})") from None
+    if "tracker" not in table or "sequence" not in table:
+        raise DataError(f"{root / 'trackers.csv'}: not a bench table (no tracker or sequence column)")
+    summaries = [read_summary(path) for path in sorted(root.glob(f"{BENCH_RUNS}/*/*/summary.json"))]
+    trackers = list(dict.fromkeys(table["tracker"]))
+    sequences = [s for s in dict.fromkeys(table["sequence"]) if s != "mean"]
+    page = Page(f"Tracker bench: {len(trackers)} trackers on {len(sequences)} sequence(s)")
+    page.text(f"Bench folder {root}. Trackers: {', '.join(trackers)}. Sequences: {', '.join(sequences)}.")
+    page.heading("Precision and success (OTB), mean over sequences")
+    if summaries:
+        curves = {name: [s for s in summaries if s.get("tracker") == name] for name in trackers}
+        title = f"{len(sequences)} sequence(s)"
+        for name, figure, caption in (
+            ("precision", precision_figure(curves, title=title), "Mean precision curve of each tracker."),
+            ("success", success_figure(curves, title=title), "Mean success curve of each tracker; AUC in the legend."),
+        ):
+            save_figure(figure, out / "figures" / f"{name}.png")
+            page.figure(f"figures/{name}.png", caption)
+    else:
+        page.note(f"{root} has no {BENCH_RUNS}/ of per-sequence summaries (an older bench): no curves.")
+    means = table[table["sequence"] == "mean"]
+    columns = [c for c in TABLE_COLUMNS if c in table]
+    page.heading("Comparison")
+    page.table(
+        ["tracker", *columns],
+        [[r["tracker"], *_cells(r, columns)] for _, r in means.iterrows()],
+        caption="Means over sequences.",
+    )
+    rows = table[table["sequence"] != "mean"]
+    page.table(
+        ["sequence", "tracker", *columns],
+        [[r["sequence"], r["tracker"], *_cells(r, columns)] for _, r in rows.iterrows()],
+        caption="Per sequence.",
+    )
+    if summaries:
+        page.heading("Trajectory statistics (papers/001 Tables 8-10)")
+        page.table(
+            STATISTICS_HEADER,
+            [row for summary in summaries for row in _statistics_rows(summary)],
+            caption="In image pixels; line fit y = a x + b.",
+        )
+    return page
