@@ -1,6 +1,7 @@
 """The detect and score verbs on real images; bad input is one line and exit code 2."""
 
 import json
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -31,9 +32,26 @@ def test_score_with_a_program_file_differs_from_itti(sample_dir, tmp_path):
 def test_detect_writes_maps_and_overlay(sample_dir, tmp_path):
     image = sorted((sample_dir / "weizmann_horse" / "images").iterdir())[0]
     assert main(["detect", "--program", TABLE7, str(image), "--out", str(tmp_path)]) == 0
-    for suffix in ("saliency", "proto", "overlay", "CM_I", "CM_O", "CM_C", "CM_S"):
+    shape = cv2.imread(str(image)).shape[:2]
+    for suffix in ("saliency", "proto", "CM_I", "CM_O", "CM_C", "CM_S"):
         written = cv2.imread(str(tmp_path / f"{image.stem}_{suffix}.png"))
-        assert written is not None and written.shape[:2] == cv2.imread(str(image)).shape[:2], suffix
+        assert written is not None and written.shape[:2] == shape, suffix
+    overlay = cv2.imread(str(tmp_path / f"{image.stem}_overlay.png"))
+    assert overlay.shape[1] == shape[1] and overlay.shape[0] > shape[0]  # a legend band under the image
+
+
+def test_detect_on_an_image_set_draws_the_truth_and_gives_f(sample_dir, tmp_path):
+    images = sample_dir / "weizmann_horse"
+    report = tmp_path / "detect.json"
+    assert main(["detect", "--program", TABLE7, str(images), "--out", str(tmp_path), "--json", str(report)]) == 0
+    rows = json.loads(report.read_text())["images"]
+    assert len(rows) == len(list((images / "images").iterdir()))
+    scored = tmp_path / "score.json"
+    assert main(["score", "--program", TABLE7, "--images", str(images), "--json", str(scored)]) == 0
+    expected = {Path(row["image"]).stem: row["f"] for row in json.loads(scored.read_text())["images"]}
+    assert all(row["mask"].endswith(".png") and row["f"] == expected[Path(row["image"]).stem] for row in rows)
+    overlay = cv2.imread(str(tmp_path / f"{Path(rows[0]['image']).stem}_overlay.png"))
+    assert (overlay[..., 1] == 200).any()  # the green ground-truth outline (BGR 0, 200, 0)
 
 
 def _bad_set(tmp_path, mask):

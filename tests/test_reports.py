@@ -1,0 +1,161 @@
+"""Reports rendered from a tiny real evolution, a short track and a bench of the sample swan."""
+
+import json
+import re
+import shutil
+import struct
+import subprocess
+
+import pytest
+
+from brainprog.cli import main
+
+TINY = """
+name = "tiny"
+seed = 5
+[data]
+path = "{horses}"
+resolution = [64, 48]
+folds = 3
+[protocol]
+runs_per_fold = 1
+[gp]
+population = 10
+generations = 2
+"""
+CHROMIUM = "chromium"
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory, sample_dir):
+    """An evolution folder, a track folder and a bench folder, made once for the module."""
+    root = tmp_path_factory.mktemp("report_runs")
+    config = root / "tiny.toml"
+    config.write_text(TINY.replace("{horses}", str(sample_dir / "weizmann_horse")))
+    assert main(["evolve", str(config), "--out", str(root / "evo"), "--jobs", "1", "--quiet"]) == 0
+    swan = str(sample_dir / "davis2016-blackswan")
+    program = str(root / "evo" / "best.json")
+    track = ["track", "--program", program, "--video", swan, "--tracker", "closed", "--out", str(root / "track")]
+    assert main(track) == 0
+    bench = ["bench-trackers", "--program", program, "--videos", str(sample_dir), "--trackers", "closed", "csrt"]
+    assert main(bench + ["--out", str(root / "bench")]) == 0
+    return root
+
+
+def _png_size(path) -> tuple[int, int]:
+    head = path.read_bytes()[:24]
+    assert head[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
+    return struct.unpack(">II", head[16:24])
+
+
+def _check_page(out) -> str:
+    """Every image of the page exists and is a PNG of sensible size, every figure written is on the page."""
+    page = (out / "report.html").read_text()
+    twin = (out / "report.md").read_text()
+    sources = re.findall(r'<img src="([^"]+)"', page)
+    assert sources and set(sources) == set(re.findall(r"!\[[^]]*\]\(([^)]+)\)", twin))
+    for source in sources:
+        width, height = _png_size(out / source)
+        assert 300 <= width <= 3000 and 200 <= height <= 3000, (source, width, height)
+    assert {f"figures/{p.name}" for p in (out / "figures").glob("*.png")} <= set(sources)
+    return page
+
+
+def test_an_evolution_report_shows_fig8_fig9_tables_and_detections(runs, tmp_path):
+    out = tmp_path / "report"
+    assert main(["report", str(runs / "evo"), "--out", str(out)]) == 0
+    page = _check_page(out)
+    for figure in ("fitness", "diversity", "complexity", "usage", "test_f"):
+        assert f"figures/{figure}.png" in page, figure
+    examples = sorted((out / "figures").glob("example_*.png"))
+    assert len(examples) == 2
+    assert "Table 7" in page and "EFI   =" in page and "seed" in page and "opencv" in page
+    assert "F recomputed here" not in page  # the examples' F is the one the run recorded
+    best = max(
+        (json.loads(p.read_text()) for p in (runs / "evo").glob("fold*/run*/summary.json")),
+        key=lambda s: s["train_f"],
+    )
+    assert f"F {max(best['test_f_per_image']):.3f}" in page and f"F {min(best['test_f_per_image']):.3f}" in page
+
+
+def test_a_report_without_the_images_says_so(runs, tmp_path):
+    moved = tmp_path / "evo"
+    shutil.copytree(runs / "evo", moved)
+    record = json.loads((moved / "experiment.json").read_text())
+    record["config"]["data"]["path"] = str(tmp_path / "gone")
+    (moved / "experiment.json").write_text(json.dumps(record))
+    assert main(["report", str(moved)]) == 0
+    page = _check_page(moved / "report")
+    assert "Detection examples skipped" in page and "gone" in page
+
+
+def test_a_track_report_shows_plots_statistics_strip_and_video(runs, tmp_path):
+    out = tmp_path / "report"
+    assert main(["report", str(runs / "track"), "--out", str(out)]) == 0
+    page = _check_page(out)
+    for figure in ("trajectory", "errors", "precision", "success"):
+        assert f"figures/{figure}.png" in page, figure
+    assert 'src="strip.png"' in page and "Tables 8-10" in page
+    video = re.search(r'<video src="(annotated\.(webm|mp4))"', page)
+    assert video and (out / video[1]).stat().st_size > 1000
+    assert "(VP8, .webm)" in page or "(H.264, .mp4)" in page
+
+
+def test_a_bench_report_puts_every_tracker_on_one_chart(runs, tmp_path, capsys):
+    assert sorted(p.parent.name for p in (runs / "bench").glob("runs/*/*/summary.json")) == ["closed", "csrt"]
+    out = tmp_path / "report"
+    assert main(["report", str(runs / "bench"), "--out", str(out)]) == 0
+    assert "bench report:" in capsys.readouterr().out
+    page = _check_page(out)
+    assert "figures/precision.png" in page and "figures/success.png" in page
+    assert page.count("<td>csrt</td>") >= 2 and page.count("<td>closed</td>") >= 2
+
+
+def test_an_unknown_or_missing_folder_is_one_line_and_exit_2(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    for folder in (tmp_path / "empty", tmp_path / "missing"):
+        assert main(["report", str(folder)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and str(folder) in err
+    assert list((tmp_path / "empty").iterdir()) == []
+
+
+def test_the_report_writes_only_inside_out_and_keeps_what_is_there(runs, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "mine.txt").write_text("keep me")
+    before = {p: p.stat().st_mtime_ns for p in (runs / "track").rglob("*")}
+    assert main(["report", str(runs / "track"), "--out", str(out)]) == 0
+    assert (out / "mine.txt").read_text() == "keep me"
+    assert {p: p.stat().st_mtime_ns for p in (runs / "track").rglob("*")} == before
+
+
+def test_the_page_loads_every_image_in_headless_chromium(runs, tmp_path):
+    binary = shutil.which(CHROMIUM)
+    if binary is None:
+        pytest.skip("headless Chromium is not installed (Debian: apt-get install chromium)")
+    out = tmp_path / "report"
+    assert main(["report", str(runs / "track"), "--out", str(out)]) == 0
+    flags = [
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+        f"--user-data-dir={tmp_path / 'profile'}",
+        "--virtual-time-budget=5000",
+    ]
+    url = (out / "report.html").as_uri()
+    shot = tmp_path / "page.png"
+    subprocess.run(
+        [binary, *flags, "--window-size=1200,3000", f"--screenshot={shot}", url],
+        check=True,
+        timeout=120,
+        capture_output=True,
+    )
+    assert _png_size(shot) == (1200, 3000)
+    dom = subprocess.run([binary, *flags, "--dump-dom", url], check=True, timeout=120, capture_output=True, text=True)
+    images = len(re.findall(r"<img ", dom.stdout))
+    assert images >= 5 and f'data-images="{images}/{images}"' in dom.stdout and 'class="missing"' not in dom.stdout
