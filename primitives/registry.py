@@ -55,8 +55,13 @@ class Terminal:
     name: str
     base: str
     derivative: str | None
+    """Name of the kernel applied to the base map (see :data:`DERIVATIVES`), None for the base itself."""
     text: str
     summary: str
+
+    def derive(self, base_map):
+        """This terminal's value from its base map: ``finite(kernel(base_map))``."""
+        return kernels.finite(getattr(kernels, self.derivative)(base_map))
 
 
 PRIMITIVES: dict[str, Primitive] = {}
