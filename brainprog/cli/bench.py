@@ -4,7 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from brainprog.cli.options import default_out, human_output, on_error, write_json_output
+from brainprog.cli.options import (
+    check_json_destination,
+    default_out,
+    human_output,
+    on_error,
+    parse_out,
+    write_json_output,
+)
 from brainprog.cli.track import add_tracking_options
 from brainprog.tracking.registry import TRACKERS
 
@@ -25,7 +32,7 @@ def register(subparsers) -> None:
     )
     parser.add_argument(
         "--out",
-        type=Path,
+        type=parse_out,
         default=None,
         help="output folder (default: results/bench_trackers in the working directory)",
     )
@@ -35,6 +42,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from brainprog.datasets.readers import find_sequences
     from brainprog.datasets.videos import open_video
+    from brainprog.safety import output_folder
     from brainprog.tracking.detectors import load_detectors
     from brainprog.tracking.registry import BP_TRACKERS
     from brainprog.tracking.scoring import evaluate
@@ -42,11 +50,11 @@ def run(args) -> int:
     from brainprog.tracking.trackers import tracker_for
 
     report = human_output(args)
-    out = args.out or default_out("bench_trackers")
+    out = output_folder(args.out or default_out("bench_trackers"))
+    check_json_destination(args.json)
     sequences = [open_video(p, on_error=on_error(args)) for p in find_sequences(args.videos)]
     needs_detector = any(name in BP_TRACKERS for name in args.trackers)
     detectors = load_detectors(args.program, args.resolution) if needs_detector else None
-    out.mkdir(parents=True, exist_ok=True)
     rows = []
     for source in sequences:
         for name in args.trackers:

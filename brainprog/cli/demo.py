@@ -2,20 +2,18 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from brainprog.cli.options import default_out
+from brainprog.cli.options import default_out, parse_jobs, parse_out
 
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("demo", help="short evolution, export, tracking and scoring on the shipped sample")
     parser.add_argument(
         "--out",
-        type=Path,
+        type=parse_out,
         default=None,
         help="results folder (default: results/demo in the working directory; a finished demo there is shown again)",
     )
-    parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    parser.add_argument("--jobs", type=parse_jobs, default=2, help="worker processes (default 2)")
     parser.add_argument(
         "--quick", action="store_true", help="a seconds-long version (3 folds, 10 programs x 3 generations at 64x48)"
     )

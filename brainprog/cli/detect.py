@@ -4,14 +4,22 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from brainprog.cli.options import add_json, add_program, add_resolution, human_output, write_json_output
+from brainprog.cli.options import (
+    add_json,
+    add_program,
+    add_resolution,
+    check_json_destination,
+    human_output,
+    parse_out,
+    write_json_output,
+)
 
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("detect", help="write saliency, conspicuity and proto-object PNGs of images")
     add_program(parser)
     parser.add_argument("inputs", nargs="+", metavar="IMAGE|DIR", help="image files, or folders of images")
-    parser.add_argument("--out", required=True, type=Path, help="folder for the PNGs")
+    parser.add_argument("--out", required=True, type=parse_out, help="folder for the PNGs")
     add_resolution(parser)
     add_json(parser)
     parser.set_defaults(func=run)
@@ -35,33 +43,44 @@ def _image_paths(inputs: list[str]) -> list[Path]:
     return paths
 
 
+def _write_png(path: Path, image) -> None:
+    """Write a PNG; a file OpenCV could not write is a one-line error, never a silent success."""
+    import cv2
+
+    from brainprog.errors import RunDirError
+
+    if not cv2.imwrite(str(path), image):
+        raise RunDirError(f"{path}: could not be written (disk full, or not writable?)")
+
+
 def run(args) -> int:
     out = human_output(args)
     import cv2
     import numpy as np
 
     from brainprog.datasets.readers import read_rgb
+    from brainprog.safety import output_folder
     from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector
     from brainprog.tracking.rendering import overlay, to_png
 
     detector = resolve_detector(args.program, resolution=args.resolution or PROGRAM_RESOLUTION, all_maps=True)
-    args.out.mkdir(parents=True, exist_ok=True)
+    output_folder(args.out)
+    check_json_destination(args.json)
     rows = []
     for path in _image_paths(args.inputs):
         rgb = read_rgb(path)
         found = detector.detect(rgb)
         size = (rgb.shape[1], rgb.shape[0])
-        cv2.imwrite(
-            str(args.out / f"{path.stem}_saliency.png"),
+        _write_png(
+            args.out / f"{path.stem}_saliency.png",
             cv2.resize(to_png(np.abs(found.saliency)), size, interpolation=cv2.INTER_LINEAR),
         )
         for name, cmap in found.conspicuity.items():
-            cv2.imwrite(
-                str(args.out / f"{path.stem}_{name}.png"),
-                cv2.resize(to_png(cmap), size, interpolation=cv2.INTER_LINEAR),
+            _write_png(
+                args.out / f"{path.stem}_{name}.png", cv2.resize(to_png(cmap), size, interpolation=cv2.INTER_LINEAR)
             )
-        cv2.imwrite(str(args.out / f"{path.stem}_proto.png"), found.proto_object.astype(np.uint8) * 255)
-        cv2.imwrite(str(args.out / f"{path.stem}_overlay.png"), overlay(rgb, found.proto_object, found.peak))
+        _write_png(args.out / f"{path.stem}_proto.png", found.proto_object.astype(np.uint8) * 255)
+        _write_png(args.out / f"{path.stem}_overlay.png", overlay(rgb, found.proto_object, found.peak))
         pixels = int(found.proto_object.sum())
         rows.append(
             {"image": str(path), "peak": list(found.peak), "proto_pixels": pixels, "degenerate": found.degenerate}

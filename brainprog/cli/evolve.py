@@ -4,17 +4,29 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from brainprog.cli.options import add_json, add_skip_bad, default_out, human_output, write_json_output
+from brainprog.cli.options import (
+    add_json,
+    add_skip_bad,
+    check_json_destination,
+    default_out,
+    human_output,
+    parse_jobs,
+    parse_out,
+    parse_seed,
+    write_json_output,
+)
 
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("evolve", help="evolve programs under the k-fold protocol of a config")
     parser.add_argument("config", type=Path, help="experiment file (.toml or .yaml)")
     parser.add_argument(
-        "--out", type=Path, default=None, help="results folder (default: results/<name> in the working directory)"
+        "--out", type=parse_out, default=None, help="results folder (default: results/<name> in the working directory)"
     )
-    parser.add_argument("--seed", type=int, default=None, help="master seed (overrides the config's)")
-    parser.add_argument("--jobs", type=int, default=1, help="worker processes for fitness evaluation (0: one per core)")
+    parser.add_argument("--seed", type=parse_seed, default=None, help="master seed (overrides the config's)")
+    parser.add_argument(
+        "--jobs", type=parse_jobs, default=1, help="worker processes for fitness evaluation (0: one per core)"
+    )
     parser.add_argument("--resume", action="store_true", help="continue an interrupted experiment in --out")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     add_skip_bad(parser)
@@ -41,6 +53,7 @@ def run(args) -> int:
     if args.skip_bad:
         config = dataclasses.replace(config, data=dataclasses.replace(config.data, on_error="skip"))
     out = args.out or default_out(config.name)
+    check_json_destination(args.json)
     experiment = Experiment(config, out, jobs=default_jobs(args.jobs), quiet=args.quiet)
     table = experiment.run(resume=args.resume)
     folder = experiment.folder

@@ -9,20 +9,44 @@ import sys
 from pathlib import Path
 
 from brainprog.records import json_text, write_json
+from brainprog.safety import MAX_RESOLUTION_SIDE, MAX_SEED, MIN_IMAGE_SIDE, output_file
 
 STDOUT = "-"
 """``--json -`` writes to standard output."""
 
 
 def parse_resolution(text: str) -> tuple[int, int]:
-    """argparse type: 'WIDTHxHEIGHT' (x, X or ×), each at least 8 -> (width, height)."""
-    match = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*", text)
+    """argparse type: 'WIDTHxHEIGHT' (x, X or ×), each in [8, MAX_RESOLUTION_SIDE] -> (width, height)."""
+    match = re.fullmatch(r"\s*(\d{1,9})\s*[xX×]\s*(\d{1,9})\s*", text)
     if not match:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT like 320x240, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT like 320x240, got {text[:40]!r}")
     width, height = int(match[1]), int(match[2])
-    if width < 8 or height < 8:
-        raise argparse.ArgumentTypeError(f"resolution must be at least 8x8, got {text!r}")
+    if not MIN_IMAGE_SIDE <= min(width, height) <= max(width, height) <= MAX_RESOLUTION_SIDE:
+        raise argparse.ArgumentTypeError(
+            f"each side of a resolution must lie in [{MIN_IMAGE_SIDE}, {MAX_RESOLUTION_SIDE}], got {text!r}"
+        )
     return width, height
+
+
+def parse_seed(text: str) -> int:
+    """argparse type: a seed, an integer in [0, MAX_SEED]."""
+    if not re.fullmatch(r"\s*\d{1,19}\s*", text) or int(text) > MAX_SEED:
+        raise argparse.ArgumentTypeError(f"a seed is an integer in [0, 2**63 - 1], got {text[:40]!r}")
+    return int(text)
+
+
+def parse_jobs(text: str) -> int:
+    """argparse type: a number of worker processes in [0, 256] (0: one per core)."""
+    if not re.fullmatch(r"\s*\d{1,3}\s*", text) or int(text) > 256:
+        raise argparse.ArgumentTypeError(f"--jobs is an integer in [0, 256] (0: one per core), got {text[:40]!r}")
+    return int(text)
+
+
+def parse_out(text: str) -> Path:
+    """argparse type: an output folder; the empty string (the working directory) is refused."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("give a folder (an empty name would write into the working directory)")
+    return Path(text)
 
 
 def parse_unit_interval(text: str) -> float:
@@ -104,7 +128,13 @@ def write_json_output(destination: str | None, data: dict) -> None:
     if destination == STDOUT:
         sys.stdout.write(json_text(data))
     else:
-        write_json(destination, data)
+        write_json(output_file(Path(destination), option="--json"), data)
+
+
+def check_json_destination(destination: str | None) -> None:
+    """Refuse a ``--json`` file that cannot be written, before the verb does its work."""
+    if destination not in (None, STDOUT):
+        output_file(Path(destination), option="--json")
 
 
 def default_out(*parts: str) -> Path:

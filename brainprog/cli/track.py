@@ -10,9 +10,11 @@ from brainprog.cli.options import (
     add_program,
     add_resolution,
     add_skip_bad,
+    check_json_destination,
     default_out,
     human_output,
     on_error,
+    parse_out,
     parse_unit_interval,
     write_json_output,
 )
@@ -56,13 +58,16 @@ def register(subparsers) -> None:
     parser.add_argument("--boxes", type=Path, help="CSV of boxes (frame,x,y,w,h) for a video file")
     parser.add_argument("--tracker", choices=tuple(TRACKERS), default="closed", help="tracker (default: closed)")
     parser.add_argument(
-        "--out", type=Path, help="output folder (default: results/tracks/<sequence>_<tracker> in the working directory)"
+        "--out",
+        type=parse_out,
+        help="output folder (default: results/tracks/<sequence>_<tracker> in the working directory)",
     )
     parser.set_defaults(func=run)
 
 
 def run(args) -> int:
     from brainprog.datasets.videos import open_video
+    from brainprog.safety import output_folder
     from brainprog.tracking.detectors import load_detectors
     from brainprog.tracking.registry import BP_TRACKERS
     from brainprog.tracking.runner import OUTPUT_FILES, track_to_folder
@@ -73,7 +78,8 @@ def run(args) -> int:
     bp = args.tracker in BP_TRACKERS
     detectors = load_detectors(args.program, args.resolution) if bp else None
     tracker = tracker_for(args.tracker, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
-    out = args.out or default_out("tracks", f"{source.name}_{args.tracker}")
+    out = output_folder(args.out or default_out("tracks", f"{source.name}_{args.tracker}"))
+    check_json_destination(args.json)
     settings = {
         "tracker": args.tracker,
         "program": args.program if bp else None,

@@ -15,6 +15,7 @@ from brainprog.errors import ProgramError
 from brainprog.programs.json_form import LoadedProgram, json_default, one_line, program_from_dict, program_to_dict
 from brainprog.programs.text_form import program_from_text
 from brainprog.programs.trees import Program
+from brainprog.safety import read_text
 
 MAX_FILE_BYTES = 4 * 1024 * 1024
 """Largest program file read (real programs are a few kilobytes)."""
@@ -28,16 +29,7 @@ def load_program_file(path: Path) -> LoadedProgram:
     Any problem is a :class:`ProgramError` naming the file.
     """
     path = Path(path)
-    try:
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise ProgramError(f"{path}: larger than {MAX_FILE_BYTES // (1024 * 1024)} MB, not a program file")
-        text = path.read_bytes().decode("utf-8-sig")
-    except FileNotFoundError:
-        raise ProgramError(f"{path}: no such program file") from None
-    except UnicodeDecodeError as exc:
-        raise ProgramError(f"{path}: not UTF-8 text (bad byte at offset {exc.start})") from None
-    except OSError as exc:
-        raise ProgramError(f"{path}: cannot read program file ({exc.__class__.__name__})") from None
+    text = read_text(path, what="program file", error=ProgramError, limit=MAX_FILE_BYTES)
     if path.suffix.lower() == TEXT_SUFFIX:
         try:
             return program_from_text(text)

@@ -20,13 +20,12 @@ from brainprog import primitives
 from brainprog.ads.saliency import StreamParams
 from brainprog.primitives import CONSTANT, IMAGE, PRIMITIVES
 from brainprog.programs.trees import KIND_NAMES, Program, constant_node, is_constant, primitive_set
+from brainprog.safety import MAX_LEVELS, MAX_RESOLUTION_SIDE, MIN_IMAGE_SIDE
 
 FORMAT = "brainprog-program"
 VERSION = 1
 MAX_NESTING = 64
 """Deepest tree a program file may hold (the GP engine's hard maximum is far lower)."""
-MAX_LEVELS = 16
-"""Most pyramid levels (and centres or deltas) a program file may ask for."""
 MAX_CONSTANT = 1.0e6
 """Largest magnitude of a constant (the primitives' output bound)."""
 
@@ -189,15 +188,22 @@ def params_from_dict(data) -> StreamParams:
 def _meta(data) -> dict:
     if not isinstance(data, dict):
         raise ValueError('"meta" must be an object')
+    if "resolution" in data and data["resolution"] is not None and not is_resolution(data["resolution"]):
+        raise ValueError(
+            f'"meta": resolution must be [width, height], integers in [{MIN_IMAGE_SIDE}, {MAX_RESOLUTION_SIDE}], '
+            f"got {show_value(data['resolution'])}"
+        )
     return data
 
 
 def is_resolution(value) -> bool:
-    """True for an evaluation resolution as files hold it: [width, height], integers in [8, 100000]."""
+    """True for an evaluation resolution as files hold it: [width, height], integers in [8, MAX_RESOLUTION_SIDE]."""
     return (
         isinstance(value, list)
         and len(value) == 2
-        and all(isinstance(v, int) and not isinstance(v, bool) and 8 <= v <= 100_000 for v in value)
+        and all(
+            isinstance(v, int) and not isinstance(v, bool) and MIN_IMAGE_SIDE <= v <= MAX_RESOLUTION_SIDE for v in value
+        )
     )
 
 

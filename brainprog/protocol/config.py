@@ -17,6 +17,21 @@ import yaml
 from brainprog.ads.saliency import StreamParams
 from brainprog.errors import ConfigError
 from brainprog.paths import SHARED, expand_shared
+from brainprog.safety import (
+    MAX_CACHE_MB,
+    MAX_FOLDS,
+    MAX_GENERATIONS,
+    MAX_INIT_DEPTH,
+    MAX_LEVELS,
+    MAX_POPULATION,
+    MAX_RESOLUTION_SIDE,
+    MAX_RUNS,
+    MAX_SEED,
+    MAX_TREE_DEPTH,
+    MIN_IMAGE_SIDE,
+    check_name,
+    read_text,
+)
 
 
 @dataclass(frozen=True)
@@ -40,9 +55,17 @@ class DataConfig:
     def __post_init__(self):
         _choice("data.kind", self.kind, ("images", "frames"))
         _choice("data.on_error", self.on_error, ("raise", "skip"))
-        if len(self.resolution) != 2 or min(self.resolution) < 8:
-            raise ValueError(f"data.resolution must be [width, height] >= 8, got {list(self.resolution)}")
+        if len(self.resolution) != 2 or not MIN_IMAGE_SIDE <= min(self.resolution) <= max(self.resolution) <= (
+            MAX_RESOLUTION_SIDE
+        ):
+            raise ValueError(
+                f"data.resolution must be [width, height], each in [{MIN_IMAGE_SIDE}, {MAX_RESOLUTION_SIDE}], "
+                f"got {list(self.resolution)}"
+            )
         _at_least("data.folds", self.folds, 2)
+        _at_most("data.folds", self.folds, MAX_FOLDS)
+        _at_least("data.fold_seed", self.fold_seed, 0)
+        _at_most("data.fold_seed", self.fold_seed, MAX_SEED)
         _at_least("data.frame_step", self.frame_step, 1)
 
     def resolved_path(self) -> Path:
@@ -65,6 +88,10 @@ class ProtocolConfig:
     def __post_init__(self):
         _at_least("protocol.runs_per_fold", self.runs_per_fold, 1)
         _at_least("protocol.final_runs", self.final_runs, 0)
+        _at_most("protocol.runs_per_fold", self.runs_per_fold, MAX_RUNS)
+        _at_most("protocol.final_runs", self.final_runs, MAX_RUNS)
+        if any(fold < 0 for fold in self.test_folds):
+            raise ValueError(f"protocol.test_folds must be fold numbers >= 0, got {list(self.test_folds)}")
 
 
 @dataclass(frozen=True)
@@ -97,6 +124,12 @@ class GPConfig:
         _at_least("gp.population", self.population, 2)
         _at_least("gp.generations", self.generations, 0)
         _at_least("gp.tournament", self.tournament, 1)
+        _at_most("gp.population", self.population, MAX_POPULATION)
+        _at_most("gp.generations", self.generations, MAX_GENERATIONS)
+        _at_most("gp.tournament", self.tournament, self.population)
+        _at_most("gp.init_max_depth", self.init_max_depth, MAX_INIT_DEPTH)
+        _at_most("gp.subtree_mutation_depth", self.subtree_mutation_depth, MAX_INIT_DEPTH)
+        _at_most("gp.max_depth", self.max_depth, MAX_TREE_DEPTH)
         if not 0 <= self.elitism < self.population:
             raise ValueError(f"gp.elitism must lie in [0, population), got {self.elitism}")
         for name in (
@@ -131,6 +164,25 @@ class RunConfig:
     map_cache_mb: int = 256
     """Budget (MiB, all processes together) of the per-image conspicuity-map cache."""
 
+    def __post_init__(self):
+        check_name(self.name)
+        if self.seed is not None:
+            _at_least("seed", self.seed, 0)
+            _at_most("seed", self.seed, MAX_SEED)
+        for key in ("cache_mb", "map_cache_mb"):
+            _at_least(key, getattr(self, key), 0)
+            _at_most(key, getattr(self, key), MAX_CACHE_MB)
+        _at_most("ads.levels", self.ads.levels, MAX_LEVELS)
+        for key in ("centres", "deltas"):
+            if len(getattr(self.ads, key)) > MAX_LEVELS:
+                raise ValueError(f"ads.{key} may hold at most {MAX_LEVELS} values")
+        unknown = [fold for fold in self.protocol.test_folds if fold >= self.data.folds]
+        if unknown:
+            raise ValueError(
+                f"protocol.test_folds: fold {unknown[0]} does not exist; data.folds = {self.data.folds} "
+                f"gives folds 0..{self.data.folds - 1}"
+            )
+
     def as_dict(self) -> dict:
         return _to_plain(dataclasses.asdict(self))
 
@@ -151,6 +203,11 @@ def _choice(name, value, options):
 def _at_least(name, value, low):
     if value < low:
         raise ValueError(f"{name} must be >= {low}, got {value}")
+
+
+def _at_most(name, value, high):
+    if value > high:
+        raise ValueError(f"{name} must be <= {high}, got {value}")
 
 
 def _build(cls, data, where: str):
@@ -201,26 +258,34 @@ def _coerce(raw, hint, name):
 def load_config(path: Path) -> RunConfig:
     """Read a TOML (.toml) or YAML (.yaml/.yml) experiment file; errors name the file."""
     path = Path(path)
+    if path.suffix not in (".toml", ".yaml", ".yml"):
+        raise ConfigError(f"{path}: config must be .toml, .yaml or .yml")
+    text = read_text(path, what="config file", error=ConfigError)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such config file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read config ({exc.__class__.__name__})") from None
-    try:
-        if path.suffix == ".toml":
-            data = tomllib.loads(text)
-        elif path.suffix in (".yaml", ".yml"):
-            data = yaml.safe_load(text) or {}
-        else:
-            raise ConfigError(f"{path}: config must be .toml, .yaml or .yml")
-    except (tomllib.TOMLDecodeError, yaml.YAMLError) as exc:
-        raise ConfigError(f"{path}: malformed config ({str(exc).splitlines()[0]})") from None
+        data = tomllib.loads(text) if path.suffix == ".toml" else yaml.load(text, _StrictLoader) or {}
+    except (tomllib.TOMLDecodeError, yaml.YAMLError, ValueError, RecursionError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else exc.__class__.__name__
+        raise ConfigError(f"{path}: malformed config ({first[:200]})") from None
     try:
         config = config_from_dict(data)
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
     return _relative_to(config, path.parent)
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """YAML's safe loader, refusing a key given twice in one mapping (as TOML does)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r} (line {key_node.start_mark.line + 1})", key_node.start_mark
+                )
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 def _relative_to(config: RunConfig, folder: Path) -> RunConfig:

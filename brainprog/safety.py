@@ -1,0 +1,141 @@
+"""Limits on what brainprog reads, and writes kept inside the output folder; standard library only.
+
+Every size a user can ask for has a limit here, checked before any work starts; every file
+brainprog reads as text is checked to be a regular file of bounded size first (a FIFO or
+``/dev/zero`` is refused instead of hanging), and every output folder is checked to be a
+folder without symbolic links inside, so that nothing outside it is ever written.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+from pathlib import Path
+
+from brainprog.errors import BrainprogError, RunDirError
+
+MAX_IMAGE_SIDE = 16_384
+"""Widest or tallest image or mask read, from its header before decoding."""
+MAX_IMAGE_PIXELS = 40_000_000
+"""Most pixels of an image or mask read (40 Mpixel, 120 MB as RGB), from its header before decoding."""
+MIN_IMAGE_SIDE = 8
+"""Narrowest image, mask or evaluation resolution (the centre-surround pyramid needs a few levels)."""
+MAX_RESOLUTION_SIDE = 4_096
+"""Widest or tallest evaluation resolution (``--resolution``, ``data.resolution``, a program's meta)."""
+MAX_LEVELS = 16
+"""Most pyramid levels (and centres or deltas) of the dorsal stream, in a config or a program file."""
+MAX_INIT_DEPTH = 8
+"""Largest ``gp.init_max_depth`` and ``gp.subtree_mutation_depth`` (a full tree of depth 8 has 511 nodes)."""
+MAX_TREE_DEPTH = 17
+"""Largest ``gp.max_depth`` (Koza's classic limit)."""
+MAX_POPULATION = 100_000
+"""Largest ``gp.population``."""
+MAX_GENERATIONS = 100_000
+"""Largest ``gp.generations``."""
+MAX_FOLDS = 1_000
+"""Largest ``data.folds``."""
+MAX_RUNS = 10_000
+"""Largest ``protocol.runs_per_fold`` and ``protocol.final_runs``."""
+MAX_SEED = 2**63 - 1
+"""Largest master seed (seeds are non-negative)."""
+MAX_CACHE_MB = 1_048_576
+"""Largest ``cache_mb`` / ``map_cache_mb`` (1 TiB)."""
+MAX_TEXT_BYTES = 16 * 1024 * 1024
+"""Largest config, box or ground-truth file read (16 MB)."""
+MAX_NAME_LENGTH = 100
+"""Longest experiment ``name`` (it becomes a folder name)."""
+
+
+def check_regular_file(path: Path, *, what: str, error: type[BrainprogError], limit: int = MAX_TEXT_BYTES) -> None:
+    """Raise ``error`` naming ``path`` unless it is an existing regular file of at most ``limit`` bytes."""
+    try:
+        status = os.stat(path)
+    except FileNotFoundError:
+        raise error(f"{path}: no such {what}") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot read {what} ({exc.strerror or exc})") from None
+    if not stat.S_ISREG(status.st_mode):
+        kind = "a folder" if stat.S_ISDIR(status.st_mode) else "not a regular file (a device, FIFO or socket)"
+        raise error(f"{path}: is {kind}; a {what} must be a regular file")
+    if status.st_size > limit:
+        raise error(f"{path}: {status.st_size} bytes, larger than the {limit // 2**20} MB limit of a {what}")
+
+
+def read_text(path: Path, *, what: str, error: type[BrainprogError], limit: int = MAX_TEXT_BYTES) -> str:
+    """The UTF-8 text of a regular file of at most ``limit`` bytes; any problem is one ``error`` line."""
+    path = Path(path)
+    check_regular_file(path, what=what, error=error, limit=limit)
+    try:
+        data = path.read_bytes()[: limit + 1]
+    except OSError as exc:
+        raise error(f"{path}: cannot read {what} ({exc.strerror or exc})") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not UTF-8 text (bad byte at offset {exc.start})") from None
+
+
+def check_name(name: str, *, key: str = "name") -> str:
+    """``name`` if it is a plain folder name (no separator, not ``.``/``..``, not hidden), else an error."""
+    if (
+        not name
+        or len(name) > MAX_NAME_LENGTH
+        or name.startswith(".")
+        or any(c in name for c in "/\\\0")
+        or not name.isprintable()
+    ):
+        raise ValueError(
+            f"{key} must be a plain folder name (1 to {MAX_NAME_LENGTH} printable characters, "
+            f"no '/' or '\\', not starting with '.'), got {name!r}"
+        )
+    return name
+
+
+def output_folder(path: Path, *, option: str = "--out") -> Path:
+    """Create the output folder ``path`` if needed and return it; refuse what would write elsewhere.
+
+    Raises
+    ------
+    RunDirError
+        ``path`` is empty, exists and is not a folder, cannot be created or written, or holds a
+        symbolic link (brainprog writes only inside the folder and never follows links there).
+    """
+    if not str(path) or str(path) == ".":
+        raise RunDirError(f"{option} {str(path)!r}: give a folder for the outputs (not the working directory)")
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise RunDirError(f"{path}: exists and is not a folder; {option} must be a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunDirError(f"{path}: cannot create the output folder ({exc.strerror or exc})") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise RunDirError(f"{path}: the output folder is not writable")
+    refuse_links(path)
+    return path
+
+
+def refuse_links(folder: Path) -> None:
+    """Raise RunDirError if anything inside ``folder`` is a symbolic link."""
+    for top, dirs, files in os.walk(folder):
+        for name in dirs + files:
+            entry = Path(top) / name
+            if entry.is_symlink():
+                raise RunDirError(
+                    f"{entry}: a symbolic link inside the output folder {folder}; brainprog writes only inside "
+                    "it and never follows links there (remove the link or choose another folder)"
+                )
+
+
+def output_file(path: Path, *, option: str) -> Path:
+    """Check that the file ``path`` can be written: its folder is created, it is not a folder or device."""
+    path = Path(path)
+    if not path.name:
+        raise RunDirError(f"{option} {str(path)!r}: give a file name")
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        raise RunDirError(f"{path}: exists and is not a regular file; {option} must name a file")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunDirError(f"{path}: cannot create its folder ({exc.strerror or exc})") from None
+    return path
