@@ -19,3 +19,7 @@ class ProgramError(BrainprogError):
 
 class RunDirError(BrainprogError):
     """A results folder cannot be used (locked by a live run, or inconsistent)."""
+
+
+class WorkerError(BrainprogError, RuntimeError):
+    """An evaluation worker process died (killed, or out of memory); ``--resume`` continues the run."""

@@ -7,6 +7,8 @@ import math
 import os
 from pathlib import Path
 
+from brainprog.errors import RunDirError
+
 
 def json_ready(value):
     """``value`` with NaN and infinities as None and tuples as lists, so that it is standard JSON."""
@@ -22,6 +24,23 @@ def json_ready(value):
 def json_text(data) -> str:
     """The JSON text of a record (indented, one trailing newline)."""
     return json.dumps(json_ready(data), indent=2) + "\n"
+
+
+def read_json(path: str | Path, *, what: str) -> dict:
+    """A JSON object from a results folder; a missing, truncated or malformed file is one RunDirError line."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise RunDirError(f"{path}: {what} not found") from None
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        reason = "empty file" if path.is_file() and path.stat().st_size == 0 else exc.__class__.__name__
+        raise RunDirError(
+            f"{path}: unreadable {what} ({reason}: truncated or damaged); delete it to redo that step"
+        ) from None
+    if not isinstance(data, dict):
+        raise RunDirError(f"{path}: unreadable {what} (not a JSON object); delete it to redo that step")
+    return data
 
 
 def write_json(path: str | Path, data) -> Path:

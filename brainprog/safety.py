@@ -26,8 +26,8 @@ MAX_LEVELS = 16
 """Most pyramid levels (and centres or deltas) of the dorsal stream, in a config or a program file."""
 MAX_INIT_DEPTH = 8
 """Largest ``gp.init_max_depth`` and ``gp.subtree_mutation_depth`` (a full tree of depth 8 has 511 nodes)."""
-MAX_TREE_DEPTH = 17
-"""Largest ``gp.max_depth`` (Koza's classic limit)."""
+MAX_TREE_DEPTH = 64
+"""Largest ``gp.max_depth``: the deepest tree a program file may hold."""
 MAX_POPULATION = 100_000
 """Largest ``gp.population``."""
 MAX_GENERATIONS = 100_000

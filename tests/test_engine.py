@@ -166,7 +166,7 @@ def test_a_live_run_locks_its_results_folder(tmp_path):
                 pass
     (tmp_path / ".lock").write_text("999999999")  # a dead owner: the stale lock is taken over
     with RunLock(tmp_path):
-        assert (tmp_path / ".lock").read_text() == str(os.getpid())
+        assert (tmp_path / ".lock").read_text().split()[0] == str(os.getpid())
 
 
 def test_usage_table_counts_only_trees_the_efi_reads():

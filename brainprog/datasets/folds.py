@@ -204,6 +204,9 @@ def folds_for(image_set: ImageSet, *, k: int = 5, seed: int = 0, path: str | Pat
         if cached_groups == groups and set(mapping.values()) == set(range(k)):
             return mapping
         warnings.warn(f"{path}: does not match the image set {image_set.root}; rewriting it", stacklevel=2)
-    mapping = assign_folds(image_set.stems, k=k, seed=seed, groups=groups)
+    try:
+        mapping = assign_folds(image_set.stems, k=k, seed=seed, groups=groups)
+    except DataError as exc:
+        raise DataError(f"{image_set.root}: data.folds = {k}: {exc}") from None
     write_folds_csv(path, mapping, groups)
     return mapping

@@ -10,6 +10,7 @@ Files are read by :mod:`brainprog.datasets.readers`, whose rules and one-line er
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -249,6 +250,22 @@ class ImageSet:
     def groups(self) -> dict[str, str]:
         """Group of each item, by stem."""
         return {item.stem: item.group for item in self.items}
+
+    def fingerprint(self) -> str:
+        """SHA-256 over every item's stem and the bytes of its image and mask (changed data, new print)."""
+        digest = hashlib.sha256()
+        for item in self.items:
+            digest.update(item.stem.encode() + b"\0")
+            for path in (item.image_path, item.mask_path):
+                try:
+                    digest.update(hashlib.sha256(path.read_bytes()).digest())
+                except OSError as exc:
+                    raise ItemError(path, f"cannot read file ({exc.strerror or exc})") from None
+        return digest.hexdigest()
+
+    def skipped_record(self) -> list[dict]:
+        """The skipped items as JSON records ``{"path", "reason"}``."""
+        return [{"path": None if path is None else str(path), "reason": reason} for path, reason in self.skipped]
 
     def subset(self, stems: Sequence[str]) -> ImageSet:
         """A new set with only the items named by ``stems`` (e.g. one fold's keys).

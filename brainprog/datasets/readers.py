@@ -9,6 +9,7 @@ instead of raising.
 from __future__ import annotations
 
 import re
+import struct
 import warnings
 from pathlib import Path
 from typing import Literal
@@ -17,6 +18,7 @@ import cv2
 import numpy as np
 
 from brainprog.errors import DataError
+from brainprog.safety import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, check_regular_file
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 """File suffixes (case-insensitive) recognised as images or masks."""
@@ -30,9 +32,9 @@ OTB_FRAMES = "img"
 OnError = Literal["raise", "skip"]
 
 _JPEG_SOI = b"\xff\xd8"
-_JPEG_EOI = b"\xff\xd9"
-# Bytes that may legitimately follow a JPEG's end-of-image marker (padding, camera trailers).
-_JPEG_TRAILER_WINDOW = 4096
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_MAX_FILE_BYTES = 1024 * 1024 * 1024
+"""Largest image or mask file read (1 GB)."""
 
 
 class ItemError(DataError):
@@ -127,6 +129,10 @@ def _read_bytes(path: Path) -> bytes:
     if not path.is_file():
         raise ItemError(path, "not a file")
     try:
+        check_regular_file(path, what="image file", error=DataError, limit=_MAX_FILE_BYTES)
+    except DataError as exc:
+        raise ItemError(path, str(exc).split(": ", 1)[-1]) from None
+    try:
         data = path.read_bytes()
     except OSError as exc:
         raise ItemError(path, f"cannot read file ({exc.strerror or exc})") from exc
@@ -135,13 +141,76 @@ def _read_bytes(path: Path) -> bytes:
     return data
 
 
+def _jpeg_info(data: bytes) -> tuple[tuple[int, int] | None, bool]:
+    """``((width, height) or None, complete)`` of a JPEG, walking its markers (bytes after the end are ignored)."""
+    size, position, end = None, 2, len(data)
+    while position + 2 <= end:
+        if data[position] != 0xFF:
+            return size, False
+        marker = data[position + 1]
+        if marker == 0xFF:  # fill byte
+            position += 1
+            continue
+        if marker == 0xD9:  # end of image
+            return size, True
+        if marker == 0x01 or 0xD0 <= marker <= 0xD7:  # standalone markers
+            position += 2
+            continue
+        if position + 4 > end:
+            return size, False
+        length = struct.unpack(">H", data[position + 2 : position + 4])[0]
+        if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC) and position + 9 <= end:
+            height, width = struct.unpack(">HH", data[position + 5 : position + 9])
+            size = (width, height)
+        position += 2 + length
+        if marker == 0xDA:  # start of scan: entropy-coded data up to the next marker that is not RSTn or FF00
+            while True:
+                position = data.find(b"\xff", position)
+                if position < 0 or position + 1 >= end:
+                    return size, False
+                following = data[position + 1]
+                if following == 0x00 or 0xD0 <= following <= 0xD7 or following == 0xFF:
+                    position += 1 if following == 0xFF else 2
+                    continue
+                break
+    return size, False
+
+
+def _header_size(data: bytes) -> tuple[int, int] | None:
+    """``(width, height)`` from a PNG, JPEG or BMP header; None for other formats."""
+    if data.startswith(_PNG_SIGNATURE) and len(data) >= 24:
+        return struct.unpack(">II", data[16:24])
+    if data.startswith(b"BM") and len(data) >= 26:
+        width, height = struct.unpack("<ii", data[18:26])
+        return abs(width), abs(height)
+    if data.startswith(_JPEG_SOI):
+        return _jpeg_info(data)[0]
+    return None
+
+
+def _check_size(path: Path, width: int, height: int) -> None:
+    if max(width, height) > MAX_IMAGE_SIDE or width * height > MAX_IMAGE_PIXELS:
+        raise ItemError(
+            path,
+            f"image is {width}x{height}, beyond the limits of {MAX_IMAGE_SIDE} pixels a side and "
+            f"{MAX_IMAGE_PIXELS // 1_000_000} Mpixel (brainprog.safety)",
+        )
+
+
 def _decode(path: Path, flags: int) -> np.ndarray:
     data = _read_bytes(path)
-    if data.startswith(_JPEG_SOI) and _JPEG_EOI not in data[-_JPEG_TRAILER_WINDOW:]:
+    if data.startswith(_JPEG_SOI) and not _jpeg_info(data)[1]:
         raise ItemError(path, "JPEG file is truncated (no end-of-image marker)")
-    image = cv2.imdecode(np.frombuffer(data, np.uint8), flags | cv2.IMREAD_IGNORE_ORIENTATION)
+    size = _header_size(data)
+    if size is not None:
+        _check_size(path, *size)
+    try:
+        image = cv2.imdecode(np.frombuffer(data, np.uint8), flags | cv2.IMREAD_IGNORE_ORIENTATION)
+    except cv2.error:
+        image = None
     if image is None or image.size == 0:
-        raise ItemError(path, "cannot decode image (corrupt file or not an image)")
+        raise ItemError(path, "cannot decode image (corrupt file, not an image, or too large)")
+    _check_size(path, image.shape[1], image.shape[0])
     return image
 
 

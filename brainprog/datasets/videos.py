@@ -6,7 +6,8 @@ Three layouts open with :func:`open_video`:
 * an **OTB folder** ``<seq>/img/*.jpg`` + ``<seq>/groundtruth_rect.txt`` (one ``x,y,w,h`` line
   per frame, comma or whitespace separated);
 * a **video file** OpenCV reads (``.mp4``, ``.avi``, ...) or a plain folder of frames, with a
-  mask folder (``masks=``; the i-th mask in name order belongs to the i-th frame) or a CSV of
+  mask folder (``masks=``; for a folder of frames a mask belongs to the frame of the same stem,
+  for a video file the i-th mask in name order to the i-th frame) or a CSV of
   boxes (``boxes=``; header ``frame,x,y,w,h``, ``frame`` counted from 0). Without either, a
   sidecar ``<stem>.csv`` or ``<stem>_masks/`` next to the video file is used when present;
   otherwise the frames have no ground truth.
@@ -23,6 +24,7 @@ a frame with an unreadable file or a missing or bad annotation is dropped with a
 from __future__ import annotations
 
 import csv
+import io
 import math
 import re
 from abc import ABC, abstractmethod
@@ -47,6 +49,7 @@ from brainprog.datasets.readers import (
     read_rgb,
 )
 from brainprog.errors import DataError
+from brainprog.safety import read_text
 
 Box = tuple[float, float, float, float]
 """An axis-aligned box ``(x, y, w, h)`` in pixels, ``(x, y)`` its top-left corner."""
@@ -110,10 +113,16 @@ class Frame:
     truth: GroundTruth
 
 
-def _valid_box(values: Sequence[float]) -> Box | None:
+MAX_BOX_COORDINATE = 1.0e6
+"""Largest magnitude of a box coordinate or size, in pixels (finite values beyond it are errors)."""
+
+
+def _valid_box(values: Sequence[float], where: str = "") -> Box | None:
     x, y, w, h = (float(v) for v in values)
     if not all(math.isfinite(v) for v in (x, y, w, h)) or w <= 0 or h <= 0:
         return None
+    if max(abs(x), abs(y), w, h) > MAX_BOX_COORDINATE:
+        raise DataError(f"{where}box {x:g},{y:g},{w:g},{h:g} lies beyond +-{MAX_BOX_COORDINATE:g} pixels")
     return x, y, w, h
 
 
@@ -122,7 +131,8 @@ def read_boxes_csv(path: Path) -> dict[int, Box | None]:
     if not path.is_file():
         raise DataError(f"{path}: boxes CSV not found")
     boxes: dict[int, Box | None] = {}
-    with path.open(newline="") as handle:
+    text = read_text(path, what="boxes CSV", error=DataError)
+    with io.StringIO(text, newline="") as handle:
         reader = csv.reader(handle)
         header = [cell.strip().lower() for cell in next(reader, [])]
         if header != ["frame", "x", "y", "w", "h"]:
@@ -133,6 +143,8 @@ def read_boxes_csv(path: Path) -> dict[int, Box | None]:
                 continue
             try:
                 if len(row) != 5:
+                    raise ValueError
+                if len(row[0].strip()) > 12:
                     raise ValueError
                 frame = int(row[0])
                 values = [float(cell) for cell in row[1:]]
@@ -145,7 +157,7 @@ def read_boxes_csv(path: Path) -> dict[int, Box | None]:
                 raise DataError(f"{path}: line {line}: frame index {frame} is negative")
             if frame in boxes:
                 raise DataError(f"{path}: line {line}: frame {frame} appears twice")
-            boxes[frame] = _valid_box(values)
+            boxes[frame] = _valid_box(values, f"{path}: line {line}: ")
     return boxes
 
 
@@ -154,7 +166,8 @@ def read_otb_groundtruth(path: Path) -> list[Box | None]:
     if not path.is_file():
         raise DataError(f"{path}: ground-truth file not found")
     boxes: list[Box | None] = []
-    for line_number, line in enumerate(path.read_text().splitlines(), start=1):
+    text = read_text(path, what="ground-truth file", error=DataError)
+    for line_number, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
         cells = [c for c in re.split(r"[,\s]+", line.strip()) if c]
@@ -166,7 +179,7 @@ def read_otb_groundtruth(path: Path) -> list[Box | None]:
             raise DataError(
                 f"{path}: line {line_number}: expected four numbers x,y,w,h, got {line.strip()!r}"
             ) from None
-        boxes.append(_valid_box(values))
+        boxes.append(_valid_box(values, f"{path}: line {line_number}: "))
     return boxes
 
 
@@ -482,9 +495,7 @@ def open_video(
     else:
         frames = list_images(path)
     if masks is not None:
-        annotations, skipped = _by_position(
-            masks, len(frames), [_mask_truth(m) for m in list_images(masks)], "masks", on_error
-        )
+        annotations, skipped = _by_stem(frames, masks, on_error)
     elif boxes is not None:
         annotations, skipped = _by_row(boxes, len(frames), on_error)
     elif is_sequence(path):

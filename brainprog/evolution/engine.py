@@ -30,6 +30,7 @@ from brainprog.evolution.variation import (
 from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.programs.trees import KIND_NAMES, Program, tree_key
 from brainprog.protocol.config import GPConfig
+from brainprog.records import read_json
 
 CHECKPOINT_VERSION = 1
 STAT_COLUMNS = (
@@ -226,7 +227,7 @@ def save_checkpoint(path: Path, state: RunState) -> None:
 
 def load_checkpoint(path: Path) -> RunState:
     """Read a checkpoint written by :func:`save_checkpoint`."""
-    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    data = read_json(path, what="checkpoint")
     rng = np.random.default_rng()
     rng.bit_generator.state = data["rng"]
     return RunState(

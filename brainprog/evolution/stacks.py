@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from brainprog.errors import RunDirError
+
 
 @dataclass(frozen=True)
 class ImageStack:
@@ -48,5 +50,11 @@ def _atomic_save(path: Path, array: np.ndarray) -> None:
 def _open_stack(identity: tuple, masks_path: str):
     key = (identity, masks_path)
     if key not in _OPEN_STACKS:
-        _OPEN_STACKS[key] = (np.load(identity[0], mmap_mode="r"), np.load(masks_path, mmap_mode="r"))
+        try:
+            _OPEN_STACKS[key] = (np.load(identity[0], mmap_mode="r"), np.load(masks_path, mmap_mode="r"))
+        except (OSError, ValueError, EOFError) as exc:
+            raise RunDirError(
+                f"{identity[0]}: unreadable image stack ({exc.__class__.__name__}: truncated or damaged); "
+                f"delete {Path(identity[0]).parent} to rebuild it"
+            ) from None
     return _OPEN_STACKS[key]

@@ -14,6 +14,7 @@ import traceback
 import cv2
 from loky.backend.context import get_context
 
+from brainprog.errors import WorkerError
 from brainprog.evolution.fitness import score_shard
 from brainprog.programs.json_form import program_from_dict
 
@@ -59,7 +60,7 @@ class WorkerPool:
             try:
                 connection.send(task)
             except (BrokenPipeError, ConnectionResetError):
-                raise RuntimeError(self._death(process)) from None
+                raise WorkerError(self._death(process)) from None
 
     def receive(self, count: int) -> list:
         """The replies of the first ``count`` workers (all are read before any error is raised)."""
@@ -68,8 +69,10 @@ class WorkerPool:
             try:
                 replies.append(connection.recv())
             except (EOFError, ConnectionResetError):
-                replies.append(("error", self._death(process)))
+                replies.append(("died", self._death(process)))
         for reply in replies:
+            if reply[0] == "died":
+                raise WorkerError(reply[1])
             if reply[0] != "ok":
                 raise RuntimeError(f"evaluation worker failed:\n{reply[1]}")
         return [reply[1] for reply in replies]
@@ -77,7 +80,10 @@ class WorkerPool:
     @staticmethod
     def _death(process) -> str:
         process.join(1.0)
-        return f"evaluation worker {process.pid} died (exit code {process.exitcode})"
+        return (
+            f"evaluation worker {process.pid} died (exit code {process.exitcode}); "
+            "--resume continues from the last checkpoint"
+        )
 
     def close(self) -> None:
         for connection in self.connections:

@@ -20,12 +20,12 @@ from brainprog import primitives
 from brainprog.ads.saliency import StreamParams
 from brainprog.primitives import CONSTANT, IMAGE, PRIMITIVES
 from brainprog.programs.trees import KIND_NAMES, Program, constant_node, is_constant, primitive_set
-from brainprog.safety import MAX_LEVELS, MAX_RESOLUTION_SIDE, MIN_IMAGE_SIDE
+from brainprog.safety import MAX_LEVELS, MAX_RESOLUTION_SIDE, MAX_TREE_DEPTH, MIN_IMAGE_SIDE
 
 FORMAT = "brainprog-program"
 VERSION = 1
-MAX_NESTING = 64
-"""Deepest tree a program file may hold (the GP engine's hard maximum is far lower)."""
+MAX_NESTING = MAX_TREE_DEPTH
+"""Deepest tree a program file may hold (the GP engine's default hard maximum is far lower)."""
 MAX_CONSTANT = 1.0e6
 """Largest magnitude of a constant (the primitives' output bound)."""
 

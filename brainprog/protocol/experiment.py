@@ -22,20 +22,22 @@ from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import size
 from brainprog.programs.export import write_all_forms
-from brainprog.programs.files import load_program_file
+from brainprog.programs.files import load_program_file, write_text_atomic
 from brainprog.protocol.baselines import baseline_scores
 from brainprog.protocol.config import RunConfig
 from brainprog.protocol.locking import RunLock
 from brainprog.protocol.provenance import source_commit, versions
 from brainprog.protocol.results import FINAL, ResultsFolder
 from brainprog.protocol.tables import results_markdown, usage_table, write_generations
+from brainprog.records import read_json
 
 
 def open_dataset(config: RunConfig) -> ImageSet:
+    """The config's data with every item checked (bad ones skipped and recorded, or raised) before folds are made."""
     data = config.data
     if data.kind == "frames":
-        return ImageSet.open_frames(data.resolved_path(), every=data.frame_step, on_error=data.on_error)
-    return ImageSet.open(data.resolved_path(), on_error=data.on_error)
+        return ImageSet.open_frames(data.resolved_path(), every=data.frame_step, on_error=data.on_error).validate()
+    return ImageSet.open(data.resolved_path(), on_error=data.on_error).validate()
 
 
 class Experiment:
@@ -62,6 +64,7 @@ class Experiment:
                 self._check_same_config()
             started = time.time()
             dataset = open_dataset(self.config)
+            self._check_same_data(dataset)
             folds = folds_for(
                 dataset, k=self.config.data.folds, seed=self.config.data.fold_seed, path=self.folder.folds_csv
             )
@@ -83,8 +86,8 @@ class Experiment:
 
     def _check_same_config(self):
         """On resume: the config must be the recorded one; a seed drawn afresh yields to the recorded."""
-        earlier = json.loads(self.folder.experiment_json.read_text())
-        recorded_seed = earlier["config"]["seed"]
+        earlier = read_json(self.folder.experiment_json, what="experiment record")
+        recorded_seed = earlier.get("config", {}).get("seed")
         if self.seed_given and self.config.seed != recorded_seed:
             raise RunDirError(
                 f"{self.out}: --resume with seed {self.config.seed}, but the experiment was "
@@ -94,18 +97,36 @@ class Experiment:
             raise RunDirError(f"{self.out}: --resume with a different config than the one recorded")
         self.config = dataclasses.replace(self.config, seed=earlier["config"]["seed"])
 
+    def _check_same_data(self, dataset: ImageSet) -> None:
+        """Record the data's fingerprint and skipped items; on resume, data already used must be unchanged."""
+        self.data_record = {
+            "path": str(dataset.root),
+            "items": len(dataset),
+            "fingerprint": dataset.fingerprint(),
+            "skipped": dataset.skipped_record(),
+        }
+        if not self.folder.experiment_json.exists() or not self.folder.stacks.exists():
+            return
+        recorded = read_json(self.folder.experiment_json, what="experiment record").get("data") or {}
+        if recorded.get("fingerprint") not in (None, self.data_record["fingerprint"]):
+            raise RunDirError(
+                f"{self.out}: the data in {dataset.root} changed since this experiment started (items added, removed "
+                "or rewritten); resuming would mix old and new images: restore them, or start afresh in another --out"
+            )
+
     def _write_experiment_json(self, started, finished):
         record = {
             "config": self.config.as_dict(),
             "seed": self.config.seed,
             "versions": versions(),
             "source_commit": source_commit(),
+            "data": self.data_record,
             "jobs": self.jobs,
             "started": started,
             "finished": finished,
             "wall_seconds": None if finished is None else round(finished - started, 2),
         }
-        self.folder.experiment_json.write_text(json.dumps(record, indent=1) + "\n")
+        write_text_atomic(self.folder.experiment_json, json.dumps(record, indent=1) + "\n")
 
     def _stacks(self, dataset, folds, fold):
         train, test = train_test(folds, fold)
@@ -116,6 +137,7 @@ class Experiment:
         stacks = self.folder.stacks
         stack = ImageStack(stacks / f"{prefix}_images.npy", stacks / f"{prefix}_masks.npy")
         if stack.images_path.exists() and stack.masks_path.exists():
+            stack.arrays()  # a damaged stack is one line here, not in a worker
             return stack
         images, masks = dataset.subset(keys).load_all(resolution=tuple(self.config.data.resolution))
         return ImageStack.write(stacks, prefix, images, masks)
@@ -212,7 +234,7 @@ class Experiment:
                 "resolution": summary["resolution"],
             },
         )
-        (folder / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+        write_text_atomic(folder / "summary.json", json.dumps(summary, indent=1) + "\n")
 
     def _tables(self) -> pd.DataFrame:
         columns = ("fold", "run", "train_f", "test_f", "nodes", "evolution_seconds")

@@ -16,12 +16,12 @@ Layout::
 
 from __future__ import annotations
 
-import json
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 from brainprog.errors import RunDirError
+from brainprog.records import read_json
 
 FINAL = "all"
 """The group name of the runs trained on every item."""
@@ -83,7 +83,7 @@ class ResultsFolder:
         pattern = f"{FINAL}/run*/summary.json" if final else "fold*/run*/summary.json"
         records = []
         for path in self.root.glob(pattern):
-            summary = json.loads(path.read_text())
+            summary = read_json(path, what="run summary")
             group = FINAL if final else int(summary["fold"])
             records.append(RunRecord(group, int(summary["run"]), path.parent, summary))
         return sorted(records, key=lambda r: (str(r.group), r.run) if final else (r.group, r.run))
