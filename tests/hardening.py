@@ -51,8 +51,8 @@ def tiny_config(path: Path, data: Path, **extra: str) -> Path:
     sections = {
         "top": f'name = "tiny"\nseed = 1\n{extra.pop("top", "")}',
         "data": f'path = "{data}"\nresolution = [64, 48]\nfolds = 3\n{extra.pop("data", "")}',
-        "protocol": f'runs_per_fold = 1\ntest_folds = [0]\n{extra.pop("protocol", "")}',
-        "gp": f'population = 6\ngenerations = 1\n{extra.pop("gp", "")}',
+        "protocol": f"runs_per_fold = 1\ntest_folds = [0]\n{extra.pop('protocol', '')}",
+        "gp": f"population = 6\ngenerations = 1\n{extra.pop('gp', '')}",
     }
     assert not extra, extra
     text = sections.pop("top") + "".join(f"\n[{name}]\n{body}" for name, body in sections.items())
