@@ -4,7 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from brainprog.cli.options import add_json, add_program, add_resolution, human_output, write_json_output
+from brainprog.cli.options import (
+    add_json,
+    add_program,
+    add_resolution,
+    check_json_destination,
+    human_output,
+    parse_out,
+    write_json_output,
+)
 
 
 def register(subparsers) -> None:
@@ -22,7 +30,7 @@ def register(subparsers) -> None:
         metavar="IMAGE|DIR",
         help="image files, image folders, or image sets (images/ + masks/)",
     )
-    parser.add_argument("--out", required=True, type=Path, help="folder for the PNGs")
+    parser.add_argument("--out", required=True, type=parse_out, help="folder for the PNGs")
     add_resolution(parser)
     add_json(parser)
     parser.set_defaults(func=run)
@@ -58,6 +66,16 @@ def _mask_of(image: Path) -> Path | None:
     return next((path for path in list_images(masks) if path.stem == image.stem), None)
 
 
+def _write_png(path: Path, image) -> None:
+    """Write a PNG; a file OpenCV could not write is a one-line error, never a silent success."""
+    import cv2
+
+    from brainprog.errors import RunDirError
+
+    if not cv2.imwrite(str(path), image):
+        raise RunDirError(f"{path}: could not be written (disk full, or not writable?)")
+
+
 def run(args) -> int:
     out = human_output(args)
     import cv2
@@ -65,31 +83,33 @@ def run(args) -> int:
 
     from brainprog.datasets.readers import read_mask, read_rgb
     from brainprog.metrics import f_measure
+    from brainprog.safety import output_folder
     from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector
     from brainprog.tracking.rendering import overlay, to_png
 
     detector = resolve_detector(args.program, resolution=args.resolution or PROGRAM_RESOLUTION, all_maps=True)
-    args.out.mkdir(parents=True, exist_ok=True)
+    output_folder(args.out)
+    check_json_destination(args.json)
     rows = []
     for path in _image_paths(args.inputs):
         rgb = read_rgb(path)
         found = detector.detect(rgb)
         size = (rgb.shape[1], rgb.shape[0])
-        cv2.imwrite(
-            str(args.out / f"{path.stem}_saliency.png"),
+        _write_png(
+            args.out / f"{path.stem}_saliency.png",
             cv2.resize(to_png(np.abs(found.saliency)), size, interpolation=cv2.INTER_LINEAR),
         )
         for name, cmap in found.conspicuity.items():
-            cv2.imwrite(
-                str(args.out / f"{path.stem}_{name}.png"),
+            _write_png(
+                args.out / f"{path.stem}_{name}.png",
                 cv2.resize(to_png(cmap), size, interpolation=cv2.INTER_LINEAR),
             )
-        cv2.imwrite(str(args.out / f"{path.stem}_proto.png"), found.proto_object.astype(np.uint8) * 255)
+        _write_png(args.out / f"{path.stem}_proto.png", found.proto_object.astype(np.uint8) * 255)
         mask_path = _mask_of(path)
         truth = None if mask_path is None else read_mask(mask_path, shape=rgb.shape)
         f = None if truth is None else f_measure(found.proto_object, truth)[0]
-        cv2.imwrite(
-            str(args.out / f"{path.stem}_overlay.png"), overlay(rgb, found.proto_object, found.peak, truth=truth, f=f)
+        _write_png(
+            args.out / f"{path.stem}_overlay.png", overlay(rgb, found.proto_object, found.peak, truth=truth, f=f)
         )
         pixels = int(found.proto_object.sum())
         rows.append(
