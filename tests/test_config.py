@@ -66,7 +66,7 @@ def test_bad_configs_name_the_file_and_the_key(tmp_path, text, message):
 
 
 def test_yaml_configs_are_equally_strict(tmp_path):
-    good = load_config(_write(tmp_path, "name: y\ngp:\n  population: 12\n", ".yaml"))
+    good = load_config(_write(tmp_path, "name: y\ndata:\n  path: horses\ngp:\n  population: 12\n", ".yaml"))
     assert good.gp.population == 12
     with pytest.raises(ConfigError, match="unknown key 'gp.pop'"):
         load_config(_write(tmp_path, "gp:\n  pop: 12\n", ".yml"))
@@ -89,3 +89,10 @@ def test_resolved_config_round_trips():
 
     config = load_config(experiments_dir() / "horse_5fold.toml")
     assert config_from_dict(config.as_dict()) == config
+
+
+def test_a_config_file_without_data_path_is_named_and_leaves_no_folder(tmp_path, capsys):
+    path = _write(tmp_path, "name = 'empty'\n")
+    assert main(["evolve", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "data.path is not set" in err and not (tmp_path / "out").exists()

@@ -270,6 +270,8 @@ def load_config(path: Path) -> RunConfig:
         config = config_from_dict(data)
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
+    if not config.data.path:
+        raise ConfigError(f"{path}: data.path is not set: give the folder of the images (or of the sequences)")
     return _relative_to(config, path.parent)
 
 

@@ -59,6 +59,7 @@ class Experiment:
             raise RunDirError(
                 f"{self.out}: holds an earlier experiment; pass --resume to continue it or choose another --out"
             )
+        self.config.data.resolved_path()  # a config without data is refused before the folder is made
         with RunLock(self.out):
             if resume and self.folder.experiment_json.exists():
                 self._check_same_config()
