@@ -1,6 +1,6 @@
 """EVO_C: the colour operator (papers/001 Table 2, plus exp(x, k) of Table 7)."""
 
-from brainprog.primitives.catalogue import COLOUR_CHANNELS, OPPONENTS
+from brainprog.primitives.catalogue import APPEARANCE, COLOUR_CHANNELS, OPPONENTS
 from brainprog.primitives.registry import TreeKind
 
 FUNCTIONS = (
@@ -20,4 +20,6 @@ FUNCTIONS = (
 )
 TERMINALS = tuple(COLOUR_CHANNELS) + tuple(OPPONENTS)
 
-KIND = TreeKind("EVO_C", "colour visual map VM_C from the colour channels and opponencies", FUNCTIONS, TERMINALS)
+KIND = TreeKind(
+    "EVO_C", "colour visual map VM_C from the colour channels and opponencies", FUNCTIONS, TERMINALS, tuple(APPEARANCE)
+)

@@ -99,15 +99,24 @@ def declare_terminal(base: str, summary: str, derivative: str | None = None) -> 
 
 @dataclass(frozen=True)
 class TreeKind:
-    """A tree kind (EVO_O, EVO_C, EVO_S or EFI): its function and terminal names."""
+    """A tree kind (EVO_O, EVO_C, EVO_S or EFI): its function and terminal names.
+
+    ``taught_terminals`` are terminals only offered when a taught appearance model is given
+    (EVO_C's ``Iap``); a program file may always name them.
+    """
 
     name: str
     summary: str
     functions: tuple[str, ...]
     terminals: tuple[str, ...]
+    taught_terminals: tuple[str, ...] = ()
 
     def primitives(self) -> list[Primitive]:
         return [PRIMITIVES[n] for n in self.functions]
 
-    def terminal_list(self) -> list[Terminal]:
-        return [TERMINALS[n] for n in self.terminals]
+    def terminal_names(self, *, taught: bool = False) -> tuple[str, ...]:
+        """The terminals offered to evolution (with the taught ones when ``taught``)."""
+        return self.terminals + (self.taught_terminals if taught else ())
+
+    def terminal_list(self, *, taught: bool = False) -> list[Terminal]:
+        return [TERMINALS[n] for n in self.terminal_names(taught=taught)]

@@ -8,7 +8,8 @@ import numpy as np
 
 from brainprog import primitives
 from brainprog.ads import skeleton
-from brainprog.primitives.catalogue import COLOUR_CHANNELS, CONSPICUITY_MAPS, OPPONENTS
+from brainprog.errors import ProgramError
+from brainprog.primitives.catalogue import APPEARANCE, COLOUR_CHANNELS, CONSPICUITY_MAPS, OPPONENTS
 from brainprog.programs.trees import CM_OF_KIND, Program, evaluate_tree, tree_key, used_maps
 
 KIND_OF_CM = {cm: kind for kind, cm in CM_OF_KIND.items()}
@@ -60,13 +61,19 @@ class ImageTerminals:
 
     The ten colour channels are computed together; the opponencies, VM_I and every
     derivative only when a tree reads them. ``hits``/``misses`` count the lookups
-    served from what was kept and those that had to compute.
+    served from what was kept and those that had to compute. ``appearance`` is the taught
+    model's back-projection of the image (float32, H x W), the terminal ``Iap``; a program
+    reading ``Iap`` without it fails with :class:`~brainprog.errors.ProgramError`.
     """
 
-    def __init__(self, rgb: np.ndarray):
+    def __init__(self, rgb: np.ndarray, *, appearance: np.ndarray | None = None):
         self.shape = rgb.shape[:2]
         self._rgb = rgb
         self._values: dict = {}
+        if appearance is not None:
+            if appearance.shape != self.shape:
+                raise ValueError(f"appearance map of shape {appearance.shape} for an image of shape {self.shape}")
+            self._values.update(dict.fromkeys(APPEARANCE, np.asarray(appearance, np.float32)))
         self.hits = 0
         self.misses = 0
 
@@ -87,6 +94,8 @@ class ImageTerminals:
         elif name in OPPONENTS:
             self._compute("Ir")
             self._values.update(skeleton.opponents(self._values))
+        elif name in APPEARANCE:
+            raise ProgramError(f"the program reads {name}, which needs a taught appearance model (brainprog teach)")
         elif name == "VM_I":
             self._compute("Ir")
             self._values[name] = skeleton.intensity(self._values)
@@ -187,9 +196,11 @@ def detect(
     params: StreamParams = StreamParams(),
     terminals: ImageTerminals | None = None,
     all_maps: bool = False,
+    *,
+    appearance: np.ndarray | None = None,
 ) -> Detection:
-    """Run ``program`` on an HxWx3 uint8 RGB image."""
-    terminals = ImageTerminals(rgb) if terminals is None else terminals
+    """Run ``program`` on an HxWx3 uint8 RGB image (``appearance``: its ``Iap`` map, see :class:`ImageTerminals`)."""
+    terminals = ImageTerminals(rgb, appearance=appearance) if terminals is None else terminals
     sm, maps = saliency(program, terminals, params, all_maps)
     return detection_from_saliency(sm, terminals.shape, params, maps)
 

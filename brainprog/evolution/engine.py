@@ -76,8 +76,11 @@ def tournament(population: list, rng, k: int) -> Individual:
     return best_of([population[int(i)] for i in picks])
 
 
-def breed(population: list, rng, gp: GPConfig, count: int, dynamic_depth: int) -> list:
-    """``count`` offspring, each with the index of the parent it replaces if it breaks the depth limit."""
+def breed(population: list, rng, gp: GPConfig, count: int, dynamic_depth: int, *, taught: bool = False) -> list:
+    """``count`` offspring, each with the index of the parent it replaces if it breaks the depth limit.
+
+    ``taught``: mutations may also draw the taught terminals (``Iap``).
+    """
     offspring = []
     while len(offspring) < count:
         mother, father = tournament(population, rng, gp.tournament), tournament(population, rng, gp.tournament)
@@ -92,11 +95,13 @@ def breed(population: list, rng, gp: GPConfig, count: int, dynamic_depth: int) -
             if rng.random() < gp.mutation_rate:
                 draw = rng.random()
                 if draw < gp.whole_tree_mutation_share:
-                    child = mutate_tree(child, rng, gp.init_min_depth, min(gp.init_max_depth, dynamic_depth))
+                    child = mutate_tree(
+                        child, rng, gp.init_min_depth, min(gp.init_max_depth, dynamic_depth), taught=taught
+                    )
                 elif draw < gp.whole_tree_mutation_share + gp.point_mutation_share:
-                    child = mutate_point(child, rng)
+                    child = mutate_point(child, rng, taught=taught)
                 else:
-                    child = mutate_subtree(child, rng, gp.subtree_mutation_depth)
+                    child = mutate_subtree(child, rng, gp.subtree_mutation_depth, taught=taught)
             children.append(child)
         offspring.extend(zip(children, (mother, father)))
     return offspring[:count]
@@ -127,19 +132,31 @@ def generation_stats(state: RunState, new_programs: int, seconds: float) -> dict
     return row
 
 
-def initial_state(gp: GPConfig, seed_sequence: np.random.SeedSequence, evaluator: Evaluator) -> tuple[RunState, int]:
+def initial_state(
+    gp: GPConfig,
+    seed_sequence: np.random.SeedSequence,
+    evaluator: Evaluator,
+    *,
+    taught: bool = False,
+    seeds: tuple[Program, ...] = (),
+) -> tuple[RunState, int]:
+    """Generation 0: ``seeds`` (warm start, at most the population) then random programs."""
     rng = np.random.default_rng(seed_sequence)
-    programs = [random_program(rng, gp.init_min_depth, gp.init_max_depth) for _ in range(gp.population)]
+    programs = [copy_program(p) for p in seeds[: gp.population]]
+    programs += [
+        random_program(rng, gp.init_min_depth, gp.init_max_depth, taught=taught)
+        for _ in range(gp.population - len(programs))
+    ]
     population = [Individual(p, s) for p, s in zip(programs, evaluator.scores(programs))]
     state = RunState(0, population, rng, gp.dynamic_max_depth, best_of(population))
     return state, len({p.key() for p in programs})
 
 
-def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator) -> int:
+def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator, *, taught: bool = False) -> int:
     """Advance ``state`` by one generation; return how many offspring are new to the population."""
     ranked = sorted(state.population, key=Individual.rank_key, reverse=True)
     elites = ranked[: gp.elitism]
-    bred = breed(state.population, state.rng, gp, gp.population - gp.elitism, state.dynamic_max_depth)
+    bred = breed(state.population, state.rng, gp, gp.population - gp.elitism, state.dynamic_max_depth, taught=taught)
     parent_keys = {ind.program.key() for ind in state.population}
     new_programs = len({child.key() for child, _ in bred} - parent_keys)
     scores = evaluator.scores([child for child, _ in bred])
@@ -166,20 +183,29 @@ def evolve(
     checkpoint: Path | None = None,
     resume: bool = False,
     on_generation=None,
+    *,
+    taught: bool = False,
+    seeds: tuple[Program, ...] = (),
+    deadline: float | None = None,
 ) -> RunState:
-    """Run (or resume) one evolution; ``on_generation(state, row)`` is called after each generation."""
+    """Run (or resume) one evolution; ``on_generation(state, row)`` is called after each generation.
+
+    ``taught`` offers the taught terminals (``Iap``; the evaluator's images must carry an
+    appearance map), ``seeds`` warm-start generation 0, and ``deadline`` (a
+    :func:`time.perf_counter` value) stops after the first generation that ends past it.
+    """
     state = load_checkpoint(checkpoint) if resume and checkpoint and checkpoint.exists() else None
     if state is not None:
         for ind in state.population + [state.best]:
             evaluator.remember(ind.program, ind.scores)
     else:
         started = time.perf_counter()
-        state, new_programs = initial_state(gp, seed_sequence, evaluator)
+        state, new_programs = initial_state(gp, seed_sequence, evaluator, taught=taught, seeds=seeds)
         state.seconds = time.perf_counter() - started
         _record(state, new_programs, state.seconds, checkpoint, on_generation)
-    while state.generation < gp.generations:
+    while state.generation < gp.generations and (deadline is None or time.perf_counter() < deadline):
         started = time.perf_counter()
-        new_programs = next_generation(state, gp, evaluator)
+        new_programs = next_generation(state, gp, evaluator, taught=taught)
         elapsed = time.perf_counter() - started
         state.seconds += elapsed
         _record(state, new_programs, elapsed, checkpoint, on_generation)

@@ -47,6 +47,7 @@ def score_shard(
 ) -> tuple[np.ndarray, dict]:
     """Scores (programs x images start..stop) of one process's shard, plus its cache counters."""
     images, masks = stack.arrays()
+    appearance = stack.appearance()
     identity = stack.identity()
     terminal_cache, map_cache = process_caches(*budgets)
     terminal_cache.new_round()
@@ -58,7 +59,7 @@ def score_shard(
         image_key = (identity, index)
         terminals = terminal_cache.get(image_key)
         if terminals is None:
-            terminals = ImageTerminals(images[index])
+            terminals = ImageTerminals(images[index], appearance=None if appearance is None else appearance[index])
         hits, misses = terminals.hits, terminals.misses
         memo = ImageMemo(map_cache, (image_key, params))
         for row, program in enumerate(programs):

@@ -11,21 +11,34 @@ import numpy as np
 
 @dataclass(frozen=True)
 class ImageStack:
-    """Training or test images at one resolution, stored as .npy files (memory-mapped by workers)."""
+    """Training or test images at one resolution, stored as .npy files (memory-mapped by workers).
+
+    ``appearance_path``, when set, holds each image's taught back-projection (the ``Iap`` terminal).
+    """
 
     images_path: Path
     masks_path: Path
+    appearance_path: Path | None = None
 
     @classmethod
-    def write(cls, folder: Path, name: str, images: list, masks: list) -> ImageStack:
+    def write(cls, folder: Path, name: str, images: list, masks: list, *, appearance: list | None = None) -> ImageStack:
         folder.mkdir(parents=True, exist_ok=True)
-        stack = cls(folder / f"{name}_images.npy", folder / f"{name}_masks.npy")
+        extra = None if appearance is None else folder / f"{name}_appearance.npy"
+        stack = cls(folder / f"{name}_images.npy", folder / f"{name}_masks.npy", extra)
         _atomic_save(stack.images_path, np.stack(images).astype(np.uint8))
         _atomic_save(stack.masks_path, np.stack(masks).astype(bool))
+        if extra is not None:
+            _atomic_save(extra, np.stack(appearance).astype(np.float32))
         return stack
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         return _open_stack(self.identity(), str(self.masks_path))
+
+    def appearance(self) -> np.ndarray | None:
+        """The memory-mapped ``Iap`` maps (N x H x W float32), or None."""
+        if self.appearance_path is None:
+            return None
+        return _open_stack(self.identity(), str(self.appearance_path))[1]
 
     def identity(self) -> tuple:
         """Path, inode and modification time of the images file (a rewritten stack is a new one)."""

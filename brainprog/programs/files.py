@@ -75,9 +75,9 @@ def tree_from_nested(data, kind_name: str) -> gp.PrimitiveTree:
 
     Raises ``ValueError`` with a message saying where the problem is.
     """
-    pset = primitive_set(kind_name)
+    pset = primitive_set(kind_name, taught=True)
     kind = primitives.KINDS_BY_NAME[kind_name]
-    functions, terminals = set(kind.functions), set(kind.terminals)
+    functions, terminals = set(kind.functions), set(kind.terminal_names(taught=True))
     nodes = []
     todo = [(data, IMAGE, kind_name, 0)]
     while todo:
@@ -275,7 +275,7 @@ class _TextTree:
     def __init__(self, source: str, kind_name: str):
         self.tokens = _tokenize(source)
         self.pos = 0
-        self.terminals = set(primitives.KINDS_BY_NAME[kind_name].terminals)
+        self.terminals = set(primitives.KINDS_BY_NAME[kind_name].terminal_names(taught=True))
 
     def parse(self):
         node, _ = self.expr(0)

@@ -14,6 +14,7 @@ from deap import gp
 
 from brainprog import primitives
 from brainprog.primitives import CONSTANT, IMAGE, PRIMITIVES, TREE_KINDS, TreeKind
+from brainprog.primitives.catalogue import APPEARANCE
 
 
 class Image:
@@ -31,13 +32,13 @@ CM_OF_KIND = {"EVO_O": "CM_O", "EVO_C": "CM_C", "EVO_S": "CM_S"}
 
 
 @cache
-def primitive_set(kind_name: str) -> gp.PrimitiveSetTyped:
-    """The DEAP primitive set of one tree kind (built once)."""
+def primitive_set(kind_name: str, *, taught: bool = False) -> gp.PrimitiveSetTyped:
+    """The DEAP primitive set of one tree kind (built once); ``taught`` adds the taught terminals (``Iap``)."""
     kind: TreeKind = primitives.KINDS_BY_NAME[kind_name]
     pset = gp.PrimitiveSetTyped(kind_name, [], Image)
     for prim in kind.primitives():
         pset.addPrimitive(prim, [TYPE_TOKENS[t] for t in prim.arg_types], Image, name=prim.name)
-    for terminal in kind.terminal_list():
+    for terminal in kind.terminal_list(taught=taught):
         pset.addTerminal(terminal.name, Image, name=terminal.name)
     return pset
 
@@ -112,6 +113,15 @@ class Program:
         """The visual-map trees whose conspicuity map the EFI uses."""
         maps = used_maps(self.tree("EFI"))
         return [kind for kind, cm in CM_OF_KIND.items() if cm in maps]
+
+    @property
+    def reads_appearance(self) -> bool:
+        """True when a tree the EFI uses reads a taught terminal (``Iap``): it needs an appearance model."""
+        return any(
+            isinstance(node, gp.Terminal) and node.name in APPEARANCE
+            for kind in self.used_kinds()
+            for node in self.tree(kind)
+        )
 
     def key(self) -> str:
         return " | ".join(tree_key(t) for t in self.trees)
