@@ -212,8 +212,8 @@ def test_dynamic_depth_limit_rises_only_with_a_new_best_and_never_past_the_hard_
     bred = []
     real_breed = engine.breed
 
-    def recording_breed(population, rng, gp, count, dynamic_depth):
-        children = real_breed(population, rng, gp, count, dynamic_depth)
+    def recording_breed(population, rng, gp, count, dynamic_depth, **options):
+        children = real_breed(population, rng, gp, count, dynamic_depth, **options)
         bred.append((dynamic_depth, max(max(heights(child)) for child, _ in children)))
         return children
 

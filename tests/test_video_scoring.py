@@ -89,9 +89,10 @@ def test_score_frame_with_mask_truth():
     assert math.isnan(inside.j)  # no estimated mask
 
 
-def test_centre_error_compares_like_with_like():
+def test_one_truth_per_frame_whatever_the_tracker_reports():
     """An L: a 2x6 bar (x 0..1) plus a 4x2 foot (x 2..5, y 4..5), 20 pixels. Centroid
-    (34/20, 66/20) = (1.7, 3.3); box (0, 0, 6, 6) with centre (2.5, 2.5)."""
+    (34/20, 66/20) = (1.7, 3.3); box (0, 0, 6, 6) with centre (2.5, 2.5). A box tracker and
+    a mask tracker at the same point get the same error, against the mask centroid."""
     mask = np.zeros(SHAPE, bool)
     mask[0:6, 0:2] = True
     mask[4:6, 2:6] = True
@@ -100,7 +101,8 @@ def test_centre_error_compares_like_with_like():
     assert (with_mask.truth_x, with_mask.truth_y) == (pytest.approx(1.7), pytest.approx(3.3))
     assert with_mask.center_error == pytest.approx(math.hypot(0.8, 0.8))
     boxed = score_frame(step((2.5, 2.5), box=(0, 0, 6, 6)), truth, SHAPE)
-    assert (boxed.truth_x, boxed.truth_y) == (2.5, 2.5) and boxed.center_error == 0.0
+    assert (boxed.truth_x, boxed.truth_y) == (pytest.approx(1.7), pytest.approx(3.3))
+    assert boxed.center_error == with_mask.center_error
 
 
 def test_score_frame_with_box_truth_and_no_estimate():
@@ -285,16 +287,11 @@ def test_bench_trackers_writes_tables(tmp_path, capsys):
     out = tmp_path / "bench"
     assert main(["bench-trackers", "--videos", str(videos), "--trackers", "mil", "csrt", "--out", str(out)]) == 0
     rows = list(csv.DictReader((out / "trackers.csv").open()))
-    assert [(r["sequence"], r["tracker"]) for r in rows] == [
-        ("a", "mil"),
-        ("a", "csrt"),
-        ("b", "mil"),
-        ("b", "csrt"),
-        ("mean", "mil"),
-        ("mean", "csrt"),
-    ]
+    assert [(r["sequence"], r["tracker"]) for r in rows] == [("a", "mil"), ("a", "csrt"), ("b", "mil"), ("b", "csrt")]
+    means = list(csv.DictReader((out / "trackers_summary.csv").open()))
+    assert [(r["sequence"], r["tracker"]) for r in means] == [("mean", "mil"), ("mean", "csrt")]
     csrt = [float(r["precision_20px"]) for r in rows if r["tracker"] == "csrt"]
-    assert csrt[2] == pytest.approx((csrt[0] + csrt[1]) / 2)
+    assert float(means[1]["precision_20px"]) == pytest.approx((csrt[0] + csrt[1]) / 2)
     markdown = (out / "trackers.md").read_text()
     assert "## Means over 2 sequences" in markdown and "| mean | csrt |" in markdown
 

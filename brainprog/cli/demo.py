@@ -1,4 +1,4 @@
-"""``brainprog demo``: the main job on the shipped sample -- evolve, export, track, score."""
+"""``brainprog demo``: the main job on the shipped sample -- evolve, export, then teach and track a video."""
 
 from __future__ import annotations
 
@@ -9,6 +9,11 @@ from pathlib import Path
 from brainprog.paths import experiments_dir, project_root, sample_dir
 from brainprog.protocol.config import load_config
 from brainprog.protocol.experiment import Experiment
+
+DEMO_TEACHING_FRAMES = 10
+"""The demo teaches on the sample sequence's first frames and scores the rest."""
+DEMO_BUDGET = 8.0
+"""Seconds of evolution the demo's teaching step gets."""
 
 
 def register(subparsers) -> None:
@@ -57,18 +62,26 @@ def run(args) -> int:
         print(f"  {run_dir / ('best' + suffix)}   {what}")
 
     video = sample_dir() / "davis2016-blackswan"
-    _banner(f"3/3 track and score: closed loop on {video.name} ({len(list((video / 'frames').iterdir()))} frames)")
+    count = len(list((video / "frames").iterdir()))
+    _banner(
+        f"3/3 teach, then track: frames 0-{DEMO_TEACHING_FRAMES - 1} of {video.name} taught "
+        f"({DEMO_BUDGET:g} s of evolution), frames {DEMO_TEACHING_FRAMES}-{count - 1} tracked and scored"
+    )
     status = cli_main(
         [
-            "track",
-            "--program",
-            str(run_dir / "best.json"),
+            "teach",
             "--video",
             str(video),
-            "--tracker",
-            "closed",
+            "--frames",
+            f"0-{DEMO_TEACHING_FRAMES - 1}",
+            "--budget-seconds",
+            str(DEMO_BUDGET),
+            "--seed",
+            str(config.seed if config.seed is not None else 0),
+            "--jobs",
+            str(args.jobs),
             "--out",
-            str(out / "track"),
+            str(out / "teach"),
         ]
     )
     print(f"\nall demo output in {out}")

@@ -19,6 +19,7 @@ COMMAND_MODULES = (
     "brainprog.cli.evolve",
     "brainprog.cli.programs",
     "brainprog.cli.track",
+    "brainprog.cli.teach",
     "brainprog.cli.demo",
 )
 

@@ -10,6 +10,8 @@ from pathlib import Path
 from brainprog.cli.options import parse_resolution
 from brainprog.datasets.readers import find_sequences
 from brainprog.datasets.videos import VideoSource, open_video
+from brainprog.errors import DataError
+from brainprog.tracking.attention import COMBINATIONS, Attention, TaughtModel, load_model, model_path, with_settings
 from brainprog.tracking.detectors import PROGRAM_RESOLUTION, Detector, resolve_detector
 from brainprog.tracking.filters import DEFAULT_KGAIN
 from brainprog.tracking.outputs import write_frames_csv, write_json
@@ -33,7 +35,8 @@ TABLE_COLUMNS = (
 """Summary keys reported by ``bench-trackers``, in table order."""
 
 
-def _kgain(text: str) -> float:
+def parse_kgain(text: str) -> float:
+    """argparse type: a kGain in [0, 1]."""
     try:
         value = float(text)
     except ValueError:
@@ -49,7 +52,7 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--kgain",
-        type=_kgain,
+        type=parse_kgain,
         default=DEFAULT_KGAIN,
         help=f"kGain of the closed-loop filter, in [0, 1] (default {DEFAULT_KGAIN})",
     )
@@ -71,6 +74,33 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
         default="raise",
         help="bad frames or annotations: stop (default) or skip and count",
     )
+    parser.add_argument(
+        "--start-frame",
+        type=_start_frame,
+        default=0,
+        metavar="N",
+        help="score from frame N for every tracker; trackers that take a box (OpenCV's, taught models) "
+        "are given frame N-1's ground-truth box (default 0)",
+    )
+
+
+def add_model_options(parser: argparse.ArgumentParser) -> None:
+    """``--combination``, ``--no-gate`` and ``--no-update``: overrides of a taught model's settings."""
+    parser.add_argument(
+        "--combination", choices=tuple(COMBINATIONS), help="taught model: how bottom-up and top-down maps combine"
+    )
+    parser.add_argument(
+        "--no-gate", action="store_true", help="taught model: search the whole frame every frame (no gating)"
+    )
+    parser.add_argument(
+        "--no-update", action="store_true", help="taught model: do not update the appearance model online"
+    )
+
+
+def _start_frame(text: str) -> int:
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError(f"start frame must be an integer >= 0, got {text!r}")
+    return int(text)
 
 
 def register(subparsers) -> None:
@@ -82,6 +112,12 @@ def register(subparsers) -> None:
         "and write per-frame CSV, JSON summary, plots and an annotated video.",
     )
     _add_common(parser)
+    parser.add_argument(
+        "--model",
+        type=Path,
+        help="a taught model (brainprog teach's folder or its model.json) instead of --program",
+    )
+    add_model_options(parser)
     parser.add_argument(
         "--video",
         required=True,
@@ -145,37 +181,49 @@ def load_detectors(program: str, resolution: tuple[int, int] | None = None) -> t
     return detector, None if detector.resolution is None else resolve_detector(program, resolution=None)
 
 
+def taught_tracker(name: str, model: TaughtModel, args) -> Tracker:
+    """A BP tracker ``name`` running ``model`` with the CLI's overrides (``--combination`` ...)."""
+    if name not in BP_TRACKERS:
+        raise DataError(f"a taught model drives the BP trackers ({', '.join(BP_TRACKERS)}), not {name!r}")
+    if args.reacquire:
+        raise DataError("a taught model re-acquires by itself (whole-frame search); drop --reacquire")
+    overrides = with_settings(
+        model,
+        combination=args.combination,
+        gate=False if args.no_gate else None,
+        update=False if args.no_update else None,
+    )
+    return make_tracker(name, kgain=args.kgain, attention=Attention(model, **overrides))
+
+
 def run_track(args) -> int:
     """``brainprog track``."""
     source = open_video(args.video, masks=args.masks, boxes=args.boxes, on_error=args.on_error)
-    detectors = load_detectors(args.program, args.resolution) if args.tracker in BP_TRACKERS else None
-    tracker = tracker_for(args.tracker, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
+    if args.model is not None:
+        if args.program != "itti":
+            raise DataError("give either --model or --program, not both")
+        model = load_model(args.model)
+        tracker = taught_tracker(args.tracker, model, args)
+        detectors = None
+    else:
+        detectors = load_detectors(args.program, args.resolution) if args.tracker in BP_TRACKERS else None
+        tracker = tracker_for(args.tracker, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
     out = args.out or Path("results") / "tracks" / f"{source.name}_{args.tracker}"
-    out.mkdir(parents=True, exist_ok=True)
-    video = AnnotatedVideo(out / "annotated.mp4", out / "strip.png", size=source.size, frames=len(source))
-    try:
-        scores, summary = evaluate(tracker, source, video=video)
-    finally:
-        video.close()
+    scores, summary = track_and_write(tracker, source, out, start_frame=args.start_frame)
+    is_bp = args.tracker in BP_TRACKERS
     summary = {
         "sequence": source.name,
         "video": str(source.path),
         "tracker": args.tracker,
-        "program": args.program if args.tracker in BP_TRACKERS else None,
+        "program": args.program if is_bp and args.model is None else None,
+        "model": str(model_path(args.model)) if args.model is not None else None,
+        "combination": tracker.attention.combination.mode if args.model is not None else None,
         "kgain": args.kgain if args.tracker == "closed" else None,
-        "reacquire": args.reacquire if args.tracker in BP_TRACKERS else None,
+        "reacquire": args.reacquire if is_bp else None,
         "resolution": list(detectors[0].resolution) if detectors and detectors[0].resolution else None,
         **summary,
     }
-    write_frames_csv(scores, out / "frames.csv")
-    write_json(summary, out / "summary.json")
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        write_json(summary, args.json)
-    title = f"{source.name} · {args.tracker}"
-    plot_trajectory(scores, out / "trajectory.png", title=title, size=source.size)
-    plot_errors(scores, out / "errors.png", title=title)
-    plot_precision(summary, out / "precision.png", title=title)
+    write_summary(summary, scores, out, size=source.size, extra_json=args.json)
     print(format_summary(summary))
     print(
         f"  wrote {out}/ (frames.csv, summary.json, trajectory.png, errors.png, "
@@ -184,7 +232,32 @@ def run_track(args) -> int:
     return 0
 
 
-def _fmt(value, digits: int = 3) -> str:
+def track_and_write(tracker: Tracker, source: VideoSource, out: Path, *, start_frame: int = 0):
+    """Track and score ``source`` from ``start_frame``, writing the annotated video and strip into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    frames = max(1, len(source) - start_frame)
+    video = AnnotatedVideo(out / "annotated.mp4", out / "strip.png", size=source.size, frames=frames)
+    try:
+        return evaluate(tracker, source, video=video, start_frame=start_frame)
+    finally:
+        video.close()
+
+
+def write_summary(summary: dict, scores, out: Path, *, size: tuple[int, int], extra_json: Path | None = None) -> None:
+    """frames.csv, summary.json (and ``extra_json``) and the plots of one tracked sequence (frames of ``size``)."""
+    write_frames_csv(scores, out / "frames.csv")
+    write_json(summary, out / "summary.json")
+    if extra_json is not None:
+        extra_json.parent.mkdir(parents=True, exist_ok=True)
+        write_json(summary, extra_json)
+    title = f"{summary['sequence']} · {summary['tracker']}"
+    plot_trajectory(scores, out / "trajectory.png", title=title, size=size)
+    plot_errors(scores, out / "errors.png", title=title)
+    plot_precision(summary, out / "precision.png", title=title)
+
+
+def fmt(value, digits: int = 3) -> str:
+    """A number for tables: '–' for None, ints as they are, floats with ``digits`` decimals."""
     if value is None:
         return "–"
     if isinstance(value, int):
@@ -198,14 +271,14 @@ def format_summary(summary: dict) -> str:
     head = (
         f"{summary['sequence']} · {who}: {summary['frames']} frames "
         f"({summary['scored_frames']} scored, {summary['skipped']} skipped), "
-        f"{_fmt(summary['fps'], 1)} fps"
+        f"{fmt(summary['fps'], 1)} fps"
     )
     body = (
-        f"  precision@20px {_fmt(summary['precision_20px'])}  "
-        f"inside {_fmt(summary['inside_rate'])}  "
-        f"success {_fmt(summary['success_rate'])} (AUC {_fmt(summary['success_auc'])})  "
-        f"mean error {_fmt(summary['mean_center_error_px'], 1)} px  "
-        f"mean F {_fmt(summary['mean_f'])}  J {_fmt(summary['davis_j'])}  "
+        f"  precision@20px {fmt(summary['precision_20px'])}  "
+        f"inside {fmt(summary['inside_rate'])}  "
+        f"success {fmt(summary['success_rate'])} (AUC {fmt(summary['success_auc'])})  "
+        f"mean error {fmt(summary['mean_center_error_px'], 1)} px  "
+        f"mean F {fmt(summary['mean_f'])}  J {fmt(summary['davis_j'])}  "
         f"lost {summary['lost_frames']}"
     )
     return head + "\n" + body
@@ -220,18 +293,20 @@ def run_bench(args) -> int:
     for source in sequences:
         for name in args.trackers:
             tracker = tracker_for(name, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
-            _, summary = evaluate(tracker, source)
+            _, summary = evaluate(tracker, source, start_frame=args.start_frame)
             rows.append({"sequence": source.name, "tracker": name, **{key: summary[key] for key in TABLE_COLUMNS}})
             print(
-                f"{source.name:28s} {name:7s} precision@20px {_fmt(summary['precision_20px'])}"
-                f"  success {_fmt(summary['success_rate'])}  fps {_fmt(summary['fps'], 1)}"
+                f"{source.name:28s} {name:7s} precision@20px {fmt(summary['precision_20px'])}"
+                f"  success {fmt(summary['success_rate'])}  fps {fmt(summary['fps'], 1)}"
             )
     means = [mean_row(name, [r for r in rows if r["tracker"] == name]) for name in args.trackers]
     args.out.mkdir(parents=True, exist_ok=True)
-    write_table_csv(args.out / "trackers.csv", rows + means)
+    write_table_csv(args.out / "trackers.csv", rows)
+    write_table_csv(args.out / "trackers_summary.csv", means)
     settings = (
         f"program `{args.program}`, kGain {args.kgain}, reacquire {args.reacquire}, "
-        f"resolution {'x'.join(map(str, args.resolution)) if args.resolution else 'default'}"
+        f"resolution {'x'.join(map(str, args.resolution)) if args.resolution else 'default'}, "
+        f"scored from frame {args.start_frame}"
     )
     (args.out / "trackers.md").write_text(
         f"# Trackers on {args.videos}\n\n{settings}.\n\n## Means over {len(sequences)} "
@@ -239,7 +314,7 @@ def run_bench(args) -> int:
     )
     print()
     print(markdown_table(means), end="")
-    print(f"wrote {args.out / 'trackers.csv'} and {args.out / 'trackers.md'}")
+    print(f"wrote {args.out / 'trackers.csv'} (per sequence), trackers_summary.csv (means) and trackers.md")
     return 0
 
 
@@ -267,7 +342,7 @@ def markdown_table(rows: list[dict]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for row in rows:
         cells = [row["sequence"], row["tracker"]] + [
-            _fmt(row[key], 0 if key == "frames" else (1 if key in ("fps", "mean_center_error_px") else 3))
+            fmt(row[key], 0 if key == "frames" else (1 if key in ("fps", "mean_center_error_px") else 3))
             for key in TABLE_COLUMNS
         ]
         lines.append("| " + " | ".join(cells) + " |")

@@ -158,6 +158,14 @@ def program_python(
         "saliency_map(rgb) -> float32 array, proto_object(rgb) -> bool array (rgb: HxWx3 uint8),",
         "both at the image's own size; proto_object_as_evolved(rgb) runs at EVALUATION_RESOLUTION",
         "(the size the program was evolved at), as brainprog detect/track and the script do.",
+        *(
+            [
+                "This program reads Iap, a taught appearance model's P(object | colour) map of the image:",
+                "pass it as appearance= (brainprog teach writes the model; the script alone cannot run it).",
+            ]
+            if program.reads_appearance
+            else []
+        ),
         "The program is at the end of this file, after the fixed skeleton (brainprog's",
         "primitives/kernels.py and brainprog/ads/skeleton.py, verbatim but for their docstrings and imports).",
     ]
@@ -189,25 +197,33 @@ def program_python(
     ]
     for kind in [*kinds, "EFI"]:
         lines += _tree_function(kind, program.tree(kind))
+    taught = program.reads_appearance
+    signature, passed = ("rgb, appearance=None", "rgb, appearance") if taught else ("rgb", "rgb")
+    appearance_lines = [
+        "    if appearance is None:",
+        '        raise ValueError("this program reads Iap: pass appearance=, a taught model\'s P(object | colour)")',
+        '    channels["Iap"] = np.asarray(appearance, np.float32)',
+    ]
     lines += [
-        "def conspicuity_maps(rgb):",
+        f"def conspicuity_maps({signature}):",
         f'    """The conspicuity maps the EFI reads ({", ".join(used)}) of an HxWx3 uint8 RGB image."""',
         "    channels = colour_channels(rgb)",
         *(["    channels.update(opponents(channels))"] if _uses_opponents(program, kinds) else []),
+        *(appearance_lines if taught else []),
         "    return {",
         *maps,
         "    }",
         "",
         "",
-        "def saliency_map(rgb):",
+        f"def saliency_map({signature}):",
         f'    """The saliency map SM (float32, pyramid level {params.cm_level}) of an HxWx3 uint8 RGB image."""',
         '    with np.errstate(all="ignore"):',
-        "        return efi(conspicuity_maps(rgb))",
+        f"        return efi(conspicuity_maps({passed}))",
         "",
         "",
-        "def proto_object(rgb):",
+        f"def proto_object({signature}):",
         '    """The proto-object (HxW bool mask) of an HxWx3 uint8 RGB image, at the image\'s own size."""',
-        f"    return skeleton_proto_object(saliency_map(rgb), rgb.shape[:2], {params.proto_threshold!r})[0]",
+        f"    return skeleton_proto_object(saliency_map({passed}), rgb.shape[:2], {params.proto_threshold!r})[0]",
         "",
         "",
         f"EVALUATION_RESOLUTION = {_resolution_literal(meta)}",

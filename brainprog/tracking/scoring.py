@@ -5,12 +5,15 @@ Conventions
 * A frame is **scored** when its ground truth shows the object (a non-empty mask or a box).
   Frames without truth (unannotated, or the object absent) get NaN / None metrics and count
   in no denominator except ``frames``, ``lost_rate`` and ``fps``.
-* Centre-location error: Euclidean distance from the estimated position to the truth centre,
-  like with like: when the estimate has a mask (BP trackers: the position is a proto-object
-  centroid) and the truth has one, the truth centre is the mask centroid; otherwise (box
-  trackers, box truth) it is the truth box centre, as in OTB. The two differ for objects
-  like a swan with a raised neck. A scored frame without estimate (the tracker has not found
-  the object yet) has error NaN and fails every precision threshold and the inside test.
+* **One truth per frame, for every tracker**: the truth centre is the mask centroid when the
+  frame has a mask (DAVIS), the box centre when it has only a box (OTB, box CSVs), whatever
+  the tracker reports (a centroid or a box centre). The two differ for objects like a swan
+  with a raised neck, where the box centre lies outside the object.
+* Centre-location error: Euclidean distance from the estimated position to the truth centre.
+  A scored frame without estimate (the tracker has not found the object yet) has error NaN.
+* **A lost frame is a miss**: where the tracker reports itself lost, the frame fails the
+  inside test, every precision threshold and every success threshold (IoU 0), whatever
+  position it kept; its centre error is still recorded (and counts in the mean error).
 * The estimate's region is its mask when it has one, else its box; the truth's region is its
   mask when it has one, else its box. On these regions, with P the estimate and G the truth:
   precision |P∩G|/|P|, recall |P∩G|/|G|, F = 2PR/(P+R) (0 when P+R = 0), and the area
@@ -120,10 +123,7 @@ def score_frame(step: TrackStep, truth: GroundTruth, shape: tuple[int, int]) -> 
             j=NAN,
             **common,
         )
-    if step.mask is not None and truth.mask is not None:
-        tx, ty = mask_centroid(truth.mask)
-    else:
-        tx, ty = centre(truth.box)
+    tx, ty = mask_centroid(truth.mask) if truth.mask is not None else centre(truth.box)
     has_estimate = step.position is not None
     predicted = step.mask if step.mask is not None else box_mask(step.box, shape)
     actual = truth.mask if truth.mask is not None else box_mask(truth.box, shape)
@@ -134,8 +134,8 @@ def score_frame(step: TrackStep, truth: GroundTruth, shape: tuple[int, int]) -> 
         truth_x=tx,
         truth_y=ty,
         center_error=math.hypot(x - tx, y - ty) if has_estimate else NAN,
-        inside=_inside(step.position, truth) if has_estimate else False,
-        iou=box_iou(step.box, truth.box),
+        inside=_inside(step.position, truth) if has_estimate and not step.lost else False,
+        iou=0.0 if step.lost else box_iou(step.box, truth.box),
         f=region["f"],
         precision=region["precision"],
         recall=region["recall"],
@@ -206,7 +206,7 @@ def summarize(scores: Sequence[FrameScore]) -> dict:
     """
     scored = [s for s in scores if s.scored]
     n = len(scored)
-    precision = precision_curve([s.center_error for s in scored])
+    precision = precision_curve([math.inf if s.lost else s.center_error for s in scored])
     success = success_curve([s.iou for s in scored])
     seconds = float(sum(s.seconds for s in scores))
     lost = sum(1 for s in scores if s.lost)
@@ -249,17 +249,21 @@ def evaluate(
     source: VideoSource,
     *,
     video: AnnotatedVideo | None = None,
+    start_frame: int = 0,
 ) -> tuple[list[FrameScore], dict]:
-    """Track ``source`` with ``tracker``, scoring (and optionally rendering) frame by frame.
+    """Track ``source`` with ``tracker`` from ``start_frame`` (see :func:`track`), scoring (and
+    optionally rendering) frame by frame.
 
-    Returns the per-frame scores and :func:`summarize`'s summary, plus ``skipped``.
+    Returns the per-frame scores and :func:`summarize`'s summary, plus ``skipped`` and
+    ``scored_from_frame``.
     """
     shape = (source.size[1], source.size[0])
     scores = []
-    for frame, step in track(tracker, source):
+    for frame, step in track(tracker, source, start_frame=start_frame):
         scores.append(score_frame(step, frame.truth, shape))
         if video is not None:
             video.add(frame, step)
     summary = summarize(scores)
     summary["skipped"] = source.skipped
+    summary["scored_from_frame"] = start_frame
     return scores, summary

@@ -29,6 +29,7 @@ import numpy as np
 
 from brainprog.datasets.videos import Box, Frame, VideoSource, centre
 from brainprog.errors import DataError
+from brainprog.tracking.attention import Attention
 from brainprog.tracking.detectors import Detector, Measurement, measure_detection
 from brainprog.tracking.filters import DEFAULT_KGAIN, ClosedLoop, Kalman, OpenLoop, PositionFilter
 from brainprog.tracking.reacquisition import Reacquirer, Reacquisition
@@ -84,6 +85,8 @@ class Tracker(ABC):
 
     name: ClassVar[str]
     needs_initial_box: ClassVar[bool] = False
+    accepts_initial_box: bool = False
+    """True for trackers that can start from a given box (``track(start_frame=N)`` gives frame N − 1's)."""
 
     def init(self, rgb: np.ndarray, box: Box) -> Estimate:
         """Start on ``rgb`` with the object's box (trackers that need one)."""
@@ -94,24 +97,36 @@ class Tracker(ABC):
         """Process one frame and estimate the object."""
 
 
-def track(tracker: Tracker, frames: Iterable[Frame]) -> Iterator[tuple[Frame, TrackStep]]:
+def track(tracker: Tracker, frames: Iterable[Frame], *, start_frame: int = 0) -> Iterator[tuple[Frame, TrackStep]]:
     """Run ``tracker`` over ``frames``, yielding each frame with its :class:`TrackStep`.
+
+    With ``start_frame`` N ≥ 1, frames before N are not tracked and not yielded; a tracker
+    that accepts an initial box is given frame N − 1's ground-truth box (for a taught model,
+    the last teaching frame's), so every tracker is scored on the same frames from N.
 
     Raises
     ------
     DataError
-        The tracker needs an initial box and the first frame has no ground-truth object.
+        The tracker needs an initial box and the first frame (frame N − 1 with ``start_frame``
+        N) has no ground-truth object.
     """
+    if start_frame < 0:
+        raise ValueError(f"start_frame must be >= 0, got {start_frame}")
     started = False
     for frame in frames:
+        if frame.index < start_frame - 1:
+            continue
+        if frame.index == start_frame - 1:
+            if tracker.accepts_initial_box:
+                if frame.truth.box is None:
+                    raise DataError(_no_box(tracker, frames, frame))
+                tracker.init(frame.rgb, frame.truth.box)
+                started = True
+            continue
         begin = time.perf_counter()
         if tracker.needs_initial_box and not started:
             if frame.truth.box is None:
-                where = f"{frames.path}: " if isinstance(frames, VideoSource) else ""
-                raise DataError(
-                    f"{where}tracker {tracker.name!r} needs an initial box but "
-                    f"the first frame ({frame.index}) has no ground-truth object"
-                )
+                raise DataError(_no_box(tracker, frames, frame))
             estimate = tracker.init(frame.rgb, frame.truth.box)
         else:
             estimate = tracker.update(frame.rgb)
@@ -125,22 +140,66 @@ def track(tracker: Tracker, frames: Iterable[Frame]) -> Iterator[tuple[Frame, Tr
         )
 
 
+def _no_box(tracker: Tracker, frames, frame: Frame) -> str:
+    where = f"{frames.path}: " if isinstance(frames, VideoSource) else ""
+    return f"{where}tracker {tracker.name!r} needs an initial box but frame {frame.index} has no ground-truth object"
+
+
 # -- brain-programming trackers --------------------------------------------------------------
 
 
 class BPTracker(Tracker):
-    """A detector, a position filter and, optionally, a reacquirer, composed into a tracker."""
+    """A detector, a position filter and, optionally, a reacquirer, composed into a tracker.
+
+    With ``attention`` (a taught model's :class:`~brainprog.tracking.attention.Attention`) the
+    object is sought in the combined bottom-up/top-down map, gated by the filter's prediction,
+    instead of the detector's proto-object; such a tracker accepts an initial box (the last
+    taught one) and otherwise starts by searching the whole frame.
+    """
 
     def __init__(
-        self, name: str, detector: Detector, position_filter: PositionFilter, *, reacquirer: Reacquirer | None = None
+        self,
+        name: str,
+        detector: Detector | None,
+        position_filter: PositionFilter,
+        *,
+        reacquirer: Reacquirer | None = None,
+        attention: Attention | None = None,
     ):
+        if (detector is None) == (attention is None):
+            raise ValueError("a BP tracker runs either a detector or a taught model's attention")
+        if attention is not None and reacquirer is not None:
+            raise ValueError("a taught model re-acquires by itself (whole-frame search); drop reacquire")
         self.name = name
         self.detector = detector
         self.filter = position_filter
         self.reacquirer = reacquirer
+        self.attention = attention
+        self.accepts_initial_box = attention is not None
         self._started = False
 
+    def init(self, rgb: np.ndarray, box: Box) -> Estimate:
+        """Start a taught tracker on ``rgb`` at ``box``: the filter starts at the box's centre."""
+        if self.attention is None:
+            return super().init(rgb, box)
+        self.attention.start(box, (rgb.shape[1], rgb.shape[0]))
+        self.filter.start(centre(box))
+        self._started = True
+        return Estimate(centre(box), tuple(box), None, False, "init")
+
+    def _attend(self, rgb: np.ndarray) -> Estimate:
+        prediction = self.filter.predict() if self._started else None
+        found = self.attention.measure(rgb, prediction)
+        if found is None:
+            return Estimate(prediction, None, None, True, "lost")
+        if not self._started or self.attention.searched:
+            self._restart(found)
+            return _estimate(found, found.position, "search")
+        return _estimate(found, self.filter.correct(found.position), "detect")
+
     def update(self, rgb: np.ndarray) -> Estimate:
+        if self.attention is not None:
+            return self._attend(rgb)
         detection = self.detector.detect(rgb)
         found = measure_detection(detection)
         if not self._started:
@@ -173,7 +232,18 @@ def _estimate(found: Measurement, position, mode: str) -> Estimate:
     return Estimate((float(position[0]), float(position[1])), found.box, found.mask, False, mode)
 
 
-# -- OpenCV baselines -------------------------------------------------------------------------
+# -- baselines -------------------------------------------------------------------------------
+
+
+class FixedPointTracker(Tracker):
+    """A floor: the same answer on every frame (the frame centre, or the last taught centroid)."""
+
+    def __init__(self, name: str, point: tuple[float, float]):
+        self.name = name
+        self.point = (float(point[0]), float(point[1]))
+
+    def update(self, rgb):
+        return Estimate(self.point, None, None, False, "fixed")
 
 
 _OPENCV_FACTORIES: dict[str, Callable[[], cv2.Tracker]] = {
@@ -187,6 +257,7 @@ class OpenCVTracker(Tracker):
     """An OpenCV tracker (``mil``, ``csrt``, ``kcf``) started from a ground-truth box."""
 
     needs_initial_box = True
+    accepts_initial_box = True
 
     def __init__(self, name: str):
         if name not in _OPENCV_FACTORIES:
@@ -247,18 +318,19 @@ def make_tracker(
     reacquisition: Reacquisition = Reacquisition(),
     crop_detector: Detector | None = None,
     crop_scale: tuple[float, float] = (1, 1),
+    attention: Attention | None = None,
 ) -> Tracker:
-    """A tracker by name (see :data:`TRACKERS`); BP trackers need ``detector``.
+    """A tracker by name (see :data:`TRACKERS`); BP trackers need ``detector`` or ``attention``.
 
     ``kgain`` applies to ``closed``; ``reacquire`` adds a :class:`Reacquirer` with
     ``reacquisition``, searching windows with ``crop_detector`` (default ``detector``) at
-    ``crop_scale``.
+    ``crop_scale``; ``attention`` (a taught model) replaces the detector.
     """
     if name not in TRACKERS:
         raise ValueError(f"unknown tracker {name!r}; choose one of {', '.join(TRACKERS)}")
     if not TRACKERS[name].needs_detector:
         return OpenCVTracker(name)
-    if detector is None:
+    if detector is None and attention is None:
         raise ValueError(f"tracker {name!r} needs a detector")
     position_filter = {"open": OpenLoop, "closed": lambda: ClosedLoop(kgain=kgain), "kalman": Kalman}[name]()
     reacquirer = None
@@ -266,4 +338,4 @@ def make_tracker(
         reacquirer = Reacquirer(
             detector if crop_detector is None else crop_detector, params=reacquisition, crop_scale=crop_scale
         )
-    return BPTracker(name, detector, position_filter, reacquirer=reacquirer)
+    return BPTracker(name, detector, position_filter, reacquirer=reacquirer, attention=attention)

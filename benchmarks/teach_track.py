@@ -1,0 +1,137 @@
+"""Teach-then-track on the shared DAVIS sequences (benchmarks/RESULTS.md, "Teach, then track").
+
+For every sequence: teach a model on frames 0..T-1 (``--teach T``; 10, or 1 for the DAVIS
+semi-supervised setting), then score, from frame T on and through the one scorer, every
+combination (bu, td, fixed, dynamic, product, evolved, ensemble) gated and not, with the
+open, closed and Kalman filters, the appearance update switched off, CSRT and KCF given the
+last teaching frame's box, the frame centre and the frozen last teaching centroid.
+
+    python benchmarks/teach_track.py --teach 10 --out results/teach_track/teach10
+
+Frames are decoded once per sequence and not timed; fps is each tracker's own work per
+854x480 frame (resizing included).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+import time
+from pathlib import Path
+
+import cv2
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine  # noqa: E402
+
+from brainprog.datasets.videos import mask_centroid, open_video  # noqa: E402
+from brainprog.protocol.teaching import read_teaching_frames, teach  # noqa: E402
+from brainprog.tracking.attention import COMBINATIONS, Attention, with_settings  # noqa: E402
+from brainprog.tracking.scoring import evaluate  # noqa: E402
+from brainprog.tracking.trackers import FixedPointTracker, make_tracker  # noqa: E402
+
+KEYS = ("inside_rate", "precision_20px", "success_rate", "mean_center_error_px", "mean_f", "lost_rate", "fps")
+
+
+class Decoded:
+    """A sequence decoded once, iterable like a VideoSource."""
+
+    def __init__(self, path: Path):
+        source = open_video(path)
+        self.path, self.name, self.size, self.skipped = source.path, source.name, source.size, 0
+        self.frames = list(source)
+
+    def __iter__(self):
+        return iter(self.frames)
+
+    def __len__(self):
+        return len(self.frames)
+
+
+def variants():
+    """(label, filter, combination mode, gate, update) of every taught tracker measured."""
+    for mode in COMBINATIONS:
+        for gate in (True, False):
+            yield f"{mode}{'' if gate else ' ungated'}", "open", mode, gate, True
+        for name in ("closed", "kalman"):
+            yield f"{mode} {name}", name, mode, True, True
+    for mode in ("fixed", "ensemble"):
+        yield f"{mode} no update", "open", mode, True, False
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--videos", type=Path, default=Path("/work/shared/data/videos"))
+    parser.add_argument("--teach", type=int, default=10, help="teach on frames 0..T-1, score from T")
+    parser.add_argument("--budget", type=float, default=10.0, help="seconds of evolution per sequence")
+    parser.add_argument("--seed", type=int, default=2027)
+    parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--only", nargs="*", help="sequence names to run (default all davis2016-*)")
+    args = parser.parse_args(argv)
+    cv2.setNumThreads(1)
+    args.out.mkdir(parents=True, exist_ok=True)
+    sequences = sorted(p for p in args.videos.iterdir() if p.name.startswith("davis2016-"))
+    if args.only:
+        sequences = [p for p in sequences if p.name in args.only or p.name.removeprefix("davis2016-") in args.only]
+    rows = []
+    for path in sequences:
+        source = Decoded(path)
+        frames = read_teaching_frames(source, tuple(range(args.teach)))
+        began = time.perf_counter()
+        model = teach(frames, budget_seconds=args.budget, seed=args.seed, jobs=args.jobs)
+        taught = time.perf_counter() - began
+        last = source.frames[args.teach - 1]
+        trackers = [
+            (
+                label,
+                make_tracker(
+                    name, attention=Attention(model, **with_settings(model, combination=mode, gate=gate, update=update))
+                ),
+            )
+            for label, name, mode, gate, update in variants()
+        ]
+        trackers += [(name, make_tracker(name)) for name in ("csrt", "kcf")]
+        trackers += [
+            ("frame centre", FixedPointTracker("centre", ((source.size[0] - 1) / 2, (source.size[1] - 1) / 2))),
+            ("frozen last taught centroid", FixedPointTracker("frozen", mask_centroid(last.truth.mask))),
+        ]
+        for label, tracker in trackers:
+            _, summary = evaluate(tracker, source, start_frame=args.teach)
+            row = {"sequence": source.name, "tracker": label, **{key: summary[key] for key in KEYS}}
+            rows.append(row)
+        best = [r for r in rows if r["sequence"] == source.name and r["tracker"] in ("ensemble", "fixed", "csrt")]
+        print(
+            f"{source.name:30s} taught in {taught:.1f} s "
+            + "  ".join(f"{r['tracker']} {r['inside_rate']:.2f}/{r['precision_20px']:.2f}" for r in best),
+            flush=True,
+        )
+        (args.out / f"{source.name}_model.json").write_text(json.dumps(model.meta, indent=1))
+    labels = list(dict.fromkeys(r["tracker"] for r in rows))
+    means = []
+    for label in labels:
+        mine = [r for r in rows if r["tracker"] == label]
+        mean = {"sequence": f"mean of {len(mine)}", "tracker": label}
+        for key in KEYS:
+            values = [r[key] for r in mine if r[key] is not None]
+            mean[key] = sum(values) / len(values) if values else None
+        means.append(mean)
+    for name, table in (("per_sequence.csv", rows), ("means.csv", means)):
+        with (args.out / name).open("w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=("sequence", "tracker") + KEYS)
+            writer.writeheader()
+            writer.writerows(table)
+    lines = [f"Machine: {machine()}; teach frames 0..{args.teach - 1}, budget {args.budget} s, seed {args.seed}", ""]
+    lines += ["| tracker | " + " | ".join(KEYS) + " |", "|---" * (len(KEYS) + 1) + "|"]
+    for mean in means:
+        cells = ["–" if mean[k] is None else f"{mean[k]:.1f}" if k == "fps" else f"{mean[k]:.3f}" for k in KEYS]
+        lines.append(f"| {mean['tracker']} | " + " | ".join(cells) + " |")
+    (args.out / "means.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

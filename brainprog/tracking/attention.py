@@ -1,0 +1,556 @@
+"""Top-down attention for taught trackers: combined maps, gating by the prediction, online appearance.
+
+A taught model (:class:`TaughtModel`, written by ``brainprog teach``) holds an appearance
+model (:mod:`brainprog.tracking.appearance`), up to two programs taught on the annotated
+frames and the settings below. Per frame, at the model's resolution, :class:`Attention`
+
+1. computes the maps its combination needs: ``td`` the back-projection P(object | colour),
+   ``bu`` the |SM| of the bottom-up program (normalised to [0, 1]) and ``evolved`` the |SM| of
+   the program evolved with the ``Iap`` terminal (the back-projection as an EVO_C input, so
+   evolution decides how bottom-up and top-down evidence mix);
+2. combines them (:data:`COMBINATIONS`): ``fixed`` SM = k·SM_BU + (1 − k)·SM_TD; ``dynamic``
+   the same with k following papers/003 §4.3, dk/dt = −c·k + a·E_BU/E_TD (one Euler step per
+   frame, k clipped to [0, 1]; E is the energy of :func:`energy`); ``product`` SM_BU × SM_TD;
+   ``ensemble`` the mean of ``td``, ``bu`` and ``evolved``;
+3. gates it (:class:`Gate`): the object is sought only in a window around the tracker's
+   prediction (``scale`` × the running box, at least ``min_side`` pixels), the whole frame
+   only on re-acquisition (after a lost frame, or with no prediction);
+4. localises the object: the seed is the maximum, inside the gate, of the combined map
+   averaged over a box of the object's running size; the region is the pixels of that box
+   (clipped to the gate) whose value is at least ``threshold`` × the box's peak; the
+   estimate is the region's centroid plus an offset learned on the teaching frames for this
+   combination (mask centroid minus region centroid, in box units), so that it aims at the
+   mask centroid;
+   the frame is *lost* when the seed's box mean is below ``lost_level`` × the map's maximum;
+5. updates the appearance model (papers/000 Eq. 4) from the region, guarded: only when the
+   frame is not lost, the region's area lies within [1/``area_ratio``, ``area_ratio``] × the
+   taught area and its mean P(object | colour) is at least ``min_support``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from brainprog.ads.saliency import StreamParams, detect
+from brainprog.errors import DataError
+from brainprog.programs.json_form import program_from_dict, program_to_dict
+from brainprog.programs.trees import Program
+from brainprog.tracking.appearance import AppearanceModel, model_from_dict
+from brainprog.tracking.detectors import Measurement
+
+COMBINATIONS = {
+    "bu": "the bottom-up program's |SM| alone",
+    "td": "the appearance back-projection alone",
+    "fixed": "k·SM_BU + (1 − k)·SM_TD, k fixed",
+    "dynamic": "k·SM_BU + (1 − k)·SM_TD, k from the energy ratio (papers/003 §4.3)",
+    "product": "SM_BU × SM_TD",
+    "evolved": "the |SM| of the program evolved with the Iap terminal",
+    "ensemble": "the mean of SM_TD, SM_BU and the Iap program's |SM|",
+}
+"""Every way of forming the map the object is sought in."""
+_NEEDS = {
+    "bu": ("bu",),
+    "td": ("td",),
+    "fixed": ("bu", "td"),
+    "dynamic": ("bu", "td"),
+    "product": ("bu", "td"),
+    "evolved": ("evolved",),
+    "ensemble": ("bu", "td", "evolved"),
+}
+MODEL_FORMAT = "brainprog-model"
+MODEL_VERSION = 1
+MAX_MODEL_BYTES = 64 * 1024 * 1024
+
+
+@dataclass(frozen=True)
+class Combination:
+    """How the maps are combined (see :data:`COMBINATIONS`).
+
+    Attributes
+    ----------
+    mode : str
+        A key of :data:`COMBINATIONS`.
+    k : float
+        ``fixed``: the weight of SM_BU; ``dynamic``: the initial k.
+    concentration, alertness : float
+        c and a of papers/003 §4.3 (``dynamic``).
+    """
+
+    mode: str = "ensemble"
+    k: float = 0.5
+    concentration: float = 0.5
+    alertness: float = 0.5
+
+    def __post_init__(self):
+        if self.mode not in COMBINATIONS:
+            raise ValueError(f"unknown combination {self.mode!r}; choose one of {', '.join(COMBINATIONS)}")
+        if not 0.0 <= self.k <= 1.0:
+            raise ValueError(f"k must lie in [0, 1], got {self.k}")
+        if not (self.concentration > 0 and self.alertness > 0):
+            raise ValueError("concentration and alertness must be > 0")
+
+    @property
+    def maps(self) -> tuple[str, ...]:
+        """The maps this combination reads (``td``, ``bu``, ``evolved``)."""
+        return _NEEDS[self.mode]
+
+
+@dataclass(frozen=True)
+class Gate:
+    """The search window around the prediction: ``scale`` × the running box, at least ``min_side`` px a side."""
+
+    enabled: bool = True
+    scale: float = 1.5
+    min_side: int = 48
+
+    def __post_init__(self):
+        if not (self.scale > 0 and self.min_side >= 1):
+            raise ValueError("gate scale must be > 0 and min_side >= 1")
+
+
+@dataclass(frozen=True)
+class Localisation:
+    """Region, lost test, size adaptation and update guard (see the module docstring)."""
+
+    threshold: float = 0.5
+    lost_level: float = 0.2
+    size_rate: float = 0.3
+    area_ratio: float = 3.0
+    min_support: float = 0.5
+    update: bool = True
+
+    def __post_init__(self):
+        for name in ("threshold", "lost_level", "size_rate", "min_support"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must lie in [0, 1], got {getattr(self, name)}")
+        if not self.area_ratio >= 1.0:
+            raise ValueError(f"area_ratio must be >= 1, got {self.area_ratio}")
+
+
+def normalised(saliency: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """|SM| scaled to [0, 1] at ``shape`` (H, W); all zeros for a constant or non-finite map."""
+    magnitude = np.abs(np.nan_to_num(saliency.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0))
+    if magnitude.shape != shape:
+        magnitude = cv2.resize(magnitude, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
+    peak = float(magnitude.max())
+    return magnitude / peak if peak > 0 else np.zeros(shape, np.float32)
+
+
+def energy(values: np.ndarray, *, level: float = 0.5) -> float:
+    """papers/003 §4.3 energy: the saliency of the salient points (≥ ``level`` × max) over their convex hull's area."""
+    peak = float(values.max())
+    if not peak > 0:
+        return 0.0
+    ys, xs = np.nonzero(values >= level * peak)
+    if xs.size < 3:
+        return float(values[ys, xs].sum())
+    hull = cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32))
+    return float(values[ys, xs].sum()) / max(cv2.contourArea(hull), 1.0)
+
+
+@dataclass
+class TaughtModel:
+    """What ``brainprog teach`` learns: appearance, programs and the settings to track with.
+
+    Attributes
+    ----------
+    appearance : AppearanceModel
+        The object's colour model, fitted on the teaching frames.
+    programs : dict
+        ``bu`` (evolved without ``Iap``) and ``evolved`` (with ``Iap``), each a Program or absent.
+    params : StreamParams
+        The ADS settings both programs were evolved with.
+    resolution : (int, int)
+        (width, height) the programs were evolved and the tracker works at.
+    offsets : dict
+        Per combination mode, the median (mask centroid − region centroid) on the teaching
+        frames, in box units (absent modes: no offset).
+    area : float
+        The object's mean area on the teaching frames, in pixels at ``resolution``.
+    combination, gate, localisation
+        Default tracking settings (any can be overridden when tracking).
+    meta : dict
+        Free-form provenance (video, teaching frames, budget, seed, fitness).
+    """
+
+    appearance: AppearanceModel
+    programs: dict
+    params: StreamParams
+    resolution: tuple[int, int]
+    offsets: dict = field(default_factory=dict)
+    area: float = 0.0
+    combination: Combination = field(default_factory=Combination)
+    gate: Gate = field(default_factory=Gate)
+    localisation: Localisation = field(default_factory=Localisation)
+    meta: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """The versioned ``model.json`` document (programs and appearance embedded)."""
+        return {
+            "format": MODEL_FORMAT,
+            "version": MODEL_VERSION,
+            "resolution": list(self.resolution),
+            "params": self.params.as_dict(),
+            "programs": {name: program_to_dict(p)["trees"] for name, p in self.programs.items()},
+            "appearance": self.appearance.to_dict(),
+            "offsets": {mode: [float(v) for v in value] for mode, value in self.offsets.items()},
+            "area": float(self.area),
+            "combination": asdict(self.combination),
+            "gate": asdict(self.gate),
+            "localisation": asdict(self.localisation),
+            "meta": self.meta,
+        }
+
+
+_MODEL_KEYS = {
+    "format",
+    "version",
+    "resolution",
+    "params",
+    "programs",
+    "appearance",
+    "offsets",
+    "area",
+    "combination",
+    "gate",
+    "localisation",
+    "meta",
+}
+
+
+def _settings(cls, value, name: str):
+    if not isinstance(value, dict):
+        raise ValueError(f"{name!r} must be a JSON object")
+    known = set(cls.__dataclass_fields__)
+    unknown = sorted(set(value) - known)
+    if unknown:
+        raise ValueError(f"{name}: unknown key {unknown[0]!r} (known: {', '.join(sorted(known))})")
+    for key, item in value.items():
+        default = cls.__dataclass_fields__[key].default
+        if isinstance(default, bool) != isinstance(item, bool) or not isinstance(item, (int, float, str)):
+            raise ValueError(f"{name}.{key}: bad value {item!r}")
+        if isinstance(default, str) != isinstance(item, str):
+            raise ValueError(f"{name}.{key}: bad value {item!r}")
+    return cls(**value)
+
+
+def model_from_document(data) -> TaughtModel:
+    """A :class:`TaughtModel` from its ``model.json`` document; ValueError naming the problem."""
+    if not isinstance(data, dict):
+        raise ValueError("a model file must hold a JSON object")
+    if data.get("format") != MODEL_FORMAT:
+        raise ValueError(f"not a taught model (format must be {MODEL_FORMAT!r}, got {data.get('format')!r})")
+    if data.get("version") != MODEL_VERSION:
+        raise ValueError(f"unsupported model version {data.get('version')!r} (expected {MODEL_VERSION})")
+    unknown = sorted(set(data) - _MODEL_KEYS)
+    if unknown:
+        raise ValueError(f"unknown key {unknown[0]!r}")
+    missing = sorted(_MODEL_KEYS - set(data))
+    if missing:
+        raise ValueError(f"missing key {missing[0]!r}")
+    resolution = data["resolution"]
+    if not (
+        isinstance(resolution, list)
+        and len(resolution) == 2
+        and all(isinstance(v, int) and not isinstance(v, bool) and 8 <= v <= 8192 for v in resolution)
+    ):
+        raise ValueError(f"'resolution' must be [width, height], each in [8, 8192], got {resolution!r}")
+    programs = data["programs"]
+    if not isinstance(programs, dict) or not programs or set(programs) - {"bu", "evolved"}:
+        raise ValueError("'programs' must map 'bu' and/or 'evolved' to program trees")
+    loaded = {}
+    for name, trees in programs.items():
+        try:
+            loaded[name] = program_from_dict(
+                {"format": "brainprog-program", "version": 1, "trees": trees, "params": data["params"]}
+            )
+        except ValueError as exc:
+            raise ValueError(f"programs.{name}: {exc}") from None
+    offsets = data["offsets"]
+    if not isinstance(offsets, dict) or set(offsets) - set(COMBINATIONS):
+        raise ValueError(f"'offsets' must map combination modes ({', '.join(COMBINATIONS)}) to [dx, dy]")
+    for mode, offset in offsets.items():
+        if not (
+            isinstance(offset, list)
+            and len(offset) == 2
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in offset)
+        ):
+            raise ValueError(f"offsets.{mode} must be two finite numbers, got {offset!r}")
+    area = data["area"]
+    if isinstance(area, bool) or not isinstance(area, (int, float)) or not (math.isfinite(area) and area >= 0):
+        raise ValueError(f"'area' must be a finite number >= 0, got {area!r}")
+    if not isinstance(data["meta"], dict):
+        raise ValueError("'meta' must be a JSON object")
+    try:
+        appearance = model_from_dict(data["appearance"])
+    except ValueError as exc:
+        raise ValueError(f"appearance: {exc}") from None
+    combination = _settings(Combination, data["combination"], "combination")
+    missing_programs = {"bu", "evolved"} & set(combination.maps) - set(loaded)
+    if missing_programs:
+        raise ValueError(f"combination {combination.mode!r} needs the {sorted(missing_programs)[0]!r} program")
+    return TaughtModel(
+        appearance=appearance,
+        programs={name: value.program for name, value in loaded.items()},
+        params=next(iter(loaded.values())).params,
+        resolution=(resolution[0], resolution[1]),
+        offsets={mode: (float(v[0]), float(v[1])) for mode, v in offsets.items()},
+        area=float(area),
+        combination=combination,
+        gate=_settings(Gate, data["gate"], "gate"),
+        localisation=_settings(Localisation, data["localisation"], "localisation"),
+        meta=data["meta"],
+    )
+
+
+def model_path(path: str | Path) -> Path:
+    """``path`` itself, or ``path/model.json`` for a folder."""
+    path = Path(path)
+    return path / "model.json" if path.is_dir() else path
+
+
+def load_model(path: str | Path) -> TaughtModel:
+    """Read a taught model (a ``model.json`` or the folder holding it); one DataError line naming the file."""
+    path = model_path(path)
+    try:
+        if path.stat().st_size > MAX_MODEL_BYTES:
+            raise DataError(f"{path}: larger than {MAX_MODEL_BYTES // 2**20} MB, not a model file")
+        data = json.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        raise DataError(f"{path}: no such model file") from None
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{path}: not UTF-8 text (bad byte at offset {exc.start})") from None
+    except json.JSONDecodeError as exc:
+        raise DataError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+    except (OSError, RecursionError, ValueError) as exc:
+        raise DataError(f"{path}: cannot read model file ({exc.__class__.__name__})") from None
+    try:
+        return model_from_document(data)
+    except (ValueError, TypeError) as exc:
+        raise DataError(f"{path}: {exc}") from None
+
+
+def save_model(path: str | Path, model: TaughtModel) -> Path:
+    """Write ``model.json`` (indented; the histograms one line each)."""
+    path = Path(path)
+    path.write_text(json.dumps(model.to_dict(), indent=1) + "\n", encoding="utf-8")
+    return path
+
+
+def teaching_offset(maps, masks, *, gate: Gate, localisation: Localisation) -> tuple[float, float]:
+    """Median (mask centroid − region centroid) / box size over teaching frames (see the module docstring).
+
+    ``maps`` are the combined maps of the teaching frames, ``masks`` their object masks (same
+    size); each frame is searched in the gate around its mask centroid.
+    """
+    offsets = []
+    for values, mask in zip(maps, masks):
+        ys, xs = np.nonzero(mask)
+        if xs.size == 0:
+            continue
+        size = (float(xs.max() - xs.min() + 1), float(ys.max() - ys.min() + 1))
+        half_w, half_h = gate.scale * size[0] / 2, gate.scale * size[1] / 2
+        cx, cy = float(xs.mean()), float(ys.mean())
+        window = (
+            max(0, int(cx - half_w)),
+            max(0, int(cy - half_h)),
+            min(mask.shape[1], int(cx + half_w) + 1),
+            min(mask.shape[0], int(cy + half_h) + 1),
+        )
+        region, _ = _locate(values, size, window, localisation.threshold)
+        if region is None:
+            continue
+        ry, rx = np.nonzero(region)
+        offsets.append(((xs.mean() - rx.mean()) / size[0], (ys.mean() - ry.mean()) / size[1]))
+    if not offsets:
+        return 0.0, 0.0
+    median = np.median(np.asarray(offsets), axis=0)
+    return float(median[0]), float(median[1])
+
+
+def _locate(values, size, window, threshold):
+    """(region mask, seed level): the box of ``size`` whose mean is largest with its centre in ``window``."""
+    height, width = values.shape
+    kw, kh = max(1, int(round(size[0]))), max(1, int(round(size[1])))
+    means = cv2.blur(values, (kw, kh), borderType=cv2.BORDER_CONSTANT)
+    x0, y0, x1, y1 = (0, 0, width, height) if window is None else window
+    sub = means[y0:y1, x0:x1]
+    if sub.size == 0:
+        return None, 0.0
+    row, col = np.unravel_index(int(np.argmax(sub)), sub.shape)
+    level = float(sub[row, col])
+    px, py = x0 + col, y0 + row
+    bx0, bx1 = max(x0, int(px - size[0] / 2)), min(x1, int(px + size[0] / 2) + 1)
+    by0, by1 = max(y0, int(py - size[1] / 2)), min(y1, int(py + size[1] / 2) + 1)
+    patch = values[by0:by1, bx0:bx1]
+    if patch.size == 0 or not patch.max() > 0:
+        return None, level
+    region = np.zeros((height, width), bool)
+    region[by0:by1, bx0:bx1] = patch >= threshold * patch.max()
+    return region, level
+
+
+class Attention:
+    """One tracking run of a :class:`TaughtModel` (it copies the appearance model and updates the copy).
+
+    ``combination``, ``gate`` and ``localisation`` override the model's defaults. Positions
+    and boxes are in frame pixels; maps are at the model's resolution.
+    """
+
+    def __init__(
+        self,
+        model: TaughtModel,
+        *,
+        combination: Combination | None = None,
+        gate: Gate | None = None,
+        localisation: Localisation | None = None,
+    ):
+        self.model = model
+        self.combination = combination or model.combination
+        self.gate = gate or model.gate
+        self.localisation = localisation or model.localisation
+        missing = {"bu", "evolved"} & set(self.combination.maps) - set(model.programs)
+        if missing:
+            raise DataError(f"combination {self.combination.mode!r} needs the model's {sorted(missing)[0]!r} program")
+        self.appearance = model.appearance.copy()
+        self.offset = model.offsets.get(self.combination.mode, (0.0, 0.0))
+        self._k = self.combination.k
+        self._size: tuple[float, float] | None = None  # running box (w, h) at the model's resolution
+        self._searching = True
+        self.searched = False
+
+    @property
+    def k(self) -> float:
+        """The current weight of SM_BU (``fixed``, ``dynamic``)."""
+        return self._k
+
+    def maps(self, small: np.ndarray) -> dict[str, np.ndarray]:
+        """The maps the combination reads, for an image at the model's resolution."""
+        needed = self.combination.maps
+        out = {}
+        td = self.appearance.back_project(small)
+        if "td" in needed:
+            out["td"] = td
+        for name in ("bu", "evolved"):
+            if name in needed:
+                program: Program = self.model.programs[name]
+                appearance = td if program.reads_appearance else None
+                found = detect(program, small, self.model.params, appearance=appearance)
+                out[name] = normalised(found.saliency, small.shape[:2])
+        return out
+
+    def combine(self, maps: dict[str, np.ndarray]) -> np.ndarray:
+        """The combined map (see :data:`COMBINATIONS`); ``dynamic`` advances k by one step."""
+        mode = self.combination.mode
+        if mode in ("bu", "td", "evolved"):
+            return maps[mode]
+        if mode == "product":
+            return maps["bu"] * maps["td"]
+        if mode == "ensemble":
+            return (maps["td"] + maps["bu"] + maps["evolved"]) / np.float32(3)
+        if mode == "dynamic":
+            ratio = energy(maps["bu"]) / max(energy(maps["td"]), 1e-9)
+            step = -self.combination.concentration * self._k + self.combination.alertness * ratio
+            self._k = min(1.0, max(0.0, self._k + step))
+        k = np.float32(self._k)
+        return k * maps["bu"] + (np.float32(1) - k) * maps["td"]
+
+    def start(self, box: tuple[float, float, float, float] | None, frame_size: tuple[int, int]) -> None:
+        """Begin at ``box`` (frame pixels, e.g. the last taught box) or, with None, by searching the whole frame."""
+        if box is None:
+            self._searching = True
+            return
+        sx, sy = self.model.resolution[0] / frame_size[0], self.model.resolution[1] / frame_size[1]
+        self._size = (max(2.0, box[2] * sx), max(2.0, box[3] * sy))
+        self._searching = False
+
+    def _window(self, prediction, scale) -> tuple[int, int, int, int] | None:
+        if not self.gate.enabled or self._searching or prediction is None:
+            return None
+        width, height = self.model.resolution
+        half_w = max(self.gate.scale * self._size[0], self.gate.min_side * scale[0]) / 2
+        half_h = max(self.gate.scale * self._size[1], self.gate.min_side * scale[1]) / 2
+        cx, cy = (prediction[0] + 0.5) * scale[0] - 0.5, (prediction[1] + 0.5) * scale[1] - 0.5
+        x0, x1 = max(0, int(cx - half_w)), min(width, int(cx + half_w) + 1)
+        y0, y1 = max(0, int(cy - half_h)), min(height, int(cy + half_h) + 1)
+        return (x0, y0, x1, y1) if x1 > x0 and y1 > y0 else None
+
+    def measure(self, rgb: np.ndarray, prediction: tuple[float, float] | None) -> Measurement | None:
+        """Find the object in a frame near ``prediction`` (frame pixels); None when lost.
+
+        Sets :attr:`searched` when the whole frame was searched (re-acquisition).
+        """
+        frame_h, frame_w = rgb.shape[:2]
+        width, height = self.model.resolution
+        scale = (width / frame_w, height / frame_h)
+        small = rgb if (frame_w, frame_h) == (width, height) else cv2.resize(rgb, (width, height), cv2.INTER_AREA)
+        maps = self.maps(small)
+        values = self.combine(maps)
+        if self._size is None:
+            side = math.sqrt(max(self.model.area, 4.0))
+            self._size = (side, side)
+        window = self._window(prediction, scale)
+        self.searched = window is None
+        region, level = _locate(values, self._size, window, self.localisation.threshold)
+        peak = float(values.max())
+        if region is None or not peak > 0 or level < self.localisation.lost_level * peak or region.sum() < 4:
+            self._searching = True
+            return None
+        self._searching = False
+        ys, xs = np.nonzero(region)
+        rate = self.localisation.size_rate
+        w, h = self._size
+        extent = (float(xs.max() - xs.min() + 1), float(ys.max() - ys.min() + 1))
+        w += rate * (min(max(extent[0], 0.8 * w), 1.25 * w) - w)
+        h += rate * (min(max(extent[1], 0.8 * h), 1.25 * h) - h)
+        self._size = (w, h)
+        cx = xs.mean() + self.offset[0] * w
+        cy = ys.mean() + self.offset[1] * h
+        self._learn(small, region, maps.get("td"))
+        position = ((cx + 0.5) / scale[0] - 0.5, (cy + 0.5) / scale[1] - 0.5)
+        box = (
+            int(round((cx - w / 2) / scale[0])),
+            int(round((cy - h / 2) / scale[1])),
+            max(1, int(round(w / scale[0]))),
+            max(1, int(round(h / scale[1]))),
+        )
+        mask = cv2.resize(region.view(np.uint8), (frame_w, frame_h), interpolation=cv2.INTER_NEAREST).view(bool)
+        return Measurement(position, box, mask, level)
+
+    def _learn(self, small: np.ndarray, region: np.ndarray, td: np.ndarray | None) -> None:
+        """The guarded online update (papers/000 Eq. 4) of the appearance model."""
+        settings = self.localisation
+        if not settings.update:
+            return
+        area = float(region.sum())
+        taught = max(self.model.area, 1.0)
+        if not taught / settings.area_ratio <= area <= taught * settings.area_ratio:
+            return
+        td = self.appearance.back_project(small) if td is None else td
+        if float(td[region].mean()) < settings.min_support:
+            return
+        self.appearance.update(small, region)
+
+
+def with_settings(
+    model: TaughtModel,
+    *,
+    combination: str | None = None,
+    gate: bool | None = None,
+    update: bool | None = None,
+) -> dict:
+    """Keyword overrides for :class:`Attention` from CLI-style options (None keeps the model's)."""
+    out = {}
+    if combination is not None:
+        out["combination"] = replace(model.combination, mode=combination)
+    if gate is not None:
+        out["gate"] = replace(model.gate, enabled=gate)
+    if update is not None:
+        out["localisation"] = replace(model.localisation, update=update)
+    return out
