@@ -196,7 +196,7 @@ class TaughtModel:
             "format": MODEL_FORMAT,
             "version": MODEL_VERSION,
             "resolution": list(self.resolution),
-            "params": self.params.as_dict(),
+            "ads": self.params.as_dict(),
             "programs": {name: program_to_dict(p)["trees"] for name, p in self.programs.items()},
             "appearance": self.appearance.to_dict(),
             "offsets": {mode: [float(v) for v in value] for mode, value in self.offsets.items()},
@@ -212,7 +212,7 @@ _MODEL_KEYS = {
     "format",
     "version",
     "resolution",
-    "params",
+    "ads",
     "programs",
     "appearance",
     "offsets",
@@ -268,7 +268,7 @@ def model_from_document(data) -> TaughtModel:
     for name, trees in programs.items():
         try:
             loaded[name] = program_from_dict(
-                {"format": "brainprog-program", "version": 1, "trees": trees, "params": data["params"]}
+                {"format": "brainprog-program", "version": 1, "trees": trees, "ads": data["ads"]}
             )
         except ValueError as exc:
             raise ValueError(f"programs.{name}: {exc}") from None
