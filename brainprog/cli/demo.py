@@ -12,7 +12,7 @@ from brainprog.protocol.experiment import Experiment
 
 DEMO_TEACHING_FRAMES = 10
 """The demo teaches on the sample sequence's first frames and scores the rest."""
-DEMO_BUDGET = 8.0
+DEMO_BUDGET = 6.0
 """Seconds of evolution the demo's teaching step gets."""
 
 

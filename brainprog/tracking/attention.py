@@ -17,7 +17,8 @@ frames and the settings below. Per frame, at the model's resolution, :class:`Att
    only on re-acquisition (after a lost frame, or with no prediction);
 4. localises the object: the seed is the maximum, inside the gate, of the combined map
    averaged over a box of the object's running size; the region is the pixels of that box
-   (clipped to the gate) whose value is at least ``threshold`` × the box's peak; the
+   enlarged ``grow`` times (clipped to the gate) whose value is at least ``threshold`` × its
+   peak, and the running size follows the region's extent (at most ±25 % a frame); the
    estimate is the region's centroid plus an offset learned on the teaching frames for this
    combination (mask centroid minus region centroid, in box units), so that it aims at the
    mask centroid;
@@ -119,6 +120,7 @@ class Localisation:
     """Region, lost test, size adaptation and update guard (see the module docstring)."""
 
     threshold: float = 0.5
+    grow: float = 1.0
     lost_level: float = 0.2
     size_rate: float = 0.3
     area_ratio: float = 3.0
@@ -131,6 +133,8 @@ class Localisation:
                 raise ValueError(f"{name} must lie in [0, 1], got {getattr(self, name)}")
         if not self.area_ratio >= 1.0:
             raise ValueError(f"area_ratio must be >= 1, got {self.area_ratio}")
+        if not 1.0 <= self.grow <= 4.0:
+            raise ValueError(f"grow must lie in [1, 4], got {self.grow}")
 
 
 def normalised(saliency: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
@@ -363,7 +367,7 @@ def teaching_offset(maps, masks, *, gate: Gate, localisation: Localisation) -> t
             min(mask.shape[1], int(cx + half_w) + 1),
             min(mask.shape[0], int(cy + half_h) + 1),
         )
-        region, _ = _locate(values, size, window, localisation.threshold)
+        region, _ = _locate(values, size, window, localisation.threshold, localisation.grow)
         if region is None:
             continue
         ry, rx = np.nonzero(region)
@@ -374,8 +378,9 @@ def teaching_offset(maps, masks, *, gate: Gate, localisation: Localisation) -> t
     return float(median[0]), float(median[1])
 
 
-def _locate(values, size, window, threshold):
-    """(region mask, seed level): the box of ``size`` whose mean is largest with its centre in ``window``."""
+def _locate(values, size, window, threshold, grow):
+    """(region mask, seed level): the box of ``size`` whose mean is largest with its centre in ``window``;
+    the region is sought in that box enlarged ``grow`` times (so the running size can grow)."""
     height, width = values.shape
     kw, kh = max(1, int(round(size[0]))), max(1, int(round(size[1])))
     means = cv2.blur(values, (kw, kh), borderType=cv2.BORDER_CONSTANT)
@@ -386,8 +391,9 @@ def _locate(values, size, window, threshold):
     row, col = np.unravel_index(int(np.argmax(sub)), sub.shape)
     level = float(sub[row, col])
     px, py = x0 + col, y0 + row
-    bx0, bx1 = max(x0, int(px - size[0] / 2)), min(x1, int(px + size[0] / 2) + 1)
-    by0, by1 = max(y0, int(py - size[1] / 2)), min(y1, int(py + size[1] / 2) + 1)
+    half_w, half_h = grow * size[0] / 2, grow * size[1] / 2
+    bx0, bx1 = max(x0, int(px - half_w)), min(x1, int(px + half_w) + 1)
+    by0, by1 = max(y0, int(py - half_h)), min(y1, int(py + half_h) + 1)
     patch = values[by0:by1, bx0:bx1]
     if patch.size == 0 or not patch.max() > 0:
         return None, level
@@ -497,7 +503,7 @@ class Attention:
             self._size = (side, side)
         window = self._window(prediction, scale)
         self.searched = window is None
-        region, level = _locate(values, self._size, window, self.localisation.threshold)
+        region, level = _locate(values, self._size, window, self.localisation.threshold, self.localisation.grow)
         peak = float(values.max())
         if region is None or not peak > 0 or level < self.localisation.lost_level * peak or region.sum() < 4:
             self._searching = True
