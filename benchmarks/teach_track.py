@@ -3,7 +3,8 @@
 For every sequence: teach a model on frames 0..T-1 (``--teach T``; 10, or 1 for the DAVIS
 semi-supervised setting), then score, from frame T on and through the one scorer, every
 combination (bu, td, fixed, dynamic, product, evolved, ensemble) gated and not, with the
-open, closed and Kalman filters, the appearance update switched off, CSRT and KCF given the
+open, closed and Kalman filters, the appearance update switched off, the box sized by the
+region's extent instead of its area, CSRT and KCF given the
 last teaching frame's box, the frame centre and the frozen last teaching centroid.
 
     python benchmarks/teach_track.py --teach 10 --out results/teach_track/teach10
@@ -51,14 +52,15 @@ class Decoded:
 
 
 def variants():
-    """(label, filter, combination mode, gate, update) of every taught tracker measured."""
+    """(label, filter, settings of :func:`with_settings`) of every taught tracker measured."""
     for mode in COMBINATIONS:
         for gate in (True, False):
-            yield f"{mode}{'' if gate else ' ungated'}", "open", mode, gate, True
+            yield f"{mode}{'' if gate else ' ungated'}", "open", {"combination": mode, "gate": gate}
         for name in ("closed", "kalman"):
-            yield f"{mode} {name}", name, mode, True, True
+            yield f"{mode} {name}", name, {"combination": mode}
     for mode in ("fixed", "ensemble"):
-        yield f"{mode} no update", "open", mode, True, False
+        yield f"{mode} no update", "open", {"combination": mode, "update": False}
+        yield f"{mode} sized by extent", "open", {"combination": mode, "sizing": "extent"}
 
 
 def main(argv=None) -> int:
@@ -85,13 +87,8 @@ def main(argv=None) -> int:
         taught = time.perf_counter() - began
         last = source.frames[args.teach - 1]
         trackers = [
-            (
-                label,
-                make_tracker(
-                    name, attention=Attention(model, **with_settings(model, combination=mode, gate=gate, update=update))
-                ),
-            )
-            for label, name, mode, gate, update in variants()
+            (label, make_tracker(name, attention=Attention(model, **with_settings(model, **settings))))
+            for label, name, settings in variants()
         ]
         trackers += [(name, make_tracker(name)) for name in ("csrt", "kcf")]
         trackers += [

@@ -18,7 +18,10 @@ frames and the settings below. Per frame, at the model's resolution, :class:`Att
 4. localises the object: the seed is the maximum, inside the gate, of the combined map
    averaged over a box of the object's running size; the region is the pixels of that box
    enlarged ``grow`` times (clipped to the gate) whose value is at least ``threshold`` × its
-   peak, and the running size follows the region's extent (at most ±25 % a frame); the
+   peak; the running size follows (at rate ``size_rate``, at most ±25 % a frame) the region's
+   extent (``sizing="extent"``) or, by default, its area (``"area"``: the box scales by
+   sqrt(share of the box the region fills / that share on the first tracked frame), so a box
+   can grow with its object although the region never leaves the box); the
    estimate is the region's centroid plus an offset learned on the teaching frames for this
    combination (mask centroid minus region centroid, in box units), so that it aims at the
    mask centroid;
@@ -121,8 +124,9 @@ class Localisation:
 
     threshold: float = 0.5
     grow: float = 1.0
+    sizing: str = "area"
     lost_level: float = 0.2
-    size_rate: float = 0.3
+    size_rate: float = 0.5
     area_ratio: float = 3.0
     min_support: float = 0.5
     update: bool = True
@@ -133,6 +137,8 @@ class Localisation:
                 raise ValueError(f"{name} must lie in [0, 1], got {getattr(self, name)}")
         if not self.area_ratio >= 1.0:
             raise ValueError(f"area_ratio must be >= 1, got {self.area_ratio}")
+        if self.sizing not in ("extent", "area"):
+            raise ValueError(f"sizing must be 'extent' or 'area', got {self.sizing!r}")
         if not 1.0 <= self.grow <= 4.0:
             raise ValueError(f"grow must lie in [1, 4], got {self.grow}")
 
@@ -428,6 +434,7 @@ class Attention:
         self.offset = model.offsets.get(self.combination.mode, (0.0, 0.0))
         self._k = self.combination.k
         self._size: tuple[float, float] | None = None  # running box (w, h) at the model's resolution
+        self._density: float | None = None  # the region's share of the box on the first measured frame
         self._searching = True
         self.searched = False
 
@@ -512,9 +519,15 @@ class Attention:
         ys, xs = np.nonzero(region)
         rate = self.localisation.size_rate
         w, h = self._size
-        extent = (float(xs.max() - xs.min() + 1), float(ys.max() - ys.min() + 1))
-        w += rate * (min(max(extent[0], 0.8 * w), 1.25 * w) - w)
-        h += rate * (min(max(extent[1], 0.8 * h), 1.25 * h) - h)
+        if self.localisation.sizing == "area":
+            density = float(region.sum()) / (w * h)
+            self._density = density if self._density is None else self._density
+            factor = min(max(math.sqrt(density / self._density), 0.8), 1.25)
+            w, h = w * (1 + rate * (factor - 1)), h * (1 + rate * (factor - 1))
+        else:
+            extent = (float(xs.max() - xs.min() + 1), float(ys.max() - ys.min() + 1))
+            w += rate * (min(max(extent[0], 0.8 * w), 1.25 * w) - w)
+            h += rate * (min(max(extent[1], 0.8 * h), 1.25 * h) - h)
         self._size = (w, h)
         cx = xs.mean() + self.offset[0] * w
         cy = ys.mean() + self.offset[1] * h
@@ -550,13 +563,19 @@ def with_settings(
     combination: str | None = None,
     gate: bool | None = None,
     update: bool | None = None,
+    sizing: str | None = None,
 ) -> dict:
     """Keyword overrides for :class:`Attention` from CLI-style options (None keeps the model's)."""
     out = {}
+    localisation = model.localisation
     if combination is not None:
         out["combination"] = replace(model.combination, mode=combination)
     if gate is not None:
         out["gate"] = replace(model.gate, enabled=gate)
     if update is not None:
-        out["localisation"] = replace(model.localisation, update=update)
+        localisation = replace(localisation, update=update)
+    if sizing is not None:
+        localisation = replace(localisation, sizing=sizing)
+    if localisation != model.localisation:
+        out["localisation"] = localisation
     return out
