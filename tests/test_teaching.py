@@ -213,7 +213,8 @@ def test_gate_keeps_the_search_near_the_prediction(model, swan):
 
 
 def test_taught_tracker_follows_the_swan_and_scores_only_untaught_frames(model, swan):
-    tracker = make_tracker("closed", attention=Attention(model))
+    # The appearance map alone: this model's programs had one second of evolution.
+    tracker = make_tracker("closed", attention=Attention(model, combination=Combination(mode="td")))
     steps = [step for _, step in track(tracker, swan, start_frame=5)]
     assert [s.index for s in steps] == list(range(5, 25))
     frames = {f.index: f for f in swan}

@@ -7,6 +7,7 @@ interpreter (:func:`evaluate_tree`), never compiled through ``eval``.
 
 from __future__ import annotations
 
+from collections import defaultdict
 from dataclasses import dataclass
 from functools import cache
 
@@ -31,15 +32,36 @@ CM_OF_KIND = {"EVO_O": "CM_O", "EVO_C": "CM_C", "EVO_S": "CM_S"}
 """The conspicuity map each visual-map tree feeds."""
 
 
-@cache
 def primitive_set(kind_name: str, *, taught: bool = False) -> gp.PrimitiveSetTyped:
-    """The DEAP primitive set of one tree kind (built once); ``taught`` adds the taught terminals (``Iap``)."""
+    """The DEAP primitive set of one tree kind (built once); ``taught`` adds the taught terminals (``Iap``).
+
+    Both sets of a kind share every node object, so a tree built from one is well formed in the other.
+    """
+    kind: TreeKind = primitives.KINDS_BY_NAME[kind_name]
+    return _taught_set(kind_name) if taught and kind.taught_terminals else _plain_set(kind_name)
+
+
+@cache
+def _plain_set(kind_name: str) -> gp.PrimitiveSetTyped:
     kind: TreeKind = primitives.KINDS_BY_NAME[kind_name]
     pset = gp.PrimitiveSetTyped(kind_name, [], Image)
     for prim in kind.primitives():
         pset.addPrimitive(prim, [TYPE_TOKENS[t] for t in prim.arg_types], Image, name=prim.name)
-    for terminal in kind.terminal_list(taught=taught):
+    for terminal in kind.terminal_list():
         pset.addTerminal(terminal.name, Image, name=terminal.name)
+    return pset
+
+
+@cache
+def _taught_set(kind_name: str) -> gp.PrimitiveSetTyped:
+    plain = _plain_set(kind_name)
+    pset = gp.PrimitiveSetTyped(kind_name, [], Image)
+    pset.primitives = defaultdict(list, {k: list(v) for k, v in plain.primitives.items()})
+    pset.terminals = defaultdict(list, {k: list(v) for k, v in plain.terminals.items()})
+    pset.mapping, pset.context = dict(plain.mapping), dict(plain.context)
+    pset.prims_count, pset.terms_count = plain.prims_count, plain.terms_count
+    for name in primitives.KINDS_BY_NAME[kind_name].taught_terminals:
+        pset.addTerminal(name, Image, name=name)
     return pset
 
 

@@ -142,7 +142,10 @@ def track(tracker: Tracker, frames: Iterable[Frame], *, start_frame: int = 0) ->
 
 def _no_box(tracker: Tracker, frames, frame: Frame) -> str:
     where = f"{frames.path}: " if isinstance(frames, VideoSource) else ""
-    return f"{where}tracker {tracker.name!r} needs an initial box but frame {frame.index} has no ground-truth object"
+    return (
+        f"{where}tracker {tracker.name!r} needs an initial box but "
+        f"the first frame ({frame.index}) has no ground-truth object"
+    )
 
 
 # -- brain-programming trackers --------------------------------------------------------------
