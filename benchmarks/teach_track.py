@@ -105,7 +105,7 @@ def main(argv=None) -> int:
             + "  ".join(f"{r['tracker']} {r['inside_rate']:.2f}/{r['precision_20px']:.2f}" for r in best),
             flush=True,
         )
-        (args.out / f"{source.name}_model.json").write_text(json.dumps(model.meta, indent=1))
+        (args.out / f"{source.name}_teaching.json").write_text(json.dumps(model.meta, indent=1))
     labels = list(dict.fromkeys(r["tracker"] for r in rows))
     means = []
     for label in labels:

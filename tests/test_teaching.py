@@ -298,6 +298,11 @@ def test_teach_then_track_cli(tmp_path, sample_dir, capsys):
     replay = json.loads((again / "summary.json").read_text())
     assert replay["inside_rate"] == summary["inside_rate"] and replay["precision_20px"] == summary["precision_20px"]
     capsys.readouterr()
+    iap = tmp_path / "iap.json"
+    iap.write_text(json.dumps({"format": "brainprog-program", "version": 1, "trees": IAP_PROGRAM}))
+    assert main(["track", "--program", str(iap), "--video", video, "--tracker", "open"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert str(iap) in err and "reads Iap" in err and "\n" not in err
     (tmp_path / "broken.json").write_text('{"format": "brainprog-model"}')
     assert main(["track", "--model", str(tmp_path / "broken.json"), "--video", video]) == 2
     err = capsys.readouterr().err.strip()

@@ -17,6 +17,7 @@ import numpy as np
 
 from brainprog.ads.itti import itti_detect
 from brainprog.ads.saliency import Detection, StreamParams, detect
+from brainprog.errors import ProgramError
 from brainprog.programs.files import load_program_file
 from brainprog.programs.json_form import is_resolution
 from brainprog.programs.trees import Program
@@ -93,6 +94,10 @@ def resolve_detector(
         native = resolution == PROGRAM_RESOLUTION or resolution is None
         return ADSDetector("itti", params=params or StreamParams(), resolution=None if native else resolution)
     loaded = load_program_file(Path(spec))
+    if loaded.program.reads_appearance:
+        raise ProgramError(
+            f"{spec}: the program reads Iap, a taught appearance model's map; run its model (track --model DIR)"
+        )
     if resolution == PROGRAM_RESOLUTION:
         recorded = loaded.meta.get("resolution")
         resolution = tuple(recorded) if is_resolution(recorded) else None
