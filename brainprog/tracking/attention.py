@@ -502,7 +502,11 @@ class Attention:
         frame_h, frame_w = rgb.shape[:2]
         width, height = self.model.resolution
         scale = (width / frame_w, height / frame_h)
-        small = rgb if (frame_w, frame_h) == (width, height) else cv2.resize(rgb, (width, height), cv2.INTER_AREA)
+        small = (
+            rgb
+            if (frame_w, frame_h) == (width, height)
+            else cv2.resize(rgb, (width, height), interpolation=cv2.INTER_AREA)
+        )
         maps = self.maps(small)
         values = self.combine(maps)
         if self._size is None:
