@@ -298,6 +298,12 @@ def test_teach_then_track_cli(tmp_path, sample_dir, capsys):
     replay = json.loads((again / "summary.json").read_text())
     assert replay["inside_rate"] == summary["inside_rate"] and replay["precision_20px"] == summary["precision_20px"]
     capsys.readouterr()
+    with pytest.raises(SystemExit) as exited:  # argparse rejects the value
+        main(["teach", "--video", video, "--frames", "0", "--out", str(tmp_path / "x"), "--bins", "1"])
+    assert exited.value.code == 2
+    assert main(["teach", "--video", video, "--frames", "30", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "bins must be an integer in [2, 64]" in err and "no frame left to track after teaching frame 30" in err
     iap = tmp_path / "iap.json"
     iap.write_text(json.dumps({"format": "brainprog-program", "version": 1, "trees": IAP_PROGRAM}))
     assert main(["track", "--program", str(iap), "--video", video, "--tracker", "open"]) == 2

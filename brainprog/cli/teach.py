@@ -23,7 +23,7 @@ from brainprog.errors import DataError
 from brainprog.programs.export import write_all_forms
 from brainprog.programs.files import load_program_file
 from brainprog.protocol.teaching import DEFAULT_BUDGET, DEFAULT_SPACE, parse_frames, read_teaching_frames, teach
-from brainprog.tracking.appearance import COLOUR_SPACES, DEFAULT_BINS, save_appearance
+from brainprog.tracking.appearance import COLOUR_SPACES, DEFAULT_BINS, MAX_BINS, save_appearance
 from brainprog.tracking.attention import Combination, save_model
 from brainprog.tracking.filters import DEFAULT_KGAIN
 from brainprog.tracking.scoring import evaluate
@@ -50,6 +50,12 @@ def _budget(text: str) -> float:
     return value
 
 
+def _bins(text: str) -> int:
+    if not text.isdigit() or not 2 <= int(text) <= MAX_BINS:
+        raise argparse.ArgumentTypeError(f"bins must be an integer in [2, {MAX_BINS}], got {text!r}")
+    return int(text)
+
+
 def register(subparsers) -> None:
     """Add the ``teach`` verb."""
     parser = subparsers.add_parser(
@@ -74,7 +80,7 @@ def register(subparsers) -> None:
     parser.add_argument("--from", dest="start", type=Path, help="warm-start evolution from this program file")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes for evolution (default 2)")
     parser.add_argument("--space", choices=COLOUR_SPACES, default=DEFAULT_SPACE, help="appearance colour space")
-    parser.add_argument("--bins", type=int, default=DEFAULT_BINS, help="histogram bins per channel")
+    parser.add_argument("--bins", type=_bins, default=DEFAULT_BINS, help="histogram bins per channel")
     parser.add_argument("--tracker", choices=BP_TRACKERS, default="open", help="position filter (default open)")
     parser.add_argument("--kgain", type=parse_kgain, default=DEFAULT_KGAIN, help="kGain of the closed loop")
     add_model_options(parser)

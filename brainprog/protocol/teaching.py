@@ -79,7 +79,7 @@ def parse_frames(text: str) -> tuple[int, ...]:
 
 
 def read_teaching_frames(
-    source: VideoSource, indices: tuple[int, ...], resolution: tuple[int, int] = DEFAULT_RESOLUTION
+    source: VideoSource, indices: tuple[int, ...], *, resolution: tuple[int, int] = DEFAULT_RESOLUTION
 ) -> TeachingFrames:
     """The frames ``indices`` of ``source`` and their object masks (a box fills its rectangle), resized.
 
