@@ -169,3 +169,14 @@ def test_every_argument_of_every_verb_has_help():
         if action.dest != "help" and not action.help
     ]
     assert missing == []
+
+
+def test_the_teach_verb_constants_kept_light_agree_with_the_library():
+    from brainprog.cli import teach
+    from brainprog.protocol import teaching
+    from brainprog.tracking import appearance
+
+    assert teach.DEFAULT_BUDGET == teaching.DEFAULT_BUDGET and teach.MAX_BINS == appearance.MAX_BINS
+    assert (
+        set(teach.COLOUR_SPACES) == set(appearance.COLOUR_SPACES) and teach.COLOUR_SPACES[0] == teaching.DEFAULT_SPACE
+    )

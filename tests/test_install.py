@@ -68,5 +68,5 @@ def test_the_quick_demo_runs_from_an_unrelated_folder(installed, tmp_path):
     )
     assert done.returncode == 0, done.stderr[-2000:]
     out = tmp_path / "results" / "demo-quick"
-    assert (out / "best.json").is_file() and (out / "track" / "summary.json").is_file()
+    assert (out / "best.json").is_file() and (out / "teach" / "summary.json").is_file()
     assert "precision@20px" in done.stdout

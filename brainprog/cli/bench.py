@@ -61,7 +61,7 @@ def run(args) -> int:
     for source in sequences:
         for name in args.trackers:
             tracker = tracker_for(name, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
-            _, summary = evaluate(tracker, source)
+            _, summary = evaluate(tracker, source, start_frame=args.start_frame)
             summary = {"sequence": source.name, "tracker": name, "size": list(source.size), **summary}
             write_json(out / BENCH_RUNS / source.name / name / "summary.json", summary)
             rows.append({"sequence": source.name, "tracker": name, **{key: summary[key] for key in TABLE_COLUMNS}})
@@ -71,10 +71,12 @@ def run(args) -> int:
                 file=report,
             )
     means = [mean_row(name, [r for r in rows if r["tracker"] == name]) for name in args.trackers]
-    write_table_csv(out / "trackers.csv", rows + means)
+    write_table_csv(out / "trackers.csv", rows)
+    write_table_csv(out / "trackers_summary.csv", means)
     settings = (
         f"program `{args.program}`, kGain {args.kgain}, reacquire {args.reacquire}, "
-        f"resolution {'x'.join(map(str, args.resolution)) if args.resolution else 'default'}"
+        f"resolution {'x'.join(map(str, args.resolution)) if args.resolution else 'default'}, "
+        f"scored from frame {args.start_frame}"
     )
     (out / "trackers.md").write_text(
         f"# Trackers on {args.videos}\n\n{settings}.\n\n## Means over {len(sequences)} "
@@ -82,6 +84,6 @@ def run(args) -> int:
     )
     print(file=report)
     print(markdown_table(means), end="", file=report)
-    print(f"wrote {out / 'trackers.csv'} and {out / 'trackers.md'}", file=report)
+    print(f"wrote {out / 'trackers.csv'} (per sequence), trackers_summary.csv (means) and trackers.md", file=report)
     write_json_output(args.json, {"sequences": rows, "means": means})
     return 0

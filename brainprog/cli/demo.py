@@ -1,8 +1,13 @@
-"""``brainprog demo``: the main job on the shipped sample -- evolve, export, track, score."""
+"""``brainprog demo``: the main job on the shipped sample -- evolve, export, then teach and track a video."""
 
 from __future__ import annotations
 
 from brainprog.cli.options import default_out, parse_jobs, parse_out
+
+DEMO_TEACHING_FRAMES = 10
+"""The demo teaches on the sample sequence's first frames and scores the rest."""
+DEMO_BUDGET = 6.0
+"""Seconds of evolution the demo's teaching step gets."""
 
 
 def register(subparsers) -> None:
@@ -77,23 +82,31 @@ def run(args) -> int:
         print(f"  {best.folder / ('best' + suffix)}   {what}")
 
     video = sample_dir() / "davis2016-blackswan"
-    _banner(f"3/3 track and score: closed loop on {video.name} ({len(list((video / 'frames').iterdir()))} frames)")
+    count = len(list((video / "frames").iterdir()))
+    _banner(
+        f"3/3 teach, then track: frames 0-{DEMO_TEACHING_FRAMES - 1} of {video.name} taught "
+        f"({DEMO_BUDGET:g} s of evolution), frames {DEMO_TEACHING_FRAMES}-{count - 1} tracked and scored"
+    )
     status = cli_main(
         [
-            "track",
-            "--program",
-            str(best.program),
+            "teach",
             "--video",
             str(video),
-            "--tracker",
-            "closed",
+            "--frames",
+            f"0-{DEMO_TEACHING_FRAMES - 1}",
+            "--budget-seconds",
+            str(DEMO_BUDGET),
+            "--seed",
+            str(config.seed if config.seed is not None else 0),
+            "--jobs",
+            str(args.jobs),
             "--out",
-            str(out / "track"),
+            str(out / "teach"),
         ]
     )
     from brainprog.reports.build import write_report
 
     print(f"\nall demo output in {out}\nreport: {write_report(out, out / 'report')[1]}")
     if status == 0:
-        print(f"tracking report: {write_report(out / 'track', out / 'track' / 'report')[1]}")
+        print(f"teach-and-track report: {write_report(out / 'teach', out / 'teach' / 'report')[1]}")
     return status

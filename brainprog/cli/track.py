@@ -38,6 +38,61 @@ def add_tracking_options(parser: argparse.ArgumentParser) -> None:
     add_resolution(parser)
     add_skip_bad(parser)
     add_json(parser)
+    parser.add_argument(
+        "--start-frame",
+        type=parse_start_frame,
+        default=0,
+        metavar="N",
+        help="score from frame N for every tracker; trackers that take a box (OpenCV's, taught models) "
+        "are given frame N-1's ground-truth box (default 0)",
+    )
+
+
+def parse_start_frame(text: str) -> int:
+    """argparse type: a frame index >= 0."""
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError(f"start frame must be an integer >= 0, got {text!r}")
+    return int(text)
+
+
+def add_model_options(parser: argparse.ArgumentParser) -> None:
+    """``--model`` and its overrides ``--combination``, ``--no-gate`` and ``--no-update``."""
+    parser.add_argument(
+        "--model", type=Path, help="a taught model (brainprog teach's folder or its model.json) instead of --program"
+    )
+    parser.add_argument(
+        "--combination",
+        metavar="bu|td|fixed|dynamic|product|evolved|ensemble",
+        help="taught model: how bottom-up and top-down maps combine (default: the model's)",
+    )
+    parser.add_argument(
+        "--no-gate", action="store_true", help="taught model: search the whole frame every frame (no gating)"
+    )
+    parser.add_argument(
+        "--no-update", action="store_true", help="taught model: do not update the appearance model online"
+    )
+
+
+def taught_tracker(name: str, model, args):
+    """A BP tracker ``name`` running a taught ``model`` with the CLI's overrides (``--combination`` ...)."""
+    from brainprog.errors import ConfigError, DataError
+    from brainprog.tracking.attention import COMBINATIONS, Attention, with_settings
+    from brainprog.tracking.registry import BP_TRACKERS
+    from brainprog.tracking.trackers import make_tracker
+
+    if name not in BP_TRACKERS:
+        raise DataError(f"a taught model drives the BP trackers ({', '.join(BP_TRACKERS)}), not {name!r}")
+    if args.reacquire:
+        raise DataError("a taught model re-acquires by itself (whole-frame search); drop --reacquire")
+    if args.combination is not None and args.combination not in COMBINATIONS:
+        raise ConfigError(f"--combination must be one of {', '.join(COMBINATIONS)}, got {args.combination!r}")
+    overrides = with_settings(
+        model,
+        combination=args.combination,
+        gate=False if args.no_gate else None,
+        update=False if args.no_update else None,
+    )
+    return make_tracker(name, kgain=args.kgain, attention=Attention(model, **overrides))
 
 
 def register(subparsers) -> None:
@@ -49,6 +104,7 @@ def register(subparsers) -> None:
         "whichever the installed OpenCV can write).",
     )
     add_tracking_options(parser)
+    add_model_options(parser)
     parser.add_argument(
         "--video",
         required=True,
@@ -68,7 +124,9 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from brainprog.datasets.videos import open_video
+    from brainprog.errors import DataError
     from brainprog.safety import output_folder
+    from brainprog.tracking.attention import load_model, model_path
     from brainprog.tracking.detectors import load_detectors
     from brainprog.tracking.registry import BP_TRACKERS
     from brainprog.tracking.runner import output_files, track_to_folder
@@ -77,18 +135,26 @@ def run(args) -> int:
 
     source = open_video(args.video, masks=args.masks, boxes=args.boxes, on_error=on_error(args))
     bp = args.tracker in BP_TRACKERS
-    detectors = load_detectors(args.program, args.resolution) if bp else None
-    tracker = tracker_for(args.tracker, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
+    detectors = None
+    if args.model is not None:
+        if args.program != "itti":
+            raise DataError("give either --model or --program, not both")
+        tracker = taught_tracker(args.tracker, load_model(args.model), args)
+    else:
+        detectors = load_detectors(args.program, args.resolution) if bp else None
+        tracker = tracker_for(args.tracker, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
     out = output_folder(args.out or default_out("tracks", f"{source.name}_{args.tracker}"))
     check_json_destination(args.json)
     settings = {
         "tracker": args.tracker,
-        "program": args.program if bp else None,
+        "program": args.program if bp and args.model is None else None,
+        "model": str(model_path(args.model)) if args.model is not None else None,
+        "combination": tracker.attention.combination.mode if args.model is not None else None,
         "kgain": args.kgain if args.tracker == "closed" else None,
         "reacquire": args.reacquire if bp else None,
         "resolution": list(detectors[0].resolution) if detectors and detectors[0].resolution else None,
     }
-    _, summary = track_to_folder(tracker, source, out, settings=settings)
+    _, summary = track_to_folder(tracker, source, out, settings=settings, start_frame=args.start_frame)
     report = human_output(args)
     print(format_summary(summary), file=report)
     print(f"  wrote {out}/ ({', '.join(output_files())})", file=report)

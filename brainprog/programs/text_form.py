@@ -178,7 +178,7 @@ class _TextTree:
     def __init__(self, source: str, kind_name: str):
         self.tokens = _tokenize(source)
         self.pos = 0
-        self.terminals = set(primitives.KINDS_BY_NAME[kind_name].terminals)
+        self.terminals = set(primitives.KINDS_BY_NAME[kind_name].terminal_names(taught=True))
 
     def parse(self):
         node, _ = self.expr(0)

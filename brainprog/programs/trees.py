@@ -7,6 +7,7 @@ interpreter (:func:`evaluate_tree`), never compiled through ``eval``.
 
 from __future__ import annotations
 
+from collections import defaultdict
 from dataclasses import dataclass
 from functools import cache
 
@@ -14,6 +15,7 @@ from deap import gp
 
 from brainprog import primitives
 from brainprog.primitives import CONSTANT, IMAGE, PRIMITIVES, TREE_KINDS, TreeKind
+from brainprog.primitives.catalogue import APPEARANCE
 
 
 class Image:
@@ -30,15 +32,36 @@ CM_OF_KIND = {"EVO_O": "CM_O", "EVO_C": "CM_C", "EVO_S": "CM_S"}
 """The conspicuity map each visual-map tree feeds."""
 
 
+def primitive_set(kind_name: str, *, taught: bool = False) -> gp.PrimitiveSetTyped:
+    """The DEAP primitive set of one tree kind (built once); ``taught`` adds the taught terminals (``Iap``).
+
+    Both sets of a kind share every node object, so a tree built from one is well formed in the other.
+    """
+    kind: TreeKind = primitives.KINDS_BY_NAME[kind_name]
+    return _taught_set(kind_name) if taught and kind.taught_terminals else _plain_set(kind_name)
+
+
 @cache
-def primitive_set(kind_name: str) -> gp.PrimitiveSetTyped:
-    """The DEAP primitive set of one tree kind (built once)."""
+def _plain_set(kind_name: str) -> gp.PrimitiveSetTyped:
     kind: TreeKind = primitives.KINDS_BY_NAME[kind_name]
     pset = gp.PrimitiveSetTyped(kind_name, [], Image)
     for prim in kind.primitives():
         pset.addPrimitive(prim, [TYPE_TOKENS[t] for t in prim.arg_types], Image, name=prim.name)
     for terminal in kind.terminal_list():
         pset.addTerminal(terminal.name, Image, name=terminal.name)
+    return pset
+
+
+@cache
+def _taught_set(kind_name: str) -> gp.PrimitiveSetTyped:
+    plain = _plain_set(kind_name)
+    pset = gp.PrimitiveSetTyped(kind_name, [], Image)
+    pset.primitives = defaultdict(list, {k: list(v) for k, v in plain.primitives.items()})
+    pset.terminals = defaultdict(list, {k: list(v) for k, v in plain.terminals.items()})
+    pset.mapping, pset.context = dict(plain.mapping), dict(plain.context)
+    pset.prims_count, pset.terms_count = plain.prims_count, plain.terms_count
+    for name in primitives.KINDS_BY_NAME[kind_name].taught_terminals:
+        pset.addTerminal(name, Image, name=name)
     return pset
 
 
@@ -112,6 +135,15 @@ class Program:
         """The visual-map trees whose conspicuity map the EFI uses."""
         maps = used_maps(self.tree("EFI"))
         return [kind for kind, cm in CM_OF_KIND.items() if cm in maps]
+
+    @property
+    def reads_appearance(self) -> bool:
+        """True when a tree the EFI uses reads a taught terminal (``Iap``): it needs an appearance model."""
+        return any(
+            isinstance(node, gp.Terminal) and node.name in APPEARANCE
+            for kind in self.used_kinds()
+            for node in self.tree(kind)
+        )
 
     def key(self) -> str:
         return " | ".join(tree_key(t) for t in self.trees)

@@ -108,6 +108,10 @@ def resolve_detector(
         native = resolution == PROGRAM_RESOLUTION or resolution is None
         return ADSDetector("itti", params=params or StreamParams(), resolution=None if native else resolution)
     loaded = load_program_source(spec)
+    if loaded.program.reads_appearance:
+        raise ProgramError(
+            f"{spec}: the program reads Iap, a taught appearance model's map; run its model (track --model DIR)"
+        )
     if resolution == PROGRAM_RESOLUTION:
         recorded = loaded.meta.get("resolution")
         resolution = tuple(recorded) if is_resolution(recorded) else None

@@ -34,18 +34,19 @@ def draw_track_plots(frames, summary: dict, out: Path, *, size: tuple[int, int] 
 
 
 def track_to_folder(
-    tracker: Tracker, source: VideoSource, out: str | Path, *, settings: dict
+    tracker: Tracker, source: VideoSource, out: str | Path, *, settings: dict, start_frame: int = 0
 ) -> tuple[list[FrameScore], dict]:
-    """Track ``source``, score every frame, and write :func:`output_files` into ``out``.
+    """Track ``source`` from ``start_frame``, score every frame, and write :func:`output_files` into ``out``.
 
     ``settings`` (tracker name, program, options) head the summary. Returns the per-frame
     scores and the summary as written to ``summary.json``.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    video = AnnotatedVideo(out / "annotated", out / "strip.png", size=source.size, frames=len(source))
+    frames = max(1, len(source) - start_frame)
+    video = AnnotatedVideo(out / "annotated", out / "strip.png", size=source.size, frames=frames)
     try:
-        scores, summary = evaluate(tracker, source, video=video)
+        scores, summary = evaluate(tracker, source, video=video, start_frame=start_frame)
     finally:
         video.close()
     summary = {"sequence": source.name, "video": str(source.path), "size": list(source.size), **settings, **summary}
