@@ -134,7 +134,7 @@ def test_unchanged_and_equivalent_programs_are_not_run_again(stack):
 def test_remembered_scores_are_not_recomputed(stack):
     program = _population(4, 2)[0]
     evaluator = Evaluator(stack, PARAMS)
-    evaluator.remember(program, np.full(len(stack), 0.5))
+    evaluator.remember(program, np.full((len(stack), 3), 0.5))
     assert evaluator.scores([program])[0].tolist() == [0.5] * len(stack)
     assert evaluator.image_evaluations == 0
 

@@ -1,8 +1,10 @@
 """The brain-programming loop: one evolutionary run, checkpointed after every generation.
 
-State that decides the future (population, scores, random generator state,
-dynamic depth limit, best so far) is written to ``checkpoint.json`` after each
-generation, so ``resume`` continues exactly where a killed run stopped.
+State that decides the future (every island's population, random generator state and
+dynamic depth limit, the best so far, the stop counters) is written to
+``checkpoint.json`` after each generation, so ``resume`` continues exactly where a
+killed run stopped. Islands evolve apart and only meet through migration; each is a
+separate :class:`Island` that could be stepped by its own worker.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from brainprog.evolution.evaluator import Evaluator
+from brainprog.evolution.selection import best_of, parent_picker
 from brainprog.evolution.variation import (
     copy_program,
     crossover_chromosome,
@@ -27,11 +30,11 @@ from brainprog.evolution.variation import (
     random_program,
     size,
 )
-from brainprog.programs.files import program_from_dict, program_to_dict
+from brainprog.programs.files import load_program_file, program_from_dict, program_to_dict, tree_from_nested
 from brainprog.programs.trees import KIND_NAMES, Program, tree_key
 from brainprog.protocol.config import GPConfig
 
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2
 STAT_COLUMNS = (
     ["generation", "best", "mean", "median", "new_programs", "dynamic_max_depth", "fitness_distance"]
     + [f"unique_{k}" for k in KIND_NAMES]
@@ -39,12 +42,35 @@ STAT_COLUMNS = (
     + [f"depth_{k}" for k in KIND_NAMES]
     + ["seconds"]
 )
+THRESHOLD_RANGE = (0.05, 0.95)
+"""Bounds of an evolved proto-object threshold."""
+THRESHOLD_INIT = (0.2, 0.7)
+"""Range an evolved threshold of generation 0 is drawn from (uniformly)."""
+THRESHOLD_MUTATION_SHARE = 0.25
+"""With evolved thresholds: the share of mutations that move the threshold instead of a tree."""
+THRESHOLD_STEP = 0.05
+"""Standard deviation of a threshold mutation."""
+SMALL_MAX_DEPTH = 2
+"""Depth limit of the small random programs of ``gp.small_share``."""
+ITTI_SEED = {
+    "EVO_O": ["add", ["abs", "Dx_Iv"], ["abs", "Dy_Iv"]],
+    "EVO_C": ["add", "rgopon", "byopon"],
+    "EVO_S": "Iv",
+    "EFI": ["add", ["add", "CM_I", "CM_O"], "CM_C"],
+}
+"""The Itti-Koch baseline as closely as the primitive sets allow: gradient energy for the Gabor
+bank, summed opponencies, SM = CM_I + CM_O + CM_C."""
 
 
 @dataclass
 class Individual:
     program: Program
     scores: np.ndarray
+    """Per-image fitness (what selection sees)."""
+    metrics: np.ndarray | None = None
+    """Per-image (F, peak inside, centroid inside), images x 3."""
+    threshold: float | None = None
+    """The evolved proto-object threshold (None: the stream's)."""
 
     @property
     def fitness(self) -> float:
@@ -56,50 +82,82 @@ class Individual:
 
 
 @dataclass
-class RunState:
-    generation: int
+class Island:
+    """One sub-population with its own generator and dynamic depth limit."""
+
     population: list
     rng: np.random.Generator
     dynamic_max_depth: int
     best: Individual
+
+
+@dataclass
+class RunState:
+    generation: int
+    islands: list
+    best: Individual
     stats: list = field(default_factory=list)
     seconds: float = 0.0
+    improved_at: int = 0
+    """Last generation that raised the best fitness (for ``gp.stall_generations``)."""
+    stopped: str | None = None
+    """Why evolution ended before ``gp.generations``: 'stall' or 'budget'."""
+
+    @property
+    def population(self) -> list:
+        return [ind for island in self.islands for ind in island.population]
+
+    @property
+    def rng(self) -> np.random.Generator:
+        return self.islands[0].rng
+
+    @property
+    def dynamic_max_depth(self) -> int:
+        return max(island.dynamic_max_depth for island in self.islands)
 
 
-def best_of(individuals: list) -> Individual:
-    return max(individuals, key=Individual.rank_key)
+def evaluate(evaluator: Evaluator, programs: list, thresholds: list) -> list:
+    """Individuals of ``programs`` with their fitness vectors and metrics."""
+    metrics = evaluator.metrics(programs, thresholds)
+    scores = evaluator.scores(programs, thresholds)
+    return [Individual(p, s, m, t) for p, s, m, t in zip(programs, scores, metrics, thresholds)]
 
 
-def tournament(population: list, rng, k: int) -> Individual:
-    """Tournament selection with lexicographic parsimony on ties."""
-    picks = rng.integers(len(population), size=k)
-    return best_of([population[int(i)] for i in picks])
-
-
-def breed(population: list, rng, gp: GPConfig, count: int, dynamic_depth: int) -> list:
-    """``count`` offspring, each with the index of the parent it replaces if it breaks the depth limit."""
+def breed(island: Island, gp: GPConfig, count: int) -> list:
+    """``count`` offspring as (program, threshold, parent replaced if the depth limit is broken)."""
+    rng, population, dynamic_depth = island.rng, island.population, island.dynamic_max_depth
+    pick = parent_picker(population, rng, gp, 2 * -(-count // 2))
     offspring = []
     while len(offspring) < count:
-        mother, father = tournament(population, rng, gp.tournament), tournament(population, rng, gp.tournament)
+        mother, father = pick(), pick()
         a, b = copy_program(mother.program), copy_program(father.program)
+        ta, tb = mother.threshold, father.threshold
         if rng.random() < gp.crossover_rate:
             if rng.random() < gp.chromosome_crossover_share:
                 a, b = crossover_chromosome(a, b, rng)
+                ta, tb = tb, ta  # a cut always swaps the EFIs, and the threshold is the EFI's constant
             else:
                 a, b = crossover_subtree(a, b, rng)
         children = []
-        for child in (a, b):
+        for child, threshold in ((a, ta), (b, tb)):
             if rng.random() < gp.mutation_rate:
-                draw = rng.random()
-                if draw < gp.whole_tree_mutation_share:
-                    child = mutate_tree(child, rng, gp.init_min_depth, min(gp.init_max_depth, dynamic_depth))
-                elif draw < gp.whole_tree_mutation_share + gp.point_mutation_share:
-                    child = mutate_point(child, rng)
+                if gp.evolve_threshold and rng.random() < THRESHOLD_MUTATION_SHARE:
+                    threshold = _clip_threshold(threshold + rng.normal(0.0, THRESHOLD_STEP))
                 else:
-                    child = mutate_subtree(child, rng, gp.subtree_mutation_depth)
-            children.append(child)
-        offspring.extend(zip(children, (mother, father)))
+                    draw = rng.random()
+                    if draw < gp.whole_tree_mutation_share:
+                        child = mutate_tree(child, rng, gp.init_min_depth, min(gp.init_max_depth, dynamic_depth))
+                    elif draw < gp.whole_tree_mutation_share + gp.point_mutation_share:
+                        child = mutate_point(child, rng)
+                    else:
+                        child = mutate_subtree(child, rng, gp.subtree_mutation_depth)
+            children.append((child, threshold))
+        offspring.extend((c, t, parent) for (c, t), parent in zip(children, (mother, father)))
     return offspring[:count]
+
+
+def _clip_threshold(value: float) -> float:
+    return round(float(np.clip(value, *THRESHOLD_RANGE)), 2)
 
 
 def generation_stats(state: RunState, new_programs: int, seconds: float) -> dict:
@@ -127,36 +185,105 @@ def generation_stats(state: RunState, new_programs: int, seconds: float) -> dict
     return row
 
 
+def seed_program(name: str) -> Program:
+    """A seed of ``gp.seed_programs``: 'itti' (:data:`ITTI_SEED`) or a program file's program."""
+    if name == "itti":
+        return Program([tree_from_nested(ITTI_SEED[kind], kind) for kind in KIND_NAMES])
+    return load_program_file(Path(name)).program
+
+
+def initial_programs(gp: GPConfig, rng) -> list:
+    """Generation 0 of one island: seeds and their point mutants, small random programs, ramped programs."""
+    seeds = [seed_program(name) for name in gp.seed_programs]
+    n_seeded = int(round(gp.seed_share * gp.population)) if seeds else 0
+    n_small = int(round(gp.small_share * gp.population))
+    programs = []
+    for i in range(n_seeded):
+        program = seeds[i % len(seeds)]
+        programs.append(program if i < len(seeds) else mutate_point(program, rng))
+    programs += [random_program(rng, 0, SMALL_MAX_DEPTH) for _ in range(min(n_small, gp.population - n_seeded))]
+    rest = gp.population - len(programs)
+    programs += [random_program(rng, gp.init_min_depth, gp.init_max_depth) for _ in range(rest)]
+    return programs
+
+
 def initial_state(gp: GPConfig, seed_sequence: np.random.SeedSequence, evaluator: Evaluator) -> tuple[RunState, int]:
-    rng = np.random.default_rng(seed_sequence)
-    programs = [random_program(rng, gp.init_min_depth, gp.init_max_depth) for _ in range(gp.population)]
-    population = [Individual(p, s) for p, s in zip(programs, evaluator.scores(programs))]
-    state = RunState(0, population, rng, gp.dynamic_max_depth, best_of(population))
-    return state, len({p.key() for p in programs})
+    """Generation 0 of every island, scored in one batch; also how many distinct programs it holds."""
+    if gp.islands == 1:
+        rngs = [np.random.default_rng(seed_sequence)]
+    else:
+        rngs = [np.random.default_rng(child) for child in seed_sequence.spawn(gp.islands)]
+    batches, thresholds = [], []
+    for rng in rngs:
+        batches.append(initial_programs(gp, rng))
+        seeded = int(round(gp.seed_share * gp.population)) if gp.seed_programs else 0
+        thresholds.append(
+            [
+                (evaluator.params.proto_threshold if i < seeded else round(float(rng.uniform(*THRESHOLD_INIT)), 2))
+                if gp.evolve_threshold
+                else None
+                for i in range(gp.population)
+            ]
+        )
+    everything = evaluate(evaluator, sum(batches, []), sum(thresholds, []))
+    islands = []
+    for i, rng in enumerate(rngs):
+        population = everything[i * gp.population : (i + 1) * gp.population]
+        islands.append(Island(population, rng, gp.dynamic_max_depth, best_of(population)))
+    state = RunState(0, islands, best_of([island.best for island in islands]))
+    return state, len({ind.program.key() for ind in everything})
 
 
 def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator) -> int:
-    """Advance ``state`` by one generation; return how many offspring are new to the population."""
-    ranked = sorted(state.population, key=Individual.rank_key, reverse=True)
-    elites = ranked[: gp.elitism]
-    bred = breed(state.population, state.rng, gp, gp.population - gp.elitism, state.dynamic_max_depth)
-    parent_keys = {ind.program.key() for ind in state.population}
-    new_programs = len({child.key() for child, _ in bred} - parent_keys)
-    scores = evaluator.scores([child for child, _ in bred])
-    offspring = []
-    for (child, parent), child_scores in zip(bred, scores):
-        candidate = Individual(child, child_scores)
-        depth = max(heights(child))
-        if depth > state.dynamic_max_depth:
-            if depth <= gp.max_depth and candidate.rank_key() > state.best.rank_key():
-                state.dynamic_max_depth = depth
-            else:
-                candidate = parent
-        offspring.append(candidate)
-    state.population = elites + offspring
-    state.best = best_of([state.best] + state.population)
+    """Advance ``state`` by one generation (every island, then migration); return how many offspring are new."""
+    bred = [breed(island, gp, gp.population - gp.elitism) for island in state.islands]
+    new_programs = 0
+    for island, offspring in zip(state.islands, bred):
+        parent_keys = {ind.program.key() for ind in island.population}
+        new_programs += len({child.key() for child, _, _ in offspring} - parent_keys)
+    flat = [item for offspring in bred for item in offspring]
+    scored = iter(evaluate(evaluator, [c for c, _, _ in flat], [t for _, t, _ in flat]))
+    for island, offspring in zip(state.islands, bred):
+        ranked = sorted(island.population, key=Individual.rank_key, reverse=True)
+        children = []
+        for child, _, parent in offspring:
+            candidate = next(scored)
+            depth = max(heights(child))
+            if depth > island.dynamic_max_depth:
+                if depth <= gp.max_depth and candidate.rank_key() > island.best.rank_key():
+                    island.dynamic_max_depth = depth
+                else:
+                    candidate = parent
+            children.append(candidate)
+        island.population = ranked[: gp.elitism] + children
+        island.best = best_of([island.best] + island.population)
     state.generation += 1
+    if len(state.islands) > 1 and gp.migrants and state.generation % gp.migration_interval == 0:
+        migrate(state.islands, gp.migrants)
+    previous = state.best.fitness
+    state.best = best_of([state.best] + [island.best for island in state.islands])
+    if state.best.fitness > previous:
+        state.improved_at = state.generation
     return new_programs
+
+
+def migrate(islands: list, migrants: int) -> None:
+    """Ring migration: the ``migrants`` best of island i replace the worst of island i + 1."""
+    leaving = [sorted(i.population, key=Individual.rank_key, reverse=True)[:migrants] for i in islands]
+    for index, island in enumerate(islands):
+        arriving = leaving[index - 1]
+        kept = sorted(island.population, key=Individual.rank_key, reverse=True)[: len(island.population) - migrants]
+        island.population = kept + arriving
+        island.best = best_of([island.best] + arriving)
+
+
+def stop_reason(state: RunState, gp: GPConfig) -> str | None:
+    """'stall' or 'budget' when ``gp.stall_generations`` or ``gp.budget_seconds`` ends the run, else None."""
+    if gp.stall_generations and state.generation - state.improved_at >= gp.stall_generations:
+        return "stall"
+    if gp.budget_seconds and state.seconds >= gp.budget_seconds:
+        return "budget"
+    return None
 
 
 def evolve(
@@ -171,17 +298,18 @@ def evolve(
     state = load_checkpoint(checkpoint) if resume and checkpoint and checkpoint.exists() else None
     if state is not None:
         for ind in state.population + [state.best]:
-            evaluator.remember(ind.program, ind.scores)
+            evaluator.remember(ind.program, ind.metrics, ind.threshold)
     else:
         started = time.perf_counter()
         state, new_programs = initial_state(gp, seed_sequence, evaluator)
         state.seconds = time.perf_counter() - started
         _record(state, new_programs, state.seconds, checkpoint, on_generation)
-    while state.generation < gp.generations:
+    while state.generation < gp.generations and state.stopped is None:
         started = time.perf_counter()
         new_programs = next_generation(state, gp, evaluator)
         elapsed = time.perf_counter() - started
         state.seconds += elapsed
+        state.stopped = stop_reason(state, gp) if state.generation < gp.generations else None
         _record(state, new_programs, elapsed, checkpoint, on_generation)
     return state
 
@@ -196,12 +324,18 @@ def _record(state, new_programs, seconds, checkpoint, on_generation):
 
 
 def _individual_to_dict(ind: Individual) -> dict:
-    return {"program": program_to_dict(ind.program)["trees"], "scores": ind.scores.tolist()}
+    return {
+        "program": program_to_dict(ind.program)["trees"],
+        "scores": ind.scores.tolist(),
+        "metrics": ind.metrics.tolist(),
+        "threshold": ind.threshold,
+    }
 
 
 def _individual_from_dict(data: dict) -> Individual:
     program = program_from_dict({"format": "brainprog-program", "version": 1, "trees": data["program"]}).program
-    return Individual(program, np.asarray(data["scores"], dtype=np.float64))
+    metrics = np.asarray(data["metrics"], dtype=np.float64).reshape(len(data["scores"]), -1)
+    return Individual(program, np.asarray(data["scores"], dtype=np.float64), metrics, data["threshold"])
 
 
 def save_checkpoint(path: Path, state: RunState) -> None:
@@ -209,12 +343,20 @@ def save_checkpoint(path: Path, state: RunState) -> None:
     data = {
         "version": CHECKPOINT_VERSION,
         "generation": state.generation,
-        "dynamic_max_depth": state.dynamic_max_depth,
-        "rng": state.rng.bit_generator.state,
-        "population": [_individual_to_dict(ind) for ind in state.population],
+        "islands": [
+            {
+                "rng": island.rng.bit_generator.state,
+                "dynamic_max_depth": island.dynamic_max_depth,
+                "population": [_individual_to_dict(ind) for ind in island.population],
+                "best": _individual_to_dict(island.best),
+            }
+            for island in state.islands
+        ],
         "best": _individual_to_dict(state.best),
         "stats": state.stats,
         "seconds": state.seconds,
+        "improved_at": state.improved_at,
+        "stopped": state.stopped,
     }
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", encoding="utf-8") as handle:
@@ -225,16 +367,22 @@ def save_checkpoint(path: Path, state: RunState) -> None:
 
 
 def load_checkpoint(path: Path) -> RunState:
-    """Read a checkpoint written by :func:`save_checkpoint`."""
+    """Read a checkpoint written by :func:`save_checkpoint` (this version only)."""
     data = json.loads(Path(path).read_text(encoding="utf-8"))
-    rng = np.random.default_rng()
-    rng.bit_generator.state = data["rng"]
+    if data.get("version") != CHECKPOINT_VERSION:
+        raise ValueError(f"{path}: checkpoint version {data.get('version')}, this brainprog reads {CHECKPOINT_VERSION}")
+    islands = []
+    for item in data["islands"]:
+        rng = np.random.default_rng()
+        rng.bit_generator.state = item["rng"]
+        population = [_individual_from_dict(d) for d in item["population"]]
+        islands.append(Island(population, rng, item["dynamic_max_depth"], _individual_from_dict(item["best"])))
     return RunState(
         generation=data["generation"],
-        population=[_individual_from_dict(d) for d in data["population"]],
-        rng=rng,
-        dynamic_max_depth=data["dynamic_max_depth"],
+        islands=islands,
         best=_individual_from_dict(data["best"]),
         stats=data["stats"],
         seconds=data["seconds"],
+        improved_at=data["improved_at"],
+        stopped=data["stopped"],
     )

@@ -25,11 +25,12 @@ from brainprog.programs.trees import Program
 
 
 class Evaluator:
-    """Scores programs on an image stack: per-image F-measures, memoised by program.
+    """Scores programs on an image stack: per-image metrics and fitness, memoised by program.
 
     ``jobs`` processes (the caller and ``jobs - 1`` workers) each score every program on
     one contiguous shard of the images. ``cache_bytes`` and ``map_cache_bytes`` are the
     budgets of all processes together for the terminal and conspicuity-map caches.
+    The per-image fitness is ``(1 - peak_weight) * F + peak_weight * [peak inside]``.
     """
 
     def __init__(
@@ -40,12 +41,14 @@ class Evaluator:
         jobs: int = 1,
         cache_bytes: int = 512 * 2**20,
         map_cache_bytes: int = 256 * 2**20,
+        peak_weight: float = 0.0,
     ):
         self.stack = stack
         self.params = params
         self.jobs = max(1, min(int(jobs), len(stack)))
         self.cache_bytes = cache_bytes
         self.map_cache_bytes = map_cache_bytes
+        self.peak_weight = float(peak_weight)
         self._memo: dict[str, np.ndarray] = {}
         self._effective: dict[str, np.ndarray] = {}
         self.image_evaluations = 0
@@ -93,36 +96,47 @@ class Evaluator:
             },
         }
 
-    def remember(self, program: Program, scores: np.ndarray) -> None:
-        """Record known scores (from a checkpoint) so the program is not run again."""
-        self._memo[program.key()] = scores
-        self._effective[effective_key(program)] = scores
+    def remember(self, program: Program, metrics: np.ndarray, threshold: float | None = None) -> None:
+        """Record known per-image metrics (from a checkpoint) so the program is not run again."""
+        self._memo[_keyed(program.key(), threshold)] = metrics
+        self._effective[_keyed(effective_key(program), threshold)] = metrics
 
-    def scores(self, programs: list[Program]) -> list[np.ndarray]:
-        """Per-image F vectors of ``programs`` (already-seen programs are not re-run)."""
-        keys = [program.key() for program in programs]
-        todo: dict[str, Program] = {}
+    def scores(self, programs: list[Program], thresholds: list | None = None) -> list[np.ndarray]:
+        """Per-image fitness vectors of ``programs`` (see the class); F alone when ``peak_weight`` is 0."""
+        w = self.peak_weight
+        return [m[:, 0] if w == 0 else (1.0 - w) * m[:, 0] + w * m[:, 1] for m in self.metrics(programs, thresholds)]
+
+    def metrics(self, programs: list[Program], thresholds: list | None = None) -> list[np.ndarray]:
+        """Per-image (F, peak inside, centroid inside) arrays, images x 3 (already-seen programs are not re-run).
+
+        ``thresholds``: one proto-object threshold per program (None: the stream's).
+        """
+        thresholds = [None] * len(programs) if thresholds is None else list(thresholds)
+        keys = [_keyed(program.key(), t) for program, t in zip(programs, thresholds)]
+        todo: dict[str, tuple] = {}
         waiting = {}
-        for key, program in zip(keys, programs):
+        for key, program, threshold in zip(keys, programs, thresholds):
             self.counts["programs"] += 1
             if key in self._memo or key in waiting:
                 self.counts["memo_hits"] += 1
                 continue
-            effective = effective_key(program)
+            effective = _keyed(effective_key(program), threshold)
             if effective in self._effective or effective in todo:
                 self.counts["effective_hits"] += 1
             else:
-                todo[effective] = program
+                todo[effective] = (program, threshold)
             waiting[key] = effective
         if todo:
-            for effective, result in zip(todo, self._run(list(todo.values()))):
+            batch = list(todo.values())
+            results = self._run([p for p, _ in batch], [t for _, t in batch])
+            for effective, result in zip(todo, results):
                 self._effective[effective] = result
             self.image_evaluations += len(todo) * len(self.stack)
         for key, effective in waiting.items():
             self._memo[key] = self._effective[effective]
         return [self._memo[key] for key in keys]
 
-    def _run(self, programs: list[Program]) -> list[np.ndarray]:
+    def _run(self, programs: list[Program], thresholds: list) -> list[np.ndarray]:
         bounds = np.linspace(0, len(self.stack), self.jobs + 1).astype(int)
         budgets = (self.cache_bytes // self.jobs, self.map_cache_bytes // self.jobs)
         shards = [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
@@ -130,8 +144,8 @@ class Evaluator:
         try:
             if workers is not None:
                 dicts = [program_to_dict(p) for p in programs]
-                workers.send([(dicts, self.stack, self.params, *shard, budgets) for shard in shards[1:]])
-            outputs = [score_shard(programs, self.stack, self.params, *shards[0], budgets)]
+                workers.send([(dicts, self.stack, self.params, *shard, budgets, thresholds) for shard in shards[1:]])
+            outputs = [score_shard(programs, self.stack, self.params, *shards[0], budgets, thresholds)]
             if workers is not None:
                 outputs += workers.receive(len(shards) - 1)
         except BaseException:
@@ -143,3 +157,8 @@ class Evaluator:
                 self.counts[name] += value
         table = np.concatenate([scores for scores, _ in outputs], axis=1)
         return list(table)
+
+
+def _keyed(key: str, threshold: float | None) -> str:
+    """A memo key: the program's, plus its evolved proto-object threshold if it has one."""
+    return key if threshold is None else f"{key} @ {threshold!r}"

@@ -17,6 +17,43 @@ NUMERIC_FAILURES = (ValueError, ArithmeticError, cv2.error)
 """Exceptions inside a primitive that give the worst fitness instead of stopping the run."""
 
 
+METRICS = ("f", "peak_inside", "centroid_inside")
+"""What is measured per image: F-measure, |SM| peak inside the object (0/1), proto-object centroid inside (0/1)."""
+WORST_METRICS = (WORST, 0.0, 0.0)
+
+
+def image_metrics(
+    program: Program,
+    rgb: np.ndarray,
+    truth: np.ndarray,
+    params: StreamParams,
+    terminals: ImageTerminals | None = None,
+    memo=None,
+    *,
+    threshold: float | None = None,
+) -> tuple[float, float, float]:
+    """(F, peak inside, centroid inside) of the program's proto-object on one image (see :data:`METRICS`).
+
+    ``threshold`` overrides ``params.proto_threshold`` (an evolved threshold). A degenerate
+    or failing map gives :data:`WORST_METRICS`. ``terminals`` and ``memo`` (see
+    :func:`brainprog.ads.saliency.saliency`) may carry what other programs computed on
+    the same image; the result is the same either way.
+    """
+    terminals = ImageTerminals(rgb) if terminals is None else terminals
+    try:
+        with np.errstate(all="ignore"):
+            sm, _ = saliency(program, terminals, params, memo=memo)
+    except NUMERIC_FAILURES:
+        return WORST_METRICS
+    if skeleton.is_degenerate(sm):
+        return WORST_METRICS
+    cut = params.proto_threshold if threshold is None else threshold
+    mask, (px, py) = skeleton.proto_object(sm, truth.shape, cut)
+    ys, xs = np.nonzero(mask)
+    cy, cx = int(round(float(ys.mean()))), int(round(float(xs.mean())))
+    return skeleton.f_measure(mask, truth)[0], float(truth[py, px]), float(truth[cy, cx])
+
+
 def score_image(
     program: Program,
     rgb: np.ndarray,
@@ -25,27 +62,24 @@ def score_image(
     terminals: ImageTerminals | None = None,
     memo=None,
 ) -> float:
-    """F-measure of the program's proto-object on one image; WORST if degenerate or failing.
-
-    ``terminals`` and ``memo`` (see :func:`brainprog.stream.saliency`) may carry what
-    other programs computed on the same image; the score is the same either way.
-    """
-    terminals = ImageTerminals(rgb) if terminals is None else terminals
-    try:
-        with np.errstate(all="ignore"):
-            sm, _ = saliency(program, terminals, params, memo=memo)
-    except NUMERIC_FAILURES:
-        return WORST
-    if skeleton.is_degenerate(sm):
-        return WORST
-    mask, _ = skeleton.proto_object(sm, truth.shape, params.proto_threshold)
-    return skeleton.f_measure(mask, truth)[0]
+    """F-measure of the program's proto-object on one image; WORST if degenerate or failing."""
+    return image_metrics(program, rgb, truth, params, terminals, memo)[0]
 
 
 def score_shard(
-    programs: list, stack: ImageStack, params: StreamParams, start: int, stop: int, budgets: tuple[int, int]
+    programs: list,
+    stack: ImageStack,
+    params: StreamParams,
+    start: int,
+    stop: int,
+    budgets: tuple[int, int],
+    thresholds: list | None = None,
 ) -> tuple[np.ndarray, dict]:
-    """Scores (programs x images start..stop) of one process's shard, plus its cache counters."""
+    """Metrics (programs x images start..stop x :data:`METRICS`) of one process's shard, plus cache counters.
+
+    ``thresholds``: one proto-object threshold per program (None entries: ``params``'s).
+    """
+    thresholds = [None] * len(programs) if thresholds is None else thresholds
     images, masks = stack.arrays()
     identity = stack.identity()
     terminal_cache, map_cache = process_caches(*budgets)
@@ -53,7 +87,7 @@ def score_shard(
     map_cache.new_round()
     before = (terminal_cache.hits, terminal_cache.misses, map_cache.hits, map_cache.misses)
     lookups = [0, 0]
-    scores = np.empty((len(programs), stop - start), np.float64)
+    scores = np.empty((len(programs), stop - start, len(METRICS)), np.float64)
     for column, index in enumerate(range(start, stop)):
         image_key = (identity, index)
         terminals = terminal_cache.get(image_key)
@@ -61,8 +95,10 @@ def score_shard(
             terminals = ImageTerminals(images[index])
         hits, misses = terminals.hits, terminals.misses
         memo = ImageMemo(map_cache, (image_key, params))
-        for row, program in enumerate(programs):
-            scores[row, column] = score_image(program, images[index], masks[index], params, terminals, memo)
+        for row, (program, threshold) in enumerate(zip(programs, thresholds)):
+            scores[row, column] = image_metrics(
+                program, images[index], masks[index], params, terminals, memo, threshold=threshold
+            )
         lookups[0] += terminals.hits - hits
         lookups[1] += terminals.misses - misses
         if terminals.nbytes():

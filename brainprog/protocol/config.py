@@ -94,6 +94,30 @@ class GPConfig:
     """Initial dynamic depth limit (papers/001); raised only by a new best individual."""
     max_depth: int = 9
     """Hard depth limit, never exceeded."""
+    selection: str = "tournament"
+    """'tournament' (with lexicographic parsimony), 'lexicase' (epsilon-lexicase over the per-image
+    fitness, epsilon = median absolute deviation per image) or 'downsampled_lexicase' (the same on a
+    fresh random share ``lexicase_sample`` of the images every generation)."""
+    lexicase_sample: float = 0.2
+    """Share of the images each generation's down-sampled lexicase selects on."""
+    islands: int = 1
+    """Sub-populations of ``population`` each, evolving apart (each its own state and generator)."""
+    migration_interval: int = 5
+    """With islands: every this many generations, each island sends ``migrants`` to the next (ring)."""
+    migrants: int = 1
+    """Best individuals an island sends; they replace the receiving island's worst."""
+    seed_programs: tuple[str, ...] = ()
+    """Programs seeded into generation 0: 'itti' (the Itti-Koch-like program) or program-file paths."""
+    seed_share: float = 0.0
+    """Share of generation 0 made of the seed programs and point mutants of them."""
+    small_share: float = 0.0
+    """Share of generation 0 made of small random programs (every tree of depth 0-2)."""
+    stall_generations: int = 0
+    """Stop after this many generations without a better best fitness; 0 = never."""
+    budget_seconds: float = 0.0
+    """Stop when evolution has used this many seconds (timing-dependent, so not reproducible); 0 = none."""
+    evolve_threshold: bool = False
+    """Give every program its own proto-object threshold, an evolved constant of the EFI (in [0.05, 0.95])."""
 
     def __post_init__(self):
         _at_least("gp.population", self.population, 2)
@@ -115,6 +139,34 @@ class GPConfig:
             raise ValueError("gp.whole_tree_mutation_share + gp.point_mutation_share must be <= 1")
         if not 0 <= self.init_min_depth <= self.init_max_depth <= self.dynamic_max_depth <= self.max_depth:
             raise ValueError("need 0 <= gp.init_min_depth <= gp.init_max_depth <= gp.dynamic_max_depth <= gp.max_depth")
+        _choice("gp.selection", self.selection, ("tournament", "lexicase", "downsampled_lexicase"))
+        if not 0.0 < self.lexicase_sample <= 1.0:
+            raise ValueError(f"gp.lexicase_sample must lie in (0, 1], got {self.lexicase_sample}")
+        _at_least("gp.islands", self.islands, 1)
+        _at_least("gp.migration_interval", self.migration_interval, 1)
+        if not 0 <= self.migrants < self.population:
+            raise ValueError(f"gp.migrants must lie in [0, population), got {self.migrants}")
+        for name in ("seed_share", "small_share"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"gp.{name} must lie in [0, 1], got {getattr(self, name)}")
+        if self.seed_share + self.small_share > 1.0:
+            raise ValueError("gp.seed_share + gp.small_share must be <= 1")
+        if self.seed_share > 0 and not self.seed_programs:
+            raise ValueError("gp.seed_share > 0 needs gp.seed_programs")
+        _at_least("gp.stall_generations", self.stall_generations, 0)
+        _at_least("gp.budget_seconds", self.budget_seconds, 0.0)
+
+
+@dataclass(frozen=True)
+class FitnessConfig:
+    """What a program is scored for, per image."""
+
+    peak_weight: float = 0.0
+    """Per-image fitness = (1 - w) * F + w * [peak of |SM| inside the object]; 0 = F alone (papers/001)."""
+
+    def __post_init__(self):
+        if not 0.0 <= self.peak_weight <= 1.0:
+            raise ValueError(f"fitness.peak_weight must lie in [0, 1], got {self.peak_weight}")
 
 
 @dataclass(frozen=True)
@@ -128,6 +180,9 @@ class RunConfig:
     protocol: ProtocolConfig = field(default_factory=ProtocolConfig)
     gp: GPConfig = field(default_factory=GPConfig)
     ads: StreamParams = field(default_factory=StreamParams)
+    fitness: FitnessConfig = field(default_factory=FitnessConfig)
+    sweep: dict = field(default_factory=dict)
+    """Departures from this config, each run as its own experiment: 'section.key' -> list of values."""
     cache_mb: int = 512
     """Budget (MiB, all processes together) of the per-image colour-terminal cache."""
     map_cache_mb: int = 256
@@ -181,6 +236,14 @@ def _build(cls, data, where: str):
 
 def _coerce(raw, hint, name):
     text = str(hint)
+    if text == "tuple[str, ...]":
+        if not isinstance(raw, list) or not all(isinstance(v, str) for v in raw):
+            raise ConfigError(f"{name} must be a list of strings, got {raw!r}")
+        return tuple(raw)
+    if hint is dict:
+        if not isinstance(raw, dict):
+            raise ConfigError(f"{name} must be a table, got {raw!r}")
+        return raw
     if text.startswith("tuple"):
         if not isinstance(raw, list) or not all(isinstance(v, int) and not isinstance(v, bool) for v in raw):
             raise ConfigError(f"{name} must be a list of integers, got {raw!r}")
@@ -225,5 +288,34 @@ def load_config(path: Path) -> RunConfig:
 
 
 def config_from_dict(data: dict) -> RunConfig:
-    """Build a RunConfig from plain data (as written to a results folder's config.json)."""
-    return _build(RunConfig, data, "")
+    """Build a RunConfig from plain data (as written to a results folder's config.json).
+
+    Every point of a ``sweep`` table is built too, so a bad sweep value is an error here.
+    """
+    config = _build(RunConfig, data, "")
+    sweep_points(config)
+    return config
+
+
+def sweep_points(config: RunConfig) -> list[tuple[str, RunConfig]]:
+    """The sweep as (label, config) pairs: one departure from ``config`` per listed value, sweep removed.
+
+    A key is 'section.key' ('ads.proto_threshold', 'gp.selection', ...); the label is 'key=value'.
+    """
+    base = config.as_dict() | {"sweep": {}}
+    points = []
+    for key, values in config.sweep.items():
+        section, _, field_name = key.partition(".")
+        if section not in ("data", "protocol", "gp", "ads", "fitness") or not field_name:
+            raise ConfigError(f"sweep.{key}: a sweep key is 'section.key', section data/protocol/gp/ads/fitness")
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"sweep.{key} must be a non-empty list of values")
+        for value in values:
+            data = base | {section: base[section] | {field_name: value}}
+            try:
+                variant = _build(RunConfig, data, "")
+            except ConfigError as exc:
+                raise ConfigError(f"sweep.{key} = {value!r}: {exc}") from None
+            label = f"{key}={'-'.join(map(str, value)) if isinstance(value, list) else value}"
+            points.append((label, dataclasses.replace(variant, name=f"{config.name}/{label}")))
+    return points

@@ -155,13 +155,14 @@ class Experiment:
             test_folds = self.config.protocol.test_folds or tuple(range(self.config.data.folds))
             for fold in test_folds:
                 train, test = self._stacks(dataset, folds, fold)
-                self._baselines(fold, test)
+                self._baselines(fold, test, train)
                 for run in range(self.config.protocol.runs_per_fold):
                     self._run_one(f"fold{fold}", run, train, test, resume)
             if self.config.protocol.final_runs:
                 everything = self._stack("all", dataset, dataset.stems)
                 for run in range(self.config.protocol.final_runs):
                     self._run_one("all", run, everything, None, resume)
+                hand_on(self.out)
             table = self._tables()
             self._write_experiment_json(started, finished=time.time())
             return table
@@ -204,11 +205,12 @@ class Experiment:
         images, masks = dataset.subset(keys).load_all(resolution=tuple(self.config.data.resolution))
         return ImageStack.write(self.out / "stacks", prefix, images, masks)
 
-    def _baselines(self, fold, test):
+    def _baselines(self, fold, test, train):
         path = self.out / f"fold{fold}" / "baselines.json"
         if not path.exists():
             path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps({"fold": fold, **baseline_scores(test, self.config.ads)}, indent=1))
+            scores = baseline_scores(test, self.config.ads, train=train, seed=self.config.seed)
+            path.write_text(json.dumps({"fold": fold, **scores}, indent=1))
 
     def run_seed(self, group: str, run: int) -> np.random.SeedSequence:
         """The child seed of one run; ``group`` is 'fold<k>' or 'all' (seeded as fold number k = folds)."""
@@ -222,6 +224,7 @@ class Experiment:
             jobs=jobs,
             cache_bytes=self.config.cache_mb * 2**20,
             map_cache_bytes=self.config.map_cache_mb * 2**20,
+            peak_weight=self.config.fitness.peak_weight,
         )
 
     def _run_one(self, group, run, train, test, resume):
@@ -265,16 +268,15 @@ class Experiment:
         state = evolve(gp, seed, evaluator, checkpoint=checkpoint, resume=resume, on_generation=progress)
         bar.close()
         _write_generations(folder / "generations.csv", state.stats)
-        test_scores = None
-        if test is not None:
-            tester = self._evaluator(test, 1)
-            test_scores = tester.scores([state.best.program])[0]
+        best = state.best
+        test_metrics = None if test is None else self._evaluator(test, 1).metrics([best.program], [best.threshold])[0]
         summary = {
             "fold": fold,
             "run": run,
-            "train_f": state.best.fitness,
-            "test_f": None if test_scores is None else float(test_scores.mean()),
-            "test_f_per_image": None if test_scores is None else test_scores.tolist(),
+            "train_f": float(best.metrics[:, 0].mean()),
+            "test_f": None if test_metrics is None else float(test_metrics[:, 0].mean()),
+            "test_f_per_image": None if test_metrics is None else test_metrics[:, 0].tolist(),
+            **run_metrics(best, test_metrics),
             "nodes": size(state.best.program),
             "used_kinds": state.best.program.used_kinds(),
             "evolution_seconds": round(state.seconds, 2),
@@ -282,11 +284,16 @@ class Experiment:
             "image_evaluations": evaluator.image_evaluations,
             "caches": evaluator.cache_stats(),
             "resolution": list(self.config.data.resolution),
+            "generations_run": state.generation,
+            "stopped": state.stopped,
         }
+        params = self.config.ads
+        if best.threshold is not None:
+            params = dataclasses.replace(params, proto_threshold=best.threshold)
         write_all_forms(
             folder / "best",
-            state.best.program,
-            self.config.ads,
+            best.program,
+            params,
             {
                 "experiment": self.config.name,
                 "fold": fold,
@@ -302,11 +309,13 @@ class Experiment:
         rows = []
         for path in sorted(self.out.glob("fold*/run*/summary.json")):
             s = json.loads(path.read_text())
-            rows.append({k: s[k] for k in ("fold", "run", "train_f", "test_f", "nodes", "evolution_seconds")})
+            rows.append({k: s.get(k) for k in ("fold", "run", "train_f", "test_f", "nodes", "evolution_seconds")})
+            rows[-1].update({k: s.get(k) for k in METRIC_COLUMNS})
         table = pd.DataFrame(rows).sort_values(["fold", "run"])
         table.to_csv(self.out / "results.csv", index=False)
         final = [json.loads(p.read_text()) for p in sorted(self.out.glob("all/run*/summary.json"))]
-        text = results_markdown(table, self._baseline_table())
+        baselines = self._baseline_table()
+        text = results_markdown(table, baselines) + metrics_markdown(table, baselines)
         if final:
             text += (
                 "\nFinal runs, trained on every item (no test set):\n\n| run | train F | nodes |\n|---|---|---|\n"
@@ -382,6 +391,71 @@ def results_markdown(table: pd.DataFrame, baselines: pd.DataFrame) -> str:
     lines += ["", "Per run:", "", "| fold | run | train F | test F | nodes |", "|---|---|---|---|---|"]
     lines += [f"| {r.fold} | {r.run} | {r.train_f:.3f} | {r.test_f:.3f} | {r.nodes} |" for r in table.itertuples()]
     return "\n".join(lines) + "\n"
+
+
+METRIC_COLUMNS = (
+    "train_fitness",
+    "train_peak_inside",
+    "train_centroid_inside",
+    "test_peak_inside",
+    "test_centroid_inside",
+    "proto_threshold",
+    "generations_run",
+    "stopped",
+)
+"""Per-run columns of results.csv beyond papers/001's (see :func:`run_metrics`)."""
+
+
+def run_metrics(best, test_metrics) -> dict:
+    """A run's best program: its fitness, the shares of images whose |SM| peak and proto-object centroid
+    lie inside the object (train and test), its threshold (evolved or the stream's: None)."""
+    train = best.metrics.mean(axis=0)
+    test = None if test_metrics is None else test_metrics.mean(axis=0)
+    return {
+        "train_fitness": best.fitness,
+        "train_peak_inside": float(train[1]),
+        "train_centroid_inside": float(train[2]),
+        "test_peak_inside": None if test is None else float(test[1]),
+        "test_centroid_inside": None if test is None else float(test[2]),
+        "proto_threshold": best.threshold,
+    }
+
+
+def metrics_markdown(table: pd.DataFrame, baselines: pd.DataFrame) -> str:
+    """Per fold (mean over runs): F, peak-inside and centroid-inside shares, train and test; baselines' too."""
+    lines = [
+        "",
+        "Peak and centroid inside the object (share of images; mean over the runs of a fold):",
+        "",
+        "| fold | train F | train peak in | train centroid in | test F | test peak in | test centroid in | "
+        "Itti-Koch peak in | ellipse centroid in |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+
+    columns = ("train_f", "train_peak_inside", "train_centroid_inside", "test_f", "test_peak_inside")
+    columns += ("test_centroid_inside",)
+    base_columns = ("itti_peak_inside", "ellipse_centroid_inside")
+
+    def cell(frame, column):
+        values = frame[column].dropna() if column in frame else []
+        return f"{values.mean():.3f}" if len(values) else "–"
+
+    for fold, group in list(table.groupby("fold")) + [("all", table)]:
+        base = baselines if fold == "all" else baselines[baselines["fold"] == fold]
+        cells = [cell(group, c) for c in columns] + [cell(base, c) for c in base_columns]
+        lines.append(f"| {fold} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def hand_on(out: Path) -> None:
+    """Copy the program the protocol hands on (the best final run by training F) to OUT/best.{json,txt,py}."""
+    summaries = [json.loads(p.read_text()) for p in sorted(out.glob("all/run*/summary.json"))]
+    if not summaries:
+        return
+    chosen = max(summaries, key=lambda s: s["train_fitness"])
+    for suffix in (".json", ".txt", ".py"):
+        source = out / "all" / f"run{chosen['run']}" / f"best{suffix}"
+        (out / f"best{suffix}").write_bytes(source.read_bytes())
 
 
 def _write_generations(path: Path, stats: list) -> None:
