@@ -9,6 +9,7 @@ from pathlib import Path
 from brainprog.paths import project_root
 from brainprog.protocol.config import load_config
 from brainprog.protocol.experiment import Experiment
+from brainprog.protocol.sweep import run_sweep
 
 
 def register(subparsers) -> None:
@@ -32,6 +33,11 @@ def run(args) -> int:
     if args.seed is not None:
         config = dataclasses.replace(config, seed=args.seed)
     out = args.out or project_root() / "results" / config.name
+    if config.sweep:
+        run_sweep(config, out, jobs=default_jobs(args.jobs), quiet=args.quiet, resume=args.resume)
+        print((out / "sweep.md").read_text())
+        print(f"results in {out}")
+        return 0
     experiment = Experiment(config, out, jobs=default_jobs(args.jobs), quiet=args.quiet)
     table = experiment.run(resume=args.resume)
     print((out / "results.md").read_text())
