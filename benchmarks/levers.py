@@ -42,6 +42,7 @@ VARIANTS = {
     "t04": {"ads": {"proto_threshold": 0.4}},
     "cm1": {"ads": {"cm_level": 1}},
     "cm3": {"ads": {"cm_level": 3}},
+    "c345": {"ads": {"centres": [3, 4, 5]}},
     "lex_thr": {"gp": {"selection": "lexicase", "evolve_threshold": True}},
     "lex_thr_seed": {
         "gp": {

@@ -114,7 +114,7 @@ def test_islands_evolve_apart_and_migrate(stacks):
 
 def test_evolved_thresholds_stay_in_range_and_change_the_scores(stacks):
     first = {ind.threshold for ind in _evolve(stacks[0], evolve_threshold=True, generations=0).population}
-    assert len(first) > 1 and all(0.2 <= t <= 0.7 for t in first)
+    assert len(first) > 1 and all(0.25 <= t <= 0.35 for t in first)
     state = _evolve(stacks[0], evolve_threshold=True, generations=4)
     assert all(0.05 <= ind.threshold <= 0.95 for ind in state.population)
     itti = seed_program("itti")

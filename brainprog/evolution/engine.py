@@ -44,8 +44,8 @@ STAT_COLUMNS = (
 )
 THRESHOLD_RANGE = (0.05, 0.95)
 """Bounds of an evolved proto-object threshold."""
-THRESHOLD_INIT = (0.2, 0.7)
-"""Range an evolved threshold of generation 0 is drawn from (uniformly)."""
+THRESHOLD_SPREAD = 0.05
+"""An evolved threshold of generation 0 is drawn uniformly within this of the stream's threshold."""
 THRESHOLD_MUTATION_SHARE = 0.25
 """With evolved thresholds: the share of mutations that move the threshold instead of a tree."""
 THRESHOLD_STEP = 0.05
@@ -214,12 +214,13 @@ def initial_state(gp: GPConfig, seed_sequence: np.random.SeedSequence, evaluator
     else:
         rngs = [np.random.default_rng(child) for child in seed_sequence.spawn(gp.islands)]
     batches, thresholds = [], []
+    base = evaluator.params.proto_threshold
     for rng in rngs:
         batches.append(initial_programs(gp, rng))
         seeded = int(round(gp.seed_share * gp.population)) if gp.seed_programs else 0
         thresholds.append(
             [
-                (evaluator.params.proto_threshold if i < seeded else round(float(rng.uniform(*THRESHOLD_INIT)), 2))
+                (base if i < seeded else _clip_threshold(rng.uniform(base - THRESHOLD_SPREAD, base + THRESHOLD_SPREAD)))
                 if gp.evolve_threshold
                 else None
                 for i in range(gp.population)
