@@ -315,7 +315,7 @@ class Experiment:
         table.to_csv(self.out / "results.csv", index=False)
         final = [json.loads(p.read_text()) for p in sorted(self.out.glob("all/run*/summary.json"))]
         baselines = self._baseline_table()
-        text = results_markdown(table, baselines) + metrics_markdown(table, baselines)
+        text = results_markdown(table, baselines) + metrics_markdown(table, baselines) + baselines_markdown(baselines)
         if final:
             text += (
                 "\nFinal runs, trained on every item (no test set):\n\n| run | train F | nodes |\n|---|---|---|\n"
@@ -444,6 +444,31 @@ def metrics_markdown(table: pd.DataFrame, baselines: pd.DataFrame) -> str:
         base = baselines if fold == "all" else baselines[baselines["fold"] == fold]
         cells = [cell(group, c) for c in columns] + [cell(base, c) for c in base_columns]
         lines.append(f"| {fold} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def baselines_markdown(baselines: pd.DataFrame) -> str:
+    """Per test fold: the three baselines' test F (the pixel classifier's as a plain mask F) and its ms/image."""
+    if "pixel_classifier_test_f" not in baselines:
+        return ""
+    lines = [
+        "",
+        "Baselines on the test folds (pixel classifier: scikit-image multiscale features + random forest trained "
+        "on the training folds, its mask scored as a plain mask F):",
+        "",
+        "| fold | Itti-Koch F | central ellipse F | pixel classifier F | pixel classifier ms/image | training s |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in baselines.itertuples():
+        lines.append(
+            f"| {r.fold} | {r.itti_test_f:.3f} | {r.ellipse_test_f:.3f} | {r.pixel_classifier_test_f:.3f} | "
+            f"{r.pixel_classifier_ms_per_image:.1f} | {r.pixel_classifier_training_seconds:.1f} |"
+        )
+    means = baselines.mean(numeric_only=True)
+    lines.append(
+        f"| all | {means.itti_test_f:.3f} | {means.ellipse_test_f:.3f} | {means.pixel_classifier_test_f:.3f} | "
+        f"{means.pixel_classifier_ms_per_image:.1f} | {means.pixel_classifier_training_seconds:.1f} |"
+    )
     return "\n".join(lines) + "\n"
 
 
