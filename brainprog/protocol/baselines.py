@@ -21,9 +21,9 @@ from brainprog.ads.itti import itti_detect
 from brainprog.ads.saliency import StreamParams
 from brainprog.evolution.stacks import ImageStack
 
-PIXELS_PER_IMAGE = 1000
+PIXELS_PER_IMAGE = 500
 """Training pixels drawn per training image (half from the object where it has that many)."""
-FOREST = {"n_estimators": 40, "max_depth": 16, "min_samples_leaf": 5}
+FOREST = {"n_estimators": 20, "max_depth": 12, "min_samples_leaf": 5}
 """Random-forest settings of the pixel classifier."""
 
 
@@ -37,7 +37,7 @@ def central_ellipse(shape) -> np.ndarray:
 
 def pixel_features(rgb: np.ndarray) -> np.ndarray:
     """Per-pixel features of an HxWx3 uint8 image (H x W x features, float32)."""
-    return multiscale_basic_features(rgb, channel_axis=-1, sigma_min=1, sigma_max=16).astype(np.float32)
+    return multiscale_basic_features(rgb, channel_axis=-1, sigma_min=1, sigma_max=8).astype(np.float32)
 
 
 def train_pixel_classifier(stack: ImageStack, *, seed: int) -> RandomForestClassifier:
