@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from brainprog.evolution.evaluator import Evaluator
-from brainprog.evolution.selection import best_of, parent_picker
+from brainprog.evolution.selection import best_of, downsampled_cases, parent_picker
 from brainprog.evolution.variation import (
     copy_program,
     crossover_chromosome,
@@ -89,6 +89,9 @@ class Island:
     rng: np.random.Generator
     dynamic_max_depth: int
     best: Individual
+    """Best so far, scored on every image."""
+    cases: np.ndarray | None = None
+    """With down-sampled lexicase: the images this generation's population is scored on (else all)."""
 
 
 @dataclass
@@ -116,10 +119,10 @@ class RunState:
         return max(island.dynamic_max_depth for island in self.islands)
 
 
-def evaluate(evaluator: Evaluator, programs: list, thresholds: list) -> list:
-    """Individuals of ``programs`` with their fitness vectors and metrics."""
-    metrics = evaluator.metrics(programs, thresholds)
-    scores = evaluator.scores(programs, thresholds)
+def evaluate(evaluator: Evaluator, programs: list, thresholds: list, images=None) -> list:
+    """Individuals of ``programs`` with their fitness vectors and metrics (on ``images``, default all)."""
+    metrics = evaluator.metrics(programs, thresholds, images)
+    scores = evaluator.scores(programs, thresholds, images)
     return [Individual(p, s, m, t) for p, s, m, t in zip(programs, scores, metrics, thresholds)]
 
 
@@ -226,13 +229,44 @@ def initial_state(gp: GPConfig, seed_sequence: np.random.SeedSequence, evaluator
                 for i in range(gp.population)
             ]
         )
-    everything = evaluate(evaluator, sum(batches, []), sum(thresholds, []))
-    islands = []
-    for i, rng in enumerate(rngs):
-        population = everything[i * gp.population : (i + 1) * gp.population]
-        islands.append(Island(population, rng, gp.dynamic_max_depth, best_of(population)))
+    if sampled(gp):
+        islands = []
+        for rng, programs, cuts in zip(rngs, batches, thresholds):
+            cases = downsampled_cases(rng, len(evaluator.stack), gp.lexicase_sample)
+            population = evaluate(evaluator, programs, cuts, cases)
+            islands.append(Island(population, rng, gp.dynamic_max_depth, population[0], cases))
+            settle(islands[-1], evaluator, gp, first=True)
+    else:
+        everything = evaluate(evaluator, sum(batches, []), sum(thresholds, []))
+        islands = []
+        for i, rng in enumerate(rngs):
+            population = everything[i * gp.population : (i + 1) * gp.population]
+            islands.append(Island(population, rng, gp.dynamic_max_depth, best_of(population)))
     state = RunState(0, islands, best_of([island.best for island in islands]))
-    return state, len({ind.program.key() for ind in everything})
+    return state, len({p.key() for programs in batches for p in programs})
+
+
+def sampled(gp: GPConfig) -> bool:
+    """Whether populations are scored on a fresh sample of the images each generation (down-sampled lexicase)."""
+    return gp.selection == "downsampled_lexicase"
+
+
+def settle(island: Island, evaluator: Evaluator, gp: GPConfig, *, first: bool = False) -> None:
+    """Bring the island's best up to date after its population changed.
+
+    Down-sampled: the population is (re-)scored on the island's cases, and only its leader
+    on those is scored on every image and may become the best (``first``: it is the best).
+    """
+    if not sampled(gp):
+        island.best = best_of([island.best] + island.population)
+        return
+    population = island.population
+    island.population = evaluate(
+        evaluator, [i.program for i in population], [i.threshold for i in population], island.cases
+    )
+    leader = best_of(island.population)
+    full = evaluate(evaluator, [leader.program], [leader.threshold])[0]
+    island.best = full if first else best_of([island.best, full])
 
 
 def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator) -> int:
@@ -242,8 +276,15 @@ def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator) -> int:
     for island, offspring in zip(state.islands, bred):
         parent_keys = {ind.program.key() for ind in island.population}
         new_programs += len({child.key() for child, _, _ in offspring} - parent_keys)
-    flat = [item for offspring in bred for item in offspring]
-    scored = iter(evaluate(evaluator, [c for c, _, _ in flat], [t for _, t, _ in flat]))
+    if sampled(gp):
+        scored = []
+        for island, offspring in zip(state.islands, bred):
+            island.cases = downsampled_cases(island.rng, len(evaluator.stack), gp.lexicase_sample)
+            scored += evaluate(evaluator, [c for c, _, _ in offspring], [t for _, t, _ in offspring], island.cases)
+        scored = iter(scored)
+    else:
+        flat = [item for offspring in bred for item in offspring]
+        scored = iter(evaluate(evaluator, [c for c, _, _ in flat], [t for _, t, _ in flat]))
     for island, offspring in zip(state.islands, bred):
         ranked = sorted(island.population, key=Individual.rank_key, reverse=True)
         children = []
@@ -257,10 +298,12 @@ def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator) -> int:
                     candidate = parent
             children.append(candidate)
         island.population = ranked[: gp.elitism] + children
-        island.best = best_of([island.best] + island.population)
+        settle(island, evaluator, gp)
     state.generation += 1
     if len(state.islands) > 1 and gp.migrants and state.generation % gp.migration_interval == 0:
         migrate(state.islands, gp.migrants)
+        for island in state.islands:
+            settle(island, evaluator, gp)
     previous = state.best.fitness
     state.best = best_of([state.best] + [island.best for island in state.islands])
     if state.best.fitness > previous:
@@ -275,7 +318,6 @@ def migrate(islands: list, migrants: int) -> None:
         arriving = leaving[index - 1]
         kept = sorted(island.population, key=Individual.rank_key, reverse=True)[: len(island.population) - migrants]
         island.population = kept + arriving
-        island.best = best_of([island.best] + arriving)
 
 
 def stop_reason(state: RunState, gp: GPConfig) -> str | None:
@@ -298,8 +340,11 @@ def evolve(
     """Run (or resume) one evolution; ``on_generation(state, row)`` is called after each generation."""
     state = load_checkpoint(checkpoint) if resume and checkpoint and checkpoint.exists() else None
     if state is not None:
-        for ind in state.population + [state.best]:
-            evaluator.remember(ind.program, ind.metrics, ind.threshold)
+        for island in state.islands:
+            for ind in island.population:
+                evaluator.remember(ind.program, ind.metrics, ind.threshold, island.cases)
+            evaluator.remember(island.best.program, island.best.metrics, island.best.threshold)
+        evaluator.remember(state.best.program, state.best.metrics, state.best.threshold)
     else:
         started = time.perf_counter()
         state, new_programs = initial_state(gp, seed_sequence, evaluator)
@@ -350,6 +395,7 @@ def save_checkpoint(path: Path, state: RunState) -> None:
                 "dynamic_max_depth": island.dynamic_max_depth,
                 "population": [_individual_to_dict(ind) for ind in island.population],
                 "best": _individual_to_dict(island.best),
+                "cases": None if island.cases is None else island.cases.tolist(),
             }
             for island in state.islands
         ],
@@ -377,7 +423,8 @@ def load_checkpoint(path: Path) -> RunState:
         rng = np.random.default_rng()
         rng.bit_generator.state = item["rng"]
         population = [_individual_from_dict(d) for d in item["population"]]
-        islands.append(Island(population, rng, item["dynamic_max_depth"], _individual_from_dict(item["best"])))
+        cases = None if item["cases"] is None else np.asarray(item["cases"], dtype=np.intp)
+        islands.append(Island(population, rng, item["dynamic_max_depth"], _individual_from_dict(item["best"]), cases))
     return RunState(
         generation=data["generation"],
         islands=islands,

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from brainprog.ads.saliency import StreamParams, effective_key
-from brainprog.evolution.fitness import score_shard
+from brainprog.evolution.fitness import METRICS, score_shard
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.workers import drop_pool, shared_pool
 from brainprog.programs.files import program_to_dict
@@ -96,50 +96,67 @@ class Evaluator:
             },
         }
 
-    def remember(self, program: Program, metrics: np.ndarray, threshold: float | None = None) -> None:
-        """Record known per-image metrics (from a checkpoint) so the program is not run again."""
-        self._memo[_keyed(program.key(), threshold)] = metrics
-        self._effective[_keyed(effective_key(program), threshold)] = metrics
+    def remember(self, program: Program, metrics: np.ndarray, threshold: float | None = None, images=None) -> None:
+        """Record known per-image metrics (from a checkpoint; on ``images`` if given) so they are not recomputed."""
+        known = self._entry(program, threshold)
+        known[self._rows(images)] = metrics
 
-    def scores(self, programs: list[Program], thresholds: list | None = None) -> list[np.ndarray]:
+    def scores(self, programs: list[Program], thresholds: list | None = None, images=None) -> list[np.ndarray]:
         """Per-image fitness vectors of ``programs`` (see the class); F alone when ``peak_weight`` is 0."""
         w = self.peak_weight
-        return [m[:, 0] if w == 0 else (1.0 - w) * m[:, 0] + w * m[:, 1] for m in self.metrics(programs, thresholds)]
+        metrics = self.metrics(programs, thresholds, images)
+        return [m[:, 0] if w == 0 else (1.0 - w) * m[:, 0] + w * m[:, 1] for m in metrics]
 
-    def metrics(self, programs: list[Program], thresholds: list | None = None) -> list[np.ndarray]:
-        """Per-image (F, peak inside, centroid inside) arrays, images x 3 (already-seen programs are not re-run).
+    def metrics(self, programs: list[Program], thresholds: list | None = None, images=None) -> list[np.ndarray]:
+        """Per-image (F, peak inside, centroid inside) arrays, images x 3; nothing already computed is recomputed.
 
         ``thresholds``: one proto-object threshold per program (None: the stream's).
+        ``images``: indices of the images wanted (default all), in increasing order.
         """
         thresholds = [None] * len(programs) if thresholds is None else list(thresholds)
-        keys = [_keyed(program.key(), t) for program, t in zip(programs, thresholds)]
-        todo: dict[str, tuple] = {}
-        waiting = {}
-        for key, program, threshold in zip(keys, programs, thresholds):
+        rows = self._rows(images)
+        entries, todo = [], {}
+        for program, threshold in zip(programs, thresholds):
             self.counts["programs"] += 1
-            if key in self._memo or key in waiting:
-                self.counts["memo_hits"] += 1
-                continue
-            effective = _keyed(effective_key(program), threshold)
-            if effective in self._effective or effective in todo:
-                self.counts["effective_hits"] += 1
+            key = _keyed(program.key(), threshold)
+            fresh = key not in self._memo
+            entry = self._entry(program, threshold)
+            entries.append(entry)
+            if id(entry) in todo:
+                self.counts["memo_hits" if not fresh else "effective_hits"] += 1
+            elif np.isnan(entry[rows, 0]).any():
+                todo[id(entry)] = (program, threshold, entry)
             else:
-                todo[effective] = (program, threshold)
-            waiting[key] = effective
+                self.counts["effective_hits" if fresh else "memo_hits"] += 1
         if todo:
             batch = list(todo.values())
-            results = self._run([p for p, _ in batch], [t for _, t in batch])
-            for effective, result in zip(todo, results):
-                self._effective[effective] = result
-            self.image_evaluations += len(todo) * len(self.stack)
-        for key, effective in waiting.items():
-            self._memo[key] = self._effective[effective]
-        return [self._memo[key] for key in keys]
+            missing = np.unique(np.concatenate([rows[np.isnan(entry[rows, 0])] for _, _, entry in batch]))
+            results = self._run([p for p, _, _ in batch], [t for _, t, _ in batch], missing)
+            for (_, _, entry), result in zip(batch, results):
+                entry[missing] = result
+            self.image_evaluations += len(batch) * len(missing)
+        return [entry[rows] for entry in entries]
 
-    def _run(self, programs: list[Program], thresholds: list) -> list[np.ndarray]:
+    def _rows(self, images) -> np.ndarray:
+        return np.arange(len(self.stack)) if images is None else np.asarray(images, dtype=np.intp)
+
+    def _entry(self, program: Program, threshold: float | None) -> np.ndarray:
+        """The memo array (images x 3, NaN where not computed) of a program, shared by programs with the same
+        used trees."""
+        key = _keyed(program.key(), threshold)
+        entry = self._memo.get(key)
+        if entry is None:
+            effective = _keyed(effective_key(program), threshold)
+            entry = self._effective.get(effective)
+            if entry is None:
+                entry = self._effective[effective] = np.full((len(self.stack), len(METRICS)), np.nan)
+            self._memo[key] = entry
+        return entry
+
+    def _run(self, programs: list[Program], thresholds: list, rows: np.ndarray) -> list[np.ndarray]:
         bounds = np.linspace(0, len(self.stack), self.jobs + 1).astype(int)
         budgets = (self.cache_bytes // self.jobs, self.map_cache_bytes // self.jobs)
-        shards = [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+        shards = [([int(i) for i in rows if a <= i < b],) for a, b in zip(bounds[:-1], bounds[1:])]
         workers = shared_pool(self.jobs - 1) if self.jobs > 1 else None
         try:
             if workers is not None:

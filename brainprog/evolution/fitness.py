@@ -70,12 +70,11 @@ def score_shard(
     programs: list,
     stack: ImageStack,
     params: StreamParams,
-    start: int,
-    stop: int,
+    indices: list,
     budgets: tuple[int, int],
     thresholds: list | None = None,
 ) -> tuple[np.ndarray, dict]:
-    """Metrics (programs x images start..stop x :data:`METRICS`) of one process's shard, plus cache counters.
+    """Metrics (programs x ``indices`` x :data:`METRICS`) of one process's images, plus cache counters.
 
     ``thresholds``: one proto-object threshold per program (None entries: ``params``'s).
     """
@@ -87,8 +86,8 @@ def score_shard(
     map_cache.new_round()
     before = (terminal_cache.hits, terminal_cache.misses, map_cache.hits, map_cache.misses)
     lookups = [0, 0]
-    scores = np.empty((len(programs), stop - start, len(METRICS)), np.float64)
-    for column, index in enumerate(range(start, stop)):
+    scores = np.empty((len(programs), len(indices), len(METRICS)), np.float64)
+    for column, index in enumerate(indices):
         image_key = (identity, index)
         terminals = terminal_cache.get(image_key)
         if terminals is None:

@@ -60,11 +60,9 @@ def downsampled_cases(rng, images: int, share: float) -> np.ndarray:
 def parent_picker(population: list, rng, gp, count: int):
     """A function returning the next parent by ``gp.selection`` (at most ``count`` calls).
 
-    Tournaments are drawn one call at a time; lexicase parents are all chosen up front.
+    Tournaments are drawn one call at a time; lexicase parents are all chosen up front, over
+    every image the population is scored on (for down-sampled lexicase, the generation's sample).
     """
     if gp.selection == "tournament":
         return lambda: tournament(population, rng, gp.tournament)
-    cases = None
-    if gp.selection == "downsampled_lexicase":
-        cases = downsampled_cases(rng, population[0].scores.size, gp.lexicase_sample)
-    return iter(lexicase(population, rng, count, cases)).__next__
+    return iter(lexicase(population, rng, count)).__next__

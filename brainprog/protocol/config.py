@@ -97,7 +97,8 @@ class GPConfig:
     selection: str = "tournament"
     """'tournament' (with lexicographic parsimony), 'lexicase' (epsilon-lexicase over the per-image
     fitness, epsilon = median absolute deviation per image) or 'downsampled_lexicase' (the same on a
-    fresh random share ``lexicase_sample`` of the images every generation)."""
+    fresh random share ``lexicase_sample`` of the images every generation, on which alone the population is scored;
+    only each generation's leader is scored on every image)."""
     lexicase_sample: float = 0.2
     """Share of the images each generation's down-sampled lexicase selects on."""
     islands: int = 1
