@@ -310,3 +310,29 @@ def test_a_sweep_runs_each_point_and_compares_them(tmp_path, sample_dir):
     config.write_text(text + '\n[sweep]\n"ads.cm_level" = [30]\n')
     bad = subprocess.run(_evolve_cmd(config, tmp_path / "bad"), capture_output=True, text=True)
     assert bad.returncode == 2 and "sweep.ads.cm_level = 30" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_downsampled_lexicase_scores_the_population_on_its_sample_only(stacks):
+    full = Evaluator(stacks[0], StreamParams())
+    evolve(GPConfig(**TINY), np.random.SeedSequence(9), full)
+    cheap = Evaluator(stacks[0], StreamParams())
+    gp = GPConfig(**(TINY | {"selection": "downsampled_lexicase", "lexicase_sample": 0.25}))
+    state = evolve(gp, np.random.SeedSequence(9), cheap)
+    assert all(ind.scores.size == 2 for ind in state.population) and state.best.scores.size == len(stacks[0])
+    assert all(len(set(island.cases)) == 2 for island in state.islands)
+    assert cheap.image_evaluations < full.image_evaluations
+    # the best's full-set fitness is the real one
+    np.testing.assert_array_equal(
+        Evaluator(stacks[0], StreamParams()).scores([state.best.program])[0], state.best.scores
+    )
+
+
+def test_partially_known_programs_compute_only_the_missing_images(stacks):
+    program = seed_program("itti")
+    evaluator = Evaluator(stacks[0], StreamParams())
+    first = evaluator.metrics([program], images=[1, 3])[0]
+    assert evaluator.image_evaluations == 2
+    whole = evaluator.metrics([program])[0]
+    assert evaluator.image_evaluations == 2 + len(stacks[0]) - 2
+    np.testing.assert_array_equal(whole[[1, 3]], first)
+    np.testing.assert_array_equal(whole, Evaluator(stacks[0], StreamParams(), jobs=2).metrics([program])[0])
