@@ -42,7 +42,16 @@ from brainprog.programs.trees import KIND_NAMES, is_constant
 from brainprog.protocol.baselines import baseline_scores
 from brainprog.protocol.config import RunConfig
 
-PACKAGES = ("numpy", "opencv-contrib-python-headless", "scikit-image", "deap", "joblib", "pandas", "matplotlib")
+PACKAGES = (
+    "numpy",
+    "opencv-contrib-python-headless",
+    "scikit-image",
+    "scikit-learn",
+    "deap",
+    "joblib",
+    "pandas",
+    "matplotlib",
+)
 
 
 def versions() -> dict:

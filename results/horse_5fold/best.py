@@ -1,20 +1,20 @@
 r"""Brain program exported by brainprog 0.1.0: standalone, NumPy and OpenCV only.
 
-EVO_O = Dx(Ig)    [unused]
-EVO_C = rgopon - |Ig - Ic|
-EVO_S = Iv    [unused]
-EFI   = G1(G1(G1(|Dxy(CM_C)|)))
+EVO_O = Dx(Ik) * Im
+EVO_C = Ih
+EVO_S = (boundary(dilation_diamond(Ik)) / Ic) / Im
+EFI   = (((supr((supr((CM_I + CM_O), Dyy(CM_O)) + |Dy(CM_I) - Dyy(CM_S)|), Dy(CM_I)) + |Dy(CM_I) - Dyy(CM_S)|) + Dy(CM_I)) + CM_O) + CM_C
 
-EVO_O   1 node , depth  0, unused (the EFI does not read CM_O)
-EVO_C   5 nodes, depth  2, gives CM_C
-EVO_S   1 node , depth  0, unused (the EFI does not read CM_S)
-EFI     5 nodes, depth  4, reads CM_C
+EVO_O   3 nodes, depth  1, gives CM_O
+EVO_C   1 node , depth  0, gives CM_C
+EVO_S   7 nodes, depth  4, gives CM_S
+EFI    21 nodes, depth  8, reads CM_I, CM_O, CM_C, CM_S
 Skeleton: levels 9, centres (2, 3, 4), deltas (3, 4), CM level 2, proto-object threshold 0.3.
-Meta experiment: "horse_5fold"
-Meta fold: 3
-Meta run: 1
-Meta train_f: 0.6072332558120465
-Meta test_f: 0.6220464935118303
+Meta experiment: "horse_5fold_better"
+Meta fold: null
+Meta run: 0
+Meta train_f: 0.5709061318321794
+Meta test_f: null
 Meta resolution: [160, 120]
 
 Use: python THIS.py IMAGE OUT.png  (writes the proto-object as a 0/255 PNG), or import it:
@@ -22,14 +22,14 @@ saliency_map(rgb) -> float32 array, proto_object(rgb) -> bool array (rgb: HxWx3 
 both at the image's own size; proto_object_as_evolved(rgb) runs at EVALUATION_RESOLUTION
 (the size the program was evolved at), as brainprog detect/track and the script do.
 The program is at the end of this file, after the fixed skeleton (brainprog's
-primitives/kernels.py and brainprog/ads.py, verbatim but for their docstrings and imports).
+primitives/kernels.py and brainprog/ads/skeleton.py, verbatim but for their docstrings and imports).
 """
 import sys
 
 import cv2
 import numpy as np
 
-# ---- primitives.kernels ----
+# ---- brainprog.primitives.kernels ----
 BOUND = 1.0e6
 """Magnitude to which every primitive's output is clipped."""
 EPS = 1.0e-6
@@ -40,8 +40,7 @@ SKELETON_MAX_ITERATIONS = 16
 """Erosion steps of the morphological skeleton (bounds its cost)."""
 
 _DIAMOND3 = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
-_DIAMOND5 = np.array([[0, 0, 1, 0, 0], [0, 1, 1, 1, 0], [1, 1, 1, 1, 1],
-                      [0, 1, 1, 1, 0], [0, 0, 1, 0, 0]], np.uint8)
+_DIAMOND5 = np.array([[0, 0, 1, 0, 0], [0, 1, 1, 1, 0], [1, 1, 1, 1, 1], [0, 1, 1, 1, 0], [0, 0, 1, 0, 0]], np.uint8)
 _SQUARE3 = np.ones((3, 3), np.uint8)
 _SQUARE5 = np.ones((5, 5), np.uint8)
 _DISK5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
@@ -73,6 +72,7 @@ def finite(image):
 
 
 # --- arithmetic ---------------------------------------------------------------
+
 
 def add(a, b):
     return a + b
@@ -153,6 +153,7 @@ def ceil(a):
 
 # --- derivatives and smoothing ------------------------------------------------
 
+
 def dx(a):
     return cv2.Sobel(a, cv2.CV_32F, 1, 0, ksize=3, scale=0.125, borderType=cv2.BORDER_REFLECT)
 
@@ -182,6 +183,7 @@ def gauss2(a):
 
 
 # --- morphology (grayscale, OpenCV) --------------------------------------------
+
 
 def dilate(a, shape):
     return cv2.dilate(a, STRUCTURING_ELEMENTS[shape][0], borderType=cv2.BORDER_REFLECT)
@@ -239,14 +241,13 @@ def skeleton(a):
     for _ in range(SKELETON_MAX_ITERATIONS):
         if not region.any():
             break
-        opened = cv2.morphologyEx(region, cv2.MORPH_OPEN, _DIAMOND3, borderType=cv2.BORDER_CONSTANT,
-                                  borderValue=0)
+        opened = cv2.morphologyEx(region, cv2.MORPH_OPEN, _DIAMOND3, borderType=cv2.BORDER_CONSTANT, borderValue=0)
         skel |= region - opened
         region = cv2.erode(region, _DIAMOND3, borderType=cv2.BORDER_CONSTANT, borderValue=0)
     return skel.astype(np.float32)
 
 
-# ---- brainprog.ads ----
+# ---- brainprog.ads.skeleton ----
 PYRAMID_LEVELS = 9
 CENTRES = (2, 3, 4)
 DELTAS = (3, 4)
@@ -255,8 +256,7 @@ CM_LEVEL = 2
 PROTO_THRESHOLD = 0.3
 """Share of the peak |SM| a pixel needs to join the proto-object (chosen on Itti-Koch, horse set)."""
 
-DERIVATIVE_KERNELS = {"dx": dx, "dy": dy, "dxx": dxx, "dyy": dyy, "dxy": dxy,
-                      "gauss1": gauss1, "gauss2": gauss2}
+DERIVATIVE_KERNELS = {"dx": dx, "dy": dy, "dxx": dxx, "dyy": dyy, "dxy": dxy, "gauss1": gauss1, "gauss2": gauss2}
 
 
 def colour_channels(rgb):
@@ -270,7 +270,9 @@ def colour_channels(rgb):
     k = np.float32(1.0) - v
     h, s, _ = cv2.split(cv2.cvtColor(rgbf, cv2.COLOR_RGB2HSV))
     return {
-        "Ir": r, "Ig": g, "Ib": b,
+        "Ir": r,
+        "Ig": g,
+        "Ib": b,
         "Ic": np.divide(v - r, v, out=np.zeros_like(v), where=v > EPS),
         "Im": np.divide(v - g, v, out=np.zeros_like(v), where=v > EPS),
         "Iy": np.divide(v - b, v, out=np.zeros_like(v), where=v > EPS),
@@ -364,8 +366,7 @@ def integration_terminals(conspicuity_maps):
     terminals = {}
     for name, cmap in conspicuity_maps.items():
         terminals[name] = cmap
-        for prefix, kernel_name in (("Dx", "dx"), ("Dy", "dy"), ("Dxx", "dxx"), ("Dyy", "dyy"),
-                                    ("Dxy", "dxy")):
+        for prefix, kernel_name in (("Dx", "dx"), ("Dy", "dy"), ("Dxx", "dxx"), ("Dyy", "dyy"), ("Dxy", "dxy")):
             terminals[f"{prefix}_{name}"] = derived(cmap, kernel_name)
     return terminals
 
@@ -409,35 +410,64 @@ def f_measure(predicted, truth):
 
 
 # ---- the program ----
-skeleton_proto_object = proto_object  # ads.proto_object(saliency, shape, threshold)
+skeleton_proto_object = proto_object  # skeleton.proto_object(saliency, shape, threshold)
+
+
+def evo_o(channels):
+    """EVO_O = Dx(Ik) * Im"""
+    Dx_Ik = derived(channels["Ik"], "dx")  # horizontal derivative of Ik
+    Im = channels["Im"]  # magenta (CMYK)
+    o1 = finite(mul(Dx_Ik, Im))  # pixel-wise product
+    return o1
 
 
 def evo_c(channels):
-    """EVO_C = rgopon - |Ig - Ic|"""
-    rgopon = channels["rgopon"]  # red-green opponency (Itti-Koch)
-    Ig = channels["Ig"]  # green (RGB)
+    """EVO_C = Ih"""
+    Ih = channels["Ih"]  # hue (HSV)
+    return Ih
+
+
+def evo_s(channels):
+    """EVO_S = (boundary(dilation_diamond(Ik)) / Ic) / Im"""
+    Ik = channels["Ik"]  # black (CMYK)
+    s1 = finite(dilate(Ik, 'diamond'))  # grayscale dilation by a diamond
+    s2 = finite(boundary(s1))  # image minus its 3x3 erosion
     Ic = channels["Ic"]  # cyan (CMYK)
-    c1 = finite(abs_sub(Ig, Ic))  # absolute difference
-    c2 = finite(sub(rgopon, c1))  # pixel-wise difference
-    return c2
+    s3 = finite(div(s2, Ic))  # protected division (0 where the divisor is ~0)
+    Im = channels["Im"]  # magenta (CMYK)
+    s4 = finite(div(s3, Im))  # protected division (0 where the divisor is ~0)
+    return s4
 
 
 def efi(cms):
-    """EFI = G1(G1(G1(|Dxy(CM_C)|)))"""
-    Dxy_CM_C = derived(cms["CM_C"], "dxy")  # mixed second derivative of CM_C
-    e1 = finite(absolute(Dxy_CM_C))  # absolute value
-    e2 = finite(gauss1(e1))  # Gaussian smoothing, sigma 1
-    e3 = finite(gauss1(e2))  # Gaussian smoothing, sigma 1
-    e4 = finite(gauss1(e3))  # Gaussian smoothing, sigma 1
-    return e4
+    """EFI = (((supr((supr((CM_I + CM_O), Dyy(CM_O)) + |Dy(CM_I) - Dyy(CM_S)|), Dy(CM_I)) + |Dy(CM_I) - Dyy(CM_S)|) + Dy(CM_I)) + CM_O) + CM_C"""
+    CM_I = cms["CM_I"]  # intensity conspicuity map
+    CM_O = cms["CM_O"]  # orientation conspicuity map
+    e1 = finite(add(CM_I, CM_O))  # pixel-wise sum
+    Dyy_CM_O = derived(cms["CM_O"], "dyy")  # second vertical derivative of CM_O
+    e2 = finite(supr(e1, Dyy_CM_O))  # pixel-wise maximum
+    Dy_CM_I = derived(cms["CM_I"], "dy")  # vertical derivative of CM_I
+    Dyy_CM_S = derived(cms["CM_S"], "dyy")  # second vertical derivative of CM_S
+    e3 = finite(abs_sub(Dy_CM_I, Dyy_CM_S))  # absolute difference
+    e4 = finite(add(e2, e3))  # pixel-wise sum
+    e5 = finite(supr(e4, Dy_CM_I))  # pixel-wise maximum
+    e6 = finite(abs_sub(Dy_CM_I, Dyy_CM_S))  # absolute difference
+    e7 = finite(add(e5, e6))  # pixel-wise sum
+    e8 = finite(add(e7, Dy_CM_I))  # pixel-wise sum
+    e9 = finite(add(e8, CM_O))  # pixel-wise sum
+    CM_C = cms["CM_C"]  # colour conspicuity map
+    e10 = finite(add(e9, CM_C))  # pixel-wise sum
+    return e10
 
 
 def conspicuity_maps(rgb):
-    """The conspicuity maps the EFI reads (CM_C) of an HxWx3 uint8 RGB image."""
+    """The conspicuity maps the EFI reads (CM_I, CM_O, CM_C, CM_S) of an HxWx3 uint8 RGB image."""
     channels = colour_channels(rgb)
-    channels.update(opponents(channels))
     return {
+        "CM_I": conspicuity(intensity(channels), centres=(2, 3, 4), deltas=(3, 4), cm_level=2, levels=9),
+        "CM_O": conspicuity(evo_o(channels), centres=(2, 3, 4), deltas=(3, 4), cm_level=2, levels=9),
         "CM_C": conspicuity(evo_c(channels), centres=(2, 3, 4), deltas=(3, 4), cm_level=2, levels=9),
+        "CM_S": conspicuity(evo_s(channels), centres=(2, 3, 4), deltas=(3, 4), cm_level=2, levels=9),
     }
 
 
