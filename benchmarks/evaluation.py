@@ -68,9 +68,9 @@ class RecordingEvaluator(Evaluator):
         super().__init__(*args, **kwargs)
         self.batches = []
 
-    def scores(self, programs):
+    def metrics(self, programs, thresholds=None, images=None):
         self.batches.append(list(programs))
-        return super().scores(programs)
+        return super().metrics(programs, thresholds, images)
 
 
 @dataclasses.dataclass

@@ -122,8 +122,7 @@ class RunState:
 def evaluate(evaluator: Evaluator, programs: list, thresholds: list, images=None) -> list:
     """Individuals of ``programs`` with their fitness vectors and metrics (on ``images``, default all)."""
     metrics = evaluator.metrics(programs, thresholds, images)
-    scores = evaluator.scores(programs, thresholds, images)
-    return [Individual(p, s, m, t) for p, s, m, t in zip(programs, scores, metrics, thresholds)]
+    return [Individual(p, evaluator.fitness(m), m, t) for p, m, t in zip(programs, metrics, thresholds)]
 
 
 def breed(island: Island, gp: GPConfig, count: int) -> list:

@@ -103,9 +103,12 @@ class Evaluator:
 
     def scores(self, programs: list[Program], thresholds: list | None = None, images=None) -> list[np.ndarray]:
         """Per-image fitness vectors of ``programs`` (see the class); F alone when ``peak_weight`` is 0."""
+        return [self.fitness(m) for m in self.metrics(programs, thresholds, images)]
+
+    def fitness(self, metrics: np.ndarray) -> np.ndarray:
+        """The per-image fitness of one program's metrics (images x 3)."""
         w = self.peak_weight
-        metrics = self.metrics(programs, thresholds, images)
-        return [m[:, 0] if w == 0 else (1.0 - w) * m[:, 0] + w * m[:, 1] for m in metrics]
+        return metrics[:, 0] if w == 0 else (1.0 - w) * metrics[:, 0] + w * metrics[:, 1]
 
     def metrics(self, programs: list[Program], thresholds: list | None = None, images=None) -> list[np.ndarray]:
         """Per-image (F, peak inside, centroid inside) arrays, images x 3; nothing already computed is recomputed.
