@@ -34,6 +34,7 @@ VARIANTS = {
     "lexicase": {"gp": {"selection": "lexicase"}},
     "downsampled": {"gp": {"selection": "downsampled_lexicase"}},
     "ds120": {"gp": {"selection": "downsampled_lexicase", "generations": 120}},
+    "ds120_s01": {"gp": {"selection": "downsampled_lexicase", "generations": 120, "lexicase_sample": 0.1}},
     "ds120_thr": {"gp": {"selection": "downsampled_lexicase", "generations": 120, "evolve_threshold": True}},
     "threshold": {"gp": {"evolve_threshold": True}},
     "seeded": {"gp": {"seed_programs": ["itti"], "seed_share": 0.1, "small_share": 0.3}},

@@ -264,7 +264,8 @@ def test_an_experiment_with_every_lever_reports_metrics_and_hands_on_its_program
     subprocess.run(_evolve_cmd(config, out, "--jobs", "2"), check=True, capture_output=True)
     summary = json.loads((out / "fold1" / "run0" / "summary.json").read_text())
     assert 0.0 <= summary["test_peak_inside"] <= 1.0 and summary["proto_threshold"] is not None
-    assert summary["train_fitness"] != summary["train_f"] or summary["train_peak_inside"] == summary["train_f"]
+    expected = 0.7 * summary["train_f"] + 0.3 * summary["train_peak_inside"]  # peak_weight = 0.3
+    assert summary["train_fitness"] == pytest.approx(expected, abs=1e-12)
     table = pd.read_csv(out / "results.csv")
     assert {"test_peak_inside", "test_centroid_inside", "train_peak_inside"} <= set(table.columns)
     assert "peak in" in (out / "results.md").read_text()
