@@ -11,8 +11,9 @@ import pytest
 from brainprog.ads.saliency import StreamParams
 from brainprog.datasets.images import ImageSet
 from brainprog.evolution import engine
-from brainprog.evolution.engine import Individual, RunState, best_of, evolve, next_generation, tournament
+from brainprog.evolution.engine import Individual, Island, RunState, evolve, next_generation
 from brainprog.evolution.evaluator import Evaluator
+from brainprog.evolution.selection import best_of, tournament
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import heights, random_program, size
 from brainprog.protocol.config import GPConfig
@@ -117,12 +118,13 @@ def test_elites_are_the_fittest_then_the_smallest(stack, elitism):
     programs = sorted(_programs_of_distinct_sizes(6), key=size)
     scores = evaluator.scores(programs)
     population = [Individual(p, s) for p, s in zip(programs, scores)]
+    for i in (3, 1, 5):
+        population[i] = Individual(programs[i], np.full_like(scores[i], 2.0))
     marked = [population[3], population[1], population[5]]  # not in size order
-    for ind in marked:
-        ind.scores = np.full_like(ind.scores, 2.0)
     population = [population[5], population[0], population[3], population[2], population[1], population[4]]
     gp = GPConfig(population=6, elitism=elitism, init_max_depth=3, dynamic_max_depth=40, max_depth=40)
-    state = RunState(0, population, np.random.default_rng(3), gp.dynamic_max_depth, best_of(population))
+    island = Island(population, np.random.default_rng(3), gp.dynamic_max_depth, best_of(population))
+    state = RunState(0, [island], best_of(population))
     next_generation(state, gp, evaluator)
     kept = [ind.program.key() for ind in state.population if ind.fitness == 2.0]
     expected = [ind.program.key() for ind in sorted(marked, key=lambda i: size(i.program))[:elitism]]
@@ -212,9 +214,10 @@ def test_dynamic_depth_limit_rises_only_with_a_new_best_and_never_past_the_hard_
     bred = []
     real_breed = engine.breed
 
-    def recording_breed(population, rng, gp, count, dynamic_depth, **options):
-        children = real_breed(population, rng, gp, count, dynamic_depth, **options)
-        bred.append((dynamic_depth, max(max(heights(child)) for child, _ in children)))
+    def recording_breed(island, gp, count, **options):
+        limit = island.dynamic_max_depth
+        children = real_breed(island, gp, count, **options)
+        bred.append((limit, max(max(heights(child)) for child, _, _ in children)))
         return children
 
     monkeypatch.setattr(engine, "breed", recording_breed)
@@ -238,3 +241,41 @@ def test_dynamic_depth_limit_rises_only_with_a_new_best_and_never_past_the_hard_
             rejected += deepest > after["dynamic"]
             over_hard_limit += before["dynamic"] == gp.max_depth and deepest > gp.max_depth
     assert rises and rejected and over_hard_limit, (rises, rejected, over_hard_limit)
+
+
+def test_with_islands_no_individual_exceeds_its_islands_limit(stack):
+    """Guards the dynamic limit per island: each island has its own limit, which never passes
+    ``max_depth`` nor decreases, and no individual of an island is deeper than that island's limit.
+
+    Migration every 2 generations among 3 islands whose limits start at 1 and rise apart
+    offers migrants deeper than the receiving island allows. Fails if such a migrant is kept
+    without raising the receiver's limit (or a limit decreased or passed the hard limit).
+    """
+    gp = GPConfig(
+        population=8,
+        generations=12,
+        init_max_depth=1,
+        dynamic_max_depth=1,
+        max_depth=3,
+        islands=3,
+        migration_interval=2,
+    )
+    over = []
+    for seed in range(8):
+        limits = []
+
+        def record(state, row, seed=seed, limits=limits):
+            now = [island.dynamic_max_depth for island in state.islands]
+            assert all(limit <= gp.max_depth for limit in now)
+            assert row["dynamic_max_depth"] == max(now)
+            if limits:
+                assert all(a >= b for a, b in zip(now, limits[-1]))
+            limits.append(now)
+            for index, island in enumerate(state.islands):
+                deepest = max(max(heights(ind.program)) for ind in island.population)
+                if deepest > island.dynamic_max_depth:
+                    over.append((seed, state.generation, index, deepest, island.dynamic_max_depth))
+
+        evolve(gp, np.random.SeedSequence(seed), Evaluator(stack, StreamParams()), on_generation=record)
+        assert len(limits) == gp.generations + 1
+    assert not over, f"(seed, generation, island, depth, island limit): {over}"

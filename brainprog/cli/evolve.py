@@ -54,6 +54,13 @@ def run(args) -> int:
         config = dataclasses.replace(config, data=dataclasses.replace(config.data, on_error="skip"))
     out = args.out or default_out(config.name)
     check_json_destination(args.json)
+    if config.sweep:
+        from brainprog.protocol.sweep import run_sweep
+
+        run_sweep(config, out, jobs=default_jobs(args.jobs), quiet=args.quiet, resume=args.resume)
+        print((out / "sweep.md").read_text(), file=human_output(args))
+        print(f"results in {out}", file=human_output(args))
+        return 0
     experiment = Experiment(config, out, jobs=default_jobs(args.jobs), quiet=args.quiet)
     table = experiment.run(resume=args.resume)
     folder = experiment.folder

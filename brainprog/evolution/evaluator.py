@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from brainprog.ads.saliency import StreamParams, effective_key
-from brainprog.evolution.fitness import score_shard
+from brainprog.evolution.fitness import METRICS, score_shard
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.workers import drop_pool, shared_pool
 from brainprog.programs.json_form import program_to_dict
@@ -25,11 +25,12 @@ from brainprog.programs.trees import Program
 
 
 class Evaluator:
-    """Scores programs on an image stack: per-image F-measures, memoised by program.
+    """Scores programs on an image stack: per-image metrics and fitness, memoised by program.
 
     ``jobs`` processes (the caller and ``jobs - 1`` workers) each score every program on
     one contiguous shard of the images. ``cache_bytes`` and ``map_cache_bytes`` are the
     budgets of all processes together for the terminal and conspicuity-map caches.
+    The per-image fitness is ``(1 - peak_weight) * F + peak_weight * [peak inside]``.
     """
 
     def __init__(
@@ -40,12 +41,14 @@ class Evaluator:
         jobs: int = 1,
         cache_bytes: int = 512 * 2**20,
         map_cache_bytes: int = 256 * 2**20,
+        peak_weight: float = 0.0,
     ):
         self.stack = stack
         self.params = params
         self.jobs = max(1, min(int(jobs), len(stack)))
         self.cache_bytes = cache_bytes
         self.map_cache_bytes = map_cache_bytes
+        self.peak_weight = float(peak_weight)
         self._memo: dict[str, np.ndarray] = {}
         self._effective: dict[str, np.ndarray] = {}
         self.image_evaluations = 0
@@ -93,45 +96,76 @@ class Evaluator:
             },
         }
 
-    def remember(self, program: Program, scores: np.ndarray) -> None:
-        """Record known scores (from a checkpoint) so the program is not run again."""
-        self._memo[program.key()] = scores
-        self._effective[effective_key(program)] = scores
+    def remember(self, program: Program, metrics: np.ndarray, threshold: float | None = None, images=None) -> None:
+        """Record known per-image metrics (from a checkpoint; on ``images`` if given) so they are not recomputed."""
+        known = self._entry(program, threshold)
+        known[self._rows(images)] = metrics
 
-    def scores(self, programs: list[Program]) -> list[np.ndarray]:
-        """Per-image F vectors of ``programs`` (already-seen programs are not re-run)."""
-        keys = [program.key() for program in programs]
-        todo: dict[str, Program] = {}
-        waiting = {}
-        for key, program in zip(keys, programs):
+    def scores(self, programs: list[Program], thresholds: list | None = None, images=None) -> list[np.ndarray]:
+        """Per-image fitness vectors of ``programs`` (see the class); F alone when ``peak_weight`` is 0."""
+        return [self.fitness(m) for m in self.metrics(programs, thresholds, images)]
+
+    def fitness(self, metrics: np.ndarray) -> np.ndarray:
+        """The per-image fitness of one program's metrics (images x 3)."""
+        w = self.peak_weight
+        return metrics[:, 0] if w == 0 else (1.0 - w) * metrics[:, 0] + w * metrics[:, 1]
+
+    def metrics(self, programs: list[Program], thresholds: list | None = None, images=None) -> list[np.ndarray]:
+        """Per-image (F, peak inside, centroid inside) arrays, images x 3; nothing already computed is recomputed.
+
+        ``thresholds``: one proto-object threshold per program (None: the stream's).
+        ``images``: indices of the images wanted (default all), in increasing order.
+        """
+        thresholds = [None] * len(programs) if thresholds is None else list(thresholds)
+        rows = self._rows(images)
+        entries, todo = [], {}
+        for program, threshold in zip(programs, thresholds):
             self.counts["programs"] += 1
-            if key in self._memo or key in waiting:
-                self.counts["memo_hits"] += 1
-                continue
-            effective = effective_key(program)
-            if effective in self._effective or effective in todo:
-                self.counts["effective_hits"] += 1
+            key = _keyed(program.key(), threshold)
+            fresh = key not in self._memo
+            entry = self._entry(program, threshold)
+            entries.append(entry)
+            if id(entry) in todo:
+                self.counts["memo_hits" if not fresh else "effective_hits"] += 1
+            elif np.isnan(entry[rows, 0]).any():
+                todo[id(entry)] = (program, threshold, entry)
             else:
-                todo[effective] = program
-            waiting[key] = effective
+                self.counts["effective_hits" if fresh else "memo_hits"] += 1
         if todo:
-            for effective, result in zip(todo, self._run(list(todo.values()))):
-                self._effective[effective] = result
-            self.image_evaluations += len(todo) * len(self.stack)
-        for key, effective in waiting.items():
-            self._memo[key] = self._effective[effective]
-        return [self._memo[key] for key in keys]
+            batch = list(todo.values())
+            missing = np.unique(np.concatenate([rows[np.isnan(entry[rows, 0])] for _, _, entry in batch]))
+            results = self._run([p for p, _, _ in batch], [t for _, t, _ in batch], missing)
+            for (_, _, entry), result in zip(batch, results):
+                entry[missing] = result
+            self.image_evaluations += len(batch) * len(missing)
+        return [entry[rows] for entry in entries]
 
-    def _run(self, programs: list[Program]) -> list[np.ndarray]:
+    def _rows(self, images) -> np.ndarray:
+        return np.arange(len(self.stack)) if images is None else np.asarray(images, dtype=np.intp)
+
+    def _entry(self, program: Program, threshold: float | None) -> np.ndarray:
+        """The memo array (images x 3, NaN where not computed) of a program, shared by programs with the same
+        used trees."""
+        key = _keyed(program.key(), threshold)
+        entry = self._memo.get(key)
+        if entry is None:
+            effective = _keyed(effective_key(program), threshold)
+            entry = self._effective.get(effective)
+            if entry is None:
+                entry = self._effective[effective] = np.full((len(self.stack), len(METRICS)), np.nan)
+            self._memo[key] = entry
+        return entry
+
+    def _run(self, programs: list[Program], thresholds: list, rows: np.ndarray) -> list[np.ndarray]:
         bounds = np.linspace(0, len(self.stack), self.jobs + 1).astype(int)
         budgets = (self.cache_bytes // self.jobs, self.map_cache_bytes // self.jobs)
-        shards = [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+        shards = [([int(i) for i in rows if a <= i < b],) for a, b in zip(bounds[:-1], bounds[1:])]
         workers = shared_pool(self.jobs - 1) if self.jobs > 1 else None
         try:
             if workers is not None:
                 dicts = [program_to_dict(p) for p in programs]
-                workers.send([(dicts, self.stack, self.params, *shard, budgets) for shard in shards[1:]])
-            outputs = [score_shard(programs, self.stack, self.params, *shards[0], budgets)]
+                workers.send([(dicts, self.stack, self.params, *shard, budgets, thresholds) for shard in shards[1:]])
+            outputs = [score_shard(programs, self.stack, self.params, *shards[0], budgets, thresholds)]
             if workers is not None:
                 outputs += workers.receive(len(shards) - 1)
         except BaseException:
@@ -143,3 +177,8 @@ class Evaluator:
                 self.counts[name] += value
         table = np.concatenate([scores for scores, _ in outputs], axis=1)
         return list(table)
+
+
+def _keyed(key: str, threshold: float | None) -> str:
+    """A memo key: the program's, plus its evolved proto-object threshold if it has one."""
+    return key if threshold is None else f"{key} @ {threshold!r}"

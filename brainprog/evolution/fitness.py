@@ -18,6 +18,50 @@ NUMERIC_FAILURES = (ValueError, ArithmeticError, cv2.error)
 """Exceptions inside a primitive that give the worst fitness instead of stopping the run."""
 
 
+METRICS = ("f", "peak_inside", "centroid_inside")
+"""What is measured per image: F-measure, |SM| peak inside the object (0/1), proto-object centroid inside (0/1)."""
+WORST_METRICS = (WORST, 0.0, 0.0)
+
+
+def _proto_object(program, rgb, params, terminals, memo, threshold):
+    """The proto-object and |SM| peak of ``program`` on one image; None if the map is degenerate or fails."""
+    terminals = ImageTerminals(rgb) if terminals is None else terminals
+    try:
+        with np.errstate(all="ignore"):
+            sm, _ = saliency(program, terminals, params, memo=memo)
+    except NUMERIC_FAILURES:
+        return None
+    if skeleton.is_degenerate(sm):
+        return None
+    return skeleton.proto_object(sm, rgb.shape[:2], params.proto_threshold if threshold is None else threshold)
+
+
+def image_metrics(
+    program: Program,
+    rgb: np.ndarray,
+    truth: np.ndarray,
+    params: StreamParams,
+    terminals: ImageTerminals | None = None,
+    memo=None,
+    *,
+    threshold: float | None = None,
+) -> tuple[float, float, float]:
+    """(F, peak inside, centroid inside) of the program's proto-object on one image (see :data:`METRICS`).
+
+    ``threshold`` overrides ``params.proto_threshold`` (an evolved threshold). A degenerate
+    or failing map gives :data:`WORST_METRICS`. ``terminals`` and ``memo`` (see
+    :func:`brainprog.ads.saliency.saliency`) may carry what other programs computed on
+    the same image; the result is the same either way.
+    """
+    found = _proto_object(program, rgb, params, terminals, memo, threshold)
+    if found is None:
+        return WORST_METRICS
+    mask, (px, py) = found
+    ys, xs = np.nonzero(mask)
+    cy, cx = int(round(float(ys.mean()))), int(round(float(xs.mean())))
+    return f_measure(mask, truth)[0], float(truth[py, px]), float(truth[cy, cx])
+
+
 def image_scores(
     program: Program,
     rgb: np.ndarray,
@@ -27,21 +71,9 @@ def image_scores(
     memo=None,
 ) -> tuple[float, float, float]:
     """(F, precision, recall) of the program's proto-object on one image; all WORST if the map
-    is degenerate or a primitive fails.
-
-    ``terminals`` and ``memo`` (see :func:`brainprog.ads.saliency.saliency`) may carry what
-    other programs computed on the same image; the scores are the same either way.
-    """
-    terminals = ImageTerminals(rgb) if terminals is None else terminals
-    try:
-        with np.errstate(all="ignore"):
-            sm, _ = saliency(program, terminals, params, memo=memo)
-    except NUMERIC_FAILURES:
-        return WORST, WORST, WORST
-    if skeleton.is_degenerate(sm):
-        return WORST, WORST, WORST
-    mask, _ = skeleton.proto_object(sm, truth.shape, params.proto_threshold)
-    return f_measure(mask, truth)
+    is degenerate or a primitive fails (the F is :func:`image_metrics`'s)."""
+    found = _proto_object(program, rgb, params, terminals, memo, None)
+    return (WORST, WORST, WORST) if found is None else f_measure(found[0], truth)
 
 
 def score_image(
@@ -52,14 +84,23 @@ def score_image(
     terminals: ImageTerminals | None = None,
     memo=None,
 ) -> float:
-    """The fitness of a program on one image: the F of :func:`image_scores`."""
-    return image_scores(program, rgb, truth, params, terminals, memo)[0]
+    """The fitness of a program on one image: the F of :func:`image_metrics`."""
+    return image_metrics(program, rgb, truth, params, terminals, memo)[0]
 
 
 def score_shard(
-    programs: list, stack: ImageStack, params: StreamParams, start: int, stop: int, budgets: tuple[int, int]
+    programs: list,
+    stack: ImageStack,
+    params: StreamParams,
+    indices: list,
+    budgets: tuple[int, int],
+    thresholds: list | None = None,
 ) -> tuple[np.ndarray, dict]:
-    """Scores (programs x images start..stop) of one process's shard, plus its cache counters."""
+    """Metrics (programs x ``indices`` x :data:`METRICS`) of one process's images, plus cache counters.
+
+    ``thresholds``: one proto-object threshold per program (None entries: ``params``'s).
+    """
+    thresholds = [None] * len(programs) if thresholds is None else thresholds
     images, masks = stack.arrays()
     appearance = stack.appearance()
     identity = stack.identity()
@@ -68,16 +109,18 @@ def score_shard(
     map_cache.new_round()
     before = (terminal_cache.hits, terminal_cache.misses, map_cache.hits, map_cache.misses)
     lookups = [0, 0]
-    scores = np.empty((len(programs), stop - start), np.float64)
-    for column, index in enumerate(range(start, stop)):
+    scores = np.empty((len(programs), len(indices), len(METRICS)), np.float64)
+    for column, index in enumerate(indices):
         image_key = (identity, index)
         terminals = terminal_cache.get(image_key)
         if terminals is None:
             terminals = ImageTerminals(images[index], appearance=None if appearance is None else appearance[index])
         hits, misses = terminals.hits, terminals.misses
         memo = ImageMemo(map_cache, (image_key, params))
-        for row, program in enumerate(programs):
-            scores[row, column] = score_image(program, images[index], masks[index], params, terminals, memo)
+        for row, (program, threshold) in enumerate(zip(programs, thresholds)):
+            scores[row, column] = image_metrics(
+                program, images[index], masks[index], params, terminals, memo, threshold=threshold
+            )
         lookups[0] += terminals.hits - hits
         lookups[1] += terminals.misses - misses
         if terminals.nbytes():

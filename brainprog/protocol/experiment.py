@@ -28,7 +28,13 @@ from brainprog.protocol.config import RunConfig
 from brainprog.protocol.locking import RunLock
 from brainprog.protocol.provenance import source_commit, versions
 from brainprog.protocol.results import FINAL, ResultsFolder
-from brainprog.protocol.tables import results_markdown, usage_table, write_generations
+from brainprog.protocol.tables import (
+    baselines_markdown,
+    metrics_markdown,
+    results_markdown,
+    usage_table,
+    write_generations,
+)
 from brainprog.records import read_json
 
 
@@ -73,7 +79,7 @@ class Experiment:
             test_folds = self.config.protocol.test_folds or tuple(range(self.config.data.folds))
             for fold in test_folds:
                 train, test = self._stacks(dataset, folds, fold)
-                self._baselines(fold, test)
+                self._baselines(fold, test, train)
                 for run in range(self.config.protocol.runs_per_fold):
                     self._run_one(fold, run, train, test, resume)
             if self.config.protocol.final_runs:
@@ -143,11 +149,12 @@ class Experiment:
         images, masks = dataset.subset(keys).load_all(resolution=tuple(self.config.data.resolution))
         return ImageStack.write(stacks, prefix, images, masks)
 
-    def _baselines(self, fold, test):
+    def _baselines(self, fold, test, train):
         path = self.folder.baselines_json(fold)
         if not path.exists():
             path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps({"fold": fold, **baseline_scores(test, self.config.ads)}, indent=1))
+            scores = baseline_scores(test, self.config.ads, train=train, seed=self.config.seed)
+            path.write_text(json.dumps({"fold": fold, **scores}, indent=1))
 
     def run_seed(self, group: int | str, run: int) -> np.random.SeedSequence:
         """The child seed of one run; ``group`` is a fold or ``"all"`` (seeded as fold number k = folds)."""
@@ -161,6 +168,7 @@ class Experiment:
             jobs=jobs,
             cache_bytes=self.config.cache_mb * 2**20,
             map_cache_bytes=self.config.map_cache_mb * 2**20,
+            peak_weight=self.config.fitness.peak_weight,
         )
 
     def _run_one(self, group, run, train, test, resume):
@@ -204,16 +212,15 @@ class Experiment:
         state = evolve(gp, seed, evaluator, checkpoint=checkpoint, resume=resume, on_generation=progress)
         bar.close()
         write_generations(folder / "generations.csv", state.stats)
-        test_scores = None
-        if test is not None:
-            tester = self._evaluator(test, 1)
-            test_scores = tester.scores([state.best.program])[0]
+        best = state.best
+        test_metrics = None if test is None else self._evaluator(test, 1).metrics([best.program], [best.threshold])[0]
         summary = {
             "fold": fold,
             "run": run,
-            "train_f": state.best.fitness,
-            "test_f": None if test_scores is None else float(test_scores.mean()),
-            "test_f_per_image": None if test_scores is None else test_scores.tolist(),
+            "train_f": float(best.metrics[:, 0].mean()),
+            "test_f": None if test_metrics is None else float(test_metrics[:, 0].mean()),
+            "test_f_per_image": None if test_metrics is None else test_metrics[:, 0].tolist(),
+            **run_metrics(best, test_metrics),
             "nodes": size(state.best.program),
             "used_kinds": state.best.program.used_kinds(),
             "evolution_seconds": round(state.seconds, 2),
@@ -221,11 +228,16 @@ class Experiment:
             "image_evaluations": evaluator.image_evaluations,
             "caches": evaluator.cache_stats(),
             "resolution": list(self.config.data.resolution),
+            "generations_run": state.generation,
+            "stopped": state.stopped,
         }
+        params = self.config.ads
+        if best.threshold is not None:
+            params = dataclasses.replace(params, proto_threshold=best.threshold)
         write_all_forms(
             folder / "best",
-            state.best.program,
-            self.config.ads,
+            best.program,
+            params,
             {
                 "experiment": self.config.name,
                 "fold": fold,
@@ -240,11 +252,12 @@ class Experiment:
     def _tables(self) -> pd.DataFrame:
         columns = ("fold", "run", "train_f", "test_f", "nodes", "evolution_seconds")
         runs = self.folder.runs()
-        rows = [{k: r.summary[k] for k in columns} for r in runs]
+        rows = [{k: r.summary.get(k) for k in columns + METRIC_COLUMNS} for r in runs]
         table = pd.DataFrame(rows).sort_values(["fold", "run"])
         table.to_csv(self.out / "results.csv", index=False)
         final = [r.summary for r in self.folder.runs(final=True)]
-        text = results_markdown(table, self._baseline_table())
+        baselines = self._baseline_table()
+        text = results_markdown(table, baselines) + metrics_markdown(table, baselines) + baselines_markdown(baselines)
         if final:
             text += (
                 "\nFinal runs, trained on every item (no test set):\n\n| run | train F | nodes |\n|---|---|---|\n"
@@ -261,3 +274,31 @@ class Experiment:
         table = pd.DataFrame(rows)
         table.to_csv(self.out / "baselines.csv", index=False)
         return table
+
+
+METRIC_COLUMNS = (
+    "train_fitness",
+    "train_peak_inside",
+    "train_centroid_inside",
+    "test_peak_inside",
+    "test_centroid_inside",
+    "proto_threshold",
+    "generations_run",
+    "stopped",
+)
+"""Per-run columns of results.csv beyond papers/001's (see :func:`run_metrics`)."""
+
+
+def run_metrics(best, test_metrics) -> dict:
+    """A run's best program: its fitness, the shares of images whose |SM| peak and proto-object centroid
+    lie inside the object (train and test), its threshold (evolved or the stream's: None)."""
+    train = best.metrics.mean(axis=0)
+    test = None if test_metrics is None else test_metrics.mean(axis=0)
+    return {
+        "train_fitness": best.fitness,
+        "train_peak_inside": float(train[1]),
+        "train_centroid_inside": float(train[2]),
+        "test_peak_inside": None if test is None else float(test[1]),
+        "test_centroid_inside": None if test is None else float(test[2]),
+        "proto_threshold": best.threshold,
+    }

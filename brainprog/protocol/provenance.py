@@ -8,7 +8,16 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-PACKAGES = ("numpy", "opencv-contrib-python-headless", "scikit-image", "deap", "loky", "pandas", "matplotlib")
+PACKAGES = (
+    "numpy",
+    "opencv-contrib-python-headless",
+    "scikit-image",
+    "scikit-learn",
+    "deap",
+    "loky",
+    "pandas",
+    "matplotlib",
+)
 
 
 def versions() -> dict:

@@ -102,3 +102,54 @@ def write_generations(path: Path, stats: list) -> None:
         writer.writeheader()
         for row in stats:
             writer.writerow({k: row[k] for k in STAT_COLUMNS})
+
+
+def metrics_markdown(table: pd.DataFrame, baselines: pd.DataFrame) -> str:
+    """Per fold (mean over runs): F, peak-inside and centroid-inside shares, train and test; baselines' too."""
+    lines = [
+        "",
+        "Peak and centroid inside the object (share of images; mean over the runs of a fold):",
+        "",
+        "| fold | train F | train peak in | train centroid in | test F | test peak in | test centroid in | "
+        "Itti-Koch peak in | ellipse centroid in |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+
+    columns = ("train_f", "train_peak_inside", "train_centroid_inside", "test_f", "test_peak_inside")
+    columns += ("test_centroid_inside",)
+    base_columns = ("itti_peak_inside", "ellipse_centroid_inside")
+
+    def cell(frame, column):
+        values = frame[column].dropna() if column in frame else []
+        return f"{values.mean():.3f}" if len(values) else "–"
+
+    for fold, group in list(table.groupby("fold")) + [("all", table)]:
+        base = baselines if fold == "all" else baselines[baselines["fold"] == fold]
+        cells = [cell(group, c) for c in columns] + [cell(base, c) for c in base_columns]
+        lines.append(f"| {fold} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def baselines_markdown(baselines: pd.DataFrame) -> str:
+    """Per test fold: the three baselines' test F (the pixel classifier's as a plain mask F) and its ms/image."""
+    if "pixel_classifier_test_f" not in baselines:
+        return ""
+    lines = [
+        "",
+        "Baselines on the test folds (pixel classifier: scikit-image multiscale features + random forest trained "
+        "on the training folds, its mask scored as a plain mask F):",
+        "",
+        "| fold | Itti-Koch F | central ellipse F | pixel classifier F | pixel classifier ms/image | training s |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in baselines.itertuples():
+        lines.append(
+            f"| {r.fold} | {r.itti_test_f:.3f} | {r.ellipse_test_f:.3f} | {r.pixel_classifier_test_f:.3f} | "
+            f"{r.pixel_classifier_ms_per_image:.1f} | {r.pixel_classifier_training_seconds:.1f} |"
+        )
+    means = baselines.mean(numeric_only=True)
+    lines.append(
+        f"| all | {means.itti_test_f:.3f} | {means.ellipse_test_f:.3f} | {means.pixel_classifier_test_f:.3f} | "
+        f"{means.pixel_classifier_ms_per_image:.1f} | {means.pixel_classifier_training_seconds:.1f} |"
+    )
+    return "\n".join(lines) + "\n"
