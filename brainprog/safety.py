@@ -8,6 +8,7 @@ folder without symbolic links inside, so that nothing outside it is ever written
 
 from __future__ import annotations
 
+import json
 import os
 import stat
 from pathlib import Path
@@ -73,6 +74,17 @@ def read_text(path: Path, *, what: str, error: type[BrainprogError], limit: int 
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise error(f"{path}: not UTF-8 text (bad byte at offset {exc.start})") from None
+
+
+def read_json_document(path: Path, *, what: str, error: type[BrainprogError], limit: int = MAX_TEXT_BYTES):
+    """The JSON document of a regular UTF-8 file of at most ``limit`` bytes; any problem is one ``error`` line."""
+    text = read_text(path, what=what, error=error, limit=limit)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise error(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+    except (ValueError, RecursionError) as exc:
+        raise error(f"{path}: cannot read {what} ({exc.__class__.__name__})") from None
 
 
 def check_name(name: str, *, key: str = "name") -> str:

@@ -29,6 +29,7 @@ import cv2
 import numpy as np
 
 from brainprog.errors import DataError
+from brainprog.safety import read_json_document
 
 FORMAT = "brainprog-appearance"
 VERSION = 1
@@ -228,18 +229,7 @@ def model_from_dict(data) -> AppearanceModel:
 def load_appearance(path: str | Path) -> AppearanceModel:
     """Read an appearance model file; any problem is one :class:`DataError` line naming the file."""
     path = Path(path)
-    try:
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise DataError(f"{path}: larger than {MAX_FILE_BYTES // 2**20} MB, not an appearance model")
-        data = json.loads(path.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise DataError(f"{path}: no such appearance model file") from None
-    except UnicodeDecodeError as exc:
-        raise DataError(f"{path}: not UTF-8 text (bad byte at offset {exc.start})") from None
-    except json.JSONDecodeError as exc:
-        raise DataError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
-    except (OSError, RecursionError, ValueError) as exc:
-        raise DataError(f"{path}: cannot read appearance model ({exc.__class__.__name__})") from None
+    data = read_json_document(path, what="appearance model", error=DataError, limit=MAX_FILE_BYTES)
     try:
         return model_from_dict(data)
     except ValueError as exc:

@@ -45,6 +45,7 @@ from brainprog.ads.saliency import StreamParams, detect
 from brainprog.errors import DataError
 from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.programs.trees import Program
+from brainprog.safety import read_json_document
 from brainprog.tracking.appearance import AppearanceModel, model_from_dict
 from brainprog.tracking.detectors import Measurement
 
@@ -328,18 +329,7 @@ def model_path(path: str | Path) -> Path:
 def load_model(path: str | Path) -> TaughtModel:
     """Read a taught model (a ``model.json`` or the folder holding it); one DataError line naming the file."""
     path = model_path(path)
-    try:
-        if path.stat().st_size > MAX_MODEL_BYTES:
-            raise DataError(f"{path}: larger than {MAX_MODEL_BYTES // 2**20} MB, not a model file")
-        data = json.loads(path.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise DataError(f"{path}: no such model file") from None
-    except UnicodeDecodeError as exc:
-        raise DataError(f"{path}: not UTF-8 text (bad byte at offset {exc.start})") from None
-    except json.JSONDecodeError as exc:
-        raise DataError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
-    except (OSError, RecursionError, ValueError) as exc:
-        raise DataError(f"{path}: cannot read model file ({exc.__class__.__name__})") from None
+    data = read_json_document(path, what="model file", error=DataError, limit=MAX_MODEL_BYTES)
     try:
         return model_from_document(data)
     except (ValueError, TypeError) as exc:
