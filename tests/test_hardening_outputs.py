@@ -188,3 +188,19 @@ def test_a_read_only_out_is_one_line(tmp_path, capsys):
         expect_one_line(run_cli(capsys, "detect", "--program", "itti", HORSE, "--out", locked), str(locked))
     finally:
         os.chmod(locked, 0o700)
+
+
+def test_a_failed_track_rerun_leaves_the_earlier_outputs_whole(tmp_path, capsys):
+    """Family 6: a rerun that fails on a bad frame writes nothing into the folder (staging is discarded)."""
+    import shutil
+
+    video = tmp_path / "swan"
+    shutil.copytree(paths.sample_dir() / "davis2016-blackswan", video)
+    out = tmp_path / "out"
+    argv = ("track", "--video", video, "--tracker", "open", "--out", out)
+    assert run_cli(capsys, *argv)[0] == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    last = sorted((video / "frames").iterdir())[-1]
+    last.write_bytes(last.read_bytes()[:200])  # truncated JPEG: the rerun stops on it
+    expect_one_line(run_cli(capsys, *argv), "truncated")
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import shutil
 from pathlib import Path
 
 from brainprog.datasets.videos import VideoSource
@@ -39,19 +41,28 @@ def track_to_folder(
     """Track ``source`` from ``start_frame``, score every frame, and write :func:`output_files` into ``out``.
 
     ``settings`` (tracker name, program, options) head the summary. Returns the per-frame
-    scores and the summary as written to ``summary.json``.
+    scores and the summary as written to ``summary.json``. Everything is written into a
+    staging folder first and moved into ``out`` only when the run succeeded, so a failed rerun
+    never leaves old and new outputs mixed.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    frames = max(1, len(source) - start_frame)
-    video = AnnotatedVideo(out / "annotated", out / "strip.png", size=source.size, frames=frames)
+    staging = out / f".partial-{os.getpid()}"
+    staging.mkdir()
     try:
-        scores, summary = evaluate(tracker, source, video=video, start_frame=start_frame)
+        frames = max(1, len(source) - start_frame)
+        video = AnnotatedVideo(staging / "annotated", staging / "strip.png", size=source.size, frames=frames)
+        try:
+            scores, summary = evaluate(tracker, source, video=video, start_frame=start_frame)
+        finally:
+            video.close()
+        summary = {"sequence": source.name, "video": str(source.path), "size": list(source.size), **settings, **summary}
+        summary.setdefault("tracker", tracker.name)
+        write_frames_csv(scores, staging / "frames.csv")
+        write_json(staging / "summary.json", summary)
+        draw_track_plots(read_frames_csv(staging / "frames.csv"), summary, staging, size=source.size)
+        for written in staging.iterdir():
+            os.replace(written, out / written.name)
     finally:
-        video.close()
-    summary = {"sequence": source.name, "video": str(source.path), "size": list(source.size), **settings, **summary}
-    summary.setdefault("tracker", tracker.name)
-    write_frames_csv(scores, out / "frames.csv")
-    write_json(out / "summary.json", summary)
-    draw_track_plots(read_frames_csv(out / "frames.csv"), summary, out, size=source.size)
+        shutil.rmtree(staging, ignore_errors=True)  # only what this run wrote
     return scores, summary
