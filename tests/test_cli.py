@@ -180,3 +180,11 @@ def test_the_teach_verb_constants_kept_light_agree_with_the_library():
     assert (
         set(teach.COLOUR_SPACES) == set(appearance.COLOUR_SPACES) and teach.COLOUR_SPACES[0] == teaching.DEFAULT_SPACE
     )
+
+
+def test_a_text_form_export_must_end_in_txt_and_teaching_frames_must_exist(sample_dir, tmp_path, capsys):
+    assert main(["export", "table7", "--out", str(tmp_path / "p.text"), "--format", "text"]) == 2
+    assert "must end in .txt" in capsys.readouterr().err and not (tmp_path / "p.text").exists()
+    video = str(sample_dir / "davis2016-blackswan")
+    assert main(["teach", "--video", video, "--frames", "30-40", "--out", str(tmp_path / "t")]) == 2
+    assert "teaching frame 40 does not exist (the sequence has 25 frames, 0-24)" in capsys.readouterr().err

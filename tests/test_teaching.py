@@ -304,7 +304,7 @@ def test_teach_then_track_cli(tmp_path, sample_dir, capsys):
     assert exited.value.code == 2
     assert main(["teach", "--video", video, "--frames", "30", "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
-    assert "bins must be an integer in [2, 64]" in err and "no frame left to track after teaching frame 30" in err
+    assert "bins must be an integer in [2, 64]" in err and "teaching frame 30 does not exist" in err
     iap = tmp_path / "iap.json"
     iap.write_text(json.dumps({"format": "brainprog-program", "version": 1, "trees": IAP_PROGRAM}))
     assert main(["track", "--program", str(iap), "--video", video, "--tracker", "open"]) == 2

@@ -50,6 +50,8 @@ def run(args) -> int:
     from brainprog.tracking.detectors import load_program_source
 
     fmt = output_format(args.format, args.out)
+    if fmt == "text" and args.out.suffix.lower() != ".txt":
+        raise ProgramError(f"{args.out}: a text-form program file must end in .txt, or it will not load back")
     try:
         if args.source == ITTI:
             if fmt != "text":

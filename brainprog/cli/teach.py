@@ -124,6 +124,11 @@ def run(args) -> int:
     report = human_output(args)
     source = open_video(args.video, masks=args.masks, boxes=args.boxes)
     start = args.frames[-1] + 1
+    if args.frames[-1] >= len(source):
+        raise DataError(
+            f"{source.path}: teaching frame {args.frames[-1]} does not exist (the sequence has {len(source)} frames, "
+            f"0-{len(source) - 1})"
+        )
     if start >= len(source):
         raise DataError(f"{source.path}: no frame left to track after teaching frame {args.frames[-1]}")
     seed = args.seed if args.seed is not None else int(np.random.SeedSequence().entropy % 2**31)

@@ -113,7 +113,12 @@ def register(subparsers) -> None:
     )
     parser.add_argument("--masks", type=Path, help="mask folder for a video file or frame folder")
     parser.add_argument("--boxes", type=Path, help="CSV of boxes (frame,x,y,w,h) for a video file")
-    parser.add_argument("--tracker", choices=tuple(TRACKERS), default="closed", help="tracker (default: closed)")
+    parser.add_argument(
+        "--tracker",
+        choices=tuple(TRACKERS),
+        default=None,
+        help="tracker (default: closed; with --model, open, as teach tracks)",
+    )
     parser.add_argument(
         "--out",
         type=parse_out,
@@ -134,6 +139,8 @@ def run(args) -> int:
     from brainprog.tracking.trackers import tracker_for
 
     source = open_video(args.video, masks=args.masks, boxes=args.boxes, on_error=on_error(args))
+    if args.tracker is None:
+        args.tracker = "open" if args.model is not None else "closed"
     bp = args.tracker in BP_TRACKERS
     detectors = None
     if args.model is not None:

@@ -110,11 +110,8 @@ def _statistics_rows(summary: dict) -> list[list[str]]:
     return rows
 
 
-def _model_program(root: Path, model: dict) -> Path | None:
-    named = model.get("program")
-    candidates = [root / named] if isinstance(named, str) else []
-    candidates += [root / name for name in ("program.json", "best.json", "program.txt", "best.txt")]
-    return next((path for path in candidates if path.is_file()), None)
+TAUGHT_PROGRAMS = (("bottom_up.json", "the bottom-up program"), ("evolved.json", "the program reading Iap"))
+"""The program files ``brainprog teach`` writes next to ``model.json``."""
 
 
 def track_page(root: Path, out: Path) -> Page:
@@ -175,17 +172,21 @@ def _model_section(page: Page, root: Path, model_path: Path) -> None:
     except ValueError:
         page.note(f"{model_path}: not valid JSON.")
         return
-    program = _model_program(root, model) if isinstance(model, dict) else None
-    if program is None:
-        page.note(f"No program file found next to {model_path.name}.")
-    else:
+    found = [(root / name, what) for name, what in TAUGHT_PROGRAMS if (root / name).is_file()]
+    if not found:
+        page.note(f"No program file ({', '.join(name for name, _ in TAUGHT_PROGRAMS)}) next to {model_path.name}.")
+    for program, what in found:
         try:
             loaded = load_program_file(program)
-            page.text(f"Program {program.name}:")
+            page.text(f"{program.name}, {what}:")
             page.code(program_text(loaded.program, params=loaded.params, meta=loaded.meta).rstrip())
         except BrainprogError as exc:
             page.note(str(exc))
-    page.code(json.dumps(model, indent=1)[:4000])
+    settings = (
+        {key: model[key] for key in model if key not in ("programs", "appearance")} if isinstance(model, dict) else {}
+    )
+    page.text("The model's settings (its programs and appearance histograms are in model.json):")
+    page.code(json.dumps(settings, indent=1)[:4000])
 
 
 def bench_page(root: Path, out: Path) -> Page:
