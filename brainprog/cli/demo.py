@@ -7,7 +7,9 @@ from brainprog.cli.options import default_out, parse_jobs, parse_out
 DEMO_TEACHING_FRAMES = 10
 """The demo teaches on the sample sequence's first frames and scores the rest."""
 DEMO_BUDGET = 6.0
-"""Seconds of evolution the demo's teaching step gets."""
+"""Seconds of evolution the demo's teaching step gets (``--quick``: :data:`QUICK_BUDGET`)."""
+QUICK_BUDGET = 2.0
+"""Seconds of teaching evolution in ``demo --quick``."""
 
 
 def register(subparsers) -> None:
@@ -20,7 +22,9 @@ def register(subparsers) -> None:
     )
     parser.add_argument("--jobs", type=parse_jobs, default=2, help="worker processes (default 2)")
     parser.add_argument(
-        "--quick", action="store_true", help="a seconds-long version (3 folds, 10 programs x 3 generations at 64x48)"
+        "--quick",
+        action="store_true",
+        help="a seconds-long version (3 folds, 10 programs x 3 generations at 64x48; 2 s of teaching)",
     )
     parser.set_defaults(func=run)
 
@@ -53,6 +57,7 @@ def run(args) -> int:
     if args.quick:
         config = quick(config)
     out = args.out or default_out("demo-quick" if args.quick else "demo")
+    budget = QUICK_BUDGET if args.quick else DEMO_BUDGET
     folds = len(config.protocol.test_folds) or config.data.folds
     _banner(
         f"1/3 evolve: {config.gp.population} programs x {config.gp.generations} generations, "
@@ -85,7 +90,7 @@ def run(args) -> int:
     count = len(list((video / "frames").iterdir()))
     _banner(
         f"3/3 teach, then track: frames 0-{DEMO_TEACHING_FRAMES - 1} of {video.name} taught "
-        f"({DEMO_BUDGET:g} s of evolution), frames {DEMO_TEACHING_FRAMES}-{count - 1} tracked and scored"
+        f"({budget:g} s of evolution), frames {DEMO_TEACHING_FRAMES}-{count - 1} tracked and scored"
     )
     status = cli_main(
         [
@@ -95,7 +100,7 @@ def run(args) -> int:
             "--frames",
             f"0-{DEMO_TEACHING_FRAMES - 1}",
             "--budget-seconds",
-            str(DEMO_BUDGET),
+            str(budget),
             "--seed",
             str(config.seed if config.seed is not None else 0),
             "--jobs",
