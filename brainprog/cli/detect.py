@@ -82,7 +82,7 @@ def run(args) -> int:
     import numpy as np
 
     from brainprog.datasets.readers import read_mask, read_rgb
-    from brainprog.metrics import f_measure
+    from brainprog.protocol.scoring import detection_scores
     from brainprog.safety import output_folder
     from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector
     from brainprog.tracking.rendering import overlay, to_png
@@ -107,7 +107,7 @@ def run(args) -> int:
         _write_png(args.out / f"{path.stem}_proto.png", found.proto_object.astype(np.uint8) * 255)
         mask_path = _mask_of(path)
         truth = None if mask_path is None else read_mask(mask_path, shape=rgb.shape)
-        f = None if truth is None else f_measure(found.proto_object, truth)[0]
+        f = None if truth is None else detection_scores(found, truth)[0]
         _write_png(
             args.out / f"{path.stem}_overlay.png", overlay(rgb, found.proto_object, found.peak, truth=truth, f=f)
         )

@@ -10,18 +10,23 @@ from __future__ import annotations
 
 import numpy as np
 
+from brainprog.ads.saliency import Detection
 from brainprog.datasets.images import ImageSet
 from brainprog.evolution.fitness import image_scores
 from brainprog.metrics import f_measure
 from brainprog.tracking.detectors import ADSDetector
 
 
+def detection_scores(detection: Detection, truth: np.ndarray) -> tuple[float, float, float]:
+    """(F, precision, recall) of a detection's proto-object; all 0 for a degenerate map, as in training."""
+    return (0.0, 0.0, 0.0) if detection.degenerate else f_measure(detection.proto_object, truth)
+
+
 def detector_scores(detector: ADSDetector, rgb: np.ndarray, truth: np.ndarray) -> tuple[float, float, float]:
     """(F, precision, recall) of one image already at the detector's evaluation resolution."""
     if detector.program is not None:
         return image_scores(detector.program, rgb, truth, detector.params)
-    found = detector.detect(rgb)
-    return (0.0, 0.0, 0.0) if found.degenerate else f_measure(found.proto_object, truth)
+    return detection_scores(detector.detect(rgb), truth)
 
 
 def score_image_set(detector: ADSDetector, image_set: ImageSet) -> dict:

@@ -16,12 +16,12 @@ from matplotlib.patches import Patch
 
 from brainprog.ads.saliency import Detection
 from brainprog.datasets.folds import read_folds_csv, train_test
-from brainprog.metrics import f_measure
 from brainprog.primitives.catalogue import CONSPICUITY_MAPS
 from brainprog.programs.trees import used_maps
 from brainprog.protocol.config import config_from_dict
 from brainprog.protocol.experiment import open_dataset
 from brainprog.protocol.results import ResultsFolder, RunRecord
+from brainprog.protocol.scoring import detection_scores
 from brainprog.tracking.detectors import resolve_detector
 
 PROTO_RGB = (1.0, 0.85, 0.0)
@@ -40,8 +40,8 @@ class Example:
 
     @property
     def scores(self) -> tuple[float, float, float]:
-        """(F, precision, recall) of the proto-object against the truth."""
-        return f_measure(self.detection.proto_object, self.truth)
+        """(F, precision, recall) of the proto-object against the truth (0 for a degenerate map)."""
+        return detection_scores(self.detection, self.truth)
 
 
 def test_examples(config: dict, folder: ResultsFolder, record: RunRecord) -> list[tuple[str, Example, float]]:
