@@ -46,12 +46,11 @@ def _banner(text: str) -> None:
 
 
 def run(args) -> int:
-    import json
-
     from brainprog.cli.main import main as cli_main
     from brainprog.paths import demo_config, sample_dir
     from brainprog.protocol.config import load_config
     from brainprog.protocol.experiment import Experiment
+    from brainprog.records import read_json
 
     config = load_config(demo_config())
     if args.quick:
@@ -70,7 +69,7 @@ def run(args) -> int:
     experiment.run(resume=True)
     print("\n" + (out / "results.md").read_text().split("\n\n")[0])
     best = experiment.folder.best_run()
-    baselines = json.loads(experiment.folder.baselines_json(best.group).read_text())
+    baselines = read_json(experiment.folder.baselines_json(best.group), what="baselines record")
     print(f"\nbest program (fold {best.group}, run {best.run}):")
     print((best.folder / "best.txt").read_text())
     print(

@@ -270,7 +270,7 @@ class Experiment:
 
     def _baseline_table(self) -> pd.DataFrame:
         folds = sorted({r.group for r in self.folder.runs()})
-        rows = [json.loads(self.folder.baselines_json(f).read_text()) for f in folds]
+        rows = [read_json(self.folder.baselines_json(f), what="baselines record") for f in folds]
         table = pd.DataFrame(rows)
         table.to_csv(self.out / "baselines.csv", index=False)
         return table

@@ -10,7 +10,6 @@ Layout::
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +17,7 @@ import pandas as pd
 
 from brainprog.protocol.config import RunConfig, sweep_points
 from brainprog.protocol.experiment import Experiment
+from brainprog.records import read_json
 
 
 def run_sweep(
@@ -42,7 +42,7 @@ def sweep_row(label: str, folder: Path) -> dict:
     """One point's line of the comparison, from its results folder."""
     results = pd.read_csv(folder / "results.csv")
     baselines = pd.read_csv(folder / "baselines.csv")
-    record = json.loads((folder / "experiment.json").read_text())
+    record = read_json(folder / "experiment.json", what="experiment record")
     return {
         "point": label,
         "runs": len(results),

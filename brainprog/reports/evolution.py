@@ -14,6 +14,7 @@ from brainprog.errors import BrainprogError
 from brainprog.programs.trees import KIND_NAMES
 from brainprog.protocol.results import ResultsFolder, RunRecord
 from brainprog.protocol.tables import FOLD_HEADER, fold_rows
+from brainprog.records import read_json
 from brainprog.reports import figures
 from brainprog.reports.detection import example_figure, test_examples
 from brainprog.reports.pages import Page
@@ -174,7 +175,7 @@ def _provenance(page: Page, record: dict, runs: list[RunRecord]) -> None:
 def evolution_page(root: Path, out: Path) -> Page:
     """The report page of the evolution results folder ``root``; figures go to ``out/figures``."""
     folder = ResultsFolder(root)
-    record = json.loads(folder.experiment_json.read_text(encoding="utf-8"))
+    record = read_json(folder.experiment_json, what="experiment record")
     config = record["config"]
     runs = folder.runs()
     every = runs + folder.runs(final=True)
