@@ -51,3 +51,24 @@ def write_json(path: str | Path, data) -> Path:
     tmp.write_text(json_text(data))
     os.replace(tmp, path)
     return path
+
+
+def check_header(
+    data, *, label: str, what: str, fmt: str, version: int, keys: set, optional: set = frozenset()
+) -> None:
+    """Check a versioned JSON document: an object (``label`` names its file, e.g. "an appearance model")
+    that is ``what`` (format ``fmt``, ``version``), with every key of ``keys`` but ``optional`` and no
+    other; ValueError naming the first problem."""
+    if not isinstance(data, dict):
+        raise ValueError(f"{label} file must hold a JSON object")
+    if data.get("format") != fmt:
+        raise ValueError(f"not {what} (format must be {fmt!r}, got {data.get('format')!r})")
+    if data.get("version") != version:
+        noun = label.split(" ", 1)[1]
+        raise ValueError(f"unsupported {noun} version {data.get('version')!r} (expected {version})")
+    unknown = sorted(set(data) - keys)
+    if unknown:
+        raise ValueError(f"unknown key {unknown[0]!r} (known: {', '.join(sorted(keys))})")
+    missing = sorted(keys - optional - set(data))
+    if missing:
+        raise ValueError(f"missing key {missing[0]!r}")

@@ -29,6 +29,7 @@ import cv2
 import numpy as np
 
 from brainprog.errors import DataError
+from brainprog.records import check_header
 from brainprog.safety import read_json_document
 
 FORMAT = "brainprog-appearance"
@@ -199,18 +200,15 @@ def _histogram_from_json(value, name: str, size: int) -> np.ndarray:
 
 def model_from_dict(data) -> AppearanceModel:
     """An :class:`AppearanceModel` from its JSON document; ValueError naming the problem."""
-    if not isinstance(data, dict):
-        raise ValueError("an appearance model file must hold a JSON object")
-    if data.get("format") != FORMAT:
-        raise ValueError(f"not an appearance model (format must be {FORMAT!r}, got {data.get('format')!r})")
-    if data.get("version") != VERSION:
-        raise ValueError(f"unsupported appearance model version {data.get('version')!r} (expected {VERSION})")
-    unknown = sorted(set(data) - _KEYS)
-    if unknown:
-        raise ValueError(f"unknown key {unknown[0]!r} (known: {', '.join(sorted(_KEYS))})")
-    missing = sorted(_KEYS - {"meta"} - set(data))
-    if missing:
-        raise ValueError(f"missing key {missing[0]!r}")
+    check_header(
+        data,
+        label="an appearance model",
+        what="an appearance model",
+        fmt=FORMAT,
+        version=VERSION,
+        keys=_KEYS,
+        optional={"meta"},
+    )
     space, bins, dark, rate = data["space"], data["bins"], data["dark"], data["rate"]
     _check(space, bins, dark, rate)
     if not isinstance(data.get("meta", {}), dict):

@@ -45,6 +45,7 @@ from brainprog.ads.saliency import StreamParams, detect
 from brainprog.errors import DataError
 from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.programs.trees import Program
+from brainprog.records import check_header
 from brainprog.safety import read_json_document
 from brainprog.tracking.appearance import AppearanceModel, model_from_dict
 from brainprog.tracking.detectors import Measurement
@@ -253,18 +254,9 @@ def _settings(cls, value, name: str):
 
 def model_from_document(data) -> TaughtModel:
     """A :class:`TaughtModel` from its ``model.json`` document; ValueError naming the problem."""
-    if not isinstance(data, dict):
-        raise ValueError("a model file must hold a JSON object")
-    if data.get("format") != MODEL_FORMAT:
-        raise ValueError(f"not a taught model (format must be {MODEL_FORMAT!r}, got {data.get('format')!r})")
-    if data.get("version") != MODEL_VERSION:
-        raise ValueError(f"unsupported model version {data.get('version')!r} (expected {MODEL_VERSION})")
-    unknown = sorted(set(data) - _MODEL_KEYS)
-    if unknown:
-        raise ValueError(f"unknown key {unknown[0]!r}")
-    missing = sorted(_MODEL_KEYS - set(data))
-    if missing:
-        raise ValueError(f"missing key {missing[0]!r}")
+    check_header(
+        data, label="a model", what="a taught model", fmt=MODEL_FORMAT, version=MODEL_VERSION, keys=_MODEL_KEYS
+    )
     resolution = data["resolution"]
     if not (
         isinstance(resolution, list)
