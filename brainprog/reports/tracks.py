@@ -186,7 +186,7 @@ def _model_section(page: Page, root: Path, model_path: Path) -> None:
         {key: model[key] for key in model if key not in ("programs", "appearance")} if isinstance(model, dict) else {}
     )
     page.text("The model's settings (its programs and appearance histograms are in model.json):")
-    page.code(json.dumps(settings, indent=1)[:4000])
+    page.code("\n".join(f"{key}: {json.dumps(value)}" for key, value in settings.items())[:4000])
 
 
 def bench_page(root: Path, out: Path) -> Page:
