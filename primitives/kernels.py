@@ -45,6 +45,9 @@ STRUCTURING_ELEMENTS = {
 def finite(image):
     """Clip into [-BOUND, BOUND] and replace NaN by 0; float32 (a float32 input is changed in place)."""
     out = image if isinstance(image, np.ndarray) and image.dtype == np.float32 else np.asarray(image, np.float32)
+    # Most outputs are already in range: two reductions (a NaN fails both tests) instead of a clip and a NaN scan.
+    if out.size and -BOUND <= np.minimum.reduce(out, axis=None) and np.maximum.reduce(out, axis=None) <= BOUND:
+        return out
     np.clip(out, -BOUND, BOUND, out=out)
     if np.isnan(out).any():
         np.nan_to_num(out, copy=False, nan=0.0)

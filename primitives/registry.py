@@ -37,7 +37,11 @@ class Primitive:
     def __call__(self, *args):
         """Apply the primitive and clip the result to finite float32 (inputs are never modified)."""
         with np.errstate(all="ignore"):
-            out = self.function(*args, *self.params)
+            return self.apply(*args)
+
+    def apply(self, *args):
+        """:meth:`__call__` for a caller that has silenced NumPy's floating-point warnings itself."""
+        out = self.function(*args, *self.params)
         if any(out is arg for arg in args):
             out = out.copy()
         return kernels.finite(out)

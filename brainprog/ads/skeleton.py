@@ -85,16 +85,20 @@ def resize_to(image, shape):
     return cv2.resize(image, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
 
 
+_NEIGHBOURHOOD = np.ones((3, 3), np.uint8)
+"""The 3x3 neighbourhood in which a local maximum of N(.) is the largest value."""
+
+
 def itti_normalize(image):
     """Itti's N(.): scale to [0, 1], then multiply by (1 - m)^2, m = mean of the other local maxima.
 
     A constant map gives zeros.
     """
-    low, high = float(image.min()), float(image.max())
+    low, high, _, _ = cv2.minMaxLoc(image)
     if not high - low > EPS:
         return np.zeros_like(image)
     scaled = (image - np.float32(low)) * np.float32(1.0 / (high - low))
-    peaks = (scaled == cv2.dilate(scaled, np.ones((3, 3), np.uint8))) & (scaled > 0.05)
+    peaks = (scaled == cv2.dilate(scaled, _NEIGHBOURHOOD)) & (scaled > 0.05)
     values = scaled[peaks]
     mean_others = (float(values.sum()) - 1.0) / (values.size - 1) if values.size > 1 else 0.0
     return scaled * np.float32((1.0 - mean_others) ** 2)
@@ -118,10 +122,16 @@ def conspicuity(visual_map, centres=CENTRES, deltas=DELTAS, cm_level=CM_LEVEL, l
 
 def is_degenerate(saliency):
     """True when a saliency map cannot define a proto-object (constant, or not finite)."""
-    if not np.all(np.isfinite(saliency)):
+    low, high = float(np.minimum.reduce(saliency, axis=None)), float(np.maximum.reduce(saliency, axis=None))
+    if not (np.isfinite(low) and np.isfinite(high)):  # a NaN makes both reductions NaN
         return True
-    magnitude = np.abs(saliency)
-    return not float(magnitude.max()) - float(magnitude.min()) > EPS * max(1.0, float(magnitude.max()))
+    if low >= 0.0:
+        smallest, largest = low, high
+    elif high <= 0.0:
+        smallest, largest = -high, -low
+    else:
+        smallest, largest = float(np.abs(saliency).min()), max(-low, high)
+    return not largest - smallest > EPS * max(1.0, largest)
 
 
 def proto_object(saliency, shape, threshold=PROTO_THRESHOLD):
@@ -139,5 +149,6 @@ def proto_object(saliency, shape, threshold=PROTO_THRESHOLD):
         mask[py, px] = True
         return mask, (px, py)
     above = (magnitude >= np.float32(threshold * peak)).astype(np.uint8)
-    _, labels = cv2.connectedComponents(above, connectivity=8)
-    return labels == labels[py, px], (px, py)
+    region = np.zeros((shape[0] + 2, shape[1] + 2), np.uint8)
+    cv2.floodFill(above, region, (px, py), 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
+    return region[1:-1, 1:-1].astype(bool), (px, py)

@@ -72,11 +72,18 @@ def centre(box: Sequence[float]) -> tuple[float, float]:
 
 
 def mask_centroid(mask: np.ndarray) -> tuple[float, float] | None:
-    """Centroid ``(x̄, ȳ)`` of the True pixels (papers/001 Eq. 9); None when empty."""
-    ys, xs = np.nonzero(mask)
-    if xs.size == 0:
+    """Centroid ``(x̄, ȳ)`` of the True pixels (papers/001 Eq. 9); None when empty.
+
+    Exact integer sums of the row and column counts, so it equals the mean of the True
+    pixels' coordinates without listing them.
+    """
+    count = np.count_nonzero(mask)
+    if count == 0:
         return None
-    return float(xs.mean()), float(ys.mean())
+    height, width = mask.shape
+    x_sum = int(np.count_nonzero(mask, axis=0) @ np.arange(width))
+    y_sum = int(np.count_nonzero(mask, axis=1) @ np.arange(height))
+    return x_sum / count, y_sum / count
 
 
 @dataclass(frozen=True)

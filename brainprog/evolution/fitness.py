@@ -7,6 +7,7 @@ import numpy as np
 
 from brainprog.ads import skeleton
 from brainprog.ads.saliency import ImageTerminals, StreamParams, saliency
+from brainprog.datasets.videos import mask_centroid
 from brainprog.evolution.caches import ImageMemo, process_caches
 from brainprog.evolution.stacks import ImageStack
 from brainprog.metrics import f_measure
@@ -57,9 +58,8 @@ def image_metrics(
     if found is None:
         return WORST_METRICS
     mask, (px, py) = found
-    ys, xs = np.nonzero(mask)
-    cy, cx = int(round(float(ys.mean()))), int(round(float(xs.mean())))
-    return f_measure(mask, truth)[0], float(truth[py, px]), float(truth[cy, cx])
+    x, y = mask_centroid(mask)
+    return f_measure(mask, truth)[0], float(truth[py, px]), float(truth[int(round(y)), int(round(x))])
 
 
 def image_scores(

@@ -11,6 +11,7 @@ from collections import defaultdict
 from dataclasses import dataclass
 from functools import cache
 
+import numpy as np
 from deap import gp
 
 from brainprog import primitives
@@ -77,12 +78,15 @@ def is_constant(node) -> bool:
 def evaluate_tree(tree, environment):
     """Run a tree: terminals are looked up in ``environment`` (a mapping name -> image)."""
     stack = []
-    for node in reversed(tree):
-        if isinstance(node, gp.Terminal):
-            stack.append(node.value if node.ret is Constant else environment[node.name])
-        else:
-            args = [stack.pop() for _ in range(node.arity)]
-            stack.append(PRIMITIVES[node.name](*args))
+    with np.errstate(all="ignore"):
+        for node in reversed(tree):
+            if isinstance(node, gp.Terminal):
+                stack.append(node.value if node.ret is Constant else environment[node.name])
+            elif node.arity == 1:
+                stack.append(PRIMITIVES[node.name].apply(stack.pop()))
+            else:
+                args = [stack.pop() for _ in range(node.arity)]
+                stack.append(PRIMITIVES[node.name].apply(*args))
     return stack[0]
 
 

@@ -18,6 +18,7 @@ from sklearn.ensemble import RandomForestClassifier
 
 from brainprog.ads.itti import itti_detect
 from brainprog.ads.saliency import StreamParams
+from brainprog.datasets.videos import mask_centroid
 from brainprog.evolution.stacks import ImageStack
 from brainprog.metrics import f_measure
 
@@ -40,8 +41,11 @@ def pixel_features(rgb: np.ndarray) -> np.ndarray:
     return multiscale_basic_features(rgb, channel_axis=-1, sigma_min=1, sigma_max=8).astype(np.float32)
 
 
-def train_pixel_classifier(stack: ImageStack, *, seed: int) -> RandomForestClassifier:
-    """A random forest on :data:`PIXELS_PER_IMAGE` pixels of every image of ``stack``."""
+def train_pixel_classifier(stack: ImageStack, *, seed: int, jobs: int = 1) -> RandomForestClassifier:
+    """A random forest on :data:`PIXELS_PER_IMAGE` pixels of every image of ``stack``, grown on ``jobs`` cores.
+
+    The forest is the same whatever ``jobs``; it predicts on one core (its ms per image is one core's).
+    """
     rng = np.random.default_rng(seed)
     images, masks = stack.arrays()
     rows, labels = [], []
@@ -56,8 +60,8 @@ def train_pixel_classifier(stack: ImageStack, *, seed: int) -> RandomForestClass
         )
         rows.append(features[picks])
         labels.append(truth[picks])
-    forest = RandomForestClassifier(**FOREST, random_state=seed, n_jobs=1)
-    return forest.fit(np.concatenate(rows), np.concatenate(labels))
+    forest = RandomForestClassifier(**FOREST, random_state=seed, n_jobs=jobs)
+    return forest.fit(np.concatenate(rows), np.concatenate(labels)).set_params(n_jobs=1)
 
 
 def pixel_classifier_masks(forest: RandomForestClassifier, stack: ImageStack) -> tuple[list, float]:
@@ -74,17 +78,19 @@ def pixel_classifier_masks(forest: RandomForestClassifier, stack: ImageStack) ->
 
 def _inside(truth: np.ndarray, mask: np.ndarray) -> float:
     """1.0 when the centroid of ``mask`` lies inside ``truth`` (0.0 for an empty mask)."""
-    ys, xs = np.nonzero(mask)
-    if not ys.size:
+    centroid = mask_centroid(mask)
+    if centroid is None:
         return 0.0
-    return float(truth[int(round(float(ys.mean()))), int(round(float(xs.mean())))])
+    return float(truth[int(round(centroid[1])), int(round(centroid[0]))])
 
 
-def baseline_scores(stack: ImageStack, params: StreamParams, *, train: ImageStack | None = None, seed: int = 0) -> dict:
+def baseline_scores(
+    stack: ImageStack, params: StreamParams, *, train: ImageStack | None = None, seed: int = 0, jobs: int = 1
+) -> dict:
     """Test-fold means of the baselines: F, and the |SM| peak / mask centroid inside the object.
 
     Itti-Koch and the central ellipse always; the pixel classifier (with its ms/image) when
-    a ``train`` stack is given.
+    a ``train`` stack is given (its forest grown on ``jobs`` cores).
     """
     images, masks = stack.arrays()
     truths = [np.asarray(m) for m in masks]
@@ -99,7 +105,7 @@ def baseline_scores(stack: ImageStack, params: StreamParams, *, train: ImageStac
     }
     if train is not None:
         started = time.perf_counter()
-        forest = train_pixel_classifier(train, seed=seed)
+        forest = train_pixel_classifier(train, seed=seed, jobs=jobs)
         training_seconds = time.perf_counter() - started
         predicted, ms = pixel_classifier_masks(forest, stack)
         scores |= {

@@ -1,0 +1,118 @@
+"""Wall time of an evolution protocol with this checkout against an earlier commit, side by side.
+
+    python benchmarks/protocol_speed.py                       # fold 0, run 0 of horse_5fold, 2 repeats
+    python benchmarks/protocol_speed.py --full --repeats 1    # the whole horse_5fold protocol
+    python benchmarks/protocol_speed.py --reference 980474b --config experiments/horse_5fold.toml
+
+The reference commit is extracted with ``git archive`` into a temporary folder and run from
+there with this checkout's Python environment (its dependencies are the same); the two are
+run one after the other, alternating, so that both see the same load. Each run is
+``brainprog evolve CONFIG --jobs J --quiet`` in a fresh folder. The script checks that both
+give the same results table (train and test F of every run, bit for bit) and prints the
+ratios: whole command, and evolution alone (the runs' ``evolution_seconds``). The last line
+is ``protocol_speedup=<reference wall / current wall>``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+import tomllib
+from io import BytesIO
+from pathlib import Path
+
+import pandas as pd
+from _common import machine
+
+from brainprog.paths import checkout_root, shared_data_dir
+
+DEFAULT_REFERENCE = "980474b"
+"""The engine before the second round of speed work."""
+
+
+def extract(commit: str, into: Path) -> Path:
+    """The tree of ``commit`` written under ``into``; returns its root."""
+    archive = subprocess.run(
+        ["git", "-C", str(checkout_root()), "archive", commit], check=True, capture_output=True
+    ).stdout
+    root = into / commit
+    with tarfile.open(fileobj=BytesIO(archive)) as tar:
+        tar.extractall(root, filter="data")
+    # A checkout whose primitives install as brainprog.primitives needs that name on the path too.
+    if (root / "primitives").is_dir() and not (root / "brainprog" / "primitives").exists():
+        if "brainprog.primitives" in (root / "pyproject.toml").read_text():
+            (root / "brainprog" / "primitives").symlink_to(root / "primitives")
+    return root
+
+
+def protocol_config(config: Path, *, full: bool, out: Path) -> Path:
+    """The config with ``{shared}`` resolved and, unless ``full``, only fold 0 and one run."""
+    text = config.read_text().replace("{shared}", str(shared_data_dir()))
+    if not full:
+        parsed = tomllib.loads(text)
+        if "protocol" in parsed:
+            text = text.replace("[protocol]", "[protocol]\ntest_folds = [0]", 1)
+        else:
+            text += "\n[protocol]\ntest_folds = [0]\n"
+        runs = parsed.get("protocol", {}).get("runs_per_fold")
+        text = text.replace(f"runs_per_fold = {runs}", "runs_per_fold = 1") if runs else text
+        if runs is None:
+            text = text.replace("[protocol]", "[protocol]\nruns_per_fold = 1", 1)
+    path = out / "protocol.toml"
+    path.write_text(text)
+    return path
+
+
+def run_protocol(source: Path, config: Path, out: Path, jobs: int) -> dict:
+    """Run ``brainprog evolve`` from ``source`` into ``out``; wall seconds and the results table."""
+    env = dict(os.environ, PYTHONPATH=str(source))
+    command = [sys.executable, "-m", "brainprog", "evolve", str(config), "--out", str(out), "--jobs", str(jobs)]
+    started = time.perf_counter()
+    subprocess.run([*command, "--quiet"], check=True, env=env, cwd=out.parent, capture_output=True)
+    wall = time.perf_counter() - started
+    table = pd.read_csv(out / "results.csv")
+    return {"wall": wall, "evolution": float(table["evolution_seconds"].sum()), "table": table}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--reference", default=DEFAULT_REFERENCE, help="commit to compare with")
+    parser.add_argument("--current", help="a commit to measure instead of this working tree")
+    parser.add_argument("--config", type=Path, default=checkout_root() / "experiments" / "horse_5fold.toml")
+    parser.add_argument("--full", action="store_true", help="every fold and run (default: fold 0, run 0)")
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--jobs", type=int, default=2)
+    args = parser.parse_args()
+
+    print(f"machine: {machine()}; load average at start {os.getloadavg()[0]:.1f}")
+    with tempfile.TemporaryDirectory(prefix="brainprog-protocol-speed-") as scratch:
+        scratch = Path(scratch)
+        current = checkout_root() if args.current is None else extract(args.current, scratch)
+        sources = {args.reference: extract(args.reference, scratch), "current": current}
+        config = protocol_config(args.config, full=args.full, out=scratch)
+        print(f"config: {args.config.name} ({'all folds and runs' if args.full else 'fold 0, run 0'}), jobs {args.jobs}")
+        print("\n| repeat | code | wall s | evolution s |\n|---|---|---|---|")
+        results: dict[str, list[dict]] = {name: [] for name in sources}
+        for repeat in range(args.repeats):
+            for name, source in sources.items():
+                result = run_protocol(source, config, scratch / f"{name}-{repeat}", args.jobs)
+                results[name].append(result)
+                print(f"| {repeat} | {name} | {result['wall']:.1f} | {result['evolution']:.1f} |", flush=True)
+        columns = ["fold", "run", "train_f", "test_f"]
+        reference, current = results[args.reference][0]["table"], results["current"][0]["table"]
+        identical = reference[columns].equals(current[columns])
+        print(f"\nsame train and test F in every run: {'yes' if identical else 'NO'}")
+        best = {name: min(r["wall"] for r in runs) for name, runs in results.items()}
+        evolution = {name: min(r["evolution"] for r in runs) for name, runs in results.items()}
+        print(f"evolution alone: {evolution[args.reference] / evolution['current']:.2f}x")
+        print(f"load average at end {os.getloadavg()[0]:.1f}")
+        print(f"protocol_speedup={best[args.reference] / best['current']:.2f}")
+
+
+if __name__ == "__main__":
+    main()
