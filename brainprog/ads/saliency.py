@@ -59,8 +59,8 @@ class Detection:
 class ImageTerminals:
     """The colour terminals of one image and their derivatives, each computed on first use and kept.
 
-    The ten colour channels are computed together; the opponencies, VM_I and every
-    derivative only when a tree reads them. ``hits``/``misses`` count the lookups
+    Every colour channel, the opponencies, VM_I and every derivative are computed only
+    when a tree reads them (with what they need on the way). ``hits``/``misses`` count the lookups
     served from what was kept and those that had to compute. ``appearance`` is the taught
     model's back-projection of the image (float32, H x W), the terminal ``Iap``; a program
     reading ``Iap`` without it fails with :class:`~brainprog.errors.ProgramError`.
@@ -90,19 +90,23 @@ class ImageTerminals:
         if value is not None:
             return value
         if name in COLOUR_CHANNELS:
-            self._values.update(skeleton.colour_channels(self._rgb))
+            skeleton.colour_channel(self._rgb, name, self._values)
         elif name in OPPONENTS:
-            self._compute("Ir")
+            self._compute_rgb()
             self._values.update(skeleton.opponents(self._values))
         elif name in APPEARANCE:
             raise ProgramError(f"the program reads {name}, which needs a taught appearance model (brainprog teach)")
         elif name == "VM_I":
-            self._compute("Ir")
+            self._compute_rgb()
             self._values[name] = skeleton.intensity(self._values)
         else:
             terminal = primitives.TERMINALS[name]
             self._values[name] = terminal.derive(self._compute(terminal.base))
         return self._values[name]
+
+    def _compute_rgb(self) -> None:
+        for channel in ("Ir", "Ig", "Ib"):
+            skeleton.colour_channel(self._rgb, channel, self._values)
 
     def nbytes(self) -> int:
         return sum(v.nbytes for v in self._values.values())

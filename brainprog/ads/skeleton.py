@@ -19,28 +19,48 @@ PROTO_THRESHOLD = 0.3
 """Share of the peak |SM| a pixel needs to join the proto-object (chosen on Itti-Koch, horse set)."""
 
 
+COLOUR_TERMINALS = ("Ir", "Ig", "Ib", "Ic", "Im", "Iy", "Ik", "Ih", "Is", "Iv")
+"""The colour terminals: RGB, CMYK and HSV channels."""
+_RGB = {"Ir": 0, "Ig": 1, "Ib": 2}
+_CMY = {"Ic": "Ir", "Im": "Ig", "Iy": "Ib"}
+
+
+def colour_channel(rgb, name, known):
+    """One colour terminal (see :func:`colour_channels`) of an HxWx3 uint8 RGB image, float32 in [0, 1].
+
+    ``known`` maps the terminals of this image computed so far to their values; the
+    terminal, and those computed on the way to it, are added to it.
+    """
+    value = known.get(name)
+    if value is not None:
+        return value
+    if name in _RGB:
+        value = rgb[..., _RGB[name]] * np.float32(1.0 / 255.0)
+    elif name == "Iv":
+        r, g, b = (colour_channel(rgb, c, known) for c in _RGB)
+        value = np.maximum(np.maximum(r, g), b)
+    elif name == "Ik":
+        value = np.float32(1.0) - colour_channel(rgb, "Iv", known)
+    elif name in _CMY:
+        v = colour_channel(rgb, "Iv", known)
+        value = np.divide(v - colour_channel(rgb, _CMY[name], known), v, out=np.zeros_like(v), where=v > EPS)
+    elif name in ("Ih", "Is"):
+        hsv = cv2.cvtColor(rgb.astype(np.float32) * np.float32(1.0 / 255.0), cv2.COLOR_RGB2HSV)
+        known["Ih"], known["Is"] = hsv[..., 0] * np.float32(1.0 / 360.0), np.ascontiguousarray(hsv[..., 1])
+        return known[name]
+    else:
+        raise KeyError(f"{name!r} is not a colour terminal")
+    known[name] = value
+    return value
+
+
 def colour_channels(rgb):
     """The ten colour terminals of an HxWx3 uint8 RGB image, float32 in [0, 1].
 
     Keys: Ir Ig Ib (RGB), Ic Im Iy Ik (CMYK), Ih Is Iv (HSV).
     """
-    rgbf = rgb.astype(np.float32) * np.float32(1.0 / 255.0)
-    r, g, b = cv2.split(rgbf)
-    v = np.maximum(np.maximum(r, g), b)
-    k = np.float32(1.0) - v
-    h, s, _ = cv2.split(cv2.cvtColor(rgbf, cv2.COLOR_RGB2HSV))
-    return {
-        "Ir": r,
-        "Ig": g,
-        "Ib": b,
-        "Ic": np.divide(v - r, v, out=np.zeros_like(v), where=v > EPS),
-        "Im": np.divide(v - g, v, out=np.zeros_like(v), where=v > EPS),
-        "Iy": np.divide(v - b, v, out=np.zeros_like(v), where=v > EPS),
-        "Ik": k,
-        "Ih": h * np.float32(1.0 / 360.0),
-        "Is": s,
-        "Iv": v,
-    }
+    known = {}
+    return {name: colour_channel(rgb, name, known) for name in COLOUR_TERMINALS}
 
 
 def intensity(channels):
