@@ -1,6 +1,7 @@
 """Speed of fitness evaluation (issue 6): naive, brainprog's Evaluator, exported standalone modules.
 
     python benchmarks/evaluation.py [--quick] [--items 1,2,3,4,5] [--seeds 6,7,8]
+    python benchmarks/evaluation.py --items 6 [--resolution 320x240]   # uncached image-evaluations per second
 
 1. One generation of population 30 on the horse fold-0 training set at the horse_5fold resolution,
    side by side: (a) naive (every individual from scratch), (b) the Evaluator, warm as in a run
@@ -388,6 +389,24 @@ def item5(config, images, masks, folder: Path) -> None:
     print()
 
 
+def item6(config, runs: list, folder: Path, resolution: tuple[int, int]) -> float:
+    """Image-evaluations per second with every cache off (each program on each image from scratch), 1 core."""
+    _, images, masks = horse_train(resolution)
+    images, masks = images[:24], masks[:24]
+    population = list({p.key(): p for run in runs for p in run.population}.values())
+    best = best_cpu = 0.0
+    for _ in range(3):
+        evaluator = Evaluator(fresh_stack(folder, images, masks), config.ads, cache_bytes=0, map_cache_bytes=0)
+        cpu = time.process_time()
+        seconds = timed(lambda: evaluator.scores(population))
+        best = max(best, evaluator.image_evaluations / seconds)
+        best_cpu = max(best_cpu, evaluator.image_evaluations / (time.process_time() - cpu))
+    print(f"### Item 6: uncached image-evaluations per second at {resolution[0]}x{resolution[1]}, 1 core\n")
+    print(f"{len(population)} distinct programs (generation 5 of seeds {[r.seed for r in runs]}) x 24 images, best of 3:")
+    print(f"{best:.0f} per wall second, {best_cpu:.0f} per CPU second\n")
+    return best
+
+
 def _peak_kib(pid: int) -> int:
     with open(f"/proc/{pid}/status") as handle:
         return next(int(line.split()[1]) for line in handle if line.startswith("VmHWM:"))
@@ -454,6 +473,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="item 1, one seed, 32 images (under a minute)")
     parser.add_argument("--items", default="1,2,3,4,5")
     parser.add_argument("--seeds", default="6,7,8")
+    parser.add_argument("--resolution", default="320x240", help="item 6's image size, WxH")
     parser.add_argument("--memory-job", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     cv2.setNumThreads(1)
@@ -480,9 +500,15 @@ def main() -> None:
             item3(config, images, masks, runs[0], folder)
         if "5" in items:
             item5(config, images, masks, folder)
+        uncached = None
+        if "6" in items:
+            width, height = (int(v) for v in args.resolution.lower().split("x"))
+            uncached = item6(config, runs, folder, (width, height))
     if "4" in items:
         item4()
     print(f"load average at end {os.getloadavg()[0]:.2f}")
+    if uncached is not None:
+        print(f"uncached_evals_per_s={uncached:.0f}")
     if totals is not None:
         print(
             f"naive_over_engine={totals['naive'] / totals['warm']:.2f} "
