@@ -402,7 +402,8 @@ def item6(config, runs: list, folder: Path, resolution: tuple[int, int]) -> floa
         best = max(best, evaluator.image_evaluations / seconds)
         best_cpu = max(best_cpu, evaluator.image_evaluations / (time.process_time() - cpu))
     print(f"### Item 6: uncached image-evaluations per second at {resolution[0]}x{resolution[1]}, 1 core\n")
-    print(f"{len(population)} distinct programs (generation 5 of seeds {[r.seed for r in runs]}) x 24 images, best of 3:")
+    seeds = [r.seed for r in runs]
+    print(f"{len(population)} distinct programs (generation 5 of seeds {seeds}) x 24 images, best of 3:")
     print(f"{best:.0f} per wall second, {best_cpu:.0f} per CPU second\n")
     return best
 

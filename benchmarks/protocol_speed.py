@@ -95,7 +95,8 @@ def main() -> None:
         current = checkout_root() if args.current is None else extract(args.current, scratch)
         sources = {args.reference: extract(args.reference, scratch), "current": current}
         config = protocol_config(args.config, full=args.full, out=scratch)
-        print(f"config: {args.config.name} ({'all folds and runs' if args.full else 'fold 0, run 0'}), jobs {args.jobs}")
+        scope = "all folds and runs" if args.full else "fold 0, run 0"
+        print(f"config: {args.config.name} ({scope}), jobs {args.jobs}")
         print("\n| repeat | code | wall s | evolution s |\n|---|---|---|---|")
         results: dict[str, list[dict]] = {name: [] for name in sources}
         for repeat in range(args.repeats):
