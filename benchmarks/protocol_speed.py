@@ -10,13 +10,15 @@ run one after the other, alternating, so that both see the same load. Each run i
 ``brainprog evolve CONFIG --jobs J --quiet`` in a fresh folder. The script checks that both
 give the same results table (train and test F of every run, bit for bit) and prints the
 ratios: whole command, and evolution alone (the runs' ``evolution_seconds``). The last line
-is ``protocol_speedup=<reference wall / current wall>``.
+is ``protocol_speedup=<reference wall / current wall>``. On a shared machine the CPU seconds of each
+command (its worker processes included) are the steadier measure; their ratio is printed too.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tarfile
@@ -69,14 +71,18 @@ def protocol_config(config: Path, *, full: bool, out: Path) -> Path:
 
 
 def run_protocol(source: Path, config: Path, out: Path, jobs: int) -> dict:
-    """Run ``brainprog evolve`` from ``source`` into ``out``; wall seconds and the results table."""
+    """Run ``brainprog evolve`` from ``source`` into ``out``: wall and CPU seconds (with its worker processes),
+    the runs' evolution seconds and the results table."""
     env = dict(os.environ, PYTHONPATH=str(source))
     command = [sys.executable, "-m", "brainprog", "evolve", str(config), "--out", str(out), "--jobs", str(jobs)]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
     subprocess.run([*command, "--quiet"], check=True, env=env, cwd=out.parent, capture_output=True)
     wall = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     table = pd.read_csv(out / "results.csv")
-    return {"wall": wall, "evolution": float(table["evolution_seconds"].sum()), "table": table}
+    return {"wall": wall, "cpu": cpu, "evolution": float(table["evolution_seconds"].sum()), "table": table}
 
 
 def main() -> None:
@@ -97,20 +103,25 @@ def main() -> None:
         config = protocol_config(args.config, full=args.full, out=scratch)
         scope = "all folds and runs" if args.full else "fold 0, run 0"
         print(f"config: {args.config.name} ({scope}), jobs {args.jobs}")
-        print("\n| repeat | code | wall s | evolution s |\n|---|---|---|---|")
+        print("\n| repeat | code | wall s | CPU s | evolution s |\n|---|---|---|---|---|")
         results: dict[str, list[dict]] = {name: [] for name in sources}
         for repeat in range(args.repeats):
             for name, source in sources.items():
                 result = run_protocol(source, config, scratch / f"{name}-{repeat}", args.jobs)
                 results[name].append(result)
-                print(f"| {repeat} | {name} | {result['wall']:.1f} | {result['evolution']:.1f} |", flush=True)
+                print(
+                    f"| {repeat} | {name} | {result['wall']:.1f} | {result['cpu']:.1f} | {result['evolution']:.1f} |",
+                    flush=True,
+                )
         columns = ["fold", "run", "train_f", "test_f"]
         reference, current = results[args.reference][0]["table"], results["current"][0]["table"]
         identical = reference[columns].equals(current[columns])
         print(f"\nsame train and test F in every run: {'yes' if identical else 'NO'}")
         best = {name: min(r["wall"] for r in runs) for name, runs in results.items()}
         evolution = {name: min(r["evolution"] for r in runs) for name, runs in results.items()}
+        cpu = {name: min(r["cpu"] for r in runs) for name, runs in results.items()}
         print(f"evolution alone: {evolution[args.reference] / evolution['current']:.2f}x")
+        print(f"CPU seconds: {cpu[args.reference] / cpu['current']:.2f}x")
         print(f"load average at end {os.getloadavg()[0]:.1f}")
         print(f"protocol_speedup={best[args.reference] / best['current']:.2f}")
 
