@@ -6,7 +6,9 @@
 The program defaults to ``results/davis_frames/best.json`` if it exists, else
 ``results/horse_5fold/best.json``, else the Itti-Koch baseline (``itti``). The time per frame
 is split into the detector (the ADS) and the rest of the tracker; decoding the JPEG frames is
-timed apart and not counted in the tracker's fps.
+timed apart and not counted in the tracker's fps. On a shared machine the tracker's CPU time per
+frame is the steadier measure; ``cpu_fps`` (frames per CPU second of the tracker) is printed before
+the last line.
 """
 
 from __future__ import annotations
@@ -65,6 +67,7 @@ class TimedFrames:
         self.source = source
         self.size = source.size
         self.seconds = 0.0
+        self.cpu_seconds = 0.0
 
     @property
     def skipped(self) -> int:
@@ -73,9 +76,10 @@ class TimedFrames:
     def __iter__(self):
         frames = iter(self.source)
         while True:
-            begin = time.perf_counter()
+            begin, begin_cpu = time.perf_counter(), time.process_time()
             frame = next(frames, None)
             self.seconds += time.perf_counter() - begin
+            self.cpu_seconds += time.process_time() - begin_cpu
             if frame is None:
                 return
             yield frame
@@ -117,13 +121,15 @@ def main(argv=None) -> int:
     print(
         f"{'sequence':28s} {'frames':>6s} {'fps':>7s} {'ADS ms':>7s} {'rest ms':>7s} {'decode ms':>9s} {'prec@20':>7s}"
     )
-    frames = seconds = 0.0
+    frames = seconds = cpu_seconds = 0.0
     for name in names:
         source = open_video(videos / name)
         detector = TimedDetector(resolve_detector(program, resolution=args.resolution))
         tracker = make_tracker("closed", detector, kgain=args.kgain, reacquire=args.reacquire)
         timed = TimedFrames(source)
+        begin_cpu = time.process_time()
         _, summary = evaluate(tracker, timed)
+        cpu_seconds += time.process_time() - begin_cpu - timed.cpu_seconds
         n, spent = summary["frames"], summary["seconds"]
         frames += n
         seconds += spent
@@ -133,6 +139,7 @@ def main(argv=None) -> int:
             f"{1000 * (spent - detector.seconds) / n:7.2f} {1000 * timed.seconds / n:9.1f} "
             f"{precision if precision is not None else float('nan'):7.3f}"
         )
+    print(f"cpu_fps={frames / cpu_seconds:.1f}")
     print(f"fps={frames / seconds:.1f}")
     return 0
 
