@@ -23,9 +23,10 @@ generations = 3
 """
 
 
-def _evolve(tmp_path, name: str, jobs: int, sample_dir) -> ResultsFolder:
+def _evolve(tmp_path, name: str, jobs: int, sample_dir, *, pixel_classifier: bool = True) -> ResultsFolder:
     config = tmp_path / f"{name}.toml"
-    config.write_text(TINY.replace("{horses}", str(sample_dir / "weizmann_horse")))
+    text = TINY.replace("{horses}", str(sample_dir / "weizmann_horse"))
+    config.write_text(text if pixel_classifier else text.replace("[protocol]", "[protocol]\npixel_classifier = false"))
     out = tmp_path / name
     assert main(["evolve", str(config), "--out", str(out), "--jobs", str(jobs), "--quiet"]) == 0
     return ResultsFolder(out)
@@ -47,12 +48,16 @@ def test_a_tiny_experiment_end_to_end_is_reproducible(tmp_path, sample_dir):
         numbers = ("test_f", "nodes", "test_f_per_image")
         assert a.train_f == b.train_f and all(a.summary[k] == b.summary[k] for k in numbers)
         assert (a.folder / "best.txt").read_text() == (b.folder / "best.txt").read_text()
+    baselines = json.loads((one.root / "fold0" / "baselines.json").read_text())
+    assert 0.0 < baselines["pixel_classifier_test_f"] <= 1.0 and 0.0 < baselines["itti_test_f"] <= 1.0
     handed_on = one.handed_on()
     assert handed_on.group == "all" and (one.root / "best.json").read_text() == handed_on.program.read_text()
 
 
 def test_score_of_a_run_on_its_test_fold_equals_the_recorded_test_f(tmp_path, sample_dir):
-    folder = _evolve(tmp_path, "scored", 2, sample_dir)
+    folder = _evolve(tmp_path, "scored", 2, sample_dir, pixel_classifier=False)
+    baselines = json.loads((folder.root / "fold0" / "baselines.json").read_text())
+    assert "pixel_classifier_test_f" not in baselines and 0.0 < baselines["ellipse_test_f"] <= 1.0
     for record in folder.runs():
         result = tmp_path / f"fold{record.group}.json"
         argv = ["score", "--program", str(record.program), "--images", str(sample_dir / "weizmann_horse")]

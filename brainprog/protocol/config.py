@@ -84,6 +84,8 @@ class ProtocolConfig:
     runs_per_fold: int = 6
     final_runs: int = 0
     """Extra runs trained on every item (no test set): the programs to deploy, in OUT/all/."""
+    pixel_classifier: bool = True
+    """Train and score the pixel-classifier baseline on every fold (Itti-Koch and the ellipse always are)."""
 
     def __post_init__(self):
         _at_least("protocol.runs_per_fold", self.runs_per_fold, 1)

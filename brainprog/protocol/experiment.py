@@ -153,7 +153,13 @@ class Experiment:
         path = self.folder.baselines_json(fold)
         if not path.exists():
             path.parent.mkdir(parents=True, exist_ok=True)
-            scores = baseline_scores(test, self.config.ads, train=train, seed=self.config.seed, jobs=self.jobs)
+            scores = baseline_scores(
+                test,
+                self.config.ads,
+                train=train if self.config.protocol.pixel_classifier else None,
+                seed=self.config.seed,
+                jobs=self.jobs,
+            )
             path.write_text(json.dumps({"fold": fold, **scores}, indent=1))
 
     def run_seed(self, group: int | str, run: int) -> np.random.SeedSequence:
