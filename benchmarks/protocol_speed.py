@@ -3,13 +3,16 @@
     python benchmarks/protocol_speed.py                       # fold 0, run 0 of horse_5fold, 2 repeats
     python benchmarks/protocol_speed.py --full --repeats 1    # the whole horse_5fold protocol
     python benchmarks/protocol_speed.py --reference 980474b --config experiments/horse_5fold.toml
+    python benchmarks/protocol_speed.py --same-baselines     # this checkout without the pixel classifier
 
 The reference commit is extracted with ``git archive`` into a temporary folder and run from
 there with this checkout's Python environment (its dependencies are the same); the two are
 run one after the other, alternating, so that both see the same load. Each run is
 ``brainprog evolve CONFIG --jobs J --quiet`` in a fresh folder. The script checks that both
 give the same results table (train and test F of every run, bit for bit) and prints the
-ratios: whole command, and evolution alone (the runs' ``evolution_seconds``). The last line
+ratios: whole command, and evolution alone (the runs' ``evolution_seconds``). ``--same-baselines``
+sets ``protocol.pixel_classifier = false`` for this checkout, so that both compute the same
+baselines (Itti-Koch and the ellipse) when the reference predates the pixel classifier. The last line
 is ``protocol_speedup=<reference wall / current wall>``. On a shared machine the CPU seconds of each
 command (its worker processes included) are the steadier measure; their ratio is printed too.
 """
@@ -52,20 +55,19 @@ def extract(commit: str, into: Path) -> Path:
     return root
 
 
-def protocol_config(config: Path, *, full: bool, out: Path) -> Path:
-    """The config with ``{shared}`` resolved and, unless ``full``, only fold 0 and one run."""
+def protocol_config(config: Path, *, full: bool, out: Path, name: str, extra: str = "") -> Path:
+    """The config with ``{shared}`` resolved, ``extra`` lines added to ``[protocol]`` and, unless ``full``,
+    only fold 0 and one run; written to ``out/name``."""
     text = config.read_text().replace("{shared}", str(shared_data_dir()))
+    if "[protocol]" not in text:
+        text += "\n[protocol]\n"
+    lines = [extra] if extra else []
     if not full:
-        parsed = tomllib.loads(text)
-        if "protocol" in parsed:
-            text = text.replace("[protocol]", "[protocol]\ntest_folds = [0]", 1)
-        else:
-            text += "\n[protocol]\ntest_folds = [0]\n"
-        runs = parsed.get("protocol", {}).get("runs_per_fold")
+        runs = tomllib.loads(text)["protocol"].get("runs_per_fold")
         text = text.replace(f"runs_per_fold = {runs}", "runs_per_fold = 1") if runs else text
-        if runs is None:
-            text = text.replace("[protocol]", "[protocol]\nruns_per_fold = 1", 1)
-    path = out / "protocol.toml"
+        lines += ["test_folds = [0]"] + ([] if runs else ["runs_per_fold = 1"])
+    text = text.replace("[protocol]", "\n".join(["[protocol]", *lines]), 1)
+    path = out / name
     path.write_text(text)
     return path
 
@@ -93,6 +95,7 @@ def main() -> None:
     parser.add_argument("--full", action="store_true", help="every fold and run (default: fold 0, run 0)")
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--same-baselines", action="store_true", help="leave out this checkout's pixel classifier")
     args = parser.parse_args()
 
     print(f"machine: {machine()}; load average at start {os.getloadavg()[0]:.1f}")
@@ -100,14 +103,24 @@ def main() -> None:
         scratch = Path(scratch)
         current = checkout_root() if args.current is None else extract(args.current, scratch)
         sources = {args.reference: extract(args.reference, scratch), "current": current}
-        config = protocol_config(args.config, full=args.full, out=scratch)
+        configs = {
+            args.reference: protocol_config(args.config, full=args.full, out=scratch, name="reference.toml"),
+            "current": protocol_config(
+                args.config,
+                full=args.full,
+                out=scratch,
+                name="current.toml",
+                extra="pixel_classifier = false" if args.same_baselines else "",
+            ),
+        }
         scope = "all folds and runs" if args.full else "fold 0, run 0"
-        print(f"config: {args.config.name} ({scope}), jobs {args.jobs}")
+        same = ", this checkout without the pixel classifier" if args.same_baselines else ""
+        print(f"config: {args.config.name} ({scope}), jobs {args.jobs}{same}")
         print("\n| repeat | code | wall s | CPU s | evolution s |\n|---|---|---|---|---|")
         results: dict[str, list[dict]] = {name: [] for name in sources}
         for repeat in range(args.repeats):
             for name, source in sources.items():
-                result = run_protocol(source, config, scratch / f"{name}-{repeat}", args.jobs)
+                result = run_protocol(source, configs[name], scratch / f"{name}-{repeat}", args.jobs)
                 results[name].append(result)
                 print(
                     f"| {repeat} | {name} | {result['wall']:.1f} | {result['cpu']:.1f} | {result['evolution']:.1f} |",
