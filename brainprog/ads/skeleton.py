@@ -48,8 +48,8 @@ def intensity(channels):
     return (channels["Ir"] + channels["Ig"] + channels["Ib"]) * np.float32(1.0 / 3.0)
 
 
-def opponents(channels):
-    """Itti-Koch broadly tuned red-green and blue-yellow opponencies (rgopon, byopon).
+def broadly_tuned(channels):
+    """Itti-Koch broadly tuned colour channels R, G, B, Y (keys ``R G B Y``), each >= 0.
 
     Hue is decoupled from intensity by dividing by it where it exceeds a tenth of its maximum.
     """
@@ -62,7 +62,13 @@ def opponents(channels):
     green = np.maximum(gn - (rn + bn) * 0.5, 0.0)
     blue = np.maximum(bn - (rn + gn) * 0.5, 0.0)
     yellow = np.maximum((rn + gn) * 0.5 - np.abs(rn - gn) * 0.5 - bn, 0.0)
-    return {"rgopon": finite(red - green), "byopon": finite(blue - yellow)}
+    return {"R": red, "G": green, "B": blue, "Y": yellow}
+
+
+def opponents(channels):
+    """Itti-Koch red-green and blue-yellow opponencies (rgopon, byopon) of the broadly tuned channels."""
+    tuned = broadly_tuned(channels)
+    return {"rgopon": finite(tuned["R"] - tuned["G"]), "byopon": finite(tuned["B"] - tuned["Y"])}
 
 
 def gaussian_pyramid(image, levels=PYRAMID_LEVELS):

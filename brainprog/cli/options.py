@@ -61,14 +61,15 @@ def parse_unit_interval(text: str) -> float:
 
 
 def add_program(parser: argparse.ArgumentParser, *, default: str | None = "itti") -> None:
-    """``--program``: ``itti`` (the hand-designed baseline) or a program file."""
+    """``--program``: ``itti`` (the hand-designed baseline), ``itti-topdown:FILE`` or a program file."""
     parser.add_argument(
         "--program",
         default=default,
         required=default is None,
-        metavar="itti|table7|PROGRAM",
-        help="'itti' (the hand-designed Itti-Koch stream), 'table7' (papers/001 Table 7), "
-        "a program file (.json or .txt) or a run folder" + (f" (default: {default})" if default else ""),
+        metavar="itti|itti-topdown:FILE|table7|PROGRAM",
+        help="'itti' (the hand-designed Itti-Koch stream), 'itti-topdown:FILE' (its top-down weights, "
+        "brainprog fit-baseline), 'table7' (papers/001 Table 7), a program file (.json or .txt) or a run folder"
+        + (f" (default: {default})" if default else ""),
     )
 
 

@@ -109,8 +109,9 @@ def run(args) -> int:
 
     import numpy as np
 
+    from brainprog.ads.topdown import SPEC_PREFIX
     from brainprog.datasets.videos import open_video
-    from brainprog.errors import DataError
+    from brainprog.errors import DataError, ProgramError
     from brainprog.programs.export import write_all_forms
     from brainprog.programs.files import load_program_file
     from brainprog.protocol.teaching import read_teaching_frames, teach
@@ -132,6 +133,11 @@ def run(args) -> int:
     if start >= len(source):
         raise DataError(f"{source.path}: no frame left to track after teaching frame {args.frames[-1]}")
     seed = args.seed if args.seed is not None else int(np.random.SeedSequence().entropy % 2**31)
+    if args.start is not None and str(args.start).startswith(SPEC_PREFIX):
+        raise ProgramError(
+            f"--from {args.start}: a top-down Itti-Koch weights file is not a program (its Gabor orientation "
+            "maps and weights are not primitives), so it cannot warm-start evolution; give a program file"
+        )
     program = None if args.start is None else load_program_file(args.start).program
     frames = read_teaching_frames(source, args.frames)
     print(

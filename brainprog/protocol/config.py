@@ -266,7 +266,7 @@ def _at_most(name, value, high):
         raise ValueError(f"{name} must be <= {high}, got {value}")
 
 
-def _build(cls, data, where: str):
+def build_strict(cls, data, where: str):
     """Instantiate dataclass ``cls`` from a mapping, rejecting unknown keys and wrong types."""
     if not isinstance(data, dict):
         raise ConfigError(f"{where or 'top level'}: expected a table of keys, got {type(data).__name__}")
@@ -281,7 +281,7 @@ def _build(cls, data, where: str):
         name = f"{where}.{key}" if where else key
         hint = hints[key]
         if dataclasses.is_dataclass(hint):
-            values[key] = _build(hint, raw, name)
+            values[key] = build_strict(hint, raw, name)
         else:
             values[key] = _coerce(raw, hint, name)
     try:
@@ -319,17 +319,23 @@ def _coerce(raw, hint, name):
     return raw
 
 
-def load_config(path: Path) -> RunConfig:
-    """Read a TOML (.toml) or YAML (.yaml/.yml) experiment file; errors name the file."""
+def read_config_data(path: Path) -> dict:
+    """The plain data of a TOML (.toml) or YAML (.yaml/.yml) config file; errors name the file."""
     path = Path(path)
     if path.suffix not in (".toml", ".yaml", ".yml"):
         raise ConfigError(f"{path}: config must be .toml, .yaml or .yml")
     text = read_text(path, what="config file", error=ConfigError)
     try:
-        data = tomllib.loads(text) if path.suffix == ".toml" else yaml.load(text, _StrictLoader) or {}
+        return tomllib.loads(text) if path.suffix == ".toml" else yaml.load(text, _StrictLoader) or {}
     except (tomllib.TOMLDecodeError, yaml.YAMLError, ValueError, RecursionError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else exc.__class__.__name__
         raise ConfigError(f"{path}: malformed config ({first[:200]})") from None
+
+
+def load_config(path: Path) -> RunConfig:
+    """Read a TOML (.toml) or YAML (.yaml/.yml) experiment file; errors name the file."""
+    path = Path(path)
+    data = read_config_data(path)
     try:
         config = config_from_dict(data)
     except ConfigError as exc:
@@ -368,7 +374,7 @@ def config_from_dict(data: dict) -> RunConfig:
 
     Every point of a ``sweep`` table is built too, so a bad sweep value is an error here.
     """
-    config = _build(RunConfig, data, "")
+    config = build_strict(RunConfig, data, "")
     sweep_points(config)
     return config
 
@@ -389,7 +395,7 @@ def sweep_points(config: RunConfig) -> list[tuple[str, RunConfig]]:
         for value in values:
             data = base | {section: base[section] | {field_name: value}}
             try:
-                variant = _build(RunConfig, data, "")
+                variant = build_strict(RunConfig, data, "")
             except ConfigError as exc:
                 raise ConfigError(f"sweep.{key} = {value!r}: {exc}") from None
             label = f"{key}={'-'.join(map(str, value)) if isinstance(value, list) else value}"

@@ -1,7 +1,8 @@
-"""Detectors: anything with ``detect(rgb) -> Detection``, by name (``itti``) or program file.
+"""Detectors: anything with ``detect(rgb) -> Detection``, by name (``itti``), weights file or program file.
 
 A :class:`Detector` is the concept (the protocol the trackers need); :class:`ADSDetector`
-runs an artificial dorsal stream (an evolved program or Itti-Koch) as one. A detection is
+runs an artificial dorsal stream (an evolved program, Itti-Koch or the top-down weighted
+Itti-Koch of ``itti-topdown:FILE``) as one. A detection is
 measured in frame coordinates by :func:`measure_detection`.
 """
 
@@ -17,6 +18,7 @@ import numpy as np
 
 from brainprog.ads.itti import itti_detect
 from brainprog.ads.saliency import Detection, StreamParams, detect
+from brainprog.ads.topdown import SPEC_PREFIX, TopDownWeights, load_weights
 from brainprog.errors import ProgramError
 from brainprog.paths import BUILTIN_PROGRAMS, builtin_program
 from brainprog.programs.files import load_program_file
@@ -37,7 +39,8 @@ class ADSDetector:
 
     ``resolution`` is (width, height) or None for the frame's own size; the proto-object
     and peak are always returned in frame coordinates. ``all_maps`` also computes the
-    conspicuity maps the EFI does not read (for display).
+    conspicuity maps the EFI does not read (for display). Without a ``program`` it runs
+    Itti-Koch, weighted by ``topdown`` when given.
     """
 
     def __init__(
@@ -48,14 +51,18 @@ class ADSDetector:
         params: StreamParams = StreamParams(),
         resolution: tuple[int, int] | None = None,
         all_maps: bool = False,
+        topdown: TopDownWeights | None = None,
     ):
         self.name = name
         self.program = program
+        self.topdown = topdown
         self.params = params
         self.resolution = resolution
         self.all_maps = all_maps
 
     def _run(self, rgb: np.ndarray) -> Detection:
+        if self.topdown is not None:
+            return self.topdown.detect(rgb)
         if self.program is None:
             return itti_detect(rgb, self.params)
         return detect(self.program, rgb, self.params, all_maps=self.all_maps)
@@ -98,12 +105,21 @@ def resolve_detector(
     params: StreamParams | None = None,
     all_maps: bool = False,
 ) -> ADSDetector:
-    """``"itti"`` for the Itti-Koch baseline, or the path of a program file (.json or .txt) or run folder.
+    """``"itti"`` for the Itti-Koch baseline, ``"itti-topdown:FILE"`` for a top-down weights file
+    (``brainprog fit-baseline``), or the path of a program file (.json or .txt) or run folder.
 
     ``resolution`` is (width, height), None for each frame's own size, or the default
-    ``"program"``: the evaluation resolution recorded in the program file (``meta.resolution``),
-    else the frame's own size.
+    ``"program"``: the evaluation resolution recorded in the program or weights file
+    (``meta.resolution``, ``resolution``), else the frame's own size.
     """
+    if spec.startswith(SPEC_PREFIX):
+        path = Path(spec.removeprefix(SPEC_PREFIX))
+        topdown = load_weights(path)
+        if resolution == PROGRAM_RESOLUTION:
+            resolution = topdown.resolution
+        return ADSDetector(
+            f"{topdown.method}:{path.stem}", params=topdown.params, resolution=resolution, topdown=topdown
+        )
     if spec == "itti":
         native = resolution == PROGRAM_RESOLUTION or resolution is None
         return ADSDetector("itti", params=params or StreamParams(), resolution=None if native else resolution)

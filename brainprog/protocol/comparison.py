@@ -1,0 +1,430 @@
+"""One comparison of every attention method on the same data, as a reviewer asks for it.
+
+Images: every method is scored on the test folds of an evolution's results folder (its
+``folds.csv``), through the one scorer (:func:`~brainprog.protocol.scoring.score_image_set`;
+the pixel classifier's mask and the ellipse as plain mask F, as in ``baselines.csv``). The
+evolved programs are the folder's per-fold best runs (by training F), not evolved again.
+
+Trackers: on every sequence, every method is scored from the frame after the last teaching
+frame through the one tracking scorer (:func:`~brainprog.tracking.scoring.evaluate`), as
+``brainprog teach`` and ``benchmarks/teach_track.py`` score them.
+
+Every method says what it was given (:data:`GIVEN`).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from brainprog.errors import ConfigError
+from brainprog.paths import SHARED, expand_shared
+from brainprog.protocol.config import build_strict, read_config_data
+from brainprog.safety import MAX_RESOLUTION_SIDE, MAX_SEED, MIN_IMAGE_SIDE, check_name
+
+IMAGE_METHODS = ("evolved", "itti", "itti-topdown", "itti-topdown-context", "pixel-classifier", "central-ellipse")
+"""Methods scored on the image folds."""
+TRACKER_METHODS = (
+    "taught",
+    "evolved",
+    "itti",
+    "itti-topdown",
+    "itti-topdown-context",
+    "csrt",
+    "kcf",
+    "frame-centre",
+    "frozen",
+)
+"""Methods scored on the sequences."""
+ROWS = (
+    ("Evolved programs (brain programming)", "evolved", "evolved"),
+    ("Taught model (teach: evolved + appearance, ensemble)", None, "taught"),
+    ("Itti-Koch", "itti", "itti"),
+    ("Top-down Itti-Koch (papers/003 §4.2.1)", "itti-topdown", "itti-topdown"),
+    ("Top-down Itti-Koch, context network (§4.2.2)", "itti-topdown-context", "itti-topdown-context"),
+    ("Pixel classifier (features + random forest)", "pixel-classifier", None),
+    ("Central ellipse / frame centre", "central-ellipse", "frame-centre"),
+    ("CSRT", None, "csrt"),
+    ("KCF", None, "kcf"),
+    ("Frozen last taught centroid", None, "frozen"),
+)
+"""The table's rows: label, image method, tracker method (None: not run on that part)."""
+GIVEN = {
+    ("images", "evolved"): "training folds (evolution; the results folder's best run per fold)",
+    ("images", "itti"): "nothing",
+    ("images", "itti-topdown"): "training folds (weights fitted per image, averaged)",
+    ("images", "itti-topdown-context"): "training folds (weights per image, network on map energies)",
+    ("images", "pixel-classifier"): "training folds (500 pixels an image)",
+    ("images", "central-ellipse"): "nothing",
+    ("trackers", "taught"): "teaching frames' masks (evolution, appearance); last teaching box",
+    ("trackers", "evolved"): "nothing of the video (the images' handed-on program, open loop)",
+    ("trackers", "itti"): "nothing (open loop)",
+    ("trackers", "itti-topdown"): "teaching frames' masks (weights), open loop",
+    ("trackers", "itti-topdown-context"): "teaching frames' masks (weights, network), open loop",
+    ("trackers", "csrt"): "last teaching frame's box",
+    ("trackers", "kcf"): "last teaching frame's box",
+    ("trackers", "frame-centre"): "nothing",
+    ("trackers", "frozen"): "last teaching frame's mask",
+}
+TRACKER_KEYS = ("inside_rate", "precision_20px", "success_rate", "mean_center_error_px", "lost_rate", "fps")
+"""Per-sequence numbers kept for every tracker."""
+
+
+def _resolution(name: str, value) -> None:
+    if len(value) != 2 or not MIN_IMAGE_SIDE <= min(value) <= max(value) <= MAX_RESOLUTION_SIDE:
+        raise ValueError(
+            f"{name} must be [width, height], each in [{MIN_IMAGE_SIDE}, {MAX_RESOLUTION_SIDE}], got {list(value)}"
+        )
+
+
+def _methods(name: str, value: tuple[str, ...], known: tuple[str, ...]) -> None:
+    unknown = [m for m in value if m not in known]
+    if unknown:
+        raise ValueError(f"{name}: unknown method {unknown[0]!r} (known: {', '.join(known)})")
+
+
+@dataclass(frozen=True)
+class ImagePart:
+    """The image comparison: an image set, and the results folder whose folds and programs are compared."""
+
+    path: str = ""
+    """The image set (images/ and masks/); relative to the config file, '{shared}' as in experiment configs."""
+    results: str = ""
+    """An evolution's results folder: its folds.csv is the split, its per-fold best runs the evolved row."""
+    resolution: tuple[int, int] = (160, 120)
+    """Evaluation resolution (width, height) of every method (the evolution's)."""
+    methods: tuple[str, ...] = IMAGE_METHODS
+
+    def __post_init__(self):
+        _resolution("images.resolution", self.resolution)
+        _methods("images.methods", self.methods, IMAGE_METHODS)
+
+
+@dataclass(frozen=True)
+class TrackerPart:
+    """The tracker comparison: sequences, teaching frames, and the evolved program run open loop."""
+
+    videos: str = ""
+    """A folder of sequences (DAVIS-style folders)."""
+    sequences: tuple[str, ...] = ()
+    """Sequence folder names; empty: every folder of ``videos`` whose name starts with 'davis2016-'."""
+    quick_sequences: int = 3
+    """With ``--quick``: only the first this many sequences."""
+    teaching_frames: str = "0-9"
+    """Frames whose annotation the taught methods are given (scored from the frame after the last)."""
+    budget_seconds: float = 10.0
+    """Seconds of evolution of the taught model per sequence."""
+    jobs: int = 1
+    """Worker processes of the taught model's evolution."""
+    program: str = ""
+    """The evolved program run open loop ('evolved'): a program file or run folder (relative to the config)."""
+    resolution: tuple[int, int] = (214, 120)
+    """Tracking resolution of Itti-Koch and the top-down variants (the teaching resolution)."""
+    methods: tuple[str, ...] = TRACKER_METHODS
+
+    def __post_init__(self):
+        _resolution("trackers.resolution", self.resolution)
+        _methods("trackers.methods", self.methods, TRACKER_METHODS)
+        if not (math.isfinite(self.budget_seconds) and self.budget_seconds > 0):
+            raise ValueError(f"trackers.budget_seconds must be > 0, got {self.budget_seconds}")
+        if not 1 <= self.quick_sequences <= 1000:
+            raise ValueError(f"trackers.quick_sequences must lie in [1, 1000], got {self.quick_sequences}")
+        if not 1 <= self.jobs <= 256:
+            raise ValueError(f"trackers.jobs must lie in [1, 256], got {self.jobs}")
+        from brainprog.protocol.teaching import parse_frames
+
+        parse_frames(self.teaching_frames)
+
+
+@dataclass(frozen=True)
+class CompareConfig:
+    """A comparison: its name (the results folder ``results/<name>``), seed and two parts."""
+
+    name: str = "compare"
+    seed: int = 0
+    """Seed of the pixel classifier, the context networks and the taught models."""
+    images: ImagePart = field(default_factory=ImagePart)
+    trackers: TrackerPart = field(default_factory=TrackerPart)
+
+    def __post_init__(self):
+        check_name(self.name)
+        if not 0 <= self.seed <= MAX_SEED:
+            raise ValueError(f"seed must lie in [0, 2**63 - 1], got {self.seed}")
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _absolute(value: str, folder: Path) -> str:
+    if not value or SHARED in value or Path(value).is_absolute():
+        return value
+    return str((folder / value).resolve())
+
+
+def load_compare_config(path: Path) -> CompareConfig:
+    """Read a comparison config (TOML or YAML); relative paths resolve against its folder."""
+    path = Path(path)
+    data = read_config_data(path)
+    try:
+        config = build_strict(CompareConfig, data, "")
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    images = {k: _absolute(getattr(config.images, k), path.parent) for k in ("path", "results")}
+    trackers = {k: _absolute(getattr(config.trackers, k), path.parent) for k in ("videos", "program")}
+    return CompareConfig(
+        config.name,
+        config.seed,
+        ImagePart(**(asdict(config.images) | images)),
+        TrackerPart(**(asdict(config.trackers) | trackers)),
+    )
+
+
+def _required(value: str, key: str) -> Path:
+    if not value:
+        raise ConfigError(f"{key} is not set")
+    return expand_shared(value)
+
+
+# ---- images ---------------------------------------------------------------------------------------------
+
+ADS_METHODS = ("evolved", "itti", "itti-topdown", "itti-topdown-context")
+"""Image methods that are a saliency map with a proto-object (scored through the one scorer, with a peak)."""
+
+
+def _peak_inside(detector, images, truths) -> float:
+    """The share of images whose |SM| peak lies inside the object (what papers/003's e_ROI aims at)."""
+    return float(
+        np.mean(
+            [truth[peak[1], peak[0]] for truth, peak in ((t, detector.detect(i).peak) for i, t in zip(images, truths))]
+        )
+    )
+
+
+def compare_images(part: ImagePart, *, seed: int, log=print) -> list[dict]:
+    """One row per (fold, method): ``fold``, ``method``, ``n``, ``mean_f`` (and what the method needed)."""
+    from brainprog.ads.topdown import fit_images, fit_topdown
+    from brainprog.datasets.folds import read_folds_csv, train_test
+    from brainprog.datasets.images import ImageSet
+    from brainprog.evolution.stacks import ImageStack
+    from brainprog.metrics import f_measure
+    from brainprog.protocol.baselines import central_ellipse, pixel_classifier_masks, train_pixel_classifier
+    from brainprog.protocol.results import ResultsFolder
+    from brainprog.protocol.scoring import score_image_set
+    from brainprog.tracking.detectors import ADSDetector, resolve_detector
+
+    results = ResultsFolder(_required(part.results, "images.results"))
+    mapping, _ = read_folds_csv(results.folds_csv)
+    image_set = ImageSet.open(_required(part.path, "images.path"))
+    stems = [s for s in image_set.stems if s in mapping]
+    missing = sorted(set(mapping) - set(stems))
+    if missing:
+        raise ConfigError(f"{results.folds_csv}: item {missing[0]!r} is not in the image set {image_set.root}")
+    resolution = tuple(part.resolution)
+    loaded = dict(zip(stems, zip(*image_set.subset(stems).load_all(resolution=resolution))))
+    fits = {}
+    if {"itti-topdown", "itti-topdown-context"} & set(part.methods):
+        began = time.perf_counter()
+        fits = dict(zip(stems, fit_images([loaded[s][0] for s in stems], [loaded[s][1] for s in stems])))
+        log(f"  top-down weights fitted on each of {len(stems)} images in {time.perf_counter() - began:.1f} s")
+    best = results.best_per_fold() if "evolved" in part.methods else {}
+    rows = []
+    for fold in sorted(set(mapping.values())):
+        train, test = train_test(mapping, fold)
+        test_set = image_set.subset(test)
+        truths = [loaded[s][1] for s in test]
+        for method in part.methods:
+            began = time.perf_counter()
+            extra = {}
+            if method == "evolved":
+                if fold not in best:
+                    raise ConfigError(f"{results.root}: no finished run of fold {fold}")
+                record = best[fold]
+                detector = resolve_detector(str(record.program), resolution=resolution)
+                extra = {"run": record.run, "recorded_test_f": record.summary.get("test_f")}
+            elif method == "itti":
+                detector = resolve_detector("itti", resolution=resolution)
+            elif method in ("itti-topdown", "itti-topdown-context"):
+                weights = fit_topdown([fits[s] for s in train], method=method, seed=seed, resolution=resolution)
+                detector = ADSDetector(method, params=weights.params, resolution=resolution, topdown=weights)
+                extra = {"weights": weights.weights} if weights.weights is not None else {}
+            elif method == "pixel-classifier":
+                with tempfile.TemporaryDirectory(prefix="brainprog-compare-") as folder:
+                    train_stack = ImageStack.write(
+                        Path(folder), "train", [loaded[s][0] for s in train], [loaded[s][1] for s in train]
+                    )
+                    test_stack = ImageStack.write(Path(folder), "test", [loaded[s][0] for s in test], truths)
+                    forest = train_pixel_classifier(train_stack, seed=seed)
+                    masks, ms = pixel_classifier_masks(forest, test_stack)
+                mean_f = float(np.mean([f_measure(m, t)[0] for m, t in zip(masks, truths)]))
+                extra = {"ms_per_image": ms}
+            else:
+                mean_f = float(np.mean([f_measure(central_ellipse(t.shape), t)[0] for t in truths]))
+            if method in ADS_METHODS:
+                mean_f = score_image_set(detector, test_set)["mean_f"]
+                extra["peak_inside"] = _peak_inside(detector, [loaded[s][0] for s in test], truths)
+            seconds = time.perf_counter() - began
+            rows.append(
+                {"fold": fold, "method": method, "n_train": len(train), "n": len(test), "mean_f": mean_f}
+                | {"seconds": round(seconds, 2)}
+                | extra
+            )
+            log(f"  fold {fold} {method:22s} test F {mean_f:.3f} ({seconds:.1f} s)")
+    return rows
+
+
+# ---- trackers -------------------------------------------------------------------------------------------
+
+
+def tracker_sequences(part: TrackerPart, *, quick: bool) -> list[Path]:
+    """The sequence folders compared (the first ``quick_sequences`` with ``quick``)."""
+    videos = _required(part.videos, "trackers.videos")
+    if not videos.is_dir():
+        raise ConfigError(f"{videos}: trackers.videos is not a folder")
+    if part.sequences:
+        paths = [videos / name for name in part.sequences]
+        absent = [p for p in paths if not p.is_dir()]
+        if absent:
+            raise ConfigError(f"{absent[0]}: no such sequence (trackers.sequences)")
+    else:
+        paths = sorted(p for p in videos.iterdir() if p.is_dir() and p.name.startswith("davis2016-"))
+        if not paths:
+            raise ConfigError(f"{videos}: no davis2016-* sequence")
+    return paths[: part.quick_sequences] if quick else paths
+
+
+def _trackers(part: TrackerPart, source, frames, *, seed: int, log) -> list[tuple[str, object]]:
+    """(method, tracker) of every method for one sequence, fitted or taught on ``frames``."""
+    from brainprog.ads.topdown import fit_images, fit_topdown
+    from brainprog.datasets.videos import mask_centroid
+    from brainprog.protocol.teaching import teach
+    from brainprog.tracking.attention import Attention
+    from brainprog.tracking.detectors import ADSDetector, load_detectors
+    from brainprog.tracking.trackers import FixedPointTracker, make_tracker, tracker_for
+
+    trackers = []
+    fits = None
+    width, height = source.size
+    for method in part.methods:
+        if method == "taught":
+            began = time.perf_counter()
+            model = teach(
+                frames, budget_seconds=part.budget_seconds, seed=seed, jobs=part.jobs, resolution=tuple(part.resolution)
+            )
+            log(f"    taught in {time.perf_counter() - began:.1f} s")
+            trackers.append((method, make_tracker("open", attention=Attention(model))))
+        elif method == "evolved":
+            if not part.program:
+                raise ConfigError("trackers.program is not set (the evolved program the 'evolved' row runs)")
+            trackers.append((method, tracker_for("open", load_detectors(part.program), source.size)))
+        elif method == "itti":
+            detector = ADSDetector("itti", resolution=tuple(part.resolution))
+            trackers.append((method, make_tracker("open", detector)))
+        elif method in ("itti-topdown", "itti-topdown-context"):
+            fits = fits or fit_images(frames.images, frames.masks)
+            weights = fit_topdown(fits, method=method, seed=seed, resolution=tuple(part.resolution))
+            detector = ADSDetector(method, params=weights.params, resolution=weights.resolution, topdown=weights)
+            trackers.append((method, make_tracker("open", detector)))
+        elif method in ("csrt", "kcf"):
+            trackers.append((method, make_tracker(method)))
+        elif method == "frame-centre":
+            trackers.append((method, FixedPointTracker("centre", ((width - 1) / 2, (height - 1) / 2))))
+        else:
+            last = next(f for f in source if f.index == frames.indices[-1])
+            point = mask_centroid(last.truth.mask) if last.truth.mask is not None else last.truth.centre
+            trackers.append((method, FixedPointTracker("frozen", point)))
+    return trackers
+
+
+def compare_trackers(part: TrackerPart, *, seed: int, quick: bool, log=print) -> list[dict]:
+    """One row per (sequence, method) with :data:`TRACKER_KEYS`, scored from the frame after teaching."""
+    from brainprog.datasets.videos import open_video
+    from brainprog.protocol.teaching import parse_frames, read_teaching_frames
+    from brainprog.tracking.scoring import evaluate
+
+    indices = parse_frames(part.teaching_frames)
+    start = indices[-1] + 1
+    rows = []
+    for path in tracker_sequences(part, quick=quick):
+        source = open_video(path)
+        log(f"  {source.name} ({len(source)} frames, scored from {start})")
+        frames = read_teaching_frames(source, indices, resolution=tuple(part.resolution))
+        for method, tracker in _trackers(part, source, frames, seed=seed, log=log):
+            _, summary = evaluate(tracker, source, start_frame=start)
+            rows.append({"sequence": source.name, "method": method} | {k: summary[k] for k in TRACKER_KEYS})
+            log(
+                f"    {method:22s} inside {_fmt(summary['inside_rate'])}  precision@20px "
+                f"{_fmt(summary['precision_20px'])}  success {_fmt(summary['success_rate'])}"
+            )
+    return rows
+
+
+# ---- the table ------------------------------------------------------------------------------------------
+
+
+def _fmt(value, digits: int = 3) -> str:
+    return "–" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
+
+
+def _mean(values) -> float | None:
+    kept = [v for v in values if v is not None and math.isfinite(v)]
+    return float(np.mean(kept)) if kept else None
+
+
+def summary_rows(image_rows: list[dict], tracker_rows: list[dict]) -> list[dict]:
+    """The table's rows (:data:`ROWS` that were run): per-fold F mean and σ, tracker means over sequences."""
+    out = []
+    for label, image_method, tracker_method in ROWS:
+        folds = [r["mean_f"] for r in image_rows if r["method"] == image_method]
+        runs = [r for r in tracker_rows if r["method"] == tracker_method]
+        if not folds and not runs:
+            continue
+        row = {"label": label, "image_method": image_method if folds else None}
+        row["tracker_method"] = tracker_method if runs else None
+        row["image_given"] = GIVEN[("images", image_method)] if folds else None
+        row["test_f"] = float(np.mean(folds)) if folds else None
+        row["test_f_sd"] = float(np.std(folds, ddof=1)) if len(folds) > 1 else None
+        row["peak_inside"] = _mean([r.get("peak_inside") for r in image_rows if r["method"] == image_method])
+        row["folds"] = len(folds)
+        row["tracker_given"] = GIVEN[("trackers", tracker_method)] if runs else None
+        row["sequences"] = len(runs)
+        row |= {key: _mean([r[key] for r in runs]) for key in TRACKER_KEYS}
+        out.append(row)
+    return out
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """The comparison as one Markdown table."""
+    lines = [
+        "| method | given (images) | test F, mean ± σ over folds | peak inside | given (tracking) | inside "
+        "| precision@20px | success (IoU > 0.5) | fps |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        f = (
+            "–"
+            if row["test_f"] is None
+            else _fmt(row["test_f"]) + ("" if row["test_f_sd"] is None else f" ± {_fmt(row['test_f_sd'])}")
+        )
+        lines.append(
+            f"| {row['label']} | {row['image_given'] or '–'} | {f} | {_fmt(row['peak_inside'])} | "
+            f"{row['tracker_given'] or '–'} | "
+            f"{_fmt(row['inside_rate'])} | {_fmt(row['precision_20px'])} | {_fmt(row['success_rate'])} | "
+            f"{_fmt(row['fps'], 0)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_csv(path: Path, rows: list[dict]) -> Path:
+    """``rows`` as CSV, columns in first-seen order (nested values as their text)."""
+    columns = list(dict.fromkeys(key for row in rows for key in row))
+    with path.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
