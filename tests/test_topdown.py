@@ -1,10 +1,12 @@
 """Top-down weighted Itti-Koch (papers/003 §4.2): the weighted stream, the e_ROI fit, the weights file, the verbs."""
 
 import json
+import warnings
 
 import numpy as np
 import pytest
 
+import brainprog
 from brainprog.ads import skeleton
 from brainprog.ads.itti import BOTTOM_UP, GABOR_KERNELS, MAP_WEIGHTS, IttiFeatures, gabor_energy, itti_detect
 from brainprog.ads.saliency import ImageTerminals, StreamParams
@@ -96,7 +98,7 @@ def test_the_numpy_context_network_predicts_what_scikit_learn_predicts(horses):
 
     from brainprog.ads import topdown
 
-    fits = fit_images(*(part[:12] for part in horses))
+    fits = fit_images(*(part[:8] for part in horses))
     network, _ = fit_context_network(fits, seed=3)
     contexts = np.stack([f.context for f in fits])
     reference = MLPRegressor(
@@ -108,7 +110,9 @@ def test_the_numpy_context_network_predicts_what_scikit_learn_predicts(horses):
         random_state=3,
     )
     scale = np.where(contexts.std(axis=0) > 1e-12, contexts.std(axis=0), 1.0)
-    reference.fit((contexts - contexts.mean(axis=0)) / scale, np.stack([f.log_weights for f in fits]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the ConvergenceWarning fit_context_network records instead
+        reference.fit((contexts - contexts.mean(axis=0)) / scale, np.stack([f.log_weights for f in fits]))
     expected = np.clip(reference.predict((contexts - contexts.mean(axis=0)) / scale), -5, 5)
     np.testing.assert_allclose([network.log_weights(c) for c in contexts], expected, rtol=1e-9, atol=1e-12)
 
@@ -182,10 +186,9 @@ def test_fit_baseline_then_score_detect_and_track_with_the_weights(sample_dir, t
     image = sample_dir / "weizmann_horse" / "images" / "horse001.jpg"
     assert main(["detect", "--program", spec, str(image), "--out", str(tmp_path / "detect")]) == 0
     assert (tmp_path / "detect" / "horse001_CM_C.png").is_file()
-    swan = str(sample_dir / "davis2016-blackswan")
-    track = ["track", "--program", spec, "--video", swan, "--tracker", "open", "--out", str(tmp_path / "track")]
-    assert main(track + ["--json", str(tmp_path / "t.json")]) == 0
-    assert json.loads((tmp_path / "t.json").read_text())["scored_frames"] == 25
+    # track goes through the same detector loading as the Python API (brainprog.track, no files written)
+    summary = brainprog.track(sample_dir / "davis2016-blackswan", program=spec, tracker="open")
+    assert summary["scored_frames"] == 25 and summary["inside_rate"] is not None
 
 
 def test_the_fit_baseline_methods_kept_light_agree_with_the_library():

@@ -41,6 +41,7 @@ def run(args) -> int:
         summary_rows,
         write_csv,
     )
+    from brainprog.protocol.config import read_config_data
     from brainprog.protocol.provenance import source_commit, versions
     from brainprog.records import write_json
     from brainprog.safety import output_folder
@@ -56,7 +57,7 @@ def run(args) -> int:
     began = time.perf_counter()
     timings, image_rows, tracker_rows = {}, [], []
     if "images" in parts:
-        log(f"images: {config.images.path} on the folds of {config.images.results}")
+        log(f"images: {config.images.path}, on the folds of {config.images.results}")
         started = time.perf_counter()
         image_rows = compare_images(config.images, seed=config.seed, log=log)
         timings["images_seconds"] = round(time.perf_counter() - started, 1)
@@ -72,7 +73,8 @@ def run(args) -> int:
     table = markdown_table(rows)
     (out / "compare.md").write_text(table, encoding="utf-8")
     record = {
-        "config": config.as_dict(),
+        "config_file": str(args.config),
+        "config": read_config_data(args.config),
         "ran": {
             "parts": list(parts),
             "quick": args.quick,

@@ -157,9 +157,6 @@ class CompareConfig:
         if not 0 <= self.seed <= MAX_SEED:
             raise ValueError(f"seed must lie in [0, 2**63 - 1], got {self.seed}")
 
-    def as_dict(self) -> dict:
-        return asdict(self)
-
 
 def _absolute(value: str, folder: Path) -> str:
     if not value or SHARED in value or Path(value).is_absolute():
