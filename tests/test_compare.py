@@ -84,3 +84,17 @@ def test_a_bad_compare_config_is_one_line_and_exit_2(sample_dir, evolution, tmp_
     (tmp_path / "extra.toml").write_text('name = "x"\ncolour = 1\n')
     assert main(["compare", str(tmp_path / "extra.toml")]) == 2
     assert "unknown key 'colour'" in capsys.readouterr().err
+
+
+def test_the_checked_in_comparison_agrees_with_its_record_and_with_horse_5fold():
+    from brainprog.paths import checkout_root
+    from brainprog.protocol.comparison import markdown_table
+    from brainprog.protocol.results import ResultsFolder
+
+    root = checkout_root() / "results" / "compare"
+    record = json.loads((root / "compare.json").read_text())
+    assert (root / "compare.md").read_text() == markdown_table(record["rows"])
+    with (root / "images.csv").open() as handle:
+        evolved = {int(r["fold"]): float(r["mean_f"]) for r in csv.DictReader(handle) if r["method"] == "evolved"}
+    best = ResultsFolder(checkout_root() / "results" / "horse_5fold").best_per_fold()
+    assert evolved == {fold: run.summary["test_f"] for fold, run in best.items()}

@@ -13,6 +13,7 @@ PACKAGES = (
     "opencv-contrib-python-headless",
     "scikit-image",
     "scikit-learn",
+    "scipy",
     "deap",
     "loky",
     "pandas",
