@@ -249,7 +249,11 @@ def compare_images(part: ImagePart, *, seed: int, log=print) -> list[dict]:
             elif method in ("itti-topdown", "itti-topdown-context"):
                 weights = fit_topdown([fits[s] for s in train], method=method, seed=seed, resolution=resolution)
                 detector = ADSDetector(method, params=weights.params, resolution=resolution, topdown=weights)
-                extra = {"weights": weights.weights} if weights.weights is not None else {}
+                extra = {
+                    "train_e_roi_bottom_up": weights.fit["mean_e_roi_bottom_up"],
+                    "train_e_roi_fitted": weights.fit["mean_e_roi_fitted"],
+                }
+                extra |= {"weights": weights.weights} if weights.weights is not None else {}
             elif method == "pixel-classifier":
                 with tempfile.TemporaryDirectory(prefix="brainprog-compare-") as folder:
                     train_stack = ImageStack.write(
@@ -295,8 +299,8 @@ def tracker_sequences(part: TrackerPart, *, quick: bool) -> list[Path]:
     return paths[: part.quick_sequences] if quick else paths
 
 
-def _trackers(part: TrackerPart, source, frames, *, seed: int, log) -> list[tuple[str, object]]:
-    """(method, tracker) of every method for one sequence, fitted or taught on ``frames``."""
+def _trackers(part: TrackerPart, source, frames, *, seed: int, log) -> list[tuple[str, object, dict]]:
+    """(method, tracker, what its fit recorded) of every method for one sequence, fitted or taught on ``frames``."""
     from brainprog.ads.topdown import fit_images, fit_topdown
     from brainprog.datasets.videos import mask_centroid
     from brainprog.protocol.teaching import teach
@@ -314,27 +318,29 @@ def _trackers(part: TrackerPart, source, frames, *, seed: int, log) -> list[tupl
                 frames, budget_seconds=part.budget_seconds, seed=seed, jobs=part.jobs, resolution=tuple(part.resolution)
             )
             log(f"    taught in {time.perf_counter() - began:.1f} s")
-            trackers.append((method, make_tracker("open", attention=Attention(model))))
+            trackers.append((method, make_tracker("open", attention=Attention(model)), {}))
         elif method == "evolved":
             if not part.program:
                 raise ConfigError("trackers.program is not set (the evolved program the 'evolved' row runs)")
-            trackers.append((method, tracker_for("open", load_detectors(part.program), source.size)))
+            trackers.append((method, tracker_for("open", load_detectors(part.program), source.size), {}))
         elif method == "itti":
             detector = ADSDetector("itti", resolution=tuple(part.resolution))
-            trackers.append((method, make_tracker("open", detector)))
+            trackers.append((method, make_tracker("open", detector), {}))
         elif method in ("itti-topdown", "itti-topdown-context"):
             fits = fits or fit_images(frames.images, frames.masks)
             weights = fit_topdown(fits, method=method, seed=seed, resolution=tuple(part.resolution))
             detector = ADSDetector(method, params=weights.params, resolution=weights.resolution, topdown=weights)
-            trackers.append((method, make_tracker("open", detector)))
+            fitted = {"teach_e_roi_bottom_up": weights.fit["mean_e_roi_bottom_up"]}
+            fitted["teach_e_roi_fitted"] = weights.fit["mean_e_roi_fitted"]
+            trackers.append((method, make_tracker("open", detector), fitted))
         elif method in ("csrt", "kcf"):
-            trackers.append((method, make_tracker(method)))
+            trackers.append((method, make_tracker(method), {}))
         elif method == "frame-centre":
-            trackers.append((method, FixedPointTracker("centre", ((width - 1) / 2, (height - 1) / 2))))
+            trackers.append((method, FixedPointTracker("centre", ((width - 1) / 2, (height - 1) / 2)), {}))
         else:
             last = next(f for f in source if f.index == frames.indices[-1])
             point = mask_centroid(last.truth.mask) if last.truth.mask is not None else last.truth.centre
-            trackers.append((method, FixedPointTracker("frozen", point)))
+            trackers.append((method, FixedPointTracker("frozen", point), {}))
     return trackers
 
 
@@ -351,9 +357,9 @@ def compare_trackers(part: TrackerPart, *, seed: int, quick: bool, log=print) ->
         source = open_video(path)
         log(f"  {source.name} ({len(source)} frames, scored from {start})")
         frames = read_teaching_frames(source, indices, resolution=tuple(part.resolution))
-        for method, tracker in _trackers(part, source, frames, seed=seed, log=log):
+        for method, tracker, fitted in _trackers(part, source, frames, seed=seed, log=log):
             _, summary = evaluate(tracker, source, start_frame=start)
-            rows.append({"sequence": source.name, "method": method} | {k: summary[k] for k in TRACKER_KEYS})
+            rows.append({"sequence": source.name, "method": method} | {k: summary[k] for k in TRACKER_KEYS} | fitted)
             log(
                 f"    {method:22s} inside {_fmt(summary['inside_rate'])}  precision@20px "
                 f"{_fmt(summary['precision_20px'])}  success {_fmt(summary['success_rate'])}"
