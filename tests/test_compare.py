@@ -98,3 +98,16 @@ def test_the_checked_in_comparison_agrees_with_its_record_and_with_horse_5fold()
         evolved = {int(r["fold"]): float(r["mean_f"]) for r in csv.DictReader(handle) if r["method"] == "evolved"}
     best = ResultsFolder(checkout_root() / "results" / "horse_5fold").best_per_fold()
     assert evolved == {fold: run.summary["test_f"] for fold, run in best.items()}
+
+
+def test_quick_runs_the_first_sequences_and_a_missing_sequence_is_named(tmp_path):
+    from brainprog.errors import ConfigError
+    from brainprog.protocol.comparison import TrackerPart, tracker_sequences
+
+    for name in ("davis2016-d", "davis2016-a", "davis2016-c", "otb-b"):
+        (tmp_path / name).mkdir()
+    part = TrackerPart(videos=str(tmp_path), quick_sequences=2)
+    assert [p.name for p in tracker_sequences(part, quick=False)] == ["davis2016-a", "davis2016-c", "davis2016-d"]
+    assert [p.name for p in tracker_sequences(part, quick=True)] == ["davis2016-a", "davis2016-c"]
+    with pytest.raises(ConfigError, match="davis2016-x: no such sequence"):
+        tracker_sequences(TrackerPart(videos=str(tmp_path), sequences=("davis2016-x",)), quick=False)
