@@ -55,6 +55,8 @@ ROWS = (
     ("Frozen last taught centroid", None, "frozen"),
 )
 """The table's rows: label, image method, tracker method (None: not run on that part)."""
+FIXED_POINTS = ("frame-centre", "frozen")
+"""Tracker methods that answer one point without looking at the frame: their fps says nothing."""
 GIVEN = {
     ("images", "evolved"): "training folds (evolution; the results folder's best run per fold)",
     ("images", "itti"): "nothing",
@@ -418,7 +420,7 @@ def markdown_table(rows: list[dict]) -> str:
             f"| {row['label']} | {row['image_given'] or '–'} | {f} | {_fmt(row['peak_inside'])} | "
             f"{row['tracker_given'] or '–'} | "
             f"{_fmt(row['inside_rate'])} | {_fmt(row['precision_20px'])} | {_fmt(row['success_rate'])} | "
-            f"{_fmt(row['fps'], 0)} |"
+            f"{'–' if row['tracker_method'] in FIXED_POINTS else _fmt(row['fps'], 0)} |"
         )
     return "\n".join(lines) + "\n"
 
