@@ -6,8 +6,12 @@ combination (bu, td, fixed, dynamic, product, evolved, ensemble) gated and not, 
 open, closed and Kalman filters, the appearance update switched off, the box sized by the
 region's extent instead of its area, CSRT and KCF given the
 last teaching frame's box, the frame centre and the frozen last teaching centroid.
+With ``--field``, only the default tracker (``ensemble``, gated, open loop) is scored, without
+and with the dynamic neural field (:mod:`brainprog.tracking.field`) at several settings, beside
+the same baselines.
 
     python benchmarks/teach_track.py --teach 10 --out results/teach_track/teach10
+    python benchmarks/teach_track.py --teach 10 --field --out results/teach_track/field10
 
 Frames are decoded once per sequence and not timed; fps is each tracker's own work per
 854x480 frame (resizing included).
@@ -30,6 +34,7 @@ from _common import machine  # noqa: E402
 from brainprog.datasets.videos import mask_centroid, open_video  # noqa: E402
 from brainprog.protocol.teaching import read_teaching_frames, teach  # noqa: E402
 from brainprog.tracking.attention import COMBINATIONS, Attention, with_settings  # noqa: E402
+from brainprog.tracking.field import FieldParams  # noqa: E402
 from brainprog.tracking.scoring import evaluate  # noqa: E402
 from brainprog.tracking.trackers import FixedPointTracker, make_tracker  # noqa: E402
 
@@ -49,6 +54,17 @@ class Decoded:
 
     def __len__(self):
         return len(self.frames)
+
+
+FIELD_VARIANTS = {
+    "ensemble": None,
+    "ensemble + field": FieldParams(),
+    "ensemble + field tau 2": FieldParams(tau=2.0),
+    "ensemble + field tau 6": FieldParams(tau=6.0),
+    "ensemble + field no coupling": FieldParams(excite=0.0, inhibit=0.0),
+    "ensemble + field strong coupling": FieldParams(excite=1.0, inhibit=1.0),
+}
+"""``--field``: the default tracker without and with the neural field (label: field settings)."""
 
 
 def variants():
@@ -72,6 +88,7 @@ def main(argv=None) -> int:
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--only", nargs="*", help="sequence names to run (default all davis2016-*)")
+    parser.add_argument("--field", action="store_true", help="score the default tracker with and without the field")
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -86,10 +103,16 @@ def main(argv=None) -> int:
         model = teach(frames, budget_seconds=args.budget, seed=args.seed, jobs=args.jobs)
         taught = time.perf_counter() - began
         last = source.frames[args.teach - 1]
-        trackers = [
-            (label, make_tracker(name, attention=Attention(model, **with_settings(model, **settings))))
-            for label, name, settings in variants()
-        ]
+        if args.field:
+            trackers = [
+                (label, make_tracker("open", attention=Attention(model, neural_field=params)))
+                for label, params in FIELD_VARIANTS.items()
+            ]
+        else:
+            trackers = [
+                (label, make_tracker(name, attention=Attention(model, **with_settings(model, **settings))))
+                for label, name, settings in variants()
+            ]
         trackers += [(name, make_tracker(name)) for name in ("csrt", "kcf")]
         trackers += [
             ("frame centre", FixedPointTracker("centre", ((source.size[0] - 1) / 2, (source.size[1] - 1) / 2))),
@@ -99,7 +122,11 @@ def main(argv=None) -> int:
             _, summary = evaluate(tracker, source, start_frame=args.teach)
             row = {"sequence": source.name, "tracker": label, **{key: summary[key] for key in KEYS}}
             rows.append(row)
-        best = [r for r in rows if r["sequence"] == source.name and r["tracker"] in ("ensemble", "fixed", "csrt")]
+        best = [
+            r
+            for r in rows
+            if r["sequence"] == source.name and r["tracker"] in ("ensemble", "ensemble + field", "fixed", "csrt")
+        ]
         print(
             f"{source.name:30s} taught in {taught:.1f} s "
             + "  ".join(f"{r['tracker']} {r['inside_rate']:.2f}/{r['precision_20px']:.2f}" for r in best),

@@ -218,7 +218,7 @@ def test_reacquisition_gives_up_when_nothing_is_salient():
     steps = run(tracker, in_memory(frames, masks))
     assert [s.mode for s in steps] == ["detect"] * 4 + ["lost"] * 2
     assert steps[-1].position == pytest.approx(linear_path(4)[-1], abs=0.5)
-    assert tracker.reacquirer._ior.max() > 0.5
+    assert tracker.reacquirer._ior.values.max() > 0.5
 
 
 def test_measure_centroid_and_box():

@@ -12,7 +12,7 @@ from brainprog.cli.options import (
     parse_out,
     write_json_output,
 )
-from brainprog.cli.track import add_tracking_options
+from brainprog.cli.track import add_tracking_options, field_params
 from brainprog.tracking.registry import TRACKERS
 
 
@@ -57,10 +57,13 @@ def run(args) -> int:
     sequences = [open_video(p, on_error=on_error(args)) for p in find_sequences(args.videos)]
     needs_detector = any(name in BP_TRACKERS for name in args.trackers)
     detectors = load_detectors(args.program, args.resolution) if needs_detector else None
+    neural_field = field_params(args)
     rows = []
     for source in sequences:
         for name in args.trackers:
-            tracker = tracker_for(name, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
+            tracker = tracker_for(
+                name, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire, neural_field=neural_field
+            )
             _, summary = evaluate(tracker, source, start_frame=args.start_frame)
             summary = {"sequence": source.name, "tracker": name, "size": list(source.size), **summary}
             write_json(out / BENCH_RUNS / source.name / name / "summary.json", summary)
@@ -74,7 +77,7 @@ def run(args) -> int:
     write_table_csv(out / "trackers.csv", rows)
     write_table_csv(out / "trackers_summary.csv", means)
     settings = (
-        f"program `{args.program}`, kGain {args.kgain}, reacquire {args.reacquire}, "
+        f"program `{args.program}`, kGain {args.kgain}, reacquire {args.reacquire}, field {neural_field}, "
         f"resolution {'x'.join(map(str, args.resolution)) if args.resolution else 'default'}, "
         f"scored from frame {args.start_frame}"
     )

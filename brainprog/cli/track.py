@@ -35,6 +35,7 @@ def add_tracking_options(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="BP trackers: window search then saccades with inhibition of return when the detection jumps or collapses",
     )
+    add_field_options(parser)
     add_resolution(parser)
     add_skip_bad(parser)
     add_json(parser)
@@ -46,6 +47,39 @@ def add_tracking_options(parser: argparse.ArgumentParser) -> None:
         help="score from frame N for every tracker; trackers that take a box (OpenCV's, taught models) "
         "are given frame N-1's ground-truth box (default 0)",
     )
+
+
+def add_field_options(parser: argparse.ArgumentParser) -> None:
+    """``--field`` and its parameters: a dynamic neural field between saliency map and proto-object."""
+    parser.add_argument(
+        "--field",
+        action="store_true",
+        help="BP trackers and taught models: filter the saliency map in time with a dynamic neural field "
+        "(Amari; papers/000) before the object is sought (off by default: it did not help on DAVIS)",
+    )
+    for option, unit in (
+        ("--field-tau", "time constant in frames"),
+        ("--field-excite-sigma", "excitatory width of the Mexican hat, as a share of the map's width"),
+        ("--field-inhibit-sigma", "inhibitory width of the Mexican hat, as a share of the map's width"),
+    ):
+        parser.add_argument(option, type=float, default=None, help=f"with --field: the field's {unit}")
+
+
+def field_params(args):
+    """The :class:`~brainprog.tracking.field.FieldParams` of ``--field ...``, or None without ``--field``."""
+    from brainprog.errors import ConfigError
+    from brainprog.tracking.field import FieldParams
+
+    given = {"tau": args.field_tau, "excite_sigma": args.field_excite_sigma, "inhibit_sigma": args.field_inhibit_sigma}
+    given = {key: value for key, value in given.items() if value is not None}
+    if not args.field:
+        if given:
+            raise ConfigError(f"--field-{sorted(given)[0].replace('_', '-')} needs --field")
+        return None
+    try:
+        return FieldParams(**given)
+    except ValueError as exc:
+        raise ConfigError(f"--field: {exc}") from None
 
 
 def parse_start_frame(text: str) -> int:
@@ -92,7 +126,8 @@ def taught_tracker(name: str, model, args):
         gate=False if args.no_gate else None,
         update=False if args.no_update else None,
     )
-    return make_tracker(name, kgain=args.kgain, attention=Attention(model, **overrides))
+    attention = Attention(model, **overrides, neural_field=field_params(args))
+    return make_tracker(name, kgain=args.kgain, attention=attention)
 
 
 def register(subparsers) -> None:
@@ -128,6 +163,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from dataclasses import asdict
+
     from brainprog.datasets.videos import open_video
     from brainprog.errors import DataError
     from brainprog.safety import output_folder
@@ -149,7 +186,14 @@ def run(args) -> int:
         tracker = taught_tracker(args.tracker, load_model(args.model), args)
     else:
         detectors = load_detectors(args.program, args.resolution) if bp else None
-        tracker = tracker_for(args.tracker, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire)
+        tracker = tracker_for(
+            args.tracker,
+            detectors,
+            source.size,
+            kgain=args.kgain,
+            reacquire=args.reacquire,
+            neural_field=field_params(args) if bp else None,
+        )
     out = output_folder(args.out or default_out("tracks", f"{source.name}_{args.tracker}"))
     check_json_destination(args.json)
     settings = {
@@ -159,6 +203,7 @@ def run(args) -> int:
         "combination": tracker.attention.combination.mode if args.model is not None else None,
         "kgain": args.kgain if args.tracker == "closed" else None,
         "reacquire": args.reacquire if bp else None,
+        "field": asdict(field_params(args)) if bp and args.field else None,
         "resolution": list(detectors[0].resolution) if detectors and detectors[0].resolution else None,
     }
     _, summary = track_to_folder(tracker, source, out, settings=settings, start_frame=args.start_frame)

@@ -15,6 +15,8 @@ frames and the settings below. Per frame, at the model's resolution, :class:`Att
 3. gates it (:class:`Gate`): the object is sought only in a window around the tracker's
    prediction (``scale`` × the running box, at least ``min_side`` pixels), the whole frame
    only on re-acquisition (after a lost frame, or with no prediction);
+   optionally passed through a dynamic neural field (:mod:`brainprog.tracking.field`,
+   papers/000 §3-4), the temporal stage whose output f(u) replaces the combined map;
 4. localises the object: the seed is the maximum, inside the gate, of the combined map
    averaged over a box of the object's running size; the region is the pixels of that box
    enlarged ``grow`` times (clipped to the gate) whose value is at least ``threshold`` × its
@@ -49,6 +51,7 @@ from brainprog.records import check_header
 from brainprog.safety import read_json_document
 from brainprog.tracking.appearance import AppearanceModel, model_from_dict
 from brainprog.tracking.detectors import Measurement
+from brainprog.tracking.field import FieldParams, NeuralField
 
 COMBINATIONS = {
     "bu": "the bottom-up program's |SM| alone",
@@ -393,7 +396,8 @@ def _locate(values, size, window, threshold, grow):
 class Attention:
     """One tracking run of a :class:`TaughtModel` (it copies the appearance model and updates the copy).
 
-    ``combination``, ``gate`` and ``localisation`` override the model's defaults. Positions
+    ``combination``, ``gate`` and ``localisation`` override the model's defaults; ``neural_field``
+    (off by default) filters the combined map in time with a :class:`NeuralField`. Positions
     and boxes are in frame pixels; maps are at the model's resolution.
     """
 
@@ -404,8 +408,10 @@ class Attention:
         combination: Combination | None = None,
         gate: Gate | None = None,
         localisation: Localisation | None = None,
+        neural_field: FieldParams | None = None,
     ):
         self.model = model
+        self.field = None if neural_field is None else NeuralField(neural_field)
         self.combination = combination or model.combination
         self.gate = gate or model.gate
         self.localisation = localisation or model.localisation
@@ -491,6 +497,8 @@ class Attention:
         )
         maps = self.maps(small)
         values = self.combine(maps)
+        if self.field is not None:
+            values = self.field.step(values)
         if self._size is None:
             side = math.sqrt(max(self.model.area, 4.0))
             self._size = (side, side)

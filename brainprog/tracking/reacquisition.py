@@ -4,9 +4,11 @@ A BP tracker with a :class:`Reacquirer` checks each detection against its predic
 the detection jumps implausibly far, or its peak saliency collapses below a share of its
 running level, the reacquirer first runs the detector on a window around the prediction and,
 if nothing convincing is there, makes saccades over the whole frame: fixations are chosen
-as the mode of P_fix ∝ |S| · (1 − IOR) (papers/002 Eq. 1 and 7), where the inhibition-of-
-return map IOR is raised by a Gaussian at each location looked at in vain and decays every
-frame; the first fixation whose detection is salient enough restarts the tracker there.
+as the mode of P_fix ∝ |S| · (1 − IOR) (papers/002 Eq. 1 and 7, by
+:func:`brainprog.tracking.fixations.next_fixation`), where the inhibition-of-return map
+(:class:`~brainprog.tracking.fixations.IORMap`) is raised by a Gaussian at each location
+looked at in vain and decays every frame; the first fixation whose detection is salient
+enough restarts the tracker there.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 
 from brainprog.ads.saliency import Detection
 from brainprog.tracking.detectors import Detector, Measurement, measure_detection
+from brainprog.tracking.fixations import IORMap, next_fixation
 
 
 @dataclass(frozen=True)
@@ -94,7 +97,7 @@ class Reacquirer:
         self._size = 0.0  # running object diagonal
         self._side = 0.0  # running larger side of the object's box
         self._since_good = 0
-        self._ior: np.ndarray | None = None
+        self._ior: IORMap | None = None
 
     def reset(self, found: Measurement) -> None:
         """Take ``found`` as the object's running level and size (a (re)start of the tracker)."""
@@ -106,7 +109,7 @@ class Reacquirer:
     ) -> tuple[Measurement, str] | None:
         """The measurement to use on this frame and how it was found (``detect``, ``window`` or
         ``saccade``, the last meaning "restart there"); None when the object is lost."""
-        self._decay_ior(detection.saliency.shape)
+        self._decay_ior(detection.saliency.shape, rgb.shape)
         if found is not None and self._plausible(found, prediction):
             self._accept(found)
             return found, "detect"
@@ -114,7 +117,7 @@ class Reacquirer:
         if window is not None:
             self._accept(window)
             return window, "window"
-        self._inhibit(prediction, detection.saliency.shape, rgb.shape)
+        self._inhibit(prediction)
         fixated = self._saccade(rgb, detection.saliency)
         if fixated is not None:
             self.reset(fixated)
@@ -178,32 +181,23 @@ class Reacquirer:
 
     def _saccade(self, rgb: np.ndarray, saliency: np.ndarray) -> Measurement | None:
         """Fixate the mode of P_fix ∝ |S|·(1 − IOR) until a fixation finds the object."""
-        magnitude = np.abs(saliency)
         threshold = self.params.collapse * self._level
-        sy, sx = rgb.shape[0] / saliency.shape[0], rgb.shape[1] / saliency.shape[1]
         for _ in range(self.params.saccades):
-            weighted = magnitude * (1.0 - self._ior)
-            row, col = np.unravel_index(int(np.argmax(weighted)), weighted.shape)
-            if not magnitude[row, col] > 0 or magnitude[row, col] < threshold:
+            fixation = next_fixation(saliency, ior=self._ior, frame_shape=rgb.shape[:2])
+            if fixation is None or fixation.saliency < threshold:
                 return None
-            fixation = ((col + 0.5) * sx - 0.5, (row + 0.5) * sy - 0.5)
-            found = self._detect_around(rgb, fixation, saliency)
+            found = self._detect_around(rgb, fixation.position, saliency)
             if found is not None and found.support >= threshold:
                 return found
-            self._inhibit(fixation, saliency.shape, rgb.shape)
+            self._inhibit(fixation.position)
         return None
 
-    def _decay_ior(self, shape) -> None:
+    def _decay_ior(self, shape, frame_shape) -> None:
         if self._ior is None or self._ior.shape != tuple(shape):
-            self._ior = np.zeros(shape, np.float32)
+            self._ior = IORMap(shape, frame_shape=frame_shape[:2], decay=self.params.ior_decay)
         else:
-            self._ior *= np.float32(self.params.ior_decay)
+            self._ior.decay()
 
-    def _inhibit(self, at, saliency_shape, frame_shape) -> None:
-        """Raise the IOR map to a unit Gaussian centred on ``at`` (frame pixels)."""
-        sy, sx = saliency_shape[0] / frame_shape[0], saliency_shape[1] / frame_shape[1]
-        sigma = max(1.0, self.params.ior_sigma * self._side * sx)
-        ys = (np.arange(saliency_shape[0], dtype=np.float32) + 0.5 - (at[1] + 0.5) * sy) ** 2
-        xs = (np.arange(saliency_shape[1], dtype=np.float32) + 0.5 - (at[0] + 0.5) * sx) ** 2
-        bump = np.exp(-(ys[:, None] + xs[None, :]) / np.float32(2 * sigma * sigma))
-        np.maximum(self._ior, bump, out=self._ior)
+    def _inhibit(self, at) -> None:
+        """Raise IOR to a Gaussian of ``ior_sigma`` running object sizes centred on ``at`` (frame pixels)."""
+        self._ior.reinforce(at, max(1.0, self.params.ior_sigma * self._side * self._ior.scale[0]))

@@ -31,6 +31,7 @@ from brainprog.datasets.videos import Box, Frame, VideoSource, centre
 from brainprog.errors import DataError
 from brainprog.tracking.attention import Attention
 from brainprog.tracking.detectors import Detector, Measurement, measure_detection
+from brainprog.tracking.field import FieldDetector, FieldParams
 from brainprog.tracking.filters import ClosedLoop, Kalman, OpenLoop, PositionFilter
 from brainprog.tracking.reacquisition import Reacquirer, Reacquisition
 from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN, TRACKERS
@@ -331,12 +332,18 @@ def tracker_for(
     *,
     kgain: float = DEFAULT_KGAIN,
     reacquire: bool = False,
+    neural_field: FieldParams | None = None,
 ) -> Tracker:
     """Tracker ``name`` for frames of ``size`` (w, h); BP trackers at a reduced resolution get
-    search windows scaled like the frames."""
+    search windows scaled like the frames. ``neural_field`` puts a dynamic neural field between
+    the frame detector's saliency map and its proto-object (:class:`FieldDetector`; search
+    windows are detected without it)."""
     if detectors is None or name not in BP_TRACKERS:
         return make_tracker(name)
     detector, native = detectors
+    if neural_field is not None:
+        native = detector if native is None else native
+        detector = FieldDetector(detector, neural_field)
     scale = (
         (1.0, 1.0)
         if detector.resolution is None
