@@ -160,9 +160,11 @@ def scanpath(
     per_map: int = 1,
     frame_shape=None,
     rng: np.random.Generator | None = None,
-) -> Iterator[list[Fixation]]:
-    """The fixation sequence over saliency ``maps`` (one per frame): per map, decay IOR, then
-    ``per_map`` times fixate by :func:`next_fixation` and reinforce IOR there; yields each map's fixations."""
+) -> Iterator[tuple[list[Fixation], IORMap]]:
+    """The fixation sequence over saliency ``maps`` (one per frame, positions in frames of
+    ``frame_shape``): per map, decay IOR, then ``per_map`` times fixate by :func:`next_fixation`
+    and reinforce IOR there (a Gaussian of ``params.sigma`` × the map's width). Yields each map's
+    fixations and the IOR map after them (updated in place on the next step)."""
     if per_map < 1:
         raise ValueError(f"per_map must be >= 1, got {per_map}")
     ior = None
@@ -178,7 +180,7 @@ def scanpath(
                 break
             fixations.append(fixation)
             ior.reinforce(fixation.position, params.sigma * saliency.shape[1])
-        yield fixations
+        yield fixations, ior
 
 
 def keypoint_priority(

@@ -29,6 +29,16 @@ TRACKING_LEGEND = (
 )
 """The legend of annotated frames and strips."""
 
+FIXATION = (255, 0, 255)
+SCANPATH = (255, 160, 0)
+FIXATION_LEGEND = (
+    ("ground truth", TRUTH),
+    ("fixation", FIXATION),
+    ("earlier fixations (scanpath)", SCANPATH),
+    ("inhibition of return", (0, 0, 160)),
+)
+"""The legend of fixation overlays."""
+
 BROWSER_CODECS = (("avc1", ".mp4", "H.264"), ("VP80", ".webm", "VP8"))
 """Browser-playable codecs, in order of preference (VP9 is left out: libvpx-vp9 through OpenCV
 takes minutes for a short clip)."""
@@ -158,6 +168,50 @@ def annotate(frame: Frame, step: TrackStep) -> np.ndarray:
     return image
 
 
+class OverlayVideo:
+    """A video in a browser-playable codec (:func:`browser_codec`) of ``size`` (w, h) frames with a
+    legend band under each; the file is ``video_stem`` plus the codec's suffix (:attr:`path`)."""
+
+    def __init__(self, video_stem: str | Path, *, size: tuple[int, int], legend, fps: float = 10.0):
+        fourcc, suffix, self.codec = browser_codec()
+        self.path = Path(video_stem).with_suffix(suffix)
+        self.band = legend_band(size[0], legend)
+        self._writer = _video_writer(self.path, fourcc, fps, (size[0], size[1] + self.band.shape[0]))
+
+    def add(self, image: np.ndarray) -> None:
+        """Write one BGR frame (the legend band is added under it)."""
+        self._writer.write(np.vstack([image, self.band]))
+
+    def close(self) -> None:
+        self._writer.release()
+
+
+def draw_fixations(rgb: np.ndarray, path, *, ior: np.ndarray | None = None, truth: np.ndarray | None = None):
+    """BGR picture of ``rgb`` with the IOR map tinted red, the ground truth outlined, the scanpath
+    ``path`` ((x, y), ...) as numbered dots joined by lines, and its last point as the fixation."""
+    image = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
+    if ior is not None:
+        shade = cv2.resize(ior.astype(np.float32), (image.shape[1], image.shape[0]), interpolation=cv2.INTER_LINEAR)
+        image[..., 2] = np.clip(image[..., 2] + 120 * shade, 0, 255).astype(np.uint8)
+        image[..., :2] = (image[..., :2] * (1 - 0.4 * shade[..., None])).astype(np.uint8)
+    if truth is not None:
+        contours, _ = cv2.findContours(truth.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        cv2.drawContours(image, contours, -1, TRUTH, 2)
+    points = [(int(round(x)), int(round(y))) for x, y in path]
+    for start, end in zip(points, points[1:]):
+        cv2.line(image, start, end, SCANPATH, 1, cv2.LINE_AA)
+    for number, point in enumerate(points[:-1]):
+        cv2.circle(image, point, 4, SCANPATH, -1, cv2.LINE_AA)
+        if len(points) <= 40:
+            cv2.putText(
+                image, str(number + 1), (point[0] + 5, point[1] - 5), cv2.FONT_HERSHEY_SIMPLEX, 0.4, SCANPATH, 1
+            )
+    if points:
+        cv2.drawMarker(image, points[-1], FIXATION, cv2.MARKER_CROSS, 20, 2)
+        cv2.circle(image, points[-1], 10, FIXATION, 2, cv2.LINE_AA)
+    return image
+
+
 class AnnotatedVideo:
     """Writes an annotated video in a browser-playable codec (:func:`browser_codec`; the file is
     ``video_stem`` plus the codec's suffix, see :attr:`video_path`) and a PNG strip of evenly
@@ -179,12 +233,9 @@ class AnnotatedVideo:
         self._writer = None
         self.video_path = None
         self.codec = None
-        self._band = legend_band(size[0], TRACKING_LEGEND)
         if video_stem is not None:
-            fourcc, suffix, self.codec = browser_codec()
-            self.video_path = Path(video_stem).with_suffix(suffix)
-            frame_size = (size[0], size[1] + self._band.shape[0])
-            self._writer = _video_writer(self.video_path, fourcc, fps, frame_size)
+            self._writer = OverlayVideo(video_stem, size=size, legend=TRACKING_LEGEND, fps=fps)
+            self.video_path, self.codec = self._writer.path, self._writer.codec
         count = min(strip_frames, frames)
         self._wanted = set(np.linspace(0, frames - 1, count).round().astype(int).tolist()) if count > 0 else set()
         self._thumb_size = (thumb_width, max(1, round(thumb_width * size[1] / size[0])))
@@ -195,7 +246,7 @@ class AnnotatedVideo:
         """Annotate and write one frame."""
         image = annotate(frame, step)
         if self._writer is not None:
-            self._writer.write(np.vstack([image, self._band]))
+            self._writer.add(image)
         if self._position in self._wanted:
             self._thumbs.append(cv2.resize(image, self._thumb_size, interpolation=cv2.INTER_AREA))
         self._position += 1
@@ -203,7 +254,7 @@ class AnnotatedVideo:
     def close(self) -> None:
         """Finish the video and write the strip (rows of four thumbnails, a legend band under them)."""
         if self._writer is not None:
-            self._writer.release()
+            self._writer.close()
         if self.strip_path is not None and self._thumbs:
             per_row = 4
             blank = np.zeros_like(self._thumbs[0])

@@ -82,7 +82,8 @@ class FrameScore:
     mode: str
 
 
-def _inside(position: tuple[float, float], truth: GroundTruth) -> bool:
+def inside(position: tuple[float, float], truth: GroundTruth) -> bool:
+    """Whether ``position`` (x, y) falls inside the truth: its mask when it has one, else its box."""
     x, y = position
     if truth.mask is not None:
         col, row = int(round(x)), int(round(y))
@@ -134,7 +135,7 @@ def score_frame(step: TrackStep, truth: GroundTruth, shape: tuple[int, int]) -> 
         truth_x=tx,
         truth_y=ty,
         center_error=math.hypot(x - tx, y - ty) if has_estimate else NAN,
-        inside=_inside(step.position, truth) if has_estimate and not step.lost else False,
+        inside=inside(step.position, truth) if has_estimate and not step.lost else False,
         iou=0.0 if step.lost else box_iou(step.box, truth.box),
         f=region["f"],
         precision=region["precision"],
