@@ -16,7 +16,8 @@ frames and the settings below. Per frame, at the model's resolution, :class:`Att
    prediction (``scale`` × the running box, at least ``min_side`` pixels), the whole frame
    only on re-acquisition (after a lost frame, or with no prediction);
    optionally passed through a dynamic neural field (:mod:`brainprog.tracking.field`,
-   papers/000 §3-4), the temporal stage whose output f(u) replaces the combined map;
+   papers/000 §3-4) on the conspicuity lattice, the temporal stage whose output f(u)
+   replaces the combined map;
 4. localises the object: the seed is the maximum, inside the gate, of the combined map
    averaged over a box of the object's running size; the region is the pixels of that box
    enlarged ``grow`` times (clipped to the gate) whose value is at least ``threshold`` × its
@@ -498,7 +499,7 @@ class Attention:
         maps = self.maps(small)
         values = self.combine(maps)
         if self.field is not None:
-            values = self.field.step(values)
+            values = self.field.filter(values, level=self.model.params.cm_level)
         if self._size is None:
             side = math.sqrt(max(self.model.area, 4.0))
             self._size = (side, side)

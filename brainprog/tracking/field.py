@@ -10,8 +10,10 @@ competition through the coupling). Amari's equation, per lattice site x,
 with u the activity, h the resting level, S the input map, f(u) = clip(u, 0, 1) the firing
 rate and w a difference of Gaussians, w = a_e·G(σ_e) − a_i·G(σ_i) (each G of unit sum), is
 integrated with one Euler step per frame (dt = 1 frame). The convolution w ∗ f(u) is two
-separable Gaussian blurs (``cv2.GaussianBlur``) at the map's own resolution, so a step costs a
-few blurs of a small map. The field's output, the map the proto-object is sought in, is f(u).
+separable Gaussian blurs (``cv2.GaussianBlur``) on the conspicuity lattice (the resolution of
+the conspicuity maps, ``ads.cm_level`` octaves below the evaluation resolution), so a step
+costs a few blurs of a small map. The field's output, the map the proto-object is sought in,
+is f(u).
 
 papers/000 motion-compensates its field with a homography between frames; this field does not,
 so its memory lags a moving camera by about τ frames.
@@ -102,6 +104,17 @@ class NeuralField:
         lateral -= np.float32(params.inhibit) * self._blur(rate, params.inhibit_sigma)
         self._u += np.float32(1.0 / params.tau) * (-self._u + np.float32(params.resting) + stimulus + lateral)
         return firing_rate(self._u)
+
+    def filter(self, values: np.ndarray, *, level: int = 0) -> np.ndarray:
+        """:meth:`step` on a lattice ``level`` pyramid octaves coarser than ``values`` (area-averaged),
+        the output brought back to ``values``' size; ``level`` 0 is :meth:`step` itself."""
+        if level == 0:
+            return self.step(values)
+        height, width = values.shape
+        for _ in range(level):
+            height, width = max(1, (height + 1) // 2), max(1, (width + 1) // 2)
+        lattice = cv2.resize(values, (width, height), interpolation=cv2.INTER_AREA)
+        return cv2.resize(self.step(lattice), (values.shape[1], values.shape[0]), interpolation=cv2.INTER_LINEAR)
 
 
 class FieldDetector:
