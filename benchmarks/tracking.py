@@ -1,11 +1,12 @@
 """Throughput of the closed-loop tracker on shared DAVIS sequences (854x480), one core.
 
     python benchmarks/tracking.py --quick            # one sequence; last line: fps=<value>
-    python benchmarks/tracking.py [--program P] [--reacquire] [--sequences a b ...]
+    python benchmarks/tracking.py [--program P] [--reacquire] [--field] [--sequences a b ...]
 
 The program defaults to ``results/davis_frames/best.json`` if it exists, else
 ``results/horse_5fold/best.json``, else the Itti-Koch baseline (``itti``). The time per frame
-is split into the detector (the ADS) and the rest of the tracker; decoding the JPEG frames is
+is split into the detector (the ADS) and the rest of the tracker (with ``--field``, the neural
+field and the proto-object spread on its output are in the rest); decoding the JPEG frames is
 timed apart and not counted in the tracker's fps.
 """
 
@@ -26,6 +27,7 @@ from _common import machine  # noqa: E402
 from brainprog.datasets.videos import open_video  # noqa: E402
 from brainprog.paths import checkout_root, shared_data_dir  # noqa: E402
 from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector  # noqa: E402
+from brainprog.tracking.field import FieldDetector, FieldParams  # noqa: E402
 from brainprog.tracking.filters import DEFAULT_KGAIN  # noqa: E402
 from brainprog.tracking.scoring import evaluate  # noqa: E402
 from brainprog.tracking.trackers import make_tracker  # noqa: E402
@@ -56,6 +58,9 @@ class TimedDetector:
         self.seconds += time.perf_counter() - begin
         self.calls += 1
         return found
+
+    def __getattr__(self, name):
+        return getattr(self.detector, name)
 
 
 class TimedFrames:
@@ -88,6 +93,7 @@ def main(argv=None) -> int:
     parser.add_argument("--sequences", nargs="+", help="sequence folder names (default: all)")
     parser.add_argument("--reacquire", action="store_true", help="enable re-acquisition")
     parser.add_argument("--kgain", type=float, default=DEFAULT_KGAIN)
+    parser.add_argument("--field", action="store_true", help="put the default neural field before the proto-object")
     parser.add_argument(
         "--native",
         dest="resolution",
@@ -111,7 +117,8 @@ def main(argv=None) -> int:
     program = args.program or default_program()
     print(
         f"# closed-loop tracker, program {program}, kGain {args.kgain}, reacquire "
-        f"{args.reacquire}, detector resolution {args.resolution}, cv2 threads {cv2.getNumThreads()}"
+        f"{args.reacquire}, field {args.field}, detector resolution {args.resolution}, "
+        f"cv2 threads {cv2.getNumThreads()}"
     )
     print(f"# {machine()}")
     print(
@@ -121,7 +128,10 @@ def main(argv=None) -> int:
     for name in names:
         source = open_video(videos / name)
         detector = TimedDetector(resolve_detector(program, resolution=args.resolution))
-        tracker = make_tracker("closed", detector, kgain=args.kgain, reacquire=args.reacquire)
+        frame_detector = FieldDetector(detector, FieldParams()) if args.field else detector
+        tracker = make_tracker(
+            "closed", frame_detector, kgain=args.kgain, reacquire=args.reacquire, crop_detector=detector
+        )
         timed = TimedFrames(source)
         _, summary = evaluate(tracker, timed)
         n, spent = summary["frames"], summary["seconds"]
