@@ -15,9 +15,10 @@ Saliency sources: ``itti`` (bottom-up Itti-Koch at 214x120) and ``taught`` (the 
 tracker's ensemble map, taught on frames 0-9 as ``brainprog teach`` does, its combined map
 without gating). Frames 10 on are measured for both. Reported: the share of all keypoints kept
 and the ratio attention / uniform (below 1: attention keeps fewer keypoints for the same
-retention of object keypoints).
+retention of object keypoints), per sequence and summed over the sequences.
 
-    python benchmarks/keypoints.py --sequences blackswan camel --out results/keypoints
+    python benchmarks/keypoints.py --out results/keypoints   # all 15 shared sequences
+    python benchmarks/keypoints.py --sequences blackswan --out results/keypoints/blackswan
 """
 
 from __future__ import annotations
@@ -106,7 +107,7 @@ def measure(frames, source, *, orb: int, rng: np.random.Generator, ior_params: I
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--videos", type=Path, default=Path("/work/shared/data/videos"))
-    parser.add_argument("--sequences", nargs="+", default=["blackswan", "camel", "cows"])
+    parser.add_argument("--sequences", nargs="+", help="sequence names without davis2016- (default: all)")
     parser.add_argument("--orb", type=int, default=1000, help="ORB keypoints per frame (nfeatures)")
     parser.add_argument("--budget", type=float, default=10.0, help="seconds of teaching evolution per sequence")
     parser.add_argument("--seed", type=int, default=2027)
@@ -114,6 +115,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)
     args.out.mkdir(parents=True, exist_ok=True)
+    args.sequences = args.sequences or sorted(
+        p.name.removeprefix("davis2016-") for p in args.videos.iterdir() if p.name.startswith("davis2016-")
+    )
     results = []
     for name in args.sequences:
         video = open_video(args.videos / f"davis2016-{name}")
@@ -132,7 +136,15 @@ def main(argv=None) -> int:
         "| sequence | saliency | keypoints/frame | inside share | r | uniform | S·(1−IOR) | S alone |",
         "|---|---|---|---|---|---|---|---|",
     ]
+    sums = {}
     for row in results:
+        total = sums.setdefault(
+            row["saliency"], {"sequence": f"all {len(args.sequences)}", "saliency": row["saliency"]}
+        )
+        for key, value in row.items():
+            if key not in ("sequence", "saliency"):
+                total[key] = total.get(key, 0) + value
+    for row in results + list(sums.values()) * (len(args.sequences) > 1):
         for r in RETENTIONS:
             uniform = row[f"uniform_{r}"] / row["keypoints"]
             cells = [
