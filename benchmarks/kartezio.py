@@ -7,8 +7,8 @@ licence is non-commercial: nothing of it is vendored or copied; ``_kartezio_work
 its Python API with arrays (its ``readers.py`` is broken in the release, so it is not used).
 
 Both systems get, per fold of the 5 horse folds of ``horse_5fold`` (``fold_seed`` 0, 160x120),
-the same wall-clock budget of evolution on one core (``--budget`` seconds each, run one after
-the other); each is scored on the test fold by brainprog's own F-measure
+the same wall-clock budget of evolution on one core (``--budget`` seconds each, one after the
+other, fold by fold, so both see the same load); each is scored on the test fold by brainprog's own F-measure
 (:func:`brainprog.metrics.f_measure`: Kartezio's predicted masks, brainprog's proto-objects).
 Image evaluations per second are each system's own count over its evolution time.
 
@@ -96,15 +96,16 @@ def evals_per_second(python: Path, image_set: ImageSet, resolution, out: Path, *
     return float(result["image_evaluations"]) / float(result["seconds"])
 
 
-def brainprog_folds(data: Path, resolution, budget: float, seed: int, out: Path) -> dict[int, dict]:
-    """brainprog's horse_5fold_better settings, one run per fold, ``budget`` seconds of evolution each, one core."""
+def brainprog_fold(data: Path, resolution, budget: float, seed: int, fold: int, out: Path) -> dict:
+    """brainprog's horse_5fold_better settings, one run on test fold ``fold``, ``budget`` seconds of
+    evolution on one core; the run's summary."""
     import brainprog
 
     config = {
-        "name": "kartezio_peer",
+        "name": f"kartezio_peer_fold{fold}",
         "seed": seed,
         "data": {"path": str(data), "resolution": list(resolution), "folds": 5, "fold_seed": 0},
-        "protocol": {"runs_per_fold": 1},
+        "protocol": {"runs_per_fold": 1, "test_folds": [fold]},
         "gp": {
             "population": 30,
             "generations": 100000,
@@ -113,12 +114,8 @@ def brainprog_folds(data: Path, resolution, budget: float, seed: int, out: Path)
             "budget_seconds": budget,
         },
     }
-    folder = brainprog.evolve(config, out=out / "brainprog", jobs=1)
-    summaries = {}
-    for fold in range(5):
-        summary = json.loads((folder.path / f"fold{fold}" / "run0" / "summary.json").read_text())
-        summaries[fold] = summary
-    return summaries
+    folder = brainprog.evolve(config, out=out / f"brainprog_fold{fold}", jobs=1)
+    return json.loads((folder.root / f"fold{fold}" / "run0" / "summary.json").read_text())
 
 
 def main(argv=None) -> int:
@@ -177,11 +174,8 @@ def main(argv=None) -> int:
                 "kartezio_wall_seconds": round(wall, 1),
             }
         )
-        print(json.dumps(rows[-1]), flush=True)
-    ours = brainprog_folds(args.data, resolution, args.budget, args.seed, args.out)
-    for row in rows:
-        summary = ours[row["fold"]]
-        row.update(
+        summary = brainprog_fold(args.data, resolution, args.budget, args.seed, fold, args.out)
+        rows[-1].update(
             {
                 "brainprog_test_f": summary["test_f"],
                 "brainprog_train_f": summary["train_f"],
@@ -190,6 +184,7 @@ def main(argv=None) -> int:
                 "brainprog_evals_per_s": summary["image_evaluations"] / summary["evolution_seconds"],
             }
         )
+        print(json.dumps(rows[-1]), flush=True)
     (args.out / "kartezio.json").write_text(json.dumps(rows, indent=1) + "\n")
     keys = ("test_f", "seconds", "generations", "evals_per_s")
     lines = [
