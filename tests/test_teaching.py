@@ -25,6 +25,7 @@ from brainprog.protocol.teaching import parse_frames, read_teaching_frames, teac
 from brainprog.safety import MAX_GENERATIONS
 from brainprog.tracking.appearance import AppearanceModel, load_appearance, quantise, save_appearance
 from brainprog.tracking.attention import Attention, Combination, Gate, energy, load_model, save_model
+from brainprog.tracking.field import FieldParams
 from brainprog.tracking.scoring import score_frame, summarize
 from brainprog.tracking.trackers import TrackStep, make_tracker, track
 
@@ -221,6 +222,15 @@ def test_taught_tracker_follows_the_swan_and_scores_only_untaught_frames(model, 
     frames = {f.index: f for f in swan}
     inside = [bool(frames[s.index].truth.mask[int(round(s.position[1])), int(round(s.position[0]))]) for s in steps]
     assert np.mean(inside) >= 0.9
+
+
+def test_taught_tracker_with_the_neural_field_follows_the_swan(model, swan):
+    """The field filters the combined map on the conspicuity lattice; the swan is still followed."""
+    attention = Attention(model, combination=Combination(mode="td"), neural_field=FieldParams(tau=2.0))
+    steps = [step for _, step in track(make_tracker("open", attention=attention), swan, start_frame=5)]
+    frames = {f.index: f for f in swan}
+    inside = [bool(frames[s.index].truth.mask[int(round(s.position[1])), int(round(s.position[0]))]) for s in steps]
+    assert len(steps) == 20 and np.mean(inside) >= 0.9
 
 
 def test_model_file_round_trip_and_bad_files(tmp_path, model, swan):
