@@ -53,8 +53,14 @@ class TimedDetector:
         self.calls = 0
 
     def detect(self, rgb):
+        return self._timed(self.detector.detect, rgb)
+
+    def detect_at_resolution(self, rgb):
+        return self._timed(self.detector.detect_at_resolution, rgb)
+
+    def _timed(self, method, rgb):
         begin = time.perf_counter()
-        found = self.detector.detect(rgb)
+        found = method(rgb)
         self.seconds += time.perf_counter() - begin
         self.calls += 1
         return found

@@ -62,15 +62,24 @@ class ADSDetector:
 
     def detect(self, rgb: np.ndarray) -> Detection:
         """Saliency map and proto-object of one HxWx3 uint8 RGB frame."""
+        return self.to_frame(self.detect_at_resolution(rgb), (rgb.shape[1], rgb.shape[0]))
+
+    def detect_at_resolution(self, rgb: np.ndarray) -> Detection:
+        """The detection at the evaluation resolution (the frame resized to it first), before :meth:`to_frame`."""
         height, width = rgb.shape[:2]
         if self.resolution is None or self.resolution == (width, height):
             return self._run(rgb)
-        small = cv2.resize(rgb, self.resolution, interpolation=cv2.INTER_AREA)
-        found = self._run(small)
+        return self._run(cv2.resize(rgb, self.resolution, interpolation=cv2.INTER_AREA))
+
+    def to_frame(self, found: Detection, size: tuple[int, int]) -> Detection:
+        """``found`` (at the evaluation resolution) with its proto-object and peak in a frame of ``size`` (w, h)."""
+        width, height = size
+        if found.proto_object.shape == (height, width):
+            return found
         mask = cv2.resize(found.proto_object.astype(np.uint8), (width, height), interpolation=cv2.INTER_NEAREST).astype(
             bool
         )
-        sx, sy = width / self.resolution[0], height / self.resolution[1]
+        sx, sy = width / found.proto_object.shape[1], height / found.proto_object.shape[0]
         peak = (min(int(found.peak[0] * sx), width - 1), min(int(found.peak[1] * sy), height - 1))
         return replace(found, proto_object=mask, peak=peak)
 

@@ -120,10 +120,11 @@ class NeuralField:
 class FieldDetector:
     """A detector whose saliency map passes through a :class:`NeuralField` before the proto-object.
 
-    Wraps a detector with ``params`` (an :class:`~brainprog.tracking.detectors.ADSDetector`):
-    each frame's |SM|, scaled to [0, 1], is the field's input S, and the proto-object is spread
-    on the field's output f(u) (at the frame's size, as the ADS does). A degenerate map is
-    passed on unchanged and leaves the field as it was.
+    Wraps an :class:`~brainprog.tracking.detectors.ADSDetector`: each frame's |SM| (at the
+    conspicuity resolution), scaled to [0, 1], is the field's input S, and the proto-object is
+    spread on the field's output f(u) at the detector's evaluation resolution, then brought to
+    the frame's size, as the ADS does. A degenerate map is passed on unchanged and leaves the
+    field as it was.
     """
 
     def __init__(self, detector, params: FieldParams = FieldParams()):
@@ -133,9 +134,9 @@ class FieldDetector:
         self.field = NeuralField(params)
 
     def detect(self, rgb: np.ndarray) -> Detection:
-        found = self.detector.detect(rgb)
-        if found.degenerate:
-            return found
-        magnitude = np.abs(found.saliency.astype(np.float32))
-        activity = self.field.step(magnitude / np.float32(magnitude.max()))
-        return detection_from_saliency(activity, found.proto_object.shape, self.detector.params, found.conspicuity)
+        found = self.detector.detect_at_resolution(rgb)
+        if not found.degenerate:
+            magnitude = np.abs(found.saliency.astype(np.float32))
+            activity = self.field.step(magnitude / np.float32(magnitude.max()))
+            found = detection_from_saliency(activity, found.proto_object.shape, self.detector.params, found.conspicuity)
+        return self.detector.to_frame(found, (rgb.shape[1], rgb.shape[0]))
