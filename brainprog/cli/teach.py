@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 from brainprog.cli.options import add_json, human_output, parse_out, parse_unit_interval, write_json_output
-from brainprog.cli.track import add_model_options, taught_tracker
+from brainprog.cli.track import add_field_options, add_model_options, taught_tracker
 from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN
 
 DEFAULT_BUDGET = 10.0
@@ -76,6 +76,7 @@ def register(subparsers) -> None:
     parser.add_argument("--tracker", choices=BP_TRACKERS, default="open", help="position filter (default open)")
     parser.add_argument("--kgain", type=parse_unit_interval, default=DEFAULT_KGAIN, help="kGain of the closed loop")
     add_model_options(parser)
+    add_field_options(parser)
     parser.add_argument(
         "--no-references", action="store_true", help="do not score CSRT, KCF, frame centre and frozen centroid"
     )
