@@ -175,6 +175,7 @@ def run(args) -> int:
     from brainprog.tracking.tables import format_summary
     from brainprog.tracking.trackers import tracker_for
 
+    neural_field = field_params(args)
     source = open_video(args.video, masks=args.masks, boxes=args.boxes, on_error=on_error(args))
     if args.tracker is None:
         args.tracker = "open" if args.model is not None else "closed"
@@ -192,7 +193,7 @@ def run(args) -> int:
             source.size,
             kgain=args.kgain,
             reacquire=args.reacquire,
-            neural_field=field_params(args) if bp else None,
+            neural_field=neural_field if bp else None,
         )
     out = output_folder(args.out or default_out("tracks", f"{source.name}_{args.tracker}"))
     check_json_destination(args.json)
@@ -203,7 +204,7 @@ def run(args) -> int:
         "combination": tracker.attention.combination.mode if args.model is not None else None,
         "kgain": args.kgain if args.tracker == "closed" else None,
         "reacquire": args.reacquire if bp else None,
-        "field": asdict(field_params(args)) if bp and args.field else None,
+        "field": asdict(neural_field) if bp and neural_field is not None else None,
         "resolution": list(detectors[0].resolution) if detectors and detectors[0].resolution else None,
     }
     _, summary = track_to_folder(tracker, source, out, settings=settings, start_frame=args.start_frame)
