@@ -33,6 +33,7 @@ VERB_MODULES = (
     "teach",
     "fit_baseline",
     "compare",
+    "fixations",
     "report",
     "demo",
 )
