@@ -23,3 +23,7 @@ class RunDirError(BrainprogError):
 
 class WorkerError(BrainprogError, RuntimeError):
     """An evaluation worker process died (killed, or out of memory); ``--resume`` continues the run."""
+
+
+class ClusterError(BrainprogError, RuntimeError):
+    """The Dask scheduler cannot be reached or was lost; ``--resume`` continues from the last checkpoints."""

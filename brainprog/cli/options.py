@@ -42,6 +42,22 @@ def parse_jobs(text: str) -> int:
     return int(text)
 
 
+def parse_numbers(text: str) -> tuple[int, ...]:
+    """argparse type: '3', '0,2' or '0-4,7' -> sorted distinct non-negative integers."""
+    numbers = set()
+    for part in text.split(","):
+        match = re.fullmatch(r"\s*(\d{1,5})\s*(?:-\s*(\d{1,5})\s*)?", part)
+        if not match or (match[2] is not None and int(match[2]) < int(match[1])):
+            raise argparse.ArgumentTypeError(f"expected numbers like 3, 0,2 or 0-4; got {text[:40]!r}")
+        numbers.update(range(int(match[1]), int(match[2] or match[1]) + 1))
+    return tuple(sorted(numbers))
+
+
+def parse_folds(text: str) -> tuple:
+    """argparse type: fold numbers as :func:`parse_numbers`, or 'all' (the final runs, trained on every item)."""
+    return ("all",) if text.strip() == "all" else parse_numbers(text)
+
+
 def parse_out(text: str) -> Path:
     """argparse type: an output folder; the empty string (the working directory) is refused."""
     if not text.strip():

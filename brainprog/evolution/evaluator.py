@@ -1,8 +1,10 @@
 """The :class:`Evaluator` is the single mapping hook of evolution: it scores a batch
 of programs on an image stack, serially or with worker processes (``jobs``), with
-the same result whatever the number of workers. Images live in one ``.npy`` file
-that every process memory-maps, so they are never pickled per task. Each process
-always gets the same shard of the images, so its per-image caches stay warm:
+or on the workers of a Dask cluster (``client``, :mod:`brainprog.evolution.cluster`),
+with the same result whatever the number of workers. Images live in one ``.npy`` file
+that every local process memory-maps (a cluster worker holds its shard in memory for
+the run), so they are never pickled per task. Each process always gets the same shard
+of the images, so its per-image caches stay warm:
 
 * the colour terminals and their derivatives of each image (:class:`ImageTerminals`),
 * the conspicuity maps of visual-map trees and their EFI derivatives, by tree key,
@@ -28,8 +30,10 @@ class Evaluator:
     """Scores programs on an image stack: per-image metrics and fitness, memoised by program.
 
     ``jobs`` processes (the caller and ``jobs - 1`` workers) each score every program on
-    one contiguous shard of the images. ``cache_bytes`` and ``map_cache_bytes`` are the
-    budgets of all processes together for the terminal and conspicuity-map caches.
+    one contiguous shard of the images; with a Dask ``client`` the shards are the cluster's
+    workers instead (``jobs`` is then their number when the first batch is scored).
+    ``cache_bytes`` and ``map_cache_bytes`` are the budgets of all processes together for
+    the terminal and conspicuity-map caches.
     The per-image fitness is ``(1 - peak_weight) * F + peak_weight * [peak inside]``.
     """
 
@@ -42,8 +46,11 @@ class Evaluator:
         cache_bytes: int = 512 * 2**20,
         map_cache_bytes: int = 256 * 2**20,
         peak_weight: float = 0.0,
+        client=None,
     ):
         self.stack = stack
+        self.client = client
+        self._cluster_shards = None
         self.params = params
         self.jobs = max(1, min(int(jobs), len(stack)))
         self.cache_bytes = cache_bytes
@@ -156,7 +163,15 @@ class Evaluator:
             self._memo[key] = entry
         return entry
 
+    def close(self) -> None:
+        """Free what the evaluator holds on a cluster (its images on the workers)."""
+        if self._cluster_shards is not None:
+            self._cluster_shards.release()
+            self._cluster_shards = None
+
     def _run(self, programs: list[Program], thresholds: list, rows: np.ndarray) -> list[np.ndarray]:
+        if self.client is not None:
+            return self._run_on_cluster(programs, thresholds, rows)
         bounds = np.linspace(0, len(self.stack), self.jobs + 1).astype(int)
         budgets = (self.cache_bytes // self.jobs, self.map_cache_bytes // self.jobs)
         shards = [([int(i) for i in rows if a <= i < b],) for a, b in zip(bounds[:-1], bounds[1:])]
@@ -172,6 +187,20 @@ class Evaluator:
             if workers is not None:
                 drop_pool(self.jobs - 1)
             raise
+        return self._merge(outputs)
+
+    def _run_on_cluster(self, programs: list[Program], thresholds: list, rows: np.ndarray) -> list[np.ndarray]:
+        from brainprog.evolution.cluster import ClusterShards
+
+        if self._cluster_shards is None:
+            self._cluster_shards = ClusterShards(self.client, self.stack)
+            self.jobs = len(self._cluster_shards)
+        budgets = (self.cache_bytes // self.jobs, self.map_cache_bytes // self.jobs)
+        dicts = [program_to_dict(p) for p in programs]
+        return self._merge(self._cluster_shards.score(dicts, self.params, rows, budgets, thresholds))
+
+    def _merge(self, outputs: list) -> list[np.ndarray]:
+        """Per-program metrics over every shard's images (in image order), counting the shards' cache use."""
         for _, counts in outputs:
             for name, value in counts.items():
                 self.counts[name] += value

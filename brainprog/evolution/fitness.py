@@ -8,7 +8,7 @@ import numpy as np
 from brainprog.ads import skeleton
 from brainprog.ads.saliency import ImageTerminals, StreamParams, saliency
 from brainprog.evolution.caches import ImageMemo, process_caches
-from brainprog.evolution.stacks import ImageStack
+from brainprog.evolution.stacks import ImageStack, ShardStack
 from brainprog.metrics import f_measure
 from brainprog.programs.trees import Program
 
@@ -90,7 +90,7 @@ def score_image(
 
 def score_shard(
     programs: list,
-    stack: ImageStack,
+    stack: ImageStack | ShardStack,
     params: StreamParams,
     indices: list,
     budgets: tuple[int, int],

@@ -51,11 +51,48 @@ class ImageStack:
         return len(self.arrays()[1])
 
 
+@dataclass(frozen=True, eq=False)
+class ShardStack:
+    """A contiguous shard of an :class:`ImageStack` held in memory (what a cluster worker keeps for a run).
+
+    It reads like an ImageStack (``arrays``, ``appearance``, ``identity``), indexed from 0 within the shard;
+    its identity is the source stack's and the shard's first index, so per-image cache keys stay distinct.
+    """
+
+    images: np.ndarray
+    masks: np.ndarray
+    appearance_maps: np.ndarray | None
+    source: tuple
+
+    @classmethod
+    def of(cls, stack: ImageStack, start: int, stop: int) -> ShardStack:
+        images, masks = stack.arrays()
+        appearance = stack.appearance()
+        return cls(
+            np.array(images[start:stop]),
+            np.array(masks[start:stop]),
+            None if appearance is None else np.array(appearance[start:stop]),
+            (*stack.identity(), start),
+        )
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.images, self.masks
+
+    def appearance(self) -> np.ndarray | None:
+        return self.appearance_maps
+
+    def identity(self) -> tuple:
+        return self.source
+
+    def __len__(self) -> int:
+        return len(self.masks)
+
+
 _OPEN_STACKS: dict = {}
 
 
 def _atomic_save(path: Path, array: np.ndarray) -> None:
-    tmp = path.with_name(path.stem + ".tmp.npy")
+    tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npy")  # cells run apart may write the same stack
     np.save(tmp, array)
     os.replace(tmp, path)
 

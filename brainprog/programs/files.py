@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 from pathlib import Path
 
 from brainprog.ads.saliency import StreamParams
@@ -56,7 +57,7 @@ def write_text_atomic(path: Path, text: str) -> Path:
     """Write a text file atomically (temporary file, then rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
+    tmp = path.with_name(f"{path.name}.{os.getpid()}-{threading.get_ident()}.tmp")  # writers may run at once
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
     return path

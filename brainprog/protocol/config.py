@@ -201,6 +201,38 @@ class FitnessConfig:
             raise ValueError(f"fitness.peak_weight must lie in [0, 1], got {self.peak_weight}")
 
 
+BACKENDS = ("local", "dask")
+"""Where evaluation runs: 'local' (this machine's worker processes) or 'dask' (a ``dask.distributed`` cluster)."""
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
+"""Address schemes of a Dask scheduler."""
+
+
+@dataclass(frozen=True)
+class ClusterConfig:
+    """Where an experiment runs. Never changes a result, so ``--resume`` may pick another backend."""
+
+    backend: str = "local"
+    """'local' (the worker pool of ``--jobs``) or 'dask' (the scheduler at ``scheduler`` or ``scheduler_file``)."""
+    scheduler: str = ""
+    """A Dask scheduler's address, 'tcp://HOST:PORT'."""
+    scheduler_file: str = ""
+    """The JSON file a Dask scheduler writes with ``--scheduler-file`` (on a shared file system)."""
+
+    def __post_init__(self):
+        _choice("cluster.backend", self.backend, BACKENDS)
+        if self.backend == "local":
+            if self.scheduler or self.scheduler_file:
+                raise ValueError("cluster.scheduler and cluster.scheduler_file need cluster.backend = 'dask'")
+            return
+        if bool(self.scheduler) == bool(self.scheduler_file):
+            raise ValueError("cluster.backend 'dask' needs exactly one of cluster.scheduler or cluster.scheduler_file")
+        if self.scheduler:
+            scheme, _, rest = self.scheduler.partition("://")
+            host, _, port = rest.rpartition(":")
+            if scheme not in SCHEDULER_SCHEMES or not host or not port.isdigit() or not 0 < int(port) < 65536:
+                raise ValueError(f"cluster.scheduler must look like tcp://HOST:PORT, got {self.scheduler!r}")
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """A whole experiment."""
@@ -219,6 +251,7 @@ class RunConfig:
     """Budget (MiB, all processes together) of the per-image colour-terminal cache."""
     map_cache_mb: int = 256
     """Budget (MiB, all processes together) of the per-image conspicuity-map cache."""
+    cluster: ClusterConfig = field(default_factory=ClusterConfig)
 
     def __post_init__(self):
         check_name(self.name)
@@ -241,6 +274,10 @@ class RunConfig:
 
     def as_dict(self) -> dict:
         return _to_plain(dataclasses.asdict(self))
+
+    def result_dict(self) -> dict:
+        """:meth:`as_dict` without ``cluster``: what decides the results (compared on ``--resume``)."""
+        return {key: value for key, value in self.as_dict().items() if key != "cluster"}
 
 
 def _to_plain(value):

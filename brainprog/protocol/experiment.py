@@ -5,9 +5,12 @@ The folder's layout is :class:`brainprog.protocol.results.ResultsFolder`'s.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
+import sys
 import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +19,7 @@ from tqdm import tqdm
 
 from brainprog.datasets.folds import folds_for, train_test
 from brainprog.datasets.images import ImageSet
-from brainprog.errors import RunDirError
+from brainprog.errors import ConfigError, RunDirError
 from brainprog.evolution.engine import evolve
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
@@ -47,9 +50,14 @@ def open_dataset(config: RunConfig) -> ImageSet:
 
 
 class Experiment:
-    """One configured experiment writing into one results folder."""
+    """One configured experiment writing into one results folder.
 
-    def __init__(self, config: RunConfig, out: Path, *, jobs: int = 1, quiet: bool = False):
+    ``cells``: run only these (group, run) cells of the grid (a group is a fold number or
+    ``"all"``), without writing the tables; :meth:`merge` writes them once every cell is finished.
+    A cell's result depends only on the seed, its fold and its run, wherever and however it runs.
+    """
+
+    def __init__(self, config: RunConfig, out: Path, *, jobs: int = 1, quiet: bool = False, cells=None):
         self.seed_given = config.seed is not None
         if config.seed is None:
             config = dataclasses.replace(config, seed=int(np.random.SeedSequence().entropy % 2**32))
@@ -58,16 +66,27 @@ class Experiment:
         self.folder = ResultsFolder(self.out)
         self.jobs = jobs
         self.quiet = quiet
+        self.cells = None if cells is None else tuple(cells)
 
-    def run(self, *, resume: bool = False) -> pd.DataFrame:
-        """Run every (test fold, run) pair not yet finished; return the results table."""
-        if not resume and self.folder.experiment_json.exists():
+    def grid(self) -> list[tuple]:
+        """Every (group, run) cell of the protocol: test folds x runs, then the final runs."""
+        protocol = self.config.protocol
+        folds = protocol.test_folds or tuple(range(self.config.data.folds))
+        cells = [(fold, run) for fold in folds for run in range(protocol.runs_per_fold)]
+        return cells + [(FINAL, run) for run in range(protocol.final_runs)]
+
+    def run(self, *, resume: bool = False) -> pd.DataFrame | None:
+        """Run every cell not yet finished (or only ``cells``); return the results table (None for ``cells``)."""
+        selected = self._selected()
+        if self.folder.experiment_json.exists() and not resume and self.cells is None:
             raise RunDirError(
                 f"{self.out}: holds an earlier experiment; pass --resume to continue it or choose another --out"
             )
         self.config.data.resolved_path()  # a config without data is refused before the folder is made
-        with RunLock(self.out):
-            if resume and self.folder.experiment_json.exists():
+        if self.cells is not None and not self.seed_given and not self.folder.experiment_json.exists():
+            raise ConfigError("--fold/--run: give the seed (in the config or --seed), so that cells run apart share it")
+        with RunLock(self.out) if self.cells is None else contextlib.nullcontext():
+            if self.folder.experiment_json.exists():
                 self._check_same_config()
             started = time.time()
             dataset = open_dataset(self.config)
@@ -75,21 +94,86 @@ class Experiment:
             folds = folds_for(
                 dataset, k=self.config.data.folds, seed=self.config.data.fold_seed, path=self.folder.folds_csv
             )
-            self._write_experiment_json(started, finished=None)
-            test_folds = self.config.protocol.test_folds or tuple(range(self.config.data.folds))
-            for fold in test_folds:
-                train, test = self._stacks(dataset, folds, fold)
-                self._baselines(fold, test, train)
-                for run in range(self.config.protocol.runs_per_fold):
-                    self._run_one(fold, run, train, test, resume)
-            if self.config.protocol.final_runs:
-                everything = self._stack(FINAL, dataset, dataset.stems)
-                for run in range(self.config.protocol.final_runs):
-                    self._run_one(FINAL, run, everything, None, resume)
-            table = self._tables()
-            self.folder.write_best()
-            self._write_experiment_json(started, finished=time.time())
-            return table
+            if self.cells is None or not self.folder.experiment_json.exists():
+                self._write_experiment_json(started, finished=None)
+            stacks = {}
+            for group in dict.fromkeys(group for group, _ in selected):
+                if group == FINAL:
+                    stacks[group] = (self._stack(FINAL, dataset, dataset.stems), None)
+                else:
+                    stacks[group] = self._stacks(dataset, folds, group)
+                    self._baselines(group, stacks[group][1], stacks[group][0])
+            self._run_cells([(group, run, *stacks[group]) for group, run in selected], resume)
+            if self.cells is not None:
+                return None
+            return self._finish(started)
+
+    def merge(self) -> pd.DataFrame:
+        """Write the tables and the handed-on program from the finished cells (all of the grid must be)."""
+        with RunLock(self.out):
+            if not self.folder.experiment_json.exists():
+                raise RunDirError(f"{self.out}: no experiment here to merge (no experiment.json)")
+            self._check_same_config()
+            recorded = read_json(self.folder.experiment_json, what="experiment record")
+            self.data_record = recorded.get("data")
+            missing = [cell for cell in self.grid() if not self._finished(*cell)]
+            if missing:
+                names = ", ".join(f"{'all' if g == FINAL else f'fold{g}'}/run{r}" for g, r in missing[:6])
+                more = f" and {len(missing) - 6} more" if len(missing) > 6 else ""
+                raise RunDirError(f"{self.out}: {len(missing)} cells not finished ({names}{more}); run them first")
+            return self._finish(recorded.get("started") or time.time())
+
+    def _finish(self, started: float) -> pd.DataFrame:
+        table = self._tables()
+        self.folder.write_best()
+        self._write_experiment_json(started, finished=time.time())
+        return table
+
+    def _selected(self) -> list[tuple]:
+        """The cells to run: ``cells`` (each checked against the grid), else the whole grid."""
+        grid = self.grid()
+        if self.cells is None:
+            return grid
+        unknown = [cell for cell in self.cells if cell not in grid]
+        if unknown:
+            group, run = unknown[0]
+            raise ConfigError(
+                f"--fold {group} --run {run}: not a cell of this experiment (test folds "
+                f"{sorted({g for g, _ in grid if g != FINAL})}, runs 0..{self.config.protocol.runs_per_fold - 1}"
+                f"{', final runs: --fold all' if self.config.protocol.final_runs else ''})"
+            )
+        return [cell for cell in grid if cell in self.cells]
+
+    def _finished(self, group, run) -> bool:
+        return (self.folder.run_dir(group, run) / "summary.json").exists()
+
+    def _run_cells(self, cells: list, resume: bool) -> None:
+        """Run the cells: one after another on the local backend, side by side on a Dask cluster."""
+        cells = [cell for cell in cells if not self._finished(*cell[:2])]
+        cluster = self.config.cluster
+        if cluster.backend == "local":
+            for group, run, train, test in cells:
+                self._run_one(group, run, train, test, resume)
+            return
+        if not cells:
+            return
+        from brainprog.evolution.cluster import connect, describe
+
+        client = connect(scheduler=cluster.scheduler, scheduler_file=cluster.scheduler_file)
+        try:
+            print(f"brainprog: {describe(client)}", file=sys.stderr, flush=True)
+            side_by_side = max(1, min(len(cells), len(client.scheduler_info(n_workers=-1)["workers"])))
+            with ThreadPoolExecutor(side_by_side, thread_name_prefix="brainprog-cell") as pool:
+                futures = [
+                    pool.submit(self._run_one, *cell, resume, client=client, position=i % side_by_side)
+                    for i, cell in enumerate(cells)
+                ]
+                for future in as_completed(futures):
+                    if future.exception() is not None:
+                        pool.shutdown(wait=True, cancel_futures=True)
+                        raise future.exception()
+        finally:
+            client.close()
 
     def _check_same_config(self):
         """On resume: the config must be the recorded one; a seed drawn afresh yields to the recorded."""
@@ -100,7 +184,8 @@ class Experiment:
                 f"{self.out}: --resume with seed {self.config.seed}, but the experiment was "
                 f"started with seed {recorded_seed}"
             )
-        if earlier["config"] != self.config.as_dict() | {"seed": recorded_seed}:
+        recorded = {key: value for key, value in earlier["config"].items() if key != "cluster"}
+        if recorded != self.config.result_dict() | {"seed": recorded_seed}:
             raise RunDirError(f"{self.out}: --resume with a different config than the one recorded")
         self.config = dataclasses.replace(self.config, seed=earlier["config"]["seed"])
 
@@ -152,30 +237,36 @@ class Experiment:
     def _baselines(self, fold, test, train):
         path = self.folder.baselines_json(fold)
         if not path.exists():
-            path.parent.mkdir(parents=True, exist_ok=True)
             scores = baseline_scores(test, self.config.ads, train=train, seed=self.config.seed)
-            path.write_text(json.dumps({"fold": fold, **scores}, indent=1))
+            write_text_atomic(path, json.dumps({"fold": fold, **scores}, indent=1))
 
     def run_seed(self, group: int | str, run: int) -> np.random.SeedSequence:
         """The child seed of one run; ``group`` is a fold or ``"all"`` (seeded as fold number k = folds)."""
         fold = self.config.data.folds if group == FINAL else int(group)
         return np.random.SeedSequence(self.config.seed, spawn_key=(fold, run))
 
-    def _evaluator(self, stack: ImageStack, jobs: int) -> Evaluator:
+    def _evaluator(self, stack: ImageStack, jobs: int, client=None) -> Evaluator:
         return Evaluator(
             stack,
             self.config.ads,
             jobs=jobs,
+            client=client,
             cache_bytes=self.config.cache_mb * 2**20,
             map_cache_bytes=self.config.map_cache_mb * 2**20,
             peak_weight=self.config.fitness.peak_weight,
         )
 
-    def _run_one(self, group, run, train, test, resume):
+    def _run_one(self, group, run, train, test, resume, *, client=None, position=None):
+        """One cell (``client``: its evaluation on that Dask cluster), locked while it runs."""
         folder = self.folder.run_dir(group, run)
-        if (folder / "summary.json").exists():
-            return
-        folder.mkdir(parents=True, exist_ok=True)
+        with RunLock(folder):
+            if (folder / "summary.json").exists():
+                return
+            if not resume and (folder / "checkpoint.json").exists():
+                raise RunDirError(f"{folder}: holds an interrupted run; pass --resume to continue it")
+            self._evolve_one(group, run, folder, train, test, resume, client, position)
+
+    def _evolve_one(self, group, run, folder, train, test, resume, client, position):
         gp = self.config.gp
         seed = self.run_seed(group, run)
         fold = None if group == FINAL else int(group)
@@ -192,8 +283,9 @@ class Experiment:
             )
             + "\n"
         )
-        evaluator = self._evaluator(train, self.jobs)
+        evaluator = self._evaluator(train, self.jobs, client)
         bar = tqdm(
+            position=position,
             total=gp.generations + 1,
             desc=f"{'all' if fold is None else f'fold{fold}'} run {run}",
             disable=self.quiet,
@@ -209,8 +301,11 @@ class Experiment:
             bar.refresh()
 
         started = time.perf_counter()
-        state = evolve(gp, seed, evaluator, checkpoint=checkpoint, resume=resume, on_generation=progress)
-        bar.close()
+        try:
+            state = evolve(gp, seed, evaluator, checkpoint=checkpoint, resume=resume, on_generation=progress)
+        finally:
+            evaluator.close()
+            bar.close()
         write_generations(folder / "generations.csv", state.stats)
         best = state.best
         test_metrics = None if test is None else self._evaluator(test, 1).metrics([best.program], [best.threshold])[0]

@@ -1,0 +1,168 @@
+"""Fitness evaluation on a Dask cluster (``dask.distributed``): the ``dask`` backend of the :class:`Evaluator`.
+
+A run's images travel to the workers once: shard k of the training stack is placed on worker k by
+a task (:func:`_hold`) whose result stays in that worker's memory, and every generation's shard-k
+task is sent there with the programs only, so the worker's per-image caches stay warm. Placement
+is a task, not ``Client.scatter``: when a worker dies the scheduler re-runs a lost task elsewhere
+from its description, whereas scattered data whose holder dies is gone (and the replicas of
+``scatter(broadcast=True)`` are trimmed by Dask's active memory manager). Tasks on a dead worker
+are re-run on the others (the scheduler's ``distributed.scheduler.allowed-failures`` bounds how often
+one task may be on a worker that dies); a task that raises is retried ``TASK_RETRIES`` times. The
+result never depends on the number of workers: each image's metrics are computed alone.
+
+Losing the scheduler ends the job with one line (:class:`~brainprog.errors.ClusterError`); the
+checkpoints written after every generation let ``--resume`` continue.
+"""
+
+from __future__ import annotations
+
+import threading
+from concurrent.futures import CancelledError
+from pathlib import Path
+
+import numpy as np
+
+from brainprog.errors import ClusterError
+from brainprog.evolution.fitness import score_shard
+from brainprog.evolution.stacks import ImageStack, ShardStack
+
+CONNECT_SECONDS = 30
+"""How long to wait for the scheduler to answer."""
+WORKER_WAIT_SECONDS = 120
+"""How long to wait for a first worker to join the scheduler."""
+TASK_RETRIES = 2
+"""Retries of a scoring task that raised (a worker's transient failure); a dead worker's tasks are re-run anyway."""
+RESUME = "--resume continues from the last checkpoints"
+
+_WORKER_LOCK = threading.Lock()
+"""One scoring task at a time per worker process: the per-image caches are process-wide."""
+
+
+def connect(*, scheduler: str = "", scheduler_file: str = ""):
+    """A ``distributed.Client`` of the scheduler at ``scheduler`` (tcp://HOST:PORT) or in ``scheduler_file``,
+    once at least one worker has joined; a :class:`ClusterError` naming the address otherwise."""
+    from distributed import Client
+
+    where = scheduler or scheduler_file
+    if scheduler_file and not Path(scheduler_file).is_file():
+        raise ClusterError(f"{scheduler_file}: no such scheduler file (written by dask scheduler --scheduler-file)")
+    try:
+        if scheduler:
+            client = Client(scheduler, timeout=CONNECT_SECONDS, set_as_default=False)
+        else:
+            client = Client(scheduler_file=scheduler_file, timeout=CONNECT_SECONDS, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ClusterError(f"{where}: cannot reach the Dask scheduler ({_reason(exc)})") from None
+    try:
+        client.wait_for_workers(1, timeout=WORKER_WAIT_SECONDS)
+    except (OSError, TimeoutError) as exc:
+        client.close()
+        raise ClusterError(f"{where}: no Dask worker joined within {WORKER_WAIT_SECONDS} s ({_reason(exc)})") from None
+    return client
+
+
+def describe(client) -> str:
+    """One line: the scheduler, its workers and the dashboard's link."""
+    workers = client.scheduler_info(n_workers=-1)["workers"]
+    threads = sum(info.get("nthreads", 1) for info in workers.values())
+    return (
+        f"dask scheduler {client.scheduler.address}: {len(workers)} workers, {threads} threads; "
+        f"dashboard {client.dashboard_link}"
+    )
+
+
+class ClusterShards:
+    """The images of one run placed on the workers of a Dask cluster, one contiguous shard per worker.
+
+    The number of shards is the number of workers when the run starts (at most one per image); shard k
+    is always sent to the same worker while it lives.
+    """
+
+    def __init__(self, client, stack: ImageStack):
+        self.client = client
+        try:
+            workers = sorted(client.scheduler_info(n_workers=-1)["workers"])
+        except (OSError, CancelledError, TimeoutError) as exc:
+            raise lost(client, exc) from None
+        count = max(1, min(len(workers), len(stack)))
+        self.bounds = np.linspace(0, len(stack), count + 1).astype(int)
+        self.workers = workers[:count]
+        self.shards = [
+            client.submit(
+                _hold,
+                ShardStack.of(stack, int(a), int(b)),
+                workers=[worker],
+                allow_other_workers=True,
+                pure=False,
+            )
+            for a, b, worker in zip(self.bounds[:-1], self.bounds[1:], self.workers)
+        ]
+
+    def __len__(self) -> int:
+        return len(self.shards)
+
+    def score(self, dicts: list, params, rows: np.ndarray, budgets: tuple, thresholds: list) -> list:
+        """(metrics, cache counters) of every shard for the program dicts on the image indices ``rows``."""
+        futures = []
+        for shard, worker, a, b in zip(self.shards, self.workers, self.bounds[:-1], self.bounds[1:]):
+            local = [int(i) - int(a) for i in rows if a <= i < b]
+            futures.append(
+                self.client.submit(
+                    _score,
+                    shard,
+                    dicts,
+                    params,
+                    local,
+                    budgets,
+                    thresholds,
+                    workers=[worker],
+                    allow_other_workers=True,
+                    pure=False,
+                    retries=TASK_RETRIES,
+                )
+            )
+        try:
+            return self.client.gather(futures)
+        except BaseException as exc:
+            raise lost(self.client, exc) from None
+
+    def release(self) -> None:
+        """Free the workers' copies of the images (the run is over)."""
+        for future in self.shards:
+            future.release()
+
+
+def lost(client, exc: BaseException) -> BaseException:
+    """The one-line :class:`ClusterError` for a cluster failure (scheduler gone, task killing workers);
+    any other exception as it is."""
+    from distributed import KilledWorker
+    from distributed.comm import CommClosedError
+
+    where = getattr(client.scheduler, "address", None) or "the Dask scheduler"
+    if isinstance(exc, KilledWorker):
+        return ClusterError(f"{where}: a fitness task was on workers that died too often ({exc}); {RESUME}")
+    if isinstance(exc, (CancelledError, CommClosedError, OSError, TimeoutError)):
+        return ClusterError(f"{where}: lost the Dask scheduler ({_reason(exc)}); {RESUME}")
+    return exc
+
+
+def _reason(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else ""
+    return exc.__class__.__name__ + (f": {text}" if text else "")
+
+
+def _hold(shard: ShardStack) -> ShardStack:
+    """The placement task: its result (the shard) stays in the worker's memory for the run."""
+    return shard
+
+
+def _score(shard: ShardStack, dicts: list, params, indices: list, budgets: tuple, thresholds: list):
+    """A scoring task: :func:`~brainprog.evolution.fitness.score_shard` on a worker's shard."""
+    import cv2
+
+    from brainprog.programs.json_form import program_from_dict
+
+    cv2.setNumThreads(1)
+    programs = [program_from_dict(d).program for d in dicts]
+    with _WORKER_LOCK:
+        return score_shard(programs, shard, params, indices, budgets, thresholds)
