@@ -10,8 +10,10 @@ are re-run on the others (the scheduler's ``distributed.scheduler.allowed-failur
 one task may be on a worker that dies); a task that raises is retried ``TASK_RETRIES`` times. The
 result never depends on the number of workers: each image's metrics are computed alone.
 
-Losing the scheduler ends the job with one line (:class:`~brainprog.errors.ClusterError`); the
-checkpoints written after every generation let ``--resume`` continue.
+Losing the scheduler ends the job with one line (:class:`~brainprog.errors.ClusterError`) once the
+client has tried to reconnect for Dask's ``distributed.comm.timeouts.connect`` (30 s by default; also
+how long a first connection may take); the checkpoints written after every generation let
+``--resume`` continue.
 """
 
 from __future__ import annotations
@@ -26,8 +28,6 @@ from brainprog.errors import ClusterError
 from brainprog.evolution.fitness import score_shard
 from brainprog.evolution.stacks import ImageStack, ShardStack
 
-CONNECT_SECONDS = 30
-"""How long to wait for the scheduler to answer."""
 WORKER_WAIT_SECONDS = 120
 """How long to wait for a first worker to join the scheduler."""
 TASK_RETRIES = 2
@@ -48,9 +48,9 @@ def connect(*, scheduler: str = "", scheduler_file: str = ""):
         raise ClusterError(f"{scheduler_file}: no such scheduler file (written by dask scheduler --scheduler-file)")
     try:
         if scheduler:
-            client = Client(scheduler, timeout=CONNECT_SECONDS, set_as_default=False)
+            client = Client(scheduler, set_as_default=False)
         else:
-            client = Client(scheduler_file=scheduler_file, timeout=CONNECT_SECONDS, set_as_default=False)
+            client = Client(scheduler_file=scheduler_file, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
         raise ClusterError(f"{where}: cannot reach the Dask scheduler ({_reason(exc)})") from None
     try:
@@ -141,7 +141,9 @@ def lost(client, exc: BaseException) -> BaseException:
     where = getattr(client.scheduler, "address", None) or "the Dask scheduler"
     if isinstance(exc, KilledWorker):
         return ClusterError(f"{where}: a fitness task was on workers that died too often ({exc}); {RESUME}")
-    if isinstance(exc, (CancelledError, CommClosedError, OSError, TimeoutError)):
+    if isinstance(exc, CancelledError):  # its text names a task: the class says enough
+        return ClusterError(f"{where}: lost the Dask scheduler ({exc.__class__.__name__}); {RESUME}")
+    if isinstance(exc, (CommClosedError, OSError, TimeoutError)):
         return ClusterError(f"{where}: lost the Dask scheduler ({_reason(exc)}); {RESUME}")
     return exc
 

@@ -85,7 +85,10 @@ class Experiment:
         self.config.data.resolved_path()  # a config without data is refused before the folder is made
         if self.cells is not None and not self.seed_given and not self.folder.experiment_json.exists():
             raise ConfigError("--fold/--run: give the seed (in the config or --seed), so that cells run apart share it")
-        with RunLock(self.out) if self.cells is None else contextlib.nullcontext():
+        with contextlib.ExitStack() as held:
+            if self.cells is None:
+                held.enter_context(RunLock(self.out))
+            client = held.enter_context(self._client()) if self.config.cluster.backend == "dask" else None
             if self.folder.experiment_json.exists():
                 self._check_same_config()
             started = time.time()
@@ -103,7 +106,7 @@ class Experiment:
                 else:
                     stacks[group] = self._stacks(dataset, folds, group)
                     self._baselines(group, stacks[group][1], stacks[group][0])
-            self._run_cells([(group, run, *stacks[group]) for group, run in selected], resume)
+            self._run_cells([(group, run, *stacks[group]) for group, run in selected], resume, client)
             if self.cells is not None:
                 return None
             return self._finish(started)
@@ -147,33 +150,42 @@ class Experiment:
     def _finished(self, group, run) -> bool:
         return (self.folder.run_dir(group, run) / "summary.json").exists()
 
-    def _run_cells(self, cells: list, resume: bool) -> None:
-        """Run the cells: one after another on the local backend, side by side on a Dask cluster."""
-        cells = [cell for cell in cells if not self._finished(*cell[:2])]
+    @contextlib.contextmanager
+    def _client(self):
+        """The ``distributed.Client`` of the config's Dask scheduler (its line, with the dashboard, printed)."""
+        from brainprog.evolution.cluster import connect, describe, lost
+
         cluster = self.config.cluster
-        if cluster.backend == "local":
+        client = connect(scheduler=cluster.scheduler, scheduler_file=cluster.scheduler_file)
+        try:
+            print(f"brainprog: {describe(client)}", file=sys.stderr, flush=True)
+        except BaseException as exc:
+            client.close()
+            raise lost(client, exc) from None
+        try:
+            yield client
+        finally:
+            client.close()
+
+    def _run_cells(self, cells: list, resume: bool, client) -> None:
+        """Run the cells: one after another on the local backend, side by side on a Dask ``client``'s cluster."""
+        cells = [cell for cell in cells if not self._finished(*cell[:2])]
+        if client is None:
             for group, run, train, test in cells:
                 self._run_one(group, run, train, test, resume)
             return
         if not cells:
             return
-        from brainprog.evolution.cluster import connect, describe
-
-        client = connect(scheduler=cluster.scheduler, scheduler_file=cluster.scheduler_file)
-        try:
-            print(f"brainprog: {describe(client)}", file=sys.stderr, flush=True)
-            side_by_side = max(1, min(len(cells), len(client.scheduler_info(n_workers=-1)["workers"])))
-            with ThreadPoolExecutor(side_by_side, thread_name_prefix="brainprog-cell") as pool:
-                futures = [
-                    pool.submit(self._run_one, *cell, resume, client=client, position=i % side_by_side)
-                    for i, cell in enumerate(cells)
-                ]
-                for future in as_completed(futures):
-                    if future.exception() is not None:
-                        pool.shutdown(wait=True, cancel_futures=True)
-                        raise future.exception()
-        finally:
-            client.close()
+        side_by_side = max(1, min(len(cells), len(client.scheduler_info(n_workers=-1)["workers"])))
+        with ThreadPoolExecutor(side_by_side, thread_name_prefix="brainprog-cell") as pool:
+            futures = [
+                pool.submit(self._run_one, *cell, resume, client=client, position=i % side_by_side)
+                for i, cell in enumerate(cells)
+            ]
+            for future in as_completed(futures):
+                if future.exception() is not None:
+                    pool.shutdown(wait=True, cancel_futures=True)
+                    raise future.exception()
 
     def _check_same_config(self):
         """On resume: the config must be the recorded one; a seed drawn afresh yields to the recorded."""

@@ -1,0 +1,265 @@
+"""The Dask backend on a real cluster of this machine (127.0.0.1 only): a scheduler and worker processes.
+
+Same seed, same results as the local pool whatever the number of workers; a worker killed with
+SIGKILL mid-run is replaced by the others and the result is unchanged; a lost scheduler stops the
+job with one line and ``--resume`` finishes it; cells run apart and merged give the whole run's tables.
+"""
+
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from brainprog.cli.main import main
+from brainprog.errors import ConfigError, RunDirError
+from brainprog.evolution.evaluator import Evaluator
+from brainprog.evolution.stacks import ImageStack
+from brainprog.protocol.config import config_from_dict
+from brainprog.protocol.experiment import Experiment
+
+distributed = pytest.importorskip("distributed")
+dask = pytest.importorskip("dask")
+
+DASK = Path(sys.executable).with_name("dask")
+
+
+def _config(sample_dir: Path, **cluster) -> dict:
+    return {
+        "name": "cluster",
+        "seed": 11,
+        "data": {"path": str(sample_dir / "weizmann_horse"), "resolution": [40, 30], "folds": 3},
+        "protocol": {"runs_per_fold": 2, "test_folds": [0]},
+        "gp": {"population": 6, "generations": 2, "islands": 2, "migration_interval": 1},
+        "cluster": cluster,
+    }
+
+
+def _outcome(out: Path) -> dict:
+    """Everything a run decides (programs, per-image scores, statistics), without timings and cache counters."""
+    found = {}
+    for summary in sorted(out.glob("fold*/run*/summary.json")):
+        record = json.loads(summary.read_text())
+        for key in ("evolution_seconds", "session_seconds", "caches", "image_evaluations"):
+            record.pop(key)
+        generations = pd.read_csv(summary.parent / "generations.csv").drop(columns="seconds")
+        found[str(summary.parent.relative_to(out))] = (
+            record,
+            generations.to_dict(orient="list"),
+            (summary.parent / "best.json").read_text(),
+        )
+    return found
+
+
+class LocalCluster:
+    """A ``dask scheduler`` and ``dask worker`` processes on 127.0.0.1 (no nanny: a killed worker stays dead)."""
+
+    def __init__(self, folder: Path, workers: int):
+        self.scheduler_file = folder / "scheduler.json"
+        self.scheduler = self._start(
+            "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file", self.scheduler_file
+        )
+        deadline = time.monotonic() + 60
+        while not self.scheduler_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        self.workers = [
+            self._start(
+                "worker",
+                "--scheduler-file",
+                self.scheduler_file,
+                "--nthreads",
+                "1",
+                "--no-nanny",
+                "--host",
+                "127.0.0.1",
+                "--no-dashboard",
+            )  # fmt: skip
+            for _ in range(workers)
+        ]
+        with self.client() as client:
+            client.wait_for_workers(workers, timeout=60)
+
+    @staticmethod
+    def _start(*args):
+        return subprocess.Popen([str(DASK), *map(str, args)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    def client(self):
+        return distributed.Client(scheduler_file=str(self.scheduler_file), set_as_default=False)
+
+    def stop(self):
+        for process in [*self.workers, self.scheduler]:
+            if process.poll() is None:
+                process.kill()
+            process.wait(10)
+
+
+@contextlib.contextmanager
+def local_cluster(folder: Path, workers: int):
+    cluster = LocalCluster(folder, workers)
+    try:
+        yield cluster
+    finally:
+        cluster.stop()
+
+
+@pytest.fixture(scope="module")
+def reference(sample_dir, tmp_path_factory) -> dict:
+    """The experiment on the local backend, one process."""
+    out = tmp_path_factory.mktemp("local") / "out"
+    Experiment(config_from_dict(_config(sample_dir)), out, quiet=True).run()
+    return _outcome(out)
+
+
+@pytest.fixture(scope="module")
+def two_workers(tmp_path_factory):
+    with local_cluster(tmp_path_factory.mktemp("cluster"), 2) as cluster:
+        yield cluster
+
+
+def test_two_dask_workers_give_the_local_results(sample_dir, tmp_path, reference, two_workers):
+    config = config_from_dict(_config(sample_dir, backend="dask", scheduler_file=str(two_workers.scheduler_file)))
+    Experiment(config, tmp_path / "out", quiet=True).run()
+    assert _outcome(tmp_path / "out") == reference
+    assert len(reference) == 2
+
+
+def test_evaluator_on_a_cluster_matches_local_processes(sample_dir, tmp_path, two_workers):
+    import numpy as np
+
+    from brainprog.datasets.images import ImageSet
+    from brainprog.evolution.variation import random_program
+
+    images, masks = ImageSet.open(sample_dir / "weizmann_horse").load_all(resolution=(48, 36))
+    stack = ImageStack.write(tmp_path, "all", images[:9], masks[:9])
+    config = config_from_dict(_config(sample_dir))
+    rng = np.random.default_rng(3)
+    programs = [random_program(rng, 1, 4) for _ in range(12)]
+    with two_workers.client() as client:
+        on_cluster = Evaluator(stack, config.ads, client=client)
+        found = on_cluster.metrics(programs, images=[0, 2, 3, 7, 8])
+        assert on_cluster.jobs == 2
+        on_cluster.close()
+    expected = Evaluator(stack, config.ads, jobs=1).metrics(programs, images=[0, 2, 3, 7, 8])
+    assert all(np.array_equal(a, b) for a, b in zip(found, expected))
+
+
+def test_a_worker_killed_mid_run_is_replaced_and_the_result_is_unchanged(sample_dir, tmp_path, reference):
+    with local_cluster(tmp_path, 2) as cluster:
+        with cluster.client() as client:
+            pids = client.run(os.getpid)
+        victim = next(p for p in cluster.workers if p.pid in pids.values())
+        config = config_from_dict(_config(sample_dir, backend="dask", scheduler_file=str(cluster.scheduler_file)))
+        out = tmp_path / "out"
+        errors = []
+
+        def job():
+            try:
+                Experiment(config, out, quiet=True).run()
+            except Exception as exc:  # noqa: BLE001 - re-raised by the test below
+                errors.append(exc)
+
+        thread = threading.Thread(target=job)
+        thread.start()
+        deadline = time.monotonic() + 60
+        while not any(_generation(c) >= 1 for c in out.glob("fold0/run*/checkpoint.json")):
+            assert time.monotonic() < deadline and thread.is_alive(), errors
+            time.sleep(0.01)
+        victim.send_signal(signal.SIGKILL)
+        thread.join(120)
+        assert not errors and not thread.is_alive()
+        assert victim.wait(10) == -signal.SIGKILL
+        with cluster.client() as client:
+            assert len(client.scheduler_info(n_workers=-1)["workers"]) == 1
+    assert _outcome(out) == reference
+
+
+def _generation(checkpoint: Path) -> int:
+    try:
+        return json.loads(checkpoint.read_text())["generation"]
+    except (OSError, ValueError):
+        return -1
+
+
+def test_a_lost_scheduler_stops_with_one_line_and_resume_finishes(sample_dir, tmp_path, reference, capsys):
+    out = tmp_path / "out"
+    with local_cluster(tmp_path, 1) as cluster:
+        config_file = tmp_path / "cluster.yaml"
+        config_file.write_text(
+            json.dumps(_config(sample_dir, backend="dask", scheduler_file=str(cluster.scheduler_file)))
+        )
+
+        def kill_the_scheduler_after_a_generation():
+            deadline = time.monotonic() + 60
+            while not any(_generation(c) >= 1 for c in out.glob("fold0/run*/checkpoint.json")):
+                if time.monotonic() > deadline:
+                    return
+                time.sleep(0.01)
+            cluster.scheduler.send_signal(signal.SIGKILL)
+
+        killer = threading.Thread(target=kill_the_scheduler_after_a_generation)
+        killer.start()
+        with dask.config.set({"distributed.comm.timeouts.connect": "2s"}):  # reconnect for 2 s, not 30
+            code = main(["evolve", str(config_file), "--out", str(out), "--quiet"])
+        killer.join()
+    stderr = capsys.readouterr().err
+    errors = [line for line in stderr.splitlines() if line.startswith("brainprog: error:")]
+    assert code == 2, stderr
+    assert cluster.scheduler.returncode == -signal.SIGKILL
+    assert len(errors) == 1 and "lost the Dask scheduler" in errors[0] and "--resume" in errors[0], stderr
+    assert not (out / "results.csv").exists()
+    assert main(["evolve", str(config_file), "--out", str(out), "--quiet", "--resume", "--backend", "local"]) == 0
+    assert _outcome(out) == reference
+
+
+def test_cells_run_apart_and_merged_give_the_whole_experiment(sample_dir, tmp_path, reference):
+    config = config_from_dict(_config(sample_dir))
+    out = tmp_path / "out"
+    Experiment(config, out, quiet=True, cells=[(0, 1)]).run()
+    with pytest.raises(RunDirError, match=r"1 cells not finished \(fold0/run0\)"):
+        Experiment(config, out, quiet=True).merge()
+    Experiment(config, out, quiet=True, cells=[(0, 0)]).run()
+    assert not (out / "results.csv").exists()
+    table = Experiment(config, out, quiet=True).merge()
+    assert _outcome(out) == reference
+    assert list(table.run) == [0, 1] and (out / "best.json").exists()
+
+
+def test_a_cell_needs_a_seed_and_must_be_in_the_grid(sample_dir, tmp_path):
+    unseeded = config_from_dict(_config(sample_dir) | {"seed": None})
+    with pytest.raises(ConfigError, match="give the seed"):
+        Experiment(unseeded, tmp_path / "a", cells=[(0, 0)]).run()
+    with pytest.raises(ConfigError, match="--fold 2 --run 0: not a cell"):
+        Experiment(config_from_dict(_config(sample_dir)), tmp_path / "b", cells=[(2, 0)]).run()
+
+
+@pytest.mark.parametrize(
+    "cluster, message",
+    [
+        ({"backend": "slurm"}, "cluster.backend must be one of"),
+        ({"backend": "dask"}, "exactly one of cluster.scheduler or cluster.scheduler_file"),
+        ({"backend": "dask", "scheduler": "127.0.0.1:8786"}, "must look like tcp://HOST:PORT"),
+        ({"backend": "dask", "scheduler": "tcp://127.0.0.1:0"}, "must look like tcp://HOST:PORT"),
+        ({"scheduler": "tcp://127.0.0.1:8786"}, "need cluster.backend = 'dask'"),
+        ({"workers": 4}, "unknown key 'cluster.workers'"),
+    ],
+)
+def test_bad_cluster_settings_are_one_line_errors(sample_dir, cluster, message):
+    with pytest.raises(ConfigError, match=message):
+        config_from_dict(_config(sample_dir, **cluster))
+
+
+def test_the_cli_names_a_missing_scheduler_file(sample_dir, tmp_path, capsys):
+    config_file = tmp_path / "c.yaml"
+    config_file.write_text(json.dumps(_config(sample_dir)))
+    missing = tmp_path / "nowhere.json"
+    assert main(["evolve", str(config_file), "--out", str(tmp_path / "o"), "--scheduler-file", str(missing)]) == 2
+    assert capsys.readouterr().err == (
+        f"brainprog: error: {missing}: no such scheduler file (written by dask scheduler --scheduler-file)\n"
+    )
