@@ -5,10 +5,12 @@ a task (:func:`_hold`) whose result stays in that worker's memory, and every gen
 task is sent there with the programs only, so the worker's per-image caches stay warm. Placement
 is a task, not ``Client.scatter``: when a worker dies the scheduler re-runs a lost task elsewhere
 from its description, whereas scattered data whose holder dies is gone (and the replicas of
-``scatter(broadcast=True)`` are trimmed by Dask's active memory manager). Tasks on a dead worker
-are re-run on the others (the scheduler's ``distributed.scheduler.allowed-failures`` bounds how often
-one task may be on a worker that dies); a task that raises is retried ``TASK_RETRIES`` times. The
-result never depends on the number of workers: each image's metrics are computed alone.
+``scatter(broadcast=True)`` are trimmed by Dask's active memory manager). The price: the scheduler
+keeps a copy of every placed shard while the run lasts (Dask's "large graph" warning is silenced).
+Tasks on a dead worker are re-run on the others (the scheduler's ``distributed.scheduler.allowed-failures``
+bounds how often one task may be on a worker that dies); a task that raises is retried
+``TASK_RETRIES`` times. The result never depends on the number of workers: each image's metrics
+are computed alone.
 
 Losing the scheduler ends the job with one line (:class:`~brainprog.errors.ClusterError`) once the
 client has tried to reconnect for Dask's ``distributed.comm.timeouts.connect`` (30 s by default; also
@@ -19,6 +21,7 @@ how long a first connection may take); the checkpoints written after every gener
 from __future__ import annotations
 
 import threading
+import warnings
 from concurrent.futures import CancelledError
 from pathlib import Path
 
@@ -87,16 +90,18 @@ class ClusterShards:
         count = max(1, min(len(workers), len(stack)))
         self.bounds = np.linspace(0, len(stack), count + 1).astype(int)
         self.workers = workers[:count]
-        self.shards = [
-            client.submit(
-                _hold,
-                ShardStack.of(stack, int(a), int(b)),
-                workers=[worker],
-                allow_other_workers=True,
-                pure=False,
-            )
-            for a, b, worker in zip(self.bounds[:-1], self.bounds[1:], self.workers)
-        ]
+        with warnings.catch_warnings():  # the images are in the task on purpose (see the module's docstring)
+            warnings.filterwarnings("ignore", "Sending large graph", UserWarning)
+            self.shards = [
+                client.submit(
+                    _hold,
+                    ShardStack.of(stack, int(a), int(b)),
+                    workers=[worker],
+                    allow_other_workers=True,
+                    pure=False,
+                )
+                for a, b, worker in zip(self.bounds[:-1], self.bounds[1:], self.workers)
+            ]
 
     def __len__(self) -> int:
         return len(self.shards)
