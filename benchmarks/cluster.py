@@ -36,6 +36,7 @@ from distributed import Client  # noqa: E402
 
 from brainprog.datasets.folds import assign_folds, train_test  # noqa: E402
 from brainprog.datasets.images import ImageSet  # noqa: E402
+from brainprog.evolution.cluster import WorkerSlice  # noqa: E402
 from brainprog.evolution.engine import evolve  # noqa: E402
 from brainprog.evolution.evaluator import Evaluator  # noqa: E402
 from brainprog.evolution.stacks import ImageStack  # noqa: E402
@@ -114,7 +115,7 @@ def one_cell(config, images, masks, folder, *, generations, population=None, job
     """Seconds per generation (generations 1.., and generation 0), image evaluations per generation, outcome."""
     gp = dataclasses.replace(config.gp, generations=generations, population=population or config.gp.population)
     stack = ImageStack.write(folder, f"s{next(_NUMBERS)}", list(images), list(masks))  # a fresh stack: cold caches
-    evaluator = Evaluator(stack, config.ads, jobs=jobs, client=client)
+    evaluator = Evaluator(stack, config.ads, jobs=jobs, cluster=None if client is None else WorkerSlice(client))
     scoring, counts, spent = evaluator.metrics, [], [0.0]
 
     def timed(*args, **kwargs):

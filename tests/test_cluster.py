@@ -19,7 +19,8 @@ import pandas as pd
 import pytest
 
 from brainprog.cli.main import main
-from brainprog.errors import ConfigError, RunDirError
+from brainprog.errors import ConfigError
+from brainprog.evolution.cluster import WorkerSlice
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
 from brainprog.protocol.config import config_from_dict
@@ -142,7 +143,7 @@ def test_evaluator_on_a_cluster_matches_local_processes(sample_dir, tmp_path, tw
     rng = np.random.default_rng(3)
     programs = [random_program(rng, 1, 4) for _ in range(12)]
     with two_workers.client() as client:
-        on_cluster = Evaluator(stack, config.ads, client=client)
+        on_cluster = Evaluator(stack, config.ads, cluster=WorkerSlice(client))
         found = on_cluster.metrics(programs, images=[0, 2, 3, 7, 8])
         assert on_cluster.jobs == 2
         on_cluster.close()
@@ -218,17 +219,19 @@ def test_a_lost_scheduler_stops_with_one_line_and_resume_finishes(sample_dir, tm
     assert _outcome(out) == reference
 
 
-def test_cells_run_apart_and_merged_give_the_whole_experiment(sample_dir, tmp_path, reference):
-    config = config_from_dict(_config(sample_dir))
+def test_cells_run_apart_and_merged_give_the_whole_experiment(sample_dir, tmp_path, reference, capsys):
+    config_file = tmp_path / "cells.yaml"
+    config_file.write_text(json.dumps(_config(sample_dir)))
     out = tmp_path / "out"
-    Experiment(config, out, quiet=True, cells=[(0, 1)]).run()
-    with pytest.raises(RunDirError, match=r"1 cells not finished \(fold0/run0\)"):
-        Experiment(config, out, quiet=True).merge()
-    Experiment(config, out, quiet=True, cells=[(0, 0)]).run()
+    assert main(["evolve", str(config_file), "--out", str(out), "--quiet", "--fold", "0", "--run", "1"]) == 0
+    assert f"finished cells in {out}: fold0/run1" in capsys.readouterr().out
+    assert main(["evolve", str(config_file), "--out", str(out), "--merge"]) == 2
+    assert capsys.readouterr().err == f"brainprog: error: {out}: 1 cells not finished (fold0/run0); run them first\n"
+    Experiment(config_from_dict(_config(sample_dir)), out, quiet=True, cells=[(0, 0)]).run()
     assert not (out / "results.csv").exists()
-    table = Experiment(config, out, quiet=True).merge()
+    assert main(["evolve", str(config_file), "--out", str(out), "--merge"]) == 0
     assert _outcome(out) == reference
-    assert list(table.run) == [0, 1] and (out / "best.json").exists()
+    assert list(pd.read_csv(out / "results.csv").run) == [0, 1] and (out / "best.json").exists()
 
 
 def test_a_cell_needs_a_seed_and_must_be_in_the_grid(sample_dir, tmp_path):

@@ -20,9 +20,9 @@ how long a first connection may take); the checkpoints written after every gener
 
 from __future__ import annotations
 
-import threading
 import warnings
 from concurrent.futures import CancelledError
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -36,9 +36,6 @@ WORKER_WAIT_SECONDS = 120
 TASK_RETRIES = 2
 """Retries of a scoring task that raised (a worker's transient failure); a dead worker's tasks are re-run anyway."""
 RESUME = "--resume continues from the last checkpoints"
-
-_WORKER_LOCK = threading.Lock()
-"""One scoring task at a time per worker process: the per-image caches are process-wide."""
 
 
 def connect(*, scheduler: str = "", scheduler_file: str = ""):
@@ -74,22 +71,33 @@ def describe(client) -> str:
     )
 
 
-class ClusterShards:
-    """The images of one run placed on the workers of a Dask cluster, one contiguous shard per worker.
+@dataclass(frozen=True)
+class WorkerSlice:
+    """The workers one run's shards go to: ``shards`` of the cluster's workers (in address order, wrapping
+    round) from the ``first``; ``shards`` 0 means one per worker. Runs side by side take disjoint slices."""
 
-    The number of shards is the number of workers when the run starts (at most one per image); shard k
-    is always sent to the same worker while it lives.
+    client: object
+    first: int = 0
+    shards: int = 0
+
+
+class ClusterShards:
+    """The images of one run placed on the workers of a :class:`WorkerSlice`, one contiguous shard per worker.
+
+    The number of shards is fixed when the run starts (at most the workers then, and one per image);
+    shard k is always sent to the same worker while it lives.
     """
 
-    def __init__(self, client, stack: ImageStack):
-        self.client = client
+    def __init__(self, where: WorkerSlice, stack: ImageStack):
+        client = self.client = where.client
         try:
+            client.wait_for_workers(1, timeout=WORKER_WAIT_SECONDS)
             workers = sorted(client.scheduler_info(n_workers=-1)["workers"])
         except (OSError, CancelledError, TimeoutError) as exc:
             raise lost(client, exc) from None
-        count = max(1, min(len(workers), len(stack)))
+        count = max(1, min(where.shards or len(workers), len(workers), len(stack)))
         self.bounds = np.linspace(0, len(stack), count + 1).astype(int)
-        self.workers = workers[:count]
+        self.workers = [workers[(where.first + k) % len(workers)] for k in range(count)]
         with warnings.catch_warnings():  # the images are in the task on purpose (see the module's docstring)
             warnings.filterwarnings("ignore", "Sending large graph", UserWarning)
             self.shards = [
@@ -171,5 +179,4 @@ def _score(shard: ShardStack, dicts: list, params, indices: list, budgets: tuple
 
     cv2.setNumThreads(1)
     programs = [program_from_dict(d).program for d in dicts]
-    with _WORKER_LOCK:
-        return score_shard(programs, shard, params, indices, budgets, thresholds)
+    return score_shard(programs, shard, params, indices, budgets, thresholds)  # one at a time per worker process

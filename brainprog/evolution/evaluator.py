@@ -1,6 +1,6 @@
 """The :class:`Evaluator` is the single mapping hook of evolution: it scores a batch
 of programs on an image stack, serially or with worker processes (``jobs``), with
-or on the workers of a Dask cluster (``client``, :mod:`brainprog.evolution.cluster`),
+or on workers of a Dask cluster (``cluster``, :mod:`brainprog.evolution.cluster`),
 with the same result whatever the number of workers. Images live in one ``.npy`` file
 that every local process memory-maps (a cluster worker holds its shard in memory for
 the run), so they are never pickled per task. Each process always gets the same shard
@@ -30,8 +30,9 @@ class Evaluator:
     """Scores programs on an image stack: per-image metrics and fitness, memoised by program.
 
     ``jobs`` processes (the caller and ``jobs - 1`` workers) each score every program on
-    one contiguous shard of the images; with a Dask ``client`` the shards are the cluster's
-    workers instead (``jobs`` is then their number when the first batch is scored).
+    one contiguous shard of the images; with ``cluster`` (a
+    :class:`~brainprog.evolution.cluster.WorkerSlice`) the shards go to those Dask workers instead
+    (``jobs`` is then their number when the first batch is scored).
     ``cache_bytes`` and ``map_cache_bytes`` are the budgets of all processes together for
     the terminal and conspicuity-map caches.
     The per-image fitness is ``(1 - peak_weight) * F + peak_weight * [peak inside]``.
@@ -46,10 +47,10 @@ class Evaluator:
         cache_bytes: int = 512 * 2**20,
         map_cache_bytes: int = 256 * 2**20,
         peak_weight: float = 0.0,
-        client=None,
+        cluster=None,
     ):
         self.stack = stack
-        self.client = client
+        self.cluster = cluster
         self._cluster_shards = None
         self.params = params
         self.jobs = max(1, min(int(jobs), len(stack)))
@@ -170,7 +171,7 @@ class Evaluator:
             self._cluster_shards = None
 
     def _run(self, programs: list[Program], thresholds: list, rows: np.ndarray) -> list[np.ndarray]:
-        if self.client is not None:
+        if self.cluster is not None:
             return self._run_on_cluster(programs, thresholds, rows)
         bounds = np.linspace(0, len(self.stack), self.jobs + 1).astype(int)
         budgets = (self.cache_bytes // self.jobs, self.map_cache_bytes // self.jobs)
@@ -193,7 +194,7 @@ class Evaluator:
         from brainprog.evolution.cluster import ClusterShards
 
         if self._cluster_shards is None:
-            self._cluster_shards = ClusterShards(self.client, self.stack)
+            self._cluster_shards = ClusterShards(self.cluster, self.stack)
             self.jobs = len(self._cluster_shards)
         budgets = (self.cache_bytes // self.jobs, self.map_cache_bytes // self.jobs)
         dicts = [program_to_dict(p) for p in programs]

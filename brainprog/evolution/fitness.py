@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+
 import cv2
 import numpy as np
 
@@ -21,6 +23,7 @@ NUMERIC_FAILURES = (ValueError, ArithmeticError, cv2.error)
 METRICS = ("f", "peak_inside", "centroid_inside")
 """What is measured per image: F-measure, |SM| peak inside the object (0/1), proto-object centroid inside (0/1)."""
 WORST_METRICS = (WORST, 0.0, 0.0)
+_PROCESS_CACHES_LOCK = threading.Lock()
 
 
 def _proto_object(program, rgb, params, terminals, memo, threshold):
@@ -98,8 +101,14 @@ def score_shard(
 ) -> tuple[np.ndarray, dict]:
     """Metrics (programs x ``indices`` x :data:`METRICS`) of one process's images, plus cache counters.
 
-    ``thresholds``: one proto-object threshold per program (None entries: ``params``'s).
+    ``thresholds``: one proto-object threshold per program (None entries: ``params``'s). Calls from
+    several threads of one process take turns (the caches are the process's).
     """
+    with _PROCESS_CACHES_LOCK:
+        return _score_shard(programs, stack, params, indices, budgets, thresholds)
+
+
+def _score_shard(programs, stack, params, indices, budgets, thresholds):
     thresholds = [None] * len(programs) if thresholds is None else thresholds
     images, masks = stack.arrays()
     appearance = stack.appearance()

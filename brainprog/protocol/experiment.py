@@ -8,6 +8,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
+import queue
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -176,12 +177,25 @@ class Experiment:
             return
         if not cells:
             return
-        side_by_side = max(1, min(len(cells), len(client.scheduler_info(n_workers=-1)["workers"])))
+        from brainprog.evolution.cluster import WorkerSlice
+
+        workers = len(client.scheduler_info(n_workers=-1)["workers"])
+        side_by_side = max(1, min(len(cells), workers))
+        shards = max(1, workers // side_by_side)  # fewer, larger tasks when many cells share the workers
+        slots = queue.SimpleQueue()  # slot i: the i-th slice of the workers, and the i-th progress bar
+        for slot in range(side_by_side):
+            slots.put(slot)
+
+        def run_in_a_slot(group, run, train, test):
+            slot = slots.get()
+            try:
+                where = WorkerSlice(client, first=slot * shards, shards=shards)
+                self._run_one(group, run, train, test, resume, cluster=where, position=slot)
+            finally:
+                slots.put(slot)
+
         with ThreadPoolExecutor(side_by_side, thread_name_prefix="brainprog-cell") as pool:
-            futures = [
-                pool.submit(self._run_one, *cell, resume, client=client, position=i % side_by_side)
-                for i, cell in enumerate(cells)
-            ]
+            futures = [pool.submit(run_in_a_slot, *cell) for cell in cells]
             for future in as_completed(futures):
                 if future.exception() is not None:
                     pool.shutdown(wait=True, cancel_futures=True)
@@ -257,28 +271,28 @@ class Experiment:
         fold = self.config.data.folds if group == FINAL else int(group)
         return np.random.SeedSequence(self.config.seed, spawn_key=(fold, run))
 
-    def _evaluator(self, stack: ImageStack, jobs: int, client=None) -> Evaluator:
+    def _evaluator(self, stack: ImageStack, jobs: int, cluster=None) -> Evaluator:
         return Evaluator(
             stack,
             self.config.ads,
             jobs=jobs,
-            client=client,
+            cluster=cluster,
             cache_bytes=self.config.cache_mb * 2**20,
             map_cache_bytes=self.config.map_cache_mb * 2**20,
             peak_weight=self.config.fitness.peak_weight,
         )
 
-    def _run_one(self, group, run, train, test, resume, *, client=None, position=None):
-        """One cell (``client``: its evaluation on that Dask cluster), locked while it runs."""
+    def _run_one(self, group, run, train, test, resume, *, cluster=None, position=None):
+        """One cell (``cluster``: its evaluation on those Dask workers), locked while it runs."""
         folder = self.folder.run_dir(group, run)
         with RunLock(folder):
             if (folder / "summary.json").exists():
                 return
             if not resume and (folder / "checkpoint.json").exists():
                 raise RunDirError(f"{folder}: holds an interrupted run; pass --resume to continue it")
-            self._evolve_one(group, run, folder, train, test, resume, client, position)
+            self._evolve_one(group, run, folder, train, test, resume, cluster, position)
 
-    def _evolve_one(self, group, run, folder, train, test, resume, client, position):
+    def _evolve_one(self, group, run, folder, train, test, resume, cluster, position):
         gp = self.config.gp
         seed = self.run_seed(group, run)
         fold = None if group == FINAL else int(group)
@@ -295,7 +309,7 @@ class Experiment:
             )
             + "\n"
         )
-        evaluator = self._evaluator(train, self.jobs, client)
+        evaluator = self._evaluator(train, self.jobs, cluster)
         bar = tqdm(
             position=position,
             total=gp.generations + 1,
