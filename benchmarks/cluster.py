@@ -11,6 +11,7 @@ A real cluster on 127.0.0.1: ``dask scheduler`` and ``dask worker --nthreads 1 -
    whether every best program and statistic is the same.
 2. The cost of one generation on 2 Dask workers as the images (49, 98, 196) and the population
    (15, 30, 60) grow, with the image evaluations it did.
+   1b. The overhead alone: the same cell on 4 images, local and on 1 and 2 workers, 5 rounds.
 3. The scheduler's cost per task: 400 no-op tasks on the 2 workers.
 4. The projected wall time of horse_5fold (30 cells x 31 generations) on 10 and 100 workers from the
    measured cost per image evaluation ``c``, overhead per generation ``o``, client time per generation
@@ -181,6 +182,19 @@ def main() -> None:
                   f"dask 2 workers / local 2 processes = {dask2 / local2:.3f}; "
                   f"dask 2 workers / dask 1 worker = {dask2 / dask1:.3f}")  # fmt: skip
 
+            print("\n## 1b. the overhead alone: the same cell on 4 images (almost no computing), 5 rounds side by side")
+            tiny = {}
+            for _ in range(5):
+                for label, workers in (("local, 1 process", 0), ("dask, 1 worker", 1), ("dask, 2 workers", 2)):
+                    cell = one_cell(config, images[:4], masks[:4], tmp, generations=args.generations,
+                                    client=clients[workers])  # fmt: skip
+                    tiny[label] = min(tiny.get(label, np.inf), cell.per_generation)
+            for label, seconds in tiny.items():
+                print(f"{label:20s}  {1e3 * seconds:7.1f} ms/generation (fastest of 5)")
+            print(f"dask 1 worker - local = {1e3 * (tiny['dask, 1 worker'] - tiny['local, 1 process']):.1f} ms, "
+                  f"dask 2 workers - local = {1e3 * (tiny['dask, 2 workers'] - tiny['local, 1 process']):.1f} ms "
+                  f"per generation")  # fmt: skip
+
             print("\n## 2. one generation on 2 dask workers as images and population grow (generations 1..)")
             grid = [(n, config.gp.population) for n in (4, 49, 98, n_images)] + [(n_images, p) for p in (15, 60)]
             growth = []
@@ -205,23 +219,25 @@ def main() -> None:
     evals1, evals0 = local.evaluations, local.first_evaluations
     c = local.evaluating / evals1
     b = local.per_generation - local.evaluating
-    o = max(0.0, intercept - b)  # the fitted time of a generation without image evaluations, less the client's
-    evals_cell = evals0 + (GENERATIONS - 1) * evals1
-    print("\n## 4. projection of horse_5fold (30 cells x 31 generations, cells side by side on the cluster)")
-    print(f"c = {1e3 * c:.3f} ms per image evaluation (local, 1 process); E = {evals_cell:.0f} image evaluations "
-          f"per cell (generation 0: {evals0}, then {evals1:.0f} per generation)")  # fmt: skip
+    o = max(0.0, tiny["dask, 2 workers"] - tiny["local, 1 process"])  # item 1b
+    per_generation = (evals0 + (GENERATIONS - 1) * evals1) / GENERATIONS
+    print("\n## 4. projection of horse_5fold (30 cells x 31 generations)")
+    print(f"c = {1e3 * c:.3f} ms per image evaluation (local, 1 process); e = {per_generation:.0f} image evaluations "
+          f"per generation (generation 0: {evals0}, then {evals1:.0f})")  # fmt: skip
     print(f"b = {1e3 * b:.1f} ms client time per generation (breeding, selection, checkpoint); "
-          f"o = {1e3 * o:.1f} ms Dask overhead per generation (item 2's intercept less b); "
+          f"o = {1e3 * o:.1f} ms Dask overhead per generation (item 1b, 2 workers); "
           f"s = {1e3 * s:.3f} ms per task")  # fmt: skip
-    print("T(W) = max( CELLS*E*c/W + ceil(CELLS/min(W,CELLS))*G*(b+o) ,  CELLS*G*b ,  CELLS*G*min(W,N)*s )")
+    print("W workers: k = min(W, CELLS) cells side by side, each on S = max(1, W // k) shards, ceil(CELLS / k) waves")
+    print("T(W) = max( ceil(CELLS/k) * G * (b + o + e*c/S) ,  CELLS*G*b ,  CELLS*G*S*s )")
     for workers in (1, 2, 10, 100):
-        latency = int(np.ceil(CELLS / min(workers, CELLS))) * GENERATIONS * (b + o)
-        compute = CELLS * evals_cell * c / workers + latency
+        side_by_side = min(workers, CELLS)
+        shards = max(1, workers // side_by_side)
+        waves = int(np.ceil(CELLS / side_by_side)) * GENERATIONS * (b + o + per_generation * c / shards)
         client_bound = CELLS * GENERATIONS * b
-        scheduler_bound = CELLS * GENERATIONS * min(workers, n_images) * s
-        total = max(compute, client_bound, scheduler_bound)
-        print(f"W = {workers:3d}: {total:8.1f} s  (compute+overhead {compute:.1f}, client {client_bound:.1f}, "
-              f"scheduler {scheduler_bound:.1f})")  # fmt: skip
+        scheduler_bound = CELLS * GENERATIONS * shards * s
+        total = max(waves, client_bound, scheduler_bound)
+        print(f"W = {workers:3d}: k = {side_by_side:2d}, S = {shards}: {total:7.1f} s = {total / 60:5.1f} min  "
+              f"(waves {waves:.1f}, client {client_bound:.1f}, scheduler {scheduler_bound:.1f})")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -177,7 +177,7 @@ def test_a_worker_killed_mid_run_is_replaced_and_the_result_is_unchanged(sample_
         assert not errors and not thread.is_alive()
         assert victim.wait(10) == -signal.SIGKILL
         with cluster.client() as client:
-            assert len(client.scheduler_info(n_workers=-1)["workers"]) == 1
+            assert len(client.ncores()) == 1
     assert _outcome(out) == reference
 
 

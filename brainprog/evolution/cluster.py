@@ -63,8 +63,8 @@ def connect(*, scheduler: str = "", scheduler_file: str = ""):
 
 def describe(client) -> str:
     """One line: the scheduler, its workers and the dashboard's link."""
-    workers = client.scheduler_info(n_workers=-1)["workers"]
-    threads = sum(info.get("nthreads", 1) for info in workers.values())
+    workers = client.ncores()
+    threads = sum(workers.values())
     return (
         f"dask scheduler {client.scheduler.address}: {len(workers)} workers, {threads} threads; "
         f"dashboard {client.dashboard_link}"
@@ -92,7 +92,7 @@ class ClusterShards:
         client = self.client = where.client
         try:
             client.wait_for_workers(1, timeout=WORKER_WAIT_SECONDS)
-            workers = sorted(client.scheduler_info(n_workers=-1)["workers"])
+            workers = sorted(client.ncores())
         except (OSError, CancelledError, TimeoutError) as exc:
             raise lost(client, exc) from None
         count = max(1, min(where.shards or len(workers), len(workers), len(stack)))

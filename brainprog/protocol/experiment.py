@@ -179,7 +179,7 @@ class Experiment:
             return
         from brainprog.evolution.cluster import WorkerSlice
 
-        workers = len(client.scheduler_info(n_workers=-1)["workers"])
+        workers = len(client.ncores())
         side_by_side = max(1, min(len(cells), workers))
         shards = max(1, workers // side_by_side)  # fewer, larger tasks when many cells share the workers
         slots = queue.SimpleQueue()  # slot i: the i-th slice of the workers, and the i-th progress bar
