@@ -1,8 +1,9 @@
 """Fitness evaluation on a Dask cluster (``dask.distributed``): the ``dask`` backend of the :class:`Evaluator`.
 
-A run's images travel to the workers once: shard k of the training stack is placed on worker k by
-a task (:func:`_hold`) whose result stays in that worker's memory, and every generation's shard-k
-task is sent there with the programs only, so the worker's per-image caches stay warm. Placement
+A run's images travel to the workers once: shard k of the training stack is placed on worker k of
+the run's :class:`WorkerSlice` by a task (:func:`_hold`) whose result stays in that worker's memory,
+and every generation's shard-k task is sent there with the programs only, so the worker's per-image
+caches stay warm. Placement
 is a task, not ``Client.scatter``: when a worker dies the scheduler re-runs a lost task elsewhere
 from its description, whereas scattered data whose holder dies is gone (and the replicas of
 ``scatter(broadcast=True)`` are trimmed by Dask's active memory manager). The price: the scheduler
