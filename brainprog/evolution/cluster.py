@@ -42,7 +42,10 @@ RESUME = "--resume continues from the last checkpoints"
 def connect(*, scheduler: str = "", scheduler_file: str = ""):
     """A ``distributed.Client`` of the scheduler at ``scheduler`` (tcp://HOST:PORT) or in ``scheduler_file``,
     once at least one worker has joined; a :class:`ClusterError` naming the address otherwise."""
-    from distributed import Client
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ClusterError("--backend dask needs dask.distributed: pip install 'brainprog[dask]'") from None
 
     where = scheduler or scheduler_file
     if scheduler_file and not Path(scheduler_file).is_file():
