@@ -10,6 +10,7 @@ import dataclasses
 import json
 import queue
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
@@ -186,20 +187,25 @@ class Experiment:
         for slot in range(side_by_side):
             slots.put(slot)
 
+        stop = threading.Event()  # set when one cell fails or the job is interrupted: the others stop after
+        # their current generation (checkpointed), so that --resume continues exactly
+
         def run_in_a_slot(group, run, train, test):
             slot = slots.get()
             try:
                 where = WorkerSlice(client, first=slot * shards, shards=shards)
-                self._run_one(group, run, train, test, resume, cluster=where, position=slot)
+                self._run_one(group, run, train, test, resume, cluster=where, position=slot, stop=stop)
             finally:
                 slots.put(slot)
 
         with ThreadPoolExecutor(side_by_side, thread_name_prefix="brainprog-cell") as pool:
             futures = [pool.submit(run_in_a_slot, *cell) for cell in cells]
-            for future in as_completed(futures):
-                if future.exception() is not None:
-                    pool.shutdown(wait=True, cancel_futures=True)
-                    raise future.exception()
+            try:
+                for future in as_completed(futures):
+                    future.result()
+            finally:
+                stop.set()
+                pool.shutdown(wait=True, cancel_futures=True)
 
     def _check_same_config(self):
         """On resume: the config must be the recorded one; a seed drawn afresh yields to the recorded."""
@@ -282,7 +288,7 @@ class Experiment:
             peak_weight=self.config.fitness.peak_weight,
         )
 
-    def _run_one(self, group, run, train, test, resume, *, cluster=None, position=None):
+    def _run_one(self, group, run, train, test, resume, *, cluster=None, position=None, stop=None):
         """One cell (``cluster``: its evaluation on those Dask workers), locked while it runs."""
         folder = self.folder.run_dir(group, run)
         with RunLock(folder):
@@ -290,9 +296,9 @@ class Experiment:
                 return
             if not resume and (folder / "checkpoint.json").exists():
                 raise RunDirError(f"{folder}: holds an interrupted run; pass --resume to continue it")
-            self._evolve_one(group, run, folder, train, test, resume, cluster, position)
+            self._evolve_one(group, run, folder, train, test, resume, cluster, position, stop)
 
-    def _evolve_one(self, group, run, folder, train, test, resume, cluster, position):
+    def _evolve_one(self, group, run, folder, train, test, resume, cluster, position, stop):
         gp = self.config.gp
         seed = self.run_seed(group, run)
         fold = None if group == FINAL else int(group)
@@ -325,6 +331,8 @@ class Experiment:
             bar.n = state.generation + 1
             bar.set_postfix(best=f"{state.best.fitness:.3f}", refresh=False)
             bar.refresh()
+            if stop is not None and stop.is_set():
+                raise CellStopped(f"{folder}: stopped after generation {state.generation} (checkpointed)")
 
         started = time.perf_counter()
         try:
@@ -395,6 +403,10 @@ class Experiment:
         table = pd.DataFrame(rows)
         table.to_csv(self.out / "baselines.csv", index=False)
         return table
+
+
+class CellStopped(Exception):
+    """A cell running beside others stops at a generation's end because another failed or the job ends."""
 
 
 METRIC_COLUMNS = (
