@@ -126,9 +126,10 @@ def two_workers(tmp_path_factory):
 
 def test_two_dask_workers_give_the_local_results(sample_dir, tmp_path, reference, two_workers):
     config = config_from_dict(_config(sample_dir, backend="dask", scheduler_file=str(two_workers.scheduler_file)))
-    Experiment(config, tmp_path / "out", quiet=True).run()
+    Experiment(config, tmp_path / "out", quiet=True).run()  # two cells side by side, one worker each
     assert _outcome(tmp_path / "out") == reference
-    assert len(reference) == 2
+    Experiment(config, tmp_path / "alone", quiet=True, cells=[(0, 1)]).run()  # one cell sharded over both
+    assert _outcome(tmp_path / "alone") == {"fold0/run1": reference["fold0/run1"]}
 
 
 def test_evaluator_on_a_cluster_matches_local_processes(sample_dir, tmp_path, two_workers):
