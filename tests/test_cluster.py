@@ -37,8 +37,8 @@ def _config(sample_dir: Path, **cluster) -> dict:
         "name": "cluster",
         "seed": 11,
         "data": {"path": str(sample_dir / "weizmann_horse"), "resolution": [40, 30], "folds": 3},
-        "protocol": {"runs_per_fold": 2, "test_folds": [0]},
-        "gp": {"population": 6, "generations": 2, "islands": 2, "migration_interval": 1},
+        "protocol": {"runs_per_fold": 2, "test_folds": [0], "pixel_classifier": False},
+        "gp": {"population": 6, "generations": 4, "islands": 2, "migration_interval": 2},
         "cluster": cluster,
     }
 
@@ -174,8 +174,10 @@ def test_a_worker_killed_mid_run_is_replaced_and_the_result_is_unchanged(sample_
             assert time.monotonic() < deadline and thread.is_alive(), errors
             time.sleep(0.01)
         victim.send_signal(signal.SIGKILL)
+        unfinished = [run for run in ("run0", "run1") if not (out / "fold0" / run / "summary.json").exists()]
         thread.join(120)
         assert not errors and not thread.is_alive()
+        assert unfinished, "the worker died after the job had finished"
         assert victim.wait(10) == -signal.SIGKILL
         with cluster.client() as client:
             assert len(client.ncores()) == 1

@@ -19,28 +19,48 @@ PROTO_THRESHOLD = 0.3
 """Share of the peak |SM| a pixel needs to join the proto-object (chosen on Itti-Koch, horse set)."""
 
 
+COLOUR_TERMINALS = ("Ir", "Ig", "Ib", "Ic", "Im", "Iy", "Ik", "Ih", "Is", "Iv")
+"""The colour terminals: RGB, CMYK and HSV channels."""
+_RGB = {"Ir": 0, "Ig": 1, "Ib": 2}
+_CMY = {"Ic": "Ir", "Im": "Ig", "Iy": "Ib"}
+
+
+def colour_channel(rgb, name, known):
+    """One colour terminal (see :func:`colour_channels`) of an HxWx3 uint8 RGB image, float32 in [0, 1].
+
+    ``known`` maps the terminals of this image computed so far to their values; the
+    terminal, and those computed on the way to it, are added to it.
+    """
+    value = known.get(name)
+    if value is not None:
+        return value
+    if name in _RGB:
+        value = rgb[..., _RGB[name]] * np.float32(1.0 / 255.0)
+    elif name == "Iv":
+        r, g, b = (colour_channel(rgb, c, known) for c in _RGB)
+        value = np.maximum(np.maximum(r, g), b)
+    elif name == "Ik":
+        value = np.float32(1.0) - colour_channel(rgb, "Iv", known)
+    elif name in _CMY:
+        v = colour_channel(rgb, "Iv", known)
+        value = np.divide(v - colour_channel(rgb, _CMY[name], known), v, out=np.zeros_like(v), where=v > EPS)
+    elif name in ("Ih", "Is"):
+        hsv = cv2.cvtColor(rgb.astype(np.float32) * np.float32(1.0 / 255.0), cv2.COLOR_RGB2HSV)
+        known["Ih"], known["Is"] = hsv[..., 0] * np.float32(1.0 / 360.0), np.ascontiguousarray(hsv[..., 1])
+        return known[name]
+    else:
+        raise KeyError(f"{name!r} is not a colour terminal")
+    known[name] = value
+    return value
+
+
 def colour_channels(rgb):
     """The ten colour terminals of an HxWx3 uint8 RGB image, float32 in [0, 1].
 
     Keys: Ir Ig Ib (RGB), Ic Im Iy Ik (CMYK), Ih Is Iv (HSV).
     """
-    rgbf = rgb.astype(np.float32) * np.float32(1.0 / 255.0)
-    r, g, b = cv2.split(rgbf)
-    v = np.maximum(np.maximum(r, g), b)
-    k = np.float32(1.0) - v
-    h, s, _ = cv2.split(cv2.cvtColor(rgbf, cv2.COLOR_RGB2HSV))
-    return {
-        "Ir": r,
-        "Ig": g,
-        "Ib": b,
-        "Ic": np.divide(v - r, v, out=np.zeros_like(v), where=v > EPS),
-        "Im": np.divide(v - g, v, out=np.zeros_like(v), where=v > EPS),
-        "Iy": np.divide(v - b, v, out=np.zeros_like(v), where=v > EPS),
-        "Ik": k,
-        "Ih": h * np.float32(1.0 / 360.0),
-        "Is": s,
-        "Iv": v,
-    }
+    known = {}
+    return {name: colour_channel(rgb, name, known) for name in COLOUR_TERMINALS}
 
 
 def intensity(channels):
@@ -48,8 +68,8 @@ def intensity(channels):
     return (channels["Ir"] + channels["Ig"] + channels["Ib"]) * np.float32(1.0 / 3.0)
 
 
-def opponents(channels):
-    """Itti-Koch broadly tuned red-green and blue-yellow opponencies (rgopon, byopon).
+def broadly_tuned(channels):
+    """Itti-Koch broadly tuned colour channels R, G, B, Y (keys ``R G B Y``), each >= 0.
 
     Hue is decoupled from intensity by dividing by it where it exceeds a tenth of its maximum.
     """
@@ -62,7 +82,13 @@ def opponents(channels):
     green = np.maximum(gn - (rn + bn) * 0.5, 0.0)
     blue = np.maximum(bn - (rn + gn) * 0.5, 0.0)
     yellow = np.maximum((rn + gn) * 0.5 - np.abs(rn - gn) * 0.5 - bn, 0.0)
-    return {"rgopon": finite(red - green), "byopon": finite(blue - yellow)}
+    return {"R": red, "G": green, "B": blue, "Y": yellow}
+
+
+def opponents(channels):
+    """Itti-Koch red-green and blue-yellow opponencies (rgopon, byopon) of the broadly tuned channels."""
+    tuned = broadly_tuned(channels)
+    return {"rgopon": finite(tuned["R"] - tuned["G"]), "byopon": finite(tuned["B"] - tuned["Y"])}
 
 
 def gaussian_pyramid(image, levels=PYRAMID_LEVELS):
@@ -85,16 +111,20 @@ def resize_to(image, shape):
     return cv2.resize(image, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
 
 
+_NEIGHBOURHOOD = np.ones((3, 3), np.uint8)
+"""The 3x3 neighbourhood in which a local maximum of N(.) is the largest value."""
+
+
 def itti_normalize(image):
     """Itti's N(.): scale to [0, 1], then multiply by (1 - m)^2, m = mean of the other local maxima.
 
     A constant map gives zeros.
     """
-    low, high = float(image.min()), float(image.max())
+    low, high, _, _ = cv2.minMaxLoc(image)
     if not high - low > EPS:
         return np.zeros_like(image)
     scaled = (image - np.float32(low)) * np.float32(1.0 / (high - low))
-    peaks = (scaled == cv2.dilate(scaled, np.ones((3, 3), np.uint8))) & (scaled > 0.05)
+    peaks = (scaled == cv2.dilate(scaled, _NEIGHBOURHOOD)) & (scaled > 0.05)
     values = scaled[peaks]
     mean_others = (float(values.sum()) - 1.0) / (values.size - 1) if values.size > 1 else 0.0
     return scaled * np.float32((1.0 - mean_others) ** 2)
@@ -118,10 +148,16 @@ def conspicuity(visual_map, centres=CENTRES, deltas=DELTAS, cm_level=CM_LEVEL, l
 
 def is_degenerate(saliency):
     """True when a saliency map cannot define a proto-object (constant, or not finite)."""
-    if not np.all(np.isfinite(saliency)):
+    low, high = float(np.minimum.reduce(saliency, axis=None)), float(np.maximum.reduce(saliency, axis=None))
+    if not (np.isfinite(low) and np.isfinite(high)):  # a NaN makes both reductions NaN
         return True
-    magnitude = np.abs(saliency)
-    return not float(magnitude.max()) - float(magnitude.min()) > EPS * max(1.0, float(magnitude.max()))
+    if low >= 0.0:
+        smallest, largest = low, high
+    elif high <= 0.0:
+        smallest, largest = -high, -low
+    else:
+        smallest, largest = float(np.abs(saliency).min()), max(-low, high)
+    return not largest - smallest > EPS * max(1.0, largest)
 
 
 def proto_object(saliency, shape, threshold=PROTO_THRESHOLD):
@@ -139,5 +175,6 @@ def proto_object(saliency, shape, threshold=PROTO_THRESHOLD):
         mask[py, px] = True
         return mask, (px, py)
     above = (magnitude >= np.float32(threshold * peak)).astype(np.uint8)
-    _, labels = cv2.connectedComponents(above, connectivity=8)
-    return labels == labels[py, px], (px, py)
+    region = np.zeros((shape[0] + 2, shape[1] + 2), np.uint8)
+    cv2.floodFill(above, region, (px, py), 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
+    return region[1:-1, 1:-1].astype(bool), (px, py)

@@ -269,7 +269,13 @@ class Experiment:
     def _baselines(self, fold, test, train):
         path = self.folder.baselines_json(fold)
         if not path.exists():
-            scores = baseline_scores(test, self.config.ads, train=train, seed=self.config.seed)
+            scores = baseline_scores(
+                test,
+                self.config.ads,
+                train=train if self.config.protocol.pixel_classifier else None,
+                seed=self.config.seed,
+                jobs=self.jobs,
+            )
             write_text_atomic(path, json.dumps({"fold": fold, **scores}, indent=1))
 
     def run_seed(self, group: int | str, run: int) -> np.random.SeedSequence:
