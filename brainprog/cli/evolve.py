@@ -83,7 +83,8 @@ def selected_cells(args, experiment) -> list | None:
     grid = experiment.grid()
     groups = args.fold or tuple(dict.fromkeys(group for group, _ in grid if group != "all"))
     runs = args.run
-    return [(group, run) for group in groups for run in (runs or sorted({r for g, r in grid if g == group}))]
+    # a group without runs in the grid yields (group, 0), which the experiment refuses as not a cell
+    return [(group, run) for group in groups for run in (runs or sorted({r for g, r in grid if g == group}) or [0])]
 
 
 def run(args) -> int:
