@@ -1,7 +1,7 @@
 """The brain-programming loop: one evolutionary run, checkpointed after every generation.
 
 State that decides the future (every island's population, random generator state and
-dynamic depth limit, the best so far, the stop counters) is written to
+dynamic depth limit, the best so far, the Pareto front of a two-objective run, the stop counters) is written to
 ``checkpoint.json`` after each generation, so ``resume`` continues exactly where a
 killed run stopped. Islands evolve apart and only meet through migration; each is a
 separate :class:`Island` that could be stepped by its own worker.
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from brainprog.evolution.evaluator import Evaluator
-from brainprog.evolution.selection import best_of, downsampled_cases, parent_picker
+from brainprog.evolution.selection import best_of, downsampled_cases, nsga2, parent_picker, pareto_front
 from brainprog.evolution.variation import (
     copy_program,
     crossover_chromosome,
@@ -52,6 +52,8 @@ THRESHOLD_MUTATION_SHARE = 0.25
 """With evolved thresholds: the share of mutations that move the threshold instead of a tree."""
 THRESHOLD_STEP = 0.05
 """Standard deviation of a threshold mutation."""
+FRONT_LIMIT = 40
+"""With two objectives: at most this many programs are kept on a run's Pareto front (thinned by crowding)."""
 SMALL_MAX_DEPTH = 2
 """Depth limit of the small random programs of ``gp.small_share``."""
 ITTI_SEED = {
@@ -73,6 +75,8 @@ class Individual:
     """Per-image (F, peak inside, centroid inside), images x 3."""
     threshold: float | None = None
     """The evolved proto-object threshold (None: the stream's)."""
+    ms: float | None = None
+    """Predicted milliseconds per frame (with two objectives; else None)."""
 
     @property
     def fitness(self) -> float:
@@ -107,6 +111,8 @@ class RunState:
     """Last generation that raised the best fitness (for ``gp.stall_generations``)."""
     stopped: str | None = None
     """Why evolution ended before ``gp.generations``: 'stall' or 'budget'."""
+    front: list = field(default_factory=list)
+    """With two objectives: the non-dominated programs (training F, ms) of every generation so far, fastest first."""
 
     @property
     def population(self) -> list:
@@ -122,9 +128,14 @@ class RunState:
 
 
 def evaluate(evaluator: Evaluator, programs: list, thresholds: list, images=None) -> list:
-    """Individuals of ``programs`` with their fitness vectors and metrics (on ``images``, default all)."""
+    """Individuals of ``programs`` with their fitness vectors and metrics (on ``images``, default all), and
+    their predicted milliseconds when the evaluator has a cost model."""
     metrics = evaluator.metrics(programs, thresholds, images)
-    return [Individual(p, evaluator.fitness(m), m, t) for p, m, t in zip(programs, metrics, thresholds)]
+    model = evaluator.cost_model
+    return [
+        Individual(p, evaluator.fitness(m), m, t, None if model is None else model.predict(p))
+        for p, m, t in zip(programs, metrics, thresholds)
+    ]
 
 
 def breed(island: Island, gp: GPConfig, count: int, *, taught: bool = False) -> list:
@@ -258,6 +269,7 @@ def initial_state(
             population = everything[i * gp.population : (i + 1) * gp.population]
             islands.append(Island(population, rng, gp.dynamic_max_depth, best_of(population)))
     state = RunState(0, islands, best_of([island.best for island in islands]))
+    update_front(state, gp)
     return state, len({p.key() for programs in batches for p in programs})
 
 
@@ -286,7 +298,8 @@ def settle(island: Island, evaluator: Evaluator, gp: GPConfig, *, first: bool = 
 
 def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator, *, taught: bool = False) -> int:
     """Advance ``state`` by one generation (every island, then migration); return how many offspring are new."""
-    bred = [breed(island, gp, gp.population - gp.elitism, taught=taught) for island in state.islands]
+    count = gp.population if gp.multi_objective else gp.population - gp.elitism
+    bred = [breed(island, gp, count, taught=taught) for island in state.islands]
     new_programs = 0
     for island, offspring in zip(state.islands, bred):
         parent_keys = {ind.program.key() for ind in island.population}
@@ -312,7 +325,10 @@ def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator, *, taug
                 else:
                     candidate = parent
             children.append(candidate)
-        island.population = ranked[: gp.elitism] + children
+        if gp.multi_objective:
+            island.population = nsga2(island.population + children, gp.population)
+        else:
+            island.population = ranked[: gp.elitism] + children
         settle(island, evaluator, gp)
     state.generation += 1
     if len(state.islands) > 1 and gp.migrants and state.generation % gp.migration_interval == 0:
@@ -323,7 +339,14 @@ def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator, *, taug
     state.best = best_of([state.best] + [island.best for island in state.islands])
     if state.best.fitness > previous:
         state.improved_at = state.generation
+    update_front(state, gp)
     return new_programs
+
+
+def update_front(state: RunState, gp: GPConfig) -> None:
+    """With two objectives: merge the population into the run's Pareto front (see :data:`FRONT_LIMIT`)."""
+    if gp.multi_objective:
+        state.front = pareto_front(state.front + state.population, limit=FRONT_LIMIT)
 
 
 def migrate(islands: list, migrants: int) -> None:
@@ -366,8 +389,11 @@ def evolve(
 
     ``taught`` offers the taught terminals (``Iap``; the evaluator's images must carry an
     appearance map), ``seeds`` warm-start generation 0, and ``deadline`` (a
-    :func:`time.perf_counter` value) stops after the first generation that ends past it.
+    :func:`time.perf_counter` value) stops after the first generation that ends past it. With two
+    objectives (``gp.objectives``) the evaluator needs a cost model.
     """
+    if gp.multi_objective and evaluator.cost_model is None:
+        raise ValueError('gp.objectives ["f", "ms"] needs an evaluator with a cost model')
     state = load_checkpoint(checkpoint) if resume and checkpoint and checkpoint.exists() else None
     if state is not None:
         for island in state.islands:
@@ -375,6 +401,8 @@ def evolve(
                 evaluator.remember(ind.program, ind.metrics, ind.threshold, island.cases)
             evaluator.remember(island.best.program, island.best.metrics, island.best.threshold)
         evaluator.remember(state.best.program, state.best.metrics, state.best.threshold)
+        for ind in state.front:
+            evaluator.remember(ind.program, ind.metrics, ind.threshold)
     else:
         started = time.perf_counter()
         state, new_programs = initial_state(gp, seed_sequence, evaluator, taught=taught, warm=seeds)
@@ -408,13 +436,15 @@ def _individual_to_dict(ind: Individual) -> dict:
         "scores": ind.scores.tolist(),
         "metrics": ind.metrics.tolist(),
         "threshold": ind.threshold,
+        "ms": ind.ms,
     }
 
 
 def _individual_from_dict(data: dict) -> Individual:
     program = program_from_dict({"format": "brainprog-program", "version": 1, "trees": data["program"]}).program
     metrics = np.asarray(data["metrics"], dtype=np.float64).reshape(len(data["scores"]), -1)
-    return Individual(program, np.asarray(data["scores"], dtype=np.float64), metrics, data["threshold"])
+    scores = np.asarray(data["scores"], dtype=np.float64)
+    return Individual(program, scores, metrics, data["threshold"], data.get("ms"))
 
 
 def save_checkpoint(path: Path, state: RunState) -> None:
@@ -437,6 +467,7 @@ def save_checkpoint(path: Path, state: RunState) -> None:
         "seconds": state.seconds,
         "improved_at": state.improved_at,
         "stopped": state.stopped,
+        "front": [_individual_to_dict(ind) for ind in state.front],
     }
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", encoding="utf-8") as handle:
@@ -466,4 +497,5 @@ def load_checkpoint(path: Path) -> RunState:
         seconds=data["seconds"],
         improved_at=data["improved_at"],
         stopped=data["stopped"],
+        front=[_individual_from_dict(d) for d in data.get("front", [])],
     )

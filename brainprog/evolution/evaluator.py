@@ -31,6 +31,8 @@ class Evaluator:
     one contiguous shard of the images. ``cache_bytes`` and ``map_cache_bytes`` are the
     budgets of all processes together for the terminal and conspicuity-map caches.
     The per-image fitness is ``(1 - peak_weight) * F + peak_weight * [peak inside]``.
+    ``cost_model`` (a :class:`~brainprog.evolution.costs.CostModel`) predicts each program's
+    milliseconds per frame, for the ``ms`` objective.
     """
 
     def __init__(
@@ -42,6 +44,7 @@ class Evaluator:
         cache_bytes: int = 512 * 2**20,
         map_cache_bytes: int = 256 * 2**20,
         peak_weight: float = 0.0,
+        cost_model=None,
     ):
         self.stack = stack
         self.params = params
@@ -49,6 +52,7 @@ class Evaluator:
         self.cache_bytes = cache_bytes
         self.map_cache_bytes = map_cache_bytes
         self.peak_weight = float(peak_weight)
+        self.cost_model = cost_model
         self._memo: dict[str, np.ndarray] = {}
         self._effective: dict[str, np.ndarray] = {}
         self.image_evaluations = 0

@@ -1,14 +1,23 @@
-"""Parent selection: tournament with lexicographic parsimony, epsilon-lexicase and down-sampled lexicase.
+"""Selection: tournament with lexicographic parsimony, epsilon-lexicase, down-sampled lexicase, NSGA-II.
 
-Every selector takes the population (objects with ``scores``, the per-image fitness
+Every parent selector takes the population (objects with ``scores``, the per-image fitness
 vector, and ``rank_key()``), a ``numpy.random.Generator`` and the number of parents
 wanted, and returns that many parents. Lexicase follows La Cava et al. (2016): the
 epsilon of an image is the median absolute deviation of the population's scores on it.
+
+With two objectives (``gp.objectives = ["f", "ms"]``: training F up, predicted milliseconds
+per frame down, individuals carry ``ms``) survivors are chosen by NSGA-II (Deb et al. 2002,
+DEAP's ``selNSGA2``) from parents and offspring together, and parents by a tournament on the
+crowded comparison (front rank, then crowding distance, then fewest nodes).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+from deap import base, tools
+from deap.tools.emo import assignCrowdingDist
 
 
 def best_of(individuals: list):
@@ -57,12 +66,81 @@ def downsampled_cases(rng, images: int, share: float) -> np.ndarray:
     return rng.choice(images, size=max(1, int(round(share * images))), replace=False)
 
 
+class Objectives(base.Fitness):
+    """The two objectives as DEAP sees them: training F (maximised), milliseconds per frame (minimised)."""
+
+    weights = (1.0, -1.0)
+
+
+@dataclass
+class _Sorted:
+    """What DEAP's non-dominated sort handles: an individual's place in its list and its objectives."""
+
+    index: int
+    fitness: Objectives
+
+
+def _for_deap(individuals: list) -> list[_Sorted]:
+    return [_Sorted(i, Objectives((ind.fitness, ind.ms))) for i, ind in enumerate(individuals)]
+
+
+def _by_rank_key(individuals: list) -> list:
+    """Best first by ``rank_key`` (F, then fewest nodes), so that among equal objectives the smaller comes first."""
+    return sorted(individuals, key=lambda ind: ind.rank_key(), reverse=True)
+
+
+def nsga2(individuals: list, k: int) -> list:
+    """``k`` survivors by NSGA-II (DEAP ``selNSGA2``): whole non-dominated fronts, the last cut by crowding."""
+    ordered = _by_rank_key(individuals)
+    return [ordered[item.index] for item in tools.selNSGA2(_for_deap(ordered), k)]
+
+
+def pareto_front(individuals: list, *, limit: int) -> list:
+    """The non-dominated ``individuals`` by (F, ms), one per pair of values (the fewest nodes), fastest first.
+
+    More than ``limit`` are thinned by crowding distance (the extremes always stay).
+    """
+    unique = {}
+    for ind in _by_rank_key(individuals):
+        unique.setdefault((ind.fitness, ind.ms), ind)
+    candidates = list(unique.values())
+    first = [candidates[item.index] for item in tools.sortNondominated(_for_deap(candidates), 1, True)[0]]
+    if len(first) > limit:
+        first = nsga2(first, limit)
+    return sorted(first, key=lambda ind: (ind.ms, -ind.fitness))
+
+
+def crowded_order(population: list) -> np.ndarray:
+    """Per individual, its place in the crowded comparison (0 = best): front rank, crowding, nodes."""
+    items = _for_deap(population)
+    rank, crowding = np.zeros(len(items)), np.zeros(len(items))
+    for number, front in enumerate(tools.sortNondominated(items, len(items))):
+        assignCrowdingDist(front)
+        for item in front:
+            rank[item.index], crowding[item.index] = number, item.fitness.crowding_dist
+    sizes = [-ind.rank_key()[1] for ind in population]
+    order = np.lexsort((sizes, -crowding, rank))
+    places = np.empty(len(items), np.intp)
+    places[order] = np.arange(len(items))
+    return places
+
+
+def crowded_tournament(population: list, rng, k: int, places: np.ndarray):
+    """The best of ``k`` random individuals by the crowded comparison (``places``: :func:`crowded_order`)."""
+    picks = rng.integers(len(population), size=k)
+    return population[int(min(picks, key=lambda i: places[i]))]
+
+
 def parent_picker(population: list, rng, gp, count: int):
     """A function returning the next parent by ``gp.selection`` (at most ``count`` calls).
 
     Tournaments are drawn one call at a time; lexicase parents are all chosen up front, over
     every image the population is scored on (for down-sampled lexicase, the generation's sample).
+    With two objectives, tournaments compare by :func:`crowded_order`.
     """
+    if gp.multi_objective:
+        places = crowded_order(population)
+        return lambda: crowded_tournament(population, rng, gp.tournament, places)
     if gp.selection == "tournament":
         return lambda: tournament(population, rng, gp.tournament)
     return iter(lexicase(population, rng, count)).__next__

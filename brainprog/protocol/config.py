@@ -144,6 +144,11 @@ class GPConfig:
     """Stop when evolution has used this many seconds (timing-dependent, so not reproducible); 0 = none."""
     evolve_threshold: bool = False
     """Give every program its own proto-object threshold, an evolved constant of the EFI (in [0.05, 0.95])."""
+    objectives: tuple[str, ...] = ("f",)
+    """What evolution optimises: ``["f"]``, the training F alone, or ``["f", "ms"]``, also the milliseconds
+    per frame at ``data.resolution`` (predicted by a per-primitive cost model timed on this machine at
+    start-up), by NSGA-II: survivors from parents and offspring together (``elitism`` is then unused),
+    parents by ``tournament``-sized tournaments on the crowded comparison; each run keeps its Pareto front."""
 
     def __post_init__(self):
         _at_least("gp.population", self.population, 2)
@@ -187,6 +192,18 @@ class GPConfig:
             raise ValueError("gp.seed_share > 0 needs gp.seed_programs")
         _at_least("gp.stall_generations", self.stall_generations, 0)
         _at_least("gp.budget_seconds", self.budget_seconds, 0.0)
+        if self.objectives not in (("f",), ("f", "ms")):
+            raise ValueError(f'gp.objectives must be ["f"] or ["f", "ms"], got {list(self.objectives)}')
+        if self.multi_objective and self.selection != "tournament":
+            raise ValueError(
+                f'gp.objectives ["f", "ms"] selects by NSGA-II; gp.selection {self.selection!r} cannot be combined '
+                "with it (leave gp.selection at 'tournament')"
+            )
+
+    @property
+    def multi_objective(self) -> bool:
+        """True when the milliseconds per frame are an objective too (NSGA-II selection)."""
+        return "ms" in self.objectives
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ from tqdm import tqdm
 from brainprog.datasets.folds import folds_for, train_test
 from brainprog.datasets.images import ImageSet
 from brainprog.errors import RunDirError
+from brainprog.evolution.costs import recorded_or_calibrated
 from brainprog.evolution.engine import evolve
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
@@ -27,7 +28,7 @@ from brainprog.protocol.baselines import baseline_scores
 from brainprog.protocol.config import RunConfig
 from brainprog.protocol.locking import RunLock
 from brainprog.protocol.provenance import source_commit, versions
-from brainprog.protocol.results import FINAL, ResultsFolder
+from brainprog.protocol.results import FINAL, FRONT_DIR, ResultsFolder
 from brainprog.protocol.tables import (
     baselines_markdown,
     metrics_markdown,
@@ -36,6 +37,10 @@ from brainprog.protocol.tables import (
     write_generations,
 )
 from brainprog.records import read_json
+
+
+COST_IMAGES = 8
+"""Items the cost model of a two-objective experiment is timed on (half calibrate it, half check it)."""
 
 
 def open_dataset(config: RunConfig) -> ImageSet:
@@ -76,6 +81,7 @@ class Experiment:
                 dataset, k=self.config.data.folds, seed=self.config.data.fold_seed, path=self.folder.folds_csv
             )
             self._write_experiment_json(started, finished=None)
+            self.cost_model = self._cost_model(dataset) if self.config.gp.multi_objective else None
             test_folds = self.config.protocol.test_folds or tuple(range(self.config.data.folds))
             for fold in test_folds:
                 train, test = self._stacks(dataset, folds, fold)
@@ -135,6 +141,15 @@ class Experiment:
         }
         write_text_atomic(self.folder.experiment_json, json.dumps(record, indent=1) + "\n")
 
+    def _cost_model(self, dataset: ImageSet):
+        """The per-primitive cost model of this experiment: OUT/cost_model.json, calibrated there on first use
+        on :data:`COST_IMAGES` items spread over the data (half calibrate, half validate)."""
+        picked = np.linspace(0, len(dataset) - 1, min(COST_IMAGES, len(dataset))).astype(int)
+        images, _ = dataset.subset([dataset.stems[i] for i in picked]).load_all(
+            resolution=tuple(self.config.data.resolution)
+        )
+        return recorded_or_calibrated(self.folder.cost_model_json, images, self.config.ads)
+
     def _stacks(self, dataset, folds, fold):
         train, test = train_test(folds, fold)
         return self._stack(f"fold{fold}_train", dataset, train), self._stack(f"fold{fold}_test", dataset, test)
@@ -169,6 +184,7 @@ class Experiment:
             cache_bytes=self.config.cache_mb * 2**20,
             map_cache_bytes=self.config.map_cache_mb * 2**20,
             peak_weight=self.config.fitness.peak_weight,
+            cost_model=self.cost_model,
         )
 
     def _run_one(self, group, run, train, test, resume):
@@ -247,7 +263,37 @@ class Experiment:
                 "resolution": summary["resolution"],
             },
         )
+        if gp.multi_objective:
+            summary["predicted_ms"] = best.ms
+            summary["front_size"] = len(state.front)
+            self._write_front(folder, state.front, test, summary)
         write_text_atomic(folder / "summary.json", json.dumps(summary, indent=1) + "\n")
+
+    def _write_front(self, folder: Path, front: list, test, summary: dict) -> None:
+        """A run's Pareto front: every member's three forms in ``front/`` and one row each in ``front.csv``."""
+        target = folder / FRONT_DIR
+        target.mkdir(exist_ok=True)
+        tested = [None] * len(front) if test is None else self._evaluator(test, 1).metrics(
+            [m.program for m in front], [m.threshold for m in front]
+        )
+        rows = []
+        for index, (member, metrics) in enumerate(zip(front, tested)):
+            params = self.config.ads
+            if member.threshold is not None:
+                params = dataclasses.replace(params, proto_threshold=member.threshold)
+            row = {
+                "member": index,
+                "train_f": float(member.metrics[:, 0].mean()),
+                "test_f": None if metrics is None else float(metrics[:, 0].mean()),
+                "predicted_ms": member.ms,
+                "nodes": size(member.program),
+                "program": f"{FRONT_DIR}/m{index:02d}.json",
+            }
+            meta = {"experiment": self.config.name, "fold": summary["fold"], "run": summary["run"]}
+            meta |= {k: row[k] for k in ("member", "train_f", "test_f", "predicted_ms")}
+            write_all_forms(target / f"m{index:02d}", member.program, params, meta | {"resolution": summary["resolution"]})
+            rows.append(row)
+        pd.DataFrame(rows).to_csv(folder / "front.csv", index=False)
 
     def _tables(self) -> pd.DataFrame:
         columns = ("fold", "run", "train_f", "test_f", "nodes", "evolution_seconds")
@@ -266,6 +312,8 @@ class Experiment:
         (self.out / "results.md").write_text(text)
         programs = [load_program_file(r.program).program for r in runs]
         usage_table(programs).to_csv(self.out / "usage.csv", index=False)
+        if self.config.gp.multi_objective:
+            self.folder.front_table().to_csv(self.folder.front_csv, index=False)
         return table
 
     def _baseline_table(self) -> pd.DataFrame:

@@ -12,6 +12,12 @@ Layout::
     OUT/baselines.csv          the baselines of every test fold
     OUT/usage.csv              papers/001 Fig. 9: primitive use in the best programs
     OUT/best.{json,txt,py}     the program the experiment hands on (see :meth:`ResultsFolder.handed_on`)
+
+With two objectives (``gp.objectives = ["f", "ms"]``) also::
+
+    OUT/cost_model.json        the per-primitive cost model the runs predicted milliseconds with
+    OUT/fold{f}/run{r}/front.csv, front/m{i}.{json,txt,py}   the run's Pareto front, fastest first
+    OUT/front.csv              every run's front in one table
 """
 
 from __future__ import annotations
@@ -29,6 +35,8 @@ RUN_PROGRAM = "best.json"
 """The program file of a run folder."""
 PROGRAM_FORMS = (".json", ".txt", ".py")
 """Suffixes of a best program's three forms."""
+FRONT_DIR = "front"
+"""The folder of a run's Pareto front members (two-objective runs)."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +83,34 @@ class ResultsFolder:
     def run_dir(self, group: int | str, run: int) -> Path:
         return self.group_dir(group) / f"run{run}"
 
+    @property
+    def cost_model_json(self) -> Path:
+        return self.root / "cost_model.json"
+
+    @property
+    def front_csv(self) -> Path:
+        return self.root / "front.csv"
+
+    def front_table(self):
+        """Every finished run's Pareto front (two-objective runs) as a DataFrame, one row per member, with its
+        group and run and the path of its program relative to the folder."""
+        import pandas as pd
+
+        frames = []
+        for final in (False, True):
+            for record in self.runs(final=final):
+                path = record.folder / "front.csv"
+                if not path.is_file():
+                    continue
+                table = _read_front_csv(path)
+                table.insert(0, "run", record.run)
+                table.insert(0, "fold", record.group)
+                table["program"] = [str((record.folder / p).relative_to(self.root)) for p in table["program"]]
+                frames.append(table)
+        if not frames:
+            raise RunDirError(f"{self.root}: no run with a Pareto front (front.csv); evolve with gp.objectives")
+        return pd.concat(frames, ignore_index=True)
+
     def baselines_json(self, fold: int) -> Path:
         return self.group_dir(fold) / "baselines.json"
 
@@ -112,6 +148,23 @@ class ResultsFolder:
             if source.is_file():
                 shutil.copyfile(source, self.root / f"best{suffix}")
         return record
+
+
+FRONT_COLUMNS = ("member", "train_f", "test_f", "predicted_ms", "nodes", "program")
+"""The columns of a run's front.csv."""
+
+
+def _read_front_csv(path: Path):
+    import pandas as pd
+
+    try:
+        table = pd.read_csv(path)
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise RunDirError(f"{path}: unreadable front table ({exc.__class__.__name__}: truncated or damaged)") from None
+    missing = [c for c in FRONT_COLUMNS if c not in table.columns]
+    if missing:
+        raise RunDirError(f"{path}: front table without the column {missing[0]!r}")
+    return table
 
 
 def _order(record: RunRecord) -> int:

@@ -1,0 +1,315 @@
+"""What a program costs per frame: a per-primitive cost model calibrated on this machine, and measured times.
+
+A program's milliseconds per frame are predicted as the fixed stages it needs (colour channels,
+opponencies, the intensity map, one centre-surround per conspicuity map its EFI reads, the
+proto-object) plus, for every node of the trees it actually runs, that primitive's time at the
+size it runs at: the image's for EVO_O/EVO_C/EVO_S, the conspicuity maps' for the EFI. A
+derivative terminal (``Dx_Iv``, ``Dyy_CM_O``) is computed once per frame however often a tree
+reads it, so it is counted once. ``Iap``, the taught back-projection, is an input and costs nothing here.
+
+The model is timed once on real images at the evaluation resolution (:func:`calibrate`), written
+with its machine, resolution and versions (:meth:`CostModel.to_dict`), and checked against measured
+whole-program times (:func:`validate`), whose error it records.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+from deap import gp
+
+from brainprog import primitives
+from brainprog.ads import skeleton
+from brainprog.ads.saliency import StreamParams, detect
+from brainprog.errors import RunDirError
+from brainprog.evolution.variation import random_program
+from brainprog.primitives.catalogue import APPEARANCE, COLOUR_CHANNELS, OPPONENTS
+from brainprog.programs.files import write_text_atomic
+from brainprog.programs.json_form import is_resolution
+from brainprog.programs.trees import Program, is_constant, used_maps
+from brainprog.protocol.provenance import versions
+from brainprog.records import check_header, read_json
+
+FORMAT = "brainprog-cost-model"
+VERSION = 1
+KEYS = {"format", "version", "resolution", "machine", "stages", "nodes", "derivatives", "validation"}
+STAGES = ("colour_channels", "opponents", "intensity", "conspicuity", "proto_object", "program", "per_node")
+"""The fixed stages of the stream, timed once each (``conspicuity``: one centre-surround), and the
+interpreter's overhead per program and per node run, fitted on :data:`CALIBRATION_PROGRAMS` programs."""
+IMAGE_LEVEL, CM_LEVEL = "image", "cm"
+"""The two sizes nodes run at: the evaluation resolution (visual-map trees) and the conspicuity maps' (EFI)."""
+DERIVATIVE_KERNELS = tuple(sorted({t.derivative for t in primitives.TERMINALS.values() if t.derivative}))
+"""The derivative kernels of terminals (``dx``, ``gauss1``, ...)."""
+CONSTANT_ARGUMENT = 0.5
+"""The constant given to primitives that take one (``exp_k``) while timing them."""
+CALIBRATION_REPEATS = 10
+"""Timings per operation and image; the model keeps the median."""
+CALIBRATION_PROGRAMS = 24
+"""Random programs whose measured times fit the overheads (``program``, ``per_node``)."""
+CALIBRATION_SEED, VALIDATION_SEED = 0, 1
+"""Seeds of the random programs that calibrate and those that validate a model (never the same)."""
+
+
+@dataclass(frozen=True)
+class CostModel:
+    """Milliseconds of every stage, primitive and derivative on one machine at one resolution.
+
+    ``nodes`` and ``derivatives`` map a level (:data:`IMAGE_LEVEL`, :data:`CM_LEVEL`) to
+    name -> ms; ``validation`` records the model's error against measured whole programs.
+    """
+
+    resolution: tuple[int, int]
+    stages: dict
+    nodes: dict
+    derivatives: dict
+    machine: dict = field(default_factory=dict)
+    validation: dict = field(default_factory=dict)
+
+    def predict(self, program: Program) -> float:
+        """Predicted milliseconds per frame of ``program`` at :attr:`resolution`."""
+        overheads = self.stages["program"] + self.stages["per_node"] * nodes_run(program)
+        return max(0.0, self.stream_ms(program) + overheads)
+
+    def stream_ms(self, program: Program) -> float:
+        """The sum of the stages and nodes ``program`` runs, without the interpreter's overheads."""
+        efi = program.tree("EFI")
+        needed = used_maps(efi)
+        total = self.stages["proto_object"] + self.stages["conspicuity"] * len(needed)
+        reads = set()
+        for kind in program.used_kinds():
+            total += self._tree_nodes(program.tree(kind), IMAGE_LEVEL, reads)
+        total += self._tree_nodes(efi, CM_LEVEL, reads)
+        if "CM_I" in needed:
+            reads.add("VM_I")
+        if reads & (set(COLOUR_CHANNELS) | set(OPPONENTS) | {"VM_I"}) or any(
+            primitives.TERMINALS[name].base in COLOUR_CHANNELS for name in reads if name in primitives.TERMINALS
+        ):
+            total += self.stages["colour_channels"]
+        if reads & set(OPPONENTS):
+            total += self.stages["opponents"]
+        if "VM_I" in reads:
+            total += self.stages["intensity"]
+        return float(total)
+
+    def _tree_nodes(self, tree, level: str, reads: set) -> float:
+        """Time of ``tree``'s function nodes at ``level``, plus its derivative terminals not yet in ``reads``."""
+        total = 0.0
+        for node in tree:
+            if isinstance(node, gp.Terminal):
+                if is_constant(node) or node.name in APPEARANCE or node.name in reads:
+                    continue
+                reads.add(node.name)
+                derivative = primitives.TERMINALS[node.name].derivative
+                if derivative is not None:
+                    total += self.derivatives[level][derivative]
+            else:
+                total += self.nodes[level][node.name]
+        return total
+
+    def to_dict(self) -> dict:
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "resolution": list(self.resolution),
+            "machine": self.machine,
+            "stages": self.stages,
+            "nodes": self.nodes,
+            "derivatives": self.derivatives,
+            "validation": self.validation,
+        }
+
+    @classmethod
+    def from_dict(cls, data) -> CostModel:
+        """The model of :meth:`to_dict`'s output; ValueError naming the first problem."""
+        check_header(data, label="a cost model", what="a cost model", fmt=FORMAT, version=VERSION, keys=KEYS)
+        tables = {"stages": {"": data["stages"]}, "nodes": data["nodes"], "derivatives": data["derivatives"]}
+        wanted = {
+            "stages": {"": STAGES},
+            "nodes": dict.fromkeys((IMAGE_LEVEL, CM_LEVEL), tuple(primitives.PRIMITIVES)),
+            "derivatives": dict.fromkeys((IMAGE_LEVEL, CM_LEVEL), DERIVATIVE_KERNELS),
+        }
+        for key, levels in wanted.items():
+            for level, names in levels.items():
+                table = tables[key].get(level) if isinstance(tables[key], dict) else None
+                for name in names:
+                    value = table.get(name) if isinstance(table, dict) else None
+                    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value < 1e6:
+                        where = f"{key}.{level}.{name}" if level else f"{key}.{name}"
+                        raise ValueError(f"{where} must be milliseconds >= 0, got {value!r}")
+        if not is_resolution(data["resolution"]):
+            raise ValueError(f"resolution must be [width, height], got {data['resolution']!r}")
+        return cls(
+            tuple(data["resolution"]),
+            data["stages"],
+            data["nodes"],
+            data["derivatives"],
+            data["machine"],
+            data["validation"],
+        )
+
+
+def read_cost_model(path: Path) -> CostModel:
+    """The cost model written at ``path`` (a RunDirError line if it is missing, damaged or malformed)."""
+    try:
+        return CostModel.from_dict(read_json(path, what="cost model"))
+    except ValueError as exc:
+        raise RunDirError(f"{path}: {exc}") from None
+
+
+def write_cost_model(path: Path, model: CostModel) -> None:
+    write_text_atomic(path, json.dumps(model.to_dict(), indent=1) + "\n")
+
+
+def nodes_run(program: Program) -> int:
+    """Nodes of the trees ``program`` runs: its EFI and the visual-map trees the EFI reads."""
+    return len(program.tree("EFI")) + sum(len(program.tree(kind)) for kind in program.used_kinds())
+
+
+def machine_record() -> dict:
+    """What a cost model belongs to: the processor, the resolution-independent versions."""
+    found = versions()
+    return {
+        "processor": _cpu_name(),
+        "machine": platform.machine(),
+        "python": found["python"],
+        "brainprog": found["brainprog"],
+        "numpy": found["numpy"],
+        "opencv": found["opencv-contrib-python-headless"],
+    }
+
+
+def _cpu_name() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as handle:
+            for line in handle:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def _median_ms(function, arguments: list[tuple], repeats: int) -> float:
+    """Median milliseconds of ``function(*a)`` over every ``a`` of ``arguments``, ``repeats`` times each."""
+    times = []
+    for args in arguments:
+        function(*args)  # warm-up: first calls allocate (and page in) what later calls reuse
+        for _ in range(repeats):
+            started = time.perf_counter_ns()
+            function(*args)
+            times.append(time.perf_counter_ns() - started)
+    return float(np.median(times)) / 1e6
+
+
+def calibrate(images: list, params: StreamParams = StreamParams(), *, repeats: int = CALIBRATION_REPEATS) -> CostModel:
+    """Time every stage, primitive and derivative on ``images`` (RGB uint8, all of one size).
+
+    Primitives are timed on real maps of the images: the value and saturation channels at the
+    image's size, and conspicuity maps of those at the EFI's.
+    """
+    for program in random_programs(CALIBRATION_PROGRAMS, seed=CALIBRATION_SEED):
+        measure_ms(program, images, params, repeats=1)  # warm-up, so the heap has grown to its working size
+    channels = [skeleton.colour_channels(rgb) for rgb in images]
+    full = [(c["Iv"], c["Is"]) for c in channels]
+    cms = [(params.conspicuity(c["Iv"]), params.conspicuity(c["Is"])) for c in channels]
+    maps = [params.conspicuity(skeleton.intensity(c)) for c in channels]
+    shape = images[0].shape[:2]
+    stages = {
+        "colour_channels": _median_ms(skeleton.colour_channels, [(rgb,) for rgb in images], repeats),
+        "opponents": _median_ms(skeleton.opponents, [(c,) for c in channels], repeats),
+        "intensity": _median_ms(skeleton.intensity, [(c,) for c in channels], repeats),
+        "conspicuity": _median_ms(params.conspicuity, [(c["Iv"],) for c in channels], repeats),
+        "proto_object": _median_ms(
+            lambda sm: skeleton.proto_object(sm, shape, params.proto_threshold) and skeleton.is_degenerate(sm),
+            [(m,) for m in maps],
+            repeats,
+        ),
+    }
+    nodes, derivatives = {}, {}
+    for level, pairs in ((IMAGE_LEVEL, full), (CM_LEVEL, cms)):
+        nodes[level] = {
+            name: _median_ms(prim, [_arguments(prim, pair) for pair in pairs], repeats)
+            for name, prim in sorted(primitives.PRIMITIVES.items())
+        }
+        derivatives[level] = {
+            name: _median_ms(_derivative(name), [(pair[0],) for pair in pairs], repeats) for name in DERIVATIVE_KERNELS
+        }
+    width, height = shape[1], shape[0]
+    model = CostModel((width, height), stages | {"program": 0.0, "per_node": 0.0}, nodes, derivatives, machine_record())
+    programs = random_programs(CALIBRATION_PROGRAMS, seed=CALIBRATION_SEED)
+    measured = np.array([measure_ms(p, images, params, repeats=max(1, repeats // 3)) for p in programs])
+    design = np.stack([np.ones(len(programs)), [nodes_run(p) for p in programs]], axis=1)
+    stream = np.array([model.stream_ms(p) for p in programs])
+    (overhead, per_node), *_ = np.linalg.lstsq(design, measured - stream, rcond=None)
+    model.stages.update(program=round(float(overhead), 6), per_node=round(float(per_node), 6))
+    return model
+
+
+def random_programs(count: int, *, seed: int) -> list[Program]:
+    """``count`` random programs as generation 0 draws them (ramped half-and-half, depths 1-4)."""
+    rng = np.random.default_rng(seed)
+    return [random_program(rng, 1, 4) for _ in range(count)]
+
+
+def _arguments(prim, pair) -> tuple:
+    images = iter(pair)
+    return tuple(CONSTANT_ARGUMENT if t == primitives.CONSTANT else next(images) for t in prim.arg_types)
+
+
+def _derivative(kernel_name: str):
+    terminal = next(t for t in primitives.TERMINALS.values() if t.derivative == kernel_name)
+    return terminal.derive
+
+
+def measure_ms(program: Program, images: list, params: StreamParams = StreamParams(), *, repeats: int = 3) -> float:
+    """Measured median milliseconds per frame of ``program`` on ``images``, as ``detect`` runs it (fresh terminals)."""
+    return _median_ms(lambda rgb: detect(program, rgb, params), [(rgb,) for rgb in images], repeats)
+
+
+def model_error(predicted, measured) -> dict:
+    """Median and max relative error |predicted - measured| / measured, and Spearman's rank correlation."""
+    predicted, measured = np.asarray(predicted, float), np.asarray(measured, float)
+    relative = np.abs(predicted - measured) / measured
+    return {
+        "programs": int(measured.size),
+        "median_relative_error": round(float(np.median(relative)), 4),
+        "max_relative_error": round(float(relative.max()), 4),
+        "rank_correlation": round(_spearman(predicted, measured), 4),
+    }
+
+
+def _spearman(a: np.ndarray, b: np.ndarray) -> float:
+    if a.size < 2:
+        return float("nan")
+    ranks_a = np.argsort(np.argsort(a)).astype(float)
+    ranks_b = np.argsort(np.argsort(b)).astype(float)
+    return float(np.corrcoef(ranks_a, ranks_b)[0, 1])
+
+
+def validate(model: CostModel, programs: list, images: list, params: StreamParams = StreamParams()) -> dict:
+    """The model's error (see :func:`model_error`) on ``programs``, each measured on ``images``."""
+    predicted = [model.predict(p) for p in programs]
+    measured = [measure_ms(p, images, params) for p in programs]
+    return model_error(predicted, measured)
+
+
+VALIDATION_PROGRAMS = 24
+"""Random programs (other than the calibration ones) whose measured times check a new model."""
+
+
+def recorded_or_calibrated(path: Path, images: list, params: StreamParams = StreamParams()) -> CostModel:
+    """The cost model recorded at ``path`` (so a resumed run predicts exactly as before), else one
+    calibrated on the first half of ``images``, validated on the other half and written there."""
+    if path.exists():
+        return read_cost_model(path)
+    half = max(1, len(images) // 2)
+    model = calibrate(images[:half], params)
+    checked = random_programs(VALIDATION_PROGRAMS, seed=VALIDATION_SEED)
+    model = replace(model, validation=validate(model, checked, images[half:] or images, params))
+    write_cost_model(path, model)
+    return model
