@@ -22,7 +22,7 @@ import warnings
 from brainprog import __version__
 from brainprog.errors import BrainprogError
 
-VERB_MODULES = ("detect", "score", "evolve", "export", "show", "track", "bench", "teach", "report", "demo")
+VERB_MODULES = ("detect", "score", "evolve", "export", "show", "track", "bench", "teach", "report", "pick", "demo")
 """Modules of ``brainprog.cli``, one per verb, in the order ``--help`` lists them."""
 
 

@@ -15,6 +15,7 @@ whole-program times (:func:`validate`), whose error it records.
 from __future__ import annotations
 
 import json
+import math
 import platform
 import time
 from dataclasses import dataclass, field, replace
@@ -38,17 +39,21 @@ from brainprog.records import check_header, read_json
 FORMAT = "brainprog-cost-model"
 VERSION = 1
 KEYS = {"format", "version", "resolution", "machine", "stages", "nodes", "derivatives", "validation"}
-STAGES = ("colour_channels", "opponents", "intensity", "conspicuity", "proto_object", "program", "per_node")
-"""The fixed stages of the stream, timed once each (``conspicuity``: one centre-surround), and the
-interpreter's overhead per program and per node run, fitted on :data:`CALIBRATION_PROGRAMS` programs."""
+TIMED_STAGES = ("colour_channels", "opponents", "intensity", "conspicuity", "proto_object")
+"""The fixed stages of the stream, timed once each (``conspicuity``: one centre-surround)."""
+FITTED = ("scale", "program", "per_node")
+"""Fitted by least squares on :data:`CALIBRATION_PROGRAMS` measured programs: measured ms = ``scale`` x
+(the timed stages and nodes a program runs) + ``program`` + ``per_node`` x nodes run (the interpreter's
+overheads, and what timing a primitive alone misses of running it inside the stream)."""
+STAGES = TIMED_STAGES + FITTED
 IMAGE_LEVEL, CM_LEVEL = "image", "cm"
 """The two sizes nodes run at: the evaluation resolution (visual-map trees) and the conspicuity maps' (EFI)."""
 DERIVATIVE_KERNELS = tuple(sorted({t.derivative for t in primitives.TERMINALS.values() if t.derivative}))
 """The derivative kernels of terminals (``dx``, ``gauss1``, ...)."""
 CONSTANT_ARGUMENT = 0.5
 """The constant given to primitives that take one (``exp_k``) while timing them."""
-CALIBRATION_REPEATS = 10
-"""Timings per operation and image; the model keeps the median."""
+CALIBRATION_REPEATS = 5
+"""Timings per operation and image; the model keeps the fastest (then the median over images)."""
 CALIBRATION_PROGRAMS = 24
 """Random programs whose measured times fit the overheads (``program``, ``per_node``)."""
 CALIBRATION_SEED, VALIDATION_SEED = 0, 1
@@ -72,8 +77,9 @@ class CostModel:
 
     def predict(self, program: Program) -> float:
         """Predicted milliseconds per frame of ``program`` at :attr:`resolution`."""
-        overheads = self.stages["program"] + self.stages["per_node"] * nodes_run(program)
-        return max(0.0, self.stream_ms(program) + overheads)
+        stages = self.stages
+        overheads = stages["program"] + stages["per_node"] * nodes_run(program)
+        return max(0.0, stages["scale"] * self.stream_ms(program) + overheads)
 
     def stream_ms(self, program: Program) -> float:
         """The sum of the stages and nodes ``program`` runs, without the interpreter's overheads."""
@@ -195,14 +201,17 @@ def _cpu_name() -> str:
 
 
 def _median_ms(function, arguments: list[tuple], repeats: int) -> float:
-    """Median milliseconds of ``function(*a)`` over every ``a`` of ``arguments``, ``repeats`` times each."""
+    """Milliseconds of ``function(*a)``: the median over the ``a`` of ``arguments`` of the fastest of
+    ``repeats`` calls (the fastest is the one least disturbed by other processes sharing the cores)."""
     times = []
     for args in arguments:
         function(*args)  # warm-up: first calls allocate (and page in) what later calls reuse
+        fastest = math.inf
         for _ in range(repeats):
             started = time.perf_counter_ns()
             function(*args)
-            times.append(time.perf_counter_ns() - started)
+            fastest = min(fastest, time.perf_counter_ns() - started)
+        times.append(fastest)
     return float(np.median(times)) / 1e6
 
 
@@ -240,13 +249,12 @@ def calibrate(images: list, params: StreamParams = StreamParams(), *, repeats: i
             name: _median_ms(_derivative(name), [(pair[0],) for pair in pairs], repeats) for name in DERIVATIVE_KERNELS
         }
     width, height = shape[1], shape[0]
-    model = CostModel((width, height), stages | {"program": 0.0, "per_node": 0.0}, nodes, derivatives, machine_record())
+    model = CostModel((width, height), stages | dict.fromkeys(FITTED, 0.0), nodes, derivatives, machine_record())
     programs = random_programs(CALIBRATION_PROGRAMS, seed=CALIBRATION_SEED)
-    measured = np.array([measure_ms(p, images, params, repeats=max(1, repeats // 3)) for p in programs])
-    design = np.stack([np.ones(len(programs)), [nodes_run(p) for p in programs]], axis=1)
-    stream = np.array([model.stream_ms(p) for p in programs])
-    (overhead, per_node), *_ = np.linalg.lstsq(design, measured - stream, rcond=None)
-    model.stages.update(program=round(float(overhead), 6), per_node=round(float(per_node), 6))
+    measured = np.array([measure_ms(p, images, params, repeats=repeats) for p in programs])
+    design = np.stack([[model.stream_ms(p) for p in programs], np.ones(len(programs)), [nodes_run(p) for p in programs]])
+    fitted, *_ = np.linalg.lstsq(design.T, measured, rcond=None)
+    model.stages.update({name: round(float(value), 6) for name, value in zip(FITTED, fitted)})
     return model
 
 
@@ -267,7 +275,8 @@ def _derivative(kernel_name: str):
 
 
 def measure_ms(program: Program, images: list, params: StreamParams = StreamParams(), *, repeats: int = 3) -> float:
-    """Measured median milliseconds per frame of ``program`` on ``images``, as ``detect`` runs it (fresh terminals)."""
+    """Measured milliseconds per frame of ``program`` on ``images`` as ``detect`` runs it (fresh terminals):
+    the median over the images of the fastest of ``repeats`` runs."""
     return _median_ms(lambda rgb: detect(program, rgb, params), [(rgb,) for rgb in images], repeats)
 
 

@@ -16,7 +16,7 @@ from tqdm import tqdm
 
 from brainprog.datasets.folds import folds_for, train_test
 from brainprog.datasets.images import ImageSet
-from brainprog.errors import RunDirError
+from brainprog.errors import ConfigError, RunDirError
 from brainprog.evolution.costs import recorded_or_calibrated
 from brainprog.evolution.engine import evolve
 from brainprog.evolution.evaluator import Evaluator
@@ -25,7 +25,7 @@ from brainprog.evolution.variation import size
 from brainprog.programs.export import write_all_forms
 from brainprog.programs.files import load_program_file, write_text_atomic
 from brainprog.protocol.baselines import baseline_scores
-from brainprog.protocol.config import RunConfig
+from brainprog.protocol.config import RunConfig, config_from_dict
 from brainprog.protocol.locking import RunLock
 from brainprog.protocol.provenance import source_commit, versions
 from brainprog.protocol.results import FINAL, FRONT_DIR, ResultsFolder
@@ -37,6 +37,14 @@ from brainprog.protocol.tables import (
     write_generations,
 )
 from brainprog.records import read_json
+
+
+def _recorded_config(data) -> RunConfig | None:
+    """The config of an experiment record (None if it no longer builds)."""
+    try:
+        return config_from_dict(data)
+    except ConfigError:
+        return None
 
 
 COST_IMAGES = 8
@@ -106,7 +114,8 @@ class Experiment:
                 f"{self.out}: --resume with seed {self.config.seed}, but the experiment was "
                 f"started with seed {recorded_seed}"
             )
-        if earlier["config"] != self.config.as_dict() | {"seed": recorded_seed}:
+        # Compared as configs, so that a key added since with its default (gp.objectives) is no difference.
+        if _recorded_config(earlier["config"]) != dataclasses.replace(self.config, seed=recorded_seed):
             raise RunDirError(f"{self.out}: --resume with a different config than the one recorded")
         self.config = dataclasses.replace(self.config, seed=earlier["config"]["seed"])
 

@@ -1,0 +1,79 @@
+"""``brainprog pick``: the most accurate Pareto-front program of an evolution that meets a frame budget here."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from brainprog.cli.options import add_json, add_resolution, check_json_destination, human_output, write_json_output
+
+
+def _positive(text: str) -> float:
+    import argparse
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text[:40]!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text[:40]!r}")
+    return value
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "pick",
+        help="the most accurate Pareto-front program of a two-objective evolution that meets --fps on this machine",
+        description="Measure the Pareto-front members of RESULTS_DIR (an evolution with gp.objectives = "
+        '["f", "ms"]) on this machine, most accurate first, and name the first that reaches --fps at '
+        "--resolution. Exit 1 when none does.",
+    )
+    parser.add_argument("results", type=Path, metavar="RESULTS_DIR", help="the results folder of the evolution")
+    parser.add_argument("--fps", type=_positive, required=True, help="frames per second the program must reach")
+    add_resolution(parser)
+    parser.add_argument(
+        "--images", type=Path, default=None, help="image set to time on (default: the experiment's data)"
+    )
+    add_json(parser)
+    parser.set_defaults(func=run)
+
+
+def run(args) -> int:
+    import sys
+
+    from brainprog.protocol.picking import pick
+
+    check_json_destination(args.json)
+    out = human_output(args)
+    record = pick(args.results, fps=args.fps, resolution=args.resolution, images=args.images)
+    width, height = record["resolution"]
+    print(
+        f"budget {record['budget_ms']:.2f} ms per frame ({args.fps:g} fps) at {width}x{height}, "
+        f"members by {record['ranked_by'].replace('_', ' ')}, timed on {record['images']} images:",
+        file=out,
+    )
+    print(f"{'program':<40} {'F':>6} {'predicted ms':>13} {'measured ms':>12} {'fps':>8}", file=out)
+    for row in record["measured"]:
+        print(
+            f"{row['program']:<40} {row[record['ranked_by']]:6.3f} {row['predicted_ms']:13.3f} "
+            f"{row['measured_ms']:12.3f} {row['fps']:8.1f}",
+            file=out,
+        )
+    write_json_output(args.json, record)
+    picked = record["picked"]
+    if picked is None:
+        fastest = min(record["measured"], key=lambda row: row["measured_ms"])
+        print(
+            f"brainprog: no front member reaches {args.fps:g} fps at {width}x{height} here; the fastest took "
+            f"{fastest['measured_ms']:.2f} ms ({fastest['fps']:.1f} fps): {fastest['program']}",
+            file=sys.stderr,
+        )
+        return 1
+    path = args.results / picked["program"]
+    print(
+        f"picked {path} ({record['ranked_by'].replace('_', ' ')} {picked[record['ranked_by']]:.3f}, "
+        f"{picked['measured_ms']:.2f} ms = {picked['fps']:.1f} fps); its other forms: "
+        f"{path.with_suffix('.txt')}, {path.with_suffix('.py')}",
+        file=out,
+    )
+    return 0
