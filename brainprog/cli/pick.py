@@ -6,6 +6,9 @@ from pathlib import Path
 
 from brainprog.cli.options import add_json, add_resolution, check_json_destination, human_output, write_json_output
 
+RANKED_BY = {"test_f": "test F", "train_f": "training F"}
+"""How the accuracy a member is ranked by reads."""
+
 
 def _positive(text: str) -> float:
     import argparse
@@ -49,13 +52,14 @@ def run(args) -> int:
     width, height = record["resolution"]
     print(
         f"budget {record['budget_ms']:.2f} ms per frame ({args.fps:g} fps) at {width}x{height}, "
-        f"members by {record['ranked_by'].replace('_', ' ')}, timed on {record['images']} images:",
+        f"members by {RANKED_BY[record['ranked_by']]}, timed on {record['images']} images:",
         file=out,
     )
-    print(f"{'program':<40} {'F':>6} {'predicted ms':>13} {'measured ms':>12} {'fps':>8}", file=out)
+    predicted = "predicted ms at {}x{}".format(*record["evolution_resolution"])
+    print(f"{'program':<40} {'F':>6} {predicted:>24} {'measured ms':>12} {'fps':>8}", file=out)
     for row in record["measured"]:
         print(
-            f"{row['program']:<40} {row[record['ranked_by']]:6.3f} {row['predicted_ms']:13.3f} "
+            f"{row['program']:<40} {row[record['ranked_by']]:6.3f} {row['predicted_ms']:24.3f} "
             f"{row['measured_ms']:12.3f} {row['fps']:8.1f}",
             file=out,
         )
@@ -71,7 +75,7 @@ def run(args) -> int:
         return 1
     path = args.results / picked["program"]
     print(
-        f"picked {path} ({record['ranked_by'].replace('_', ' ')} {picked[record['ranked_by']]:.3f}, "
+        f"picked {path} ({RANKED_BY[record['ranked_by']]} {picked[record['ranked_by']]:.3f}, "
         f"{picked['measured_ms']:.2f} ms = {picked['fps']:.1f} fps); its other forms: "
         f"{path.with_suffix('.txt')}, {path.with_suffix('.py')}",
         file=out,

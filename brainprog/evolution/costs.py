@@ -252,7 +252,9 @@ def calibrate(images: list, params: StreamParams = StreamParams(), *, repeats: i
     model = CostModel((width, height), stages | dict.fromkeys(FITTED, 0.0), nodes, derivatives, machine_record())
     programs = random_programs(CALIBRATION_PROGRAMS, seed=CALIBRATION_SEED)
     measured = np.array([measure_ms(p, images, params, repeats=repeats) for p in programs])
-    design = np.stack([[model.stream_ms(p) for p in programs], np.ones(len(programs)), [nodes_run(p) for p in programs]])
+    design = np.stack(
+        [[model.stream_ms(p) for p in programs], np.ones(len(programs)), [nodes_run(p) for p in programs]]
+    )
     fitted, *_ = np.linalg.lstsq(design.T, measured, rcond=None)
     model.stages.update({name: round(float(value), 6) for name, value in zip(FITTED, fitted)})
     return model

@@ -282,8 +282,10 @@ class Experiment:
         """A run's Pareto front: every member's three forms in ``front/`` and one row each in ``front.csv``."""
         target = folder / FRONT_DIR
         target.mkdir(exist_ok=True)
-        tested = [None] * len(front) if test is None else self._evaluator(test, 1).metrics(
-            [m.program for m in front], [m.threshold for m in front]
+        tested = (
+            [None] * len(front)
+            if test is None
+            else self._evaluator(test, 1).metrics([m.program for m in front], [m.threshold for m in front])
         )
         rows = []
         for index, (member, metrics) in enumerate(zip(front, tested)):
@@ -300,7 +302,9 @@ class Experiment:
             }
             meta = {"experiment": self.config.name, "fold": summary["fold"], "run": summary["run"]}
             meta |= {k: row[k] for k in ("member", "train_f", "test_f", "predicted_ms")}
-            write_all_forms(target / f"m{index:02d}", member.program, params, meta | {"resolution": summary["resolution"]})
+            write_all_forms(
+                target / f"m{index:02d}", member.program, params, meta | {"resolution": summary["resolution"]}
+            )
             rows.append(row)
         pd.DataFrame(rows).to_csv(folder / "front.csv", index=False)
 

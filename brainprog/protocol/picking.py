@@ -56,7 +56,8 @@ def pick(root: Path, *, fps: float, resolution: tuple[int, int] | None = None, i
     (default: the evolution's) on this machine, with every member measured on the way.
 
     Returns a record: ``picked`` (a row, or None when no member is fast enough), ``measured`` (the rows
-    timed, most accurate first), the budget and the resolution.
+    timed, most accurate first; ``predicted_ms`` is the cost model's, at the evolution's resolution), the budget
+    and the resolutions.
     """
     if not (math.isfinite(fps) and fps > 0):
         raise ValueError(f"--fps must be a positive number, got {fps}")
@@ -66,7 +67,8 @@ def pick(root: Path, *, fps: float, resolution: tuple[int, int] | None = None, i
     by = "train_f" if final.any() else "test_f"
     table = table[final] if final.any() else table
     table = table.sort_values([by, "predicted_ms"], ascending=[False, True], kind="stable")
-    resolution = tuple(resolution or evolution_resolution(folder))
+    evolved_at = evolution_resolution(folder)
+    resolution = tuple(resolution or evolved_at)
     frames = measurement_images(folder, resolution, images)
     budget_ms = 1000.0 / fps
     measured, picked = [], None
@@ -83,6 +85,7 @@ def pick(root: Path, *, fps: float, resolution: tuple[int, int] | None = None, i
         "fps": fps,
         "budget_ms": round(budget_ms, 3),
         "resolution": list(resolution),
+        "evolution_resolution": list(evolved_at),
         "ranked_by": by,
         "images": len(frames),
         "picked": picked,

@@ -150,6 +150,18 @@ class ResultsFolder:
         return record
 
 
+def nondominated(table, column: str):
+    """The rows of a front table (see :meth:`ResultsFolder.front_table`) that no other row beats on both
+    ``column`` (an F, higher is better) and ``predicted_ms`` (lower is better), fastest first."""
+    ordered = table.sort_values(["predicted_ms", column], ascending=[True, False], kind="stable")
+    keep, best = [], -1.0
+    for index, value in zip(ordered.index, ordered[column]):
+        if value > best:
+            keep.append(index)
+            best = value
+    return ordered.loc[keep]
+
+
 FRONT_COLUMNS = ("member", "train_f", "test_f", "predicted_ms", "nodes", "program")
 """The columns of a run's front.csv."""
 

@@ -12,7 +12,7 @@ import pandas as pd
 
 from brainprog.errors import BrainprogError
 from brainprog.programs.trees import KIND_NAMES
-from brainprog.protocol.results import ResultsFolder, RunRecord
+from brainprog.protocol.results import ResultsFolder, RunRecord, nondominated
 from brainprog.protocol.tables import FOLD_HEADER, fold_rows
 from brainprog.records import read_json
 from brainprog.reports import figures
@@ -108,6 +108,54 @@ def _tables(page: Page, out: Path, root: Path, runs: list[RunRecord]) -> None:
     )
 
 
+def _front(page: Page, out: Path, folder: ResultsFolder, config: dict) -> None:
+    """The Pareto fronts of a two-objective experiment (``gp.objectives = ["f", "ms"]``), if it is one."""
+    if "ms" not in config.get("gp", {}).get("objectives", ["f"]):
+        return
+    page.heading("Accuracy against cost: the Pareto fronts")
+    try:
+        table = folder.front_table()
+    except BrainprogError as exc:
+        page.note(f"No front yet ({exc}).")
+        return
+    column = "test_f" if table["test_f"].notna().all() else "train_f"
+    pooled = nondominated(table, column)
+    resolution = tuple(config["data"]["resolution"])
+    save_figure(
+        figures.front_figure(table, pooled, column=column, resolution=resolution), out / "figures" / "front.png"
+    )
+    label = "test F" if column == "test_f" else "training F"
+    validation = read_json(folder.cost_model_json, what="cost model").get("validation", {})
+    page.text(
+        f"Every run kept the programs no other beat on both training F and predicted milliseconds per frame; "
+        f"{len(table)} members in all, {len(pooled)} on the front of all runs by {label}. "
+        "The cost model (cost_model.json, timed on the machine that ran the evolution) predicted "
+        f"{validation.get('programs', '?')} random programs with median relative error "
+        f"{validation.get('median_relative_error', '?')}, max {validation.get('max_relative_error', '?')} and "
+        f"rank correlation {validation.get('rank_correlation', '?')} against their measured times. "
+        "`brainprog pick RESULTS_DIR --fps N` measures the members here and names the most accurate fast enough."
+    )
+    page.figure("figures/front.png", f"{label.capitalize()} against predicted ms per frame (frames per second on top).")
+    page.table(
+        ["fold", "run", "member", "train F", "test F", "predicted ms", "predicted fps", "nodes", "program"],
+        [
+            [
+                r.fold,
+                r.run,
+                r.member,
+                f"{r.train_f:.3f}",
+                "–" if pd.isna(r.test_f) else f"{r.test_f:.3f}",
+                f"{r.predicted_ms:.3f}",
+                f"{1000 / r.predicted_ms:.0f}",
+                r.nodes,
+                r.program,
+            ]
+            for r in pooled.itertuples()
+        ],
+        caption="The front of all runs, fastest first (every run's own front: front.csv).",
+    )
+
+
 def _table7(page: Page, root: Path, folder: ResultsFolder) -> None:
     page.heading("The best program (papers/001 Table 7 form)")
     best = root / "best.txt"
@@ -191,6 +239,7 @@ def evolution_page(root: Path, out: Path) -> Page:
     _fig8(page, out, _generations(every), config)
     _fig9(page, out, root, runs)
     _tables(page, out, root, runs)
+    _front(page, out, folder, config)
     _table7(page, root, folder)
     _detections(page, out, config, folder, runs)
     _provenance(page, record, every)

@@ -1,5 +1,6 @@
 """The figures of an evolution experiment: papers/001 Fig. 8 (fitness, diversity, nodes, depth per
-generation over runs), Fig. 9 (primitive use in the best programs) and the test F of every run.
+generation over runs), Fig. 9 (primitive use in the best programs), the test F of every run, and the
+Pareto fronts of a two-objective experiment.
 
 Every function returns a matplotlib :class:`~matplotlib.figure.Figure` built with the object API
 (save it with :func:`brainprog.tracking.plots.save_figure`).
@@ -166,3 +167,33 @@ def test_f_figure(results: pd.DataFrame, baselines: pd.DataFrame) -> Figure:
     axes.grid(axis="y", alpha=0.3)
     axes.legend(loc="lower right", fontsize="small")
     return figure
+
+
+def front_figure(table: pd.DataFrame, pooled: pd.DataFrame, *, column: str, resolution: tuple[int, int]) -> Figure:
+    """Accuracy (``column``) against predicted milliseconds per frame of every run's Pareto front (thin, one
+    colour per fold), the front of all of them (bold), and frames per second on the top axis."""
+    figure = Figure(figsize=(6.5, 4.4), layout="constrained")
+    axes = figure.add_subplot()
+    groups = sorted(table["fold"].astype(str).unique())
+    colours = dict(zip(groups, [f"C{i}" for i in range(len(groups))]))
+    for (fold, _), run in table.groupby([table["fold"].astype(str), "run"], sort=True):
+        run = run.sort_values("predicted_ms")
+        axes.plot(run["predicted_ms"], run[column], "o-", color=colours[fold], lw=0.8, ms=3, alpha=0.55)
+    for fold, colour in colours.items():
+        axes.plot([], [], "o-", color=colour, lw=0.8, ms=3, label=f"fold {fold} runs")
+    axes.plot(pooled["predicted_ms"], pooled[column], "s-", color="black", lw=2, ms=6, label="front of all runs")
+    width, height = resolution
+    axes.set_xlabel(f"predicted ms per frame at {width}×{height} (cost model)")
+    axes.set_ylabel(("test F" if column == "test_f" else "training F") + " (0-1)")
+    top = axes.secondary_xaxis("top", functions=(_per_second, _per_second))
+    top.set_xlabel("frames per second")
+    axes.grid(alpha=0.3)
+    axes.legend(loc="lower right", fontsize="small")
+    return figure
+
+
+def _per_second(ms):
+    """ms per frame <-> frames per second (its own inverse); 0 maps to infinity without a warning."""
+    ms = np.asarray(ms, dtype=float)
+    with np.errstate(divide="ignore"):
+        return 1000.0 / ms
