@@ -17,6 +17,9 @@ COLOUR_SPACES = ("hsv", "c1c2c3")
 MAX_BINS = 64
 """Most histogram bins per channel (:data:`brainprog.tracking.appearance.MAX_BINS`)."""
 
+OBJECTIVES = ("f", "f,ms")
+"""``--objectives``: the ``gp.objectives`` of both evolutions."""
+
 REFERENCES = ("csrt", "kcf", "frame centre", "frozen last taught centroid")
 """The trackers ``teach`` scores beside the taught one (unless ``--no-references``)."""
 
@@ -75,6 +78,13 @@ def register(subparsers) -> None:
     parser.add_argument("--bins", type=_bins, default=16, help="histogram bins per channel (default 16)")
     parser.add_argument("--tracker", choices=BP_TRACKERS, default="open", help="position filter (default open)")
     parser.add_argument("--kgain", type=parse_unit_interval, default=DEFAULT_KGAIN, help="kGain of the closed loop")
+    parser.add_argument(
+        "--objectives",
+        choices=OBJECTIVES,
+        default=OBJECTIVES[0],
+        help="f: training F alone (default); f,ms: also the predicted ms per frame (NSGA-II), and write each "
+        "evolution's Pareto front (front/, front.csv, cost_model.json)",
+    )
     add_model_options(parser)
     parser.add_argument(
         "--no-references", action="store_true", help="do not score CSRT, KCF, frame centre and frozen centroid"
@@ -101,6 +111,42 @@ def _references(source, start: int) -> list:
         ("frame centre", FixedPointTracker("centre", ((width - 1) / 2, (height - 1) / 2))),
         ("frozen last taught centroid", FixedPointTracker("frozen", point)),
     ]
+
+
+def _write_fronts(out: Path, model, source, start: int, report) -> None:
+    """The Pareto fronts of a two-objective teach: every member's three forms in ``out/front/``, and
+    ``out/front.csv`` with its training F, its F on the scored frames (from ``start``) and predicted ms."""
+    import pandas as pd
+
+    from brainprog.evolution.costs import CostModel, write_cost_model
+    from brainprog.evolution.variation import size
+    from brainprog.programs.export import write_all_forms
+    from brainprog.protocol.results import FRONT_DIR
+    from brainprog.protocol.teaching import frames_after, front_members, score_front
+
+    cost_model = CostModel.from_dict(model.meta["cost_model"])
+    write_cost_model(out / "cost_model.json", cost_model)
+    images, masks = frames_after(source, start, resolution=model.resolution)
+    scored = score_front(model, images, masks) if images else [None] * len(front_members(model))
+    (out / FRONT_DIR).mkdir(exist_ok=True)
+    rows = []
+    for (name, index, program, record), test_f in zip(front_members(model), scored):
+        stem = f"{'bottom_up' if name == 'bu' else name}_m{index:02d}"
+        row = {"evolution": name, "member": index, "train_f": record["train_f"], "test_f": test_f}
+        row |= {"predicted_ms": record["predicted_ms"], "nodes": size(program), "program": f"{FRONT_DIR}/{stem}.json"}
+        meta = {"resolution": list(model.resolution), "taught_on": source.name} | {
+            k: row[k] for k in ("evolution", "member", "train_f", "test_f", "predicted_ms")
+        }
+        write_all_forms(out / FRONT_DIR / stem, program, model.params, meta)
+        rows.append(row)
+    pd.DataFrame(rows).to_csv(out / "front.csv", index=False)
+    validation = cost_model.validation
+    print(
+        f"  Pareto fronts: {len(rows)} members (front.csv, front/); cost model error on {validation['programs']} "
+        f"programs: median {validation['median_relative_error']:.1%}, rank correlation "
+        f"{validation['rank_correlation']:.2f}",
+        file=report,
+    )
 
 
 def run(args) -> int:
@@ -148,6 +194,7 @@ def run(args) -> int:
         space=args.space,
         bins=args.bins,
         combination=Combination(mode=args.combination or Combination().mode),
+        objectives=tuple(args.objectives.split(",")),
     )
     seconds = time.perf_counter() - began
     model.meta.update({"video": str(source.path), "sequence": source.name, "teach_seconds": seconds})
@@ -157,6 +204,8 @@ def run(args) -> int:
         write_all_forms(args.out / label, model.programs[name], model.params, meta)
     save_appearance(args.out / "appearance.json", model.appearance, meta={"sequence": source.name})
     save_model(args.out / "model.json", model)
+    if "fronts" in model.meta:
+        _write_fronts(args.out, model, source, start, report)
     fitness = model.meta["fitness"]
     print(
         f"  taught in {model.meta['teach_seconds']:.1f} s: bottom-up F {fitness['bu']['fitness']:.3f} "

@@ -313,14 +313,19 @@ VALIDATION_PROGRAMS = 24
 """Random programs (other than the calibration ones) whose measured times check a new model."""
 
 
-def recorded_or_calibrated(path: Path, images: list, params: StreamParams = StreamParams()) -> CostModel:
-    """The cost model recorded at ``path`` (so a resumed run predicts exactly as before), else one
-    calibrated on the first half of ``images``, validated on the other half and written there."""
-    if path.exists():
-        return read_cost_model(path)
+def calibrated_and_checked(images: list, params: StreamParams = StreamParams()) -> CostModel:
+    """A model calibrated on the first half of ``images`` and validated (its ``validation``) on the other half."""
     half = max(1, len(images) // 2)
     model = calibrate(images[:half], params)
     checked = random_programs(VALIDATION_PROGRAMS, seed=VALIDATION_SEED)
-    model = replace(model, validation=validate(model, checked, images[half:] or images, params))
+    return replace(model, validation=validate(model, checked, images[half:] or images, params))
+
+
+def recorded_or_calibrated(path: Path, images: list, params: StreamParams = StreamParams()) -> CostModel:
+    """The cost model recorded at ``path`` (so a resumed run predicts exactly as before), else a
+    :func:`calibrated_and_checked` one, written there."""
+    if path.exists():
+        return read_cost_model(path)
+    model = calibrated_and_checked(images, params)
     write_cost_model(path, model)
     return model

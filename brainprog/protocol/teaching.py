@@ -13,7 +13,11 @@
 3. learns, for every combination, the centroid offset, and the object's area
    (:mod:`brainprog.tracking.attention`).
 
-Programs may be warm-started from a general one (``start``).
+Programs may be warm-started from a general one (``start``). With ``objectives=("f", "ms")`` both
+evolutions also minimise the milliseconds per frame that a cost model timed on the teaching frames
+predicts (NSGA-II, :mod:`brainprog.evolution.selection`); the model then holds that cost model and each
+evolution's Pareto front in ``meta`` (:func:`front_members` reads them back, :func:`score_front` scores
+them on other frames).
 """
 
 from __future__ import annotations
@@ -29,9 +33,11 @@ import numpy as np
 from brainprog.ads.saliency import StreamParams
 from brainprog.datasets.videos import VideoSource
 from brainprog.errors import DataError
+from brainprog.evolution.costs import calibrated_and_checked
 from brainprog.evolution.engine import evolve
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
+from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.programs.trees import Program
 from brainprog.protocol.config import GPConfig
 from brainprog.safety import MAX_GENERATIONS
@@ -97,17 +103,34 @@ def read_teaching_frames(
             continue
         if not frame.truth.has_object:
             raise DataError(f"{source.path}: teaching frame {frame.index} has no annotated object")
-        shape = frame.rgb.shape[:2]
-        mask = frame.truth.mask if frame.truth.mask is not None else box_mask(frame.truth.box, shape)
-        images[frame.index] = cv2.resize(frame.rgb, resolution, interpolation=cv2.INTER_AREA)
-        small = cv2.resize(mask.view(np.uint8), resolution, interpolation=cv2.INTER_NEAREST).view(bool)
-        if not small.any():
+        images[frame.index], masks[frame.index] = _resized(frame, resolution)
+        if not masks[frame.index].any():
             raise DataError(f"{source.path}: the object of teaching frame {frame.index} vanishes at {resolution}")
-        masks[frame.index] = small
     missing = sorted(wanted - set(images))
     if missing:
         raise DataError(f"{source.path}: no frame {missing[0]} (the video has {len(source)} frames)")
     return TeachingFrames(indices, [images[i] for i in indices], [masks[i] for i in indices])
+
+
+def _resized(frame, resolution: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """A frame and its object mask (a box fills its rectangle) at ``resolution``."""
+    shape = frame.rgb.shape[:2]
+    mask = frame.truth.mask if frame.truth.mask is not None else box_mask(frame.truth.box, shape)
+    small = cv2.resize(mask.view(np.uint8), resolution, interpolation=cv2.INTER_NEAREST).view(bool)
+    return cv2.resize(frame.rgb, resolution, interpolation=cv2.INTER_AREA), small
+
+
+def frames_after(source: VideoSource, start: int, *, resolution: tuple[int, int]) -> tuple[list, list]:
+    """The frames from ``start`` on whose object is annotated and visible at ``resolution``, with their masks."""
+    images, masks = [], []
+    for frame in source:
+        if frame.index < start or not frame.truth.has_object:
+            continue
+        image, mask = _resized(frame, resolution)
+        if mask.any():
+            images.append(image)
+            masks.append(mask)
+    return images, masks
 
 
 def _evolve(
@@ -120,13 +143,14 @@ def _evolve(
     gp: GPConfig,
     start: Program | None,
     params: StreamParams,
-) -> tuple[Program, float, int]:
-    """Best program, its fitness and the generations run, within ``seconds``."""
+    cost_model=None,
+):
+    """The final run state (best program, front, generations run) of an evolution within ``seconds``."""
     maps = None if appearance is None else [appearance.back_project(image) for image in frames.images]
     with tempfile.TemporaryDirectory(prefix="brainprog-teach-") as folder:
         stack = ImageStack.write(Path(folder), "teach", frames.images, frames.masks, appearance=maps)
-        evaluator = Evaluator(stack, params, jobs=jobs)
-        state = evolve(
+        evaluator = Evaluator(stack, params, jobs=jobs, cost_model=cost_model)
+        return evolve(
             gp,
             seed,
             evaluator,
@@ -134,7 +158,6 @@ def _evolve(
             seeds=() if start is None else (start,),
             deadline=time.perf_counter() + seconds,
         )
-    return state.best.program, state.best.fitness, state.generation
 
 
 def teach(
@@ -152,16 +175,18 @@ def teach(
     gate: Gate = Gate(),
     localisation: Localisation = Localisation(),
     population: int = 30,
+    objectives: tuple[str, ...] = ("f",),
 ) -> TaughtModel:
     """Learn a :class:`TaughtModel` from ``frames`` (see the module docstring); ``meta`` records the run."""
     if not budget_seconds > 0:
         raise ValueError(f"budget_seconds must be > 0, got {budget_seconds}")
     appearance = AppearanceModel.fit(frames.images, frames.masks, space=space, bins=bins)
-    gp = GPConfig(population=population, generations=MAX_GENERATIONS)  # the deadline stops it
-    runs = {}
+    gp = GPConfig(population=population, generations=MAX_GENERATIONS, objectives=objectives)  # the deadline stops it
+    cost_model = calibrated_and_checked(frames.images, params) if gp.multi_objective else None
+    runs, fronts = {}, {}
     for index, name in enumerate(("bu", "evolved")):
         started = time.perf_counter()
-        program, fitness, generations = _evolve(
+        state = _evolve(
             frames,
             appearance if name == "evolved" else None,
             seconds=budget_seconds / 2,
@@ -170,11 +195,16 @@ def teach(
             gp=gp,
             start=start,
             params=params,
+            cost_model=cost_model,
         )
-        runs[name] = (
-            program,
-            {"fitness": fitness, "generations": generations, "seconds": time.perf_counter() - started},
-        )
+        seconds = time.perf_counter() - started
+        runs[name] = (state.best.program, {"fitness": state.best.fitness, "generations": state.generation})
+        runs[name][1]["seconds"] = seconds
+        if cost_model is not None:
+            fronts[name] = [
+                {"trees": program_to_dict(m.program)["trees"], "train_f": m.fitness, "predicted_ms": m.ms}
+                for m in state.front
+            ]
     area = float(np.mean([mask.sum() for mask in frames.masks]))
     model = TaughtModel(
         appearance=appearance,
@@ -198,5 +228,31 @@ def teach(
         "warm_start": start is not None,
         "fitness": {name: info for name, (_, info) in runs.items()},
         "fitness_protocol": "mean F over all teaching frames (one fold)",
+        "objectives": list(objectives),
     }
+    if cost_model is not None:
+        model.meta["cost_model"] = cost_model.to_dict()
+        model.meta["fronts"] = fronts
     return model
+
+
+def front_members(model: TaughtModel) -> list[tuple[str, int, Program, dict]]:
+    """(program name, member number, program, its record) of every Pareto-front member a two-objective
+    :func:`teach` kept (``meta["fronts"]``), fastest first per program; none for a one-objective model."""
+    members = []
+    for name, front in model.meta.get("fronts", {}).items():
+        for index, record in enumerate(front):
+            program = program_from_dict({"format": "brainprog-program", "version": 1, "trees": record["trees"]})
+            members.append((name, index, program.program, record))
+    return members
+
+
+def score_front(model: TaughtModel, images: list, masks: list, *, jobs: int = 1) -> list[float]:
+    """Mean F of each :func:`front_members` program's proto-object on ``images`` (at the model's resolution),
+    with the taught appearance model's back-projection as ``Iap`` for the programs that read it."""
+    members = front_members(model)
+    maps = [model.appearance.back_project(image) for image in images]
+    with tempfile.TemporaryDirectory(prefix="brainprog-front-") as folder:
+        stack = ImageStack.write(Path(folder), "scored", images, masks, appearance=maps)
+        metrics = Evaluator(stack, model.params, jobs=jobs).metrics([program for _, _, program, _ in members])
+    return [float(m[:, 0].mean()) for m in metrics]
