@@ -29,6 +29,7 @@ from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.selection import nsga2, pareto_front
 from brainprog.evolution.stacks import ImageStack
 from brainprog.paths import checkout_root
+from brainprog.programs.files import load_program_file
 from brainprog.programs.json_form import tree_from_nested
 from brainprog.programs.trees import KIND_NAMES, Program
 from brainprog.protocol.config import GPConfig, config_from_dict
@@ -203,3 +204,43 @@ def test_the_front_and_the_cost_model_survive_sigkill_and_resume_exactly(tmp_pat
     capsys.readouterr()
     assert main(["pick", str(whole), "--fps", "1e9"]) == 1
     assert "no front member reaches" in capsys.readouterr().err
+
+
+def test_teach_with_two_objectives_keeps_both_fronts_and_scores_them(sample_dir):
+    from brainprog.datasets.videos import open_video
+    from brainprog.protocol.teaching import frames_after, front_members, read_teaching_frames, score_front, teach
+
+    swan = open_video(sample_dir / "davis2016-blackswan")
+    model = teach(
+        read_teaching_frames(swan, (0, 1)), budget_seconds=1.0, seed=3, jobs=1, population=6, objectives=("f", "ms")
+    )
+    cost = CostModel.from_dict(model.meta["cost_model"])
+    members = front_members(model)
+    assert {name for name, *_ in members} == {"bu", "evolved"}
+    for _, _, program, record in members:
+        assert cost.predict(program) == record["predicted_ms"]
+    for name in ("bu", "evolved"):
+        assert max(r["train_f"] for n, _, _, r in members if n == name) == model.meta["fitness"][name]["fitness"]
+    images, masks = frames_after(swan, 20, resolution=tuple(model.resolution))
+    scores = score_front(model, images, masks)
+    assert len(images) == 5 and len(scores) == len(members) and all(0.0 <= f <= 1.0 for f in scores)
+
+
+@pytest.mark.slow
+def test_teach_with_two_objectives_exports_its_fronts_scored_on_the_untaught_frames(tmp_path, sample_dir):
+    from brainprog.tracking.attention import load_model
+
+    out = tmp_path / "taught"
+    video = sample_dir / "davis2016-blackswan"
+    argv = ["teach", "--video", str(video), "--frames", "0-4", "--out", str(out), "--budget-seconds", "1"]
+    assert main([*argv, "--seed", "5", "--jobs", "1", "--no-references", "--objectives", "f,ms"]) == 0
+    front = pd.read_csv(out / "front.csv")
+    model = load_model(out / "model.json")
+    cost = read_cost_model(out / "cost_model.json")
+    assert set(front["evolution"]) == {"bu", "evolved"} and model.meta["objectives"] == ["f", "ms"]
+    for row in front.itertuples():
+        program = load_program_file(out / row.program).program
+        assert cost.predict(program) == pytest.approx(row.predicted_ms) and 0.0 <= row.test_f <= 1.0
+        assert (out / row.program.replace(".json", ".py")).is_file()
+    best = {name: max(f for n, f in zip(front["evolution"], front["train_f"]) if n == name) for name in ("bu",)}
+    assert best["bu"] == pytest.approx(model.meta["fitness"]["bu"]["fitness"])

@@ -276,10 +276,16 @@ def _derivative(kernel_name: str):
     return terminal.derive
 
 
-def measure_ms(program: Program, images: list, params: StreamParams = StreamParams(), *, repeats: int = 3) -> float:
+def measure_ms(
+    program: Program, images: list, params: StreamParams = StreamParams(), *, repeats: int = 3, appearances=None
+) -> float:
     """Measured milliseconds per frame of ``program`` on ``images`` as ``detect`` runs it (fresh terminals):
-    the median over the images of the fastest of ``repeats`` runs."""
-    return _median_ms(lambda rgb: detect(program, rgb, params), [(rgb,) for rgb in images], repeats)
+    the median over the images of the fastest of ``repeats`` runs. ``appearances``: each image's ``Iap``
+    map, for a program that reads it (given, not timed, as the cost model counts it)."""
+    maps = [None] * len(images) if appearances is None else appearances
+    return _median_ms(
+        lambda rgb, appearance: detect(program, rgb, params, appearance=appearance), list(zip(images, maps)), repeats
+    )
 
 
 def model_error(predicted, measured) -> dict:
