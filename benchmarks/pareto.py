@@ -23,7 +23,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pandas as pd
 
@@ -43,7 +42,7 @@ from brainprog.protocol.teaching import frames_after  # noqa: E402
 from brainprog.records import read_json  # noqa: E402
 from brainprog.tracking.attention import load_model  # noqa: E402
 
-REPEATS = 3
+REPEATS = 5
 
 
 def _timings(programs: list, frames: dict) -> list[dict]:
@@ -119,10 +118,10 @@ def taught(pairs: list, resolutions: list, keep: float) -> list[dict]:
         start = model.meta["teaching_frames"][-1] + 1
         images, masks = frames_after(source, start, resolution=tuple(model.resolution))
         picked = np.linspace(0, len(images) - 1, min(6, len(images))).astype(int)
-        frames = {
-            r: [cv2.resize(images[i], r, interpolation=cv2.INTER_LINEAR) for i in picked]
-            for r in [tuple(model.resolution)] + resolutions
-        }
+        frames = {}
+        for r in [tuple(model.resolution)] + resolutions:
+            at_r = images if r == tuple(model.resolution) else frames_after(source, start, resolution=r)[0]
+            frames[r] = [at_r[i] for i in picked]
         front = pd.read_csv(folder / "front.csv")
         key = "{}x{}".format(*model.resolution)
         for name in ("bu", "evolved"):

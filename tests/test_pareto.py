@@ -111,11 +111,13 @@ def test_a_cost_model_file_round_trips_and_a_bad_one_is_one_line(model, tmp_path
     program = seed_program("itti")
     assert again.predict(program) == model.predict(program)
     data = json.loads(path.read_text())
+    data["stages"]["program"] = -0.5  # a fitted overhead may be negative, a timed cost may not
+    write_cost_model(path, CostModel.from_dict(data))
     del data["nodes"]["cm"]["skeleton"]
     path.write_text(json.dumps(data))
     from brainprog.errors import RunDirError
 
-    with pytest.raises(RunDirError, match=r"cost_model.json: nodes.cm.skeleton must be milliseconds"):
+    with pytest.raises(RunDirError, match=r"cost_model.json: nodes.cm.skeleton must be a number in \[0, 1e6\)"):
         read_cost_model(path)
     path.write_text("{")
     with pytest.raises(RunDirError, match="unreadable cost model"):

@@ -144,9 +144,10 @@ class CostModel:
                 table = tables[key].get(level) if isinstance(tables[key], dict) else None
                 for name in names:
                     value = table.get(name) if isinstance(table, dict) else None
-                    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value < 1e6:
+                    low = -1e6 if name in FITTED and key == "stages" else 0  # a fitted overhead may be negative
+                    if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value < 1e6:
                         where = f"{key}.{level}.{name}" if level else f"{key}.{name}"
-                        raise ValueError(f"{where} must be milliseconds >= 0, got {value!r}")
+                        raise ValueError(f"{where} must be a number in [{low:g}, 1e6) (ms), got {value!r}")
         if not is_resolution(data["resolution"]):
             raise ValueError(f"resolution must be [width, height], got {data['resolution']!r}")
         return cls(
