@@ -29,7 +29,7 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks._common import machine  # noqa: E402
+from benchmarks._common import best_time, machine  # noqa: E402
 from brainprog.cli.options import parse_resolution  # noqa: E402
 from brainprog.datasets.videos import open_video  # noqa: E402
 from brainprog.evolution.costs import measure_ms, model_error  # noqa: E402
@@ -124,12 +124,18 @@ def taught(pairs: list, resolutions: list, keep: float) -> list[dict]:
             frames[r] = [at_r[i] for i in picked]
         front = pd.read_csv(folder / "front.csv")
         key = "{}x{}".format(*model.resolution)
+        back_projection = {  # Iap's own cost, which the tracker pays for every frame whatever the program
+            f"{w}x{h}": round(1000 * np.median([best_time(lambda i=i: model.appearance.back_project(i)) for i in f]), 3)
+            for (w, h), f in frames.items()
+        }
         for name in ("bu", "evolved"):
             ref_program = ref_model.programs[name]
             ref_f = _scored_f(ref_model, ref_program, images, masks)
             members = front[(front["evolution"] == name) & (front["test_f"] >= keep * ref_f)]
             row = {"sequence": source.name, "evolution": name, "single_objective_f": round(ref_f, 4)}
             row |= {"members": int((front["evolution"] == name).sum()), "kept": len(members)}
+            if name == "evolved":
+                row["back_projection_ms"] = back_projection
             if not members.empty:
                 programs = [load_program_file(folder / p).program for p in members["program"]]
                 times = _taught_timings(programs + [ref_program], frames, model)

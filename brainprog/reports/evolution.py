@@ -135,7 +135,10 @@ def _front(page: Page, out: Path, folder: ResultsFolder, config: dict) -> None:
         f"rank correlation {validation.get('rank_correlation', '?')} against their measured times. "
         "`brainprog pick RESULTS_DIR --fps N` measures the members here and names the most accurate fast enough."
     )
-    page.figure("figures/front.png", f"{label.capitalize()} against predicted ms per frame (frames per second on top).")
+    page.figure(
+        "figures/front.png",
+        f"{label[0].upper() + label[1:]} against predicted ms per frame (frames per second on top).",
+    )
     page.table(
         ["fold", "run", "member", "train F", "test F", "predicted ms", "predicted fps", "nodes", "program"],
         [
