@@ -201,7 +201,7 @@ def _cpu_name() -> str:
     return platform.processor() or "unknown"
 
 
-def _median_ms(function, arguments: list[tuple], repeats: int) -> float:
+def _timed_ms(function, arguments: list[tuple], repeats: int) -> float:
     """Milliseconds of ``function(*a)``: the median over the ``a`` of ``arguments`` of the fastest of
     ``repeats`` calls (the fastest is the one least disturbed by other processes sharing the cores)."""
     times = []
@@ -230,11 +230,11 @@ def calibrate(images: list, params: StreamParams = StreamParams(), *, repeats: i
     maps = [params.conspicuity(skeleton.intensity(c)) for c in channels]
     shape = images[0].shape[:2]
     stages = {
-        "colour_channels": _median_ms(skeleton.colour_channels, [(rgb,) for rgb in images], repeats),
-        "opponents": _median_ms(skeleton.opponents, [(c,) for c in channels], repeats),
-        "intensity": _median_ms(skeleton.intensity, [(c,) for c in channels], repeats),
-        "conspicuity": _median_ms(params.conspicuity, [(c["Iv"],) for c in channels], repeats),
-        "proto_object": _median_ms(
+        "colour_channels": _timed_ms(skeleton.colour_channels, [(rgb,) for rgb in images], repeats),
+        "opponents": _timed_ms(skeleton.opponents, [(c,) for c in channels], repeats),
+        "intensity": _timed_ms(skeleton.intensity, [(c,) for c in channels], repeats),
+        "conspicuity": _timed_ms(params.conspicuity, [(c["Iv"],) for c in channels], repeats),
+        "proto_object": _timed_ms(
             lambda sm: skeleton.proto_object(sm, shape, params.proto_threshold) and skeleton.is_degenerate(sm),
             [(m,) for m in maps],
             repeats,
@@ -243,11 +243,11 @@ def calibrate(images: list, params: StreamParams = StreamParams(), *, repeats: i
     nodes, derivatives = {}, {}
     for level, pairs in ((IMAGE_LEVEL, full), (CM_LEVEL, cms)):
         nodes[level] = {
-            name: _median_ms(prim, [_arguments(prim, pair) for pair in pairs], repeats)
+            name: _timed_ms(prim, [_arguments(prim, pair) for pair in pairs], repeats)
             for name, prim in sorted(primitives.PRIMITIVES.items())
         }
         derivatives[level] = {
-            name: _median_ms(_derivative(name), [(pair[0],) for pair in pairs], repeats) for name in DERIVATIVE_KERNELS
+            name: _timed_ms(_derivative(name), [(pair[0],) for pair in pairs], repeats) for name in DERIVATIVE_KERNELS
         }
     width, height = shape[1], shape[0]
     model = CostModel((width, height), stages | dict.fromkeys(FITTED, 0.0), nodes, derivatives, machine_record())
@@ -284,7 +284,7 @@ def measure_ms(
     the median over the images of the fastest of ``repeats`` runs. ``appearances``: each image's ``Iap``
     map, for a program that reads it (given, not timed, as the cost model counts it)."""
     maps = [None] * len(images) if appearances is None else appearances
-    return _median_ms(
+    return _timed_ms(
         lambda rgb, appearance: detect(program, rgb, params, appearance=appearance), list(zip(images, maps)), repeats
     )
 
