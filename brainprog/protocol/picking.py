@@ -62,12 +62,12 @@ def pick(root: Path, *, fps: float, resolution: tuple[int, int] | None = None, i
     if not (math.isfinite(fps) and fps > 0):
         raise ValueError(f"--fps must be a positive number, got {fps}")
     folder = ResultsFolder(root)
+    evolved_at = evolution_resolution(folder)  # a folder without an experiment record is refused first
     table = folder.front_table()
     final = table["fold"].astype(str) == FINAL
     by = "train_f" if final.any() else "test_f"
     table = table[final] if final.any() else table
     table = table.sort_values([by, "predicted_ms"], ascending=[False, True], kind="stable")
-    evolved_at = evolution_resolution(folder)
     resolution = tuple(resolution or evolved_at)
     frames = measurement_images(folder, resolution, images)
     budget_ms = 1000.0 / fps
