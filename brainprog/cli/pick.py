@@ -74,10 +74,11 @@ def run(args) -> int:
         )
         return 1
     path = args.results / picked["program"]
+    others = [str(path.with_suffix(s)) for s in (".txt", ".py") if path.with_suffix(s).is_file()]
     print(
         f"picked {path} ({RANKED_BY[record['ranked_by']]} {picked[record['ranked_by']]:.3f}, "
-        f"{picked['measured_ms']:.2f} ms = {picked['fps']:.1f} fps); its other forms: "
-        f"{path.with_suffix('.txt')}, {path.with_suffix('.py')}",
+        f"{picked['measured_ms']:.2f} ms = {picked['fps']:.1f} fps)"
+        + (f"; its other forms: {', '.join(others)}" if others else "; `brainprog export` gives its other forms"),
         file=out,
     )
     return 0
