@@ -35,6 +35,7 @@ VERB_MODULES = (
     "compare",
     "fixations",
     "report",
+    "pick",
     "demo",
 )
 """Modules of ``brainprog.cli``, one per verb, in the order ``--help`` lists them."""

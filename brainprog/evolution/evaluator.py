@@ -36,6 +36,8 @@ class Evaluator:
     ``cache_bytes`` and ``map_cache_bytes`` are the budgets of all processes together for
     the terminal and conspicuity-map caches.
     The per-image fitness is ``(1 - peak_weight) * F + peak_weight * [peak inside]``.
+    ``cost_model`` (a :class:`~brainprog.evolution.costs.CostModel`) predicts each program's
+    milliseconds per frame, for the ``ms`` objective.
     """
 
     def __init__(
@@ -48,6 +50,7 @@ class Evaluator:
         map_cache_bytes: int = 256 * 2**20,
         peak_weight: float = 0.0,
         cluster=None,
+        cost_model=None,
     ):
         self.stack = stack
         self.cluster = cluster
@@ -57,6 +60,7 @@ class Evaluator:
         self.cache_bytes = cache_bytes
         self.map_cache_bytes = map_cache_bytes
         self.peak_weight = float(peak_weight)
+        self.cost_model = cost_model
         self._memo: dict[str, np.ndarray] = {}
         self._effective: dict[str, np.ndarray] = {}
         self.image_evaluations = 0
