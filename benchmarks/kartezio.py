@@ -27,6 +27,7 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -87,12 +88,14 @@ def load(image_set: ImageSet, stems, resolution) -> tuple[np.ndarray, np.ndarray
     return np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
 
 
-def evals_per_second(python: Path, image_set: ImageSet, resolution, out: Path, *, images: int, pipelines: int) -> float:
-    """Kartezio's uncached image evaluations per second: random pipelines decoded on ``images`` images."""
+def evals_per_second(python: Path, image_set: ImageSet, resolution, *, images: int, pipelines: int) -> float:
+    """Kartezio's uncached image evaluations per second: random pipelines decoded on ``images`` images
+    (the arrays cross to its environment through a temporary folder)."""
     x, y = load(image_set, image_set.stems[:images], resolution)
-    fold_file = out / "evals.npz"
-    np.savez(fold_file, train_x=x, train_y=y.astype(np.uint8), test_x=x[:1])
-    result = run_worker(python, fold_file, out / "evals_out.npz", "--evals-only", str(pipelines))
+    with tempfile.TemporaryDirectory(prefix="brainprog-kartezio-") as scratch:
+        fold_file = Path(scratch) / "evals.npz"
+        np.savez(fold_file, train_x=x, train_y=y.astype(np.uint8), test_x=x[:1])
+        result = run_worker(python, fold_file, Path(scratch) / "evals_out.npz", "--evals-only", str(pipelines))
     return float(result["image_evaluations"]) / float(result["seconds"])
 
 
@@ -135,13 +138,13 @@ def main(argv=None) -> int:
     if python is None:
         print(f"kartezio benchmark skipped: {why}")
         return 0
-    args.out.mkdir(parents=True, exist_ok=True)
     image_set = ImageSet.open(args.data)
     if args.evals_per_second:
-        rate = evals_per_second(python, image_set, resolution, args.out, images=20, pipelines=50)
+        rate = evals_per_second(python, image_set, resolution, images=20, pipelines=50)
         print(f"machine: {machine()}; 50 random Kartezio pipelines (30 nodes) on 20 horses at {width}x{height}")
         print(f"kartezio_evals_per_s={rate:.1f}")
         return 0
+    args.out.mkdir(parents=True, exist_ok=True)
     folds = folds_for(image_set, k=5, seed=0, path=args.out / "folds.csv")
     rows = []
     for fold in args.folds:
