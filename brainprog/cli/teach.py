@@ -168,6 +168,7 @@ def run(args) -> int:
     from brainprog.tracking.runner import track_to_folder
     from brainprog.tracking.scoring import evaluate
     from brainprog.tracking.tables import fmt, format_summary
+    from brainprog.tracking.trackers import FixedPointTracker
 
     report = human_output(args)
     source = open_video(args.video, masks=args.masks, boxes=args.boxes)
@@ -238,9 +239,11 @@ def run(args) -> int:
         for label, reference in _references(source, start):
             _, result = evaluate(reference, source, start_frame=start)
             references[label] = {k: result[k] for k in ("inside_rate", "precision_20px", "lost_frames", "fps")}
+            # a fixed point answers without looking at the frame: its fps says nothing
+            fps = "–" if isinstance(reference, FixedPointTracker) else fmt(result["fps"], 1)
             print(
                 f"    {label:28s} inside {fmt(result['inside_rate'])}  precision@20px "
-                f"{fmt(result['precision_20px'])}  lost {result['lost_frames']}  fps {fmt(result['fps'], 1)}",
+                f"{fmt(result['precision_20px'])}  lost {result['lost_frames']}  fps {fps}",
                 file=report,
             )
     print(
