@@ -9,6 +9,7 @@ import contextlib
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -269,3 +270,19 @@ def test_the_cli_names_a_missing_scheduler_file(sample_dir, tmp_path, capsys):
     assert capsys.readouterr().err == (
         f"brainprog: error: {missing}: no such scheduler file (written by dask scheduler --scheduler-file)\n"
     )
+    assert not (tmp_path / "o").exists()
+
+
+def test_an_unreachable_scheduler_is_one_line_and_leaves_no_folder(sample_dir, tmp_path, capsys):
+    config_file = tmp_path / "c.yaml"
+    config_file.write_text(json.dumps(_config(sample_dir)))
+    with socket.socket() as probe:  # a port nothing listens on once the probe is closed
+        probe.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{probe.getsockname()[1]}"
+    out = tmp_path / "o"
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        assert main(["evolve", str(config_file), "--out", str(out), "--backend", "dask", "--scheduler", address]) == 2
+    error = capsys.readouterr().err
+    assert error.startswith(f"brainprog: error: {address}: cannot reach the Dask scheduler (")
+    assert error.count("\n") == 1
+    assert not out.exists()

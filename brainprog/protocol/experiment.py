@@ -101,9 +101,10 @@ class Experiment:
         if self.cells is not None and not self.seed_given and not self.folder.experiment_json.exists():
             raise ConfigError("--fold/--run: give the seed (in the config or --seed), so that cells run apart share it")
         with contextlib.ExitStack() as held:
+            # the scheduler is reached before the folder is made, so an unreachable one leaves nothing behind
+            client = held.enter_context(self._client()) if self.config.cluster.backend == "dask" else None
             if self.cells is None:
                 held.enter_context(RunLock(self.out))
-            client = held.enter_context(self._client()) if self.config.cluster.backend == "dask" else None
             if self.folder.experiment_json.exists():
                 self._check_same_config()
             started = time.time()
