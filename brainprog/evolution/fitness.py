@@ -61,8 +61,15 @@ def image_metrics(
     if found is None:
         return WORST_METRICS
     mask, (px, py) = found
-    x, y = mask_centroid(mask)
-    return f_measure(mask, truth)[0], float(truth[py, px]), float(truth[int(round(y)), int(round(x))])
+    return f_measure(mask, truth)[0], float(truth[py, px]), centroid_inside(mask, truth)
+
+
+def centroid_inside(mask: np.ndarray, truth: np.ndarray) -> float:
+    """1.0 when the centroid of ``mask`` (rounded to a pixel) lies inside ``truth``; 0.0 otherwise or if empty."""
+    centroid = mask_centroid(mask)
+    if centroid is None:
+        return 0.0
+    return float(truth[int(round(centroid[1])), int(round(centroid[0]))])
 
 
 def image_scores(

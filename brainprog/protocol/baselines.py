@@ -18,7 +18,7 @@ from sklearn.ensemble import RandomForestClassifier
 
 from brainprog.ads.itti import itti_detect
 from brainprog.ads.saliency import StreamParams
-from brainprog.datasets.videos import mask_centroid
+from brainprog.evolution.fitness import centroid_inside
 from brainprog.evolution.stacks import ImageStack
 from brainprog.metrics import f_measure
 
@@ -76,14 +76,6 @@ def pixel_classifier_masks(forest: RandomForestClassifier, stack: ImageStack) ->
     return masks, 1000.0 * (time.perf_counter() - started) / max(1, len(images))
 
 
-def _inside(truth: np.ndarray, mask: np.ndarray) -> float:
-    """1.0 when the centroid of ``mask`` lies inside ``truth`` (0.0 for an empty mask)."""
-    centroid = mask_centroid(mask)
-    if centroid is None:
-        return 0.0
-    return float(truth[int(round(centroid[1])), int(round(centroid[0]))])
-
-
 def baseline_scores(
     stack: ImageStack, params: StreamParams, *, train: ImageStack | None = None, seed: int = 0, jobs: int = 1
 ) -> dict:
@@ -100,8 +92,8 @@ def baseline_scores(
         "itti_test_f": float(np.mean([f_measure(d.proto_object, t)[0] for d, t in zip(itti, truths)])),
         "ellipse_test_f": float(np.mean([f_measure(e, t)[0] for e, t in zip(ellipse, truths)])),
         "itti_peak_inside": float(np.mean([t[d.peak[1], d.peak[0]] for d, t in zip(itti, truths)])),
-        "itti_centroid_inside": float(np.mean([_inside(t, d.proto_object) for d, t in zip(itti, truths)])),
-        "ellipse_centroid_inside": float(np.mean([_inside(t, e) for e, t in zip(ellipse, truths)])),
+        "itti_centroid_inside": float(np.mean([centroid_inside(d.proto_object, t) for d, t in zip(itti, truths)])),
+        "ellipse_centroid_inside": float(np.mean([centroid_inside(e, t) for e, t in zip(ellipse, truths)])),
     }
     if train is not None:
         started = time.perf_counter()
@@ -110,7 +102,9 @@ def baseline_scores(
         predicted, ms = pixel_classifier_masks(forest, stack)
         scores |= {
             "pixel_classifier_test_f": float(np.mean([f_measure(p, t)[0] for p, t in zip(predicted, truths)])),
-            "pixel_classifier_centroid_inside": float(np.mean([_inside(t, p) for p, t in zip(predicted, truths)])),
+            "pixel_classifier_centroid_inside": float(
+                np.mean([centroid_inside(p, t) for p, t in zip(predicted, truths)])
+            ),
             "pixel_classifier_ms_per_image": round(ms, 2),
             "pixel_classifier_training_seconds": round(training_seconds, 2),
         }
