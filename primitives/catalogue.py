@@ -81,6 +81,8 @@ COLOUR_CHANNELS = {
 OPPONENTS = {"rgopon": "red-green opponency (Itti-Koch)", "byopon": "blue-yellow opponency (Itti-Koch)"}
 APPEARANCE = {"Iap": "P(object | colour), the back-projection of the taught appearance model"}
 """Colour terminals that exist only when a taught appearance model is given."""
+PRIORS = {"CP": "centre prior: a Gaussian at the frame's centre, sigma a sixth of each side"}
+"""Integration terminals offered only when a config asks for them (``gp.centre_prior``)."""
 CONSPICUITY_MAPS = {
     "CM_I": "intensity conspicuity map",
     "CM_O": "orientation conspicuity map",
@@ -90,7 +92,7 @@ CONSPICUITY_MAPS = {
 ORIENTATION_DERIVATIVES = ("Dx", "Dy", "Dxx", "Dyy", "Dxy", "G1", "G2")
 INTEGRATION_DERIVATIVES = ("Dx", "Dy", "Dxx", "Dyy", "Dxy")
 
-for _base, _summary in {**COLOUR_CHANNELS, **OPPONENTS, **APPEARANCE, **CONSPICUITY_MAPS}.items():
+for _base, _summary in {**COLOUR_CHANNELS, **OPPONENTS, **APPEARANCE, **CONSPICUITY_MAPS, **PRIORS}.items():
     declare_terminal(_base, _summary)
 for _base in COLOUR_CHANNELS:
     for _derivative in ORIENTATION_DERIVATIVES:

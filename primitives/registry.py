@@ -110,22 +110,23 @@ def declare_terminal(base: str, summary: str, derivative: str | None = None) -> 
 class TreeKind:
     """A tree kind (EVO_O, EVO_C, EVO_S or EFI): its function and terminal names.
 
-    ``taught_terminals`` are terminals only offered when a taught appearance model is given
-    (EVO_C's ``Iap``); a program file may always name them.
+    ``optional_terminals`` are offered to evolution only when asked for (EVO_C's ``Iap``,
+    given a taught appearance model; EFI's centre prior ``CP``); a program file may always name them.
     """
 
     name: str
     summary: str
     functions: tuple[str, ...]
     terminals: tuple[str, ...]
-    taught_terminals: tuple[str, ...] = ()
+    optional_terminals: tuple[str, ...] = ()
 
     def primitives(self) -> list[Primitive]:
         return [PRIMITIVES[n] for n in self.functions]
 
-    def terminal_names(self, *, taught: bool = False) -> tuple[str, ...]:
-        """The terminals offered to evolution (with the taught ones when ``taught``)."""
-        return self.terminals + (self.taught_terminals if taught else ())
+    def offered_terminals(self, offered=()) -> tuple[str, ...]:
+        """This kind's optional terminals among ``offered`` (any names), in declaration order."""
+        return tuple(n for n in self.optional_terminals if n in offered)
 
-    def terminal_list(self, *, taught: bool = False) -> list[Terminal]:
-        return [TERMINALS[n] for n in self.terminal_names(taught=taught)]
+    def file_terminal_names(self) -> tuple[str, ...]:
+        """Every terminal a program file may name in a tree of this kind."""
+        return self.terminals + self.optional_terminals

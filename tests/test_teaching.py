@@ -18,6 +18,7 @@ from brainprog.evolution.engine import evolve
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import mutate_point, random_program
+from brainprog.primitives.catalogue import APPEARANCE
 from brainprog.programs.export import program_python
 from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.protocol.config import GPConfig
@@ -125,7 +126,7 @@ def test_iap_is_offered_only_when_taught():
 
     rng = np.random.default_rng(0)
     assert not reads(random_program(rng, 1, 4) for _ in range(200))
-    assert reads(random_program(rng, 1, 4, taught=True) for _ in range(200))
+    assert reads(random_program(rng, 1, 4, offered=APPEARANCE) for _ in range(200))
     plain = random_program(rng, 1, 3)
     assert not reads(mutate_point(plain, rng) for _ in range(200))
 

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from functools import cache
 
 import numpy as np
 
 from brainprog import primitives
 from brainprog.ads import skeleton
 from brainprog.errors import ProgramError
-from brainprog.primitives.catalogue import APPEARANCE, COLOUR_CHANNELS, CONSPICUITY_MAPS, OPPONENTS
+from brainprog.primitives.catalogue import APPEARANCE, COLOUR_CHANNELS, CONSPICUITY_MAPS, OPPONENTS, PRIORS
 from brainprog.programs.trees import CM_OF_KIND, Program, evaluate_tree, tree_key, used_maps
 
 KIND_OF_CM = {cm: kind for kind, cm in CM_OF_KIND.items()}
@@ -143,18 +144,28 @@ def _conspicuity_maps(
     return maps, keys
 
 
-class IntegrationTerminals:
-    """The EFI's terminals: CMs, and their derivatives computed on first read (kept in ``memo``)."""
+_centre_prior = cache(skeleton.centre_prior)
+"""The centre prior of each map shape, made once per process."""
 
-    def __init__(self, maps: dict, keys: dict, memo):
+
+class IntegrationTerminals:
+    """The EFI's terminals: CMs, their derivatives computed on first read (kept in ``memo``), the centre prior.
+
+    ``shape`` is the (height, width) of the maps, the shape of the centre prior ``CP``.
+    """
+
+    def __init__(self, maps: dict, keys: dict, memo, shape):
         self._maps = maps
         self._keys = keys
         self._memo = memo
+        self._shape = shape
 
     def __getitem__(self, name: str) -> np.ndarray:
         value = self._maps.get(name)
         if value is not None:
             return value
+        if name in PRIORS:
+            return _centre_prior(self._shape)
         terminal = primitives.TERMINALS[name]
         key = (self._keys[terminal.base], terminal.derivative)
         value = self._memo.get(key)
@@ -179,7 +190,8 @@ def saliency(
     maps, keys = _conspicuity_maps(
         program, terminals, params, set(CONSPICUITY_MAPS) if all_maps else used_maps(efi), memo
     )
-    return evaluate_tree(efi, IntegrationTerminals(maps, keys, memo)), maps
+    shape = skeleton.level_shape(terminals.shape, params.cm_level, params.levels)
+    return evaluate_tree(efi, IntegrationTerminals(maps, keys, memo, shape)), maps
 
 
 def detect(

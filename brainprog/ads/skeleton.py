@@ -104,6 +104,30 @@ def gaussian_pyramid(image, levels=PYRAMID_LEVELS):
     return pyramid
 
 
+def level_shape(shape, level, levels=PYRAMID_LEVELS):
+    """(height, width) of pyramid level ``level`` of an image of ``shape``, as :func:`gaussian_pyramid` makes it."""
+    h, w = shape
+    for _ in range(min(level, levels - 1)):
+        if h < 2 or w < 2:
+            break
+        h, w = (h + 1) // 2, (w + 1) // 2
+    return h, w
+
+
+def centre_prior(shape):
+    """The centre prior CP: a Gaussian at the centre of a (height, width) map, sigma a sixth of each side.
+
+    Its region above 0.3 of the peak is the central ellipse of about half the width and height.
+    Read-only float32 in (0, 1].
+    """
+    h, w = shape
+    y = (np.arange(h, dtype=np.float64) - (h - 1) / 2) / (h / 6)
+    x = (np.arange(w, dtype=np.float64) - (w - 1) / 2) / (w / 6)
+    prior = np.exp(-0.5 * (y[:, None] ** 2 + x[None, :] ** 2)).astype(np.float32)
+    prior.flags.writeable = False
+    return prior
+
+
 def resize_to(image, shape):
     """Bilinear resize to (height, width) (no-op when already that size)."""
     if image.shape == tuple(shape):

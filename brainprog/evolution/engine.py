@@ -30,6 +30,7 @@ from brainprog.evolution.variation import (
     random_program,
     size,
 )
+from brainprog.primitives.catalogue import APPEARANCE, PRIORS
 from brainprog.programs.files import load_program_file
 from brainprog.programs.json_form import program_from_dict, program_to_dict, tree_from_nested
 from brainprog.programs.trees import KIND_NAMES, Program, tree_key
@@ -138,10 +139,15 @@ def evaluate(evaluator: Evaluator, programs: list, thresholds: list, images=None
     ]
 
 
-def breed(island: Island, gp: GPConfig, count: int, *, taught: bool = False) -> list:
+def offered_terminals(gp: GPConfig, *, taught: bool) -> tuple[str, ...]:
+    """The optional terminals a run offers: ``Iap`` when ``taught``, the centre prior ``CP`` if ``gp.centre_prior``."""
+    return (tuple(APPEARANCE) if taught else ()) + (tuple(PRIORS) if gp.centre_prior else ())
+
+
+def breed(island: Island, gp: GPConfig, count: int, *, offered=()) -> list:
     """``count`` offspring as (program, threshold, parent replaced if the depth limit is broken).
 
-    ``taught``: mutations may also draw the taught terminals (``Iap``).
+    ``offered``: the optional terminals mutations may also draw (see :func:`offered_terminals`).
     """
     rng, population, dynamic_depth = island.rng, island.population, island.dynamic_max_depth
     pick = parent_picker(population, rng, gp, 2 * -(-count // 2))
@@ -165,12 +171,12 @@ def breed(island: Island, gp: GPConfig, count: int, *, taught: bool = False) -> 
                     draw = rng.random()
                     if draw < gp.whole_tree_mutation_share:
                         child = mutate_tree(
-                            child, rng, gp.init_min_depth, min(gp.init_max_depth, dynamic_depth), taught=taught
+                            child, rng, gp.init_min_depth, min(gp.init_max_depth, dynamic_depth), offered=offered
                         )
                     elif draw < gp.whole_tree_mutation_share + gp.point_mutation_share:
-                        child = mutate_point(child, rng, taught=taught)
+                        child = mutate_point(child, rng, offered=offered)
                     else:
-                        child = mutate_subtree(child, rng, gp.subtree_mutation_depth, taught=taught)
+                        child = mutate_subtree(child, rng, gp.subtree_mutation_depth, offered=offered)
             children.append((child, threshold))
         offspring.extend((c, t, parent) for (c, t), parent in zip(children, (mother, father)))
     return offspring[:count]
@@ -212,7 +218,7 @@ def seed_program(name: str) -> Program:
     return load_program_file(Path(name)).program
 
 
-def initial_programs(gp: GPConfig, rng, *, taught: bool = False, warm: tuple[Program, ...] = ()) -> list:
+def initial_programs(gp: GPConfig, rng, *, offered=(), warm: tuple[Program, ...] = ()) -> list:
     """Generation 0 of one island: ``warm`` programs (a warm start, given as they are), seeds and their
     point mutants, small random programs, ramped programs."""
     programs = [copy_program(p) for p in warm[: gp.population]]
@@ -223,9 +229,9 @@ def initial_programs(gp: GPConfig, rng, *, taught: bool = False, warm: tuple[Pro
         program = seeds[i % len(seeds)]
         programs.append(program if i < len(seeds) else mutate_point(program, rng))
     small = min(n_small, gp.population - len(programs))
-    programs += [random_program(rng, 0, SMALL_MAX_DEPTH, taught=taught) for _ in range(small)]
+    programs += [random_program(rng, 0, SMALL_MAX_DEPTH, offered=offered) for _ in range(small)]
     rest = gp.population - len(programs)
-    programs += [random_program(rng, gp.init_min_depth, gp.init_max_depth, taught=taught) for _ in range(rest)]
+    programs += [random_program(rng, gp.init_min_depth, gp.init_max_depth, offered=offered) for _ in range(rest)]
     return programs
 
 
@@ -234,7 +240,7 @@ def initial_state(
     seed_sequence: np.random.SeedSequence,
     evaluator: Evaluator,
     *,
-    taught: bool = False,
+    offered=(),
     warm: tuple[Program, ...] = (),
 ) -> tuple[RunState, int]:
     """Generation 0 of every island, scored in one batch; also how many distinct programs it holds."""
@@ -245,7 +251,7 @@ def initial_state(
     batches, thresholds = [], []
     base = evaluator.params.proto_threshold
     for rng in rngs:
-        batches.append(initial_programs(gp, rng, taught=taught, warm=warm))
+        batches.append(initial_programs(gp, rng, offered=offered, warm=warm))
         seeded = int(round(gp.seed_share * gp.population)) if gp.seed_programs else 0
         thresholds.append(
             [
@@ -296,10 +302,10 @@ def settle(island: Island, evaluator: Evaluator, gp: GPConfig, *, first: bool = 
     island.best = full if first else best_of([island.best, full])
 
 
-def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator, *, taught: bool = False) -> int:
+def next_generation(state: RunState, gp: GPConfig, evaluator: Evaluator, *, offered=()) -> int:
     """Advance ``state`` by one generation (every island, then migration); return how many offspring are new."""
     count = gp.population if gp.multi_objective else gp.population - gp.elitism
-    bred = [breed(island, gp, count, taught=taught) for island in state.islands]
+    bred = [breed(island, gp, count, offered=offered) for island in state.islands]
     new_programs = 0
     for island, offspring in zip(state.islands, bred):
         parent_keys = {ind.program.key() for ind in island.population}
@@ -388,12 +394,13 @@ def evolve(
     """Run (or resume) one evolution; ``on_generation(state, row)`` is called after each generation.
 
     ``taught`` offers the taught terminals (``Iap``; the evaluator's images must carry an
-    appearance map), ``seeds`` warm-start generation 0, and ``deadline`` (a
+    appearance map), as ``gp.centre_prior`` offers ``CP``; ``seeds`` warm-start generation 0, and ``deadline`` (a
     :func:`time.perf_counter` value) stops after the first generation that ends past it. With two
     objectives (``gp.objectives``) the evaluator needs a cost model.
     """
     if gp.multi_objective and evaluator.cost_model is None:
         raise ValueError('gp.objectives ["f", "ms"] needs an evaluator with a cost model')
+    offered = offered_terminals(gp, taught=taught)
     state = load_checkpoint(checkpoint) if resume and checkpoint and checkpoint.exists() else None
     if state is not None:
         for island in state.islands:
@@ -405,7 +412,7 @@ def evolve(
             evaluator.remember(ind.program, ind.metrics, ind.threshold)
     else:
         started = time.perf_counter()
-        state, new_programs = initial_state(gp, seed_sequence, evaluator, taught=taught, warm=seeds)
+        state, new_programs = initial_state(gp, seed_sequence, evaluator, offered=offered, warm=seeds)
         state.seconds = time.perf_counter() - started
         _record(state, new_programs, state.seconds, checkpoint, on_generation)
     while state.generation < gp.generations and state.stopped is None:
@@ -413,7 +420,7 @@ def evolve(
             state.stopped = "budget"
             break
         started = time.perf_counter()
-        new_programs = next_generation(state, gp, evaluator, taught=taught)
+        new_programs = next_generation(state, gp, evaluator, offered=offered)
         elapsed = time.perf_counter() - started
         state.seconds += elapsed
         state.stopped = stop_reason(state, gp) if state.generation < gp.generations else None

@@ -22,15 +22,13 @@ def _primitives(pset, type_):
     return pset.primitives.get(type_, [])
 
 
-def generate_tree(
-    kind_name: str, rng, min_depth: int, max_depth: int, method: str, *, taught: bool = False
-) -> gp.PrimitiveTree:
+def generate_tree(kind_name: str, rng, min_depth: int, max_depth: int, method: str, *, offered=()) -> gp.PrimitiveTree:
     """A random well-typed tree of height in [min_depth, max_depth] ('full' or 'grow').
 
     A type with no primitives (constants) always gets a terminal, whatever the depth.
-    ``taught`` offers the taught terminals too (``Iap``, see :func:`primitive_set`).
+    ``offered`` names the optional terminals offered too (``Iap``, ``CP``; see :func:`primitive_set`).
     """
-    pset = primitive_set(kind_name, taught=taught)
+    pset = primitive_set(kind_name, offered=offered)
     height = int(rng.integers(min_depth, max_depth + 1))
     nodes = []
     todo = [(Image, 0)]
@@ -54,15 +52,15 @@ def generate_tree(
     return gp.PrimitiveTree(nodes)
 
 
-def ramped_tree(kind_name: str, rng, min_depth: int, max_depth: int, *, taught: bool = False) -> gp.PrimitiveTree:
+def ramped_tree(kind_name: str, rng, min_depth: int, max_depth: int, *, offered=()) -> gp.PrimitiveTree:
     """Ramped half-and-half: 'full' or 'grow' with equal chance."""
     method = "full" if rng.random() < 0.5 else "grow"
-    return generate_tree(kind_name, rng, min_depth, max_depth, method, taught=taught)
+    return generate_tree(kind_name, rng, min_depth, max_depth, method, offered=offered)
 
 
-def random_program(rng, min_depth: int = 1, max_depth: int = 4, *, taught: bool = False) -> Program:
+def random_program(rng, min_depth: int = 1, max_depth: int = 4, *, offered=()) -> Program:
     """A random program: one ramped half-and-half tree per kind."""
-    return Program([ramped_tree(kind, rng, min_depth, max_depth, taught=taught) for kind in KIND_NAMES])
+    return Program([ramped_tree(kind, rng, min_depth, max_depth, offered=offered) for kind in KIND_NAMES])
 
 
 def copy_program(program: Program) -> Program:
@@ -102,34 +100,34 @@ def crossover_subtree(a: Program, b: Program, rng) -> tuple[Program, Program]:
     return Program(trees_a), Program(trees_b)
 
 
-def mutate_tree(program: Program, rng, min_depth: int, max_depth: int, *, taught: bool = False) -> Program:
+def mutate_tree(program: Program, rng, min_depth: int, max_depth: int, *, offered=()) -> Program:
     """Chromosome-level mutation: one whole tree replaced by a new random one."""
     index = int(rng.integers(len(KIND_NAMES)))
     trees = list(program.trees)
-    trees[index] = ramped_tree(KIND_NAMES[index], rng, min_depth, max_depth, taught=taught)
+    trees[index] = ramped_tree(KIND_NAMES[index], rng, min_depth, max_depth, offered=offered)
     return Program(trees)
 
 
-def mutate_subtree(program: Program, rng, max_subtree_depth: int, *, taught: bool = False) -> Program:
+def mutate_subtree(program: Program, rng, max_subtree_depth: int, *, offered=()) -> Program:
     """Gene-level subtree mutation: a random image subtree replaced by a new grown one."""
     index = int(rng.integers(len(KIND_NAMES)))
     tree = program.trees[index]
     at = _pick_node(tree, rng)
     span = tree.searchSubtree(at)
-    fresh = generate_tree(KIND_NAMES[index], rng, 0, max_subtree_depth, "grow", taught=taught)
+    fresh = generate_tree(KIND_NAMES[index], rng, 0, max_subtree_depth, "grow", offered=offered)
     trees = list(program.trees)
     trees[index] = gp.PrimitiveTree(tree[: span.start] + list(fresh) + tree[span.stop :])
     return Program(trees)
 
 
-def mutate_point(program: Program, rng, *, taught: bool = False) -> Program:
+def mutate_point(program: Program, rng, *, offered=()) -> Program:
     """Gene-level point mutation: one node replaced by another of the same signature.
 
     A constant is redrawn; a terminal becomes another terminal; a primitive another
     primitive with the same argument types.
     """
     index = int(rng.integers(len(KIND_NAMES)))
-    pset = primitive_set(KIND_NAMES[index], taught=taught)
+    pset = primitive_set(KIND_NAMES[index], offered=offered)
     tree = list(program.trees[index])
     at = int(rng.integers(len(tree)))
     node = tree[at]

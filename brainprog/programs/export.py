@@ -19,11 +19,11 @@ from brainprog.ads import skeleton
 from brainprog.ads.saliency import StreamParams
 from brainprog.errors import ProgramError
 from brainprog.primitives import PRIMITIVES, TERMINALS, kernels
-from brainprog.primitives.catalogue import OPPONENTS
+from brainprog.primitives.catalogue import OPPONENTS, PRIORS
 from brainprog.programs.files import save_program_file, write_text_atomic
 from brainprog.programs.simplify import simplify as simplify_program
 from brainprog.programs.text_form import cm_order, meta_lines, params_line, program_text, summary_lines
-from brainprog.programs.trees import CM_OF_KIND, Program, is_constant, tree_text, used_maps
+from brainprog.programs.trees import CM_OF_KIND, Program, is_constant, reads_prior, tree_text, used_maps
 
 FORMATS = ("text", "python", "json")
 SUFFIXES = {"text": ".txt", "python": ".py", "json": ".json"}
@@ -144,6 +144,7 @@ def program_python(
     params = params or StreamParams()
     used = cm_order(used_maps(program.tree("EFI")))
     kinds = [kind for kind, cm in CM_OF_KIND.items() if cm in used]
+    read = used + (list(PRIORS) if reads_prior(program.tree("EFI")) else [])
     doc = [
         f"Brain program exported by brainprog {__version__}: standalone, NumPy and OpenCV only.",
         "",
@@ -175,6 +176,9 @@ def program_python(
     )
     visual_maps = {"CM_I": "intensity(channels)", **{cm: f"{k.lower()}(channels)" for k, cm in CM_OF_KIND.items()}}
     maps = [f'        "{cm}": conspicuity({visual_maps[cm]}, {cs}),' for cm in used]
+    if reads_prior(program.tree("EFI")):
+        shape = f"level_shape(rgb.shape[:2], {params.cm_level!r}, {params.levels!r})"
+        maps += [f'        "{name}": centre_prior({shape}),' for name in PRIORS]
     lines = [
         'r"""' + "\n".join(doc) + '\n"""',
         "import sys",
@@ -206,7 +210,7 @@ def program_python(
     ]
     lines += [
         f"def conspicuity_maps({signature}):",
-        f'    """The conspicuity maps the EFI reads ({", ".join(used)}) of an HxWx3 uint8 RGB image."""',
+        f'    """The maps the EFI reads ({", ".join(read)}) of an HxWx3 uint8 RGB image."""',
         "    channels = colour_channels(rgb)",
         *(["    channels.update(opponents(channels))"] if _uses_opponents(program, kinds) else []),
         *(appearance_lines if taught else []),

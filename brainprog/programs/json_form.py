@@ -55,9 +55,9 @@ def tree_from_nested(data, kind_name: str) -> gp.PrimitiveTree:
 
     Raises ``ValueError`` with a message saying where the problem is.
     """
-    pset = primitive_set(kind_name, taught=True)
     kind = primitives.KINDS_BY_NAME[kind_name]
-    functions, terminals = set(kind.functions), set(kind.terminal_names(taught=True))
+    pset = primitive_set(kind_name, offered=kind.optional_terminals)
+    functions, terminals = set(kind.functions), set(kind.file_terminal_names())
     nodes = []
     todo = [(data, IMAGE, kind_name, 0)]
     while todo:

@@ -17,7 +17,7 @@ from deap import gp
 from brainprog import __version__, primitives
 from brainprog.ads.saliency import StreamParams
 from brainprog.primitives import PRIMITIVES, TERMINALS
-from brainprog.primitives.catalogue import CONSPICUITY_MAPS
+from brainprog.primitives.catalogue import CONSPICUITY_MAPS, PRIORS
 from brainprog.programs.json_form import (
     MAX_NESTING,
     LoadedProgram,
@@ -28,7 +28,7 @@ from brainprog.programs.json_form import (
     show_value,
     tree_from_nested,
 )
-from brainprog.programs.trees import CM_OF_KIND, KIND_NAMES, Program, used_maps
+from brainprog.programs.trees import CM_OF_KIND, KIND_NAMES, Program, reads_prior, used_maps
 
 ADS_LABEL = "ADS"
 """Label of the text form's skeleton-parameter line."""
@@ -57,7 +57,7 @@ def summary_lines(program: Program) -> list[str]:
         nodes, depth = tree_size(tree)
         cm = CM_OF_KIND.get(kind)
         role = (
-            f"reads {', '.join(cm_order(used))}"
+            f"reads {', '.join(cm_order(used) + (list(PRIORS) if reads_prior(tree) else []))}"
             if cm is None
             else f"gives {cm}"
             if cm in used
@@ -178,7 +178,7 @@ class _TextTree:
     def __init__(self, source: str, kind_name: str):
         self.tokens = _tokenize(source)
         self.pos = 0
-        self.terminals = set(primitives.KINDS_BY_NAME[kind_name].terminal_names(taught=True))
+        self.terminals = set(primitives.KINDS_BY_NAME[kind_name].file_terminal_names())
 
     def parse(self):
         node, _ = self.expr(0)

@@ -16,7 +16,7 @@ from deap import gp
 
 from brainprog import primitives
 from brainprog.primitives import CONSTANT, IMAGE, PRIMITIVES, TREE_KINDS, TreeKind
-from brainprog.primitives.catalogue import APPEARANCE
+from brainprog.primitives.catalogue import APPEARANCE, CONSPICUITY_MAPS, PRIORS
 
 
 class Image:
@@ -33,13 +33,15 @@ CM_OF_KIND = {"EVO_O": "CM_O", "EVO_C": "CM_C", "EVO_S": "CM_S"}
 """The conspicuity map each visual-map tree feeds."""
 
 
-def primitive_set(kind_name: str, *, taught: bool = False) -> gp.PrimitiveSetTyped:
-    """The DEAP primitive set of one tree kind (built once); ``taught`` adds the taught terminals (``Iap``).
+def primitive_set(kind_name: str, *, offered=()) -> gp.PrimitiveSetTyped:
+    """The DEAP primitive set of one tree kind (built once), with its optional terminals among ``offered``.
 
-    Both sets of a kind share every node object, so a tree built from one is well formed in the other.
+    ``offered`` names optional terminals of any kind (``Iap``, ``CP``); the set takes those of
+    ``kind_name``. Every set of a kind shares every node object, so a tree built from one is
+    well formed in the others.
     """
-    kind: TreeKind = primitives.KINDS_BY_NAME[kind_name]
-    return _taught_set(kind_name) if taught and kind.taught_terminals else _plain_set(kind_name)
+    extra = primitives.KINDS_BY_NAME[kind_name].offered_terminals(offered)
+    return _extended_set(kind_name, extra) if extra else _plain_set(kind_name)
 
 
 @cache
@@ -48,20 +50,20 @@ def _plain_set(kind_name: str) -> gp.PrimitiveSetTyped:
     pset = gp.PrimitiveSetTyped(kind_name, [], Image)
     for prim in kind.primitives():
         pset.addPrimitive(prim, [TYPE_TOKENS[t] for t in prim.arg_types], Image, name=prim.name)
-    for terminal in kind.terminal_list():
-        pset.addTerminal(terminal.name, Image, name=terminal.name)
+    for name in kind.terminals:
+        pset.addTerminal(name, Image, name=name)
     return pset
 
 
 @cache
-def _taught_set(kind_name: str) -> gp.PrimitiveSetTyped:
+def _extended_set(kind_name: str, extra: tuple[str, ...]) -> gp.PrimitiveSetTyped:
     plain = _plain_set(kind_name)
     pset = gp.PrimitiveSetTyped(kind_name, [], Image)
     pset.primitives = defaultdict(list, {k: list(v) for k, v in plain.primitives.items()})
     pset.terminals = defaultdict(list, {k: list(v) for k, v in plain.terminals.items()})
     pset.mapping, pset.context = dict(plain.mapping), dict(plain.context)
     pset.prims_count, pset.terms_count = plain.prims_count, plain.terms_count
-    for name in primitives.KINDS_BY_NAME[kind_name].taught_terminals:
+    for name in extra:
         pset.addTerminal(name, Image, name=name)
     return pset
 
@@ -119,7 +121,13 @@ def tree_key(tree) -> str:
 
 def used_maps(efi_tree) -> set[str]:
     """The conspicuity maps (CM_I, CM_O, CM_C, CM_S) an EFI tree reads."""
-    return {primitives.TERMINALS[n.name].base for n in efi_tree if isinstance(n, gp.Terminal) and not is_constant(n)}
+    bases = {primitives.TERMINALS[n.name].base for n in efi_tree if isinstance(n, gp.Terminal) and not is_constant(n)}
+    return bases & CONSPICUITY_MAPS.keys()
+
+
+def reads_prior(efi_tree) -> bool:
+    """True when an EFI tree reads the centre prior ``CP``."""
+    return any(isinstance(n, gp.Terminal) and n.name in PRIORS for n in efi_tree)
 
 
 @dataclass

@@ -146,6 +146,9 @@ class GPConfig:
     """Stop when evolution has used this many seconds (timing-dependent, so not reproducible); 0 = none."""
     evolve_threshold: bool = False
     """Give every program its own proto-object threshold, an evolved constant of the EFI (in [0.05, 0.95])."""
+    centre_prior: bool = False
+    """Offer the EFI the centre prior ``CP`` (a Gaussian at the frame's centre, sigma a sixth of each side):
+    a departure from papers/001, whose EFI reads the conspicuity maps alone."""
     objectives: tuple[str, ...] = ("f",)
     """What evolution optimises: ``["f"]``, the training F alone, or ``["f", "ms"]``, also the milliseconds
     per frame at ``data.resolution`` (predicted by a per-primitive cost model timed on this machine at
