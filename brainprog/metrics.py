@@ -30,7 +30,8 @@ def _counts(predicted: np.ndarray, truth: np.ndarray) -> tuple[float, float, flo
     )
 
 
-def _f_from_counts(overlap: float, n_pred: float, n_true: float) -> tuple[float, float, float]:
+def f_from_counts(overlap: float, n_pred: float, n_true: float) -> tuple[float, float, float]:
+    """(F, precision, recall) from |P∩G|, |P| and |G|; 0 where undefined."""
     precision = overlap / n_pred if n_pred else 0.0
     recall = overlap / n_true if n_true else 0.0
     total = precision + recall
@@ -39,7 +40,7 @@ def _f_from_counts(overlap: float, n_pred: float, n_true: float) -> tuple[float,
 
 def f_measure(predicted: np.ndarray, truth: np.ndarray) -> tuple[float, float, float]:
     """(F, precision, recall) of a predicted mask against a truth mask; 0 where undefined."""
-    return _f_from_counts(*_counts(predicted, truth))
+    return f_from_counts(*_counts(predicted, truth))
 
 
 def region_scores(predicted: np.ndarray, truth: np.ndarray) -> dict[str, float]:
@@ -49,7 +50,7 @@ def region_scores(predicted: np.ndarray, truth: np.ndarray) -> dict[str, float]:
     (the DAVIS convention).
     """
     tp, n_pred, n_true = _counts(predicted, truth)
-    f, precision, recall = _f_from_counts(tp, n_pred, n_true)
+    f, precision, recall = f_from_counts(tp, n_pred, n_true)
     fp, fn = n_pred - tp, n_true - tp
     union = tp + fp + fn
     share = 100.0 / union if union else 0.0

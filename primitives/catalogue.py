@@ -9,26 +9,26 @@ from brainprog.primitives.registry import CONSTANT, IMAGE, declare, declare_term
 
 I1, I2 = (IMAGE,), (IMAGE, IMAGE)
 
-# Arithmetic
+# Arithmetic. ``bounded``: the output stays inside the inputs' [-BOUND, BOUND] (see registry.Primitive).
 declare("add", k.add, I2, "({0} + {1})", "pixel-wise sum")
 declare("abs_add", k.abs_add, I2, "|{0} + {1}|", "absolute value of the sum")
 declare("sub", k.sub, I2, "({0} - {1})", "pixel-wise difference")
 declare("abs_sub", k.abs_sub, I2, "|{0} - {1}|", "absolute difference")
-declare("abs", k.absolute, I1, "|{0}|", "absolute value")
+declare("abs", k.absolute, I1, "|{0}|", "absolute value", bounded=True)
 declare("mul", k.mul, I2, "({0} * {1})", "pixel-wise product")
 declare("div", k.div, I2, "({0} / {1})", "protected division (0 where the divisor is ~0)")
 declare("square", k.square, I1, "({0})^2", "square")
-declare("sqrt", k.sqrt, I1, "sqrt({0})", "square root of the absolute value")
-declare("log2", k.log2, I1, "log2({0})", "protected log2 of the absolute value (0 near 0)")
-declare("half", k.half, I1, "({0}/2)", "half")
+declare("sqrt", k.sqrt, I1, "sqrt({0})", "square root of the absolute value", bounded=True)
+declare("log2", k.log2, I1, "log2({0})", "protected log2 of the absolute value (0 near 0)", bounded=True)
+declare("half", k.half, I1, "({0}/2)", "half", bounded=True)
 declare("exp", k.exp, I1, "exp({0})", "exponential, exponent clipped to +-20")
 declare("exp_k", k.scaled_exp, (IMAGE, CONSTANT), "exp({0}, {1})", "exponential of k times the image")
 declare("complement", k.complement, I1, "complement({0})", "one minus the image")
-declare("thresh", k.thresh, I1, "thresh({0})", "1 above the image mean, else 0")
-declare("supr", k.supr, I2, "supr({0}, {1})", "pixel-wise maximum")
-declare("round", k.round_, I1, "round({0})", "round to the nearest integer")
-declare("floor", k.floor, I1, "floor({0})", "round down")
-declare("ceil", k.ceil, I1, "ceil({0})", "round up")
+declare("thresh", k.thresh, I1, "thresh({0})", "1 above the image mean, else 0", bounded=True)
+declare("supr", k.supr, I2, "supr({0}, {1})", "pixel-wise maximum", bounded=True)
+declare("round", k.round_, I1, "round({0})", "round to the nearest integer", bounded=True)
+declare("floor", k.floor, I1, "floor({0})", "round down", bounded=True)
+declare("ceil", k.ceil, I1, "ceil({0})", "round up", bounded=True)
 
 # Derivatives and smoothing
 declare("Dx", k.dx, I1, "Dx({0})", "horizontal derivative (Sobel / 8)")
@@ -45,9 +45,16 @@ for _shape in ("diamond", "square", "disk"):
         f"dilation_{_shape}({{0}})",
         f"grayscale dilation by a {_shape}",
         params=(_shape,),
+        bounded=True,
     )
     declare(
-        f"erode_{_shape}", k.erode, I1, f"erosion_{_shape}({{0}})", f"grayscale erosion by a {_shape}", params=(_shape,)
+        f"erode_{_shape}",
+        k.erode,
+        I1,
+        f"erosion_{_shape}({{0}})",
+        f"grayscale erosion by a {_shape}",
+        params=(_shape,),
+        bounded=True,
     )
     declare(
         f"hitmiss_{_shape}",
@@ -57,13 +64,13 @@ for _shape in ("diamond", "square", "disk"):
         f"grayscale hit-or-miss with a {_shape} and its ring",
         params=(_shape,),
     )
-declare("skeleton", k.skeleton, I1, "skeleton({0})", "morphological skeleton of the above-mean region")
+declare("skeleton", k.skeleton, I1, "skeleton({0})", "morphological skeleton of the above-mean region", bounded=True)
 declare("boundary", k.boundary, I1, "boundary({0})", "image minus its 3x3 erosion")
-declare("perim", k.perim, I1, "perim({0})", "perimeter of the above-mean region")
+declare("perim", k.perim, I1, "perim({0})", "perimeter of the above-mean region", bounded=True)
 declare("top_hat", k.top_hat, I1, "top-hat({0})", "image minus its opening (disk 5)")
 declare("bottom_hat", k.bottom_hat, I1, "bottom-hat({0})", "closing (disk 5) minus the image")
-declare("open", k.opening, I1, "open({0})", "opening by a disk of diameter 5")
-declare("close", k.closing, I1, "close({0})", "closing by a disk of diameter 5")
+declare("open", k.opening, I1, "open({0})", "opening by a disk of diameter 5", bounded=True)
+declare("close", k.closing, I1, "close({0})", "closing by a disk of diameter 5", bounded=True)
 
 # Terminals
 COLOUR_CHANNELS = {

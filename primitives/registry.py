@@ -20,7 +20,9 @@ class Primitive:
     """An image-valued function node.
 
     ``function(*args, *params)`` computes it, where ``args`` follow ``arg_types``;
-    ``text`` is the readable template (``{0}``, ``{1}`` are the arguments).
+    ``text`` is the readable template (``{0}``, ``{1}`` are the arguments). ``bounded``: on
+    finite float32 inputs inside ``[-BOUND, BOUND]`` its output is finite float32 inside them
+    too (a maximum, a rounding, a square root, ...), so :func:`~kernels.finite` would leave it as it is.
     """
 
     name: str
@@ -29,6 +31,7 @@ class Primitive:
     text: str
     summary: str
     params: tuple = ()
+    bounded: bool = False
 
     @property
     def arity(self) -> int:
@@ -37,14 +40,15 @@ class Primitive:
     def __call__(self, *args):
         """Apply the primitive and clip the result to finite float32 (inputs are never modified)."""
         with np.errstate(all="ignore"):
-            return self.apply(*args)
+            return kernels.finite(self.apply(*args))
 
     def apply(self, *args):
-        """:meth:`__call__` for a caller that has silenced NumPy's floating-point warnings itself."""
+        """The primitive on inputs that are finite float32 inside ``[-BOUND, BOUND]`` (a tree's terminals
+        and nodes), clipped as :meth:`__call__` clips; for a caller that silenced NumPy's warnings itself."""
         out = self.function(*args, *self.params)
         if any(out is arg for arg in args):
             out = out.copy()
-        return kernels.finite(out)
+        return out if self.bounded else kernels.finite(out)
 
     def call_source(self, arg_sources: list[str]) -> str:
         """Python source of a call to this primitive on the given argument expressions."""
@@ -72,11 +76,11 @@ PRIMITIVES: dict[str, Primitive] = {}
 TERMINALS: dict[str, Terminal] = {}
 
 
-def declare(name, function, arg_types, text, summary, params=()) -> Primitive:
-    """Register one primitive; a name may be declared only once."""
+def declare(name, function, arg_types, text, summary, params=(), *, bounded=False) -> Primitive:
+    """Register one primitive; a name may be declared only once (``bounded``: see :class:`Primitive`)."""
     if name in PRIMITIVES or name in TERMINALS:
         raise ValueError(f"primitive {name!r} is declared twice")
-    primitive = Primitive(name, function, tuple(arg_types), text, summary, tuple(params))
+    primitive = Primitive(name, function, tuple(arg_types), text, summary, tuple(params), bounded)
     PRIMITIVES[name] = primitive
     return primitive
 

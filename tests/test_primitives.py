@@ -255,6 +255,35 @@ def test_wrapper_clips_a_copy_when_the_kernel_returns_its_input():
     np.testing.assert_array_equal(image, before)
 
 
+BOUNDED = sorted(name for name, p in PRIMITIVES.items() if p.bounded)
+
+
+def test_the_bounded_primitives_are_the_ones_that_cannot_leave_the_bound():
+    """Where ``apply`` skips the clip, :func:`finite` would have changed nothing; the others can leave it."""
+    assert {"abs", "supr", "dilate_disk", "open", "thresh"} <= set(BOUNDED)
+    assert not {"add", "complement", "exp", "boundary", "hitmiss_disk", "G1", "Dx"} & set(BOUNDED)
+    images = _images()
+    for name in BOUNDED:
+        for first in images.values():
+            for second in (None, images["checker_bound"], images["signed_bound"]):
+                out = _call(name, first, second)
+                assert out.dtype == np.float32, name
+                np.testing.assert_array_equal(k.finite(out.copy()), out, err_msg=name)
+    leaves = {name for name in PRIMITIVES if name not in BOUNDED}
+    escaped = set()
+    for name in leaves:
+        for first in images.values():
+            out = np.asarray(_call(name, first, images["checker_bound"]), np.float32)
+            if not np.array_equal(k.finite(out.copy()), out):
+                escaped.add(name)
+    assert {"add", "complement", "exp", "boundary", "top_hat", "G1", "G2"} <= escaped
+
+
+def test_a_bounded_primitive_called_directly_still_clips_what_it_is_given():
+    out = PRIMITIVES["abs"](np.array([[np.inf, -3.0 * k.BOUND, 2.0]], np.float32))
+    np.testing.assert_array_equal(out, [[k.BOUND, k.BOUND, 2.0]])
+
+
 # --- registry and terminals ------------------------------------------------------
 
 

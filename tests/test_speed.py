@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from brainprog.ads import skeleton
-from brainprog.ads.saliency import StreamParams, effective_key, saliency
+from brainprog.ads.saliency import ImageTerminals, StreamParams, effective_key, saliency
 from brainprog.datasets.images import ImageSet
 from brainprog.evolution import workers
 from brainprog.evolution.caches import BudgetCache
 from brainprog.evolution.evaluator import Evaluator
-from brainprog.evolution.fitness import NUMERIC_FAILURES, WORST, score_image
+from brainprog.evolution.fitness import NUMERIC_FAILURES, WORST, centroid_inside, image_metrics, score_image
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import crossover_chromosome, crossover_subtree, mutate_point, random_program
 from brainprog.metrics import f_measure
@@ -101,6 +101,24 @@ def test_cached_memoised_parallel_and_naive_scores_are_identical(horses, stack, 
     stats = variants["serial"].cache_stats()
     assert stats["conspicuity_maps"]["hits"] > 0 and stats["terminals"]["hits"] > 0
     assert stats["program_memo_hits"] >= len(first)
+
+
+def test_the_fused_metrics_equal_the_measures_of_the_boolean_proto_object(horses):
+    """image_metrics counts on the 0/1 region with OpenCV; the same as f_measure and centroid_inside on the mask."""
+    images, masks = horses
+    seen = set()
+    for program in _population(3, 60):
+        for rgb, truth in zip(images, masks):
+            got = image_metrics(program, rgb, truth, PARAMS, threshold=0.45)
+            with np.errstate(all="ignore"):
+                sm, _ = saliency(program, ImageTerminals(rgb), PARAMS)
+            if skeleton.is_degenerate(sm):
+                assert got == (WORST, 0.0, 0.0)
+                continue
+            mask, (px, py) = skeleton.proto_object(sm, truth.shape, 0.45)
+            assert got == (f_measure(mask, truth)[0], float(truth[py, px]), centroid_inside(mask, truth))
+            seen.add(got)
+    assert len(seen) > 50
 
 
 def test_unchanged_and_equivalent_programs_are_not_run_again(stack):

@@ -190,15 +190,24 @@ def proto_object(saliency, shape, threshold=PROTO_THRESHOLD):
     ``saliency`` is upsampled to ``shape`` (height, width) first. Returns (mask, (x, y) of the peak).
     A degenerate map gives the single peak pixel.
     """
+    region, peak, _ = proto_region(saliency, shape, threshold, single=is_degenerate(saliency))
+    return region.astype(bool), peak
+
+
+def proto_region(saliency, shape, threshold=PROTO_THRESHOLD, single=False):
+    """:func:`proto_object` as a 0/1 uint8 array, with the peak (x, y) and the region's pixel count.
+
+    ``single`` gives the peak pixel alone (what a degenerate map gets), as does a zero peak.
+    """
     magnitude = resize_to(np.abs(np.clip(saliency, -BOUND, BOUND)).astype(np.float32), shape)
     peak_index = int(np.argmax(magnitude))
     py, px = divmod(peak_index, shape[1])
     peak = float(magnitude[py, px])
-    if is_degenerate(saliency) or not peak > 0.0:
-        mask = np.zeros(shape, bool)
-        mask[py, px] = True
-        return mask, (px, py)
+    if single or not peak > 0.0:
+        region = np.zeros(shape, np.uint8)
+        region[py, px] = 1
+        return region, (px, py), 1
     above = (magnitude >= np.float32(threshold * peak)).astype(np.uint8)
     region = np.zeros((shape[0] + 2, shape[1] + 2), np.uint8)
-    cv2.floodFill(above, region, (px, py), 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
-    return region[1:-1, 1:-1].astype(bool), (px, py)
+    area = cv2.floodFill(above, region, (px, py), 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))[0]
+    return region[1:-1, 1:-1], (px, py), area

@@ -12,7 +12,7 @@ from brainprog.ads.saliency import ImageTerminals, StreamParams, saliency
 from brainprog.datasets.videos import mask_centroid
 from brainprog.evolution.caches import ImageMemo, process_caches
 from brainprog.evolution.stacks import ImageStack, ShardStack
-from brainprog.metrics import f_measure
+from brainprog.metrics import f_from_counts, f_measure
 from brainprog.programs.trees import Program
 
 WORST = 0.0
@@ -27,8 +27,8 @@ WORST_METRICS = (WORST, 0.0, 0.0)
 _PROCESS_CACHES_LOCK = threading.Lock()
 
 
-def _proto_object(program, rgb, params, terminals, memo, threshold):
-    """The proto-object and |SM| peak of ``program`` on one image; None if the map is degenerate or fails."""
+def _proto_region(program, rgb, params, terminals, memo, threshold):
+    """:func:`~brainprog.ads.skeleton.proto_region` of ``program`` on one image; None if degenerate or failing."""
     terminals = ImageTerminals(rgb) if terminals is None else terminals
     try:
         with np.errstate(all="ignore"):
@@ -37,7 +37,7 @@ def _proto_object(program, rgb, params, terminals, memo, threshold):
         return None
     if skeleton.is_degenerate(sm):
         return None
-    return skeleton.proto_object(sm, rgb.shape[:2], params.proto_threshold if threshold is None else threshold)
+    return skeleton.proto_region(sm, rgb.shape[:2], params.proto_threshold if threshold is None else threshold)
 
 
 def image_metrics(
@@ -55,13 +55,20 @@ def image_metrics(
     ``threshold`` overrides ``params.proto_threshold`` (an evolved threshold). A degenerate
     or failing map gives :data:`WORST_METRICS`. ``terminals`` and ``memo`` (see
     :func:`brainprog.ads.saliency.saliency`) may carry what other programs computed on
-    the same image; the result is the same either way.
+    the same image; the result is the same either way. The counts come from OpenCV on the
+    0/1 region (exact integers), equal to :func:`~brainprog.metrics.f_measure` and
+    :func:`centroid_inside` on the boolean mask.
     """
-    found = _proto_object(program, rgb, params, terminals, memo, threshold)
+    found = _proto_region(program, rgb, params, terminals, memo, threshold)
     if found is None:
         return WORST_METRICS
-    mask, (px, py) = found
-    return f_measure(mask, truth)[0], float(truth[py, px]), centroid_inside(mask, truth)
+    region, (px, py), area = found
+    truth_bytes = truth.view(np.uint8) if truth.dtype == bool else (truth != 0).astype(np.uint8)
+    overlap = cv2.countNonZero(cv2.bitwise_and(region, truth_bytes))
+    f = f_from_counts(float(overlap), float(area), float(cv2.countNonZero(truth_bytes)))[0]
+    moments = cv2.moments(region, binaryImage=True)
+    x, y = moments["m10"] / moments["m00"], moments["m01"] / moments["m00"]
+    return f, float(truth[py, px]), float(truth[int(round(y)), int(round(x))])
 
 
 def centroid_inside(mask: np.ndarray, truth: np.ndarray) -> float:
@@ -82,8 +89,8 @@ def image_scores(
 ) -> tuple[float, float, float]:
     """(F, precision, recall) of the program's proto-object on one image; all WORST if the map
     is degenerate or a primitive fails (the F is :func:`image_metrics`'s)."""
-    found = _proto_object(program, rgb, params, terminals, memo, None)
-    return (WORST, WORST, WORST) if found is None else f_measure(found[0], truth)
+    found = _proto_region(program, rgb, params, terminals, memo, None)
+    return (WORST, WORST, WORST) if found is None else f_measure(found[0].astype(bool), truth)
 
 
 def score_image(
