@@ -39,6 +39,7 @@ VARIANTS = {
     "threshold": {"gp": {"evolve_threshold": True}},
     "seeded": {"gp": {"seed_programs": ["itti"], "seed_share": 0.1, "small_share": 0.3}},
     "peak": {"fitness": {"peak_weight": 0.3}},
+    "prior": {"gp": {"centre_prior": True}},
     "islands": {"gp": {"islands": 4, "migration_interval": 5, "migrants": 2}},
     "pop120": {"gp": {"population": 120}},
     "t05": {"ads": {"proto_threshold": 0.5}},
