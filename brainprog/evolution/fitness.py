@@ -56,7 +56,7 @@ def image_metrics(
     or failing map gives :data:`WORST_METRICS`. ``terminals`` and ``memo`` (see
     :func:`brainprog.ads.saliency.saliency`) may carry what other programs computed on
     the same image; the result is the same either way. The counts come from OpenCV on the
-    0/1 region (exact integers), equal to :func:`~brainprog.metrics.f_measure` and
+    0/1 region (exact integer sums), equal to :func:`~brainprog.metrics.f_measure` and
     :func:`centroid_inside` on the boolean mask.
     """
     found = _proto_region(program, rgb, params, terminals, memo, threshold)
@@ -66,8 +66,10 @@ def image_metrics(
     truth_bytes = truth.view(np.uint8) if truth.dtype == bool else (truth != 0).astype(np.uint8)
     overlap = cv2.countNonZero(cv2.bitwise_and(region, truth_bytes))
     f = f_from_counts(float(overlap), float(area), float(cv2.countNonZero(truth_bytes)))[0]
-    moments = cv2.moments(region, binaryImage=True)
-    x, y = moments["m10"] / moments["m00"], moments["m01"] / moments["m00"]
+    columns = cv2.reduce(region, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]
+    rows = cv2.reduce(region, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0]
+    x = int(columns @ np.arange(columns.size)) / area
+    y = int(rows @ np.arange(rows.size)) / area
     return f, float(truth[py, px]), float(truth[int(round(y)), int(round(x))])
 
 
