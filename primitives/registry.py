@@ -46,7 +46,7 @@ class Primitive:
         """The primitive on inputs that are finite float32 inside ``[-BOUND, BOUND]`` (a tree's terminals
         and nodes), clipped as :meth:`__call__` clips; for a caller that silenced NumPy's warnings itself."""
         out = self.function(*args, *self.params)
-        if any(out is arg for arg in args):
+        if out is args[0] or (len(args) > 1 and out is args[1]):
             out = out.copy()
         return out if self.bounded else kernels.finite(out)
 
@@ -80,6 +80,8 @@ def declare(name, function, arg_types, text, summary, params=(), *, bounded=Fals
     """Register one primitive; a name may be declared only once (``bounded``: see :class:`Primitive`)."""
     if name in PRIMITIVES or name in TERMINALS:
         raise ValueError(f"primitive {name!r} is declared twice")
+    if not 1 <= len(arg_types) <= 2:
+        raise ValueError(f"primitive {name!r}: a primitive takes one or two arguments (Primitive.apply checks two)")
     primitive = Primitive(name, function, tuple(arg_types), text, summary, tuple(params), bounded)
     PRIMITIVES[name] = primitive
     return primitive
