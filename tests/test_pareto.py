@@ -78,7 +78,7 @@ def test_the_default_objective_is_f_alone_and_two_objectives_refuse_lexicase():
 
 
 def test_a_config_recorded_before_gp_objectives_existed_still_loads_as_single_objective():
-    recorded = json.loads((checkout_root() / "results" / "horse_5fold" / "experiment.json").read_text())
+    recorded = json.loads((checkout_root() / "results" / "horse_5fold_better" / "experiment.json").read_text())
     assert "objectives" not in recorded["config"]["gp"]
     assert config_from_dict(recorded["config"]).gp.objectives == ("f",)
 
