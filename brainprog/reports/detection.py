@@ -16,8 +16,8 @@ from matplotlib.patches import Patch
 
 from brainprog.ads.saliency import Detection
 from brainprog.datasets.folds import read_folds_csv, train_test
-from brainprog.primitives.catalogue import CONSPICUITY_MAPS
-from brainprog.programs.trees import used_maps
+from brainprog.primitives.catalogue import CONSPICUITY_MAPS, PRIORS
+from brainprog.programs.trees import reads_prior, used_maps
 from brainprog.protocol.config import config_from_dict
 from brainprog.protocol.experiment import open_dataset
 from brainprog.protocol.results import ResultsFolder, RunRecord
@@ -37,6 +37,7 @@ class Example:
     truth: np.ndarray
     detection: Detection
     used_maps: tuple[str, ...]
+    """The conspicuity maps the EFI reads, and the centre prior CP if it reads it."""
 
     @property
     def scores(self) -> tuple[float, float, float]:
@@ -57,7 +58,10 @@ def test_examples(config: dict, folder: ResultsFolder, record: RunRecord) -> lis
     scores = record.summary["test_f_per_image"]
     dataset = open_dataset(run_config)
     detector = resolve_detector(str(record.program), resolution=None, all_maps=True)
-    used = tuple(name for name in CONSPICUITY_MAPS if name in used_maps(detector.program.tree("EFI")))
+    efi = detector.program.tree("EFI")
+    used = tuple(name for name in CONSPICUITY_MAPS if name in used_maps(efi)) + (
+        tuple(PRIORS) if reads_prior(efi) else ()
+    )
     best = max(range(len(scores)), key=lambda i: (scores[i], -i))
     worst = min(range(len(scores)), key=lambda i: (scores[i], i))
     chosen = [("best test image", best)] + ([("worst test image", worst)] if worst != best else [])
