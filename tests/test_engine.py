@@ -181,6 +181,21 @@ def test_usage_table_counts_only_trees_the_efi_reads():
     assert row["count"] == 2 and row["programs"] == 1.0
 
 
+def test_resuming_a_finished_experiment_adds_to_its_wall_time(tmp_path, sample_dir):
+    config = tmp_path / "tiny.toml"
+    config.write_text(
+        CONFIG.replace("{sample}", str(sample_dir / "weizmann_horse")).replace("generations = 6", "generations = 1")
+    )
+    out = tmp_path / "out"
+    subprocess.run(_evolve_cmd(config, out), check=True, capture_output=True)
+    first = json.loads((out / "experiment.json").read_text())
+    subprocess.run(_evolve_cmd(config, out, "--resume"), check=True, capture_output=True)
+    again = json.loads((out / "experiment.json").read_text())
+    resumed = again["finished"] - again["started"]
+    assert again["wall_seconds"] == pytest.approx(first["wall_seconds"] + resumed, abs=0.02)
+    assert again["wall_seconds"] > resumed + 0.5 * first["wall_seconds"]
+
+
 def test_resume_refuses_another_seed_or_config(tmp_path, sample_dir):
     config = tmp_path / "tiny.toml"
     config.write_text(

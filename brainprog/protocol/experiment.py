@@ -105,8 +105,7 @@ class Experiment:
             client = held.enter_context(self._client()) if self.config.cluster.backend == "dask" else None
             if self.cells is None:
                 held.enter_context(RunLock(self.out))
-            if self.folder.experiment_json.exists():
-                self._check_same_config()
+            earlier = self._earlier_seconds() if self.folder.experiment_json.exists() else 0.0
             started = time.time()
             dataset = open_dataset(self.config)
             self._check_same_data(dataset)
@@ -114,7 +113,7 @@ class Experiment:
                 dataset, k=self.config.data.folds, seed=self.config.data.fold_seed, path=self.folder.folds_csv
             )
             if self.cells is None or not self.folder.experiment_json.exists():
-                self._write_experiment_json(started, finished=None)
+                self._write_experiment_json(started, finished=None, earlier=earlier)
             self.cost_model = self._cost_model(dataset) if self.config.gp.multi_objective else None
             stacks = {}
             for group in dict.fromkeys(group for group, _ in selected):
@@ -126,7 +125,7 @@ class Experiment:
             self._run_cells([(group, run, *stacks[group]) for group, run in selected], resume, client)
             if self.cells is not None:
                 return None
-            return self._finish(started)
+            return self._finish(started, earlier)
 
     def merge(self) -> pd.DataFrame:
         """Write the tables and the handed-on program from the finished cells (all of the grid must be)."""
@@ -143,11 +142,17 @@ class Experiment:
                 raise RunDirError(f"{self.out}: {len(missing)} cells not finished ({names}{more}); run them first")
             return self._finish(recorded.get("started") or time.time())
 
-    def _finish(self, started: float) -> pd.DataFrame:
+    def _finish(self, started: float, earlier: float = 0.0) -> pd.DataFrame:
         table = self._tables()
         self.folder.write_best()
-        self._write_experiment_json(started, finished=time.time())
+        self._write_experiment_json(started, finished=time.time(), earlier=earlier)
         return table
+
+    def _earlier_seconds(self) -> float:
+        """Check the recorded config is this one; the wall seconds of the sessions before this one that ended."""
+        self._check_same_config()
+        recorded = read_json(self.folder.experiment_json, what="experiment record")
+        return float(recorded.get("wall_seconds") or 0.0)
 
     def _selected(self) -> list[tuple]:
         """The cells to run: ``cells`` (each checked against the grid), else the whole grid."""
@@ -255,7 +260,8 @@ class Experiment:
                 "or rewritten); resuming would mix old and new images: restore them, or start afresh in another --out"
             )
 
-    def _write_experiment_json(self, started, finished):
+    def _write_experiment_json(self, started, finished, earlier: float = 0.0):
+        """``wall_seconds`` adds ``earlier``, the sessions before a resume that ended (a killed one's is not known)."""
         record = {
             "config": self.config.as_dict(),
             "seed": self.config.seed,
@@ -265,7 +271,7 @@ class Experiment:
             "jobs": self.jobs,
             "started": started,
             "finished": finished,
-            "wall_seconds": None if finished is None else round(finished - started, 2),
+            "wall_seconds": None if finished is None else round(earlier + finished - started, 2),
         }
         write_text_atomic(self.folder.experiment_json, json.dumps(record, indent=1) + "\n")
 
