@@ -105,7 +105,9 @@ class Experiment:
             client = held.enter_context(self._client()) if self.config.cluster.backend == "dask" else None
             if self.cells is None:
                 held.enter_context(RunLock(self.out))
-            earlier = self._earlier_seconds() if self.folder.experiment_json.exists() else 0.0
+            earlier = 0.0  # the wall seconds of the sessions before this one that ended
+            if self.folder.experiment_json.exists():
+                earlier = float(self._check_same_config().get("wall_seconds") or 0.0)
             started = time.time()
             dataset = open_dataset(self.config)
             self._check_same_data(dataset)
@@ -132,8 +134,7 @@ class Experiment:
         with RunLock(self.out):
             if not self.folder.experiment_json.exists():
                 raise RunDirError(f"{self.out}: no experiment here to merge (no experiment.json)")
-            self._check_same_config()
-            recorded = read_json(self.folder.experiment_json, what="experiment record")
+            recorded = self._check_same_config()
             self.data_record = recorded.get("data")
             missing = [cell for cell in self.grid() if not self._finished(*cell)]
             if missing:
@@ -147,12 +148,6 @@ class Experiment:
         self.folder.write_best()
         self._write_experiment_json(started, finished=time.time(), earlier=earlier)
         return table
-
-    def _earlier_seconds(self) -> float:
-        """Check the recorded config is this one; the wall seconds of the sessions before this one that ended."""
-        self._check_same_config()
-        recorded = read_json(self.folder.experiment_json, what="experiment record")
-        return float(recorded.get("wall_seconds") or 0.0)
 
     def _selected(self) -> list[tuple]:
         """The cells to run: ``cells`` (each checked against the grid), else the whole grid."""
@@ -227,8 +222,11 @@ class Experiment:
                 stop.set()
                 pool.shutdown(wait=True, cancel_futures=True)
 
-    def _check_same_config(self):
-        """On resume: the config must be the recorded one; a seed drawn afresh yields to the recorded."""
+    def _check_same_config(self) -> dict:
+        """On resume: the config must be the recorded one; a seed drawn afresh yields to the recorded.
+
+        Returns the experiment record it read.
+        """
         earlier = read_json(self.folder.experiment_json, what="experiment record")
         recorded_seed = earlier.get("config", {}).get("seed")
         if self.seed_given and self.config.seed != recorded_seed:
@@ -242,6 +240,7 @@ class Experiment:
         if _recorded_config(recorded) != dataclasses.replace(self.config, seed=recorded_seed, cluster=ClusterConfig()):
             raise RunDirError(f"{self.out}: --resume with a different config than the one recorded")
         self.config = dataclasses.replace(self.config, seed=earlier["config"]["seed"])
+        return earlier
 
     def _check_same_data(self, dataset: ImageSet) -> None:
         """Record the data's fingerprint and skipped items; on resume, data already used must be unchanged."""
