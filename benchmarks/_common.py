@@ -7,6 +7,8 @@ import platform
 import time
 from datetime import date
 
+from brainprog.protocol.provenance import processor_name
+
 
 def best_time(fn, *, repeat: int = 5, number: int = 1) -> float:
     """Best-of-``repeat`` seconds per call of ``fn`` (each repeat runs it ``number`` times)."""
@@ -21,13 +23,7 @@ def best_time(fn, *, repeat: int = 5, number: int = 1) -> float:
 
 def machine() -> str:
     """One line describing where and when the benchmark ran."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as handle:
-            names = [line.split(":", 1)[1].strip() for line in handle if line.startswith("model name")]
-        cpu = names[0] if names else cpu
-    except OSError:
-        pass
+    cpu = processor_name() or platform.processor() or platform.machine()
     return (
         f"{date.today().isoformat()}, {cpu}, {len(os.sched_getaffinity(0))} cores, Python {platform.python_version()}"
     )

@@ -33,7 +33,7 @@ from brainprog.primitives.catalogue import APPEARANCE, COLOUR_CHANNELS, OPPONENT
 from brainprog.programs.files import write_text_atomic
 from brainprog.programs.json_form import is_resolution
 from brainprog.programs.trees import Program, is_constant, used_maps
-from brainprog.protocol.provenance import versions
+from brainprog.protocol.provenance import processor_name, versions
 from brainprog.records import check_header, read_json
 
 FORMAT = "brainprog-cost-model"
@@ -181,24 +181,13 @@ def machine_record() -> dict:
     """What a cost model belongs to: the processor, the resolution-independent versions."""
     found = versions()
     return {
-        "processor": _cpu_name(),
+        "processor": processor_name() or platform.processor() or "unknown",
         "machine": platform.machine(),
         "python": found["python"],
         "brainprog": found["brainprog"],
         "numpy": found["numpy"],
         "opencv": found["opencv-contrib-python-headless"],
     }
-
-
-def _cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as handle:
-            for line in handle:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def _timed_ms(function, arguments: list[tuple], repeats: int) -> float:
@@ -222,7 +211,8 @@ def calibrate(images: list, params: StreamParams = StreamParams(), *, repeats: i
     Primitives are timed on real maps of the images: the value and saturation channels at the
     image's size, and conspicuity maps of those at the EFI's.
     """
-    for program in random_programs(CALIBRATION_PROGRAMS, seed=CALIBRATION_SEED):
+    programs = random_programs(CALIBRATION_PROGRAMS, seed=CALIBRATION_SEED)
+    for program in programs:
         measure_ms(program, images, params, repeats=1)  # warm-up, so the heap has grown to its working size
     channels = [skeleton.colour_channels(rgb) for rgb in images]
     full = [(c["Iv"], c["Is"]) for c in channels]
@@ -251,7 +241,6 @@ def calibrate(images: list, params: StreamParams = StreamParams(), *, repeats: i
         }
     width, height = shape[1], shape[0]
     model = CostModel((width, height), stages | dict.fromkeys(FITTED, 0.0), nodes, derivatives, machine_record())
-    programs = random_programs(CALIBRATION_PROGRAMS, seed=CALIBRATION_SEED)
     measured = np.array([measure_ms(p, images, params, repeats=repeats) for p in programs])
     design = np.stack(
         [[model.stream_ms(p) for p in programs], np.ones(len(programs)), [nodes_run(p) for p in programs]]

@@ -1,4 +1,4 @@
-"""What a results folder records about how it was made: package versions and the source commit."""
+"""What a results folder records about how it was made: package versions, the source commit, the processor."""
 
 from __future__ import annotations
 
@@ -19,6 +19,18 @@ PACKAGES = (
     "pandas",
     "matplotlib",
 )
+
+
+def processor_name() -> str | None:
+    """The processor's model name from ``/proc/cpuinfo``, or None where there is none."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as handle:
+            for line in handle:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return None
 
 
 def versions() -> dict:
