@@ -7,6 +7,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 
 import brainprog
 from brainprog.cli import main
@@ -188,3 +189,20 @@ def test_a_text_form_export_must_end_in_txt_and_teaching_frames_must_exist(sampl
     video = str(sample_dir / "davis2016-blackswan")
     assert main(["teach", "--video", video, "--frames", "30-40", "--out", str(tmp_path / "t")]) == 2
     assert "teaching frame 40 does not exist (the sequence has 25 frames, 0-24)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["teach", "--video", "v", "--frames", "0", "--out", "o", "--budget-seconds", "0"],
+        ["teach", "--video", "v", "--frames", "0", "--out", "o", "--budget-seconds", "nan"],
+        ["pick", "results", "--fps", "-3"],
+        ["pick", "results", "--fps", "many"],
+    ],
+)
+def test_a_budget_or_frame_rate_that_is_not_a_positive_number_is_refused(argv, tmp_path, capsys):
+    with pytest.raises(SystemExit) as stopped:
+        main(argv)
+    assert stopped.value.code == 2
+    assert f"expected a positive number, got {argv[-1]!r}" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

@@ -65,6 +65,17 @@ def parse_out(text: str) -> Path:
     return Path(text)
 
 
+def parse_positive(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text[:40]!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text[:40]!r}")
+    return value
+
+
 def parse_unit_interval(text: str) -> float:
     """argparse type: a number in [0, 1]."""
     try:

@@ -4,23 +4,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from brainprog.cli.options import add_json, add_resolution, check_json_destination, human_output, write_json_output
+from brainprog.cli.options import (
+    add_json,
+    add_resolution,
+    check_json_destination,
+    human_output,
+    parse_positive,
+    write_json_output,
+)
 
 RANKED_BY = {"test_f": "test F", "train_f": "training F"}
 """How the accuracy a member is ranked by reads."""
-
-
-def _positive(text: str) -> float:
-    import argparse
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text[:40]!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text[:40]!r}")
-    return value
 
 
 def register(subparsers) -> None:
@@ -32,7 +26,7 @@ def register(subparsers) -> None:
         "--resolution. Exit 1 when none does.",
     )
     parser.add_argument("results", type=Path, metavar="RESULTS_DIR", help="the results folder of the evolution")
-    parser.add_argument("--fps", type=_positive, required=True, help="frames per second the program must reach")
+    parser.add_argument("--fps", type=parse_positive, required=True, help="frames per second the program must reach")
     add_resolution(parser)
     parser.add_argument(
         "--images", type=Path, default=None, help="image set to time on (default: the experiment's data)"

@@ -3,10 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
-from brainprog.cli.options import add_json, human_output, parse_out, parse_unit_interval, write_json_output
+from brainprog.cli.options import (
+    add_json,
+    human_output,
+    parse_out,
+    parse_positive,
+    parse_unit_interval,
+    write_json_output,
+)
 from brainprog.cli.track import add_field_options, add_model_options, taught_tracker
 from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN
 
@@ -33,16 +39,6 @@ def _frames(text: str) -> tuple[int, ...]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _budget(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"budget must be a number of seconds, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"budget must be > 0 seconds, got {text!r}")
-    return value
-
-
 def _bins(text: str) -> int:
     if not text.isdigit() or not 2 <= int(text) <= MAX_BINS:
         raise argparse.ArgumentTypeError(f"bins must be an integer in [2, {MAX_BINS}], got {text!r}")
@@ -65,7 +61,7 @@ def register(subparsers) -> None:
     parser.add_argument("--out", required=True, type=parse_out, help="output folder (model, programs, tracking)")
     parser.add_argument(
         "--budget-seconds",
-        type=_budget,
+        type=parse_positive,
         default=DEFAULT_BUDGET,
         help=f"seconds of evolution, both programs together (default {DEFAULT_BUDGET:g})",
     )
