@@ -125,18 +125,22 @@ def to_png(image: np.ndarray) -> np.ndarray:
     return (scaled * 255).astype(np.uint8)
 
 
+def outline(image: np.ndarray, mask: np.ndarray, colour, thickness: int) -> None:
+    """Draw the outer contours of ``mask`` on ``image`` (BGR, in place)."""
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    cv2.drawContours(image, contours, -1, colour, thickness)
+
+
 def overlay(rgb: np.ndarray, mask: np.ndarray, peak, *, truth: np.ndarray | None = None, f: float | None = None):
     """The image with the proto-object tinted yellow and outlined, its peak marked, the ground
     truth outlined in green when given, and a legend band (with F when given) under it (BGR)."""
     bgr = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
     tinted = bgr.copy()
     tinted[mask] = (0.55 * tinted[mask] + 0.45 * np.array(PROTO_OBJECT)).astype(np.uint8)
-    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    cv2.drawContours(tinted, contours, -1, PROTO_OBJECT, 1)
+    outline(tinted, mask, PROTO_OBJECT, 1)
     entries = [("proto-object", PROTO_OBJECT), ("saliency peak", PEAK)]
     if truth is not None:
-        contours, _ = cv2.findContours(truth.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        cv2.drawContours(tinted, contours, -1, TRUTH, 2)
+        outline(tinted, truth, TRUTH, 2)
         entries.append(("ground truth", TRUTH))
     cv2.drawMarker(tinted, tuple(int(v) for v in peak), PEAK, cv2.MARKER_CROSS, 9, 2)
     return with_legend(tinted, entries, text="" if f is None else f"F = {f:.3f}")
@@ -147,14 +151,12 @@ def annotate(frame: Frame, step: TrackStep) -> np.ndarray:
     cross, proto-object contour in yellow) and a status line."""
     image = cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR)
     if frame.truth.mask is not None:
-        contours, _ = cv2.findContours(frame.truth.mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        cv2.drawContours(image, contours, -1, TRUTH, 1)
+        outline(image, frame.truth.mask, TRUTH, 1)
     if frame.truth.box is not None:
         x, y, w, h = (int(round(v)) for v in frame.truth.box)
         cv2.rectangle(image, (x, y), (x + w - 1, y + h - 1), TRUTH, 2)
     if step.mask is not None:
-        contours, _ = cv2.findContours(step.mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        cv2.drawContours(image, contours, -1, PROTO_OBJECT, 1)
+        outline(image, step.mask, PROTO_OBJECT, 1)
     if step.box is not None:
         x, y, w, h = (int(round(v)) for v in step.box)
         cv2.rectangle(image, (x, y), (x + w - 1, y + h - 1), ESTIMATE, 2)
@@ -195,8 +197,7 @@ def draw_fixations(rgb: np.ndarray, path, *, ior: np.ndarray | None = None, trut
         image[..., 2] = np.clip(image[..., 2] + 120 * shade, 0, 255).astype(np.uint8)
         image[..., :2] = (image[..., :2] * (1 - 0.4 * shade[..., None])).astype(np.uint8)
     if truth is not None:
-        contours, _ = cv2.findContours(truth.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        cv2.drawContours(image, contours, -1, TRUTH, 2)
+        outline(image, truth, TRUTH, 2)
     points = [(int(round(x)), int(round(y))) for x, y in path]
     for start, end in zip(points, points[1:]):
         cv2.line(image, start, end, SCANPATH, 1, cv2.LINE_AA)
