@@ -9,6 +9,7 @@ from brainprog.datasets.folds import read_folds_csv
 from brainprog.datasets.images import ImageSet
 from brainprog.paths import checkout_root
 from brainprog.protocol.config import config_from_dict
+from brainprog.protocol.experiment import config_dataset
 from brainprog.protocol.results import ResultsFolder
 from brainprog.protocol.scoring import score_image_set
 from brainprog.tracking.detectors import resolve_detector
@@ -17,10 +18,7 @@ RESULTS = sorted(p.parent for p in (checkout_root() / "results").glob("*/experim
 
 
 def _dataset(folder: ResultsFolder) -> ImageSet:
-    config = config_from_dict(json.loads(folder.experiment_json.read_text())["config"])
-    if config.data.kind == "frames":
-        return ImageSet.open_frames(config.data.resolved_path(), every=config.data.frame_step)
-    return ImageSet.open(config.data.resolved_path())
+    return config_dataset(config_from_dict(json.loads(folder.experiment_json.read_text())["config"]))
 
 
 @pytest.mark.parametrize("root", RESULTS, ids=[p.name for p in RESULTS])

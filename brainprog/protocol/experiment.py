@@ -56,12 +56,17 @@ COST_IMAGES = 8
 """Items the cost model of a two-objective experiment is timed on (half calibrate it, half check it)."""
 
 
-def open_dataset(config: RunConfig) -> ImageSet:
-    """The config's data with every item checked (bad ones skipped and recorded, or raised) before folds are made."""
+def config_dataset(config: RunConfig) -> ImageSet:
+    """The config's data as an image set (an image folder, or every ``frame_step``-th frame of videos), unchecked."""
     data = config.data
     if data.kind == "frames":
-        return ImageSet.open_frames(data.resolved_path(), every=data.frame_step, on_error=data.on_error).validate()
-    return ImageSet.open(data.resolved_path(), on_error=data.on_error).validate()
+        return ImageSet.open_frames(data.resolved_path(), every=data.frame_step, on_error=data.on_error)
+    return ImageSet.open(data.resolved_path(), on_error=data.on_error)
+
+
+def open_dataset(config: RunConfig) -> ImageSet:
+    """The config's data with every item checked (bad ones skipped and recorded, or raised) before folds are made."""
+    return config_dataset(config).validate()
 
 
 class Experiment:

@@ -19,6 +19,7 @@ from brainprog.datasets.images import ImageSet
 from brainprog.evolution.costs import measure_ms
 from brainprog.programs.files import load_program_file
 from brainprog.protocol.config import config_from_dict
+from brainprog.protocol.experiment import config_dataset
 from brainprog.protocol.results import FINAL, ResultsFolder
 from brainprog.records import read_json
 
@@ -31,13 +32,7 @@ MEASURE_REPEATS = 3
 def measurement_images(folder: ResultsFolder, resolution: tuple[int, int], images: Path | None = None) -> list:
     """:data:`MEASURE_IMAGES` RGB images of ``images`` (an image set) or of the experiment's data, at ``resolution``."""
     if images is None:
-        config = config_from_dict(read_json(folder.experiment_json, what="experiment record")["config"])
-        data = config.data
-        found = (
-            ImageSet.open_frames(data.resolved_path(), every=data.frame_step)
-            if data.kind == "frames"
-            else ImageSet.open(data.resolved_path())
-        )
+        found = config_dataset(config_from_dict(read_json(folder.experiment_json, what="experiment record")["config"]))
     else:
         found = ImageSet.open(images)
     picked = np.linspace(0, len(found) - 1, min(MEASURE_IMAGES, len(found))).astype(int)
