@@ -118,14 +118,24 @@ def _evolve_cmd(config, out, *extra):
     return [sys.executable, "-m", "brainprog", "evolve", str(config), "--out", str(out), "--quiet", *extra]
 
 
+def _tiny_config(tmp_path, sample_dir, *, generations: int = 6):
+    """CONFIG on the shipped sample with ``generations`` generations, written to ``tmp_path/tiny.toml``."""
+    config = tmp_path / "tiny.toml"
+    config.write_text(
+        CONFIG.replace("{sample}", str(sample_dir / "weizmann_horse")).replace(
+            "generations = 6", f"generations = {generations}"
+        )
+    )
+    return config
+
+
 def _generations(path):
     with open(path) as handle:
         return [{k: v for k, v in row.items() if k != "seconds"} for row in csv.DictReader(handle)]
 
 
 def test_resume_after_sigkill_matches_an_uninterrupted_run(tmp_path, sample_dir):
-    config = tmp_path / "tiny.toml"
-    config.write_text(CONFIG.replace("{sample}", str(sample_dir / "weizmann_horse")))
+    config = _tiny_config(tmp_path, sample_dir)
     whole = tmp_path / "whole"
     subprocess.run(_evolve_cmd(config, whole), check=True, capture_output=True)
 
@@ -182,10 +192,7 @@ def test_usage_table_counts_only_trees_the_efi_reads():
 
 
 def test_resuming_a_finished_experiment_adds_to_its_wall_time(tmp_path, sample_dir):
-    config = tmp_path / "tiny.toml"
-    config.write_text(
-        CONFIG.replace("{sample}", str(sample_dir / "weizmann_horse")).replace("generations = 6", "generations = 1")
-    )
+    config = _tiny_config(tmp_path, sample_dir, generations=1)
     out = tmp_path / "out"
     subprocess.run(_evolve_cmd(config, out), check=True, capture_output=True)
     first = json.loads((out / "experiment.json").read_text())
@@ -197,10 +204,7 @@ def test_resuming_a_finished_experiment_adds_to_its_wall_time(tmp_path, sample_d
 
 
 def test_resume_refuses_another_seed_or_config(tmp_path, sample_dir):
-    config = tmp_path / "tiny.toml"
-    config.write_text(
-        CONFIG.replace("{sample}", str(sample_dir / "weizmann_horse")).replace("generations = 6", "generations = 1")
-    )
+    config = _tiny_config(tmp_path, sample_dir, generations=1)
     out = tmp_path / "out"
     subprocess.run(_evolve_cmd(config, out), check=True, capture_output=True)
     other_seed = subprocess.run(_evolve_cmd(config, out, "--resume", "--seed", "4"), capture_output=True, text=True)
