@@ -177,10 +177,7 @@ def _hold(shard: ShardStack) -> ShardStack:
 
 def _score(shard: ShardStack, dicts: list, params, indices: list, budgets: tuple, thresholds: list):
     """A scoring task: :func:`~brainprog.evolution.fitness.score_shard` on a worker's shard."""
-    import cv2
-
     from brainprog.programs.json_form import program_from_dict
 
-    cv2.setNumThreads(1)
     programs = [program_from_dict(d).program for d in dicts]
     return score_shard(programs, shard, params, indices, budgets, thresholds)  # one at a time per worker process

@@ -478,7 +478,7 @@ def save_checkpoint(path: Path, state: RunState) -> None:
     }
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", encoding="utf-8") as handle:
-        json.dump(data, handle)
+        handle.write(json.dumps(data))  # one string: json.dump would take the pure-Python encoder, 3x slower
         handle.flush()
         os.fsync(handle.fileno())
     os.replace(tmp, path)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import threading
 
 import cv2
@@ -118,10 +119,26 @@ def score_shard(
     """Metrics (programs x ``indices`` x :data:`METRICS`) of one process's images, plus cache counters.
 
     ``thresholds``: one proto-object threshold per program (None entries: ``params``'s). Calls from
-    several threads of one process take turns (the caches are the process's).
+    several threads of one process take turns (the caches are the process's). OpenCV runs on the
+    calling thread alone meanwhile: the images are small, and the processes already share the cores.
     """
-    with _PROCESS_CACHES_LOCK:
+    with _PROCESS_CACHES_LOCK, one_opencv_thread():
         return _score_shard(programs, stack, params, indices, budgets, thresholds)
+
+
+@contextlib.contextmanager
+def one_opencv_thread():
+    """Run OpenCV on the calling thread alone inside the block, then restore its thread count.
+
+    On images of 160x120 its worker threads cost more to wake than they save: on two cores, one
+    horse_5fold run with ``--jobs 1`` spent 0.5 s in the kernel per wall second with them, 0.02 s without.
+    """
+    previous = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        yield
+    finally:
+        cv2.setNumThreads(previous)
 
 
 def _score_shard(programs, stack, params, indices, budgets, thresholds):

@@ -11,7 +11,6 @@ import contextlib
 import signal
 import traceback
 
-import cv2
 from loky.backend.context import get_context
 
 from brainprog.errors import WorkerError
@@ -22,7 +21,6 @@ from brainprog.programs.json_form import program_from_dict
 def _worker_main(connection) -> None:
     """Loop of an evaluation process: score the shards it is sent until told to stop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    cv2.setNumThreads(1)
     while True:
         try:
             task = connection.recv()
