@@ -9,26 +9,28 @@ from brainprog.primitives.registry import CONSTANT, IMAGE, declare, declare_term
 
 I1, I2 = (IMAGE,), (IMAGE, IMAGE)
 
-# Arithmetic. ``bounded``: the output stays inside the inputs' [-BOUND, BOUND] (see registry.Primitive).
-declare("add", k.add, I2, "({0} + {1})", "pixel-wise sum")
-declare("abs_add", k.abs_add, I2, "|{0} + {1}|", "absolute value of the sum")
-declare("sub", k.sub, I2, "({0} - {1})", "pixel-wise difference")
-declare("abs_sub", k.abs_sub, I2, "|{0} - {1}|", "absolute difference")
-declare("abs", k.absolute, I1, "|{0}|", "absolute value", bounded=True)
-declare("mul", k.mul, I2, "({0} * {1})", "pixel-wise product")
-declare("div", k.div, I2, "({0} / {1})", "protected division (0 where the divisor is ~0)")
-declare("square", k.square, I1, "({0})^2", "square")
-declare("sqrt", k.sqrt, I1, "sqrt({0})", "square root of the absolute value", bounded=True)
-declare("log2", k.log2, I1, "log2({0})", "protected log2 of the absolute value (0 near 0)", bounded=True)
-declare("half", k.half, I1, "({0}/2)", "half", bounded=True)
-declare("exp", k.exp, I1, "exp({0})", "exponential, exponent clipped to +-20")
-declare("exp_k", k.scaled_exp, (IMAGE, CONSTANT), "exp({0}, {1})", "exponential of k times the image")
-declare("complement", k.complement, I1, "complement({0})", "one minus the image")
+# Arithmetic, pixel by pixel. ``bounded``: the output stays inside the inputs' [-BOUND, BOUND] (see registry.Primitive).
+declare("add", k.add, I2, "({0} + {1})", "pixel-wise sum", elementwise=True)
+declare("abs_add", k.abs_add, I2, "|{0} + {1}|", "absolute value of the sum", elementwise=True)
+declare("sub", k.sub, I2, "({0} - {1})", "pixel-wise difference", elementwise=True)
+declare("abs_sub", k.abs_sub, I2, "|{0} - {1}|", "absolute difference", elementwise=True)
+declare("abs", k.absolute, I1, "|{0}|", "absolute value", bounded=True, elementwise=True)
+declare("mul", k.mul, I2, "({0} * {1})", "pixel-wise product", elementwise=True)
+declare("div", k.div, I2, "({0} / {1})", "protected division (0 where the divisor is ~0)", elementwise=True)
+declare("square", k.square, I1, "({0})^2", "square", elementwise=True)
+declare("sqrt", k.sqrt, I1, "sqrt({0})", "square root of the absolute value", bounded=True, elementwise=True)
+declare(
+    "log2", k.log2, I1, "log2({0})", "protected log2 of the absolute value (0 near 0)", bounded=True, elementwise=True
+)
+declare("half", k.half, I1, "({0}/2)", "half", bounded=True, elementwise=True)
+declare("exp", k.exp, I1, "exp({0})", "exponential, exponent clipped to +-20", elementwise=True)
+declare("exp_k", k.scaled_exp, (IMAGE, CONSTANT), "exp({0}, {1})", "exponential of k times the image", elementwise=True)
+declare("complement", k.complement, I1, "complement({0})", "one minus the image", elementwise=True)
 declare("thresh", k.thresh, I1, "thresh({0})", "1 above the image mean, else 0", bounded=True)
-declare("supr", k.supr, I2, "supr({0}, {1})", "pixel-wise maximum", bounded=True)
-declare("round", k.round_, I1, "round({0})", "round to the nearest integer", bounded=True)
-declare("floor", k.floor, I1, "floor({0})", "round down", bounded=True)
-declare("ceil", k.ceil, I1, "ceil({0})", "round up", bounded=True)
+declare("supr", k.supr, I2, "supr({0}, {1})", "pixel-wise maximum", bounded=True, elementwise=True)
+declare("round", k.round_, I1, "round({0})", "round to the nearest integer", bounded=True, elementwise=True)
+declare("floor", k.floor, I1, "floor({0})", "round down", bounded=True, elementwise=True)
+declare("ceil", k.ceil, I1, "ceil({0})", "round up", bounded=True, elementwise=True)
 
 # Derivatives and smoothing
 declare("Dx", k.dx, I1, "Dx({0})", "horizontal derivative (Sobel / 8)")

@@ -23,6 +23,8 @@ class Primitive:
     ``text`` is the readable template (``{0}``, ``{1}`` are the arguments). ``bounded``: on
     finite float32 inputs inside ``[-BOUND, BOUND]`` its output is finite float32 inside them
     too (a maximum, a rounding, a square root, ...), so :func:`~kernels.finite` would leave it as it is.
+    ``elementwise``: each output pixel depends on the same pixel of the inputs alone, so the function
+    runs unchanged on stacks of images (:meth:`apply_stack`).
     """
 
     name: str
@@ -32,6 +34,7 @@ class Primitive:
     summary: str
     params: tuple = ()
     bounded: bool = False
+    elementwise: bool = False
 
     @property
     def arity(self) -> int:
@@ -48,6 +51,17 @@ class Primitive:
         out = self.function(*args, *self.params)
         if out is args[0] or (len(args) > 1 and out is args[1]):
             out = out.copy()
+        return out if self.bounded else kernels.finite(out)
+
+    def apply_stack(self, *args):
+        """:meth:`apply` on stacks of images (N x H x W, constants as they are): image ``i`` of the result
+        equals :meth:`apply` on image ``i`` of each input, bit for bit."""
+        if self.elementwise:
+            return self.apply(*args)
+        (images,) = args  # every primitive that is not elementwise takes one image
+        out = np.empty_like(images)
+        for image, result in zip(images, out):
+            result[...] = self.function(image, *self.params)
         return out if self.bounded else kernels.finite(out)
 
     def call_source(self, arg_sources: list[str]) -> str:
@@ -76,13 +90,16 @@ PRIMITIVES: dict[str, Primitive] = {}
 TERMINALS: dict[str, Terminal] = {}
 
 
-def declare(name, function, arg_types, text, summary, params=(), *, bounded=False) -> Primitive:
-    """Register one primitive; a name may be declared only once (``bounded``: see :class:`Primitive`)."""
+def declare(name, function, arg_types, text, summary, params=(), *, bounded=False, elementwise=False) -> Primitive:
+    """Register one primitive; a name may be declared only once (``bounded``, ``elementwise``: see
+    :class:`Primitive`)."""
     if name in PRIMITIVES or name in TERMINALS:
         raise ValueError(f"primitive {name!r} is declared twice")
     if not 1 <= len(arg_types) <= 2:
         raise ValueError(f"primitive {name!r}: a primitive takes one or two arguments (Primitive.apply checks two)")
-    primitive = Primitive(name, function, tuple(arg_types), text, summary, tuple(params), bounded)
+    if not elementwise and tuple(arg_types) != (IMAGE,):
+        raise ValueError(f"primitive {name!r}: one that is not elementwise takes one image (Primitive.apply_stack)")
+    primitive = Primitive(name, function, tuple(arg_types), text, summary, tuple(params), bounded, elementwise)
     PRIMITIVES[name] = primitive
     return primitive
 

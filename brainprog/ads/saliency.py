@@ -125,23 +125,32 @@ def effective_key(program: Program) -> str:
     )
 
 
-def _conspicuity_maps(
-    program: Program, terminals: ImageTerminals, params: StreamParams, needed: set[str], memo
-) -> tuple[dict, dict]:
-    """The needed CMs and the key of the visual map of each (``memo`` maps (key, None) to a CM)."""
-    maps, keys = {}, {}
-    for cm in CONSPICUITY_MAPS:
-        if cm not in needed:
-            continue
-        tree = None if cm == "CM_I" else program.tree(KIND_OF_CM[cm])
-        key = keys[cm] = "VM_I" if tree is None else tree_key(tree)
+def map_keys(program: Program, needed) -> dict:
+    """The key of the visual map of each CM in ``needed``: ``VM_I``, or the key of the tree that makes it."""
+    kept = [cm for cm in CONSPICUITY_MAPS if cm in needed]
+    return {cm: "VM_I" if cm == "CM_I" else tree_key(program.tree(KIND_OF_CM[cm])) for cm in kept}
+
+
+def terminal_identity(name: str, keys: dict) -> tuple:
+    """What an EFI terminal is computed from, given the CMs' :func:`map_keys`: the same identity on two images
+    is the same computation (a visual map's key and a derivative, or the prior)."""
+    if name in PRIORS:
+        return (name,)
+    terminal = primitives.TERMINALS[name]
+    return (keys[terminal.base], terminal.derivative)
+
+
+def _conspicuity_maps(program: Program, terminals: ImageTerminals, params: StreamParams, keys: dict, memo) -> dict:
+    """The CMs of ``keys`` (see :func:`map_keys`); ``memo`` maps (key, None) to a CM."""
+    maps = {}
+    for cm, key in keys.items():
         value = memo.get((key, None))
         if value is None:
-            visual_map = terminals["VM_I"] if tree is None else evaluate_tree(tree, terminals)
+            visual_map = terminals["VM_I"] if cm == "CM_I" else evaluate_tree(program.tree(KIND_OF_CM[cm]), terminals)
             value = params.conspicuity(visual_map)
             memo[(key, None)] = value
         maps[cm] = value
-    return maps, keys
+    return maps
 
 
 _centre_prior = cache(skeleton.centre_prior)
@@ -155,24 +164,36 @@ class IntegrationTerminals:
     """
 
     def __init__(self, maps: dict, keys: dict, memo, shape):
-        self._maps = maps
+        self.maps = maps
         self._keys = keys
         self._memo = memo
         self._shape = shape
 
     def __getitem__(self, name: str) -> np.ndarray:
-        value = self._maps.get(name)
+        value = self.maps.get(name)
         if value is not None:
             return value
         if name in PRIORS:
             return _centre_prior(self._shape)
         terminal = primitives.TERMINALS[name]
-        key = (self._keys[terminal.base], terminal.derivative)
+        key = terminal_identity(name, self._keys)
         value = self._memo.get(key)
         if value is None:
-            value = terminal.derive(self._maps[terminal.base])
+            value = terminal.derive(self.maps[terminal.base])
             self._memo[key] = value
         return value
+
+
+def integration_terminals(
+    program: Program, terminals: ImageTerminals, params: StreamParams, *, keys=None, memo=None
+) -> IntegrationTerminals:
+    """The EFI's terminals of ``program`` on one image: the CMs of ``keys`` (default: the :func:`map_keys` of
+    those the EFI reads) computed or taken from ``memo`` (see :func:`saliency`), their derivatives, the prior."""
+    memo = {} if memo is None else memo
+    keys = map_keys(program, used_maps(program.tree("EFI"))) if keys is None else keys
+    maps = _conspicuity_maps(program, terminals, params, keys, memo)
+    shape = skeleton.level_shape(terminals.shape, params.cm_level, params.levels)
+    return IntegrationTerminals(maps, keys, memo, shape)
 
 
 def saliency(
@@ -185,13 +206,9 @@ def saliency(
     hold CMs and (visual-map key, derivative) their EFI derivatives, so every program run
     with the same memo shares them. Stored arrays must never be written to.
     """
-    memo = {} if memo is None else memo
-    efi = program.tree("EFI")
-    maps, keys = _conspicuity_maps(
-        program, terminals, params, set(CONSPICUITY_MAPS) if all_maps else used_maps(efi), memo
-    )
-    shape = skeleton.level_shape(terminals.shape, params.cm_level, params.levels)
-    return evaluate_tree(efi, IntegrationTerminals(maps, keys, memo, shape)), maps
+    keys = map_keys(program, CONSPICUITY_MAPS) if all_maps else None
+    environment = integration_terminals(program, terminals, params, keys=keys, memo=memo)
+    return evaluate_tree(program.tree("EFI"), environment), environment.maps
 
 
 def detect(

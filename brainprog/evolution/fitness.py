@@ -4,17 +4,26 @@ from __future__ import annotations
 
 import contextlib
 import threading
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from deap import gp
 
 from brainprog.ads import skeleton
-from brainprog.ads.saliency import ImageTerminals, StreamParams, saliency
+from brainprog.ads.saliency import (
+    ImageTerminals,
+    StreamParams,
+    integration_terminals,
+    map_keys,
+    saliency,
+    terminal_identity,
+)
 from brainprog.datasets.videos import mask_centroid
 from brainprog.evolution.caches import ImageMemo, process_caches
 from brainprog.evolution.stacks import ImageStack, ShardStack
 from brainprog.metrics import f_from_counts, f_measure
-from brainprog.programs.trees import Program
+from brainprog.programs.trees import Program, evaluate_tree, is_constant, used_maps
 
 WORST = 0.0
 """Fitness of a program whose map is degenerate or that fails on an image."""
@@ -36,9 +45,14 @@ def _proto_region(program, rgb, params, terminals, memo, threshold):
             sm, _ = saliency(program, terminals, params, memo=memo)
     except NUMERIC_FAILURES:
         return None
+    return _region(sm, rgb.shape[:2], params, threshold)
+
+
+def _region(sm, shape, params, threshold):
+    """:func:`~brainprog.ads.skeleton.proto_region` of a saliency map; None if the map is degenerate."""
     if skeleton.is_degenerate(sm):
         return None
-    return skeleton.proto_region(sm, rgb.shape[:2], params.proto_threshold if threshold is None else threshold)
+    return skeleton.proto_region(sm, shape, params.proto_threshold if threshold is None else threshold)
 
 
 def image_metrics(
@@ -56,11 +70,17 @@ def image_metrics(
     ``threshold`` overrides ``params.proto_threshold`` (an evolved threshold). A degenerate
     or failing map gives :data:`WORST_METRICS`. ``terminals`` and ``memo`` (see
     :func:`brainprog.ads.saliency.saliency`) may carry what other programs computed on
-    the same image; the result is the same either way. The counts come from OpenCV on the
-    0/1 region (exact integer sums), equal to :func:`~brainprog.metrics.f_measure` and
-    :func:`centroid_inside` on the boolean mask.
+    the same image; the result is the same either way.
     """
-    found = _proto_region(program, rgb, params, terminals, memo, threshold)
+    return _region_metrics(_proto_region(program, rgb, params, terminals, memo, threshold), truth)
+
+
+def _region_metrics(found, truth: np.ndarray) -> tuple[float, float, float]:
+    """:func:`image_metrics` of a proto-object region (None: :data:`WORST_METRICS`).
+
+    The counts come from OpenCV on the 0/1 region (exact integer sums), equal to
+    :func:`~brainprog.metrics.f_measure` and :func:`centroid_inside` on the boolean mask.
+    """
     if found is None:
         return WORST_METRICS
     region, (px, py), area = found
@@ -141,38 +161,135 @@ def one_opencv_thread():
         cv2.setNumThreads(previous)
 
 
+STACK_PIXELS = 2**16
+"""Pixels of the stack of conspicuity maps an EFI runs on at once (64 maps of 40x30, from 160x120 images)."""
+
+
+@dataclass
+class _Integration:
+    """What one program's EFI reads: the CMs' :func:`map_keys` and each terminal's :func:`terminal_identity`."""
+
+    program: Program
+    keys: dict
+    identities: dict
+
+    @classmethod
+    def of(cls, program: Program) -> _Integration:
+        efi = program.tree("EFI")
+        keys = map_keys(program, used_maps(efi))
+        names = {node.name for node in efi if isinstance(node, gp.Terminal) and not is_constant(node)}
+        return cls(program, keys, {name: terminal_identity(name, keys) for name in names})
+
+
 def _score_shard(programs, stack, params, indices, budgets, thresholds):
+    """The images go in chunks: the EFI terminals of every program on each image of a chunk (CMs computed
+    on the way, or taken from the caches), then each EFI once on the chunk's stack of them
+    (:func:`~brainprog.programs.trees.evaluate_tree` with ``stacked``), then the proto-objects one by one.
+    A program that fails on a chunk is scored image by image there, as :func:`image_metrics` scores it."""
     thresholds = [None] * len(programs) if thresholds is None else thresholds
     images, masks = stack.arrays()
-    appearance = stack.appearance()
-    identity = stack.identity()
-    terminal_cache, map_cache = process_caches(*budgets)
-    terminal_cache.new_round()
-    map_cache.new_round()
-    before = (terminal_cache.hits, terminal_cache.misses, map_cache.hits, map_cache.misses)
-    lookups = [0, 0]
+    shape = images.shape[1:3]
+    caches = _ShardCaches(stack, params, budgets)
+    plans = [_Integration.of(program) for program in programs]
+    cm_shape = skeleton.level_shape(shape, params.cm_level, params.levels)
+    size = max(1, STACK_PIXELS // (cm_shape[0] * cm_shape[1]))
     scores = np.empty((len(programs), len(indices), len(METRICS)), np.float64)
-    for column, index in enumerate(indices):
-        image_key = (identity, index)
-        terminals = terminal_cache.get(image_key)
+    for start in range(0, len(indices), size):
+        chunk = indices[start : start + size]
+        stacks, failed = _terminal_stacks(plans, chunk, caches, params, cm_shape)
+        for row, (plan, threshold) in enumerate(zip(plans, thresholds)):
+            sms = None if row in failed else _stacked_saliency(plan, stacks)
+            for column, index in enumerate(chunk):
+                if sms is None:
+                    terminals, memo = caches.image(index)
+                    found = _proto_region(plan.program, images[index], params, terminals, memo, threshold)
+                    caches.keep(index, terminals)
+                else:
+                    found = _region(sms[column], shape, params, threshold)
+                scores[row, start + column] = _region_metrics(found, masks[index])
+    return scores, caches.counts()
+
+
+def _terminal_stacks(plans, chunk, caches, params, cm_shape) -> tuple[dict, set]:
+    """Per terminal identity, its values on the images of ``chunk`` (a stack); the rows of ``plans`` that failed.
+
+    A terminal several programs read is computed (or looked up) once per image.
+    """
+    stacks, filled, failed = {}, {}, set()
+    for column, index in enumerate(chunk):
+        terminals, memo = caches.image(index)
+        for row, plan in enumerate(plans):
+            missing = [name for name, identity in plan.identities.items() if filled.get(identity) != column]
+            if row in failed or not missing:
+                continue
+            try:
+                with np.errstate(all="ignore"):
+                    environment = integration_terminals(plan.program, terminals, params, keys=plan.keys, memo=memo)
+                    for name in missing:
+                        identity = plan.identities[name]
+                        if identity not in stacks:
+                            stacks[identity] = np.empty((len(chunk), *cm_shape), np.float32)
+                        stacks[identity][column] = environment[name]
+                        filled[identity] = column
+            except NUMERIC_FAILURES:
+                failed.add(row)
+        caches.keep(index, terminals)
+    return stacks, failed
+
+
+def _stacked_saliency(plan: _Integration, stacks: dict):
+    """The saliency maps of a chunk (a stack), from its terminal stacks; None if a primitive fails."""
+    try:
+        environment = {name: stacks[identity] for name, identity in plan.identities.items()}
+        return evaluate_tree(plan.program.tree("EFI"), environment, stacked=True)
+    except NUMERIC_FAILURES:
+        return None
+
+
+class _ShardCaches:
+    """One call's view of the process's caches: each image's terminals and map memo, and the counters."""
+
+    def __init__(self, stack, params, budgets):
+        self.images, _ = stack.arrays()
+        self.appearance = stack.appearance()
+        self.identity = stack.identity()
+        self.params = params
+        self.terminal_cache, self.map_cache = process_caches(*budgets)
+        self.terminal_cache.new_round()
+        self.map_cache.new_round()
+        self.before = (
+            self.terminal_cache.hits,
+            self.terminal_cache.misses,
+            self.map_cache.hits,
+            self.map_cache.misses,
+        )
+        self.lookups = [0, 0]
+        self._counted = {}
+
+    def image(self, index) -> tuple[ImageTerminals, ImageMemo]:
+        """The terminals of image ``index`` (kept ones, or new) and its memo of maps."""
+        image_key = (self.identity, index)
+        terminals = self.terminal_cache.get(image_key)
         if terminals is None:
-            terminals = ImageTerminals(images[index], appearance=None if appearance is None else appearance[index])
-        hits, misses = terminals.hits, terminals.misses
-        memo = ImageMemo(map_cache, (image_key, params))
-        for row, (program, threshold) in enumerate(zip(programs, thresholds)):
-            scores[row, column] = image_metrics(
-                program, images[index], masks[index], params, terminals, memo, threshold=threshold
-            )
-        lookups[0] += terminals.hits - hits
-        lookups[1] += terminals.misses - misses
+            appearance = None if self.appearance is None else self.appearance[index]
+            terminals = ImageTerminals(self.images[index], appearance=appearance)
+        self._counted[index] = (terminals.hits, terminals.misses)
+        return terminals, ImageMemo(self.map_cache, (image_key, self.params))
+
+    def keep(self, index, terminals: ImageTerminals) -> None:
+        """Count the lookups made in ``terminals`` since :meth:`image`, and keep them in the cache."""
+        hits, misses = self._counted.pop(index)
+        self.lookups[0] += terminals.hits - hits
+        self.lookups[1] += terminals.misses - misses
         if terminals.nbytes():
-            terminal_cache.put(image_key, terminals, terminals.nbytes())
-    counts = {
-        "terminal_hits": lookups[0],
-        "terminal_misses": lookups[1],
-        "image_hits": terminal_cache.hits - before[0],
-        "image_misses": terminal_cache.misses - before[1],
-        "map_hits": map_cache.hits - before[2],
-        "map_misses": map_cache.misses - before[3],
-    }
-    return scores, counts
+            self.terminal_cache.put((self.identity, index), terminals, terminals.nbytes())
+
+    def counts(self) -> dict:
+        return {
+            "terminal_hits": self.lookups[0],
+            "terminal_misses": self.lookups[1],
+            "image_hits": self.terminal_cache.hits - self.before[0],
+            "image_misses": self.terminal_cache.misses - self.before[1],
+            "map_hits": self.map_cache.hits - self.before[2],
+            "map_misses": self.map_cache.misses - self.before[3],
+        }

@@ -77,18 +77,23 @@ def is_constant(node) -> bool:
     return isinstance(node, gp.Terminal) and node.ret is Constant
 
 
-def evaluate_tree(tree, environment):
-    """Run a tree: terminals are looked up in ``environment`` (a mapping name -> image)."""
+def evaluate_tree(tree, environment, *, stacked: bool = False):
+    """Run a tree: terminals are looked up in ``environment`` (a mapping name -> image).
+
+    ``stacked``: the terminals are stacks of images (N x H x W), and so is the result; image ``i``
+    of it is the tree run on image ``i`` of each terminal, bit for bit.
+    """
     stack = []
+    apply = "apply_stack" if stacked else "apply"
     with np.errstate(all="ignore"):
         for node in reversed(tree):
             if isinstance(node, gp.Terminal):
                 stack.append(node.value if node.ret is Constant else environment[node.name])
             elif node.arity == 1:
-                stack.append(PRIMITIVES[node.name].apply(stack.pop()))
+                stack.append(getattr(PRIMITIVES[node.name], apply)(stack.pop()))
             else:
                 args = [stack.pop() for _ in range(node.arity)]
-                stack.append(PRIMITIVES[node.name].apply(*args))
+                stack.append(getattr(PRIMITIVES[node.name], apply)(*args))
     return stack[0]
 
 
