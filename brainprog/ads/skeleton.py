@@ -5,6 +5,8 @@ the proto-object and the F-measure. Exported standalone programs copy this
 module verbatim (minus the kernels import), so it depends on nothing else.
 """
 
+from functools import cache
+
 import cv2
 import numpy as np
 
@@ -92,16 +94,37 @@ def opponents(channels):
 
 
 def gaussian_pyramid(image, levels=PYRAMID_LEVELS):
-    """Dyadic Gaussian pyramid; a level never shrinks below 1x1 (it repeats the previous one)."""
+    """Dyadic Gaussian pyramid; a level never shrinks below 1x1 (it repeats the previous one).
+
+    ``image`` may be a stack of images (N x H x W): each level is then the stack of theirs.
+    """
     pyramid = [image]
     for _ in range(1, levels):
         prev = pyramid[-1]
-        h, w = prev.shape
+        h, w = prev.shape[-2:]
         if h < 2 or w < 2:
             pyramid.append(prev)
         else:
-            pyramid.append(cv2.pyrDown(prev, dstsize=((w + 1) // 2, (h + 1) // 2)))
+            pyramid.append(_pyr_down(prev))
     return pyramid
+
+
+def _pyr_down(image):
+    """One pyramid step of an image, or of each image of a stack (N x H x W).
+
+    A stack goes through OpenCV as one tall image, each image framed by the rows its own border
+    would give (reflected, as ``pyrDown`` reflects), so every image gets the numbers it gets alone.
+    OpenCV's own batch form, the images as channels of one array, does not.
+    """
+    h, w = image.shape[-2:]
+    size = ((w + 1) // 2, (h + 1) // 2)
+    if image.ndim == 2:
+        return cv2.pyrDown(image, dstsize=size)
+    framed = _framed_rows(h)
+    tall = image[:, framed].reshape(-1, w)
+    rows = len(framed) // 2
+    down = cv2.pyrDown(tall, dstsize=(size[0], len(image) * rows)).reshape(len(image), rows, size[0])
+    return np.ascontiguousarray(down[:, 1 : 1 + size[1]])
 
 
 def level_shape(shape, level, levels=PYRAMID_LEVELS):
@@ -128,11 +151,27 @@ def centre_prior(shape):
     return prior
 
 
+@cache
+def _framed_rows(height):
+    """Row indices of an image of ``height`` rows framed by two reflected rows above and two or three below
+    (an even count), as OpenCV's BORDER_REFLECT_101 reflects them."""
+    rows = np.arange(-2, height + 2 + height % 2)
+    while ((rows < 0) | (rows >= height)).any():
+        rows = np.where(rows < 0, -rows, np.where(rows >= height, 2 * height - rows - 2, rows))
+    return rows
+
+
 def resize_to(image, shape):
-    """Bilinear resize to (height, width) (no-op when already that size)."""
-    if image.shape == tuple(shape):
+    """Bilinear resize to (height, width) (no-op when already that size); of each image of a stack (N x H x W)."""
+    if image.shape[-2:] == tuple(shape):
         return image
-    return cv2.resize(image, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
+    size = (shape[1], shape[0])
+    if image.ndim == 2:
+        return cv2.resize(image, size, interpolation=cv2.INTER_LINEAR)
+    out = np.empty((len(image), *shape), image.dtype)
+    for one, result in zip(image, out):  # as channels of one array, the numbers differ
+        result[...] = cv2.resize(one, size, interpolation=cv2.INTER_LINEAR)
+    return out
 
 
 _NEIGHBOURHOOD = np.ones((3, 3), np.uint8)
@@ -142,22 +181,42 @@ _NEIGHBOURHOOD = np.ones((3, 3), np.uint8)
 def itti_normalize(image):
     """Itti's N(.): scale to [0, 1], then multiply by (1 - m)^2, m = mean of the other local maxima.
 
-    A constant map gives zeros.
+    A constant map gives zeros. ``image`` may be a stack of maps (N x H x W), each normalised alone.
     """
-    low, high, _, _ = cv2.minMaxLoc(image)
-    if not high - low > EPS:
-        return np.zeros_like(image)
-    scaled = (image - np.float32(low)) * np.float32(1.0 / (high - low))
-    peaks = (scaled == cv2.dilate(scaled, _NEIGHBOURHOOD)) & (scaled > 0.05)
-    values = scaled[peaks]
-    mean_others = (float(values.sum()) - 1.0) / (values.size - 1) if values.size > 1 else 0.0
-    return scaled * np.float32((1.0 - mean_others) ** 2)
+    if image.ndim == 2:
+        return itti_normalize(image[None])[0]
+    flat = image.reshape(len(image), -1)
+    low = np.minimum.reduce(flat, axis=1).astype(np.float64)
+    spread = np.maximum.reduce(flat, axis=1).astype(np.float64) - low
+    live = spread > EPS
+    scale = np.divide(1.0, spread, out=np.zeros_like(spread), where=live).astype(np.float32)
+    scaled = (image - low.astype(np.float32)[:, None, None]) * scale[:, None, None]
+    peaks = (scaled == _dilate_each(scaled)) & (scaled > 0.05)
+    values = scaled[peaks]  # the local maxima, image after image
+    counts = np.count_nonzero(peaks.reshape(len(image), -1), axis=1)
+    ends = np.cumsum(counts)
+    factors = live.astype(np.float32)
+    for i in np.flatnonzero(live & (counts > 1)):
+        count = int(counts[i])
+        mean_others = (float(values[ends[i] - count : ends[i]].sum()) - 1.0) / (count - 1)
+        factors[i] = (1.0 - mean_others) ** 2
+    return scaled * factors[:, None, None]
+
+
+def _dilate_each(stack):
+    """The 3x3 dilation of each image of a stack, as the channels of one array (a maximum: the same numbers)."""
+    out = np.empty_like(stack)
+    for start in range(0, len(stack), 128):  # OpenCV takes at most 128 channels from Python
+        channels = np.ascontiguousarray(stack[start : start + 128].transpose(1, 2, 0))
+        out[start : start + 128] = cv2.dilate(channels, _NEIGHBOURHOOD).reshape(channels.shape).transpose(2, 0, 1)
+    return out
 
 
 def conspicuity(visual_map, centres=CENTRES, deltas=DELTAS, cm_level=CM_LEVEL, levels=PYRAMID_LEVELS):
     """Centre-surround of one visual map: sum over c, s = c + delta of N(|VM(c) - VM(s)|) at cm_level.
 
-    The result is normalised once more with N(.), so the four maps share a scale.
+    The result is normalised once more with N(.), so the four maps share a scale. ``visual_map``
+    may be a stack of maps (N x H x W); the result is then the stack of their CMs.
     """
     pyramid = gaussian_pyramid(finite(np.array(visual_map, np.float32)), levels)
     out_shape = pyramid[cm_level].shape
@@ -165,23 +224,30 @@ def conspicuity(visual_map, centres=CENTRES, deltas=DELTAS, cm_level=CM_LEVEL, l
     for c in centres:
         for delta in deltas:
             s = min(c + delta, levels - 1)
-            contrast = np.abs(pyramid[c] - resize_to(pyramid[s], pyramid[c].shape))
-            total += resize_to(itti_normalize(contrast), out_shape)
+            contrast = np.abs(pyramid[c] - resize_to(pyramid[s], pyramid[c].shape[-2:]))
+            total += resize_to(itti_normalize(contrast), out_shape[-2:])
     return itti_normalize(total)
 
 
 def is_degenerate(saliency):
-    """True when a saliency map cannot define a proto-object (constant, or not finite)."""
-    low, high = float(np.minimum.reduce(saliency, axis=None)), float(np.maximum.reduce(saliency, axis=None))
-    if not (np.isfinite(low) and np.isfinite(high)):  # a NaN makes both reductions NaN
-        return True
-    if low >= 0.0:
-        smallest, largest = low, high
-    elif high <= 0.0:
-        smallest, largest = -high, -low
-    else:
-        smallest, largest = float(np.abs(saliency).min()), max(-low, high)
-    return not largest - smallest > EPS * max(1.0, largest)
+    """True when a saliency map cannot define a proto-object (constant, or not finite).
+
+    Of a stack of maps (N x H x W): a boolean array, one per map.
+    """
+    if saliency.ndim == 2:
+        return bool(is_degenerate(saliency[None])[0])
+    flat = saliency.reshape(len(saliency), -1)
+    low = np.minimum.reduce(flat, axis=1).astype(np.float64)
+    high = np.maximum.reduce(flat, axis=1).astype(np.float64)
+    mixed = (low < 0.0) & (high > 0.0)
+    nearest = np.zeros_like(low)
+    if mixed.any():
+        nearest[mixed] = np.abs(flat[mixed]).min(axis=1)
+    smallest = np.where(low >= 0.0, low, np.where(high <= 0.0, -high, nearest))
+    largest = np.where(low >= 0.0, high, np.where(high <= 0.0, -low, np.maximum(-low, high)))
+    with np.errstate(invalid="ignore"):
+        spread = largest - smallest > EPS * np.maximum(1.0, largest)
+    return ~(np.isfinite(low) & np.isfinite(high) & spread)  # a NaN makes both reductions NaN
 
 
 def proto_object(saliency, shape, threshold=PROTO_THRESHOLD):
@@ -199,7 +265,26 @@ def proto_region(saliency, shape, threshold=PROTO_THRESHOLD, single=False):
 
     ``single`` gives the peak pixel alone (what a degenerate map gets), as does a zero peak.
     """
-    magnitude = resize_to(np.abs(np.clip(saliency, -BOUND, BOUND)).astype(np.float32), shape)
+    return _region_of(resize_to(_magnitude(saliency), shape), shape, threshold, single)
+
+
+def proto_regions(saliency, shape, threshold=PROTO_THRESHOLD):
+    """:func:`proto_region` of each map of a stack (N x H x W); None for a degenerate map."""
+    degenerate = is_degenerate(saliency)
+    magnitude = _magnitude(saliency)
+    return [
+        None if flat else _region_of(resize_to(one, shape), shape, threshold)
+        for one, flat in zip(magnitude, degenerate)
+    ]
+
+
+def _magnitude(saliency):
+    """|SM|, clipped to BOUND, float32."""
+    return np.abs(np.clip(saliency, -BOUND, BOUND)).astype(np.float32)
+
+
+def _region_of(magnitude, shape, threshold, single=False):
+    """:func:`proto_region` of |SM| upsampled to ``shape``."""
     peak_index = int(np.argmax(magnitude))
     py, px = divmod(peak_index, shape[1])
     peak = float(magnitude[py, px])

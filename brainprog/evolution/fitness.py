@@ -12,9 +12,10 @@ from deap import gp
 
 from brainprog.ads import skeleton
 from brainprog.ads.saliency import (
+    KIND_OF_CM,
     ImageTerminals,
+    IntegrationTerminals,
     StreamParams,
-    integration_terminals,
     map_keys,
     saliency,
     terminal_identity,
@@ -187,7 +188,7 @@ def _score_shard(programs, stack, params, indices, budgets, thresholds):
     (:func:`~brainprog.programs.trees.evaluate_tree` with ``stacked``), then the proto-objects one by one.
     A program that fails on a chunk is scored image by image there, as :func:`image_metrics` scores it."""
     thresholds = [None] * len(programs) if thresholds is None else thresholds
-    images, masks = stack.arrays()
+    images, masks = (np.asarray(array) for array in stack.arrays())  # plain views: cheaper to index than memmaps
     shape = images.shape[1:3]
     caches = _ShardCaches(stack, params, budgets)
     plans = [_Integration.of(program) for program in programs]
@@ -199,13 +200,15 @@ def _score_shard(programs, stack, params, indices, budgets, thresholds):
         stacks, failed = _terminal_stacks(plans, chunk, caches, params, cm_shape)
         for row, (plan, threshold) in enumerate(zip(plans, thresholds)):
             sms = None if row in failed else _stacked_saliency(plan, stacks)
+            if sms is not None:
+                level = params.proto_threshold if threshold is None else threshold
+                for column, found in enumerate(skeleton.proto_regions(sms, shape, level)):
+                    scores[row, start + column] = _region_metrics(found, masks[chunk[column]])
+                continue
             for column, index in enumerate(chunk):
-                if sms is None:
-                    terminals, memo = caches.image(index)
-                    found = _proto_region(plan.program, images[index], params, terminals, memo, threshold)
-                    caches.keep(index, terminals)
-                else:
-                    found = _region(sms[column], shape, params, threshold)
+                terminals, memo = caches.image(index)
+                found = _proto_region(plan.program, images[index], params, terminals, memo, threshold)
+                caches.keep(index, terminals)
                 scores[row, start + column] = _region_metrics(found, masks[index])
     return scores, caches.counts()
 
@@ -215,16 +218,18 @@ def _terminal_stacks(plans, chunk, caches, params, cm_shape) -> tuple[dict, set]
 
     A terminal several programs read is computed (or looked up) once per image.
     """
-    stacks, filled, failed = {}, {}, set()
-    for column, index in enumerate(chunk):
-        terminals, memo = caches.image(index)
+    contexts = [caches.image(index) for index in chunk]
+    maps, failed = _chunk_maps(plans, contexts, params)
+    stacks, filled = {}, {}
+    for column, (_, memo) in enumerate(contexts):
         for row, plan in enumerate(plans):
             missing = [name for name, identity in plan.identities.items() if filled.get(identity) != column]
             if row in failed or not missing:
                 continue
+            cms = {cm: maps[key][column] for cm, key in plan.keys.items()}
+            environment = IntegrationTerminals(cms, plan.keys, memo, cm_shape)
             try:
                 with np.errstate(all="ignore"):
-                    environment = integration_terminals(plan.program, terminals, params, keys=plan.keys, memo=memo)
                     for name in missing:
                         identity = plan.identities[name]
                         if identity not in stacks:
@@ -233,8 +238,79 @@ def _terminal_stacks(plans, chunk, caches, params, cm_shape) -> tuple[dict, set]
                         filled[identity] = column
             except NUMERIC_FAILURES:
                 failed.add(row)
+    for index, (terminals, _) in zip(chunk, contexts):
         caches.keep(index, terminals)
     return stacks, failed
+
+
+VISUAL_MAP_PIXELS = 2**18
+"""Pixels of the stack of images a visual-map tree runs on at once (13 images of 160x120)."""
+
+
+def _chunk_maps(plans, contexts, params) -> tuple[dict, set]:
+    """Per CM key of ``plans``, the CM on each image of ``contexts`` (a list; None where it fails), and the rows
+    of ``plans`` that read a CM failing somewhere. CMs not in the memos are computed a stack of images at a time."""
+    readers = {}
+    for row, plan in enumerate(plans):
+        for cm, key in plan.keys.items():
+            readers.setdefault(key, (plan.program, cm, []))[2].append(row)
+    maps = {key: [memo.get((key, None)) for _, memo in contexts] for key in readers}
+    height, width = contexts[0][0].shape
+    size = max(1, VISUAL_MAP_PIXELS // (height * width))
+    for start in range(0, len(contexts), size):
+        part = range(start, min(start + size, len(contexts)))
+        whole = None  # the terminals of every image of the part, shared by the trees that need them all
+        for key, (program, cm, _) in readers.items():
+            todo = [column for column in part if maps[key][column] is None]
+            if not todo:
+                continue
+            if len(todo) == len(part):
+                whole = whole or _StackedTerminals([contexts[column][0] for column in part])
+                terminals = whole
+            else:
+                terminals = _StackedTerminals([contexts[column][0] for column in todo])
+            tree = None if cm == "CM_I" else program.tree(KIND_OF_CM[cm])
+            for column, value in zip(todo, _visual_map_cms(tree, terminals, params)):
+                maps[key][column] = value
+                if value is not None:
+                    contexts[column][1][(key, None)] = value
+    failed = {row for key, (_, _, rows) in readers.items() if any(value is None for value in maps[key]) for row in rows}
+    return maps, failed
+
+
+class _StackedTerminals:
+    """The colour terminals of several images, each read as their stack (N x H x W) and kept."""
+
+    def __init__(self, images: list):
+        self.images = images
+        self._stacks = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        value = self._stacks.get(name)
+        if value is None:
+            value = self._stacks[name] = np.stack([terminals[name] for terminals in self.images])
+        return value
+
+
+def _visual_map_cms(tree, terminals: _StackedTerminals, params) -> list:
+    """The CMs of the visual map of ``tree`` (None: VM_I) on each image of ``terminals``; None where it fails.
+
+    A failure on the stack is retried image by image, so that it is the failing images' alone.
+    """
+    try:
+        with np.errstate(all="ignore"):
+            visual_maps = terminals["VM_I"] if tree is None else evaluate_tree(tree, terminals, stacked=True)
+            return [cm.copy() for cm in params.conspicuity(visual_maps)]
+    except NUMERIC_FAILURES:
+        pass
+    cms = []
+    for one in terminals.images:
+        try:
+            with np.errstate(all="ignore"):
+                cms.append(params.conspicuity(one["VM_I"] if tree is None else evaluate_tree(tree, one)))
+        except NUMERIC_FAILURES:
+            cms.append(None)
+    return cms
 
 
 def _stacked_saliency(plan: _Integration, stacks: dict):
@@ -250,7 +326,7 @@ class _ShardCaches:
     """One call's view of the process's caches: each image's terminals and map memo, and the counters."""
 
     def __init__(self, stack, params, budgets):
-        self.images, _ = stack.arrays()
+        self.images = np.asarray(stack.arrays()[0])
         self.appearance = stack.appearance()
         self.identity = stack.identity()
         self.params = params
