@@ -5,8 +5,6 @@ the proto-object and the F-measure. Exported standalone programs copy this
 module verbatim (minus the kernels import), so it depends on nothing else.
 """
 
-from functools import cache
-
 import cv2
 import numpy as np
 
@@ -151,13 +149,18 @@ def centre_prior(shape):
     return prior
 
 
-@cache
+_FRAMED_ROWS = {}
+
+
 def _framed_rows(height):
     """Row indices of an image of ``height`` rows framed by two reflected rows above and two or three below
-    (an even count), as OpenCV's BORDER_REFLECT_101 reflects them."""
-    rows = np.arange(-2, height + 2 + height % 2)
-    while ((rows < 0) | (rows >= height)).any():
-        rows = np.where(rows < 0, -rows, np.where(rows >= height, 2 * height - rows - 2, rows))
+    (an even count), as OpenCV's BORDER_REFLECT_101 reflects them (kept per height)."""
+    rows = _FRAMED_ROWS.get(height)
+    if rows is None:
+        rows = np.arange(-2, height + 2 + height % 2)
+        while ((rows < 0) | (rows >= height)).any():
+            rows = np.where(rows < 0, -rows, np.where(rows >= height, 2 * height - rows - 2, rows))
+        _FRAMED_ROWS[height] = rows
     return rows
 
 
