@@ -54,7 +54,7 @@ def default_venv() -> Path:
 def kartezio_python(venv: Path) -> tuple[Path | None, str]:
     """The venv's interpreter with Kartezio importable, creating the venv if needed; (None, why) on failure."""
     python = venv / "bin" / "python"
-    probe = [str(python), "-c", "import kartezio, numpy, cv2; print(numpy.__version__, cv2.__version__)"]
+    probe = [str(python), "-P", "-c", "import kartezio, numpy, cv2; print(numpy.__version__, cv2.__version__)"]
     if python.is_file() and subprocess.run(probe, capture_output=True).returncode == 0:
         return python, ""
     print(f"creating Kartezio's environment in {venv} ({', '.join(REQUIREMENTS)}) ...", flush=True)
