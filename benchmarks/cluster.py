@@ -1,6 +1,6 @@
 """The Dask backend against the local pool, and a projection of horse_5fold on a larger cluster.
 
-    python benchmarks/cluster.py [--generations 3] [--repeats 2] [--opencv-threads]
+    python benchmarks/cluster.py [--generations 3] [--repeats 2]
 
 A real cluster on 127.0.0.1: ``dask scheduler`` and ``dask worker --nthreads 1 --no-nanny`` processes.
 
@@ -16,9 +16,6 @@ A real cluster on 127.0.0.1: ``dask scheduler`` and ``dask worker --nthreads 1 -
 4. The projected wall time of horse_5fold (30 cells x 31 generations) on 10 and 100 workers from the
    measured cost per image evaluation ``c``, overhead per generation ``o``, client time per generation
    ``b`` and scheduler time per task ``s`` (the formula is printed with the numbers).
-
-``--opencv-threads`` runs only item 1's local single-process cell with OpenCV's default threads and
-with one (what Dask tasks and local workers use), side by side.
 """
 
 from __future__ import annotations
@@ -148,33 +145,13 @@ def task_cost(client, count=400) -> float:
     return (time.perf_counter() - started) / count
 
 
-def opencv_threads(config, images, masks, args) -> None:
-    """The local single-process cell with OpenCV's default number of threads and with one, side by side."""
-    import cv2
-
-    default = cv2.getNumThreads()
-    with tempfile.TemporaryDirectory() as tmp:
-        for round_ in range(args.repeats):
-            for threads in (default, 1):
-                cv2.setNumThreads(threads)
-                cell = one_cell(config, images, masks, Path(tmp), generations=args.generations)
-                print(f"round {round_}  local, 1 process, cv2 threads {threads}: {cell.per_generation:.3f} s/gen")
-            cv2.setNumThreads(default)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--generations", type=int, default=3)
     parser.add_argument("--repeats", type=int, default=2)
-    parser.add_argument(
-        "--opencv-threads", action="store_true", help="only: the local cell with OpenCV's default threads and with 1"
-    )
     args = parser.parse_args()
     print(f"# {machine()}")
     config, images, masks = horse_stack(Path("."))
-    if args.opencv_threads:
-        opencv_threads(config, images, masks, args)
-        return
     n_images = len(images)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

@@ -85,6 +85,11 @@ class Terminal:
         """This terminal's value from its base map: ``finite(kernel(base_map))``."""
         return kernels.finite(getattr(kernels, self.derivative)(base_map))
 
+    def derive_stack(self, base_maps):
+        """:meth:`derive` of each map of a stack (N x H x W), bit for bit."""
+        kernel = getattr(kernels, self.derivative)
+        return kernels.finite(np.stack([kernel(one) for one in base_maps]))
+
 
 PRIMITIVES: dict[str, Primitive] = {}
 TERMINALS: dict[str, Terminal] = {}

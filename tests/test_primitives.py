@@ -330,3 +330,26 @@ def test_known_colour_values():
     assert ch["Ik"][0, 0] == 0.0 and ch["Ih"][0, 0] == 0.0 and ch["Is"][0, 0] == pytest.approx(1.0, abs=1e-6)
     opp = skeleton.opponents(ch)
     assert opp["rgopon"][0, 0] > 0 and opp["byopon"][0, 0] == 0
+
+
+def test_every_primitive_on_a_stack_equals_it_image_by_image():
+    """``apply_stack`` on a stack of the awkward inputs gives, image by image, what ``apply`` gives, bit for bit."""
+    images = list(_images().values())
+    stack = np.stack(images)
+    seconds = np.stack(images[::-1])
+    for name, primitive in PRIMITIVES.items():
+        args = [0.39 if t == CONSTANT else stack for t in primitive.arg_types]
+        if primitive.arg_types.count(IMAGE) == 2:
+            args[1] = seconds
+        with np.errstate(all="ignore"):
+            got = primitive.apply_stack(*args)
+            expected = [
+                primitive.apply(*[a if isinstance(a, float) else a[i] for a in args]) for i in range(len(images))
+            ]
+        np.testing.assert_array_equal(got, np.stack(expected), err_msg=name)
+    assert not PRIMITIVES["thresh"].elementwise and PRIMITIVES["exp_k"].elementwise
+
+
+def test_a_primitive_that_is_not_elementwise_must_take_one_image():
+    with pytest.raises(ValueError, match="not elementwise takes one image"):
+        declare("pairwise_blur", np.add, ("image", "image"), "{0}~{1}", "not elementwise")

@@ -1,5 +1,6 @@
 """Speed must not change results: cached, memoised, parallel and naive evaluation agree exactly."""
 
+import dataclasses
 import os
 import signal
 
@@ -16,7 +17,7 @@ from brainprog.evolution.fitness import NUMERIC_FAILURES, WORST, centroid_inside
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import crossover_chromosome, crossover_subtree, mutate_point, random_program
 from brainprog.metrics import f_measure
-from brainprog.primitives import TERMINALS
+from brainprog.primitives import PRIMITIVES, TERMINALS
 from brainprog.programs.json_form import tree_from_nested
 from brainprog.programs.trees import CM_OF_KIND, Program, evaluate_tree, used_maps
 
@@ -212,3 +213,37 @@ def test_a_dead_worker_is_reported_and_replaced(stack):
         Evaluator(stack, PARAMS, jobs=2).scores(programs)
     for a, b in zip(Evaluator(stack, PARAMS, jobs=2).scores(programs), expected):
         np.testing.assert_array_equal(a, b)
+
+
+def test_a_primitive_failing_on_some_images_fails_those_images_alone(horses, tmp_path, monkeypatch):
+    """A stack on which a primitive fails is scored again image by image: the failing images get the worst
+    metrics, the others their own, as when every image is scored alone."""
+    images, masks = horses
+    blur = PRIMITIVES["G1"]
+    cut = {
+        (60, 80): float(np.median([skeleton.colour_channels(rgb)["Ir"].mean() for rgb in images])),
+        (15, 20): float(np.median([PARAMS.conspicuity(ImageTerminals(rgb)["VM_I"]).mean() for rgb in images])),
+    }
+
+    def blur_or_fail(image, *params):
+        if float(image.mean()) > cut[image.shape]:
+            raise ValueError("too bright to blur")
+        return blur.function(image, *params)
+
+    monkeypatch.setitem(PRIMITIVES, "G1", dataclasses.replace(blur, function=blur_or_fail))
+
+    def program(evo_o, efi):
+        rest = [tree_from_nested("Ir", kind) for kind in ("EVO_C", "EVO_S")]
+        return Program([tree_from_nested(evo_o, "EVO_O"), *rest, tree_from_nested(efi, "EFI")])
+
+    programs = [
+        program(["G1", "Ir"], "CM_O"),
+        program("Ir", ["G1", "CM_I"]),
+        program("Ir", ["add", "CM_I", "CM_O"]),
+    ]
+    expected = np.array([[image_metrics(p, rgb, truth, PARAMS) for rgb, truth in zip(images, masks)] for p in programs])
+    fresh = ImageStack.write(tmp_path, "failing", list(images), list(masks))  # nothing cached from other tests
+    got = np.array(Evaluator(fresh, PARAMS).metrics(programs))
+    np.testing.assert_array_equal(got, expected)
+    for failing in expected[:2, :, 0]:
+        assert 0 < (failing == WORST).sum() < len(images)

@@ -153,7 +153,7 @@ def _conspicuity_maps(program: Program, terminals: ImageTerminals, params: Strea
     return maps
 
 
-_centre_prior = cache(skeleton.centre_prior)
+cached_centre_prior = cache(skeleton.centre_prior)
 """The centre prior of each map shape, made once per process."""
 
 
@@ -174,7 +174,7 @@ class IntegrationTerminals:
         if value is not None:
             return value
         if name in PRIORS:
-            return _centre_prior(self._shape)
+            return cached_centre_prior(self._shape)
         terminal = primitives.TERMINALS[name]
         key = terminal_identity(name, self._keys)
         value = self._memo.get(key)

@@ -14,8 +14,8 @@ from brainprog.ads import skeleton
 from brainprog.ads.saliency import (
     KIND_OF_CM,
     ImageTerminals,
-    IntegrationTerminals,
     StreamParams,
+    cached_centre_prior,
     map_keys,
     saliency,
     terminal_identity,
@@ -24,6 +24,8 @@ from brainprog.datasets.videos import mask_centroid
 from brainprog.evolution.caches import ImageMemo, process_caches
 from brainprog.evolution.stacks import ImageStack, ShardStack
 from brainprog.metrics import f_from_counts, f_measure
+from brainprog.primitives import TERMINALS
+from brainprog.primitives.catalogue import PRIORS
 from brainprog.programs.trees import Program, evaluate_tree, is_constant, used_maps
 
 WORST = 0.0
@@ -214,33 +216,38 @@ def _score_shard(programs, stack, params, indices, budgets, thresholds):
 
 
 def _terminal_stacks(plans, chunk, caches, params, cm_shape) -> tuple[dict, set]:
-    """Per terminal identity, its values on the images of ``chunk`` (a stack); the rows of ``plans`` that failed.
+    """Per terminal identity, its stack over the images of ``chunk``; the rows of ``plans`` that failed.
 
-    A terminal several programs read is computed (or looked up) once per image.
+    The CMs come from :func:`_chunk_maps`; each derivative is taken once, on the stack of its CMs.
     """
     contexts = [caches.image(index) for index in chunk]
     maps, failed = _chunk_maps(plans, contexts, params)
-    stacks, filled = {}, {}
-    for column, (_, memo) in enumerate(contexts):
-        for row, plan in enumerate(plans):
-            missing = [name for name, identity in plan.identities.items() if filled.get(identity) != column]
-            if row in failed or not missing:
-                continue
-            cms = {cm: maps[key][column] for cm, key in plan.keys.items()}
-            environment = IntegrationTerminals(cms, plan.keys, memo, cm_shape)
-            try:
-                with np.errstate(all="ignore"):
-                    for name in missing:
-                        identity = plan.identities[name]
-                        if identity not in stacks:
-                            stacks[identity] = np.empty((len(chunk), *cm_shape), np.float32)
-                        stacks[identity][column] = environment[name]
-                        filled[identity] = column
-            except NUMERIC_FAILURES:
-                failed.add(row)
     for index, (terminals, _) in zip(chunk, contexts):
         caches.keep(index, terminals)
+    stacks = {}
+    for row, plan in enumerate(plans):
+        if row in failed:
+            continue
+        try:
+            with np.errstate(all="ignore"):
+                for name, identity in plan.identities.items():
+                    if identity not in stacks:
+                        stacks[identity] = _terminal_stack(name, identity, maps, stacks, (len(chunk), *cm_shape))
+        except NUMERIC_FAILURES:
+            failed.add(row)
     return stacks, failed
+
+
+def _terminal_stack(name: str, identity: tuple, maps: dict, stacks: dict, shape) -> np.ndarray:
+    """The stack (``shape``: images x height x width) of EFI terminal ``name`` over a chunk; the stacks of the
+    CMs it needs are added to ``stacks``."""
+    if name in PRIORS:
+        return np.stack([cached_centre_prior(tuple(shape[1:]))] * shape[0])
+    key, derivative = identity
+    base = stacks.get((key, None))
+    if base is None:
+        base = stacks[(key, None)] = np.stack(maps[key])
+    return base if derivative is None else TERMINALS[name].derive_stack(base)
 
 
 VISUAL_MAP_PIXELS = 2**18

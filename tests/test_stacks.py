@@ -1,0 +1,111 @@
+"""The fixed stream on stacks of images gives every image the numbers it gets alone.
+
+Each stacked step is checked against a straight-line per-image version written here (OpenCV called
+on one image at a time), so the stacked code is not compared with itself.
+"""
+
+import cv2
+import numpy as np
+import pytest
+
+from brainprog.ads import skeleton
+from brainprog.evolution.fitness import one_opencv_thread
+from brainprog.primitives.kernels import EPS
+
+
+def _itti_alone(image):
+    """Itti's N(.) of one map, as first written (before the stacked form)."""
+    low, high, _, _ = cv2.minMaxLoc(image)
+    if not high - low > EPS:
+        return np.zeros_like(image)
+    scaled = (image - np.float32(low)) * np.float32(1.0 / (high - low))
+    peaks = (scaled == cv2.dilate(scaled, np.ones((3, 3), np.uint8))) & (scaled > 0.05)
+    values = scaled[peaks]
+    mean_others = (float(values.sum()) - 1.0) / (values.size - 1) if values.size > 1 else 0.0
+    return scaled * np.float32((1.0 - mean_others) ** 2)
+
+
+def _degenerate_alone(saliency):
+    """The degeneracy test of one map, as first written."""
+    low, high = float(saliency.min()), float(saliency.max())
+    if not (np.isfinite(low) and np.isfinite(high)):
+        return True
+    if low >= 0.0:
+        smallest, largest = low, high
+    elif high <= 0.0:
+        smallest, largest = -high, -low
+    else:
+        smallest, largest = float(np.abs(saliency).min()), max(-low, high)
+    return not largest - smallest > EPS * max(1.0, largest)
+
+
+@pytest.fixture(scope="module")
+def maps(horses):
+    """Real colour channels, a noise map, a sparse one and a constant one, 120 x 160."""
+    images, _ = horses
+    rng = np.random.default_rng(0)
+    found = [skeleton.colour_channels(cv2.resize(rgb, (160, 120)))[name] for rgb in images for name in ("Ir", "Is")]
+    found += [rng.random((120, 160), dtype=np.float32), (rng.random((120, 160)) > 0.99).astype(np.float32)]
+    return np.stack(found + [np.full((120, 160), 0.5, np.float32)])
+
+
+@pytest.fixture(scope="module")
+def horses(sample_dir):
+    from brainprog.datasets.images import ImageSet
+
+    return ImageSet.open(sample_dir / "weizmann_horse").load_all(resolution=(80, 60))
+
+
+@pytest.mark.parametrize("height", range(2, 21))
+def test_a_stack_goes_down_the_pyramid_as_each_image_alone(height):
+    rng = np.random.default_rng(height)
+    for width in (2, 3, 7, 40):
+        stack = (rng.random((4, height, width)) * rng.choice([1.0, 1e5])).astype(np.float32)
+        alone = [cv2.pyrDown(one, dstsize=((width + 1) // 2, (height + 1) // 2)) for one in stack]
+        np.testing.assert_array_equal(skeleton.gaussian_pyramid(stack, 2)[1], np.stack(alone))
+
+
+def test_n_normalises_each_map_of_a_stack_as_it_would_alone(maps):
+    small = np.stack([cv2.resize(m, (40, 30)) for m in maps])
+    for stack in (maps, small, np.abs(small - small[::-1])):
+        got = skeleton.itti_normalize(stack)
+        for one, result in zip(stack, got):
+            np.testing.assert_array_equal(result, _itti_alone(one))
+            np.testing.assert_array_equal(skeleton.itti_normalize(one), _itti_alone(one))
+    assert not skeleton.itti_normalize(maps)[-1].any()  # the constant map
+
+
+def test_the_conspicuity_of_a_stack_is_each_map_s(maps):
+    got = skeleton.conspicuity(maps)
+    assert got.shape == (len(maps), 30, 40)
+    for one, result in zip(maps, got):
+        np.testing.assert_array_equal(result, skeleton.conspicuity(one))
+    assert len({result.tobytes() for result in got}) > len(maps) - 2
+
+
+def test_degeneracy_of_a_stack_is_each_map_s():
+    rng = np.random.default_rng(5)
+    cases = []
+    for kind in range(300):
+        a = rng.normal(size=(6, 7)).astype(np.float32) * rng.choice([1.0, 1e-7, 1e6, 0.0])
+        a = [a, np.full_like(a, a[0, 0]), np.abs(a), -np.abs(a), a.copy(), a.copy()][kind % 6]
+        if kind % 6 == 4:
+            a[2, 3] = np.nan
+        if kind % 6 == 5:
+            a[1, 1] = np.inf
+        cases.append(a)
+    expected = [_degenerate_alone(a) for a in cases]
+    assert list(skeleton.is_degenerate(np.stack(cases))) == expected
+    assert [skeleton.is_degenerate(a) for a in cases] == expected
+    assert 0 < sum(expected) < len(cases)
+
+
+def test_scoring_runs_opencv_on_one_thread_and_restores_the_count():
+    before = cv2.getNumThreads()
+    cv2.setNumThreads(2)
+    try:
+        with one_opencv_thread():
+            assert cv2.getNumThreads() == 1
+        assert cv2.getNumThreads() == 2
+    finally:
+        cv2.setNumThreads(before)
