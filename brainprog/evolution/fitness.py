@@ -185,9 +185,9 @@ class _Integration:
 
 
 def _score_shard(programs, stack, params, indices, budgets, thresholds):
-    """The images go in chunks: the EFI terminals of every program on each image of a chunk (CMs computed
-    on the way, or taken from the caches), then each EFI once on the chunk's stack of them
-    (:func:`~brainprog.programs.trees.evaluate_tree` with ``stacked``), then the proto-objects one by one.
+    """The images go in chunks. Per chunk: the CMs every program's EFI reads (taken from the caches, or computed
+    a stack of images at a time) and the stacks of the EFI terminals, then each EFI once on its stacks
+    (:func:`~brainprog.programs.trees.evaluate_tree` with ``stacked``), then the proto-objects image by image.
     A program that fails on a chunk is scored image by image there, as :func:`image_metrics` scores it."""
     thresholds = [None] * len(programs) if thresholds is None else thresholds
     images, masks = (np.asarray(array) for array in stack.arrays())  # plain views: cheaper to index than memmaps
