@@ -188,26 +188,31 @@ def itti_normalize(image):
     """
     if image.ndim == 2:
         return itti_normalize(image[None])[0]
-    flat = image.reshape(len(image), -1)
-    low = np.minimum.reduce(flat, axis=1).astype(np.float64)
-    spread = np.maximum.reduce(flat, axis=1).astype(np.float64) - low
-    live = spread > EPS
-    scale = np.divide(1.0, spread, out=np.zeros_like(spread), where=live).astype(np.float32)
-    scaled = (image - low.astype(np.float32)[:, None, None]) * scale[:, None, None]
+    count = len(image)
+    flat = image.reshape(count, -1)
+    lows = np.minimum.reduce(flat, axis=1).tolist()
+    highs = np.maximum.reduce(flat, axis=1).tolist()
+    live = [high - low > EPS for low, high in zip(lows, highs)]
+    scales = [1.0 / (high - low) if alive else 0.0 for low, high, alive in zip(lows, highs, live)]
+    low_of = np.array(lows, np.float32).reshape(count, 1, 1)
+    scaled = (image - low_of) * np.array(scales, np.float32).reshape(count, 1, 1)
     peaks = (scaled == _dilate_each(scaled)) & (scaled > 0.05)
     values = scaled[peaks]  # the local maxima, image after image
-    counts = np.count_nonzero(peaks.reshape(len(image), -1), axis=1)
-    ends = np.cumsum(counts)
-    factors = live.astype(np.float32)
-    for i in np.flatnonzero(live & (counts > 1)):
-        count = int(counts[i])
-        mean_others = (float(values[ends[i] - count : ends[i]].sum()) - 1.0) / (count - 1)
-        factors[i] = (1.0 - mean_others) ** 2
-    return scaled * factors[:, None, None]
+    factors, end = [], 0
+    for alive, found in zip(live, np.add.reduce(peaks.reshape(count, -1), axis=1, dtype=np.intp).tolist()):
+        end += found
+        if not alive:
+            factors.append(0.0)
+            continue
+        mean_others = (float(values[end - found : end].sum()) - 1.0) / (found - 1) if found > 1 else 0.0
+        factors.append((1.0 - mean_others) ** 2)
+    return scaled * np.array(factors, np.float32).reshape(count, 1, 1)
 
 
 def _dilate_each(stack):
     """The 3x3 dilation of each image of a stack, as the channels of one array (a maximum: the same numbers)."""
+    if len(stack) == 1:
+        return cv2.dilate(stack[0], _NEIGHBOURHOOD)[None]
     out = np.empty_like(stack)
     for start in range(0, len(stack), 128):  # OpenCV takes at most 128 channels from Python
         channels = np.ascontiguousarray(stack[start : start + 128].transpose(1, 2, 0))
