@@ -8,7 +8,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from deap import gp
 
 from brainprog.ads import skeleton
 from brainprog.ads.saliency import (
@@ -26,7 +25,7 @@ from brainprog.evolution.stacks import ImageStack, ShardStack
 from brainprog.metrics import f_from_counts, f_measure
 from brainprog.primitives import TERMINALS
 from brainprog.primitives.catalogue import PRIORS
-from brainprog.programs.trees import Program, evaluate_tree, is_constant, used_maps
+from brainprog.programs.trees import Program, evaluate_tree, terminal_names, used_maps
 
 WORST = 0.0
 """Fitness of a program whose map is degenerate or that fails on an image."""
@@ -48,14 +47,9 @@ def _proto_region(program, rgb, params, terminals, memo, threshold):
             sm, _ = saliency(program, terminals, params, memo=memo)
     except NUMERIC_FAILURES:
         return None
-    return _region(sm, rgb.shape[:2], params, threshold)
-
-
-def _region(sm, shape, params, threshold):
-    """:func:`~brainprog.ads.skeleton.proto_region` of a saliency map; None if the map is degenerate."""
     if skeleton.is_degenerate(sm):
         return None
-    return skeleton.proto_region(sm, shape, params.proto_threshold if threshold is None else threshold)
+    return skeleton.proto_region(sm, rgb.shape[:2], params.proto_threshold if threshold is None else threshold)
 
 
 def image_metrics(
@@ -180,8 +174,7 @@ class _Integration:
     def of(cls, program: Program) -> _Integration:
         efi = program.tree("EFI")
         keys = map_keys(program, used_maps(efi))
-        names = {node.name for node in efi if isinstance(node, gp.Terminal) and not is_constant(node)}
-        return cls(program, keys, {name: terminal_identity(name, keys) for name in names})
+        return cls(program, keys, {name: terminal_identity(name, keys) for name in terminal_names(efi)})
 
 
 def _score_shard(programs, stack, params, indices, budgets, thresholds):
@@ -190,9 +183,9 @@ def _score_shard(programs, stack, params, indices, budgets, thresholds):
     (:func:`~brainprog.programs.trees.evaluate_tree` with ``stacked``), then the proto-objects image by image.
     A program that fails on a chunk is scored image by image there, as :func:`image_metrics` scores it."""
     thresholds = [None] * len(programs) if thresholds is None else thresholds
-    images, masks = (np.asarray(array) for array in stack.arrays())  # plain views: cheaper to index than memmaps
-    shape = images.shape[1:3]
     caches = _ShardCaches(stack, params, budgets)
+    images, masks = caches.images, caches.masks
+    shape = images.shape[1:3]
     plans = [_Integration.of(program) for program in programs]
     cm_shape = skeleton.level_shape(shape, params.cm_level, params.levels)
     size = max(1, STACK_PIXELS // (cm_shape[0] * cm_shape[1]))
@@ -330,10 +323,11 @@ def _stacked_saliency(plan: _Integration, stacks: dict):
 
 
 class _ShardCaches:
-    """One call's view of the process's caches: each image's terminals and map memo, and the counters."""
+    """One call's view of the process's caches: each image's terminals and map memo, and the counters; the
+    stack's images and masks."""
 
     def __init__(self, stack, params, budgets):
-        self.images = np.asarray(stack.arrays()[0])
+        self.images, self.masks = (np.asarray(array) for array in stack.arrays())  # plain views: cheaper to index
         self.appearance = stack.appearance()
         self.identity = stack.identity()
         self.params = params

@@ -23,7 +23,7 @@ from brainprog.primitives.catalogue import OPPONENTS, PRIORS
 from brainprog.programs.files import save_program_file, write_text_atomic
 from brainprog.programs.simplify import simplify as simplify_program
 from brainprog.programs.text_form import cm_order, meta_lines, params_line, program_text, summary_lines
-from brainprog.programs.trees import CM_OF_KIND, Program, is_constant, reads_prior, tree_text, used_maps
+from brainprog.programs.trees import CM_OF_KIND, Program, is_constant, reads_prior, terminal_names, tree_text, used_maps
 
 FORMATS = ("text", "python", "json")
 SUFFIXES = {"text": ".txt", "python": ".py", "json": ".json"}
@@ -93,12 +93,7 @@ def _tree_function(kind_name: str, tree) -> list[str]:
 
 
 def _uses_opponents(program: Program, kinds: list[str]) -> bool:
-    return any(
-        TERMINALS[node.name].base in OPPONENTS
-        for kind in kinds
-        for node in program.tree(kind)
-        if isinstance(node, gp.Terminal) and not is_constant(node)
-    )
+    return any(TERMINALS[name].base in OPPONENTS for kind in kinds for name in terminal_names(program.tree(kind)))
 
 
 _MAIN = '''

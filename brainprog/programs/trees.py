@@ -124,15 +124,19 @@ def tree_key(tree) -> str:
     return " ".join(repr(n.value) if is_constant(n) else n.name for n in tree)
 
 
+def terminal_names(tree) -> set[str]:
+    """The names of the image terminals a tree reads (constants left out)."""
+    return {n.name for n in tree if isinstance(n, gp.Terminal) and not is_constant(n)}
+
+
 def used_maps(efi_tree) -> set[str]:
     """The conspicuity maps (CM_I, CM_O, CM_C, CM_S) an EFI tree reads."""
-    bases = {primitives.TERMINALS[n.name].base for n in efi_tree if isinstance(n, gp.Terminal) and not is_constant(n)}
-    return bases & CONSPICUITY_MAPS.keys()
+    return {primitives.TERMINALS[name].base for name in terminal_names(efi_tree)} & CONSPICUITY_MAPS.keys()
 
 
 def reads_prior(efi_tree) -> bool:
     """True when an EFI tree reads the centre prior ``CP``."""
-    return any(isinstance(n, gp.Terminal) and n.name in PRIORS for n in efi_tree)
+    return not terminal_names(efi_tree).isdisjoint(PRIORS)
 
 
 @dataclass
@@ -156,11 +160,7 @@ class Program:
     @property
     def reads_appearance(self) -> bool:
         """True when a tree the EFI uses reads a taught terminal (``Iap``): it needs an appearance model."""
-        return any(
-            isinstance(node, gp.Terminal) and node.name in APPEARANCE
-            for kind in self.used_kinds()
-            for node in self.tree(kind)
-        )
+        return any(not terminal_names(self.tree(kind)).isdisjoint(APPEARANCE) for kind in self.used_kinds())
 
     def key(self) -> str:
         return " | ".join(tree_key(t) for t in self.trees)
