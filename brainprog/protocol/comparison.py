@@ -212,7 +212,8 @@ def compare_images(part: ImagePart, *, seed: int, log=print) -> list[dict]:
     from brainprog.datasets.images import ImageSet
     from brainprog.evolution.stacks import ImageStack
     from brainprog.metrics import f_measure
-    from brainprog.protocol.baselines import central_ellipse, pixel_classifier_masks, train_pixel_classifier
+    from brainprog.protocol.baselines import central_ellipse
+    from brainprog.protocol.pixel_classifier import pixel_classifier_masks, train_pixel_classifier
     from brainprog.protocol.results import ResultsFolder
     from brainprog.protocol.scoring import score_image_set
     from brainprog.tracking.detectors import ADSDetector, resolve_detector
