@@ -42,12 +42,17 @@ STRUCTURING_ELEMENTS = {
 """Per shape: the element itself and the ring around it (the 'miss' part of hit-or-miss)."""
 
 
-def finite(image):
-    """Clip into [-BOUND, BOUND] and replace NaN by 0; float32 (a float32 input is changed in place)."""
+def finite(image, *, copy=False):
+    """Clip into [-BOUND, BOUND] and replace NaN by 0; float32.
+
+    A float32 input is changed in place, unless ``copy``: it is then returned as it is when already
+    in range, else a clipped copy.
+    """
     out = image if isinstance(image, np.ndarray) and image.dtype == np.float32 else np.asarray(image, np.float32)
     # Most outputs are already in range: two reductions (a NaN fails both tests) instead of a clip and a NaN scan.
     if out.size and -BOUND <= np.minimum.reduce(out, axis=None) and np.maximum.reduce(out, axis=None) <= BOUND:
         return out
+    out = out.copy() if copy and out is image else out
     np.clip(out, -BOUND, BOUND, out=out)
     if np.isnan(out).any():
         np.nan_to_num(out, copy=False, nan=0.0)

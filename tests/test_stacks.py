@@ -25,6 +25,25 @@ def _itti_alone(image):
     return scaled * np.float32((1.0 - mean_others) ** 2)
 
 
+def _conspicuity_alone(visual_map):
+    """The centre-surround of one map, as first written: the pyramid, each contrast and its N(.) one at a time."""
+    pyramid = [np.clip(np.nan_to_num(visual_map.astype(np.float32)), -1e6, 1e6)]
+    for _ in range(1, skeleton.PYRAMID_LEVELS):
+        h, w = pyramid[-1].shape
+        pyramid.append(
+            pyramid[-1] if h < 2 or w < 2 else cv2.pyrDown(pyramid[-1], dstsize=((w + 1) // 2, (h + 1) // 2))
+        )
+    out = pyramid[skeleton.CM_LEVEL].shape[::-1]
+    total = np.zeros(pyramid[skeleton.CM_LEVEL].shape, np.float32)
+    for c in skeleton.CENTRES:
+        for delta in skeleton.DELTAS:
+            surround = pyramid[min(c + delta, skeleton.PYRAMID_LEVELS - 1)]
+            contrast = np.abs(pyramid[c] - cv2.resize(surround, pyramid[c].shape[::-1], interpolation=cv2.INTER_LINEAR))
+            normalised = _itti_alone(contrast)
+            total += normalised if normalised.shape == total.shape else cv2.resize(normalised, out)
+    return _itti_alone(total)
+
+
 def _degenerate_alone(saliency):
     """The degeneracy test of one map, as first written."""
     low, high = float(saliency.min()), float(saliency.max())
@@ -59,7 +78,7 @@ def horses(sample_dir):
 @pytest.mark.parametrize("height", range(2, 21))
 def test_a_stack_goes_down_the_pyramid_as_each_image_alone(height):
     rng = np.random.default_rng(height)
-    for width in (2, 3, 7, 40):
+    for width in (2, 3, 7, 40, 160):  # 160: from 13 rows on, the images go through one call each
         stack = (rng.random((4, height, width)) * rng.choice([1.0, 1e5])).astype(np.float32)
         alone = [cv2.pyrDown(one, dstsize=((width + 1) // 2, (height + 1) // 2)) for one in stack]
         np.testing.assert_array_equal(skeleton.gaussian_pyramid(stack, 2)[1], np.stack(alone))
@@ -79,7 +98,8 @@ def test_the_conspicuity_of_a_stack_is_each_map_s(maps):
     got = skeleton.conspicuity(maps)
     assert got.shape == (len(maps), 30, 40)
     for one, result in zip(maps, got):
-        np.testing.assert_array_equal(result, skeleton.conspicuity(one))
+        np.testing.assert_array_equal(result, _conspicuity_alone(one))
+        np.testing.assert_array_equal(skeleton.conspicuity(one), result)
     assert len({result.tobytes() for result in got}) > len(maps) - 2
 
 

@@ -118,6 +118,11 @@ def _pyr_down(image):
     size = ((w + 1) // 2, (h + 1) // 2)
     if image.ndim == 2:
         return cv2.pyrDown(image, dstsize=size)
+    if h * w >= _TALL_PIXELS:  # a large image is cheaper one call at a time than framed and copied
+        out = np.empty((len(image), size[1], size[0]), image.dtype)
+        for one, result in zip(image, out):
+            result[...] = cv2.pyrDown(one, dstsize=size)
+        return out
     framed = _framed_rows(h)
     tall = image[:, framed].reshape(-1, w)
     rows = len(framed) // 2
@@ -149,6 +154,8 @@ def centre_prior(shape):
     return prior
 
 
+_TALL_PIXELS = 2048
+"""Images of at least this many pixels go through ``pyrDown`` one by one; smaller ones as one tall image."""
 _FRAMED_ROWS = {}
 
 
@@ -226,14 +233,20 @@ def conspicuity(visual_map, centres=CENTRES, deltas=DELTAS, cm_level=CM_LEVEL, l
     The result is normalised once more with N(.), so the four maps share a scale. ``visual_map``
     may be a stack of maps (N x H x W); the result is then the stack of their CMs.
     """
-    pyramid = gaussian_pyramid(finite(np.array(visual_map, np.float32)), levels)
+    pyramid = gaussian_pyramid(finite(np.asarray(visual_map, np.float32), copy=True), levels)
     out_shape = pyramid[cm_level].shape
     total = np.zeros(out_shape, np.float32)
     for c in centres:
-        for delta in deltas:
-            s = min(c + delta, levels - 1)
-            contrast = np.abs(pyramid[c] - resize_to(pyramid[s], pyramid[c].shape[-2:]))
-            total += resize_to(itti_normalize(contrast), out_shape[-2:])
+        centre = pyramid[c]
+        # the contrasts of one centre level share a shape: they go through N(.) and the resize as one stack
+        contrasts = np.empty((len(deltas), *centre.shape), np.float32)
+        for contrast, delta in zip(contrasts, deltas):
+            np.subtract(centre, resize_to(pyramid[min(c + delta, levels - 1)], centre.shape[-2:]), out=contrast)
+            np.abs(contrast, out=contrast)
+        flat = contrasts.reshape(-1, *centre.shape[-2:])
+        normalised = resize_to(itti_normalize(flat), out_shape[-2:]).reshape(len(deltas), *out_shape)
+        for one in normalised:
+            total += one
     return itti_normalize(total)
 
 

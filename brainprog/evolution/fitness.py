@@ -19,6 +19,7 @@ from brainprog.ads.saliency import (
     saliency,
     terminal_identity,
 )
+from brainprog.allocator import keep_freed_memory
 from brainprog.datasets.videos import mask_centroid
 from brainprog.evolution.caches import ImageMemo, process_caches
 from brainprog.evolution.stacks import ImageStack, ShardStack
@@ -138,7 +139,9 @@ def score_shard(
     ``thresholds``: one proto-object threshold per program (None entries: ``params``'s). Calls from
     several threads of one process take turns (the caches are the process's). OpenCV runs on the
     calling thread alone meanwhile: the images are small, and the processes already share the cores.
+    The process's allocator keeps the memory it frees (:func:`~brainprog.allocator.keep_freed_memory`).
     """
+    keep_freed_memory()
     with _PROCESS_CACHES_LOCK, one_opencv_thread():
         return _score_shard(programs, stack, params, indices, budgets, thresholds)
 
