@@ -4,11 +4,15 @@ Each stacked step is checked against a straight-line per-image version written h
 on one image at a time), so the stacked code is not compared with itself.
 """
 
+import sys
+
 import cv2
 import numpy as np
 import pytest
 
 from brainprog.ads import skeleton
+from brainprog.ads.saliency import ImageTerminals, stacked_terminal
+from brainprog.allocator import keep_freed_memory
 from brainprog.evolution.fitness import one_opencv_thread
 from brainprog.primitives.kernels import EPS
 
@@ -129,3 +133,23 @@ def test_scoring_runs_opencv_on_one_thread_and_restores_the_count():
         assert cv2.getNumThreads() == 2
     finally:
         cv2.setNumThreads(before)
+
+
+def test_images_share_one_stack_of_a_terminal_and_give_it_again_without_copying(horses):
+    images, _ = horses
+    terminals = [ImageTerminals(rgb) for rgb in images[:5]]
+    alone = [skeleton.colour_channels(rgb)["Ih"] for rgb in images[:5]]
+    stack = stacked_terminal(terminals, "Ih")
+    np.testing.assert_array_equal(stack, np.stack(alone))
+    assert stacked_terminal(terminals, "Ih") is stack
+    assert all(np.shares_memory(one["Ih"], stack) for one in terminals)  # each image holds its row, not a copy
+    other = stacked_terminal(terminals[1:], "Ih")  # another set of the images: a stack of its own
+    assert other is not stack and np.array_equal(other, stack[1:])
+    assert stacked_terminal(terminals[1:], "Ih") is other
+    np.testing.assert_array_equal(stacked_terminal(terminals, "Ih"), np.stack(alone))
+
+
+def test_scoring_processes_keep_the_memory_they_free():
+    if not sys.platform.startswith("linux"):
+        pytest.skip("glibc's mallopt is a Linux call")
+    assert keep_freed_memory()

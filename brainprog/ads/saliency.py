@@ -71,6 +71,7 @@ class ImageTerminals:
         self.shape = rgb.shape[:2]
         self._rgb = rgb
         self._values: dict = {}
+        self._in_stack: dict = {}  # name -> (stack, position): the value is that row of a stack of several images
         if appearance is not None:
             if appearance.shape != self.shape:
                 raise ValueError(f"appearance map of shape {appearance.shape} for an image of shape {self.shape}")
@@ -111,6 +112,34 @@ class ImageTerminals:
 
     def nbytes(self) -> int:
         return sum(v.nbytes for v in self._values.values())
+
+
+def stacked_terminal(images: list[ImageTerminals], name: str) -> np.ndarray:
+    """Terminal ``name`` of several images as one stack (N x H x W), each image's value a row of it.
+
+    Each image then holds its row of the stack instead of its own copy, so the next call with the same
+    images (in the same order) returns the same array without copying anything.
+    """
+    stack = images[0]._in_stack.get(name, (None,))[0]
+    if (
+        stack is not None
+        and len(stack) == len(images)
+        and all(_row_of(stack, image, name) == row for row, image in enumerate(images))
+    ):
+        for image in images:
+            image.hits += 1
+        return stack
+    stack = np.stack([image[name] for image in images])
+    for row, image in enumerate(images):
+        image._values[name] = stack[row]
+        image._in_stack[name] = (stack, row)
+    return stack
+
+
+def _row_of(stack: np.ndarray, image: ImageTerminals, name: str) -> int | None:
+    """The row of ``stack`` that holds ``image``'s terminal ``name`` (None if it is held elsewhere)."""
+    held = image._in_stack.get(name)
+    return held[1] if held is not None and held[0] is stack else None
 
 
 def effective_key(program: Program) -> str:

@@ -17,6 +17,7 @@ from brainprog.ads.saliency import (
     cached_centre_prior,
     map_keys,
     saliency,
+    stacked_terminal,
     terminal_identity,
 )
 from brainprog.allocator import keep_freed_memory
@@ -282,7 +283,8 @@ def _chunk_maps(plans, contexts, params) -> tuple[dict, set]:
 
 
 class _StackedTerminals:
-    """The colour terminals of several images, each read as their stack (N x H x W) and kept."""
+    """The colour terminals of several images, each read as their stack (N x H x W) and kept
+    (:func:`~brainprog.ads.saliency.stacked_terminal`: the images then share it)."""
 
     def __init__(self, images: list):
         self.images = images
@@ -291,7 +293,7 @@ class _StackedTerminals:
     def __getitem__(self, name: str) -> np.ndarray:
         value = self._stacks.get(name)
         if value is None:
-            value = self._stacks[name] = np.stack([terminals[name] for terminals in self.images])
+            value = self._stacks[name] = stacked_terminal(self.images, name)
         return value
 
 
