@@ -313,7 +313,7 @@ def _region_of(magnitude, shape, threshold, single=False):
         region = np.zeros(shape, np.uint8)
         region[py, px] = 1
         return region, (px, py), 1
-    above = (magnitude >= np.float32(threshold * peak)).astype(np.uint8)
+    above = (magnitude >= np.float32(threshold * peak)).view(np.uint8)  # 0/1 bytes, not copied
     region = np.zeros((shape[0] + 2, shape[1] + 2), np.uint8)
     area = cv2.floodFill(above, region, (px, py), 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))[0]
     return region[1:-1, 1:-1], (px, py), area
