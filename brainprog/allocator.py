@@ -1,4 +1,4 @@
-"""The C allocator of a scoring or tracking process, told to keep the memory it frees for reuse.
+"""The C allocator of a process that scores programs or runs a detector, told to keep the memory it frees.
 
 The stream makes and drops many arrays of 0.1-2 MB (a stack of images, one pyramid level).
 glibc hands each such block back to the kernel when it is freed (it is above glibc's mmap

@@ -15,7 +15,7 @@ import pytest
 
 from brainprog.ads.saliency import StreamParams
 from brainprog.datasets.images import ImageSet
-from brainprog.errors import ConfigError
+from brainprog.errors import ConfigError, RunDirError
 from brainprog.evolution import selection
 from brainprog.evolution.engine import ITTI_SEED, evolve, initial_programs, load_checkpoint, seed_program
 from brainprog.evolution.evaluator import Evaluator
@@ -187,9 +187,12 @@ def test_checkpoint_with_islands_and_thresholds_resumes_exactly(stacks, tmp_path
     assert [i.threshold for i in resumed.population] == [i.threshold for i in whole.population]
 
 
-def test_old_checkpoints_are_refused(tmp_path):
-    (tmp_path / "ck.json").write_text(json.dumps({"version": 1}))
-    with pytest.raises(ValueError, match="checkpoint version 1"):
+def test_old_and_damaged_checkpoints_are_one_line_errors(tmp_path):
+    (tmp_path / "ck.json").write_text(json.dumps({"version": 2}))
+    with pytest.raises(RunDirError, match="checkpoint version 2, this brainprog reads 3"):
+        load_checkpoint(tmp_path / "ck.json")
+    (tmp_path / "ck.json").write_text(json.dumps({"version": 3, "islands": [{"rng": None}]}))
+    with pytest.raises(RunDirError, match="unreadable checkpoint"):
         load_checkpoint(tmp_path / "ck.json")
 
 

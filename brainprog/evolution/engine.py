@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brainprog.errors import RunDirError
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.selection import best_of, downsampled_cases, nsga2, parent_picker, pareto_front
 from brainprog.evolution.variation import (
@@ -497,10 +498,22 @@ def save_checkpoint(path: Path, state: RunState) -> None:
 
 
 def load_checkpoint(path: Path) -> RunState:
-    """Read a checkpoint written by :func:`save_checkpoint` (this version only)."""
+    """Read a checkpoint written by :func:`save_checkpoint` (this version only; anything else is one RunDirError)."""
     data = read_json(path, what="checkpoint")
     if data.get("version") != CHECKPOINT_VERSION:
-        raise ValueError(f"{path}: checkpoint version {data.get('version')}, this brainprog reads {CHECKPOINT_VERSION}")
+        raise RunDirError(
+            f"{path}: checkpoint version {data.get('version')}, this brainprog reads {CHECKPOINT_VERSION}; finish "
+            "the run with the brainprog that wrote it, or delete the checkpoint to start the run again"
+        )
+    try:
+        return _state_from_dict(data)
+    except (KeyError, IndexError, TypeError, ValueError) as exc:  # base64 errors are ValueErrors
+        raise RunDirError(
+            f"{path}: unreadable checkpoint ({exc.__class__.__name__}: damaged); delete it to start the run again"
+        ) from None
+
+
+def _state_from_dict(data: dict) -> RunState:
     islands = []
     for item in data["islands"]:
         rng = np.random.default_rng()

@@ -46,7 +46,7 @@ class Evaluator:
         params: StreamParams,
         *,
         jobs: int = 1,
-        cache_bytes: int = 512 * 2**20,
+        cache_bytes: int = 1024 * 2**20,
         map_cache_bytes: int = 256 * 2**20,
         peak_weight: float = 0.0,
         cluster=None,

@@ -269,8 +269,9 @@ class RunConfig:
     fitness: FitnessConfig = field(default_factory=FitnessConfig)
     sweep: dict = field(default_factory=dict)
     """Departures from this config, each run as its own experiment: 'section.key' -> list of values."""
-    cache_mb: int = 512
-    """Budget (MiB, all processes together) of the per-image colour-terminal cache."""
+    cache_mb: int = 1024
+    """Budget (MiB, all processes together) of the per-image colour-terminal cache: room for the ~60 terminals
+    (77 KB each) that one horse_5fold run reads on each of its 196 training images at 160x120."""
     map_cache_mb: int = 256
     """Budget (MiB, all processes together) of the per-image conspicuity-map cache."""
     cluster: ClusterConfig = field(default_factory=ClusterConfig)

@@ -19,6 +19,7 @@ import numpy as np
 from brainprog.ads.itti import itti_detect
 from brainprog.ads.saliency import Detection, StreamParams, detect
 from brainprog.ads.topdown import SPEC_PREFIX, TopDownWeights, load_weights
+from brainprog.allocator import keep_freed_memory
 from brainprog.errors import ProgramError
 from brainprog.paths import BUILTIN_PROGRAMS, builtin_program
 from brainprog.programs.files import load_program_file
@@ -59,6 +60,7 @@ class ADSDetector:
         self.params = params
         self.resolution = resolution
         self.all_maps = all_maps
+        keep_freed_memory()  # every frame makes and drops the stream's arrays
 
     def _run(self, rgb: np.ndarray) -> Detection:
         if self.topdown is not None:
