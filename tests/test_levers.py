@@ -17,7 +17,17 @@ from brainprog.ads.saliency import StreamParams
 from brainprog.datasets.images import ImageSet
 from brainprog.errors import ConfigError, RunDirError
 from brainprog.evolution import selection
-from brainprog.evolution.engine import ITTI_SEED, evolve, initial_programs, load_checkpoint, seed_program
+from brainprog.evolution.engine import (
+    ITTI_SEED,
+    Individual,
+    Island,
+    RunState,
+    evolve,
+    initial_programs,
+    load_checkpoint,
+    save_checkpoint,
+    seed_program,
+)
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.fitness import image_metrics, score_image
 from brainprog.evolution.stacks import ImageStack
@@ -192,7 +202,16 @@ def test_old_and_damaged_checkpoints_are_one_line_errors(tmp_path):
     with pytest.raises(RunDirError, match="checkpoint version 2, this brainprog reads 3"):
         load_checkpoint(tmp_path / "ck.json")
     (tmp_path / "ck.json").write_text(json.dumps({"version": 3, "islands": [{"rng": None}]}))
-    with pytest.raises(RunDirError, match="unreadable checkpoint"):
+    with pytest.raises(RunDirError, match="unreadable checkpoint .a field is missing or malformed"):
+        load_checkpoint(tmp_path / "ck.json")
+    rng = np.random.default_rng(0)
+    best = Individual(random_program(rng, 1, 3), np.zeros(4), np.zeros((4, 3)), None)
+    save_checkpoint(tmp_path / "ck.json", RunState(1, [Island([best], rng, 6, best)], best))
+    assert load_checkpoint(tmp_path / "ck.json").best.metrics.shape == (4, 3)
+    data = json.loads((tmp_path / "ck.json").read_text())
+    data["best"]["metrics"] = "@@" + data["best"]["metrics"]
+    (tmp_path / "ck.json").write_text(json.dumps(data))
+    with pytest.raises(RunDirError, match="unreadable checkpoint .an array is not base64"):
         load_checkpoint(tmp_path / "ck.json")
 
 

@@ -10,6 +10,7 @@ separate :class:`Island` that could be stepped by its own worker.
 from __future__ import annotations
 
 import base64
+import binascii
 import json
 import os
 import time
@@ -507,9 +508,10 @@ def load_checkpoint(path: Path) -> RunState:
         )
     try:
         return _state_from_dict(data)
-    except (KeyError, IndexError, TypeError, ValueError) as exc:  # base64 errors are ValueErrors
+    except (KeyError, IndexError, TypeError, ValueError) as exc:  # binascii.Error is a ValueError
+        reason = "an array is not base64" if isinstance(exc, binascii.Error) else "a field is missing or malformed"
         raise RunDirError(
-            f"{path}: unreadable checkpoint ({exc.__class__.__name__}: damaged); delete it to start the run again"
+            f"{path}: unreadable checkpoint ({reason}: {exc.__class__.__name__}); delete it to start the run again"
         ) from None
 
 
