@@ -510,9 +510,7 @@ def load_checkpoint(path: Path) -> RunState:
         return _state_from_dict(data)
     except (KeyError, IndexError, TypeError, ValueError) as exc:  # binascii.Error is a ValueError
         reason = "an array is not base64" if isinstance(exc, binascii.Error) else "a field is missing or malformed"
-        raise RunDirError(
-            f"{path}: unreadable checkpoint ({reason}: {exc.__class__.__name__}); delete it to start the run again"
-        ) from None
+        raise RunDirError(f"{path}: unreadable checkpoint ({reason}); delete it to start the run again") from None
 
 
 def _state_from_dict(data: dict) -> RunState:
