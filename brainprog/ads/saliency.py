@@ -154,10 +154,21 @@ def effective_key(program: Program) -> str:
     )
 
 
+def visual_map_tree(program: Program, cm: str):
+    """The tree of ``program`` that makes the visual map of ``cm``; None for CM_I (its map is ``VM_I``)."""
+    return None if cm == "CM_I" else program.tree(KIND_OF_CM[cm])
+
+
+def visual_map(tree, terminals, *, stacked: bool = False) -> np.ndarray:
+    """The visual map of :func:`visual_map_tree` ``tree`` on ``terminals`` (``stacked``: see
+    :func:`~brainprog.programs.trees.evaluate_tree`): ``VM_I`` when ``tree`` is None."""
+    return terminals["VM_I"] if tree is None else evaluate_tree(tree, terminals, stacked=stacked)
+
+
 def map_keys(program: Program, needed) -> dict:
     """The key of the visual map of each CM in ``needed``: ``VM_I``, or the key of the tree that makes it."""
-    kept = [cm for cm in CONSPICUITY_MAPS if cm in needed]
-    return {cm: "VM_I" if cm == "CM_I" else tree_key(program.tree(KIND_OF_CM[cm])) for cm in kept}
+    trees = {cm: visual_map_tree(program, cm) for cm in CONSPICUITY_MAPS if cm in needed}
+    return {cm: "VM_I" if tree is None else tree_key(tree) for cm, tree in trees.items()}
 
 
 def terminal_identity(name: str, keys: dict) -> tuple:
@@ -175,8 +186,7 @@ def _conspicuity_maps(program: Program, terminals: ImageTerminals, params: Strea
     for cm, key in keys.items():
         value = memo.get((key, None))
         if value is None:
-            visual_map = terminals["VM_I"] if cm == "CM_I" else evaluate_tree(program.tree(KIND_OF_CM[cm]), terminals)
-            value = params.conspicuity(visual_map)
+            value = params.conspicuity(visual_map(visual_map_tree(program, cm), terminals))
             memo[(key, None)] = value
         maps[cm] = value
     return maps

@@ -119,10 +119,7 @@ def _pyr_down(image):
     if image.ndim == 2:
         return cv2.pyrDown(image, dstsize=size)
     if h * w >= _TALL_PIXELS:  # a large image is cheaper one call at a time than framed and copied
-        out = np.empty((len(image), size[1], size[0]), image.dtype)
-        for one, result in zip(image, out):
-            result[...] = cv2.pyrDown(one, dstsize=size)
-        return out
+        return _each(image, (size[1], size[0]), lambda one: cv2.pyrDown(one, dstsize=size))
     framed = _framed_rows(h)
     tall = image[:, framed].reshape(-1, w)
     rows = len(framed) // 2
@@ -178,9 +175,15 @@ def resize_to(image, shape):
     size = (shape[1], shape[0])
     if image.ndim == 2:
         return cv2.resize(image, size, interpolation=cv2.INTER_LINEAR)
-    out = np.empty((len(image), *shape), image.dtype)
-    for one, result in zip(image, out):  # as channels of one array, the numbers differ
-        result[...] = cv2.resize(one, size, interpolation=cv2.INTER_LINEAR)
+    # as channels of one array, the numbers differ
+    return _each(image, shape, lambda one: cv2.resize(one, size, interpolation=cv2.INTER_LINEAR))
+
+
+def _each(stack, shape, step):
+    """``step`` (one image to one image of (height, width) ``shape``) of each image of a stack, as a stack."""
+    out = np.empty((len(stack), *shape), stack.dtype)
+    for one, result in zip(stack, out):
+        result[...] = step(one)
     return out
 
 

@@ -459,7 +459,7 @@ def _individual_from_dict(data: dict) -> Individual:
 
 
 def _array_text(values: np.ndarray) -> str:
-    """A float array as base64 of its little-endian float64 bytes: exact, and ~15x cheaper to write than a list."""
+    """A float array as base64 of its little-endian float64 bytes: exact, and far cheaper to encode than a list."""
     return base64.b64encode(np.ascontiguousarray(values, dtype="<f8").tobytes()).decode("ascii")
 
 

@@ -11,7 +11,6 @@ import numpy as np
 
 from brainprog.ads import skeleton
 from brainprog.ads.saliency import (
-    KIND_OF_CM,
     ImageTerminals,
     StreamParams,
     cached_centre_prior,
@@ -19,6 +18,8 @@ from brainprog.ads.saliency import (
     saliency,
     stacked_terminal,
     terminal_identity,
+    visual_map,
+    visual_map_tree,
 )
 from brainprog.allocator import keep_freed_memory
 from brainprog.datasets.videos import mask_centroid
@@ -206,9 +207,10 @@ def _score_shard(programs, stack, params, indices, budgets, thresholds):
                 continue
             for column, index in enumerate(chunk):
                 terminals, memo = caches.image(index)
-                found = _proto_region(plan.program, images[index], params, terminals, memo, threshold)
+                scores[row, start + column] = image_metrics(
+                    plan.program, images[index], masks[index], params, terminals, memo, threshold=threshold
+                )
                 caches.keep(index, terminals)
-                scores[row, start + column] = _region_metrics(found, masks[index])
     return scores, caches.counts()
 
 
@@ -273,7 +275,7 @@ def _chunk_maps(plans, contexts, params) -> tuple[dict, set]:
                 terminals = whole
             else:
                 terminals = _StackedTerminals([contexts[column][0] for column in todo])
-            tree = None if cm == "CM_I" else program.tree(KIND_OF_CM[cm])
+            tree = visual_map_tree(program, cm)
             for column, value in zip(todo, _visual_map_cms(tree, terminals, params)):
                 maps[key][column] = value
                 if value is not None:
@@ -304,15 +306,14 @@ def _visual_map_cms(tree, terminals: _StackedTerminals, params) -> list:
     """
     try:
         with np.errstate(all="ignore"):
-            visual_maps = terminals["VM_I"] if tree is None else evaluate_tree(tree, terminals, stacked=True)
-            return [cm.copy() for cm in params.conspicuity(visual_maps)]
+            return [cm.copy() for cm in params.conspicuity(visual_map(tree, terminals, stacked=True))]
     except NUMERIC_FAILURES:
         pass
     cms = []
     for one in terminals.images:
         try:
             with np.errstate(all="ignore"):
-                cms.append(params.conspicuity(one["VM_I"] if tree is None else evaluate_tree(tree, one)))
+                cms.append(params.conspicuity(visual_map(tree, one)))
         except NUMERIC_FAILURES:
             cms.append(None)
     return cms
