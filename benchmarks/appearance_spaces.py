@@ -22,7 +22,7 @@ from teach_track import Decoded  # noqa: E402
 
 from brainprog.protocol.teaching import read_teaching_frames, teach  # noqa: E402
 from brainprog.tracking.appearance import AppearanceModel  # noqa: E402
-from brainprog.tracking.attention import Attention, teaching_offset  # noqa: E402
+from brainprog.tracking.attention import Attention, box_offset  # noqa: E402
 from brainprog.tracking.scoring import evaluate  # noqa: E402
 from brainprog.tracking.trackers import make_tracker  # noqa: E402
 
@@ -53,15 +53,17 @@ def main(argv=None) -> int:
                 combination = replace(refit.combination, mode=mode)
                 attention = Attention(refit, combination=combination)
                 combined = [attention.combine(attention.maps(image)) for image in frames.images]
-                refit.offsets[mode] = teaching_offset(
+                refit.box_offsets[mode] = box_offset(
                     combined, frames.masks, gate=refit.gate, localisation=refit.localisation
                 )
                 tracker = make_tracker("open", attention=Attention(refit, combination=combination))
                 _, summary = evaluate(tracker, source, start_frame=args.teach)
-                results.setdefault((space, bins, mode), []).append((summary["inside_rate"], summary["precision_20px"]))
-                line += f" {summary['inside_rate']:.2f}/{summary['precision_20px']:.2f}"
+                results.setdefault((space, bins, mode), []).append(
+                    (summary["inside_rate"], summary["centroid_precision_20px"])
+                )
+                line += f" {summary['inside_rate']:.2f}/{summary['centroid_precision_20px']:.2f}"
         print(line, flush=True)
-    print("\n| space | bins | combination | inside_rate | precision_20px |\n|---|---|---|---|---|")
+    print("\n| space | bins | combination | inside_rate | centroid_precision_20px |\n|---|---|---|---|---|")
     for (space, bins, mode), values in results.items():
         mean = np.asarray(values).mean(axis=0)
         print(f"| {space} | {bins} | {mode} | {mean[0]:.3f} | {mean[1]:.3f} |")

@@ -1,16 +1,20 @@
 """Teach-then-track on the shared DAVIS sequences (benchmarks/RESULTS.md, "Teach, then track").
 
 For every sequence: teach a model on frames 0..T-1 (``--teach T``; 10, or 1 for the DAVIS
-semi-supervised setting), then score, from frame T on and through the one scorer, every
-combination (bu, td, fixed, dynamic, product, evolved, ensemble) gated and not, with the
-open, closed and Kalman filters, the appearance update switched off, the box sized by the
-region's extent instead of its area, CSRT and KCF given the
-last teaching frame's box, the frame centre and the frozen last teaching centroid.
+semi-supervised setting), then score, from frame T on and through the one scorer (OTB box
+measures, DAVIS J and F, the gaze point; :mod:`brainprog.tracking.scoring`), the default taught
+tracker (``--variants default``) or every combination (bu, td, fixed, dynamic, product, evolved,
+ensemble) gated and not, with the open, closed and Kalman filters, the appearance update switched
+off and the box sized by the region's extent (``--variants all``); beside them every OpenCV
+tracker that needs no downloaded weights, given the last teaching frame's truth box, the floors
+(frozen box, frame centre) and the oracles (truth box, truth centroid). Every tracker's gaze
+point is also scored moved by the teaching frames' offset (``*_offset`` columns).
 With ``--field``, only the default tracker (``ensemble``, gated, open loop) is scored, without
 and with the dynamic neural field (:mod:`brainprog.tracking.field`) at several settings, beside
 the same baselines.
 
     python benchmarks/teach_track.py --teach 10 --out results/teach_track/teach10
+    python benchmarks/teach_track.py --teach 10 --variants all --out results/teach_track/teach10_all
     python benchmarks/teach_track.py --teach 10 --field --out results/teach_track/field10
 
 Frames are decoded once per sequence and not timed; fps is each tracker's own work per
@@ -31,14 +35,16 @@ import cv2
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine  # noqa: E402
 
-from brainprog.datasets.videos import mask_centroid, open_video  # noqa: E402
+from brainprog.datasets.videos import open_video  # noqa: E402
 from brainprog.protocol.teaching import read_teaching_frames, teach  # noqa: E402
 from brainprog.tracking.attention import COMBINATIONS, Attention, with_settings  # noqa: E402
 from brainprog.tracking.field import FieldParams  # noqa: E402
+from brainprog.tracking.references import full_masks, gaze_offset, reference_trackers  # noqa: E402
 from brainprog.tracking.scoring import evaluate  # noqa: E402
-from brainprog.tracking.trackers import FixedPointTracker, make_tracker  # noqa: E402
+from brainprog.tracking.tables import TABLE_COLUMNS  # noqa: E402
+from brainprog.tracking.trackers import OPENCV_TRACKERS, make_tracker  # noqa: E402
 
-KEYS = ("inside_rate", "precision_20px", "success_rate", "mean_center_error_px", "mean_f", "lost_rate", "fps")
+KEYS = (*TABLE_COLUMNS, "inside_rate_offset", "centroid_precision_20px_offset")
 
 
 class Decoded:
@@ -67,8 +73,11 @@ FIELD_VARIANTS = {
 """``--field``: the default tracker without and with the neural field (label: field settings)."""
 
 
-def variants():
-    """(label, filter, settings of :func:`with_settings`) of every taught tracker measured."""
+def variants(which: str):
+    """(label, filter, settings of :func:`with_settings`) of the taught trackers measured."""
+    yield "taught", "open", {}
+    if which == "default":
+        return
     for mode in COMBINATIONS:
         for gate in (True, False):
             yield f"{mode}{'' if gate else ' ungated'}", "open", {"combination": mode, "gate": gate}
@@ -89,6 +98,7 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--only", nargs="*", help="sequence names to run (default all davis2016-*)")
     parser.add_argument("--field", action="store_true", help="score the default tracker with and without the field")
+    parser.add_argument("--variants", choices=("default", "all"), default="default", help="taught trackers scored")
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -102,7 +112,7 @@ def main(argv=None) -> int:
         began = time.perf_counter()
         model = teach(frames, budget_seconds=args.budget, seed=args.seed, jobs=args.jobs)
         taught = time.perf_counter() - began
-        last = source.frames[args.teach - 1]
+        offset = gaze_offset(full_masks(source, range(args.teach)))
         if args.field:
             trackers = [
                 (label, make_tracker("open", attention=Attention(model, neural_field=params)))
@@ -111,25 +121,24 @@ def main(argv=None) -> int:
         else:
             trackers = [
                 (label, make_tracker(name, attention=Attention(model, **with_settings(model, **settings))))
-                for label, name, settings in variants()
+                for label, name, settings in variants(args.variants)
             ]
-        trackers += [(name, make_tracker(name)) for name in ("csrt", "kcf")]
-        trackers += [
-            ("frame centre", FixedPointTracker("centre", ((source.size[0] - 1) / 2, (source.size[1] - 1) / 2))),
-            ("frozen last taught centroid", FixedPointTracker("frozen", mask_centroid(last.truth.mask))),
-        ]
+        trackers += reference_trackers(source, args.teach, opencv=OPENCV_TRACKERS)
         for label, tracker in trackers:
-            _, summary = evaluate(tracker, source, start_frame=args.teach)
+            _, summary = evaluate(tracker, source, start_frame=args.teach, gaze_offset=offset)
             row = {"sequence": source.name, "tracker": label, **{key: summary[key] for key in KEYS}}
             rows.append(row)
         best = [
             r
             for r in rows
-            if r["sequence"] == source.name and r["tracker"] in ("ensemble", "ensemble + field", "fixed", "csrt")
+            if r["sequence"] == source.name and r["tracker"] in ("taught", "ensemble", "ensemble + field", "csrt")
         ]
         print(
-            f"{source.name:30s} taught in {taught:.1f} s "
-            + "  ".join(f"{r['tracker']} {r['inside_rate']:.2f}/{r['precision_20px']:.2f}" for r in best),
+            f"{source.name:30s} taught in {taught:.1f} s; OTB P@20/AUC, inside: "
+            + "  ".join(
+                f"{r['tracker']} {r['otb_precision_20px']:.2f}/{r['otb_success_auc']:.2f}, {r['inside_rate']:.2f}"
+                for r in best
+            ),
             flush=True,
         )
         (args.out / f"{source.name}_teaching.json").write_text(json.dumps(model.meta, indent=1))

@@ -109,8 +109,10 @@ def track(
 
     The detector runs at ``resolution`` (width, height), by default the one the program was evolved at.
 
-    Returns the summary (``precision_20px``, ``inside_rate``, ``success_rate``, ``fps``, ...);
-    with ``out``, also writes the files ``brainprog track`` writes there.
+    Returns the summary, scored in the field's conventions (``otb_precision_20px``,
+    ``otb_success_auc``, ``davis_j``, ``davis_f``, ``inside_rate``, ``centroid_precision_20px``,
+    ``fps``, ...; see :mod:`brainprog.tracking.scoring`); with ``out``, also writes the files
+    ``brainprog track`` writes there.
     """
     from brainprog.datasets.videos import open_video
     from brainprog.tracking.detectors import load_detectors

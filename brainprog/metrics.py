@@ -1,8 +1,10 @@
 """Every measure of agreement with ground truth, in one place.
 
 Masks: with P the predicted region and G the truth, precision |P∩G|/|P|, recall |P∩G|/|G|,
-F = 2PR/(P+R) (α = 1/2, papers/001), each 0 where its denominator is 0. Boxes ``(x, y, w, h)``:
-IoU. Curves follow the OTB conventions: precision at t px is the share of errors ≤ t (a NaN
+F = 2PR/(P+R) (α = 1/2, papers/001), each 0 where its denominator is 0; the DAVIS region
+similarity J (IoU) and boundary measure F (:func:`boundary_f`, Perazzi et al., CVPR 2016).
+Boxes ``(x, y, w, h)``: IoU. Curves follow the OTB conventions (Wu et al., CVPR 2013, as
+pysot and got10k compute them): precision at t px is the share of centre errors ≤ t (a NaN
 error fails), success at t the share of IoUs > t.
 """
 
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import cv2
 import numpy as np
 
 from brainprog.datasets.videos import Box
@@ -20,6 +23,8 @@ SUCCESS_THRESHOLDS = np.linspace(0.0, 1.0, 21)
 """IoU thresholds of the success curve (OTB)."""
 PRECISION_AT = 20.0
 """The reported precision threshold (px)."""
+BOUNDARY_TOLERANCE = 0.008
+"""DAVIS boundary tolerance, as a share of the image diagonal (8 px at 854x480)."""
 
 
 def _counts(predicted: np.ndarray, truth: np.ndarray) -> tuple[float, float, float]:
@@ -63,6 +68,45 @@ def region_scores(predicted: np.ndarray, truth: np.ndarray) -> dict[str, float]:
         "fp_pct": fp * share,
         "fn_pct": fn * share,
     }
+
+
+def boundary_map(mask: np.ndarray) -> np.ndarray:
+    """The one-pixel boundary of a boolean mask, as the DAVIS toolkit's ``seg2bmap`` draws it.
+
+    A pixel is on the boundary when it differs from its right, lower or lower-right neighbour
+    (last row: from its right neighbour; last column: from its lower one; the corner never).
+    """
+    seg = np.asarray(mask, bool)
+    east, south, south_east = np.zeros_like(seg), np.zeros_like(seg), np.zeros_like(seg)
+    east[:, :-1] = seg[:, 1:]
+    south[:-1, :] = seg[1:, :]
+    south_east[:-1, :-1] = seg[1:, 1:]
+    edges = (seg ^ east) | (seg ^ south) | (seg ^ south_east)
+    edges[-1, :] = seg[-1, :] ^ east[-1, :]
+    edges[:, -1] = seg[:, -1] ^ south[:, -1]
+    edges[-1, -1] = False
+    return edges
+
+
+def boundary_f(predicted: np.ndarray, truth: np.ndarray, *, tolerance: float = BOUNDARY_TOLERANCE) -> float:
+    """DAVIS boundary measure F of a predicted mask against a truth mask (``db_eval_boundary``).
+
+    Boundaries (:func:`boundary_map`) match within a disk of radius ceil(``tolerance`` × the
+    image diagonal) px; F = 2PR/(P+R) of the boundary precision P and recall R. An empty
+    predicted boundary has P = 1, an empty truth boundary R = 1 (so two empty masks give 1 and
+    an empty prediction of a present object gives 0), as in the benchmark's code.
+    """
+    radius = int(np.ceil(tolerance * np.linalg.norm(predicted.shape)))
+    disk = (np.hypot(*np.mgrid[-radius : radius + 1, -radius : radius + 1]) <= radius).astype(np.uint8)
+    found, actual = boundary_map(predicted), boundary_map(truth)
+    n_found, n_actual = int(np.count_nonzero(found)), int(np.count_nonzero(actual))
+    if n_found == 0 or n_actual == 0:
+        return 1.0 if n_found == n_actual else 0.0
+    near_found = cv2.dilate(found.view(np.uint8), disk).view(bool)
+    near_actual = cv2.dilate(actual.view(np.uint8), disk).view(bool)
+    precision = np.count_nonzero(found & near_actual) / n_found
+    recall = np.count_nonzero(actual & near_found) / n_actual
+    return 2.0 * precision * recall / (precision + recall) if precision + recall else 0.0
 
 
 def box_iou(a: Box | None, b: Box | None) -> float:

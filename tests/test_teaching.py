@@ -264,10 +264,12 @@ def test_a_lost_frame_scores_as_a_miss(swan):
     shape = frame.truth.mask.shape
     held = score_frame(TrackStep(0, centroid, box, None, False, 0.01, "track"), truth, shape)
     lost = score_frame(TrackStep(1, centroid, box, None, True, 0.01, "lost"), truth, shape)
-    assert held.inside and held.center_error == pytest.approx(0.0) and held.iou == 1.0
-    assert lost.inside is False and lost.iou == 0.0 and lost.center_error == pytest.approx(0.0)
+    assert held.inside and held.centroid_error == pytest.approx(0.0) and held.iou == 1.0
+    assert lost.inside is False and lost.iou == 0.0 and lost.centroid_error == pytest.approx(0.0)
+    assert lost.otb_center_error == 0.0 and lost.davis_j == 0.0 and lost.davis_f == 0.0
     summary = summarize([held, lost])
-    assert summary["inside_rate"] == 0.5 and summary["precision_20px"] == 0.5 and summary["success_rate"] == 0.5
+    assert summary["inside_rate"] == 0.5 and summary["centroid_precision_20px"] == 0.5
+    assert summary["otb_precision_20px"] == 0.5 and summary["otb_success_rate"] == 0.5
 
 
 def test_start_frame_gives_box_trackers_the_previous_truth(swan):
@@ -294,8 +296,9 @@ def test_teach_then_track_cli(tmp_path, sample_dir, capsys):
         assert (out / name).is_file()
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scored_from_frame"] == 10 and summary["frames"] == 15 and summary["scored_frames"] == 15
-    for key in ("inside_rate", "precision_20px", "success_rate", "mean_center_error_px", "mean_f", "fps"):
+    for key in ("inside_rate", "otb_precision_20px", "otb_success_auc", "davis_j", "davis_f", "mean_f", "fps"):
         assert summary[key] is not None
+    assert summary["gaze_offset"] is not None and summary["inside_rate_offset"] is not None
     again = tmp_path / "again"
     assert (
         main(
@@ -308,7 +311,8 @@ def test_teach_then_track_cli(tmp_path, sample_dir, capsys):
         == 0
     )
     replay = json.loads((again / "summary.json").read_text())
-    assert replay["inside_rate"] == summary["inside_rate"] and replay["precision_20px"] == summary["precision_20px"]
+    assert replay["inside_rate"] == summary["inside_rate"]
+    assert replay["otb_success_auc"] == summary["otb_success_auc"]
     capsys.readouterr()
     with pytest.raises(SystemExit) as exited:  # argparse rejects the value
         main(["teach", "--video", video, "--frames", "0", "--out", str(tmp_path / "x"), "--bins", "1"])

@@ -114,9 +114,9 @@ def test_open_loop_follows_square_on_disk(tmp_path):
     source = open_video(write_davis(tmp_path / "square", centres))
     scores, summary = evaluate(make_tracker("open", BrightDetector()), source)
     assert summary["frames"] == 20 and summary["lost_frames"] == 0
-    assert summary["mean_center_error_px"] < 1.0
-    assert summary["precision_20px"] == 1.0 and summary["inside_rate"] == 1.0
-    assert summary["success_rate"] == 1.0 and summary["davis_j"] > 0.9
+    assert summary["centroid_error_px"] < 1.0 and summary["otb_center_error_px"] < 1.0
+    assert summary["otb_precision_20px"] == 1.0 and summary["inside_rate"] == 1.0
+    assert summary["otb_success_rate"] == 1.0 and summary["davis_j"] > 0.9 and summary["davis_f"] > 0.9
 
 
 def test_bp_tracker_needs_no_initial_box():

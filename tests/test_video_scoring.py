@@ -15,12 +15,13 @@ from test_tracking import linear_path, write_davis
 
 from brainprog.cli import main
 from brainprog.datasets.videos import Frame, GroundTruth
-from brainprog.metrics import box_iou, box_mask, precision_curve, region_scores, success_curve
+from brainprog.metrics import boundary_f, box_iou, box_mask, precision_curve, region_scores, success_curve
 from brainprog.records import write_json
 from brainprog.tracking.outputs import read_frames_csv, write_frames_csv
 from brainprog.tracking.plots import errors_figure, precision_figure, save_figure, success_figure, trajectory_figure
 from brainprog.tracking.rendering import AnnotatedVideo
 from brainprog.tracking.scoring import line_fit, score_frame, summarize, trajectory_stats
+from brainprog.tracking.tables import TABLE_COLUMNS
 from brainprog.tracking.trackers import TrackStep
 
 SHAPE = (8, 8)
@@ -81,49 +82,145 @@ def test_region_shares_add_to_100(predicted, truth):
 
 
 def test_score_frame_with_mask_truth():
-    truth = GroundTruth.from_mask(square(2, 2, 4))  # centroid (3.5, 3.5)
+    truth = GroundTruth.from_mask(square(2, 2, 4))  # centroid (3.5, 3.5), box centre (3.5, 3.5)
     score = score_frame(step((6.5, 7.5), box=(2, 2, 4, 4), mask=square(2, 2, 4)), truth, SHAPE)
-    assert score.scored and score.center_error == pytest.approx(5.0)  # 3-4-5
-    assert score.inside is False and score.iou == 1.0 and score.f == 1.0 and score.j == 1.0
+    assert score.scored and score.centroid_error == pytest.approx(5.0)  # 3-4-5
+    assert score.otb_center_error == 0.0 and score.region == "mask"
+    assert score.inside is False and score.iou == 1.0 and score.f == 1.0 and score.davis_j == 1.0
+    assert score.davis_f == 1.0
     inside = score_frame(step((4.4, 2.0)), truth, SHAPE)
     assert inside.inside is True and inside.iou == 0.0 and inside.f == 0.0
-    assert math.isnan(inside.j)  # no estimated mask
+    assert inside.davis_j == 0.0 and inside.davis_f == 0.0  # no region at all
+    assert math.isnan(inside.otb_center_error)  # no box
 
 
-def test_one_truth_per_frame_whatever_the_tracker_reports():
+def test_each_convention_judges_what_the_tracker_outputs():
     """An L: a 2x6 bar (x 0..1) plus a 4x2 foot (x 2..5, y 4..5), 20 pixels. Centroid
-    (34/20, 66/20) = (1.7, 3.3); box (0, 0, 6, 6) with centre (2.5, 2.5). A box tracker and
-    a mask tracker at the same point get the same error, against the mask centroid."""
+    (34/20, 66/20) = (1.7, 3.3); box (0, 0, 6, 6) with centre (2.5, 2.5). The true box is a
+    perfect OTB answer whatever the shape; its centre is 0.8√2 px from the centroid (gaze)."""
     mask = np.zeros(SHAPE, bool)
     mask[0:6, 0:2] = True
     mask[4:6, 2:6] = True
     truth = GroundTruth.from_mask(mask)
-    with_mask = score_frame(step((2.5, 2.5), box=(0, 0, 6, 6), mask=mask), truth, SHAPE)
-    assert (with_mask.truth_x, with_mask.truth_y) == (pytest.approx(1.7), pytest.approx(3.3))
-    assert with_mask.center_error == pytest.approx(math.hypot(0.8, 0.8))
     boxed = score_frame(step((2.5, 2.5), box=(0, 0, 6, 6)), truth, SHAPE)
     assert (boxed.truth_x, boxed.truth_y) == (pytest.approx(1.7), pytest.approx(3.3))
-    assert boxed.center_error == with_mask.center_error
+    assert boxed.otb_center_error == 0.0 and boxed.iou == 1.0
+    assert boxed.centroid_error == pytest.approx(math.hypot(0.8, 0.8)) and boxed.inside is False
+    assert boxed.region == "box" and boxed.davis_j == pytest.approx(20 / 36)
+    with_mask = score_frame(step((1.7, 3.3), box=(0, 0, 6, 6), mask=mask), truth, SHAPE)
+    # the centroid of an L lies outside it (pixel (2, 3)): the gaze keeps both tests for this reason
+    assert with_mask.centroid_error == pytest.approx(0.0) and with_mask.inside is False
+    assert with_mask.davis_j == 1.0 and with_mask.otb_center_error == 0.0
 
 
 def test_score_frame_with_box_truth_and_no_estimate():
     truth = GroundTruth(box=(2, 2, 4, 4))  # centre (3.5, 3.5)
     boxed = score_frame(step((5.4, 3.0), box=(2, 2, 2, 4)), truth, SHAPE)
     assert boxed.inside is True and boxed.iou == pytest.approx(0.5)
+    assert boxed.otb_center_error == pytest.approx(1.0)  # box centre (2.5, 3.5)
+    assert math.isnan(boxed.davis_j) and math.isnan(boxed.davis_f)  # OTB truth: no mask
     assert boxed.f == pytest.approx(2 / 3) and boxed.tp_pct == pytest.approx(50.0)
     assert score_frame(step((5.6, 3.0)), truth, SHAPE).inside is False
     none = score_frame(step(None, lost=True), truth, SHAPE)
-    assert none.scored and math.isnan(none.center_error) and none.inside is False
+    assert none.scored and math.isnan(none.centroid_error) and none.inside is False
     assert none.iou == 0.0 and none.fn_pct == 100.0
 
 
 def test_frames_without_truth_are_not_scored():
     score = score_frame(step((1, 1)), GroundTruth(), SHAPE)
-    assert not score.scored and score.inside is None and math.isnan(score.center_error)
+    assert not score.scored and score.inside is None and math.isnan(score.centroid_error)
     summary = summarize([score])
     assert summary["frames"] == 1 and summary["scored_frames"] == 0
-    assert summary["precision_20px"] is None and summary["inside_rate"] is None
+    assert summary["otb_precision_20px"] is None and summary["inside_rate"] is None
+    assert summary["davis_j"] is None and summary["davis_jf"] is None
     assert summary["fps"] == pytest.approx(10.0)
+
+
+def _pysot_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """pysot's ``overlap_ratio`` (pysot/utils/statistics.py), written from its formula."""
+    left = np.maximum(a[:, 0], b[:, 0])
+    right = np.minimum(a[:, 0] + a[:, 2] - 1, b[:, 0] + b[:, 2] - 1)
+    top = np.maximum(a[:, 1], b[:, 1])
+    bottom = np.minimum(a[:, 1] + a[:, 3] - 1, b[:, 1] + b[:, 3] - 1)
+    intersect = np.maximum(0, right - left + 1) * np.maximum(0, bottom - top + 1)
+    union = a[:, 2] * a[:, 3] + b[:, 2] * b[:, 3] - intersect
+    return np.clip(intersect / union, 0, 1)
+
+
+def test_otb_measures_match_pysot_on_a_fixed_example():
+    """Six frames, truth and estimate boxes; pysot's success (IoU > t, t = 0:0.05:1) and precision
+    (centre x + (w - 1)/2 distance <= t px, t = 0..50) computed from its formulas."""
+    truth = np.array(
+        [[10, 10, 40, 30], [12, 10, 40, 30], [14, 11, 42, 30], [20, 12, 44, 32], [30, 14, 44, 32], [40, 15, 40, 30]],
+        float,
+    )
+    found = np.array(
+        [[10, 10, 40, 30], [15, 12, 38, 28], [30, 15, 40, 30], [60, 40, 30, 20], [31, 10, 50, 40], [10, 60, 40, 30]],
+        float,
+    )
+    shape = (120, 160)
+    scores = [
+        score_frame(step(None, box=tuple(f), index=i), GroundTruth(box=tuple(t)), shape)
+        for i, (t, f) in enumerate(zip(truth, found))
+    ]
+    summary = summarize(scores)
+    iou = _pysot_overlap(truth, found)
+    thresholds = np.arange(0, 1.05, 0.05)
+    success = np.array([np.mean(iou > t) for t in thresholds])
+    assert summary["otb_success_curve"] == pytest.approx(success.tolist())
+    assert summary["otb_success_auc"] == pytest.approx(success.mean())
+    assert summary["otb_success_rate"] == pytest.approx(np.mean(iou > 0.5))
+    centre = lambda b: np.stack([b[:, 0] + (b[:, 2] - 1) / 2, b[:, 1] + (b[:, 3] - 1) / 2], axis=1)  # noqa: E731
+    distance = np.linalg.norm(centre(truth) - centre(found), axis=1)
+    precision = np.array([np.mean(distance <= t) for t in np.arange(0, 51)])
+    assert summary["otb_precision_curve"] == pytest.approx(precision.tolist())
+    assert summary["otb_precision_20px"] == pytest.approx(precision[20])
+    assert summary["otb_center_error_px"] == pytest.approx(distance.mean())
+
+
+def _davis_boundary_reference(foreground: np.ndarray, truth: np.ndarray, bound_th: float = 0.008) -> float:
+    """The DAVIS toolkit's ``f_measure`` (davis2017 evaluation, from Perazzi et al.), written from its
+    formula with scikit-image's disk (the dilation by SciPy: the disk is symmetric)."""
+    from scipy.ndimage import binary_dilation
+    from skimage.morphology import disk
+
+    def seg2bmap(seg):
+        e, s_, se = np.zeros_like(seg), np.zeros_like(seg), np.zeros_like(seg)
+        e[:, :-1], s_[:-1, :], se[:-1, :-1] = seg[:, 1:], seg[1:, :], seg[1:, 1:]
+        b = seg ^ e | seg ^ s_ | seg ^ se
+        b[-1, :], b[:, -1] = seg[-1, :] ^ e[-1, :], seg[:, -1] ^ s_[:, -1]
+        b[-1, -1] = 0
+        return b
+
+    bound_pix = np.ceil(bound_th * np.linalg.norm(foreground.shape))
+    fg, gt = seg2bmap(foreground), seg2bmap(truth)
+    fg_dil, gt_dil = (binary_dilation(b, structure=disk(int(bound_pix))) for b in (fg, gt))
+    n_fg, n_gt = fg.sum(), gt.sum()
+    if n_fg == 0 and n_gt > 0:
+        precision, recall = 1, 0
+    elif n_fg > 0 and n_gt == 0:
+        precision, recall = 0, 1
+    elif n_fg == 0 and n_gt == 0:
+        precision, recall = 1, 1
+    else:
+        precision, recall = (fg & gt_dil).sum() / n_fg, (gt & fg_dil).sum() / n_gt
+    return 0.0 if precision + recall == 0 else 2 * precision * recall / (precision + recall)
+
+
+def test_davis_boundary_f_matches_the_benchmark_formula():
+    """Ellipses and a ring at 854x480 (tolerance 8 px) and at 64x48 (1 px), against the reference."""
+    for shape in ((480, 854), (48, 64)):
+        h, w = shape
+        yy, xx = np.mgrid[:h, :w]
+        truth = ((xx - w * 0.45) / (w * 0.2)) ** 2 + ((yy - h * 0.5) / (h * 0.3)) ** 2 <= 1
+        shifted = ((xx - w * 0.48) / (w * 0.22)) ** 2 + ((yy - h * 0.52) / (h * 0.25)) ** 2 <= 1
+        ring = shifted & ~(((xx - w * 0.48) / (w * 0.1)) ** 2 + ((yy - h * 0.52) / (h * 0.1)) ** 2 <= 1)
+        far = ((xx - w * 0.85) / (w * 0.05)) ** 2 + ((yy - h * 0.2) / (h * 0.05)) ** 2 <= 1
+        empty = np.zeros(shape, bool)
+        for predicted in (truth, shifted, ring, far, empty):
+            assert boundary_f(predicted, truth) == pytest.approx(_davis_boundary_reference(predicted, truth))
+        assert boundary_f(empty, empty) == 1.0 and boundary_f(truth, truth) == 1.0
+        assert boundary_f(far, truth) == 0.0 and 0.0 < boundary_f(shifted, truth) < 1.0
 
 
 def test_precision_and_success_curves():
@@ -169,14 +266,17 @@ def test_summarize_sequence():
     ]
     summary = summarize([score_frame(s, truth, shape) for s in steps])
     assert summary["frames"] == summary["scored_frames"] == 4
-    assert summary["precision_20px"] == 0.5
-    assert summary["mean_center_error_px"] == pytest.approx(15.0)  # over 3 estimates
+    assert summary["otb_precision_20px"] == 0.75  # box centres 0, 15 and 5 px off, then lost
+    assert summary["centroid_precision_20px"] == 0.5
+    assert summary["centroid_error_px"] == pytest.approx(15.0)  # over 3 estimates
+    assert summary["otb_center_error_px"] == pytest.approx((0 + 15 + 5) / 3)
     assert summary["inside_rate"] == 0.25
-    assert summary["success_rate"] == 0.25
-    assert summary["mean_iou"] == pytest.approx((1 + 0 + 1 / 3 + 0) / 4)
+    assert summary["otb_success_rate"] == 0.25
+    assert summary["otb_mean_iou"] == pytest.approx((1 + 0 + 1 / 3 + 0) / 4)
     assert summary["lost_frames"] == 1 and summary["lost_rate"] == 0.25
     assert summary["first_estimate_frame"] == 0 and summary["modes"] == {"detect": 4}
     assert summary["fps"] == pytest.approx(10.0) and summary["davis_j"] is None
+    assert summary["scorer"] == "otb-davis-gaze/2" and summary["davis_region"] == "box"
     assert summary["trajectory"]["n"] == 3 and summary["truth_trajectory"]["cov"] == [[0, 0], [0, 0]]
     assert summary["mean_f"] == pytest.approx((1 + 0 + 0.5 + 0) / 4)
 
@@ -199,8 +299,9 @@ def test_files_plots_and_annotated_video(tmp_path):
     summary = summarize(scores)
     write_frames_csv(scores, tmp_path / "frames.csv")
     rows = list(csv.DictReader((tmp_path / "frames.csv").open()))
-    assert len(rows) == 6 and rows[2]["center_error"] == "2" and rows[5]["lost"] == "1"
-    assert rows[0]["box_w"] == "8" and rows[0]["j"] == "1"
+    assert len(rows) == 6 and rows[2]["centroid_error"] == "2" and rows[5]["lost"] == "1"
+    assert rows[0]["box_w"] == "8" and rows[0]["davis_j"] == "1" and rows[0]["davis_f"] == "1"
+    assert rows[5]["davis_j"] == "0" and rows[2]["otb_center_error"] == "2"
     write_json(tmp_path / "s.json", {"x": math.nan, **summary})
     assert json.loads((tmp_path / "s.json").read_text())["x"] is None
     table = read_frames_csv(tmp_path / "frames.csv")
@@ -246,9 +347,9 @@ def test_track_verb_with_a_baseline(tmp_path, capsys):
     )
     assert code == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
-    for key in ("precision_20px", "inside_rate", "success_rate", "mean_center_error_px", "mean_f", "fps", "frames"):
+    for key in TABLE_COLUMNS:
         assert key in summary
-    assert summary["frames"] == 8 and summary["precision_20px"] == 1.0
+    assert summary["frames"] == 8 and summary["otb_precision_20px"] == 1.0
     for name in (
         "frames.csv",
         "summary.json",
@@ -261,7 +362,7 @@ def test_track_verb_with_a_baseline(tmp_path, capsys):
         assert (out / name).is_file(), name
     assert len(list(out.glob("annotated.*"))) == 1
     printed = capsys.readouterr().out
-    assert "square · csrt" in printed and "precision@20px 1.000" in printed
+    assert "square · csrt" in printed and "OTB box    precision@20px 1.000" in printed
 
 
 def test_track_verb_with_the_itti_program(tmp_path, capsys):
@@ -295,11 +396,16 @@ def test_bench_trackers_writes_tables(tmp_path, capsys):
     out = tmp_path / "bench"
     assert main(["bench-trackers", "--videos", str(videos), "--trackers", "mil", "csrt", "--out", str(out)]) == 0
     rows = list(csv.DictReader((out / "trackers.csv").open()))
-    assert [(r["sequence"], r["tracker"]) for r in rows] == [("a", "mil"), ("a", "csrt"), ("b", "mil"), ("b", "csrt")]
+    references = ["frozen box", "frame centre", "oracle: truth box", "oracle: truth centroid"]
+    names = ["mil", "csrt", *references]
+    assert [(r["sequence"], r["tracker"]) for r in rows] == [(s, n) for s in "ab" for n in names]
     means = list(csv.DictReader((out / "trackers_summary.csv").open()))
-    assert [(r["sequence"], r["tracker"]) for r in means] == [("mean", "mil"), ("mean", "csrt")]
-    csrt = [float(r["precision_20px"]) for r in rows if r["tracker"] == "csrt"]
-    assert float(means[1]["precision_20px"]) == pytest.approx((csrt[0] + csrt[1]) / 2)
+    assert [(r["sequence"], r["tracker"]) for r in means] == [("mean", n) for n in names]
+    csrt = [float(r["otb_precision_20px"]) for r in rows if r["tracker"] == "csrt"]
+    assert float(means[1]["otb_precision_20px"]) == pytest.approx((csrt[0] + csrt[1]) / 2)
+    oracle = means[names.index("oracle: truth box")]
+    assert float(oracle["otb_precision_20px"]) == 1.0 and float(oracle["otb_success_auc"]) == pytest.approx(20 / 21)
+    assert (out / "runs" / "a" / "oracle_truth_box" / "summary.json").is_file()
     markdown = (out / "trackers.md").read_text()
     assert "## Means over 2 sequences" in markdown and "| mean | csrt |" in markdown
 

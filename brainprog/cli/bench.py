@@ -15,6 +15,9 @@ from brainprog.cli.options import (
 from brainprog.cli.track import add_tracking_options, field_params
 from brainprog.tracking.registry import TRACKERS
 
+DEFAULT_TRACKERS = ("open", "closed", "kalman", "mil", "csrt", "kcf")
+"""The trackers ``bench-trackers`` runs unless ``--trackers`` names others."""
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -22,14 +25,23 @@ def register(subparsers) -> None:
         help="run every tracker on every sequence of a folder",
         description="Run trackers on every sequence of a folder; write one table (CSV and "
         "Markdown) with per-tracker means, and each run's summary as runs/SEQUENCE/TRACKER/summary.json "
-        "(with its precision and success curves, for brainprog report).",
+        "(with its precision and success curves, for brainprog report). Beside the chosen trackers, the "
+        "floors (frozen box, frame centre) and the oracles (truth box, truth centroid) are scored on the "
+        "same frames, so every metric's floor and ceiling are in the table.",
     )
     add_tracking_options(parser)
     parser.add_argument(
         "--videos", required=True, type=Path, help="folder of sequences (DAVIS/OTB folders or video files)"
     )
     parser.add_argument(
-        "--trackers", nargs="+", choices=tuple(TRACKERS), default=list(TRACKERS), help="trackers to run (default: all)"
+        "--trackers",
+        nargs="+",
+        choices=tuple(TRACKERS),
+        default=list(DEFAULT_TRACKERS),
+        help=f"trackers to run (default: {' '.join(DEFAULT_TRACKERS)}; OpenCV's legacy trackers on request)",
+    )
+    parser.add_argument(
+        "--no-references", action="store_true", help="do not score the floors and oracles beside the trackers"
     )
     parser.add_argument(
         "--out",
@@ -46,9 +58,18 @@ def run(args) -> int:
     from brainprog.records import write_json
     from brainprog.safety import output_folder
     from brainprog.tracking.detectors import load_detectors
+    from brainprog.tracking.references import reference_trackers
     from brainprog.tracking.registry import BP_TRACKERS
     from brainprog.tracking.scoring import evaluate
-    from brainprog.tracking.tables import BENCH_RUNS, TABLE_COLUMNS, fmt, markdown_table, mean_row, write_table_csv
+    from brainprog.tracking.tables import (
+        BENCH_RUNS,
+        TABLE_COLUMNS,
+        markdown_table,
+        mean_row,
+        reference_line,
+        safe_name,
+        write_table_csv,
+    )
     from brainprog.tracking.trackers import tracker_for
 
     report = human_output(args)
@@ -58,22 +79,28 @@ def run(args) -> int:
     needs_detector = any(name in BP_TRACKERS for name in args.trackers)
     detectors = load_detectors(args.program, args.resolution) if needs_detector else None
     neural_field = field_params(args)
-    rows = []
+    rows, names = [], []
     for source in sequences:
-        for name in args.trackers:
-            tracker = tracker_for(
-                name, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire, neural_field=neural_field
+        print(source.name, file=report)
+        trackers = [
+            (
+                name,
+                tracker_for(
+                    name, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire, neural_field=neural_field
+                ),
             )
+            for name in args.trackers
+        ]
+        if not args.no_references:
+            trackers += reference_trackers(source, args.start_frame, opencv=())
+        for name, tracker in trackers:
             _, summary = evaluate(tracker, source, start_frame=args.start_frame)
             summary = {"sequence": source.name, "tracker": name, "size": list(source.size), **summary}
-            write_json(out / BENCH_RUNS / source.name / name / "summary.json", summary)
+            write_json(out / BENCH_RUNS / source.name / safe_name(name) / "summary.json", summary)
             rows.append({"sequence": source.name, "tracker": name, **{key: summary[key] for key in TABLE_COLUMNS}})
-            print(
-                f"{source.name:28s} {name:7s} precision@20px {fmt(summary['precision_20px'])}"
-                f"  success {fmt(summary['success_rate'])}  fps {fmt(summary['fps'], 1)}",
-                file=report,
-            )
-    means = [mean_row(name, [r for r in rows if r["tracker"] == name]) for name in args.trackers]
+            names += [name] if name not in names else []
+            print(reference_line(name, summary, width=24), file=report)
+    means = [mean_row(name, [r for r in rows if r["tracker"] == name]) for name in names]
     write_table_csv(out / "trackers.csv", rows)
     write_table_csv(out / "trackers_summary.csv", means)
     settings = (

@@ -26,8 +26,8 @@ MAX_BINS = 64
 OBJECTIVES = ("f", "f,ms")
 """``--objectives``: the ``gp.objectives`` of both evolutions."""
 
-REFERENCES = ("csrt", "kcf", "frame centre", "frozen last taught centroid")
-"""The trackers ``teach`` scores beside the taught one (unless ``--no-references``)."""
+REFERENCES = "CSRT, KCF and MIL (given the last teaching frame's box), the frozen box, the frame centre and the oracles"
+"""What ``teach`` scores beside the taught tracker (unless ``--no-references``)."""
 
 
 def _frames(text: str) -> tuple[int, ...]:
@@ -83,31 +83,9 @@ def register(subparsers) -> None:
     )
     add_model_options(parser)
     add_field_options(parser)
-    parser.add_argument(
-        "--no-references", action="store_true", help="do not score CSRT, KCF, frame centre and frozen centroid"
-    )
+    parser.add_argument("--no-references", action="store_true", help=f"do not score the references ({REFERENCES})")
     add_json(parser)
     parser.set_defaults(func=run, reacquire=False)
-
-
-def _references(source, start: int) -> list:
-    """The reference trackers, scored from ``start`` like the taught one."""
-    from brainprog.datasets.videos import mask_centroid
-    from brainprog.tracking.trackers import FixedPointTracker, make_tracker
-
-    last = None
-    for frame in source:
-        if frame.index == start - 1:
-            last = frame
-            break
-    point = mask_centroid(last.truth.mask) if last.truth.mask is not None else last.truth.centre
-    width, height = source.size
-    return [
-        ("csrt", make_tracker("csrt")),
-        ("kcf", make_tracker("kcf")),
-        ("frame centre", FixedPointTracker("centre", ((width - 1) / 2, (height - 1) / 2))),
-        ("frozen last taught centroid", FixedPointTracker("frozen", point)),
-    ]
 
 
 def _write_fronts(out: Path, model, source, start: int, report) -> None:
@@ -158,13 +136,15 @@ def run(args) -> int:
     from brainprog.programs.export import write_all_forms
     from brainprog.programs.files import load_program_file
     from brainprog.protocol.teaching import read_teaching_frames, teach
+    from brainprog.records import write_json
     from brainprog.safety import output_folder
     from brainprog.tracking.appearance import save_appearance
     from brainprog.tracking.attention import Combination, save_model
+    from brainprog.tracking.outputs import REFERENCES_JSON
+    from brainprog.tracking.references import full_masks, gaze_offset, reference_trackers
     from brainprog.tracking.runner import track_to_folder
     from brainprog.tracking.scoring import evaluate
-    from brainprog.tracking.tables import fmt, format_summary
-    from brainprog.tracking.trackers import FixedPointTracker
+    from brainprog.tracking.tables import format_summary, reference_line
 
     report = human_output(args)
     source = open_video(args.video, masks=args.masks, boxes=args.boxes)
@@ -224,24 +204,22 @@ def run(args) -> int:
         "combination": tracker.attention.combination.mode,
         "teaching_frames": list(args.frames),
     }
-    _, summary = track_to_folder(tracker, source, args.out, settings=settings, start_frame=start)
+    offset = gaze_offset(full_masks(source, args.frames))
+    _, summary = track_to_folder(tracker, source, args.out, settings=settings, start_frame=start, gaze_offset=offset)
     print(format_summary(summary), file=report)
     references = {}
     if not args.no_references:
         print(
-            f"  references, scored on the same frames (from {start}; box trackers given frame {start - 1}'s box):",
+            f"  on the same frames (from {start}; box trackers given frame {start - 1}'s truth box; +offset: every "
+            f"gaze point moved by the teaching frames' offset {offset[0]:+.3f}, {offset[1]:+.3f} box):",
             file=report,
         )
-        for label, reference in _references(source, start):
-            _, result = evaluate(reference, source, start_frame=start)
-            references[label] = {k: result[k] for k in ("inside_rate", "precision_20px", "lost_frames", "fps")}
-            # a fixed point answers without looking at the frame: its fps says nothing
-            fps = "–" if isinstance(reference, FixedPointTracker) else fmt(result["fps"], 1)
-            print(
-                f"    {label:28s} inside {fmt(result['inside_rate'])}  precision@20px "
-                f"{fmt(result['precision_20px'])}  lost {result['lost_frames']}  fps {fps}",
-                file=report,
-            )
+        print(reference_line("taught", summary), file=report)
+        for label, reference in reference_trackers(source, start):
+            _, result = evaluate(reference, source, start_frame=start, gaze_offset=offset)
+            references[label] = {"tracker": label, **result}
+            print(reference_line(label, result), file=report)
+        write_json(args.out / REFERENCES_JSON, references)
     print(
         f"  wrote {args.out}/ (model.json, appearance.json, bottom_up.*, evolved.*, summary.json, frames.csv, "
         "plots, annotated video)",

@@ -38,8 +38,11 @@ TRACKER_METHODS = (
     "itti-topdown-context",
     "csrt",
     "kcf",
+    "mil",
     "frame-centre",
     "frozen",
+    "truth-box",
+    "truth-centroid",
 )
 """Methods scored on the sequences."""
 ROWS = (
@@ -52,11 +55,14 @@ ROWS = (
     ("Central ellipse / frame centre", "central-ellipse", "frame-centre"),
     ("CSRT", None, "csrt"),
     ("KCF", None, "kcf"),
-    ("Frozen last taught centroid", None, "frozen"),
+    ("MIL", None, "mil"),
+    ("Frozen last teaching box", None, "frozen"),
+    ("Oracle: the truth box", None, "truth-box"),
+    ("Oracle: the truth centroid, last teaching box's size", None, "truth-centroid"),
 )
 """The table's rows: label, image method, tracker method (None: not run on that part)."""
-FIXED_POINTS = ("frame-centre", "frozen")
-"""Tracker methods that answer one point without looking at the frame: their fps says nothing."""
+FIXED_POINTS = ("frame-centre", "frozen", "truth-box", "truth-centroid")
+"""Tracker methods that answer without looking at the frame: their fps says nothing."""
 GIVEN = {
     ("images", "evolved"): "training folds (evolution; the results folder's best run per fold)",
     ("images", "itti"): "nothing",
@@ -71,11 +77,34 @@ GIVEN = {
     ("trackers", "itti-topdown-context"): "teaching frames' masks (weights, network), open loop",
     ("trackers", "csrt"): "last teaching frame's box",
     ("trackers", "kcf"): "last teaching frame's box",
-    ("trackers", "frame-centre"): "nothing",
-    ("trackers", "frozen"): "last teaching frame's mask",
+    ("trackers", "mil"): "last teaching frame's box",
+    ("trackers", "frame-centre"): "last teaching box's size",
+    ("trackers", "frozen"): "last teaching frame's box",
+    ("trackers", "truth-box"): "every frame's truth box",
+    ("trackers", "truth-centroid"): "every frame's truth mask; last teaching box's size",
 }
-TRACKER_KEYS = ("inside_rate", "precision_20px", "success_rate", "mean_center_error_px", "lost_rate", "fps")
-"""Per-sequence numbers kept for every tracker."""
+TRACKER_KEYS = (
+    "otb_precision_20px",
+    "otb_success_auc",
+    "otb_success_rate",
+    "davis_j",
+    "davis_f",
+    "inside_rate",
+    "centroid_precision_20px",
+    "inside_rate_offset",
+    "centroid_precision_20px_offset",
+    "lost_rate",
+    "fps",
+)
+"""Per-sequence numbers kept for every tracker (``*_offset``: every gaze point moved by the teaching frames'
+offset, :func:`brainprog.tracking.scoring.evaluate`)."""
+REFERENCE_LABELS = {
+    "frame-centre": "frame centre",
+    "frozen": "frozen box",
+    "truth-box": "oracle: truth box",
+    "truth-centroid": "oracle: truth centroid",
+}
+"""The comparison's names of the references of :mod:`brainprog.tracking.references`."""
 
 
 def _resolution(name: str, value) -> None:
@@ -305,15 +334,15 @@ def tracker_sequences(part: TrackerPart, *, quick: bool) -> list[Path]:
 def _trackers(part: TrackerPart, source, frames, *, seed: int, log) -> list[tuple[str, object, dict]]:
     """(method, tracker, what its fit recorded) of every method for one sequence, fitted or taught on ``frames``."""
     from brainprog.ads.topdown import fit_images, fit_topdown
-    from brainprog.datasets.videos import mask_centroid
     from brainprog.protocol.teaching import teach
     from brainprog.tracking.attention import Attention
     from brainprog.tracking.detectors import ADSDetector, load_detectors
-    from brainprog.tracking.trackers import FixedPointTracker, make_tracker, tracker_for
+    from brainprog.tracking.references import reference_trackers
+    from brainprog.tracking.trackers import make_tracker, tracker_for
 
     trackers = []
     fits = None
-    width, height = source.size
+    references = dict(reference_trackers(source, frames.indices[-1] + 1, opencv=()))
     for method in part.methods:
         if method == "taught":
             began = time.perf_counter()
@@ -336,14 +365,10 @@ def _trackers(part: TrackerPart, source, frames, *, seed: int, log) -> list[tupl
             fitted = {"teach_e_roi_bottom_up": weights.fit["mean_e_roi_bottom_up"]}
             fitted["teach_e_roi_fitted"] = weights.fit["mean_e_roi_fitted"]
             trackers.append((method, make_tracker("open", detector), fitted))
-        elif method in ("csrt", "kcf"):
+        elif method in ("csrt", "kcf", "mil"):
             trackers.append((method, make_tracker(method), {}))
-        elif method == "frame-centre":
-            trackers.append((method, FixedPointTracker("centre", ((width - 1) / 2, (height - 1) / 2)), {}))
         else:
-            last = next(f for f in source if f.index == frames.indices[-1])
-            point = mask_centroid(last.truth.mask) if last.truth.mask is not None else last.truth.centre
-            trackers.append((method, FixedPointTracker("frozen", point), {}))
+            trackers.append((method, references[REFERENCE_LABELS[method]], {}))
     return trackers
 
 
@@ -351,7 +376,9 @@ def compare_trackers(part: TrackerPart, *, seed: int, quick: bool, log=print) ->
     """One row per (sequence, method) with :data:`TRACKER_KEYS`, scored from the frame after teaching."""
     from brainprog.datasets.videos import open_video
     from brainprog.protocol.teaching import parse_frames, read_teaching_frames
+    from brainprog.tracking.references import full_masks, gaze_offset
     from brainprog.tracking.scoring import evaluate
+    from brainprog.tracking.tables import reference_line
 
     indices = parse_frames(part.teaching_frames)
     start = indices[-1] + 1
@@ -360,13 +387,11 @@ def compare_trackers(part: TrackerPart, *, seed: int, quick: bool, log=print) ->
         source = open_video(path)
         log(f"  {source.name} ({len(source)} frames, scored from {start})")
         frames = read_teaching_frames(source, indices, resolution=tuple(part.resolution))
+        offset = gaze_offset(full_masks(source, indices))
         for method, tracker, fitted in _trackers(part, source, frames, seed=seed, log=log):
-            _, summary = evaluate(tracker, source, start_frame=start)
+            _, summary = evaluate(tracker, source, start_frame=start, gaze_offset=offset)
             rows.append({"sequence": source.name, "method": method} | {k: summary[k] for k in TRACKER_KEYS} | fitted)
-            log(
-                f"    {method:22s} inside {_fmt(summary['inside_rate'])}  precision@20px "
-                f"{_fmt(summary['precision_20px'])}  success {_fmt(summary['success_rate'])}"
-            )
+            log(reference_line(method, summary, width=22))
     return rows
 
 
@@ -407,9 +432,10 @@ def summary_rows(image_rows: list[dict], tracker_rows: list[dict]) -> list[dict]
 def markdown_table(rows: list[dict]) -> str:
     """The comparison as one Markdown table."""
     lines = [
-        "| method | given (images) | test F, mean ± σ over folds | peak inside | given (tracking) | inside "
-        "| precision@20px | success (IoU > 0.5) | fps |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| method | given (images) | test F, mean ± σ over folds | peak inside | given (tracking) "
+        "| OTB precision@20px | OTB success AUC | DAVIS J | DAVIS F | gaze inside | gaze centroid precision@20px "
+        "| fps |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         f = (
@@ -420,7 +446,8 @@ def markdown_table(rows: list[dict]) -> str:
         lines.append(
             f"| {row['label']} | {row['image_given'] or '–'} | {f} | {_fmt(row['peak_inside'])} | "
             f"{row['tracker_given'] or '–'} | "
-            f"{_fmt(row['inside_rate'])} | {_fmt(row['precision_20px'])} | {_fmt(row['success_rate'])} | "
+            f"{_fmt(row['otb_precision_20px'])} | {_fmt(row['otb_success_auc'])} | {_fmt(row['davis_j'])} | "
+            f"{_fmt(row['davis_f'])} | {_fmt(row['inside_rate'])} | {_fmt(row['centroid_precision_20px'])} | "
             f"{'–' if row['tracker_method'] in FIXED_POINTS else _fmt(row['fps'], 0)} |"
         )
     return "\n".join(lines) + "\n"

@@ -10,7 +10,8 @@
    teaching frames (one fold, no validation split): with 1 to 10 frames a split would leave
    too few to learn from, the budget of seconds limits over-fitting, and the frames not used
    for teaching are the test set the tracker is scored on;
-3. learns, for every combination, the centroid offset, and the object's area
+3. learns, for every combination, where the truth box's centre lies relative to the region the
+   tracker finds (the box offset), and the object's area
    (:mod:`brainprog.tracking.attention`).
 
 Programs may be warm-started from a general one (``start``). With ``objectives=("f", "ms")`` both
@@ -49,7 +50,7 @@ from brainprog.tracking.attention import (
     Gate,
     Localisation,
     TaughtModel,
-    teaching_offset,
+    box_offset,
 )
 from brainprog.tracking.scoring import box_mask
 
@@ -219,7 +220,7 @@ def teach(
     for mode in COMBINATIONS:
         attention = Attention(model, combination=replace(combination, mode=mode))
         combined = [attention.combine(attention.maps(image)) for image in frames.images]
-        model.offsets[mode] = teaching_offset(combined, frames.masks, gate=gate, localisation=localisation)
+        model.box_offsets[mode] = box_offset(combined, frames.masks, gate=gate, localisation=localisation)
     model.meta = {
         "teaching_frames": list(frames.indices),
         "budget_seconds": budget_seconds,

@@ -14,20 +14,12 @@ from brainprog.errors import BrainprogError, DataError
 from brainprog.programs.files import load_program_file
 from brainprog.programs.text_form import program_text
 from brainprog.reports.pages import Page
-from brainprog.tracking.outputs import read_frames_csv
+from brainprog.tracking.outputs import REFERENCES_JSON, read_frames_csv, read_references, read_summary
 from brainprog.tracking.plots import precision_figure, save_figure, success_figure
 from brainprog.tracking.runner import PLOTS, draw_track_plots
-from brainprog.tracking.tables import BENCH_RUNS, TABLE_COLUMNS, fmt
+from brainprog.tracking.tables import BENCH_RUNS, PIXEL_COLUMNS, TABLE_COLUMNS, fmt
 
 CODEC_NAMES = {"avc1": "H.264", "h264": "H.264", "vp80": "VP8", "vp90": "VP9", "mp4v": "MPEG-4 Part 2"}
-
-
-def read_summary(path: Path) -> dict:
-    """A tracking summary.json; a one-line DataError when it is unusable."""
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise DataError(f"{path}: cannot read the tracking summary ({exc.__class__.__name__})") from None
 
 
 def _copy(source: Path, out: Path) -> str:
@@ -46,7 +38,7 @@ def _codec(path: Path) -> str:
     return CODEC_NAMES.get(fourcc, fourcc or "unknown codec")
 
 
-DIGITS = {"frames": 0, "fps": 1, "mean_center_error_px": 1}
+DIGITS = {"frames": 0} | dict.fromkeys(PIXEL_COLUMNS, 1)
 
 
 def _row(summary: dict) -> list[str]:
@@ -130,7 +122,15 @@ def track_page(root: Path, out: Path) -> Page:
     if model_path.is_file():
         _model_section(page, root, model_path)
     page.heading("Scores")
-    page.table(["tracker", *TABLE_COLUMNS], [[summary.get("tracker", "?"), *_row(summary)]])
+    references = read_references(root / REFERENCES_JSON) if (root / REFERENCES_JSON).is_file() else {}
+    rows = [[summary.get("tracker", "?"), *_row(summary)]] + [[label, *_row(r)] for label, r in references.items()]
+    page.table(
+        ["tracker", *TABLE_COLUMNS],
+        rows,
+        caption="OTB box measures against the truth box, DAVIS J and F of the tracker's region (its mask, else its "
+        "box), the gaze point inside the mask and its distance to the mask centroid"
+        + ("; the references on the same frames, box trackers given the start box." if references else "."),
+    )
     page.heading("Trajectory and error over time")
     size = summary.get("size")
     figures = draw_track_plots(frames, summary, out / "figures", size=tuple(size) if size else None)
@@ -139,15 +139,23 @@ def track_page(root: Path, out: Path) -> Page:
             PLOTS,
             (
                 "Estimated centre (red) against the ground-truth centre (green), image coordinates.",
-                "Centre-location error and box IoU per frame; the dotted line is the 20 px precision threshold.",
-                "OTB precision plot: share of scored frames whose centre error is within the threshold.",
+                "OTB box-centre error, the gaze point's distance to the mask centroid and box IoU per frame; the "
+                "dotted line is the 20 px precision threshold.",
+                "OTB precision plot: share of scored frames whose box-centre error is within the threshold.",
                 "OTB success plot: share of scored frames whose box IoU exceeds the threshold; AUC in the legend.",
             ),
         )
     )
+    if references:
+        curves = {summary.get("tracker", "?"): [summary]} | {label: [r] for label, r in references.items()}
+        title = summary.get("sequence", root.name)
+        figures[2] = save_figure(precision_figure(curves, title=title), out / "figures" / PLOTS[2])
+        figures[3] = save_figure(success_figure(curves, title=title), out / "figures" / PLOTS[3])
     for path in figures:
         if path.name == PLOTS[2]:
-            page.heading("Precision and success (OTB)")
+            page.heading(
+                "Precision and success (OTB)" + (", with the references (oracles dashed)" if references else "")
+            )
         page.figure(f"figures/{path.name}", captions[path.name])
     page.heading("Trajectory statistics (papers/001 Tables 8-10)")
     page.table(STATISTICS_HEADER, _statistics_rows(summary), caption="In image pixels; line fit y = a x + b.")

@@ -24,10 +24,10 @@ frames and the settings below. Per frame, at the model's resolution, :class:`Att
    peak; the running size follows (at rate ``size_rate``, at most ±25 % a frame) the region's
    extent (``sizing="extent"``) or, by default, its area (``"area"``: the box scales by
    sqrt(share of the box the region fills / that share on the first tracked frame), so a box
-   can grow with its object although the region never leaves the box); the
-   estimate is the region's centroid plus an offset learned on the teaching frames for this
-   combination (mask centroid minus region centroid, in box units), so that it aims at the
-   mask centroid;
+   can grow with its object although the region never leaves the box); the gaze point is
+   the region's centroid, and the box of the running size is centred where the teaching
+   frames put the truth box's centre relative to that centroid (the model's ``box_offsets``,
+   in box units, one per combination);
    the frame is *lost* when the seed's box mean is below ``lost_level`` × the map's maximum;
 5. updates the appearance model (papers/000 Eq. 4) from the region, guarded: only when the
    frame is not lost, the region's area lies within [1/``area_ratio``, ``area_ratio``] × the
@@ -74,7 +74,7 @@ _NEEDS = {
     "ensemble": ("bu", "td", "evolved"),
 }
 MODEL_FORMAT = "brainprog-model"
-MODEL_VERSION = 1
+MODEL_VERSION = 2
 MAX_MODEL_BYTES = 64 * 1024 * 1024
 
 
@@ -184,9 +184,9 @@ class TaughtModel:
         The ADS settings both programs were evolved with.
     resolution : (int, int)
         (width, height) the programs were evolved and the tracker works at.
-    offsets : dict
-        Per combination mode, the median (mask centroid − region centroid) on the teaching
-        frames, in box units (absent modes: no offset).
+    box_offsets : dict
+        Per combination mode, the median (truth box centre − region centroid) on the teaching
+        frames, in box units (absent modes: none): where the tracker's box sits.
     area : float
         The object's mean area on the teaching frames, in pixels at ``resolution``.
     combination, gate, localisation
@@ -199,7 +199,7 @@ class TaughtModel:
     programs: dict
     params: StreamParams
     resolution: tuple[int, int]
-    offsets: dict = field(default_factory=dict)
+    box_offsets: dict = field(default_factory=dict)
     area: float = 0.0
     combination: Combination = field(default_factory=Combination)
     gate: Gate = field(default_factory=Gate)
@@ -215,7 +215,7 @@ class TaughtModel:
             "ads": self.params.as_dict(),
             "programs": {name: program_to_dict(p)["trees"] for name, p in self.programs.items()},
             "appearance": self.appearance.to_dict(),
-            "offsets": {mode: [float(v) for v in value] for mode, value in self.offsets.items()},
+            "box_offsets": {mode: [float(v) for v in value] for mode, value in self.box_offsets.items()},
             "area": float(self.area),
             "combination": asdict(self.combination),
             "gate": asdict(self.gate),
@@ -231,7 +231,7 @@ _MODEL_KEYS = {
     "ads",
     "programs",
     "appearance",
-    "offsets",
+    "box_offsets",
     "area",
     "combination",
     "gate",
@@ -256,10 +256,36 @@ def _settings(cls, value, name: str):
     return cls(**value)
 
 
+def _offsets(value, name: str) -> dict:
+    """Offsets per combination mode from a model document; ValueError naming the problem."""
+    if not isinstance(value, dict) or set(value) - set(COMBINATIONS):
+        raise ValueError(f"{name!r} must map combination modes ({', '.join(COMBINATIONS)}) to [dx, dy]")
+    for mode, offset in value.items():
+        if not (
+            isinstance(offset, list)
+            and len(offset) == 2
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in offset)
+        ):
+            raise ValueError(f"{name}.{mode} must be two finite numbers, got {offset!r}")
+    return {mode: (float(v[0]), float(v[1])) for mode, v in value.items()}
+
+
 def model_from_document(data) -> TaughtModel:
-    """A :class:`TaughtModel` from its ``model.json`` document; ValueError naming the problem."""
+    """A :class:`TaughtModel` from its ``model.json`` document; ValueError naming the problem.
+
+    A version-1 document (its ``offsets`` aimed the point and the box at the mask centroid) loads
+    with no box offsets: its box is centred on the region's centroid, its point is that centroid.
+    """
+    if isinstance(data, dict) and data.get("version") == 1 and "offsets" in data:
+        data = {key: value for key, value in data.items() if key != "offsets"}
+        data |= {"version": MODEL_VERSION, "box_offsets": {}}
     check_header(
-        data, label="a model", what="a taught model", fmt=MODEL_FORMAT, version=MODEL_VERSION, keys=_MODEL_KEYS
+        data,
+        label="a model",
+        what="a taught model",
+        fmt=MODEL_FORMAT,
+        version=MODEL_VERSION,
+        keys=_MODEL_KEYS,
     )
     resolution = data["resolution"]
     if not (
@@ -279,16 +305,7 @@ def model_from_document(data) -> TaughtModel:
             )
         except ValueError as exc:
             raise ValueError(f"programs.{name}: {exc}") from None
-    offsets = data["offsets"]
-    if not isinstance(offsets, dict) or set(offsets) - set(COMBINATIONS):
-        raise ValueError(f"'offsets' must map combination modes ({', '.join(COMBINATIONS)}) to [dx, dy]")
-    for mode, offset in offsets.items():
-        if not (
-            isinstance(offset, list)
-            and len(offset) == 2
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in offset)
-        ):
-            raise ValueError(f"offsets.{mode} must be two finite numbers, got {offset!r}")
+    box_offsets = _offsets(data["box_offsets"], "box_offsets")
     area = data["area"]
     if isinstance(area, bool) or not isinstance(area, (int, float)) or not (math.isfinite(area) and area >= 0):
         raise ValueError(f"'area' must be a finite number >= 0, got {area!r}")
@@ -307,7 +324,7 @@ def model_from_document(data) -> TaughtModel:
         programs={name: value.program for name, value in loaded.items()},
         params=next(iter(loaded.values())).params,
         resolution=(resolution[0], resolution[1]),
-        offsets={mode: (float(v[0]), float(v[1])) for mode, v in offsets.items()},
+        box_offsets=box_offsets,
         area=float(area),
         combination=combination,
         gate=_settings(Gate, data["gate"], "gate"),
@@ -339,8 +356,9 @@ def save_model(path: str | Path, model: TaughtModel) -> Path:
     return path
 
 
-def teaching_offset(maps, masks, *, gate: Gate, localisation: Localisation) -> tuple[float, float]:
-    """Median (mask centroid − region centroid) / box size over teaching frames (see the module docstring).
+def box_offset(maps, masks, *, gate: Gate, localisation: Localisation) -> tuple[float, float]:
+    """The median over teaching frames of (truth box centre − region centroid) / box size (see the
+    module docstring); ``(0, 0)`` when no frame gives a region.
 
     ``maps`` are the combined maps of the teaching frames, ``masks`` their object masks (same
     size); each frame is searched in the gate around its mask centroid.
@@ -363,7 +381,8 @@ def teaching_offset(maps, masks, *, gate: Gate, localisation: Localisation) -> t
         if region is None:
             continue
         ry, rx = np.nonzero(region)
-        offsets.append(((xs.mean() - rx.mean()) / size[0], (ys.mean() - ry.mean()) / size[1]))
+        box_x, box_y = xs.min() + (size[0] - 1) / 2, ys.min() + (size[1] - 1) / 2
+        offsets.append(((box_x - rx.mean()) / size[0], (box_y - ry.mean()) / size[1]))
     if not offsets:
         return 0.0, 0.0
     median = np.median(np.asarray(offsets), axis=0)
@@ -420,7 +439,7 @@ class Attention:
         if missing:
             raise DataError(f"combination {self.combination.mode!r} needs the model's {sorted(missing)[0]!r} program")
         self.appearance = model.appearance.copy()
-        self.offset = model.offsets.get(self.combination.mode, (0.0, 0.0))
+        self.box_offset = model.box_offsets.get(self.combination.mode, (0.0, 0.0))
         self._k = self.combination.k
         self._size: tuple[float, float] | None = None  # running box (w, h) at the model's resolution
         self._density: float | None = None  # the region's share of the box on the first measured frame
@@ -524,15 +543,17 @@ class Attention:
             w += rate * (min(max(extent[0], 0.8 * w), 1.25 * w) - w)
             h += rate * (min(max(extent[1], 0.8 * h), 1.25 * h) - h)
         self._size = (w, h)
-        cx = xs.mean() + self.offset[0] * w
-        cy = ys.mean() + self.offset[1] * h
+        rx, ry = float(xs.mean()), float(ys.mean())
         self._learn(small, region, maps.get("td"))
-        position = ((cx + 0.5) / scale[0] - 0.5, (cy + 0.5) / scale[1] - 0.5)
+        position = ((rx + 0.5) / scale[0] - 0.5, (ry + 0.5) / scale[1] - 0.5)
+        bx, by = rx + self.box_offset[0] * w, ry + self.box_offset[1] * h
+        box_w, box_h = max(1, int(round(w / scale[0]))), max(1, int(round(h / scale[1])))
+        # the box's centre x + (w - 1) / 2 lands on the frame pixel of (bx, by)
         box = (
-            int(round((cx - w / 2) / scale[0])),
-            int(round((cy - h / 2) / scale[1])),
-            max(1, int(round(w / scale[0]))),
-            max(1, int(round(h / scale[1]))),
+            int(round((bx + 0.5) / scale[0] - 0.5 - (box_w - 1) / 2)),
+            int(round((by + 0.5) / scale[1] - 0.5 - (box_h - 1) / 2)),
+            box_w,
+            box_h,
         )
         mask = cv2.resize(region.view(np.uint8), (frame_w, frame_h), interpolation=cv2.INTER_NEAREST).view(bool)
         return Measurement(position, box, mask, level)

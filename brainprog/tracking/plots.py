@@ -63,17 +63,23 @@ def trajectory_figure(frames: pd.DataFrame, *, title: str, size: tuple[int, int]
 
 
 def errors_figure(frames: pd.DataFrame, *, title: str) -> Figure:
-    """Centre-location error (left axis) and box IoU (right axis) per frame; lost frames marked."""
+    """The OTB box-centre error and the gaze point's distance to the mask centroid (left axis) and box
+    IoU (right axis) per frame; lost frames marked."""
     figure = Figure(figsize=(7.5, 3.8), layout="constrained")
     axes = figure.add_subplot()
-    lines = axes.plot(frames["index"], frames["center_error"], "-", color="tab:blue", lw=1.2, label="centre error (px)")
+    lines = axes.plot(
+        frames["index"], frames["otb_center_error"], "-", color="tab:blue", lw=1.2, label="OTB box-centre error (px)"
+    )
+    lines += axes.plot(
+        frames["index"], frames["centroid_error"], "--", color="tab:green", lw=1.0, label="gaze to centroid (px)"
+    )
     lines.append(axes.axhline(PRECISION_AT, color="grey", ls=":", lw=1, label=f"{PRECISION_AT:g} px threshold"))
     lost = frames[frames["lost"] == 1]
     if len(lost):
         lines += axes.plot(lost["index"], np.zeros(len(lost)), "kx", ms=5, label="lost")
     axes.set_ylim(bottom=0)
     axes.set_xlabel("frame")
-    axes.set_ylabel("centre error (px)")
+    axes.set_ylabel("error (px)")
     iou_axes = axes.twinx()
     lines += iou_axes.plot(frames["index"], frames["iou"], "-", color="tab:purple", lw=1, alpha=0.7, label="box IoU")
     iou_axes.set_ylim(0, 1.02)
@@ -90,14 +96,22 @@ def mean_curve(summaries: list[dict], key: str) -> np.ndarray | None:
     return np.mean(np.asarray(curves, dtype=float), axis=0) if curves else None
 
 
+def _style(number: int, label: str) -> str:
+    """Oracles dashed; every other tracker in :data:`LINE_STYLES`' other styles, by turn."""
+    if label.startswith("oracle"):
+        return "--"
+    others = [style for style in LINE_STYLES if style != "--"]
+    return others[number % len(others)]
+
+
 def precision_figure(curves: dict[str, list[dict]], *, title: str) -> Figure:
-    """OTB precision plot: for each label (a tracker), its mean precision curve over its sequences;
-    the legend gives the precision at 20 px."""
+    """OTB precision plot (box-centre error): for each label (a tracker), its mean precision curve
+    over its sequences; the legend gives the precision at 20 px; oracles dashed."""
     figure = Figure(figsize=(5.5, 4.4), layout="constrained")
     axes = figure.add_subplot()
     for number, (label, summaries) in enumerate(curves.items()):
-        style = LINE_STYLES[number % len(LINE_STYLES)]
-        curve = mean_curve(summaries, "precision_curve")
+        style = _style(number, label)
+        curve = mean_curve(summaries, "otb_precision_curve")
         if curve is None:
             axes.plot([], [], label=f"{label} (no scored frame)")
             continue
@@ -106,21 +120,21 @@ def precision_figure(curves: dict[str, list[dict]], *, title: str) -> Figure:
     axes.axvline(PRECISION_AT, color="grey", ls=":", lw=1)
     axes.set_xlim(0, PRECISION_THRESHOLDS[-1])
     axes.set_ylim(-0.02, 1.02)
-    axes.set_xlabel("location error threshold (px)")
+    axes.set_xlabel("box-centre error threshold (px)")
     axes.set_ylabel("precision (share of frames)")
-    axes.set_title(f"Precision plot: {title}")
+    axes.set_title(f"OTB precision plot: {title}")
     axes.grid(alpha=0.3)
     axes.legend(loc="best", fontsize="small")
     return figure
 
 
 def success_figure(curves: dict[str, list[dict]], *, title: str) -> Figure:
-    """OTB success plot: for each label, its mean success curve; the legend gives the AUC."""
+    """OTB success plot: for each label, its mean success curve; the legend gives the AUC; oracles dashed."""
     figure = Figure(figsize=(5.5, 4.4), layout="constrained")
     axes = figure.add_subplot()
     for number, (label, summaries) in enumerate(curves.items()):
-        style = LINE_STYLES[number % len(LINE_STYLES)]
-        curve = mean_curve(summaries, "success_curve")
+        style = _style(number, label)
+        curve = mean_curve(summaries, "otb_success_curve")
         if curve is None:
             axes.plot([], [], label=f"{label} (no scored frame)")
             continue
@@ -129,7 +143,7 @@ def success_figure(curves: dict[str, list[dict]], *, title: str) -> Figure:
     axes.set_ylim(-0.02, 1.02)
     axes.set_xlabel("overlap threshold (box IoU)")
     axes.set_ylabel("success rate (share of frames)")
-    axes.set_title(f"Success plot: {title}")
+    axes.set_title(f"OTB success plot: {title}")
     axes.grid(alpha=0.3)
     axes.legend(loc="best", fontsize="small")
     return figure

@@ -27,6 +27,10 @@ TRACKERS: dict[str, TrackerEntry] = {
     "mil": TrackerEntry("OpenCV's MIL tracker, given the first frame's box", False),
     "csrt": TrackerEntry("OpenCV's CSRT tracker, given the first frame's box", False),
     "kcf": TrackerEntry("OpenCV's KCF tracker, given the first frame's box", False),
+    "boosting": TrackerEntry("OpenCV's Boosting tracker (legacy module), given the first frame's box", False),
+    "mosse": TrackerEntry("OpenCV's MOSSE tracker (legacy module), given the first frame's box", False),
+    "medianflow": TrackerEntry("OpenCV's MedianFlow tracker (legacy module), given the first frame's box", False),
+    "tld": TrackerEntry("OpenCV's TLD tracker (legacy module), given the first frame's box", False),
 }
 """Every tracker by name, for :func:`make_tracker` and the CLI."""
 BP_TRACKERS = tuple(name for name, entry in TRACKERS.items() if entry.needs_detector)

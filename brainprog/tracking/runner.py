@@ -36,11 +36,18 @@ def draw_track_plots(frames, summary: dict, out: Path, *, size: tuple[int, int] 
 
 
 def track_to_folder(
-    tracker: Tracker, source: VideoSource, out: str | Path, *, settings: dict, start_frame: int = 0
+    tracker: Tracker,
+    source: VideoSource,
+    out: str | Path,
+    *,
+    settings: dict,
+    start_frame: int = 0,
+    gaze_offset: tuple[float, float] | None = None,
 ) -> tuple[list[FrameScore], dict]:
     """Track ``source`` from ``start_frame``, score every frame, and write :func:`output_files` into ``out``.
 
-    ``settings`` (tracker name, program, options) head the summary. Returns the per-frame
+    ``settings`` (tracker name, program, options) head the summary; ``gaze_offset`` adds the
+    offset gaze measures (see :func:`~brainprog.tracking.scoring.evaluate`). Returns the per-frame
     scores and the summary as written to ``summary.json``. Everything is written into a
     staging folder first and moved into ``out`` only when the run succeeded, so a failed rerun
     never leaves old and new outputs mixed.
@@ -53,7 +60,7 @@ def track_to_folder(
         frames = max(1, len(source) - start_frame)
         video = AnnotatedVideo(staging / "annotated", staging / "strip.png", size=source.size, frames=frames)
         try:
-            scores, summary = evaluate(tracker, source, video=video, start_frame=start_frame)
+            scores, summary = evaluate(tracker, source, video=video, start_frame=start_frame, gaze_offset=gaze_offset)
         finally:
             video.close()
         summary = {"sequence": source.name, "video": str(source.path), "size": list(source.size), **settings, **summary}

@@ -1,30 +1,38 @@
 """Scoring trackers on videos (DESIGN.md §6): per-frame scores and per-sequence summaries.
 
-Conventions
------------
+Every tracker is judged in three conventions, each on what it outputs, against one truth per
+frame; the summary's keys name their convention.
+
+* **OTB one-pass evaluation of the box** (Wu et al., CVPR 2013; the formulas of pysot and
+  got10k), keys ``otb_*``. The truth box is the frame's box (on DAVIS, the bounding box of its
+  mask). The centre-location error is the distance between the estimated box's centre and the
+  truth box's centre (centre x + (w − 1)/2); ``otb_precision_20px`` is the share of scored
+  frames with error ≤ 20 px (curve 0..50 px). Success at t is the share of scored frames with
+  box IoU > t for the 21 thresholds 0, 0.05, ..., 1; ``otb_success_auc`` is their mean and
+  ``otb_success_rate`` success at 0.5. A frame without an estimated box fails every threshold.
+* **DAVIS region and boundary** (Perazzi et al., CVPR 2016), keys ``davis_*``, on frames whose
+  truth has a mask: J is the IoU of the estimated region with the mask, F the boundary measure
+  (:func:`brainprog.metrics.boundary_f`, tolerance 0.008 of the diagonal); the region is the
+  tracker's mask when it reports one, else its box filled (``davis_region`` says which); no
+  region scores J = F = 0.
+* **The gaze point** (where a robot's camera would look), keys ``inside_rate`` and
+  ``centroid_*``: the tracker's point (a box tracker's box centre, a BP tracker's filtered
+  centroid) against the truth mask (on OTB, the truth box): inside the mask, and its distance
+  to the mask centroid (``centroid_precision_20px`` at 20 px).
+
+Conventions shared by all three:
+
 * A frame is **scored** when its ground truth shows the object (a non-empty mask or a box).
-  Frames without truth (unannotated, or the object absent) get NaN / None metrics and count
-  in no denominator except ``frames``, ``lost_rate`` and ``fps``.
-* **One truth per frame, for every tracker**: the truth centre is the mask centroid when the
-  frame has a mask (DAVIS), the box centre when it has only a box (OTB, box CSVs), whatever
-  the tracker reports (a centroid or a box centre). The two differ for objects like a swan
-  with a raised neck, where the box centre lies outside the object.
-* Centre-location error: Euclidean distance from the estimated position to the truth centre.
-  A scored frame without estimate (the tracker has not found the object yet) has error NaN.
-* **A lost frame is a miss**: where the tracker reports itself lost, the frame fails the
-  inside test, every precision threshold and every success threshold (IoU 0), whatever
-  position it kept; its centre error is still recorded (and counts in the mean error).
-* The estimate's region is its mask when it has one, else its box; the truth's region is its
-  mask when it has one, else its box. On these regions, with P the estimate and G the truth:
-  precision |P∩G|/|P|, recall |P∩G|/|G|, F = 2PR/(P+R) (0 when P+R = 0), and the area
-  percentages of papers/001 Fig. 11, **as a share of |P ∪ G|** (so TP + FP + FN = 100 %):
-  TP = |P∩G|, FP = |P \\ G|, FN = |G \\ P|.
-* Box IoU uses the estimate's box (for BP trackers the proto-object's bounding box) and the
-  truth box (a mask's bounding box); no estimated box gives IoU 0.
-* DAVIS J is the mask IoU, computed only where both the estimate and the truth have masks.
-* OTB conventions: precision at t px = share of scored frames with error ≤ t, thresholds
-  0..50 px; success(t) = share with IoU > t for 21 thresholds 0, 0.05, ..., 1; the success AUC
-  is their mean; ``success_rate`` is success(0.5).
+  Frames without truth get NaN / None metrics and count in no denominator except ``frames``,
+  ``lost_rate`` and ``fps``. (OTB's code counts such frames as successes; DAVIS scores an
+  empty prediction of an empty mask J = 1: neither happens here, since they are not scored.)
+* **A lost frame is a miss in every convention**: where the tracker reports itself lost, the
+  frame fails the inside test, every precision and success threshold and scores IoU, J and F
+  0, whatever position it kept; its errors are still recorded (and count in the mean errors).
+* Papers/001's area measures on the same regions (truth: the mask, else the box), with P the
+  estimate and G the truth: precision |P∩G|/|P|, recall |P∩G|/|G|, F = 2PR/(P+R) (``mean_f``),
+  and the area shares of its Fig. 11 **as a share of |P ∪ G|**: TP = |P∩G|, FP = |P \\ G|,
+  FN = |G \\ P|.
 * Undefined summary values (no scored frame, no time measured) are None (JSON null).
 """
 
@@ -41,6 +49,8 @@ from brainprog.datasets.videos import Box, GroundTruth, VideoSource, centre, mas
 from brainprog.metrics import (
     PRECISION_AT,
     PRECISION_THRESHOLDS,
+    SUCCESS_THRESHOLDS,
+    boundary_f,
     box_iou,
     box_mask,
     precision_curve,
@@ -57,7 +67,12 @@ NAN = float("nan")
 
 @dataclass(frozen=True)
 class FrameScore:
-    """Every per-frame quantity (NaN / None where undefined, see the module docstring)."""
+    """Every per-frame quantity (NaN / None where undefined, see the module docstring).
+
+    ``x, y`` is the gaze point, ``truth_x, truth_y`` the truth centroid (the mask's, else the
+    box centre); ``centroid_error`` is the gaze point's distance to it, ``otb_center_error``
+    the distance between the box centres, ``iou`` the box IoU.
+    """
 
     index: int
     scored: bool
@@ -67,19 +82,22 @@ class FrameScore:
     truth_y: float
     box: Box | None
     truth_box: Box | None
-    center_error: float
+    centroid_error: float
     inside: bool | None
+    otb_center_error: float
     iou: float
+    davis_j: float
+    davis_f: float
     f: float
     precision: float
     recall: float
     tp_pct: float
     fp_pct: float
     fn_pct: float
-    j: float
     lost: bool
     seconds: float
     mode: str
+    region: str
 
 
 def inside(position: tuple[float, float], truth: GroundTruth) -> bool:
@@ -106,46 +124,58 @@ def score_frame(step: TrackStep, truth: GroundTruth, shape: tuple[int, int]) -> 
         "seconds": step.seconds,
         "mode": step.mode,
         "truth_box": truth.box,
+        "region": "mask" if step.mask is not None else "box",
     }
     if not truth.has_object:
-        return FrameScore(
-            scored=False,
-            truth_x=NAN,
-            truth_y=NAN,
-            center_error=NAN,
-            inside=None,
-            iou=NAN,
-            f=NAN,
-            precision=NAN,
-            recall=NAN,
-            tp_pct=NAN,
-            fp_pct=NAN,
-            fn_pct=NAN,
-            j=NAN,
-            **common,
-        )
+        undefined = dict.fromkeys(_MEASURES, NAN)
+        return FrameScore(scored=False, truth_x=NAN, truth_y=NAN, inside=None, **undefined, **common)
     tx, ty = mask_centroid(truth.mask) if truth.mask is not None else centre(truth.box)
-    has_estimate = step.position is not None
+    has_point = step.position is not None
     predicted = step.mask if step.mask is not None else box_mask(step.box, shape)
+    if step.lost:
+        predicted = np.zeros(shape, bool)
     actual = truth.mask if truth.mask is not None else box_mask(truth.box, shape)
     region = region_scores(predicted, actual)
-    both_masks = step.mask is not None and truth.mask is not None
+    if step.box is not None:
+        bx, by = centre(step.box)
+        gx, gy = centre(truth.box)
+        otb_error = math.hypot(bx - gx, by - gy)
+    else:
+        otb_error = NAN
     return FrameScore(
         scored=True,
         truth_x=tx,
         truth_y=ty,
-        center_error=math.hypot(x - tx, y - ty) if has_estimate else NAN,
-        inside=inside(step.position, truth) if has_estimate and not step.lost else False,
+        centroid_error=math.hypot(x - tx, y - ty) if has_point else NAN,
+        inside=inside(step.position, truth) if has_point and not step.lost else False,
+        otb_center_error=otb_error,
         iou=0.0 if step.lost else box_iou(step.box, truth.box),
+        davis_j=region["iou"] if truth.mask is not None else NAN,
+        davis_f=boundary_f(predicted, truth.mask) if truth.mask is not None else NAN,
         f=region["f"],
         precision=region["precision"],
         recall=region["recall"],
         tp_pct=region["tp_pct"],
         fp_pct=region["fp_pct"],
         fn_pct=region["fn_pct"],
-        j=region["iou"] if both_masks else NAN,
         **common,
     )
+
+
+_MEASURES = (
+    "centroid_error",
+    "otb_center_error",
+    "iou",
+    "davis_j",
+    "davis_f",
+    "f",
+    "precision",
+    "recall",
+    "tp_pct",
+    "fp_pct",
+    "fn_pct",
+)
+"""The per-frame measures that are NaN on a frame without truth."""
 
 
 def trajectory_stats(points: Sequence[Sequence[float]]) -> dict:
@@ -194,38 +224,56 @@ def _mean(values) -> float | None:
     return float(np.mean(values)) if values else None
 
 
+def _at(curve: np.ndarray, thresholds: np.ndarray, value: float) -> float:
+    return float(curve[int(np.flatnonzero(thresholds == value)[0])])
+
+
+SCORER = "otb-davis-gaze/2"
+"""The scorer's conventions and version, recorded in every summary (``scorer``); summaries
+without it were written by the first scorer (see :func:`brainprog.tracking.outputs.read_summary`)."""
+
+
 def summarize(scores: Sequence[FrameScore]) -> dict:
     """Per-sequence summary of per-frame scores (see the module docstring for conventions).
 
-    Keys: frames, scored_frames, precision_20px, precision_curve (thresholds 0..50 px),
-    mean_center_error_px, inside_rate, success_rate, success_auc, success_curve, mean_iou,
-    davis_j, mean_f, mean_precision, mean_recall, mean_tp_pct, mean_fp_pct, mean_fn_pct,
-    first_estimate_frame (index of the first frame with a position; BP trackers need no
-    initial box), modes (frames per tracker mode, e.g. how often re-acquisition acted),
-    lost_frames, lost_rate, seconds, fps, trajectory, truth_trajectory, line_fit,
-    truth_line_fit.
+    Keys: ``frames``, ``scored_frames``; OTB: ``otb_precision_20px``, ``otb_precision_curve``
+    (0..50 px), ``otb_center_error_px`` (mean), ``otb_success_auc``, ``otb_success_rate``,
+    ``otb_success_curve``, ``otb_mean_iou``; DAVIS: ``davis_j``, ``davis_f``, ``davis_jf``
+    (their mean), ``davis_region``; gaze: ``inside_rate``, ``centroid_error_px`` (mean),
+    ``centroid_precision_20px``, ``centroid_precision_curve``; papers/001's areas: ``mean_f``,
+    ``mean_precision``, ``mean_recall``, ``mean_tp_pct``, ``mean_fp_pct``, ``mean_fn_pct``; and
+    ``first_estimate_frame`` (BP trackers need no initial box), ``modes`` (frames per tracker
+    mode), ``lost_frames``, ``lost_rate``, ``seconds``, ``fps``, ``trajectory``,
+    ``truth_trajectory``, ``line_fit``, ``truth_line_fit``, ``scorer``.
     """
     scored = [s for s in scores if s.scored]
     n = len(scored)
-    precision = precision_curve([math.inf if s.lost else s.center_error for s in scored])
+    otb = precision_curve([math.inf if s.lost else s.otb_center_error for s in scored])
+    gaze = precision_curve([math.inf if s.lost else s.centroid_error for s in scored])
     success = success_curve([s.iou for s in scored])
     seconds = float(sum(s.seconds for s in scores))
     lost = sum(1 for s in scores if s.lost)
     estimate = [(s.x, s.y) for s in scores]
     truth = [(s.truth_x, s.truth_y) for s in scored]
-    at = int(np.flatnonzero(PRECISION_THRESHOLDS == PRECISION_AT)[0])
+    davis_j, davis_f = _mean([s.davis_j for s in scored]), _mean([s.davis_f for s in scored])
     return {
         "frames": len(scores),
         "scored_frames": n,
-        "precision_20px": float(precision[at]) if n else None,
-        "precision_curve": precision.tolist() if n else None,
-        "mean_center_error_px": _mean([s.center_error for s in scored]),
+        "otb_precision_20px": _at(otb, PRECISION_THRESHOLDS, PRECISION_AT) if n else None,
+        "otb_precision_curve": otb.tolist() if n else None,
+        "otb_center_error_px": _mean([s.otb_center_error for s in scored]),
+        "otb_success_auc": float(success.mean()) if n else None,
+        "otb_success_rate": _at(success, SUCCESS_THRESHOLDS, 0.5) if n else None,
+        "otb_success_curve": success.tolist() if n else None,
+        "otb_mean_iou": _mean([s.iou for s in scored]),
+        "davis_j": davis_j,
+        "davis_f": davis_f,
+        "davis_jf": None if davis_j is None else (davis_j + davis_f) / 2,
+        "davis_region": "mask" if any(s.region == "mask" for s in scores) else "box",
         "inside_rate": sum(1 for s in scored if s.inside) / n if n else None,
-        "success_rate": float(np.mean([s.iou > 0.5 for s in scored])) if n else None,
-        "success_auc": float(success.mean()) if n else None,
-        "success_curve": success.tolist() if n else None,
-        "mean_iou": _mean([s.iou for s in scored]),
-        "davis_j": _mean([s.j for s in scored]),
+        "centroid_error_px": _mean([s.centroid_error for s in scored]),
+        "centroid_precision_20px": _at(gaze, PRECISION_THRESHOLDS, PRECISION_AT) if n else None,
+        "centroid_precision_curve": gaze.tolist() if n else None,
         "mean_f": _mean([s.f for s in scored]),
         "mean_precision": _mean([s.precision for s in scored]),
         "mean_recall": _mean([s.recall for s in scored]),
@@ -242,7 +290,16 @@ def summarize(scores: Sequence[FrameScore]) -> dict:
         "truth_trajectory": trajectory_stats(truth),
         "line_fit": line_fit(estimate),
         "truth_line_fit": line_fit(truth),
+        "scorer": SCORER,
     }
+
+
+def offset_gaze(box: Box | None, offset: tuple[float, float]) -> tuple[float, float] | None:
+    """The gaze point ``offset`` (dx, dy) × the box's size away from the centre of ``box``."""
+    if box is None:
+        return None
+    cx, cy = centre(box)
+    return cx + offset[0] * box[2], cy + offset[1] * box[3]
 
 
 def evaluate(
@@ -251,20 +308,32 @@ def evaluate(
     *,
     video: AnnotatedVideo | None = None,
     start_frame: int = 0,
+    gaze_offset: tuple[float, float] | None = None,
 ) -> tuple[list[FrameScore], dict]:
     """Track ``source`` with ``tracker`` from ``start_frame`` (see :func:`track`), scoring (and
     optionally rendering) frame by frame.
 
     Returns the per-frame scores and :func:`summarize`'s summary, plus ``skipped`` and
-    ``scored_from_frame``.
+    ``scored_from_frame``. With ``gaze_offset`` (a teaching-frame offset, see
+    :func:`brainprog.tracking.references.gaze_offset`), the summary also holds the gaze
+    measures of the point that offset moves from each box's centre:
+    ``inside_rate_offset``, ``centroid_precision_20px_offset`` and ``gaze_offset``.
     """
     shape = (source.size[1], source.size[0])
-    scores = []
+    scores, moved = [], []
     for frame, step in track(tracker, source, start_frame=start_frame):
         scores.append(score_frame(step, frame.truth, shape))
+        if gaze_offset is not None:
+            point = offset_gaze(step.box, gaze_offset)
+            moved.append(score_frame(TrackStep(step.index, point, None, None, step.lost, 0.0, ""), frame.truth, shape))
         if video is not None:
             video.add(frame, step)
     summary = summarize(scores)
     summary["skipped"] = source.skipped
     summary["scored_from_frame"] = start_frame
+    if gaze_offset is not None:
+        shifted = summarize(moved)
+        summary["gaze_offset"] = [float(gaze_offset[0]), float(gaze_offset[1])]
+        summary["inside_rate_offset"] = shifted["inside_rate"]
+        summary["centroid_precision_20px_offset"] = shifted["centroid_precision_20px"]
     return scores, summary

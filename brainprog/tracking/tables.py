@@ -6,18 +6,26 @@ import csv
 from pathlib import Path
 
 TABLE_COLUMNS = (
-    "precision_20px",
-    "inside_rate",
-    "success_rate",
-    "success_auc",
-    "mean_center_error_px",
-    "mean_f",
+    "otb_precision_20px",
+    "otb_success_auc",
+    "otb_success_rate",
+    "otb_center_error_px",
     "davis_j",
+    "davis_f",
+    "inside_rate",
+    "centroid_precision_20px",
+    "centroid_error_px",
+    "mean_f",
     "lost_rate",
     "fps",
     "frames",
 )
-"""Summary keys reported by ``bench-trackers``, in table order."""
+"""Summary keys of every tracker table (``bench-trackers``, ``compare``, ``teach``), in order: the
+OTB box measures, DAVIS J and F, the gaze measures, papers/001's F, losses and speed."""
+OFFSET_KEYS = ("gaze_offset", "inside_rate_offset", "centroid_precision_20px_offset")
+"""The gaze measures with a teaching-frame offset (:func:`brainprog.tracking.scoring.evaluate`)."""
+PIXEL_COLUMNS = ("otb_center_error_px", "centroid_error_px", "fps")
+"""Columns printed with one decimal."""
 BENCH_RUNS = "runs"
 """The folder of a bench's per-sequence summaries: ``runs/<sequence>/<tracker>/summary.json``."""
 
@@ -31,22 +39,45 @@ def fmt(value, digits: int = 3) -> str:
 
 
 def format_summary(summary: dict) -> str:
-    """A short, readable summary of one tracking run."""
+    """A short, readable summary of one tracking run, one line per convention."""
     who = summary["tracker"] + (f" (program {summary['program']})" if summary.get("program") else "")
     head = (
         f"{summary['sequence']} · {who}: {summary['frames']} frames "
         f"({summary['scored_frames']} scored, {summary['skipped']} skipped), "
-        f"{fmt(summary['fps'], 1)} fps"
+        f"{fmt(summary['fps'], 1)} fps, lost {summary['lost_frames']}"
     )
-    body = (
-        f"  precision@20px {fmt(summary['precision_20px'])}  "
-        f"inside {fmt(summary['inside_rate'])}  "
-        f"success {fmt(summary['success_rate'])} (AUC {fmt(summary['success_auc'])})  "
-        f"mean error {fmt(summary['mean_center_error_px'], 1)} px  "
-        f"mean F {fmt(summary['mean_f'])}  J {fmt(summary['davis_j'])}  "
-        f"lost {summary['lost_frames']}"
+    lines = [
+        head,
+        f"  OTB box    precision@20px {fmt(summary['otb_precision_20px'])}  success AUC "
+        f"{fmt(summary['otb_success_auc'])}  success@0.5 {fmt(summary['otb_success_rate'])}  "
+        f"centre error {fmt(summary['otb_center_error_px'], 1)} px",
+        f"  DAVIS      J {fmt(summary['davis_j'])}  F {fmt(summary['davis_f'])}  "
+        f"(region: the tracker's {summary.get('davis_region', 'mask')})",
+        f"  gaze       inside {fmt(summary['inside_rate'])}  centroid precision@20px "
+        f"{fmt(summary['centroid_precision_20px'])}  centroid error {fmt(summary['centroid_error_px'], 1)} px",
+    ]
+    return "\n".join(lines)
+
+
+def reference_line(label: str, summary: dict, *, width: int = 30) -> str:
+    """One row of a comparison printed in a terminal: every convention's headline number."""
+    offset = ""
+    if "inside_rate_offset" in summary:
+        offset = (
+            f"  | +offset inside {fmt(summary['inside_rate_offset'])}"
+            f" P@20 {fmt(summary['centroid_precision_20px_offset'])}"
+        )
+    return (
+        f"    {label:{width}s} OTB P@20 {fmt(summary['otb_precision_20px'])} AUC {fmt(summary['otb_success_auc'])}"
+        f"  J {fmt(summary['davis_j'])} F {fmt(summary['davis_f'])}"
+        f"  inside {fmt(summary['inside_rate'])} centroid P@20 {fmt(summary['centroid_precision_20px'])}"
+        f"{offset}  lost {summary['lost_frames']}  fps {fmt(summary['fps'], 1)}"
     )
-    return head + "\n" + body
+
+
+def safe_name(label: str) -> str:
+    """A tracker's label as a folder name that needs no quoting (``oracle: truth box`` -> ``oracle_truth_box``)."""
+    return "_".join("".join(c if c.isalnum() or c in "-+." else " " for c in label).split())
 
 
 def write_table_csv(path: Path, rows: list[dict]) -> None:
@@ -73,8 +104,7 @@ def markdown_table(rows: list[dict]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for row in rows:
         cells = [row["sequence"], row["tracker"]] + [
-            fmt(row[key], 0 if key == "frames" else (1 if key in ("fps", "mean_center_error_px") else 3))
-            for key in TABLE_COLUMNS
+            fmt(row[key], 0 if key == "frames" else (1 if key in PIXEL_COLUMNS else 3)) for key in TABLE_COLUMNS
         ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -8,8 +8,13 @@ filter (:mod:`brainprog.tracking.filters`) and, optionally, re-acquisition
 
 * ``open``, ``closed``, ``kalman`` — BP trackers with the open-loop, closed-loop
   (papers/001 Eq. 11-13) and Kalman filters;
-* ``mil``, ``csrt``, ``kcf`` — OpenCV's trackers, initialised with the first frame's
-  ground-truth box (they cannot start without one).
+* ``mil``, ``csrt``, ``kcf``, ``boosting``, ``mosse``, ``medianflow``, ``tld`` — OpenCV's
+  trackers that need no downloaded weights, initialised with the first frame's ground-truth
+  box (they cannot start without one).
+
+Beside them, the references every comparison shows (:mod:`brainprog.tracking.references`): the
+floors :class:`FixedBoxTracker` (the frame centre, the frozen first box), the oracles
+:class:`TruthTracker` (reading each frame's truth).
 
 Every tracker reports per frame a position ``(x, y)``, a box ``(x, y, w, h)`` (the
 proto-object's bounding box for BP trackers), a mask when it has one (the proto-object), a
@@ -27,7 +32,7 @@ from typing import ClassVar
 import cv2
 import numpy as np
 
-from brainprog.datasets.videos import Box, Frame, VideoSource, centre
+from brainprog.datasets.videos import Box, Frame, GroundTruth, VideoSource, centre
 from brainprog.errors import DataError
 from brainprog.tracking.attention import Attention
 from brainprog.tracking.detectors import Detector, Measurement, measure_detection
@@ -89,6 +94,8 @@ class Tracker(ABC):
     needs_initial_box: ClassVar[bool] = False
     accepts_initial_box: bool = False
     """True for trackers that can start from a given box (``track(start_frame=N)`` gives frame N − 1's)."""
+    reads_truth: ClassVar[bool] = False
+    """True for the oracles: :func:`track` sets their ``truth`` to each frame's before updating them."""
 
     def init(self, rgb: np.ndarray, box: Box) -> Estimate:
         """Start on ``rgb`` with the object's box (trackers that need one)."""
@@ -125,6 +132,8 @@ def track(tracker: Tracker, frames: Iterable[Frame], *, start_frame: int = 0) ->
                 tracker.init(frame.rgb, frame.truth.box)
                 started = True
             continue
+        if tracker.reads_truth:
+            tracker.truth = frame.truth
         begin = time.perf_counter()
         if tracker.needs_initial_box and not started:
             if frame.truth.box is None:
@@ -240,26 +249,70 @@ def _estimate(found: Measurement, position, mode: str) -> Estimate:
 # -- baselines -------------------------------------------------------------------------------
 
 
-class FixedPointTracker(Tracker):
-    """A floor: the same answer on every frame (the frame centre, or the last taught centroid)."""
+class FixedBoxTracker(Tracker):
+    """A floor: the same box on every frame (the frozen start box, or a box of its size at the
+    frame centre); its gaze point is the box's centre."""
 
-    def __init__(self, name: str, point: tuple[float, float]):
+    def __init__(self, name: str, box: Box):
         self.name = name
-        self.point = (float(point[0]), float(point[1]))
+        self.box = tuple(float(v) for v in box)
+        self.point = centre(self.box)
 
     def update(self, rgb):
-        return Estimate(self.point, None, None, False, "fixed")
+        return Estimate(self.point, self.box, None, False, "fixed")
+
+
+ORACLES = {
+    "truth box": "the frame's truth box; gaze at its centre",
+    "truth centroid": "gaze at the truth mask's centroid; a box of the start box's size centred there",
+}
+"""The oracles by name: each metric's ceiling for a tracker that outputs what they output."""
+
+
+class TruthTracker(Tracker):
+    """An oracle (:data:`ORACLES`): it reads each frame's ground truth (see :func:`track`)."""
+
+    accepts_initial_box = True
+    reads_truth = True
+
+    def __init__(self, name: str):
+        if name not in ORACLES:
+            raise ValueError(f"unknown oracle {name!r}; choose one of {', '.join(ORACLES)}")
+        self.name = name
+        self.truth: GroundTruth | None = None
+        self._size: tuple[float, float] | None = None
+
+    def init(self, rgb, box):
+        self._size = (float(box[2]), float(box[3]))
+        return Estimate(centre(box), tuple(box), None, False, "init")
+
+    def update(self, rgb):
+        truth = self.truth
+        if truth is None or not truth.has_object:
+            return Estimate(None, None, None, True, "lost")
+        if self.name == "truth box":
+            return Estimate(centre(truth.box), truth.box, None, False, "oracle")
+        point = truth.centre
+        width, height = self._size or truth.box[2:]
+        box = (point[0] - (width - 1) / 2, point[1] - (height - 1) / 2, width, height)
+        return Estimate(point, box, None, False, "oracle")
 
 
 _OPENCV_FACTORIES: dict[str, Callable[[], cv2.Tracker]] = {
     "mil": cv2.TrackerMIL_create,
     "csrt": cv2.TrackerCSRT_create,
     "kcf": cv2.TrackerKCF_create,
+    "boosting": cv2.legacy.TrackerBoosting_create,
+    "mosse": cv2.legacy.TrackerMOSSE_create,
+    "medianflow": cv2.legacy.TrackerMedianFlow_create,
+    "tld": cv2.legacy.TrackerTLD_create,
 }
+OPENCV_TRACKERS = tuple(_OPENCV_FACTORIES)
+"""OpenCV's trackers that run without downloaded weights (the legacy module's among them)."""
 
 
 class OpenCVTracker(Tracker):
-    """An OpenCV tracker (``mil``, ``csrt``, ``kcf``) started from a ground-truth box."""
+    """An OpenCV tracker (:data:`OPENCV_TRACKERS`) started from a ground-truth box."""
 
     needs_initial_box = True
     accepts_initial_box = True
@@ -288,7 +341,7 @@ class OpenCVTracker(Tracker):
         ok, box = self._tracker.update(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
         if not ok or box[2] <= 0 or box[3] <= 0:
             return Estimate(self._position, None, None, True, "lost")
-        box = tuple(int(v) for v in box)
+        box = tuple(int(round(v)) for v in box)
         self._position = centre(box)
         return Estimate(self._position, box, None, False, "track")
 

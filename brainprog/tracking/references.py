@@ -1,0 +1,85 @@
+"""The references every tracker comparison shows beside the tracker it judges, on the same frames.
+
+* OpenCV's box trackers (:data:`~brainprog.tracking.trackers.OPENCV_TRACKERS`), each given the
+  start frame's truth box — an advantage a BP tracker without a box does not have;
+* the floors: ``frozen box`` (the start box on every frame) and ``frame centre`` (a box of the
+  start box's size at the frame's centre);
+* the oracles (:data:`~brainprog.tracking.trackers.ORACLES`), each metric's ceiling.
+
+The start frame is the frame before the first scored one (frame 0 when scoring from 0). A gaze
+offset learned on teaching frames (:func:`gaze_offset`) is given to all of them alike, or to none
+(:func:`brainprog.tracking.scoring.evaluate`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+
+from brainprog.datasets.videos import VideoSource, box_from_mask, centre, mask_centroid
+from brainprog.errors import DataError
+from brainprog.metrics import box_mask
+from brainprog.tracking.trackers import ORACLES, FixedBoxTracker, Tracker, TruthTracker, make_tracker
+
+DEFAULT_OPENCV = ("csrt", "kcf", "mil")
+"""The OpenCV trackers a comparison runs unless told otherwise (the slower legacy ones on request)."""
+FLOORS = ("frozen box", "frame centre")
+"""The floors' labels."""
+
+
+def start_box(source: VideoSource, start_frame: int):
+    """The truth box of the frame a comparison starts from (``start_frame`` − 1, or 0)."""
+    wanted = max(start_frame - 1, 0)
+    for frame in source:
+        if frame.index == wanted:
+            if frame.truth.box is None:
+                raise DataError(f"{source.path}: frame {wanted}, where the references start, has no annotated object")
+            return frame.truth.box
+    raise DataError(f"{source.path}: no frame {wanted} (the video has {len(source)} frames)")
+
+
+def reference_trackers(
+    source: VideoSource,
+    start_frame: int,
+    *,
+    opencv: Iterable[str] = DEFAULT_OPENCV,
+    floors: bool = True,
+    oracles: bool = True,
+) -> list[tuple[str, Tracker]]:
+    """(label, tracker) of every reference (see the module docstring), to score from ``start_frame``."""
+    box = start_box(source, start_frame)
+    width, height = source.size
+    found: list[tuple[str, Tracker]] = [(name, make_tracker(name)) for name in opencv]
+    if floors:
+        middle = ((width - 1) / 2 - (box[2] - 1) / 2, (height - 1) / 2 - (box[3] - 1) / 2, box[2], box[3])
+        found += [("frozen box", FixedBoxTracker("frozen", box)), ("frame centre", FixedBoxTracker("centre", middle))]
+    if oracles:
+        found += [(f"oracle: {name}", TruthTracker(name)) for name in ORACLES]
+    return found
+
+
+def full_masks(source: VideoSource, indices: Iterable[int]) -> list[np.ndarray]:
+    """The truth masks (a box filled where there is no mask) of frames ``indices``, at full size."""
+    wanted, masks = set(indices), []
+    for frame in source:
+        if frame.index in wanted and frame.truth.has_object:
+            truth = frame.truth
+            masks.append(truth.mask if truth.mask is not None else box_mask(truth.box, frame.rgb.shape[:2]))
+    return masks
+
+
+def gaze_offset(masks: Iterable[np.ndarray]) -> tuple[float, float]:
+    """The median over teaching masks of (mask centroid − box centre) / box size: where the object's
+    centroid lies in its box, the correction a tracker's box centre needs to aim at it."""
+    offsets = []
+    for mask in masks:
+        box = box_from_mask(mask)
+        if box is None:
+            continue
+        (cx, cy), (bx, by) = mask_centroid(mask), centre(box)
+        offsets.append(((cx - bx) / box[2], (cy - by) / box[3]))
+    if not offsets:
+        return 0.0, 0.0
+    median = np.median(np.asarray(offsets), axis=0)
+    return float(median[0]), float(median[1])
