@@ -39,7 +39,7 @@ from brainprog.datasets.videos import open_video  # noqa: E402
 from brainprog.protocol.teaching import read_teaching_frames, teach  # noqa: E402
 from brainprog.tracking.attention import COMBINATIONS, Attention, with_settings  # noqa: E402
 from brainprog.tracking.field import FieldParams  # noqa: E402
-from brainprog.tracking.references import full_masks, gaze_offset, reference_trackers  # noqa: E402
+from brainprog.tracking.references import reference_trackers  # noqa: E402
 from brainprog.tracking.scoring import evaluate  # noqa: E402
 from brainprog.tracking.tables import TABLE_COLUMNS  # noqa: E402
 from brainprog.tracking.trackers import OPENCV_TRACKERS, make_tracker  # noqa: E402
@@ -99,6 +99,11 @@ def main(argv=None) -> int:
     parser.add_argument("--only", nargs="*", help="sequence names to run (default all davis2016-*)")
     parser.add_argument("--field", action="store_true", help="score the default tracker with and without the field")
     parser.add_argument("--variants", choices=("default", "all"), default="default", help="taught trackers scored")
+    parser.add_argument(
+        "--from-boxes",
+        action="store_true",
+        help="teach from each teaching frame's truth box (its mask estimated by GrabCut), as a user who draws boxes",
+    )
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -108,11 +113,13 @@ def main(argv=None) -> int:
     rows = []
     for path in sequences:
         source = Decoded(path)
-        frames = read_teaching_frames(source, tuple(range(args.teach)))
+        indices = tuple(range(args.teach))
+        drawn = {i: source.frames[i].truth.box for i in indices} if args.from_boxes else None
+        frames = read_teaching_frames(source, indices, boxes=drawn)
         began = time.perf_counter()
         model = teach(frames, budget_seconds=args.budget, seed=args.seed, jobs=args.jobs)
         taught = time.perf_counter() - began
-        offset = gaze_offset(full_masks(source, range(args.teach)))
+        offset = frames.gaze_offset
         if args.field:
             trackers = [
                 (label, make_tracker("open", attention=Attention(model, neural_field=params)))

@@ -8,7 +8,7 @@ The Python API (:mod:`brainprog.api`) is available from the package itself::
 
 __version__ = "0.1.0"
 
-API = ("load_program", "detector", "detect", "score", "evolve", "track", "export")
+API = ("load_program", "detector", "detect", "score", "evolve", "teach", "track", "export")
 """The functions of :mod:`brainprog.api`, imported on first use so that ``import brainprog`` stays light."""
 
 

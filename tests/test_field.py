@@ -88,7 +88,7 @@ def test_a_bp_tracker_with_the_field_tracks_the_sample_swan():
     tracker = tracker_for("closed", detectors, source.size, reacquire=True, neural_field=FieldParams(tau=2.0))
     assert isinstance(tracker.detector, FieldDetector) and tracker.reacquirer.crop_detector is detectors[1]
     _, summary = evaluate(tracker, source)
-    assert summary["frames"] == 25 and summary["mean_center_error_px"] is not None
+    assert summary["frames"] == 25 and summary["centroid_error_px"] is not None
 
 
 @pytest.mark.parametrize(

@@ -102,13 +102,16 @@ def test_a_track_report_shows_plots_statistics_strip_and_video(runs, tmp_path):
 
 
 def test_a_bench_report_puts_every_tracker_on_one_chart(runs, tmp_path, capsys):
-    assert sorted(p.parent.name for p in (runs / "bench").glob("runs/*/*/summary.json")) == ["closed", "csrt"]
+    found = sorted(p.parent.name for p in (runs / "bench").glob("runs/*/*/summary.json"))
+    references = ["frame_centre", "frozen_box", "oracle_truth_box", "oracle_truth_centroid"]
+    assert found == sorted(["closed", "csrt", *references])
     out = tmp_path / "report"
     assert main(["report", str(runs / "bench"), "--out", str(out)]) == 0
     assert "bench report:" in capsys.readouterr().out
     page = _check_page(out)
     assert "figures/precision.png" in page and "figures/success.png" in page
     assert page.count("<td>csrt</td>") >= 2 and page.count("<td>closed</td>") >= 2
+    assert page.count("<td>oracle: truth box</td>") >= 2
 
 
 def test_an_unknown_or_missing_folder_is_one_line_and_exit_2(tmp_path, capsys):

@@ -1,4 +1,5 @@
-"""``brainprog teach``: learn a sequence-specific model from a few annotated frames, then track the rest."""
+"""``brainprog teach``: learn a sequence-specific model from a few annotated frames (or one drawn box),
+then track the rest."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from brainprog.cli.options import (
     parse_unit_interval,
     write_json_output,
 )
-from brainprog.cli.track import add_field_options, add_model_options, taught_tracker
+from brainprog.cli.track import add_field_options, add_model_options, field_params
 from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN
 
 DEFAULT_BUDGET = 10.0
@@ -22,12 +23,11 @@ COLOUR_SPACES = ("hsv", "c1c2c3")
 """The appearance model's colour spaces (:data:`brainprog.tracking.appearance.COLOUR_SPACES`), HSV the default."""
 MAX_BINS = 64
 """Most histogram bins per channel (:data:`brainprog.tracking.appearance.MAX_BINS`)."""
+MASK_METHODS = ("grabcut", "ellipse", "box")
+"""``--mask-from``: :data:`brainprog.tracking.box_masks.MASK_METHODS`."""
 
 OBJECTIVES = ("f", "f,ms")
 """``--objectives``: the ``gp.objectives`` of both evolutions."""
-
-REFERENCES = "CSRT, KCF and MIL (given the last teaching frame's box), the frozen box, the frame centre and the oracles"
-"""What ``teach`` scores beside the taught tracker (unless ``--no-references``)."""
 
 
 def _frames(text: str) -> tuple[int, ...]:
@@ -49,15 +49,30 @@ def register(subparsers) -> None:
     """Add the ``teach`` verb."""
     parser = subparsers.add_parser(
         "teach",
-        help="teach a model on a few annotated frames of a video, then track and score the rest",
+        help="teach a model on a few annotated frames of a video (or one drawn box), then track and score the rest",
         description="Evolve sequence-specific programs (with and without the Iap appearance terminal) on the "
-        "annotated teaching frames, fit the appearance model on them, write the model, then track the rest "
-        "of the video and score only the frames after the last teaching frame.",
+        "teaching frames, fit the appearance model on them, write the model, then track the rest of the video "
+        "and score only the frames after the last teaching frame. The teaching frames are taught from the "
+        "video's masks, or from boxes drawn on them (--box, --boxes), whose masks are estimated (--mask-from).",
     )
     parser.add_argument("--video", required=True, type=Path, help="DAVIS or OTB folder, frame folder or video file")
     parser.add_argument("--masks", type=Path, help="mask folder for a video file or frame folder")
-    parser.add_argument("--boxes", type=Path, help="CSV of boxes (frame,x,y,w,h) for a video file")
-    parser.add_argument("--frames", required=True, type=_frames, help="teaching frames, e.g. 0-9 or 0,4,9")
+    parser.add_argument("--box", help="one drawn box X,Y,W,H on the teaching frame (--frame)")
+    parser.add_argument("--frame", type=int, help="with --box: the frame it is drawn on (default 0)")
+    parser.add_argument(
+        "--boxes",
+        type=Path,
+        help="drawn boxes of the --frames: an OTB groundtruth_rect.txt (line i: frame i) or a CSV frame,x,y,w,h",
+    )
+    parser.add_argument(
+        "--frames", type=_frames, help="teaching frames, e.g. 0-9 or 0,4,9 (with --box: the one --frame)"
+    )
+    parser.add_argument(
+        "--mask-from",
+        choices=MASK_METHODS,
+        default=MASK_METHODS[0],
+        help="how a drawn box's mask is estimated (default grabcut)",
+    )
     parser.add_argument("--out", required=True, type=parse_out, help="output folder (model, programs, tracking)")
     parser.add_argument(
         "--budget-seconds",
@@ -83,147 +98,86 @@ def register(subparsers) -> None:
     )
     add_model_options(parser)
     add_field_options(parser)
-    parser.add_argument("--no-references", action="store_true", help=f"do not score the references ({REFERENCES})")
+    parser.add_argument(
+        "--no-references",
+        action="store_true",
+        help="do not score the references (CSRT, KCF, MIL, the frozen box, the frame centre, the oracles)",
+    )
     add_json(parser)
     parser.set_defaults(func=run, reacquire=False)
 
 
-def _write_fronts(out: Path, model, source, start: int, report) -> None:
-    """The Pareto fronts of a two-objective teach: every member's three forms in ``out/front/``, and
-    ``out/front.csv`` with its training F, its F on the scored frames (from ``start``) and predicted ms."""
-    import pandas as pd
+def _teaching(args) -> tuple[tuple[int, ...], dict | None]:
+    """The teaching frames and drawn boxes the options name; ConfigError on a contradiction."""
+    from brainprog.datasets.videos import drawn_box, read_box_file
+    from brainprog.errors import ConfigError
 
-    from brainprog.evolution.costs import CostModel, write_cost_model
-    from brainprog.evolution.variation import size
-    from brainprog.programs.export import write_all_forms
-    from brainprog.protocol.results import FRONT_DIR
-    from brainprog.protocol.teaching import frames_after, front_members, score_front
-
-    cost_model = CostModel.from_dict(model.meta["cost_model"])
-    write_cost_model(out / "cost_model.json", cost_model)
-    images, masks = frames_after(source, start, resolution=model.resolution)
-    scored = score_front(model, images, masks) if images else [None] * len(front_members(model))
-    (out / FRONT_DIR).mkdir(exist_ok=True)
-    rows = []
-    for (name, index, program, record), test_f in zip(front_members(model), scored):
-        stem = f"{'bottom_up' if name == 'bu' else name}_m{index:02d}"
-        row = {"evolution": name, "member": index, "train_f": record["train_f"], "test_f": test_f}
-        row |= {"predicted_ms": record["predicted_ms"], "nodes": size(program), "program": f"{FRONT_DIR}/{stem}.json"}
-        meta = {"resolution": list(model.resolution), "taught_on": source.name} | {
-            k: row[k] for k in ("evolution", "member", "train_f", "test_f", "predicted_ms")
-        }
-        write_all_forms(out / FRONT_DIR / stem, program, model.params, meta)
-        rows.append(row)
-    pd.DataFrame(rows).to_csv(out / "front.csv", index=False)
-    validation = cost_model.validation
-    print(
-        f"  Pareto fronts: {len(rows)} members (front.csv, front/); cost model error on {validation['programs']} "
-        f"programs: median {validation['median_relative_error']:.1%}, rank correlation "
-        f"{validation['rank_correlation']:.2f}",
-        file=report,
-    )
+    if args.box is not None:
+        if args.boxes is not None or args.frames is not None:
+            raise ConfigError("--box is one box on one --frame; give --boxes FILE with --frames for several")
+        frame = 0 if args.frame is None else args.frame
+        if frame < 0:
+            raise ConfigError(f"--frame must be >= 0, got {frame}")
+        return (frame,), {frame: drawn_box(args.box, where="--box")}
+    if args.frame is not None:
+        raise ConfigError("--frame goes with --box; name several teaching frames with --frames")
+    if args.frames is None:
+        raise ConfigError("give the teaching frames: --frames 0-9 (masks or --boxes FILE), or --box X,Y,W,H")
+    if args.boxes is None:
+        return args.frames, None
+    drawn = read_box_file(args.boxes)
+    missing = [i for i in args.frames if drawn.get(i) is None]
+    if missing:
+        have = sorted(i for i, box in drawn.items() if box is not None)
+        span = f"frames {have[0]}-{have[-1]}" if have else "no frame"
+        raise ConfigError(f"{args.boxes}: no box for teaching frame {missing[0]} (it has boxes for {span})")
+    return args.frames, {i: drawn[i] for i in args.frames}
 
 
 def run(args) -> int:
     """``brainprog teach``."""
-    import time
-
-    import numpy as np
-
     from brainprog.ads.topdown import SPEC_PREFIX
     from brainprog.datasets.videos import open_video
-    from brainprog.errors import DataError, ProgramError
-    from brainprog.programs.export import write_all_forms
+    from brainprog.errors import ConfigError, DataError, ProgramError
     from brainprog.programs.files import load_program_file
-    from brainprog.protocol.teaching import read_teaching_frames, teach
-    from brainprog.records import write_json
-    from brainprog.safety import output_folder
-    from brainprog.tracking.appearance import save_appearance
-    from brainprog.tracking.attention import Combination, save_model
-    from brainprog.tracking.outputs import REFERENCES_JSON
-    from brainprog.tracking.references import full_masks, gaze_offset, reference_trackers
-    from brainprog.tracking.runner import track_to_folder
-    from brainprog.tracking.scoring import evaluate
-    from brainprog.tracking.tables import format_summary, reference_line
+    from brainprog.protocol.teach_video import TeachConfig, teach_video
+    from brainprog.tracking.attention import COMBINATIONS
 
     report = human_output(args)
-    source = open_video(args.video, masks=args.masks, boxes=args.boxes)
-    start = args.frames[-1] + 1
-    if args.frames[-1] >= len(source):
-        raise DataError(
-            f"{source.path}: teaching frame {args.frames[-1]} does not exist (the sequence has {len(source)} frames, "
-            f"0-{len(source) - 1})"
-        )
-    if start >= len(source):
-        raise DataError(f"{source.path}: no frame left to track after teaching frame {args.frames[-1]}")
-    seed = args.seed if args.seed is not None else int(np.random.SeedSequence().entropy % 2**31)
+    frames, boxes = _teaching(args)
+    if args.tracker not in BP_TRACKERS:
+        raise DataError(f"a taught model drives the BP trackers ({', '.join(BP_TRACKERS)}), not {args.tracker!r}")
+    if args.combination is not None and args.combination not in COMBINATIONS:
+        raise ConfigError(f"--combination must be one of {', '.join(COMBINATIONS)}, got {args.combination!r}")
+    source = open_video(args.video, masks=args.masks)
     if args.start is not None and str(args.start).startswith(SPEC_PREFIX):
         raise ProgramError(
             f"--from {args.start}: a top-down Itti-Koch weights file is not a program (its Gabor orientation "
             "maps and weights are not primitives), so it cannot warm-start evolution; give a program file"
         )
-    program = None if args.start is None else load_program_file(args.start).program
-    frames = read_teaching_frames(source, args.frames)
-    print(
-        f"teaching on {source.name} frames {args.frames[0]}..{args.frames[-1]} ({len(args.frames)}), seed {seed}",
-        file=report,
-    )
-    began = time.perf_counter()
-    model = teach(
-        frames,
+    attention = {"neural_field": field_params(args)}
+    if args.no_gate or args.no_update:
+        from brainprog.tracking.attention import Gate, Localisation
+
+        attention |= {"gate": Gate(enabled=False)} if args.no_gate else {}
+        attention |= {"localisation": Localisation(update=False)} if args.no_update else {}
+    config = TeachConfig(
+        frames=frames,
+        boxes=boxes,
+        mask_method=args.mask_from,
         budget_seconds=args.budget_seconds,
-        seed=seed,
+        seed=args.seed,
         jobs=args.jobs,
-        start=program,
+        start=None if args.start is None else load_program_file(args.start).program,
         space=args.space,
         bins=args.bins,
-        combination=Combination(mode=args.combination or Combination().mode),
+        combination=args.combination or "ensemble",
         objectives=tuple(args.objectives.split(",")),
+        tracker=args.tracker,
+        kgain=args.kgain,
+        attention=attention,
+        references=not args.no_references,
     )
-    seconds = time.perf_counter() - began
-    model.meta.update({"video": str(source.path), "sequence": source.name, "teach_seconds": seconds})
-    output_folder(args.out)
-    for name, label in (("bu", "bottom_up"), ("evolved", "evolved")):
-        meta = {"resolution": list(model.resolution), "taught_on": source.name, "teaching_frames": list(args.frames)}
-        write_all_forms(args.out / label, model.programs[name], model.params, meta)
-    save_appearance(args.out / "appearance.json", model.appearance, meta={"sequence": source.name})
-    save_model(args.out / "model.json", model)
-    if "fronts" in model.meta:
-        _write_fronts(args.out, model, source, start, report)
-    fitness = model.meta["fitness"]
-    print(
-        f"  taught in {model.meta['teach_seconds']:.1f} s: bottom-up F {fitness['bu']['fitness']:.3f} "
-        f"({fitness['bu']['generations']} generations), with Iap F {fitness['evolved']['fitness']:.3f} "
-        f"({fitness['evolved']['generations']} generations)",
-        file=report,
-    )
-    tracker = taught_tracker(args.tracker, model, args)
-    settings = {
-        "tracker": args.tracker,
-        "model": str(args.out / "model.json"),
-        "combination": tracker.attention.combination.mode,
-        "teaching_frames": list(args.frames),
-    }
-    offset = gaze_offset(full_masks(source, args.frames))
-    _, summary = track_to_folder(tracker, source, args.out, settings=settings, start_frame=start, gaze_offset=offset)
-    print(format_summary(summary), file=report)
-    references = {}
-    if not args.no_references:
-        print(
-            f"  on the same frames (from {start}; box trackers given frame {start - 1}'s truth box; +offset: every "
-            f"gaze point moved by the teaching frames' offset {offset[0]:+.3f}, {offset[1]:+.3f} box):",
-            file=report,
-        )
-        print(reference_line("taught", summary), file=report)
-        for label, reference in reference_trackers(source, start):
-            _, result = evaluate(reference, source, start_frame=start, gaze_offset=offset)
-            references[label] = {"tracker": label, **result}
-            print(reference_line(label, result), file=report)
-        write_json(args.out / REFERENCES_JSON, references)
-    print(
-        f"  wrote {args.out}/ (model.json, appearance.json, bottom_up.*, evolved.*, summary.json, frames.csv, "
-        "plots, annotated video)",
-        file=report,
-    )
-    write_json_output(args.json, {**summary, "references": references})
+    summary = teach_video(source, config, out=args.out, report=report)
+    write_json_output(args.json, summary)
     return 0

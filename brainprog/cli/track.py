@@ -149,6 +149,11 @@ def register(subparsers) -> None:
     parser.add_argument("--masks", type=Path, help="mask folder for a video file or frame folder")
     parser.add_argument("--boxes", type=Path, help="CSV of boxes (frame,x,y,w,h) for a video file")
     parser.add_argument(
+        "--box",
+        help="a drawn start box X,Y,W,H on frame --start-frame - 1 (or 0) for the trackers that take one "
+        "(default: that frame's truth box)",
+    )
+    parser.add_argument(
         "--tracker",
         choices=tuple(TRACKERS),
         default=None,
@@ -165,7 +170,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from dataclasses import asdict
 
-    from brainprog.datasets.videos import open_video
+    from brainprog.datasets.videos import box_in_frame, drawn_box, open_video
     from brainprog.errors import DataError
     from brainprog.safety import output_folder
     from brainprog.tracking.attention import load_model, model_path
@@ -177,6 +182,7 @@ def run(args) -> int:
 
     neural_field = field_params(args)
     source = open_video(args.video, masks=args.masks, boxes=args.boxes, on_error=on_error(args))
+    box = None if args.box is None else box_in_frame(drawn_box(args.box, where="--box"), source.size, where="--box")
     if args.tracker is None:
         args.tracker = "open" if args.model is not None else "closed"
     bp = args.tracker in BP_TRACKERS
@@ -207,7 +213,7 @@ def run(args) -> int:
         "field": asdict(neural_field) if bp and neural_field is not None else None,
         "resolution": list(detectors[0].resolution) if detectors and detectors[0].resolution else None,
     }
-    _, summary = track_to_folder(tracker, source, out, settings=settings, start_frame=args.start_frame)
+    _, summary = track_to_folder(tracker, source, out, settings=settings, start_frame=args.start_frame, start_box=box)
     report = human_output(args)
     print(format_summary(summary), file=report)
     print(f"  wrote {out}/ ({', '.join(output_files())})", file=report)

@@ -190,6 +190,44 @@ def read_otb_groundtruth(path: Path) -> list[Box | None]:
     return boxes
 
 
+def read_box_file(path: Path) -> dict[int, Box | None]:
+    """Boxes by frame index from a CSV with header ``frame,x,y,w,h`` or an OTB-style
+    ``groundtruth_rect.txt`` (one ``x,y,w,h`` line per frame from frame 0); a box of zero size is
+    None (the object absent)."""
+    text = read_text(Path(path), what="box file", error=DataError)
+    first = next((line for line in text.splitlines() if line.strip()), "")
+    if first.strip().lower().startswith("frame"):
+        return read_boxes_csv(Path(path))
+    return dict(enumerate(read_otb_groundtruth(Path(path))))
+
+
+def drawn_box(values, *, where: str) -> Box:
+    """A box a user gave (four finite numbers ``x, y, w, h``, or their text ``"X,Y,W,H"``) with
+    ``w, h > 0``; DataError naming ``where`` otherwise."""
+    cells = values.split(",") if isinstance(values, str) else values
+    try:
+        box = tuple(float(v) for v in cells)
+    except (TypeError, ValueError):
+        box = ()
+    if len(box) != 4 or not all(math.isfinite(v) for v in box):
+        raise DataError(f"{where}: a box is four finite numbers X,Y,W,H, got {values!r}")
+    if box[2] <= 0 or box[3] <= 0:
+        raise DataError(f"{where}: a box's width and height must be > 0, got {values!r}")
+    return box
+
+
+def box_in_frame(box: Box, size: tuple[int, int], *, where: str) -> Box:
+    """``box`` clipped to a frame of ``size`` (w, h); DataError (``where``: what gave it) when less
+    than 2x2 pixels of it lie in the frame."""
+    width, height = size
+    x0, y0 = max(0.0, box[0]), max(0.0, box[1])
+    x1, y1 = min(float(width), box[0] + box[2]), min(float(height), box[1] + box[3])
+    if x1 - x0 < 2 or y1 - y0 < 2:
+        shown = ",".join(f"{v:g}" for v in box)
+        raise DataError(f"{where}: box {shown} lies outside the {width}x{height} frame")
+    return x0, y0, x1 - x0, y1 - y0
+
+
 # An annotation is loaded lazily: a callable taking the frame shape (H, W).
 Annotation = Callable[[tuple[int, int]], GroundTruth]
 

@@ -376,7 +376,6 @@ def compare_trackers(part: TrackerPart, *, seed: int, quick: bool, log=print) ->
     """One row per (sequence, method) with :data:`TRACKER_KEYS`, scored from the frame after teaching."""
     from brainprog.datasets.videos import open_video
     from brainprog.protocol.teaching import parse_frames, read_teaching_frames
-    from brainprog.tracking.references import full_masks, gaze_offset
     from brainprog.tracking.scoring import evaluate
     from brainprog.tracking.tables import reference_line
 
@@ -387,7 +386,7 @@ def compare_trackers(part: TrackerPart, *, seed: int, quick: bool, log=print) ->
         source = open_video(path)
         log(f"  {source.name} ({len(source)} frames, scored from {start})")
         frames = read_teaching_frames(source, indices, resolution=tuple(part.resolution))
-        offset = gaze_offset(full_masks(source, indices))
+        offset = frames.gaze_offset
         for method, tracker, fitted in _trackers(part, source, frames, seed=seed, log=log):
             _, summary = evaluate(tracker, source, start_frame=start, gaze_offset=offset)
             rows.append({"sequence": source.name, "method": method} | {k: summary[k] for k in TRACKER_KEYS} | fitted)

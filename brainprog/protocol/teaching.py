@@ -32,12 +32,13 @@ import cv2
 import numpy as np
 
 from brainprog.ads.saliency import StreamParams
-from brainprog.datasets.videos import VideoSource
+from brainprog.datasets.videos import Box, VideoSource, box_in_frame
 from brainprog.errors import DataError
 from brainprog.evolution.costs import calibrated_and_checked
 from brainprog.evolution.engine import evolve
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
+from brainprog.metrics import box_mask, region_scores
 from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.programs.trees import Program
 from brainprog.protocol.config import GPConfig
@@ -52,7 +53,8 @@ from brainprog.tracking.attention import (
     TaughtModel,
     box_offset,
 )
-from brainprog.tracking.scoring import box_mask
+from brainprog.tracking.box_masks import DEFAULT_MASK_METHOD, estimate_mask
+from brainprog.tracking.references import gaze_offset
 
 DEFAULT_RESOLUTION = (214, 120)
 """Teaching and tracking resolution (a quarter of DAVIS's 854x480 a side)."""
@@ -64,11 +66,22 @@ DEFAULT_BUDGET = 10.0
 
 @dataclass(frozen=True)
 class TeachingFrames:
-    """The annotated frames a model is taught from, at the teaching resolution."""
+    """The annotated frames a model is taught from, at the teaching resolution.
+
+    ``boxes`` are the frames' boxes at full size (drawn, or the truth's); ``taught_from`` says
+    whether the masks are the truth's (``masks``) or estimated from boxes (the method of
+    :data:`~brainprog.tracking.box_masks.MASK_METHODS`); ``mask_ious`` gives each estimated
+    mask's IoU with the frame's true mask where the video has one (else None); ``gaze_offset``
+    is where the masks' centroids lie in the boxes (:func:`~brainprog.tracking.references.gaze_offset`).
+    """
 
     indices: tuple[int, ...]
     images: list
     masks: list
+    boxes: tuple = ()
+    taught_from: str = "masks"
+    mask_ious: tuple = ()
+    gaze_offset: tuple[float, float] = (0.0, 0.0)
 
 
 def parse_frames(text: str) -> tuple[int, ...]:
@@ -87,38 +100,72 @@ def parse_frames(text: str) -> tuple[int, ...]:
 
 
 def read_teaching_frames(
-    source: VideoSource, indices: tuple[int, ...], *, resolution: tuple[int, int] = DEFAULT_RESOLUTION
+    source: VideoSource,
+    indices: tuple[int, ...],
+    *,
+    resolution: tuple[int, int] = DEFAULT_RESOLUTION,
+    boxes: dict[int, Box] | None = None,
+    mask_method: str = DEFAULT_MASK_METHOD,
 ) -> TeachingFrames:
-    """The frames ``indices`` of ``source`` and their object masks (a box fills its rectangle), resized.
+    """The frames ``indices`` of ``source`` and their object masks, resized to ``resolution``.
+
+    With ``boxes`` (drawn boxes by frame index, one per teaching frame) each mask is estimated
+    from its box by ``mask_method`` (:func:`~brainprog.tracking.box_masks.estimate_mask`);
+    without, a frame's true mask is taught from where the video has one (masks win), its box's
+    estimated mask where it has only a box.
 
     Raises
     ------
     DataError
-        A teaching frame is missing or shows no annotated object.
+        A teaching frame is missing, shows no annotated object or has no drawn box.
     """
-    wanted, images, masks = set(indices), {}, {}
+    wanted, images, masks, found_boxes, ious, offsets = set(indices), {}, {}, {}, {}, {}
+    estimated = boxes is not None
+    if boxes is not None:
+        missing_box = [i for i in indices if boxes.get(i) is None]
+        if missing_box:
+            raise DataError(f"{source.path}: no drawn box for teaching frame {missing_box[0]}")
     for frame in source:
         if frame.index > max(indices):
             break
         if frame.index not in wanted:
             continue
-        if not frame.truth.has_object:
+        truth = frame.truth
+        if boxes is not None:
+            box = box_in_frame(boxes[frame.index], source.size, where=f"{source.path}: frame {frame.index}")
+        elif not truth.has_object:
             raise DataError(f"{source.path}: teaching frame {frame.index} has no annotated object")
-        images[frame.index], masks[frame.index] = _resized(frame, resolution)
+        else:
+            box = truth.box
+        if boxes is None and truth.mask is not None:
+            mask = truth.mask
+        else:
+            mask = estimate_mask(frame.rgb, box, method=mask_method)
+            estimated = True
+            ious[frame.index] = region_scores(mask, truth.mask)["iou"] if truth.mask is not None else None
+        found_boxes[frame.index] = tuple(float(v) for v in box)
+        offsets[frame.index] = gaze_offset([mask], [box])
+        images[frame.index], masks[frame.index] = _resized(frame.rgb, mask, resolution)
         if not masks[frame.index].any():
             raise DataError(f"{source.path}: the object of teaching frame {frame.index} vanishes at {resolution}")
     missing = sorted(wanted - set(images))
     if missing:
         raise DataError(f"{source.path}: no frame {missing[0]} (the video has {len(source)} frames)")
-    return TeachingFrames(indices, [images[i] for i in indices], [masks[i] for i in indices])
+    return TeachingFrames(
+        indices,
+        [images[i] for i in indices],
+        [masks[i] for i in indices],
+        boxes=tuple(found_boxes[i] for i in indices),
+        taught_from=mask_method if estimated else "masks",
+        mask_ious=tuple(ious.get(i) for i in indices) if estimated else (),
+        gaze_offset=tuple(float(v) for v in np.median([offsets[i] for i in indices], axis=0)),
+    )
 
 
-def _resized(frame, resolution: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """A frame and its object mask (a box fills its rectangle) at ``resolution``."""
-    shape = frame.rgb.shape[:2]
-    mask = frame.truth.mask if frame.truth.mask is not None else box_mask(frame.truth.box, shape)
+def _resized(rgb: np.ndarray, mask: np.ndarray, resolution: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """A frame and its object mask at ``resolution``."""
     small = cv2.resize(mask.view(np.uint8), resolution, interpolation=cv2.INTER_NEAREST).view(bool)
-    return cv2.resize(frame.rgb, resolution, interpolation=cv2.INTER_AREA), small
+    return cv2.resize(rgb, resolution, interpolation=cv2.INTER_AREA), small
 
 
 def frames_after(source: VideoSource, start: int, *, resolution: tuple[int, int]) -> tuple[list, list]:
@@ -127,7 +174,9 @@ def frames_after(source: VideoSource, start: int, *, resolution: tuple[int, int]
     for frame in source:
         if frame.index < start or not frame.truth.has_object:
             continue
-        image, mask = _resized(frame, resolution)
+        truth = frame.truth
+        full = truth.mask if truth.mask is not None else box_mask(truth.box, frame.rgb.shape[:2])
+        image, mask = _resized(frame.rgb, full, resolution)
         if mask.any():
             images.append(image)
             masks.append(mask)
@@ -229,6 +278,9 @@ def teach(
         "warm_start": start is not None,
         "fitness": {name: info for name, (_, info) in runs.items()},
         "fitness_protocol": "mean F over all teaching frames (one fold)",
+        "taught_from": frames.taught_from,
+        "teaching_boxes": [list(box) for box in frames.boxes],
+        "mask_estimate_iou": list(frames.mask_ious),
         "objectives": list(objectives),
     }
     if cost_model is not None:

@@ -17,9 +17,8 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from brainprog.datasets.videos import VideoSource, box_from_mask, centre, mask_centroid
+from brainprog.datasets.videos import Box, VideoSource, box_from_mask, centre, mask_centroid
 from brainprog.errors import DataError
-from brainprog.metrics import box_mask
 from brainprog.tracking.trackers import ORACLES, FixedBoxTracker, Tracker, TruthTracker, make_tracker
 
 DEFAULT_OPENCV = ("csrt", "kcf", "mil")
@@ -43,42 +42,44 @@ def reference_trackers(
     source: VideoSource,
     start_frame: int,
     *,
+    box: Box | None = None,
     opencv: Iterable[str] = DEFAULT_OPENCV,
     floors: bool = True,
     oracles: bool = True,
 ) -> list[tuple[str, Tracker]]:
-    """(label, tracker) of every reference (see the module docstring), to score from ``start_frame``."""
-    box = start_box(source, start_frame)
+    """(label, tracker) of every reference (see the module docstring), to score from ``start_frame``.
+
+    ``box`` is the start box when a user drew it (give the same to :func:`~brainprog.tracking.scoring.evaluate`);
+    by default the truth's. The oracles run only on a video with ground truth.
+    """
+    box = box if box is not None else start_box(source, start_frame)
     width, height = source.size
     found: list[tuple[str, Tracker]] = [(name, make_tracker(name)) for name in opencv]
     if floors:
         middle = ((width - 1) / 2 - (box[2] - 1) / 2, (height - 1) / 2 - (box[3] - 1) / 2, box[2], box[3])
         found += [("frozen box", FixedBoxTracker("frozen", box)), ("frame centre", FixedBoxTracker("centre", middle))]
-    if oracles:
+    if oracles and source.annotated:
         found += [(f"oracle: {name}", TruthTracker(name)) for name in ORACLES]
     return found
 
 
-def full_masks(source: VideoSource, indices: Iterable[int]) -> list[np.ndarray]:
-    """The truth masks (a box filled where there is no mask) of frames ``indices``, at full size."""
-    wanted, masks = set(indices), []
-    for frame in source:
-        if frame.index in wanted and frame.truth.has_object:
-            truth = frame.truth
-            masks.append(truth.mask if truth.mask is not None else box_mask(truth.box, frame.rgb.shape[:2]))
-    return masks
+def gaze_offset(masks: Iterable[np.ndarray], boxes: Iterable[Box | None] | None = None) -> tuple[float, float]:
+    """The median over teaching frames of (mask centroid − box centre) / box size: where the object's
+    centroid lies in its box, the correction a tracker's box centre needs to aim at it.
 
-
-def gaze_offset(masks: Iterable[np.ndarray]) -> tuple[float, float]:
-    """The median over teaching masks of (mask centroid − box centre) / box size: where the object's
-    centroid lies in its box, the correction a tracker's box centre needs to aim at it."""
+    ``boxes`` are the boxes given on those frames (drawn ones; None or absent: each mask's own
+    bounding box); frames with an empty mask are left out, and no frame gives (0, 0).
+    """
+    masks = list(masks)
+    boxes = [None] * len(masks) if boxes is None else list(boxes)
     offsets = []
-    for mask in masks:
-        box = box_from_mask(mask)
-        if box is None:
+    for mask, box in zip(masks, boxes):
+        centroid = mask_centroid(mask)
+        box = box if box is not None else box_from_mask(mask)
+        if centroid is None or box is None:
             continue
-        (cx, cy), (bx, by) = mask_centroid(mask), centre(box)
-        offsets.append(((cx - bx) / box[2], (cy - by) / box[3]))
+        bx, by = centre(box)
+        offsets.append(((centroid[0] - bx) / box[2], (centroid[1] - by) / box[3]))
     if not offsets:
         return 0.0, 0.0
     median = np.median(np.asarray(offsets), axis=0)

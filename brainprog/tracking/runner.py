@@ -6,7 +6,7 @@ import os
 import shutil
 from pathlib import Path
 
-from brainprog.datasets.videos import VideoSource
+from brainprog.datasets.videos import Box, VideoSource
 from brainprog.records import write_json
 from brainprog.tracking.outputs import read_frames_csv, write_frames_csv
 from brainprog.tracking.plots import errors_figure, precision_figure, save_figure, success_figure, trajectory_figure
@@ -42,11 +42,13 @@ def track_to_folder(
     *,
     settings: dict,
     start_frame: int = 0,
+    start_box: Box | None = None,
     gaze_offset: tuple[float, float] | None = None,
 ) -> tuple[list[FrameScore], dict]:
     """Track ``source`` from ``start_frame``, score every frame, and write :func:`output_files` into ``out``.
 
-    ``settings`` (tracker name, program, options) head the summary; ``gaze_offset`` adds the
+    ``settings`` (tracker name, program, options) head the summary; ``start_box`` is a drawn box
+    on frame ``start_frame`` − 1 (see :func:`~brainprog.tracking.trackers.track`); ``gaze_offset`` adds the
     offset gaze measures (see :func:`~brainprog.tracking.scoring.evaluate`). Returns the per-frame
     scores and the summary as written to ``summary.json``. Everything is written into a
     staging folder first and moved into ``out`` only when the run succeeded, so a failed rerun

@@ -308,10 +308,11 @@ def evaluate(
     *,
     video: AnnotatedVideo | None = None,
     start_frame: int = 0,
+    start_box: Box | None = None,
     gaze_offset: tuple[float, float] | None = None,
 ) -> tuple[list[FrameScore], dict]:
-    """Track ``source`` with ``tracker`` from ``start_frame`` (see :func:`track`), scoring (and
-    optionally rendering) frame by frame.
+    """Track ``source`` with ``tracker`` from ``start_frame`` (and ``start_box``, see :func:`track`),
+    scoring (and optionally rendering) frame by frame.
 
     Returns the per-frame scores and :func:`summarize`'s summary, plus ``skipped`` and
     ``scored_from_frame``. With ``gaze_offset`` (a teaching-frame offset, see
@@ -321,7 +322,7 @@ def evaluate(
     """
     shape = (source.size[1], source.size[0])
     scores, moved = [], []
-    for frame, step in track(tracker, source, start_frame=start_frame):
+    for frame, step in track(tracker, source, start_frame=start_frame, start_box=start_box):
         scores.append(score_frame(step, frame.truth, shape))
         if gaze_offset is not None:
             point = offset_gaze(step.box, gaze_offset)

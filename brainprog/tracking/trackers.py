@@ -106,12 +106,15 @@ class Tracker(ABC):
         """Process one frame and estimate the object."""
 
 
-def track(tracker: Tracker, frames: Iterable[Frame], *, start_frame: int = 0) -> Iterator[tuple[Frame, TrackStep]]:
+def track(
+    tracker: Tracker, frames: Iterable[Frame], *, start_frame: int = 0, start_box: Box | None = None
+) -> Iterator[tuple[Frame, TrackStep]]:
     """Run ``tracker`` over ``frames``, yielding each frame with its :class:`TrackStep`.
 
     With ``start_frame`` N ≥ 1, frames before N are not tracked and not yielded; a tracker
-    that accepts an initial box is given frame N − 1's ground-truth box (for a taught model,
-    the last teaching frame's), so every tracker is scored on the same frames from N.
+    that accepts an initial box is given ``start_box`` (a box the user drew on frame N − 1; from
+    frame 0, on frame 0 for the trackers that need one) or else that frame's ground-truth box (for a taught model, the last teaching frame's), so every
+    tracker is scored on the same frames from N.
 
     Raises
     ------
@@ -127,18 +130,20 @@ def track(tracker: Tracker, frames: Iterable[Frame], *, start_frame: int = 0) ->
             continue
         if frame.index == start_frame - 1:
             if tracker.accepts_initial_box:
-                if frame.truth.box is None:
+                box = start_box if start_box is not None else frame.truth.box
+                if box is None:
                     raise DataError(_no_box(tracker, frames, frame))
-                tracker.init(frame.rgb, frame.truth.box)
+                tracker.init(frame.rgb, box)
                 started = True
             continue
         if tracker.reads_truth:
             tracker.truth = frame.truth
         begin = time.perf_counter()
         if tracker.needs_initial_box and not started:
-            if frame.truth.box is None:
+            box = start_box if start_box is not None else frame.truth.box
+            if box is None:
                 raise DataError(_no_box(tracker, frames, frame))
-            estimate = tracker.init(frame.rgb, frame.truth.box)
+            estimate = tracker.init(frame.rgb, box)
         else:
             estimate = tracker.update(frame.rgb)
         seconds = time.perf_counter() - begin

@@ -1,0 +1,224 @@
+"""Teach on a video, then track and score the rest of it: what ``brainprog teach`` and
+:func:`brainprog.teach` run.
+
+The teaching frames are taught from their true masks, or — as a tracker user starts — from boxes
+drawn on them (one box on one frame is enough): each box's mask is estimated
+(:mod:`brainprog.tracking.box_masks`). The model is written with its programs in their three
+forms, then the taught tracker runs from the frame after the last teaching frame, started at that
+frame's box (the drawn one, else the truth's), and is scored beside the references
+(:mod:`brainprog.tracking.references`) started from the same box, every gaze point also moved
+by the teaching masks' offset.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TextIO
+
+import numpy as np
+
+from brainprog.datasets.videos import Box, VideoSource
+from brainprog.errors import DataError
+from brainprog.programs.trees import Program
+from brainprog.protocol.teaching import DEFAULT_BUDGET, DEFAULT_SPACE, TeachingFrames, read_teaching_frames, teach
+from brainprog.tracking.appearance import DEFAULT_BINS
+from brainprog.tracking.box_masks import DEFAULT_MASK_METHOD
+from brainprog.tracking.registry import DEFAULT_KGAIN
+
+
+@dataclass(frozen=True)
+class TeachConfig:
+    """Everything :func:`teach_video` is told, with the CLI's defaults.
+
+    Attributes
+    ----------
+    frames : tuple of int
+        The teaching frames; scoring starts after the last.
+    boxes : dict or None
+        Drawn boxes ``(x, y, w, h)`` by frame index, one per teaching frame; None teaches from the
+        video's own annotation (its masks; a box-only annotation is estimated like a drawn box).
+    mask_method : str
+        How a box's mask is estimated (:data:`~brainprog.tracking.box_masks.MASK_METHODS`).
+    budget_seconds, seed, jobs, start, space, bins, combination, objectives
+        As :func:`brainprog.protocol.teaching.teach` takes them (``start``: a warm-start program;
+        ``seed`` None draws one and records it).
+    tracker, kgain
+        The position filter of the taught tracker (``open``, ``closed``, ``kalman``) and kGain.
+    attention : dict
+        Overrides of the taught tracker's attention (:func:`~brainprog.tracking.attention.with_settings`,
+        ``neural_field``).
+    references : bool
+        Score the references beside the taught tracker.
+    """
+
+    frames: tuple[int, ...] = (0,)
+    boxes: dict[int, Box] | None = None
+    mask_method: str = DEFAULT_MASK_METHOD
+    budget_seconds: float = DEFAULT_BUDGET
+    seed: int | None = None
+    jobs: int = 2
+    start: Program | None = None
+    space: str = DEFAULT_SPACE
+    bins: int = DEFAULT_BINS
+    combination: str = "ensemble"
+    objectives: tuple[str, ...] = ("f",)
+    tracker: str = "open"
+    kgain: float = DEFAULT_KGAIN
+    attention: dict = field(default_factory=dict)
+    references: bool = True
+
+
+def check_teaching_frames(source: VideoSource, frames: tuple[int, ...]) -> int:
+    """The first scored frame (after the last teaching frame); DataError when the video is too short."""
+    if frames[-1] >= len(source):
+        raise DataError(
+            f"{source.path}: teaching frame {frames[-1]} does not exist (the sequence has {len(source)} frames, "
+            f"0-{len(source) - 1})"
+        )
+    if frames[-1] + 1 >= len(source):
+        raise DataError(f"{source.path}: no frame left to track after teaching frame {frames[-1]}")
+    return frames[-1] + 1
+
+
+def teach_video(source: VideoSource, config: TeachConfig, *, out: Path, report: TextIO = sys.stdout) -> dict:
+    """Teach on ``source`` (see the module docstring), write the model and the tracking into ``out``.
+
+    Returns the taught tracker's summary with ``references`` (label -> summary).
+
+    Raises
+    ------
+    DataError
+        A teaching frame is missing or unannotated, a drawn box lies outside its frame, or no frame
+        is left to track.
+    """
+    from brainprog.programs.export import write_all_forms
+    from brainprog.records import write_json
+    from brainprog.safety import output_folder
+    from brainprog.tracking.appearance import save_appearance
+    from brainprog.tracking.attention import Attention, Combination, save_model
+    from brainprog.tracking.outputs import REFERENCES_JSON
+    from brainprog.tracking.references import reference_trackers
+    from brainprog.tracking.runner import track_to_folder
+    from brainprog.tracking.scoring import evaluate
+    from brainprog.tracking.tables import format_summary, reference_line
+    from brainprog.tracking.trackers import make_tracker
+
+    start = check_teaching_frames(source, config.frames)
+    seed = config.seed if config.seed is not None else int(np.random.SeedSequence().entropy % 2**31)
+    frames = read_teaching_frames(source, config.frames, boxes=config.boxes, mask_method=config.mask_method)
+    out = output_folder(out)
+    print(
+        f"teaching on {source.name} frames {config.frames[0]}..{config.frames[-1]} ({len(config.frames)}, "
+        f"{_taught_from(frames)}), seed {seed}",
+        file=report,
+    )
+    began = time.perf_counter()
+    model = teach(
+        frames,
+        budget_seconds=config.budget_seconds,
+        seed=seed,
+        jobs=config.jobs,
+        start=config.start,
+        space=config.space,
+        bins=config.bins,
+        combination=Combination(mode=config.combination),
+        objectives=config.objectives,
+    )
+    model.meta.update(
+        {"video": str(source.path), "sequence": source.name, "teach_seconds": time.perf_counter() - began}
+    )
+    for name, label in (("bu", "bottom_up"), ("evolved", "evolved")):
+        meta = {"resolution": list(model.resolution), "taught_on": source.name, "teaching_frames": list(config.frames)}
+        write_all_forms(out / label, model.programs[name], model.params, meta)
+    save_appearance(out / "appearance.json", model.appearance, meta={"sequence": source.name})
+    save_model(out / "model.json", model)
+    if "fronts" in model.meta:
+        write_fronts(out, model, source, start, report)
+    fitness = model.meta["fitness"]
+    print(
+        f"  taught in {model.meta['teach_seconds']:.1f} s: bottom-up F {fitness['bu']['fitness']:.3f} "
+        f"({fitness['bu']['generations']} generations), with Iap F {fitness['evolved']['fitness']:.3f} "
+        f"({fitness['evolved']['generations']} generations)",
+        file=report,
+    )
+    tracker = make_tracker(config.tracker, kgain=config.kgain, attention=Attention(model, **config.attention))
+    settings = {
+        "tracker": config.tracker,
+        "model": str(out / "model.json"),
+        "combination": tracker.attention.combination.mode,
+        "teaching_frames": list(config.frames),
+        "taught_from": frames.taught_from,
+    }
+    start_box = frames.boxes[-1]
+    offset = frames.gaze_offset
+    _, summary = track_to_folder(
+        tracker, source, out, settings=settings, start_frame=start, start_box=start_box, gaze_offset=offset
+    )
+    print(format_summary(summary), file=report)
+    references = {}
+    if config.references:
+        print(
+            f"  on the same frames (from {start}; box trackers given frame {start - 1}'s "
+            f"{'drawn' if config.boxes else 'truth'} box; +offset: every gaze point moved by the teaching masks' "
+            f"offset {offset[0]:+.3f}, {offset[1]:+.3f} box):",
+            file=report,
+        )
+        print(reference_line("taught", summary), file=report)
+        for label, reference in reference_trackers(source, start, box=start_box):
+            _, result = evaluate(reference, source, start_frame=start, start_box=start_box, gaze_offset=offset)
+            references[label] = {"tracker": label, **result}
+            print(reference_line(label, result), file=report)
+        write_json(out / REFERENCES_JSON, references)
+    print(
+        f"  wrote {out}/ (model.json, appearance.json, bottom_up.*, evolved.*, summary.json, frames.csv, "
+        "plots, annotated video" + (", references.json" if references else "") + ")",
+        file=report,
+    )
+    return {**summary, "references": references}
+
+
+def _taught_from(frames: TeachingFrames) -> str:
+    if frames.taught_from == "masks":
+        return "their masks"
+    known = [iou for iou in frames.mask_ious if iou is not None]
+    quality = f", IoU {np.mean(known):.3f} with the true masks" if known else ""
+    return f"masks estimated from boxes by {frames.taught_from}{quality}"
+
+
+def write_fronts(out: Path, model, source: VideoSource, start: int, report: TextIO) -> None:
+    """The Pareto fronts of a two-objective teach: every member's three forms in ``out/front/``, and
+    ``out/front.csv`` with its training F, its F on the scored frames (from ``start``) and predicted ms."""
+    import pandas as pd
+
+    from brainprog.evolution.costs import CostModel, write_cost_model
+    from brainprog.evolution.variation import size
+    from brainprog.programs.export import write_all_forms
+    from brainprog.protocol.results import FRONT_DIR
+    from brainprog.protocol.teaching import frames_after, front_members, score_front
+
+    cost_model = CostModel.from_dict(model.meta["cost_model"])
+    write_cost_model(out / "cost_model.json", cost_model)
+    images, masks = frames_after(source, start, resolution=model.resolution)
+    scored = score_front(model, images, masks) if images else [None] * len(front_members(model))
+    (out / FRONT_DIR).mkdir(exist_ok=True)
+    rows = []
+    for (name, index, program, record), test_f in zip(front_members(model), scored):
+        stem = f"{'bottom_up' if name == 'bu' else name}_m{index:02d}"
+        row = {"evolution": name, "member": index, "train_f": record["train_f"], "test_f": test_f}
+        row |= {"predicted_ms": record["predicted_ms"], "nodes": size(program), "program": f"{FRONT_DIR}/{stem}.json"}
+        meta = {"resolution": list(model.resolution), "taught_on": source.name} | {
+            k: row[k] for k in ("evolution", "member", "train_f", "test_f", "predicted_ms")
+        }
+        write_all_forms(out / FRONT_DIR / stem, program, model.params, meta)
+        rows.append(row)
+    pd.DataFrame(rows).to_csv(out / "front.csv", index=False)
+    validation = cost_model.validation
+    print(
+        f"  Pareto fronts: {len(rows)} members (front.csv, front/); cost model error on {validation['programs']} "
+        f"programs: median {validation['median_relative_error']:.1%}, rank correlation "
+        f"{validation['rank_correlation']:.2f}",
+        file=report,
+    )
