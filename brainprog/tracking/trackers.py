@@ -113,8 +113,9 @@ def track(
 
     With ``start_frame`` N ≥ 1, frames before N are not tracked and not yielded; a tracker
     that accepts an initial box is given ``start_box`` (a box the user drew on frame N − 1; from
-    frame 0, on frame 0 for the trackers that need one) or else that frame's ground-truth box (for a taught model, the last teaching frame's), so every
-    tracker is scored on the same frames from N.
+    frame 0, on frame 0 for the trackers that need one) or else that frame's ground-truth box
+    (for a taught model, the last teaching frame's), so every tracker is scored on the same
+    frames from N.
 
     Raises
     ------
