@@ -53,6 +53,7 @@ class Decoded:
     def __init__(self, path: Path):
         source = open_video(path)
         self.path, self.name, self.size, self.skipped = source.path, source.name, source.size, 0
+        self.annotated = source.annotated
         self.frames = list(source)
 
     def __iter__(self):
