@@ -97,13 +97,21 @@ def boundary_f(predicted: np.ndarray, truth: np.ndarray, *, tolerance: float = B
     an empty prediction of a present object gives 0), as in the benchmark's code.
     """
     radius = int(np.ceil(tolerance * np.linalg.norm(predicted.shape)))
-    disk = (np.hypot(*np.mgrid[-radius : radius + 1, -radius : radius + 1]) <= radius).astype(np.uint8)
     found, actual = boundary_map(predicted), boundary_map(truth)
     n_found, n_actual = int(np.count_nonzero(found)), int(np.count_nonzero(actual))
     if n_found == 0 or n_actual == 0:
         return 1.0 if n_found == n_actual else 0.0
-    near_found = cv2.dilate(found.view(np.uint8), disk).view(bool)
-    near_actual = cv2.dilate(actual.view(np.uint8), disk).view(bool)
+    disk = (np.hypot(*np.mgrid[-radius : radius + 1, -radius : radius + 1]) <= radius).astype(np.uint8)
+    # only pixels within the radius of a boundary can match: dilate the window holding both, padded
+    rows = np.flatnonzero((found | actual).any(axis=1))
+    cols = np.flatnonzero((found | actual).any(axis=0))
+    window = (
+        slice(max(0, rows[0] - radius), rows[-1] + radius + 1),
+        slice(max(0, cols[0] - radius), cols[-1] + radius + 1),
+    )
+    found, actual = found[window], actual[window]
+    near_found = cv2.dilate(found.view(np.uint8), disk, borderType=cv2.BORDER_CONSTANT, borderValue=0).view(bool)
+    near_actual = cv2.dilate(actual.view(np.uint8), disk, borderType=cv2.BORDER_CONSTANT, borderValue=0).view(bool)
     precision = np.count_nonzero(found & near_actual) / n_found
     recall = np.count_nonzero(actual & near_found) / n_actual
     return 2.0 * precision * recall / (precision + recall) if precision + recall else 0.0

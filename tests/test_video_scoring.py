@@ -221,6 +221,11 @@ def test_davis_boundary_f_matches_the_benchmark_formula():
             assert boundary_f(predicted, truth) == pytest.approx(_davis_boundary_reference(predicted, truth))
         assert boundary_f(empty, empty) == 1.0 and boundary_f(truth, truth) == 1.0
         assert boundary_f(far, truth) == 0.0 and 0.0 < boundary_f(shifted, truth) < 1.0
+    rng = np.random.default_rng(1)
+    for _ in range(40):  # blobs of every size, touching the borders or not
+        h, w = rng.integers(20, 160, 2)
+        a, b = (cv2.GaussianBlur(rng.random((h, w)), (0, 0), rng.uniform(1, 6)) > 0.5 for _ in range(2))
+        assert boundary_f(a, b) == pytest.approx(_davis_boundary_reference(a, b), abs=1e-12)
 
 
 def test_precision_and_success_curves():

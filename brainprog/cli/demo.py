@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from brainprog.cli.options import default_out, parse_jobs, parse_out
 
-DEMO_TEACHING_FRAMES = 10
-"""The demo teaches on the sample sequence's first frames and scores the rest."""
+DEMO_BOX = "120,70,395,320"
+"""The box the demo draws around the swan on frame 0 of the sample sequence, by hand (x, y, w, h): it
+teaches from that box alone, as a tracker user starts, and scores frames 1 on."""
 DEMO_BUDGET = 6.0
 """Seconds of evolution the demo's teaching step gets (``--quick``: :data:`QUICK_BUDGET`)."""
 QUICK_BUDGET = 2.0
@@ -88,16 +89,16 @@ def run(args) -> int:
     video = sample_dir() / "davis2016-blackswan"
     count = len(list((video / "frames").iterdir()))
     _banner(
-        f"3/3 teach, then track: frames 0-{DEMO_TEACHING_FRAMES - 1} of {video.name} taught "
-        f"({budget:g} s of evolution), frames {DEMO_TEACHING_FRAMES}-{count - 1} tracked and scored"
+        f"3/3 teach, then track: one box drawn on frame 0 of {video.name} ({DEMO_BOX}), {budget:g} s of "
+        f"evolution; frames 1-{count - 1} tracked and scored"
     )
     status = cli_main(
         [
             "teach",
             "--video",
             str(video),
-            "--frames",
-            f"0-{DEMO_TEACHING_FRAMES - 1}",
+            "--box",
+            DEMO_BOX,
             "--budget-seconds",
             str(budget),
             "--seed",

@@ -67,11 +67,14 @@ def reference_line(label: str, summary: dict, *, width: int = 30) -> str:
             f"  | +offset inside {fmt(summary['inside_rate_offset'])}"
             f" P@20 {fmt(summary['centroid_precision_20px_offset'])}"
         )
+    # the floors and oracles answer without looking at the frame: their fps says nothing
+    blind = set(summary.get("modes") or {}) <= {"fixed", "oracle", "lost"}
+    fps = "–" if blind else fmt(summary["fps"], 1)
     return (
         f"    {label:{width}s} OTB P@20 {fmt(summary['otb_precision_20px'])} AUC {fmt(summary['otb_success_auc'])}"
         f"  J {fmt(summary['davis_j'])} F {fmt(summary['davis_f'])}"
         f"  inside {fmt(summary['inside_rate'])} centroid P@20 {fmt(summary['centroid_precision_20px'])}"
-        f"{offset}  lost {summary['lost_frames']}  fps {fmt(summary['fps'], 1)}"
+        f"{offset}  lost {summary['lost_frames']}  fps {fps}"
     )
 
 
