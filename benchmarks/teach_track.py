@@ -31,7 +31,8 @@ import cv2
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine  # noqa: E402
 
-from brainprog.datasets.videos import mask_centroid, open_video  # noqa: E402
+from brainprog.datasets.videos import open_video  # noqa: E402
+from brainprog.geometry import mask_centroid  # noqa: E402
 from brainprog.protocol.teaching import read_teaching_frames, teach  # noqa: E402
 from brainprog.tracking.attention import COMBINATIONS, Attention, with_settings  # noqa: E402
 from brainprog.tracking.field import FieldParams  # noqa: E402

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from brainprog.datasets.videos import Box
+from brainprog.geometry import Box
 
 PRECISION_THRESHOLDS = np.arange(0, 51, dtype=float)
 """Centre-error thresholds (px) of the precision curve."""

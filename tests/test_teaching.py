@@ -12,12 +12,13 @@ import pytest
 
 from brainprog.ads.saliency import ImageTerminals, StreamParams, detect
 from brainprog.cli import main
-from brainprog.datasets.videos import GroundTruth, mask_centroid, open_video
+from brainprog.datasets.videos import GroundTruth, open_video
 from brainprog.errors import DataError, ProgramError
 from brainprog.evolution.engine import evolve
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import mutate_point, random_program
+from brainprog.geometry import mask_centroid
 from brainprog.primitives.catalogue import APPEARANCE
 from brainprog.programs.export import program_python
 from brainprog.programs.json_form import program_from_dict, program_to_dict

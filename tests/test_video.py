@@ -8,8 +8,9 @@ import cv2
 import numpy as np
 import pytest
 
-from brainprog.datasets.videos import GroundTruth, box_from_mask, centre, mask_centroid, open_video
+from brainprog.datasets.videos import GroundTruth, open_video
 from brainprog.errors import DataError
+from brainprog.geometry import box_from_mask, centre, mask_centroid
 
 W, H = 48, 32
 

@@ -92,7 +92,7 @@ def register(subparsers) -> None:
 
 def _references(source, start: int) -> list:
     """The reference trackers, scored from ``start`` like the taught one."""
-    from brainprog.datasets.videos import mask_centroid
+    from brainprog.geometry import mask_centroid
     from brainprog.tracking.trackers import FixedPointTracker, make_tracker
 
     last = None

@@ -22,9 +22,9 @@ from brainprog.ads.saliency import (
     visual_map_tree,
 )
 from brainprog.allocator import keep_freed_memory
-from brainprog.datasets.videos import mask_centroid
 from brainprog.evolution.caches import ImageMemo, process_caches
 from brainprog.evolution.stacks import ImageStack, ShardStack
+from brainprog.geometry import mask_centroid
 from brainprog.metrics import f_from_counts, f_measure
 from brainprog.primitives import TERMINALS
 from brainprog.primitives.catalogue import PRIORS

@@ -305,7 +305,7 @@ def tracker_sequences(part: TrackerPart, *, quick: bool) -> list[Path]:
 def _trackers(part: TrackerPart, source, frames, *, seed: int, log) -> list[tuple[str, object, dict]]:
     """(method, tracker, what its fit recorded) of every method for one sequence, fitted or taught on ``frames``."""
     from brainprog.ads.topdown import fit_images, fit_topdown
-    from brainprog.datasets.videos import mask_centroid
+    from brainprog.geometry import mask_centroid
     from brainprog.protocol.teaching import teach
     from brainprog.tracking.attention import Attention
     from brainprog.tracking.detectors import ADSDetector, load_detectors

@@ -37,7 +37,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from brainprog.datasets.videos import Box, GroundTruth, VideoSource, centre, mask_centroid
+from brainprog.datasets.videos import GroundTruth, VideoSource
+from brainprog.geometry import Box, centre, mask_centroid
 from brainprog.metrics import (
     PRECISION_AT,
     PRECISION_THRESHOLDS,

@@ -27,8 +27,9 @@ from typing import ClassVar
 import cv2
 import numpy as np
 
-from brainprog.datasets.videos import Box, Frame, VideoSource, centre
+from brainprog.datasets.videos import Frame, VideoSource
 from brainprog.errors import DataError
+from brainprog.geometry import Box, centre
 from brainprog.tracking.attention import Attention
 from brainprog.tracking.detectors import Detector, Measurement, measure_detection
 from brainprog.tracking.field import FieldDetector, FieldParams
