@@ -7,7 +7,7 @@ import platform
 import time
 from datetime import date
 
-from brainprog.protocol.provenance import processor_name
+from brainprog.provenance import processor_name
 
 
 def best_time(fn, *, repeat: int = 5, number: int = 1) -> float:

@@ -42,7 +42,7 @@ def run(args) -> int:
         write_csv,
     )
     from brainprog.protocol.config import read_config_data
-    from brainprog.protocol.provenance import source_commit, versions
+    from brainprog.provenance import source_commit, versions
     from brainprog.records import write_json
     from brainprog.safety import output_folder
 

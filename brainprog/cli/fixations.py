@@ -72,7 +72,7 @@ def run(args) -> int:
 
     from brainprog.datasets.videos import open_video
     from brainprog.errors import ConfigError
-    from brainprog.protocol.provenance import versions
+    from brainprog.provenance import versions
     from brainprog.records import write_json
     from brainprog.safety import output_folder
     from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector

@@ -33,7 +33,7 @@ from brainprog.primitives.catalogue import APPEARANCE, COLOUR_CHANNELS, OPPONENT
 from brainprog.programs.files import write_text_atomic
 from brainprog.programs.json_form import is_resolution
 from brainprog.programs.trees import Program, is_constant, used_maps
-from brainprog.protocol.provenance import processor_name, versions
+from brainprog.provenance import processor_name, versions
 from brainprog.records import check_header, read_json
 
 FORMAT = "brainprog-cost-model"

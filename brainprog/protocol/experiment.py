@@ -32,7 +32,6 @@ from brainprog.programs.files import load_program_file, write_text_atomic
 from brainprog.protocol.baselines import baseline_scores
 from brainprog.protocol.config import ClusterConfig, RunConfig, config_from_dict
 from brainprog.protocol.locking import RunLock
-from brainprog.protocol.provenance import source_commit, versions
 from brainprog.protocol.results import FINAL, FRONT_DIR, ResultsFolder
 from brainprog.protocol.tables import (
     baselines_markdown,
@@ -41,6 +40,7 @@ from brainprog.protocol.tables import (
     usage_table,
     write_generations,
 )
+from brainprog.provenance import source_commit, versions
 from brainprog.records import read_json
 
 

@@ -46,7 +46,7 @@ def versions() -> dict:
 
 def source_commit() -> str | None:
     """The git commit of the running brainprog checkout ('+dirty' if modified), or None."""
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[1]
     try:
         head = subprocess.run(
             ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, check=True
