@@ -22,6 +22,8 @@ MAX_FILE_BYTES = 4 * 1024 * 1024
 """Largest program file read (real programs are a few kilobytes)."""
 TEXT_SUFFIX = ".txt"
 """Program files with this suffix are read in the text form, all others as JSON."""
+RUN_PROGRAM = "best.json"
+"""The program file of a run folder."""
 
 
 def load_program_file(path: Path) -> LoadedProgram:

@@ -27,12 +27,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from brainprog.errors import RunDirError
+from brainprog.programs.files import RUN_PROGRAM
 from brainprog.records import read_json
 
 FINAL = "all"
 """The group name of the runs trained on every item."""
-RUN_PROGRAM = "best.json"
-"""The program file of a run folder."""
 PROGRAM_FORMS = (".json", ".txt", ".py")
 """Suffixes of a best program's three forms."""
 FRONT_DIR = "front"

@@ -22,10 +22,9 @@ from brainprog.ads.topdown import SPEC_PREFIX, TopDownWeights, load_weights
 from brainprog.allocator import keep_freed_memory
 from brainprog.errors import ProgramError
 from brainprog.paths import BUILTIN_PROGRAMS, builtin_program
-from brainprog.programs.files import load_program_file
+from brainprog.programs.files import RUN_PROGRAM, load_program_file
 from brainprog.programs.json_form import LoadedProgram, is_resolution
 from brainprog.programs.trees import Program
-from brainprog.protocol.results import RUN_PROGRAM
 
 
 class Detector(Protocol):
