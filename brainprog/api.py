@@ -134,8 +134,7 @@ def export(program: str | Path, path: str | Path, *, fmt: str | None = None, sim
 
     ``fmt`` is ``"text"``, ``"python"`` or ``"json"`` (default: from the suffix of ``path``).
     """
-    from brainprog.cli.export import output_format
-    from brainprog.programs.export import export_program
+    from brainprog.programs.export import export_program, output_format
 
     loaded = load_program(program)
     path = Path(path)

@@ -29,23 +29,10 @@ def register(subparsers) -> None:
     parser.set_defaults(func=run)
 
 
-def output_format(requested: str | None, out: Path) -> str:
-    """The requested format, else the one the suffix of ``out`` names."""
-    from brainprog.errors import ProgramError
-    from brainprog.programs.export import FORMATS, SUFFIXES
-
-    if requested is not None:
-        return requested
-    by_suffix = {suffix: fmt for fmt, suffix in SUFFIXES.items()}
-    if out.suffix.lower() not in by_suffix:
-        raise ProgramError(f"{out}: cannot tell the format from the suffix; give --format {'|'.join(FORMATS)}")
-    return by_suffix[out.suffix.lower()]
-
-
 def run(args) -> int:
     from brainprog.ads.itti import itti_text
     from brainprog.errors import ProgramError
-    from brainprog.programs.export import export_program
+    from brainprog.programs.export import export_program, output_format
     from brainprog.programs.files import write_text_atomic
     from brainprog.tracking.detectors import load_program_source
 

@@ -243,6 +243,16 @@ def program_python(
 # --- writing --------------------------------------------------------------------
 
 
+def output_format(requested: str | None, out: Path) -> str:
+    """The requested format, else the one the suffix of ``out`` names."""
+    if requested is not None:
+        return requested
+    by_suffix = {suffix: fmt for fmt, suffix in SUFFIXES.items()}
+    if out.suffix.lower() not in by_suffix:
+        raise ProgramError(f"{out}: cannot tell the format from the suffix; give --format {'|'.join(FORMATS)}")
+    return by_suffix[out.suffix.lower()]
+
+
 def export_program(
     program: Program,
     params: StreamParams | None,
