@@ -47,13 +47,14 @@ from brainprog.datasets.images import ImageSet  # noqa: E402
 from brainprog.evolution.engine import evolve  # noqa: E402
 from brainprog.evolution.evaluator import Evaluator  # noqa: E402
 from brainprog.evolution.fitness import score_image  # noqa: E402
+from brainprog.evolution.settings import GPConfig  # noqa: E402
 from brainprog.evolution.stacks import ImageStack  # noqa: E402
 from brainprog.metrics import f_measure
 from brainprog.paths import experiments_dir, shared_data_dir  # noqa: E402
 from brainprog.primitives import PRIMITIVES  # noqa: E402
 from brainprog.programs.export import export_program  # noqa: E402
 from brainprog.programs.trees import evaluate_tree, tree_key  # noqa: E402
-from brainprog.protocol.config import GPConfig, load_config  # noqa: E402
+from brainprog.protocol.config import load_config  # noqa: E402
 
 GENERATION = 5
 """The timed generation; the Evaluator has scored generations 0 to GENERATION - 1 before."""

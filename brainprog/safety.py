@@ -47,6 +47,24 @@ MAX_NAME_LENGTH = 100
 """Longest experiment ``name`` (it becomes a folder name)."""
 
 
+def check_at_least(name: str, value, low) -> None:
+    """ValueError naming the setting ``name`` unless ``value >= low``."""
+    if value < low:
+        raise ValueError(f"{name} must be >= {low}, got {value}")
+
+
+def check_at_most(name: str, value, high) -> None:
+    """ValueError naming the setting ``name`` unless ``value <= high``."""
+    if value > high:
+        raise ValueError(f"{name} must be <= {high}, got {value}")
+
+
+def check_choice(name: str, value, options) -> None:
+    """ValueError naming the setting ``name`` unless ``value`` is one of ``options``."""
+    if value not in options:
+        raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")
+
+
 def check_regular_file(path: Path, *, what: str, error: type[BrainprogError], limit: int = MAX_TEXT_BYTES) -> None:
     """Raise ``error`` naming ``path`` unless it is an existing regular file of at most ``limit`` bytes."""
     try:

@@ -11,6 +11,7 @@ from brainprog.ads.saliency import StreamParams, detect
 from brainprog.datasets.readers import read_rgb
 from brainprog.errors import ConfigError
 from brainprog.evolution.engine import initial_programs, offered_terminals
+from brainprog.evolution.settings import GPConfig
 from brainprog.evolution.variation import mutate_point, random_program
 from brainprog.metrics import f_measure
 from brainprog.paths import experiments_dir
@@ -18,7 +19,7 @@ from brainprog.programs.export import export_program
 from brainprog.programs.files import load_program_file
 from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.protocol.baselines import central_ellipse
-from brainprog.protocol.config import GPConfig, config_from_dict, load_config
+from brainprog.protocol.config import config_from_dict, load_config
 
 PROGRAM = {
     "format": "brainprog-program",

@@ -17,12 +17,12 @@ from brainprog.datasets.images import ImageSet
 from brainprog.evolution.engine import evolve, load_checkpoint
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.fitness import WORST, score_image
+from brainprog.evolution.settings import GPConfig
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import random_program
 from brainprog.primitives import PRIMITIVES
 from brainprog.programs.json_form import tree_from_nested
 from brainprog.programs.trees import Program
-from brainprog.protocol.config import GPConfig
 
 TINY_GP = GPConfig(population=6, generations=3, init_max_depth=3)
 

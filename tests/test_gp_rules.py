@@ -14,9 +14,9 @@ from brainprog.evolution import engine
 from brainprog.evolution.engine import Individual, Island, RunState, evolve, next_generation
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.selection import best_of, tournament
+from brainprog.evolution.settings import GPConfig
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import heights, random_program, size
-from brainprog.protocol.config import GPConfig
 
 SEEDS = range(6)
 

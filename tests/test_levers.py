@@ -30,11 +30,12 @@ from brainprog.evolution.engine import (
 )
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.fitness import image_metrics, score_image
+from brainprog.evolution.settings import GPConfig
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import random_program
 from brainprog.programs.files import load_program_file
 from brainprog.protocol.baselines import baseline_scores
-from brainprog.protocol.config import GPConfig, config_from_dict, sweep_points
+from brainprog.protocol.config import config_from_dict, sweep_points
 
 TINY = dict(population=6, generations=3, init_max_depth=3)
 

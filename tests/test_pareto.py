@@ -27,12 +27,13 @@ from brainprog.evolution.costs import (
 from brainprog.evolution.engine import Individual, evolve, seed_program
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.selection import nsga2, pareto_front
+from brainprog.evolution.settings import GPConfig
 from brainprog.evolution.stacks import ImageStack
 from brainprog.paths import checkout_root
 from brainprog.programs.files import load_program_file
 from brainprog.programs.json_form import tree_from_nested
 from brainprog.programs.trees import KIND_NAMES, Program
-from brainprog.protocol.config import GPConfig, config_from_dict
+from brainprog.protocol.config import config_from_dict
 
 CONFIG = """
 name = "pareto"

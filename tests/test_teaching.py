@@ -16,13 +16,13 @@ from brainprog.datasets.videos import GroundTruth, open_video
 from brainprog.errors import DataError, ProgramError
 from brainprog.evolution.engine import evolve
 from brainprog.evolution.evaluator import Evaluator
+from brainprog.evolution.settings import GPConfig
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import mutate_point, random_program
 from brainprog.geometry import mask_centroid
 from brainprog.primitives.catalogue import APPEARANCE
 from brainprog.programs.export import program_python
 from brainprog.programs.json_form import program_from_dict, program_to_dict
-from brainprog.protocol.config import GPConfig
 from brainprog.protocol.teaching import parse_frames, read_teaching_frames, teach
 from brainprog.safety import MAX_GENERATIONS
 from brainprog.tracking.appearance import AppearanceModel, load_appearance, quantise, save_appearance

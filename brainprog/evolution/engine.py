@@ -22,6 +22,7 @@ import numpy as np
 from brainprog.errors import RunDirError
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.selection import best_of, downsampled_cases, nsga2, parent_picker, pareto_front
+from brainprog.evolution.settings import GPConfig
 from brainprog.evolution.variation import (
     copy_program,
     crossover_chromosome,
@@ -37,7 +38,6 @@ from brainprog.primitives.catalogue import APPEARANCE, PRIORS
 from brainprog.programs.files import load_program_file
 from brainprog.programs.json_form import program_from_dict, program_to_dict, tree_from_nested
 from brainprog.programs.trees import KIND_NAMES, Program, tree_key
-from brainprog.protocol.config import GPConfig
 from brainprog.records import read_json
 
 CHECKPOINT_VERSION = 3

@@ -16,19 +16,19 @@ import yaml
 
 from brainprog.ads.saliency import StreamParams
 from brainprog.errors import ConfigError
+from brainprog.evolution.settings import GPConfig
 from brainprog.paths import SHARED, expand_shared
 from brainprog.safety import (
     MAX_CACHE_MB,
     MAX_FOLDS,
-    MAX_GENERATIONS,
-    MAX_INIT_DEPTH,
     MAX_LEVELS,
-    MAX_POPULATION,
     MAX_RESOLUTION_SIDE,
     MAX_RUNS,
     MAX_SEED,
-    MAX_TREE_DEPTH,
     MIN_IMAGE_SIDE,
+    check_at_least,
+    check_at_most,
+    check_choice,
     check_name,
     read_text,
 )
@@ -53,8 +53,8 @@ class DataConfig:
     """'raise' stops at the first bad item; 'skip' drops it with a warning and a count."""
 
     def __post_init__(self):
-        _choice("data.kind", self.kind, ("images", "frames"))
-        _choice("data.on_error", self.on_error, ("raise", "skip"))
+        check_choice("data.kind", self.kind, ("images", "frames"))
+        check_choice("data.on_error", self.on_error, ("raise", "skip"))
         if len(self.resolution) != 2 or not MIN_IMAGE_SIDE <= min(self.resolution) <= max(self.resolution) <= (
             MAX_RESOLUTION_SIDE
         ):
@@ -62,11 +62,11 @@ class DataConfig:
                 f"data.resolution must be [width, height], each in [{MIN_IMAGE_SIDE}, {MAX_RESOLUTION_SIDE}], "
                 f"got {list(self.resolution)}"
             )
-        _at_least("data.folds", self.folds, 2)
-        _at_most("data.folds", self.folds, MAX_FOLDS)
-        _at_least("data.fold_seed", self.fold_seed, 0)
-        _at_most("data.fold_seed", self.fold_seed, MAX_SEED)
-        _at_least("data.frame_step", self.frame_step, 1)
+        check_at_least("data.folds", self.folds, 2)
+        check_at_most("data.folds", self.folds, MAX_FOLDS)
+        check_at_least("data.fold_seed", self.fold_seed, 0)
+        check_at_most("data.fold_seed", self.fold_seed, MAX_SEED)
+        check_at_least("data.frame_step", self.frame_step, 1)
 
     def resolved_path(self) -> Path:
         """The data's folder (see :attr:`path`); a ConfigError when it is not set."""
@@ -88,127 +88,12 @@ class ProtocolConfig:
     """Train and score the pixel-classifier baseline on every fold (Itti-Koch and the ellipse always are)."""
 
     def __post_init__(self):
-        _at_least("protocol.runs_per_fold", self.runs_per_fold, 1)
-        _at_least("protocol.final_runs", self.final_runs, 0)
-        _at_most("protocol.runs_per_fold", self.runs_per_fold, MAX_RUNS)
-        _at_most("protocol.final_runs", self.final_runs, MAX_RUNS)
+        check_at_least("protocol.runs_per_fold", self.runs_per_fold, 1)
+        check_at_least("protocol.final_runs", self.final_runs, 0)
+        check_at_most("protocol.runs_per_fold", self.runs_per_fold, MAX_RUNS)
+        check_at_most("protocol.final_runs", self.final_runs, MAX_RUNS)
         if any(fold < 0 for fold in self.test_folds):
             raise ValueError(f"protocol.test_folds must be fold numbers >= 0, got {list(self.test_folds)}")
-
-
-@dataclass(frozen=True)
-class GPConfig:
-    """Genetic-programming parameters (papers/001 does not print them; these are the BP group's usual)."""
-
-    population: int = 30
-    generations: int = 30
-    tournament: int = 3
-    elitism: int = 1
-    crossover_rate: float = 0.8
-    """Chance that a pair of parents is recombined."""
-    chromosome_crossover_share: float = 0.3
-    """Of crossovers, the share done at chromosome level (one-point over the tree list); rest subtree."""
-    mutation_rate: float = 0.3
-    """Chance that an offspring is mutated."""
-    whole_tree_mutation_share: float = 0.2
-    """Of mutations, the share that replaces a whole tree (chromosome level)."""
-    point_mutation_share: float = 0.3
-    """Of mutations, the share that replaces one node; the rest are subtree mutations."""
-    init_min_depth: int = 1
-    init_max_depth: int = 4
-    subtree_mutation_depth: int = 3
-    dynamic_max_depth: int = 7
-    """Initial dynamic depth limit (papers/001); raised only by a new best individual."""
-    max_depth: int = 9
-    """Hard depth limit, never exceeded."""
-    selection: str = "tournament"
-    """'tournament' (with lexicographic parsimony), 'lexicase' (epsilon-lexicase over the per-image
-    fitness, epsilon = median absolute deviation per image) or 'downsampled_lexicase' (the same on a
-    fresh random share ``lexicase_sample`` of the images every generation, on which alone the population is scored;
-    only each generation's leader is scored on every image)."""
-    lexicase_sample: float = 0.2
-    """Share of the images each generation's down-sampled lexicase selects on."""
-    islands: int = 1
-    """Sub-populations of ``population`` each, evolving apart (each its own state and generator)."""
-    migration_interval: int = 5
-    """With islands: every this many generations, each island sends ``migrants`` to the next (ring)."""
-    migrants: int = 1
-    """Best individuals an island sends; they replace the receiving island's worst."""
-    seed_programs: tuple[str, ...] = ()
-    """Programs seeded into generation 0: 'itti' (the Itti-Koch-like program) or program-file paths."""
-    seed_share: float = 0.0
-    """Share of generation 0 made of the seed programs and point mutants of them."""
-    small_share: float = 0.0
-    """Share of generation 0 made of small random programs (every tree of depth 0-2)."""
-    stall_generations: int = 0
-    """Stop after this many generations without a better best fitness; 0 = never."""
-    budget_seconds: float = 0.0
-    """Stop when evolution has used this many seconds (timing-dependent, so not reproducible); 0 = none."""
-    evolve_threshold: bool = False
-    """Give every program its own proto-object threshold, an evolved constant of the EFI (in [0.05, 0.95])."""
-    centre_prior: bool = False
-    """Offer the EFI the centre prior ``CP`` (a Gaussian at the frame's centre, sigma a sixth of each side):
-    a departure from papers/001, whose EFI reads the conspicuity maps alone."""
-    objectives: tuple[str, ...] = ("f",)
-    """What evolution optimises: ``["f"]``, the training F alone, or ``["f", "ms"]``, also the milliseconds
-    per frame at ``data.resolution`` (predicted by a per-primitive cost model timed on this machine at
-    start-up), by NSGA-II: survivors from parents and offspring together (``elitism`` is then unused),
-    parents by ``tournament``-sized tournaments on the crowded comparison; each run keeps its Pareto front."""
-
-    def __post_init__(self):
-        _at_least("gp.population", self.population, 2)
-        _at_least("gp.generations", self.generations, 0)
-        _at_least("gp.tournament", self.tournament, 1)
-        _at_most("gp.population", self.population, MAX_POPULATION)
-        _at_most("gp.generations", self.generations, MAX_GENERATIONS)
-        _at_most("gp.tournament", self.tournament, self.population)
-        _at_most("gp.init_max_depth", self.init_max_depth, MAX_INIT_DEPTH)
-        _at_most("gp.subtree_mutation_depth", self.subtree_mutation_depth, MAX_INIT_DEPTH)
-        _at_most("gp.max_depth", self.max_depth, MAX_TREE_DEPTH)
-        if not 0 <= self.elitism < self.population:
-            raise ValueError(f"gp.elitism must lie in [0, population), got {self.elitism}")
-        for name in (
-            "crossover_rate",
-            "chromosome_crossover_share",
-            "mutation_rate",
-            "whole_tree_mutation_share",
-            "point_mutation_share",
-        ):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"gp.{name} must lie in [0, 1], got {value}")
-        if self.whole_tree_mutation_share + self.point_mutation_share > 1.0:
-            raise ValueError("gp.whole_tree_mutation_share + gp.point_mutation_share must be <= 1")
-        if not 0 <= self.init_min_depth <= self.init_max_depth <= self.dynamic_max_depth <= self.max_depth:
-            raise ValueError("need 0 <= gp.init_min_depth <= gp.init_max_depth <= gp.dynamic_max_depth <= gp.max_depth")
-        _choice("gp.selection", self.selection, ("tournament", "lexicase", "downsampled_lexicase"))
-        if not 0.0 < self.lexicase_sample <= 1.0:
-            raise ValueError(f"gp.lexicase_sample must lie in (0, 1], got {self.lexicase_sample}")
-        _at_least("gp.islands", self.islands, 1)
-        _at_least("gp.migration_interval", self.migration_interval, 1)
-        if not 0 <= self.migrants < self.population:
-            raise ValueError(f"gp.migrants must lie in [0, population), got {self.migrants}")
-        for name in ("seed_share", "small_share"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"gp.{name} must lie in [0, 1], got {getattr(self, name)}")
-        if self.seed_share + self.small_share > 1.0:
-            raise ValueError("gp.seed_share + gp.small_share must be <= 1")
-        if self.seed_share > 0 and not self.seed_programs:
-            raise ValueError("gp.seed_share > 0 needs gp.seed_programs")
-        _at_least("gp.stall_generations", self.stall_generations, 0)
-        _at_least("gp.budget_seconds", self.budget_seconds, 0.0)
-        if self.objectives not in (("f",), ("f", "ms")):
-            raise ValueError(f'gp.objectives must be ["f"] or ["f", "ms"], got {list(self.objectives)}')
-        if self.multi_objective and self.selection != "tournament":
-            raise ValueError(
-                f'gp.objectives ["f", "ms"] selects by NSGA-II; gp.selection {self.selection!r} cannot be combined '
-                "with it (leave gp.selection at 'tournament')"
-            )
-
-    @property
-    def multi_objective(self) -> bool:
-        """True when the milliseconds per frame are an objective too (NSGA-II selection)."""
-        return "ms" in self.objectives
 
 
 @dataclass(frozen=True)
@@ -241,7 +126,7 @@ class ClusterConfig:
     """The JSON file a Dask scheduler writes with ``--scheduler-file`` (on a shared file system)."""
 
     def __post_init__(self):
-        _choice("cluster.backend", self.backend, BACKENDS)
+        check_choice("cluster.backend", self.backend, BACKENDS)
         if self.backend == "local":
             if self.scheduler or self.scheduler_file:
                 raise ValueError("cluster.scheduler and cluster.scheduler_file need cluster.backend = 'dask'")
@@ -279,12 +164,12 @@ class RunConfig:
     def __post_init__(self):
         check_name(self.name)
         if self.seed is not None:
-            _at_least("seed", self.seed, 0)
-            _at_most("seed", self.seed, MAX_SEED)
+            check_at_least("seed", self.seed, 0)
+            check_at_most("seed", self.seed, MAX_SEED)
         for key in ("cache_mb", "map_cache_mb"):
-            _at_least(key, getattr(self, key), 0)
-            _at_most(key, getattr(self, key), MAX_CACHE_MB)
-        _at_most("ads.levels", self.ads.levels, MAX_LEVELS)
+            check_at_least(key, getattr(self, key), 0)
+            check_at_most(key, getattr(self, key), MAX_CACHE_MB)
+        check_at_most("ads.levels", self.ads.levels, MAX_LEVELS)
         for key in ("centres", "deltas"):
             if len(getattr(self.ads, key)) > MAX_LEVELS:
                 raise ValueError(f"ads.{key} may hold at most {MAX_LEVELS} values")
@@ -309,21 +194,6 @@ def _to_plain(value):
     if isinstance(value, (tuple, list)):
         return [_to_plain(v) for v in value]
     return value
-
-
-def _choice(name, value, options):
-    if value not in options:
-        raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")
-
-
-def _at_least(name, value, low):
-    if value < low:
-        raise ValueError(f"{name} must be >= {low}, got {value}")
-
-
-def _at_most(name, value, high):
-    if value > high:
-        raise ValueError(f"{name} must be <= {high}, got {value}")
 
 
 def build_strict(cls, data, where: str):

@@ -36,10 +36,10 @@ from brainprog.errors import DataError
 from brainprog.evolution.costs import calibrated_and_checked
 from brainprog.evolution.engine import evolve
 from brainprog.evolution.evaluator import Evaluator
+from brainprog.evolution.settings import GPConfig
 from brainprog.evolution.stacks import ImageStack
 from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.programs.trees import Program
-from brainprog.protocol.config import GPConfig
 from brainprog.safety import MAX_GENERATIONS
 from brainprog.tracking.appearance import DEFAULT_BINS, AppearanceModel
 from brainprog.tracking.attention import (
