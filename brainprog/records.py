@@ -72,3 +72,18 @@ def check_header(
     missing = sorted(keys - optional - set(data))
     if missing:
         raise ValueError(f"missing key {missing[0]!r}")
+
+
+def show_value(item, limit: int = 40) -> str:
+    """A short one-line ASCII rendering of a JSON value for messages (bounded depth)."""
+    if isinstance(item, list):
+        text = "[" + ", ".join(show_value(x, 12) for x in item[:3]) + (", ...]" if len(item) > 3 else "]")
+    elif isinstance(item, dict):
+        text = "an object"
+    elif isinstance(item, str) or item is None or isinstance(item, (bool, float)):
+        text = json.dumps(item)
+    elif isinstance(item, int):
+        text = str(item) if abs(item) < 10**limit else "a huge integer"
+    else:
+        text = type(item).__name__
+    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -12,6 +12,8 @@ from brainprog.ads import skeleton
 from brainprog.errors import ProgramError
 from brainprog.primitives.catalogue import APPEARANCE, COLOUR_CHANNELS, CONSPICUITY_MAPS, OPPONENTS, PRIORS
 from brainprog.programs.trees import CM_OF_KIND, Program, evaluate_tree, tree_key, used_maps
+from brainprog.records import show_value
+from brainprog.safety import MAX_LEVELS, MAX_RESOLUTION_SIDE, MIN_IMAGE_SIDE
 
 KIND_OF_CM = {cm: kind for kind, cm in CM_OF_KIND.items()}
 
@@ -43,6 +45,50 @@ class StreamParams:
 
     def conspicuity(self, visual_map):
         return skeleton.conspicuity(visual_map, self.centres, self.deltas, self.cm_level, self.levels)
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def params_from_dict(data) -> StreamParams:
+    """Skeleton parameters from JSON, each value type-checked before StreamParams validates it."""
+    if not isinstance(data, dict):
+        raise ValueError('"ads" must be an object')
+    unknown = set(data) - set(StreamParams.__dataclass_fields__)
+    if unknown:
+        raise ValueError(f'"ads": unknown key(s) {show_value(sorted(unknown))}')
+    values = {}
+    for key, value in data.items():
+        if key in ("centres", "deltas"):
+            if not isinstance(value, list) or not 0 < len(value) <= MAX_LEVELS or not all(_is_int(v) for v in value):
+                raise ValueError(f'"ads": {key} must be a list of 1 to {MAX_LEVELS} integers')
+            values[key] = tuple(value)
+        elif key in ("levels", "cm_level"):
+            if not _is_int(value):
+                raise ValueError(f'"ads": {key} must be an integer, got {show_value(value)}')
+            values[key] = value
+        else:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f'"ads": {key} must be a number, got {show_value(value)}')
+            values[key] = float(value)
+    if values.get("levels", 0) > MAX_LEVELS:
+        raise ValueError(f'"ads": levels must be <= {MAX_LEVELS}, got {show_value(values["levels"])}')
+    try:
+        return StreamParams(**values)
+    except ValueError as exc:
+        raise ValueError(f'"ads": {exc}') from None
+
+
+def is_resolution(value) -> bool:
+    """True for an evaluation resolution as files hold it: [width, height], integers in [8, MAX_RESOLUTION_SIDE]."""
+    return (
+        isinstance(value, list)
+        and len(value) == 2
+        and all(
+            isinstance(v, int) and not isinstance(v, bool) and MIN_IMAGE_SIDE <= v <= MAX_RESOLUTION_SIDE for v in value
+        )
+    )
 
 
 @dataclass

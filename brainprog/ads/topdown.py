@@ -30,9 +30,15 @@ import numpy as np
 
 from brainprog.ads import skeleton
 from brainprog.ads.itti import BOTTOM_UP, GABOR_ANGLES, MAP_WEIGHTS, IttiFeatures
-from brainprog.ads.saliency import Detection, ImageTerminals, StreamParams, detection_from_saliency
+from brainprog.ads.saliency import (
+    Detection,
+    ImageTerminals,
+    StreamParams,
+    detection_from_saliency,
+    is_resolution,
+    params_from_dict,
+)
 from brainprog.errors import ProgramError
-from brainprog.programs.json_form import is_resolution, params_from_dict
 from brainprog.records import check_header, write_json
 from brainprog.safety import read_json_document
 

@@ -8,7 +8,6 @@ raises ``ValueError`` with one line saying what is wrong; nothing is ever execut
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,10 +16,11 @@ import numpy as np
 from deap import gp
 
 from brainprog import primitives
-from brainprog.ads.saliency import StreamParams
+from brainprog.ads.saliency import StreamParams, is_resolution, params_from_dict
 from brainprog.primitives import CONSTANT, IMAGE, PRIMITIVES
 from brainprog.programs.trees import KIND_NAMES, Program, constant_node, is_constant, primitive_set
-from brainprog.safety import MAX_LEVELS, MAX_RESOLUTION_SIDE, MAX_TREE_DEPTH, MIN_IMAGE_SIDE
+from brainprog.records import show_value
+from brainprog.safety import MAX_RESOLUTION_SIDE, MAX_TREE_DEPTH, MIN_IMAGE_SIDE
 
 FORMAT = "brainprog-program"
 VERSION = 1
@@ -105,21 +105,6 @@ def _at(where: str) -> str:
     return where if len(where) <= 80 else f"{where.split('/', 1)[0]}/.../{where[-60:].split('/', 1)[-1]}"
 
 
-def show_value(item, limit: int = 40) -> str:
-    """A short one-line ASCII rendering of a JSON value for messages (bounded depth)."""
-    if isinstance(item, list):
-        text = "[" + ", ".join(show_value(x, 12) for x in item[:3]) + (", ...]" if len(item) > 3 else "]")
-    elif isinstance(item, dict):
-        text = "an object"
-    elif isinstance(item, str) or item is None or isinstance(item, (bool, float)):
-        text = json.dumps(item)
-    elif isinstance(item, int):
-        text = str(item) if abs(item) < 10**limit else "a huge integer"
-    else:
-        text = type(item).__name__
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
 def program_to_dict(program: Program, *, params: StreamParams | None = None, meta: dict | None = None) -> dict:
     """The JSON-ready form of a program."""
     return {
@@ -152,39 +137,6 @@ def program_from_dict(data) -> LoadedProgram:
     return LoadedProgram(program, params_from_dict(data.get("ads", {})), _meta(data.get("meta", {})))
 
 
-def _is_int(value) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
-
-
-def params_from_dict(data) -> StreamParams:
-    """Skeleton parameters from JSON, each value type-checked before StreamParams validates it."""
-    if not isinstance(data, dict):
-        raise ValueError('"ads" must be an object')
-    unknown = set(data) - set(StreamParams.__dataclass_fields__)
-    if unknown:
-        raise ValueError(f'"ads": unknown key(s) {show_value(sorted(unknown))}')
-    values = {}
-    for key, value in data.items():
-        if key in ("centres", "deltas"):
-            if not isinstance(value, list) or not 0 < len(value) <= MAX_LEVELS or not all(_is_int(v) for v in value):
-                raise ValueError(f'"ads": {key} must be a list of 1 to {MAX_LEVELS} integers')
-            values[key] = tuple(value)
-        elif key in ("levels", "cm_level"):
-            if not _is_int(value):
-                raise ValueError(f'"ads": {key} must be an integer, got {show_value(value)}')
-            values[key] = value
-        else:
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f'"ads": {key} must be a number, got {show_value(value)}')
-            values[key] = float(value)
-    if values.get("levels", 0) > MAX_LEVELS:
-        raise ValueError(f'"ads": levels must be <= {MAX_LEVELS}, got {show_value(values["levels"])}')
-    try:
-        return StreamParams(**values)
-    except ValueError as exc:
-        raise ValueError(f'"ads": {exc}') from None
-
-
 def _meta(data) -> dict:
     if not isinstance(data, dict):
         raise ValueError('"meta" must be an object')
@@ -194,17 +146,6 @@ def _meta(data) -> dict:
             f"got {show_value(data['resolution'])}"
         )
     return data
-
-
-def is_resolution(value) -> bool:
-    """True for an evaluation resolution as files hold it: [width, height], integers in [8, MAX_RESOLUTION_SIDE]."""
-    return (
-        isinstance(value, list)
-        and len(value) == 2
-        and all(
-            isinstance(v, int) and not isinstance(v, bool) and MIN_IMAGE_SIDE <= v <= MAX_RESOLUTION_SIDE for v in value
-        )
-    )
 
 
 def one_line(exc: Exception) -> str:

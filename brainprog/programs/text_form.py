@@ -15,20 +15,12 @@ import re
 from deap import gp
 
 from brainprog import __version__, primitives
-from brainprog.ads.saliency import StreamParams
+from brainprog.ads.saliency import StreamParams, is_resolution, params_from_dict
 from brainprog.primitives import PRIMITIVES, TERMINALS
 from brainprog.primitives.catalogue import CONSPICUITY_MAPS, PRIORS
-from brainprog.programs.json_form import (
-    MAX_NESTING,
-    LoadedProgram,
-    is_resolution,
-    json_default,
-    one_line,
-    params_from_dict,
-    show_value,
-    tree_from_nested,
-)
+from brainprog.programs.json_form import MAX_NESTING, LoadedProgram, json_default, one_line, tree_from_nested
 from brainprog.programs.trees import CM_OF_KIND, KIND_NAMES, Program, reads_prior, used_maps
+from brainprog.records import show_value
 
 ADS_LABEL = "ADS"
 """Label of the text form's skeleton-parameter line."""
