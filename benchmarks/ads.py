@@ -20,9 +20,10 @@ from _common import best_time, machine  # noqa: E402
 from skimage import morphology  # noqa: E402
 
 from brainprog.ads.itti import itti_detect  # noqa: E402
-from brainprog.ads.saliency import ImageTerminals, detect  # noqa: E402
+from brainprog.ads.saliency import ImageTerminals  # noqa: E402
 from brainprog.evolution.variation import random_program  # noqa: E402
 from brainprog.primitives import CONSTANT, PRIMITIVES  # noqa: E402
+from brainprog.programs.run import detect  # noqa: E402
 
 SIZES = {"640x480": (480, 640), "horse median 251x197": (197, 251)}
 

@@ -41,7 +41,7 @@ import numpy as np  # noqa: E402
 from _common import machine  # noqa: E402
 from deap import gp  # noqa: E402
 
-from brainprog.ads.saliency import ImageTerminals, effective_key  # noqa: E402
+from brainprog.ads.saliency import ImageTerminals  # noqa: E402
 from brainprog.datasets.folds import assign_folds, train_test  # noqa: E402
 from brainprog.datasets.images import ImageSet  # noqa: E402
 from brainprog.evolution.engine import evolve  # noqa: E402
@@ -53,6 +53,7 @@ from brainprog.metrics import f_measure
 from brainprog.paths import experiments_dir, shared_data_dir  # noqa: E402
 from brainprog.primitives import PRIMITIVES  # noqa: E402
 from brainprog.programs.export import export_program  # noqa: E402
+from brainprog.programs.run import effective_key  # noqa: E402
 from brainprog.programs.trees import evaluate_tree, tree_key  # noqa: E402
 from brainprog.protocol.config import load_config  # noqa: E402
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from brainprog.ads import skeleton
-from brainprog.ads.saliency import StreamParams, detect
+from brainprog.ads.saliency import StreamParams
 from brainprog.datasets.readers import read_rgb
 from brainprog.errors import ConfigError
 from brainprog.evolution.engine import initial_programs, offered_terminals
@@ -18,6 +18,7 @@ from brainprog.paths import experiments_dir
 from brainprog.programs.export import export_program
 from brainprog.programs.files import load_program_file
 from brainprog.programs.json_form import program_from_dict, program_to_dict
+from brainprog.programs.run import detect
 from brainprog.protocol.baselines import central_ellipse
 from brainprog.protocol.config import config_from_dict, load_config
 

@@ -11,13 +11,14 @@ import numpy as np
 import pytest
 
 from brainprog import paths
-from brainprog.ads.saliency import StreamParams, detect
+from brainprog.ads.saliency import StreamParams
 from brainprog.cli import main
 from brainprog.datasets.readers import read_rgb
 from brainprog.errors import ProgramError
 from brainprog.evolution.variation import random_program
 from brainprog.programs.export import export_program, program_python, write_all_forms
 from brainprog.programs.files import load_program_file, save_program_file
+from brainprog.programs.run import detect
 
 TABLE7 = paths.builtin_program("table7")
 PARAMS = [StreamParams(), StreamParams(levels=7, centres=(1, 3), deltas=(2,), cm_level=1, proto_threshold=0.55)]

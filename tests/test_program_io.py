@@ -12,12 +12,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from brainprog import paths, primitives
-from brainprog.ads.saliency import StreamParams, detect
+from brainprog.ads.saliency import StreamParams
 from brainprog.datasets.readers import read_rgb
 from brainprog.errors import ProgramError
 from brainprog.evolution.variation import random_program
 from brainprog.programs.files import load_program_file, save_program_file
 from brainprog.programs.json_form import program_from_dict, program_to_dict
+from brainprog.programs.run import detect
 from brainprog.programs.text_form import program_from_text, program_text, tree_from_text
 from brainprog.programs.trees import KIND_NAMES
 

@@ -5,11 +5,12 @@ import pytest
 
 from brainprog import paths
 from brainprog.ads import skeleton
-from brainprog.ads.saliency import ImageTerminals, detect
+from brainprog.ads.saliency import ImageTerminals
 from brainprog.datasets.readers import read_rgb
 from brainprog.evolution.variation import generate_tree, random_program
 from brainprog.programs.files import load_program_file
 from brainprog.programs.json_form import tree_from_nested, tree_to_nested
+from brainprog.programs.run import detect
 from brainprog.programs.simplify import RULES, nonnegative, simplify
 from brainprog.programs.trees import KIND_NAMES, Program, evaluate_tree
 

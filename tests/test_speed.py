@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from brainprog.ads import skeleton
-from brainprog.ads.saliency import ImageTerminals, StreamParams, effective_key, saliency
+from brainprog.ads.saliency import ImageTerminals, StreamParams
 from brainprog.datasets.images import ImageSet
 from brainprog.evolution import workers
 from brainprog.evolution.caches import BudgetCache
@@ -19,6 +19,7 @@ from brainprog.evolution.variation import crossover_chromosome, crossover_subtre
 from brainprog.metrics import f_measure
 from brainprog.primitives import PRIMITIVES, TERMINALS
 from brainprog.programs.json_form import tree_from_nested
+from brainprog.programs.run import effective_key, saliency
 from brainprog.programs.trees import CM_OF_KIND, Program, evaluate_tree, used_maps
 
 PARAMS = StreamParams()

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from brainprog.ads.saliency import ImageTerminals, StreamParams, detect
+from brainprog.ads.saliency import ImageTerminals, StreamParams
 from brainprog.cli import main
 from brainprog.datasets.videos import GroundTruth, open_video
 from brainprog.errors import DataError, ProgramError
@@ -23,6 +23,7 @@ from brainprog.geometry import mask_centroid
 from brainprog.primitives.catalogue import APPEARANCE
 from brainprog.programs.export import program_python
 from brainprog.programs.json_form import program_from_dict, program_to_dict
+from brainprog.programs.run import detect
 from brainprog.protocol.teaching import parse_frames, read_teaching_frames, teach
 from brainprog.safety import MAX_GENERATIONS
 from brainprog.tracking.appearance import AppearanceModel, load_appearance, quantise, save_appearance

@@ -1,1 +1,1 @@
-"""The artificial dorsal stream: the fixed skeleton, a program run in it, and Itti-Koch."""
+"""The artificial dorsal stream: the fixed skeleton, its parameters and terminals, Itti-Koch, its top-down weights."""

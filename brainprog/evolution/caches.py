@@ -66,7 +66,7 @@ class BudgetCache:
 
 
 class ImageMemo:
-    """One image's view of the process's map cache: the ``memo`` given to :func:`brainprog.ads.saliency.saliency`."""
+    """One image's view of the process's map cache: the ``memo`` given to :func:`brainprog.programs.run.saliency`."""
 
     __slots__ = ("cache", "prefix")
 

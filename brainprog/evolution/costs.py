@@ -26,11 +26,12 @@ from deap import gp
 
 from brainprog import primitives
 from brainprog.ads import skeleton
-from brainprog.ads.saliency import StreamParams, detect, is_resolution
+from brainprog.ads.saliency import StreamParams, is_resolution
 from brainprog.errors import RunDirError
 from brainprog.evolution.variation import random_program
 from brainprog.primitives.catalogue import APPEARANCE, COLOUR_CHANNELS, OPPONENTS
 from brainprog.programs.files import write_text_atomic
+from brainprog.programs.run import detect
 from brainprog.programs.trees import Program, is_constant, used_maps
 from brainprog.provenance import processor_name, versions
 from brainprog.records import check_header, read_json

@@ -18,11 +18,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from brainprog.ads.saliency import StreamParams, effective_key
+from brainprog.ads.saliency import StreamParams
 from brainprog.evolution.fitness import METRICS, score_shard
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.workers import drop_pool, shared_pool
 from brainprog.programs.json_form import program_to_dict
+from brainprog.programs.run import effective_key
 from brainprog.programs.trees import Program
 
 

@@ -10,17 +10,7 @@ import cv2
 import numpy as np
 
 from brainprog.ads import skeleton
-from brainprog.ads.saliency import (
-    ImageTerminals,
-    StreamParams,
-    cached_centre_prior,
-    map_keys,
-    saliency,
-    stacked_terminal,
-    terminal_identity,
-    visual_map,
-    visual_map_tree,
-)
+from brainprog.ads.saliency import ImageTerminals, StreamParams, cached_centre_prior, stacked_terminal
 from brainprog.allocator import keep_freed_memory
 from brainprog.evolution.caches import ImageMemo, process_caches
 from brainprog.evolution.stacks import ImageStack, ShardStack
@@ -28,6 +18,7 @@ from brainprog.geometry import mask_centroid
 from brainprog.metrics import f_from_counts, f_measure
 from brainprog.primitives import TERMINALS
 from brainprog.primitives.catalogue import PRIORS
+from brainprog.programs.run import map_keys, saliency, terminal_identity, visual_map, visual_map_tree
 from brainprog.programs.trees import Program, evaluate_tree, terminal_names, used_maps
 
 WORST = 0.0
@@ -69,7 +60,7 @@ def image_metrics(
 
     ``threshold`` overrides ``params.proto_threshold`` (an evolved threshold). A degenerate
     or failing map gives :data:`WORST_METRICS`. ``terminals`` and ``memo`` (see
-    :func:`brainprog.ads.saliency.saliency`) may carry what other programs computed on
+    :func:`brainprog.programs.run.saliency`) may carry what other programs computed on
     the same image; the result is the same either way.
     """
     return _region_metrics(_proto_region(program, rgb, params, terminals, memo, threshold), truth)

@@ -1,1 +1,1 @@
-"""Programs: trees, program files, text form, export, simplification."""
+"""Programs: trees, running them in the stream, program files, text form, export, simplification."""

@@ -44,9 +44,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from brainprog.ads.saliency import StreamParams, detect
+from brainprog.ads.saliency import StreamParams
 from brainprog.errors import DataError
 from brainprog.programs.json_form import program_from_dict, program_to_dict
+from brainprog.programs.run import detect
 from brainprog.programs.trees import Program
 from brainprog.records import check_header
 from brainprog.safety import read_json_document

@@ -17,13 +17,14 @@ import cv2
 import numpy as np
 
 from brainprog.ads.itti import itti_detect
-from brainprog.ads.saliency import Detection, StreamParams, detect, is_resolution
+from brainprog.ads.saliency import Detection, StreamParams, is_resolution
 from brainprog.ads.topdown import SPEC_PREFIX, TopDownWeights, load_weights
 from brainprog.allocator import keep_freed_memory
 from brainprog.errors import ProgramError
 from brainprog.paths import BUILTIN_PROGRAMS, builtin_program
 from brainprog.programs.files import RUN_PROGRAM, load_program_file
 from brainprog.programs.json_form import LoadedProgram
+from brainprog.programs.run import detect
 from brainprog.programs.trees import Program
 
 
