@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
 from brainprog.errors import RunDirError
+from brainprog.safety import write_atomic
 
 
 def json_ready(value):
@@ -44,13 +44,8 @@ def read_json(path: str | Path, *, what: str) -> dict:
 
 
 def write_json(path: str | Path, data) -> Path:
-    """Write a record as JSON atomically (a temporary file, then a rename); return the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json_text(data))
-    os.replace(tmp, path)
-    return path
+    """Write a record as JSON atomically (:func:`~brainprog.safety.write_atomic`); return the path."""
+    return write_atomic(path, json_text(data))
 
 
 def check_header(

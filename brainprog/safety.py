@@ -3,7 +3,8 @@
 Every size a user can ask for has a limit here, checked before any work starts; every file
 brainprog reads as text is checked to be a regular file of bounded size first (a FIFO or
 ``/dev/zero`` is refused instead of hanging), and every output folder is checked to be a
-folder without symbolic links inside, so that nothing outside it is ever written.
+folder without symbolic links inside, so that nothing outside it is ever written. Every file
+read back later is written by :func:`write_atomic`, so it is never seen half written.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import stat
+import threading
 from pathlib import Path
 
 from brainprog.errors import BrainprogError, RunDirError
@@ -155,6 +157,29 @@ def refuse_links(folder: Path) -> None:
                     f"{entry}: a symbolic link inside the output folder {folder}; brainprog writes only inside "
                     "it and never follows links there (remove the link or choose another folder)"
                 )
+
+
+def write_atomic(path: str | Path, data: str | bytes | memoryview, *, fsync: bool = False) -> Path:
+    """Write ``data`` (text as UTF-8, or bytes) to ``path`` atomically: a temporary file beside it, then a rename.
+
+    The temporary file's name holds the process and the thread, so writers running at once never share
+    it, and it is removed when the write fails; ``fsync`` flushes it to the disk before the rename (for
+    checkpoints). The folder of ``path`` is created if needed. Returns ``path``.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f"{path.name}.{os.getpid()}-{threading.get_ident()}.tmp")
+    try:
+        with open(tmp, "wb") as handle:
+            handle.write(data.encode("utf-8") if isinstance(data, str) else data)
+            if fsync:
+                handle.flush()
+                os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
 
 
 def output_file(path: Path, *, option: str) -> Path:

@@ -14,6 +14,7 @@ from hardening import expect_one_line, run_cli, small_set, tiny_config
 
 from brainprog import paths
 from brainprog.protocol.locking import RunLock
+from brainprog.safety import write_atomic
 
 HORSE = paths.sample_dir() / "weizmann_horse" / "images" / "horse001.jpg"
 SWAN = paths.sample_dir() / "davis2016-blackswan"
@@ -204,3 +205,12 @@ def test_a_failed_track_rerun_leaves_the_earlier_outputs_whole(tmp_path, capsys)
     last.write_bytes(last.read_bytes()[:200])  # truncated JPEG: the rerun stops on it
     expect_one_line(run_cli(capsys, *argv), "truncated")
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_a_failed_atomic_write_leaves_the_old_file_and_no_temporary(tmp_path):
+    target = tmp_path / "record.json"
+    write_atomic(target, "old\n")
+    with pytest.raises(TypeError):
+        write_atomic(target, 3.0)  # neither text nor bytes: fails once the temporary file is open
+    assert target.read_text() == "old\n" and [path.name for path in tmp_path.iterdir()] == ["record.json"]
+    assert write_atomic(target, b"new", fsync=True).read_bytes() == b"new"

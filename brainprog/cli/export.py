@@ -33,7 +33,7 @@ def run(args) -> int:
     from brainprog.ads.itti import itti_text
     from brainprog.errors import ProgramError
     from brainprog.programs.export import export_program, output_format
-    from brainprog.programs.files import write_text_atomic
+    from brainprog.safety import write_atomic
     from brainprog.tracking.detectors import load_program_source
 
     fmt = output_format(args.format, args.out)
@@ -46,7 +46,7 @@ def run(args) -> int:
                     "itti: the Itti-Koch stream is built in (Gabor filters are no primitives), so it has a text "
                     "form only; use --format text"
                 )
-            path = write_text_atomic(args.out, itti_text())
+            path = write_atomic(args.out, itti_text())
         else:
             loaded = load_program_source(Path(args.source))
             path = export_program(loaded.program, loaded.params, fmt, args.out, loaded.meta, simplify=args.simplify)

@@ -30,11 +30,11 @@ from brainprog.ads.saliency import StreamParams, is_resolution
 from brainprog.errors import RunDirError
 from brainprog.evolution.variation import random_program
 from brainprog.primitives.catalogue import APPEARANCE, COLOUR_CHANNELS, OPPONENTS
-from brainprog.programs.files import write_text_atomic
 from brainprog.programs.run import detect
 from brainprog.programs.trees import Program, is_constant, used_maps
 from brainprog.provenance import processor_name, versions
 from brainprog.records import check_header, read_json
+from brainprog.safety import write_atomic
 
 FORMAT = "brainprog-cost-model"
 VERSION = 1
@@ -169,7 +169,7 @@ def read_cost_model(path: Path) -> CostModel:
 
 
 def write_cost_model(path: Path, model: CostModel) -> None:
-    write_text_atomic(path, json.dumps(model.to_dict(), indent=1) + "\n")
+    write_atomic(path, json.dumps(model.to_dict(), indent=1) + "\n")
 
 
 def nodes_run(program: Program) -> int:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import base64
 import binascii
 import json
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,6 +38,7 @@ from brainprog.programs.files import load_program_file
 from brainprog.programs.json_form import program_from_dict, program_to_dict, tree_from_nested
 from brainprog.programs.trees import KIND_NAMES, Program, tree_key
 from brainprog.records import read_json
+from brainprog.safety import write_atomic
 
 CHECKPOINT_VERSION = 3
 """Version 3 writes each individual's scores and metrics as base64 float64 bytes (exact, and cheap to write)."""
@@ -469,7 +469,7 @@ def _text_array(text: str) -> np.ndarray:
 
 
 def save_checkpoint(path: Path, state: RunState) -> None:
-    """Write the run state atomically (temporary file, fsync, rename)."""
+    """Write the run state atomically (:func:`~brainprog.safety.write_atomic`, flushed to the disk)."""
     data = {
         "version": CHECKPOINT_VERSION,
         "generation": state.generation,
@@ -490,12 +490,7 @@ def save_checkpoint(path: Path, state: RunState) -> None:
         "stopped": state.stopped,
         "front": [_individual_to_dict(ind) for ind in state.front],
     }
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", encoding="utf-8") as handle:
-        handle.write(json.dumps(data))  # one string: json.dump would take the pure-Python encoder, 3x slower
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
+    write_atomic(path, json.dumps(data), fsync=True)  # one string: json.dump would take the pure-Python encoder
 
 
 def load_checkpoint(path: Path) -> RunState:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -9,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from brainprog.errors import RunDirError
+from brainprog.safety import write_atomic
 
 
 @dataclass(frozen=True)
@@ -92,9 +94,10 @@ _OPEN_STACKS: dict = {}
 
 
 def _atomic_save(path: Path, array: np.ndarray) -> None:
-    tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npy")  # cells run apart may write the same stack
-    np.save(tmp, array)
-    os.replace(tmp, path)
+    """Write ``array`` as a ``.npy`` file atomically (cells run apart may write the same stack)."""
+    buffer = io.BytesIO()
+    np.save(buffer, array)
+    write_atomic(path, buffer.getbuffer())
 
 
 def _open_stack(identity: tuple, masks_path: str):

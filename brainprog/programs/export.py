@@ -20,10 +20,11 @@ from brainprog.ads.saliency import StreamParams
 from brainprog.errors import ProgramError
 from brainprog.primitives import PRIMITIVES, TERMINALS, kernels
 from brainprog.primitives.catalogue import OPPONENTS, PRIORS
-from brainprog.programs.files import save_program_file, write_text_atomic
+from brainprog.programs.files import save_program_file
 from brainprog.programs.simplify import simplify as simplify_program
 from brainprog.programs.text_form import cm_order, meta_lines, params_line, program_text, summary_lines
 from brainprog.programs.trees import CM_OF_KIND, Program, is_constant, reads_prior, terminal_names, tree_text, used_maps
+from brainprog.safety import write_atomic
 
 FORMATS = ("text", "python", "json")
 SUFFIXES = {"text": ".txt", "python": ".py", "json": ".json"}
@@ -280,7 +281,7 @@ def export_program(
             path, program, params=params, meta={**(meta or {}), "simplified": notes} if notes else meta
         )
     write = program_text if fmt == "text" else program_python
-    return write_text_atomic(path, write(program, params, meta, notes))
+    return write_atomic(path, write(program, params, meta, notes))
 
 
 def write_all_forms(

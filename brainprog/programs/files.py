@@ -7,8 +7,6 @@ line naming the file and the problem; a program file is never executed.
 from __future__ import annotations
 
 import json
-import os
-import threading
 from pathlib import Path
 
 from brainprog.ads.saliency import StreamParams
@@ -16,7 +14,7 @@ from brainprog.errors import ProgramError
 from brainprog.programs.json_form import LoadedProgram, json_default, one_line, program_from_dict, program_to_dict
 from brainprog.programs.text_form import program_from_text
 from brainprog.programs.trees import Program
-from brainprog.safety import read_text
+from brainprog.safety import read_text, write_atomic
 
 MAX_FILE_BYTES = 4 * 1024 * 1024
 """Largest program file read (real programs are a few kilobytes)."""
@@ -55,16 +53,6 @@ def load_program_file(path: Path) -> LoadedProgram:
         raise ProgramError(f"{path}: {exc}") from None
 
 
-def write_text_atomic(path: Path, text: str) -> Path:
-    """Write a text file atomically (temporary file, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f"{path.name}.{os.getpid()}-{threading.get_ident()}.tmp")  # writers may run at once
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-    return path
-
-
 def save_program_file(
     path: Path, program: Program, *, params: StreamParams | None = None, meta: dict | None = None
 ) -> Path:
@@ -77,4 +65,4 @@ def save_program_file(
         else f' "trees": {{\n{trees}\n }}'
         for key, value in data.items()
     ]
-    return write_text_atomic(path, "{\n" + ",\n".join(fields) + "\n}\n")
+    return write_atomic(path, "{\n" + ",\n".join(fields) + "\n}\n")

@@ -28,7 +28,7 @@ from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import size
 from brainprog.programs.export import write_all_forms
-from brainprog.programs.files import load_program_file, write_text_atomic
+from brainprog.programs.files import load_program_file
 from brainprog.protocol.baselines import baseline_scores
 from brainprog.protocol.config import ClusterConfig, RunConfig, config_from_dict
 from brainprog.protocol.locking import RunLock
@@ -42,6 +42,7 @@ from brainprog.protocol.tables import (
 )
 from brainprog.provenance import source_commit, versions
 from brainprog.records import read_json
+from brainprog.safety import write_atomic
 
 
 def _recorded_config(data) -> RunConfig | None:
@@ -277,7 +278,7 @@ class Experiment:
             "finished": finished,
             "wall_seconds": None if finished is None else round(earlier + finished - started, 2),
         }
-        write_text_atomic(self.folder.experiment_json, json.dumps(record, indent=1) + "\n")
+        write_atomic(self.folder.experiment_json, json.dumps(record, indent=1) + "\n")
 
     def _cost_model(self, dataset: ImageSet):
         """The per-primitive cost model of this experiment: OUT/cost_model.json, calibrated there on first use
@@ -312,7 +313,7 @@ class Experiment:
                 seed=self.config.seed,
                 jobs=self.jobs,
             )
-            write_text_atomic(path, json.dumps({"fold": fold, **scores}, indent=1))
+            write_atomic(path, json.dumps({"fold": fold, **scores}, indent=1))
 
     def run_seed(self, group: int | str, run: int) -> np.random.SeedSequence:
         """The child seed of one run; ``group`` is a fold or ``"all"`` (seeded as fold number k = folds)."""
@@ -423,7 +424,7 @@ class Experiment:
             summary["predicted_ms"] = best.ms
             summary["front_size"] = len(state.front)
             self._write_front(folder, state.front, test, summary)
-        write_text_atomic(folder / "summary.json", json.dumps(summary, indent=1) + "\n")
+        write_atomic(folder / "summary.json", json.dumps(summary, indent=1) + "\n")
 
     def _write_front(self, folder: Path, front: list, test, summary: dict) -> None:
         """A run's Pareto front: every member's three forms in ``front/`` and one row each in ``front.csv``."""

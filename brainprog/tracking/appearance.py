@@ -30,7 +30,7 @@ import numpy as np
 
 from brainprog.errors import DataError
 from brainprog.records import check_header
-from brainprog.safety import read_json_document
+from brainprog.safety import read_json_document, write_atomic
 
 FORMAT = "brainprog-appearance"
 VERSION = 1
@@ -235,10 +235,7 @@ def load_appearance(path: str | Path) -> AppearanceModel:
 
 
 def save_appearance(path: str | Path, model: AppearanceModel, *, meta: dict | None = None) -> Path:
-    """Write ``model`` as its JSON document (one histogram per line)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write ``model`` as its JSON document (one histogram per line), atomically."""
     document = model.to_dict(meta=meta)
     lines = [f"  {json.dumps(key)}: {json.dumps(value)}" for key, value in document.items()]
-    path.write_text("{\n" + ",\n".join(lines) + "\n}\n", encoding="utf-8")
-    return path
+    return write_atomic(path, "{\n" + ",\n".join(lines) + "\n}\n")

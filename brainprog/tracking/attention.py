@@ -50,7 +50,7 @@ from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.programs.run import detect
 from brainprog.programs.trees import Program
 from brainprog.records import check_header
-from brainprog.safety import read_json_document
+from brainprog.safety import read_json_document, write_atomic
 from brainprog.tracking.appearance import AppearanceModel, model_from_dict
 from brainprog.tracking.detectors import Measurement
 from brainprog.tracking.field import FieldParams, NeuralField
@@ -334,10 +334,8 @@ def load_model(path: str | Path) -> TaughtModel:
 
 
 def save_model(path: str | Path, model: TaughtModel) -> Path:
-    """Write ``model.json`` (indented; the histograms one line each)."""
-    path = Path(path)
-    path.write_text(json.dumps(model.to_dict(), indent=1) + "\n", encoding="utf-8")
-    return path
+    """Write ``model.json`` (indented; the histograms one line each), atomically."""
+    return write_atomic(path, json.dumps(model.to_dict(), indent=1) + "\n")
 
 
 def teaching_offset(maps, masks, *, gate: Gate, localisation: Localisation) -> tuple[float, float]:
