@@ -18,6 +18,7 @@ import numpy as np
 
 from brainprog.datasets.images import ImageSet
 from brainprog.errors import ConfigError, DataError
+from brainprog.safety import write_atomic
 
 CSV_COLUMNS = ("item", "group", "fold")
 
@@ -111,19 +112,17 @@ def train_test(mapping: Mapping[str, int], test_fold: int) -> tuple[list[str], l
 
 
 def write_folds_csv(path: str | Path, mapping: Mapping[str, int], groups: Mapping[str, str] | None = None) -> Path:
-    """Write a split as CSV (``item,group,fold``, sorted by item); returns the path.
+    """Write a split as CSV (``item,group,fold``, sorted by item), atomically; returns the path.
 
     ``groups`` defaults to each item being its own group. Parent folders are created.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(CSV_COLUMNS)
-        for item in sorted(mapping):
-            group = item if groups is None else groups[item]
-            writer.writerow((item, group, int(mapping[item])))
-    return path
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    for item in sorted(mapping):
+        group = item if groups is None else groups[item]
+        writer.writerow((item, group, int(mapping[item])))
+    return write_atomic(path, text.getvalue())
 
 
 def read_folds_csv(path: str | Path) -> tuple[dict[str, int], dict[str, str]]:
