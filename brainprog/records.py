@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
 from brainprog.errors import RunDirError
+from brainprog.safety import write_atomic
 
 
 def json_ready(value):
@@ -44,13 +44,8 @@ def read_json(path: str | Path, *, what: str) -> dict:
 
 
 def write_json(path: str | Path, data) -> Path:
-    """Write a record as JSON atomically (a temporary file, then a rename); return the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json_text(data))
-    os.replace(tmp, path)
-    return path
+    """Write a record as JSON atomically (:func:`~brainprog.safety.write_atomic`); return the path."""
+    return write_atomic(path, json_text(data))
 
 
 def check_header(
@@ -72,3 +67,18 @@ def check_header(
     missing = sorted(keys - optional - set(data))
     if missing:
         raise ValueError(f"missing key {missing[0]!r}")
+
+
+def show_value(item, limit: int = 40) -> str:
+    """A short one-line ASCII rendering of a JSON value for messages (bounded depth)."""
+    if isinstance(item, list):
+        text = "[" + ", ".join(show_value(x, 12) for x in item[:3]) + (", ...]" if len(item) > 3 else "]")
+    elif isinstance(item, dict):
+        text = "an object"
+    elif isinstance(item, str) or item is None or isinstance(item, (bool, float)):
+        text = json.dumps(item)
+    elif isinstance(item, int):
+        text = str(item) if abs(item) < 10**limit else "a huge integer"
+    else:
+        text = type(item).__name__
+    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -9,8 +9,9 @@ import pytest
 
 import brainprog
 from brainprog.cli import main
-from brainprog.datasets.videos import box_from_mask, drawn_box, open_video, read_box_file
+from brainprog.datasets.videos import drawn_box, open_video, read_box_file
 from brainprog.errors import DataError
+from brainprog.geometry import box_from_mask
 from brainprog.metrics import region_scores
 from brainprog.protocol.teaching import read_teaching_frames
 from brainprog.tracking.box_masks import MASK_METHODS, estimate_mask

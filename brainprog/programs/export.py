@@ -20,10 +20,11 @@ from brainprog.ads.saliency import StreamParams
 from brainprog.errors import ProgramError
 from brainprog.primitives import PRIMITIVES, TERMINALS, kernels
 from brainprog.primitives.catalogue import OPPONENTS, PRIORS
-from brainprog.programs.files import save_program_file, write_text_atomic
+from brainprog.programs.files import save_program_file
 from brainprog.programs.simplify import simplify as simplify_program
 from brainprog.programs.text_form import cm_order, meta_lines, params_line, program_text, summary_lines
 from brainprog.programs.trees import CM_OF_KIND, Program, is_constant, reads_prior, terminal_names, tree_text, used_maps
+from brainprog.safety import write_atomic
 
 FORMATS = ("text", "python", "json")
 SUFFIXES = {"text": ".txt", "python": ".py", "json": ".json"}
@@ -243,6 +244,16 @@ def program_python(
 # --- writing --------------------------------------------------------------------
 
 
+def output_format(requested: str | None, out: Path) -> str:
+    """The requested format, else the one the suffix of ``out`` names."""
+    if requested is not None:
+        return requested
+    by_suffix = {suffix: fmt for fmt, suffix in SUFFIXES.items()}
+    if out.suffix.lower() not in by_suffix:
+        raise ProgramError(f"{out}: cannot tell the format from the suffix; give --format {'|'.join(FORMATS)}")
+    return by_suffix[out.suffix.lower()]
+
+
 def export_program(
     program: Program,
     params: StreamParams | None,
@@ -270,7 +281,7 @@ def export_program(
             path, program, params=params, meta={**(meta or {}), "simplified": notes} if notes else meta
         )
     write = program_text if fmt == "text" else program_python
-    return write_text_atomic(path, write(program, params, meta, notes))
+    return write_atomic(path, write(program, params, meta, notes))
 
 
 def write_all_forms(

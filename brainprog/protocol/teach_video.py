@@ -20,8 +20,9 @@ from typing import TextIO
 
 import numpy as np
 
-from brainprog.datasets.videos import Box, VideoSource
+from brainprog.datasets.videos import VideoSource
 from brainprog.errors import DataError
+from brainprog.geometry import Box
 from brainprog.programs.trees import Program
 from brainprog.protocol.teaching import DEFAULT_BUDGET, DEFAULT_SPACE, TeachingFrames, read_teaching_frames, teach
 from brainprog.tracking.appearance import DEFAULT_BINS

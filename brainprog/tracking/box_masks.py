@@ -16,7 +16,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from brainprog.datasets.videos import Box
+from brainprog.geometry import Box
 
 MASK_METHODS = {
     "grabcut": "GrabCut seeded by the box (a ring around it as background), its largest component",

@@ -17,8 +17,9 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from brainprog.datasets.videos import Box, VideoSource, box_from_mask, centre, mask_centroid
+from brainprog.datasets.videos import VideoSource
 from brainprog.errors import DataError
+from brainprog.geometry import Box, box_from_mask, centre, mask_centroid
 from brainprog.tracking.trackers import ORACLES, FixedBoxTracker, Tracker, TruthTracker, make_tracker
 
 DEFAULT_OPENCV = ("csrt", "kcf", "mil")

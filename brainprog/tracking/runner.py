@@ -6,7 +6,8 @@ import os
 import shutil
 from pathlib import Path
 
-from brainprog.datasets.videos import Box, VideoSource
+from brainprog.datasets.videos import VideoSource
+from brainprog.geometry import Box
 from brainprog.records import write_json
 from brainprog.tracking.outputs import read_frames_csv, write_frames_csv
 from brainprog.tracking.plots import errors_figure, precision_figure, save_figure, success_figure, trajectory_figure
