@@ -54,7 +54,7 @@ def main(argv=None) -> int:
                 attention = Attention(refit, combination=combination)
                 combined = [attention.combine(attention.maps(image)) for image in frames.images]
                 refit.box_offsets[mode] = box_offset(
-                    combined, frames.masks, gate=refit.gate, localisation=refit.localisation
+                    combined, frames.scaled_boxes, gate=refit.gate, localisation=refit.localisation
                 )
                 tracker = make_tracker("open", attention=Attention(refit, combination=combination))
                 _, summary = evaluate(tracker, source, start_frame=args.teach)

@@ -69,7 +69,8 @@ DEFAULT_BUDGET = 10.0
 class TeachingFrames:
     """The annotated frames a model is taught from, at the teaching resolution.
 
-    ``boxes`` are the frames' boxes at full size (drawn, or the truth's); ``taught_from`` says
+    ``boxes`` are the frames' boxes at full size (drawn, or the truth's), ``scaled_boxes`` the same at
+    the teaching resolution; ``taught_from`` says
     whether the masks are the truth's (``masks``) or estimated from boxes (the method of
     :data:`~brainprog.tracking.box_masks.MASK_METHODS`); ``mask_ious`` gives each estimated
     mask's IoU with the frame's true mask where the video has one (else None); ``gaze_offset``
@@ -80,6 +81,7 @@ class TeachingFrames:
     images: list
     masks: list
     boxes: tuple = ()
+    scaled_boxes: tuple = ()
     taught_from: str = "masks"
     mask_ious: tuple = ()
     gaze_offset: tuple[float, float] = (0.0, 0.0)
@@ -157,10 +159,17 @@ def read_teaching_frames(
         [images[i] for i in indices],
         [masks[i] for i in indices],
         boxes=tuple(found_boxes[i] for i in indices),
+        scaled_boxes=tuple(_scaled(found_boxes[i], source.size, resolution) for i in indices),
         taught_from=mask_method if estimated else "masks",
         mask_ious=tuple(ious.get(i) for i in indices) if estimated else (),
         gaze_offset=tuple(float(v) for v in np.median([offsets[i] for i in indices], axis=0)),
     )
+
+
+def _scaled(box: Box, size: tuple[int, int], resolution: tuple[int, int]) -> Box:
+    """``box`` of a frame of ``size`` (w, h) in the pixels of the frame resized to ``resolution``."""
+    sx, sy = resolution[0] / size[0], resolution[1] / size[1]
+    return box[0] * sx, box[1] * sy, box[2] * sx, box[3] * sy
 
 
 def _resized(rgb: np.ndarray, mask: np.ndarray, resolution: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -270,7 +279,7 @@ def teach(
     for mode in COMBINATIONS:
         attention = Attention(model, combination=replace(combination, mode=mode))
         combined = [attention.combine(attention.maps(image)) for image in frames.images]
-        model.box_offsets[mode] = box_offset(combined, frames.masks, gate=gate, localisation=localisation)
+        model.box_offsets[mode] = box_offset(combined, frames.scaled_boxes, gate=gate, localisation=localisation)
     model.meta = {
         "teaching_frames": list(frames.indices),
         "budget_seconds": budget_seconds,

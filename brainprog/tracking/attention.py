@@ -46,6 +46,7 @@ import numpy as np
 
 from brainprog.ads.saliency import StreamParams
 from brainprog.errors import DataError
+from brainprog.geometry import centre
 from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.programs.run import detect
 from brainprog.programs.trees import Program
@@ -355,33 +356,29 @@ def save_model(path: str | Path, model: TaughtModel) -> Path:
     return write_atomic(path, json.dumps(model.to_dict(), indent=1) + "\n")
 
 
-def box_offset(maps, masks, *, gate: Gate, localisation: Localisation) -> tuple[float, float]:
-    """The median over teaching frames of (truth box centre − region centroid) / box size (see the
+def box_offset(maps, boxes, *, gate: Gate, localisation: Localisation) -> tuple[float, float]:
+    """The median over teaching frames of (box centre − region centroid) / box size (see the
     module docstring); ``(0, 0)`` when no frame gives a region.
 
-    ``maps`` are the combined maps of the teaching frames, ``masks`` their object masks (same
-    size); each frame is searched in the gate around its mask centroid.
+    ``maps`` are the combined maps of the teaching frames, ``boxes`` their object boxes (truth or
+    drawn) at the maps' size; each frame is searched in the gate around its box's centre.
     """
     offsets = []
-    for values, mask in zip(maps, masks):
-        ys, xs = np.nonzero(mask)
-        if xs.size == 0:
-            continue
-        size = (float(xs.max() - xs.min() + 1), float(ys.max() - ys.min() + 1))
+    for values, box in zip(maps, boxes):
+        size = (max(1.0, float(box[2])), max(1.0, float(box[3])))
+        cx, cy = centre(box)
         half_w, half_h = gate.scale * size[0] / 2, gate.scale * size[1] / 2
-        cx, cy = float(xs.mean()), float(ys.mean())
         window = (
             max(0, int(cx - half_w)),
             max(0, int(cy - half_h)),
-            min(mask.shape[1], int(cx + half_w) + 1),
-            min(mask.shape[0], int(cy + half_h) + 1),
+            min(values.shape[1], int(cx + half_w) + 1),
+            min(values.shape[0], int(cy + half_h) + 1),
         )
         region, _ = _locate(values, size, window, localisation.threshold, localisation.grow)
         if region is None:
             continue
         ry, rx = np.nonzero(region)
-        box_x, box_y = xs.min() + (size[0] - 1) / 2, ys.min() + (size[1] - 1) / 2
-        offsets.append(((box_x - rx.mean()) / size[0], (box_y - ry.mean()) / size[1]))
+        offsets.append(((cx - rx.mean()) / size[0], (cy - ry.mean()) / size[1]))
     if not offsets:
         return 0.0, 0.0
     median = np.median(np.asarray(offsets), axis=0)
