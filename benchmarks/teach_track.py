@@ -101,6 +101,11 @@ def main(argv=None) -> int:
     parser.add_argument("--field", action="store_true", help="score the default tracker with and without the field")
     parser.add_argument("--variants", choices=("default", "all"), default="default", help="taught trackers scored")
     parser.add_argument(
+        "--no-references",
+        action="store_true",
+        help="score the taught trackers alone (the references do not depend on the seed: rerun them once)",
+    )
+    parser.add_argument(
         "--from-boxes",
         action="store_true",
         help="teach from each teaching frame's truth box (its mask estimated by GrabCut), as a user who draws boxes",
@@ -131,7 +136,8 @@ def main(argv=None) -> int:
                 (label, make_tracker(name, attention=Attention(model, **with_settings(model, **settings))))
                 for label, name, settings in variants(args.variants)
             ]
-        trackers += reference_trackers(source, args.teach, opencv=OPENCV_TRACKERS)
+        if not args.no_references:
+            trackers += reference_trackers(source, args.teach, opencv=OPENCV_TRACKERS)
         for label, tracker in trackers:
             _, summary = evaluate(tracker, source, start_frame=args.teach, gaze_offset=offset)
             row = {"sequence": source.name, "tracker": label, **{key: summary[key] for key in KEYS}}
@@ -139,7 +145,9 @@ def main(argv=None) -> int:
         best = [
             r
             for r in rows
-            if r["sequence"] == source.name and r["tracker"] in ("taught", "ensemble", "ensemble + field", "csrt")
+            if r["sequence"] == source.name
+            and r["tracker"] in ("taught", "ensemble", "ensemble + field", "csrt")
+            and r["otb_precision_20px"] is not None
         ]
         print(
             f"{source.name:30s} taught in {taught:.1f} s; OTB P@20/AUC, inside: "
