@@ -4,6 +4,9 @@ The Python API (:mod:`brainprog.api`) is available from the package itself::
 
     import brainprog
     found = brainprog.detect("horse.jpg", program="table7")
+
+Functions: ``load_program``, ``detector``, ``detect``, ``score``, ``evolve``, ``export``,
+``teach`` and ``track`` (``help(brainprog.api)`` documents each, with an example).
 """
 
 __version__ = "0.1.0"

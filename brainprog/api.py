@@ -1,10 +1,29 @@
 """The Python API: what a notebook needs, one call each (``import brainprog``).
 
-``load_program``, ``detector``, ``detect``, ``score``, ``evolve``, ``export``, ``teach`` and
-``track``; what the command line does, with the same defaults.
+Functions
+---------
+load_program
+    A program by name, file or run folder.
+detector
+    A reusable detector for a program at a resolution.
+detect
+    Saliency, conspicuity maps and proto-object of one image.
+score
+    F, precision and recall of a program on an image set.
+evolve
+    Run an experiment (the k-fold protocol) into a results folder.
+export
+    Write a program as text, a standalone NumPy/OpenCV module or JSON.
+teach
+    Teach a tracker on a video from its masks or from one drawn box, then track and score the rest.
+track
+    Track a video with a program, a taught model or an OpenCV tracker, and score it.
 
-Every function takes keyword-only options and raises a
-:class:`~brainprog.errors.BrainprogError` with a one-line message on bad input.
+What the command line does, with the same defaults. Every function takes keyword-only options
+and raises a :class:`~brainprog.errors.BrainprogError` with a one-line message on bad input.
+Images are ``uint8`` RGB arrays (H x W x 3) or files; a grey, float or other array is refused
+rather than guessed at (convert it with ``cv2.cvtColor`` / ``(x * 255).astype(np.uint8)``).
+The examples below run as the suite's doctests, on the sample installed with the package.
 """
 
 from __future__ import annotations
@@ -22,9 +41,29 @@ Resolution = tuple[int, int] | None | str
 
 
 def load_program(source: str | Path) -> LoadedProgram:
-    """A program by built-in name (``"table7"``), file (.json, or .txt text form) or run folder.
+    """A program by built-in name, file or run folder.
 
-    Returns the program with the stream parameters and metadata it was saved with.
+    Parameters
+    ----------
+    source : str or Path
+        ``"table7"`` (papers/001 Table 7), a program file (``.json``, or the ``.txt`` text form)
+        or a run folder (its ``best.json``). Program files are parsed, never executed.
+
+    Returns
+    -------
+    LoadedProgram
+        The program with the stream parameters and metadata it was saved with.
+
+    Raises
+    ------
+    ProgramError
+        The name is unknown or the file is missing or malformed.
+
+    Examples
+    --------
+    >>> loaded = brainprog.load_program("table7")
+    >>> len(loaded.program.trees), loaded.program.used_kinds()
+    (4, ['EVO_C'])
     """
     from brainprog.tracking.detectors import load_program_source
 
@@ -32,24 +71,84 @@ def load_program(source: str | Path) -> LoadedProgram:
 
 
 def detector(program: str | Path = "itti", *, resolution: Resolution = PROGRAM_RESOLUTION) -> ADSDetector:
-    """A detector for ``program`` (``"itti"``, a built-in name, a file or a run folder).
+    """A reusable detector: ``program`` run in the dorsal stream at ``resolution``.
 
-    ``resolution`` is (width, height), None for each image's own size, or ``"program"``: the
-    resolution the program was evolved at (the default, as ``brainprog detect`` runs it).
+    Parameters
+    ----------
+    program : str or Path
+        ``"itti"`` (the hand-designed stream), a built-in name, a program file or a run folder.
+    resolution : (int, int), None or "program"
+        (width, height) to run at, None for each image's own size, or ``"program"`` (the default):
+        the resolution the program was evolved at, as ``brainprog detect`` runs it.
+
+    Returns
+    -------
+    ADSDetector
+        Call ``.detect(rgb)`` on ``uint8`` RGB frames.
+
+    Raises
+    ------
+    ProgramError
+        ``program`` cannot be loaded.
+
+    Examples
+    --------
+    >>> found = brainprog.detector("itti", resolution=(160, 120)).detect(np.zeros((120, 160, 3), np.uint8))
+    >>> found.proto_object.shape
+    (120, 160)
     """
     from brainprog.tracking.detectors import resolve_detector
 
     return resolve_detector(str(program), resolution=resolution)
 
 
+def _rgb(image) -> np.ndarray:
+    """``image`` as a ``uint8`` H x W x 3 array (a file is read); DataError naming what is wrong."""
+    from brainprog.datasets.readers import read_rgb
+    from brainprog.errors import DataError
+
+    if not isinstance(image, np.ndarray):
+        return read_rgb(image)
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise DataError(f"image: expected an H x W x 3 RGB array, got shape {image.shape}")
+    if image.dtype != np.uint8:
+        raise DataError(f"image: expected uint8 pixels (0-255), got {image.dtype}; convert it first")
+    if min(image.shape[:2]) < 8:
+        raise DataError(f"image: {image.shape[1]}x{image.shape[0]} is smaller than 8 pixels a side")
+    return image
+
+
 def detect(
     image: str | Path | np.ndarray, *, program: str | Path = "itti", resolution: Resolution = PROGRAM_RESOLUTION
 ) -> Detection:
-    """Saliency map, conspicuity maps and proto-object of one image (a file, or an H x W x 3 uint8 RGB array)."""
-    from brainprog.datasets.readers import read_rgb
+    """Saliency map, conspicuity maps and proto-object of one image.
 
-    rgb = image if isinstance(image, np.ndarray) else read_rgb(image)
-    return detector(program, resolution=resolution).detect(rgb)
+    Parameters
+    ----------
+    image : str, Path or numpy.ndarray
+        An image file, or an H x W x 3 ``uint8`` RGB array.
+    program, resolution
+        As :func:`detector` takes them.
+
+    Returns
+    -------
+    Detection
+        ``saliency`` (the map), ``conspicuity`` (by kind), ``proto_object`` (bool mask at the
+        image's size) and ``peak`` ((x, y) of the |SM| maximum).
+
+    Raises
+    ------
+    DataError
+        The file cannot be read, or the array is not ``uint8`` RGB.
+
+    Examples
+    --------
+    >>> horse = brainprog.paths.sample_dir() / "weizmann_horse" / "images" / "horse001.jpg"
+    >>> found = brainprog.detect(horse, program="table7")
+    >>> found.proto_object.dtype, len(found.peak)
+    (dtype('bool'), 2)
+    """
+    return detector(program, resolution=resolution).detect(_rgb(image))
 
 
 def score(
@@ -59,9 +158,32 @@ def score(
     resolution: Resolution = PROGRAM_RESOLUTION,
     skip_bad: bool = False,
 ) -> dict:
-    """F, precision and recall of ``program`` on an image set (a folder with images/ and masks/).
+    """F, precision and recall of ``program`` on an image set, as the protocol scores a test fold.
 
-    Scored as the protocol scores a test fold (see :mod:`brainprog.protocol.scoring`).
+    Parameters
+    ----------
+    images : str or Path
+        A folder with ``images/`` and ``masks/`` (same stems).
+    program, resolution
+        As :func:`detector` takes them.
+    skip_bad : bool
+        Skip unreadable or mismatched items (counted) instead of raising.
+
+    Returns
+    -------
+    dict
+        ``mean_f``, ``mean_precision``, ``mean_recall``, ``n`` and per-image rows.
+
+    Raises
+    ------
+    DataError
+        An image or mask is missing, corrupt or of the wrong size (unless ``skip_bad``).
+
+    Examples
+    --------
+    >>> scores = brainprog.score(brainprog.paths.sample_dir() / "weizmann_horse", program="itti")
+    >>> scores["n"], 0.0 < scores["mean_f"] < 1.0
+    (30, True)
     """
     from brainprog.datasets.images import ImageSet
     from brainprog.protocol.scoring import score_image_set
@@ -81,9 +203,42 @@ def evolve(
     resume: bool = False,
     quiet: bool = True,
 ) -> ResultsFolder:
-    """Run an experiment (a config file, or a dict with the file's keys) into the folder ``out``.
+    """Run an experiment — k folds × runs of brain programming — into the folder ``out``.
 
-    Returns the results folder; ``folder.handed_on().program`` is the program to deploy.
+    Parameters
+    ----------
+    config : str, Path or dict
+        A config file (TOML or YAML, as in ``experiments/``) or a dict with the file's keys.
+    out : str or Path
+        The results folder (created; a finished or started experiment there needs ``resume``).
+    seed : int, optional
+        Overrides the config's seed.
+    jobs : int
+        Worker processes.
+    resume : bool
+        Continue an interrupted experiment from its last checkpoints.
+    quiet : bool
+        No progress output.
+
+    Returns
+    -------
+    ResultsFolder
+        ``folder.best_run()``, ``folder.handed_on().program`` (the program to deploy), ...
+
+    Raises
+    ------
+    ConfigError
+        The config is malformed; RunDirError when ``out`` holds another experiment.
+
+    Examples
+    --------
+    >>> folder = brainprog.evolve(
+    ...     {"name": "doc", "seed": 1, "data": {"path": str(brainprog.paths.sample_dir() / "weizmann_horse"),
+    ...      "resolution": [32, 24], "folds": 2}, "protocol": {"runs_per_fold": 1},
+    ...      "gp": {"population": 4, "generations": 1}},
+    ...     out=tmp / "doc")
+    >>> 0.0 <= folder.best_run().train_f <= 1.0
+    True
     """
     import dataclasses
 
@@ -113,17 +268,48 @@ def track(
 ) -> dict:
     """Track the object of a video (DAVIS or OTB folder, or a video file with a sidecar) and score it.
 
-    ``program`` drives a BP tracker (``tracker`` ``open``, ``closed`` — the default — or
-    ``kalman``) at ``resolution`` (default: the one the program was evolved at); ``model`` (a
-    ``teach`` folder or its ``model.json``) runs a taught model instead (``tracker`` default
-    ``open``); an OpenCV ``tracker`` (``csrt``, ``kcf``, ...) needs neither. Tracking and scoring
-    start at ``start_frame``; trackers that take a start box get ``box`` (drawn on frame
-    ``start_frame`` − 1), else that frame's truth box.
+    Parameters
+    ----------
+    video : str or Path
+        The video and its ground truth.
+    program : str or Path
+        Drives a BP tracker (``tracker`` ``open``, ``closed`` — the default — or ``kalman``), as
+        :func:`detector` takes it.
+    model : str or Path, optional
+        A taught model (a ``teach`` folder or its ``model.json``) instead of ``program``
+        (``tracker`` default ``open``).
+    tracker : str, optional
+        A BP tracker, or an OpenCV one (``csrt``, ``kcf``, ``mil``, ...), which needs neither.
+    start_frame : int
+        Track and score from this frame on.
+    box : (x, y, w, h), optional
+        A start box drawn on frame ``start_frame`` − 1 (or 0) for the trackers that take one;
+        default: that frame's truth box.
+    out : str or Path, optional
+        Also write what ``brainprog track`` writes there.
+    kgain, reacquire, resolution
+        The closed loop's kGain, re-acquisition by saccades, the detector's resolution.
 
-    Returns the summary, scored in the field's conventions (``otb_precision_20px``,
-    ``otb_success_auc``, ``davis_j``, ``davis_f``, ``inside_rate``, ``centroid_precision_20px``,
-    ``fps``, ...; see :mod:`brainprog.tracking.scoring`); with ``out``, also writes the files
-    ``brainprog track`` writes there.
+    Returns
+    -------
+    dict
+        The summary, scored in the field's conventions (``otb_precision_20px``,
+        ``otb_success_auc``, ``davis_j``, ``davis_f``, ``inside_rate``,
+        ``centroid_precision_20px``, ``fps``, ...; see :mod:`brainprog.tracking.scoring`); with
+        ``out``, the files ``brainprog track`` writes are written there too.
+
+    Raises
+    ------
+    ConfigError
+        An unknown tracker, a model with an OpenCV tracker, or a start frame beyond the video;
+        DataError for an unreadable video or a box outside the frame.
+
+    Examples
+    --------
+    >>> swan = brainprog.paths.sample_dir() / "davis2016-blackswan"
+    >>> summary = brainprog.track(swan, tracker="csrt", start_frame=10)
+    >>> summary["scored_frames"], summary["otb_precision_20px"] > 0.5
+    (15, True)
     """
     from brainprog.datasets.videos import box_in_frame, drawn_box, open_video
     from brainprog.errors import ConfigError
@@ -176,15 +362,52 @@ def teach(
 ) -> dict:
     """Teach a tracker on a few frames of ``video``, then track and score the rest (``brainprog teach``).
 
-    Teach from one drawn ``box`` ``(x, y, w, h)`` on ``frame`` (the way a tracker user starts),
-    from ``boxes`` (an OTB ``groundtruth_rect.txt`` or a ``frame,x,y,w,h`` CSV) on ``frames``,
-    or from the video's own masks on ``frames`` (``"0-9"`` or a tuple); a box's mask is estimated
-    by ``mask_from`` (``grabcut``, ``ellipse`` or ``box``). Writes the model, its programs and the
-    tracking into ``out`` (the folder ``brainprog track --model`` reads).
+    Parameters
+    ----------
+    video : str or Path
+        A DAVIS or OTB folder, a frame folder or a video file.
+    out : str or Path
+        Where the model, its programs and the tracking are written (the folder
+        ``brainprog track --model`` reads).
+    frames : str or tuple of int, optional
+        Teaching frames (``"0-9"``), taught from the video's masks or from ``boxes``.
+    box : (x, y, w, h), optional
+        One box drawn on ``frame`` — the way a tracker user starts; its mask is estimated.
+    frame : int
+        The frame ``box`` is drawn on (default 0).
+    boxes : str or Path, optional
+        Drawn boxes of ``frames``: an OTB ``groundtruth_rect.txt`` or a ``frame,x,y,w,h`` CSV.
+    mask_from : {"grabcut", "ellipse", "box"}
+        How a box's mask is estimated (:mod:`brainprog.tracking.box_masks`).
+    budget_seconds, seed, jobs
+        Seconds of evolution (both programs together), random seed (None: drawn and recorded),
+        worker processes.
+    references : bool
+        Score the references beside the taught tracker.
+    quiet : bool
+        No readable report on standard output.
 
-    Returns the taught tracker's summary (see :func:`track`) with ``references``: the OpenCV
-    trackers started from the same box, the floors and the oracles, scored on the same frames.
-    With ``quiet`` False the readable report goes to standard output.
+    Returns
+    -------
+    dict
+        The taught tracker's summary (see :func:`track`), scored from the frame after the last
+        teaching frame, with ``references``: the OpenCV trackers started from the same box, the
+        floors and the oracles, scored on the same frames. With ``quiet`` False the readable
+        report goes to standard output.
+
+    Raises
+    ------
+    ConfigError
+        Contradicting or missing teaching options; DataError for a box outside its frame, a box
+        file without a box for a teaching frame, or a video too short.
+
+    Examples
+    --------
+    >>> swan = brainprog.paths.sample_dir() / "davis2016-blackswan"
+    >>> taught = brainprog.teach(swan, box=(120, 70, 395, 320), out=tmp / "swan", budget_seconds=1, seed=1,
+    ...                          jobs=1, references=False)
+    >>> taught["scored_from_frame"], taught["taught_from"]
+    (1, 'grabcut')
     """
     import io
     import sys
@@ -228,9 +451,34 @@ def teach(
 
 
 def export(program: str | Path, path: str | Path, *, fmt: str | None = None, simplify: bool | None = None) -> Path:
-    """Write ``program`` (a name, file or run folder) as text, a standalone Python module or JSON.
+    """Write ``program`` as readable text, a standalone NumPy/OpenCV module or a program file.
 
-    ``fmt`` is ``"text"``, ``"python"`` or ``"json"`` (default: from the suffix of ``path``).
+    Parameters
+    ----------
+    program : str or Path
+        As :func:`load_program` takes it.
+    path : str or Path
+        The file to write.
+    fmt : {"text", "python", "json"}, optional
+        Default: from the suffix of ``path`` (``.txt``, ``.py``, ``.json``).
+    simplify : bool, optional
+        Exact simplification first (default: the text and Python forms are simplified).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ProgramError
+        ``program`` cannot be loaded or ``fmt`` is unknown.
+
+    Examples
+    --------
+    >>> module = brainprog.export("table7", tmp / "table7.py")
+    >>> "def saliency" in module.read_text()
+    True
     """
     from brainprog.programs.export import export_program, output_format
 
