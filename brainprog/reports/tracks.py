@@ -17,7 +17,7 @@ from brainprog.reports.pages import Page
 from brainprog.tracking.outputs import REFERENCES_JSON, read_frames_csv, read_references, read_summary
 from brainprog.tracking.plots import precision_figure, save_figure, success_figure
 from brainprog.tracking.runner import PLOTS, draw_track_plots
-from brainprog.tracking.tables import BENCH_RUNS, PIXEL_COLUMNS, TABLE_COLUMNS, fmt
+from brainprog.tracking.tables import BENCH_RUNS, COLUMN_LABELS, PIXEL_COLUMNS, TABLE_COLUMNS, fmt, looks_at_frames
 
 CODEC_NAMES = {"avc1": "H.264", "h264": "H.264", "vp80": "VP8", "vp90": "VP9", "mp4v": "MPEG-4 Part 2"}
 
@@ -42,7 +42,8 @@ DIGITS = {"frames": 0} | dict.fromkeys(PIXEL_COLUMNS, 1)
 
 
 def _row(summary: dict) -> list[str]:
-    return [fmt(summary.get(key), DIGITS.get(key, 3)) for key in TABLE_COLUMNS]
+    shown = summary if looks_at_frames(summary) else {**summary, "fps": None}
+    return [fmt(shown.get(key), DIGITS.get(key, 3)) for key in TABLE_COLUMNS]
 
 
 def _cells(row, columns) -> list[str]:
@@ -125,10 +126,11 @@ def track_page(root: Path, out: Path) -> Page:
     references = read_references(root / REFERENCES_JSON) if (root / REFERENCES_JSON).is_file() else {}
     rows = [[summary.get("tracker", "?"), *_row(summary)]] + [[label, *_row(r)] for label, r in references.items()]
     page.table(
-        ["tracker", *TABLE_COLUMNS],
+        ["tracker", *(COLUMN_LABELS[c] for c in TABLE_COLUMNS)],
         rows,
-        caption="OTB box measures against the truth box, DAVIS J and F of the tracker's region (its mask, else its "
-        "box), the gaze point inside the mask and its distance to the mask centroid"
+        caption="OTB box measures against the truth box (precision at 20 px, success AUC and rate at IoU 0.5, "
+        "mean centre error), DAVIS J and F of the tracker's region (its mask, else its box), the gaze point inside "
+        "the mask, within 20 px of its centroid and its mean distance, papers/001's F, lost share, fps"
         + ("; the references on the same frames, box trackers given the start box." if references else "."),
     )
     page.heading("Trajectory and error over time")
@@ -226,13 +228,13 @@ def bench_page(root: Path, out: Path) -> Page:
     columns = [c for c in TABLE_COLUMNS if c in table]
     page.heading("Comparison")
     page.table(
-        ["tracker", *columns],
+        ["tracker", *(COLUMN_LABELS[c] for c in columns)],
         [[r["tracker"], *_cells(r, columns)] for _, r in means.iterrows()],
         caption="Means over sequences.",
     )
     rows = table[table["sequence"] != "mean"]
     page.table(
-        ["sequence", "tracker", *columns],
+        ["sequence", "tracker", *(COLUMN_LABELS[c] for c in columns)],
         [[r["sequence"], r["tracker"], *_cells(r, columns)] for _, r in rows.iterrows()],
         caption="Per sequence.",
     )

@@ -22,6 +22,22 @@ TABLE_COLUMNS = (
 )
 """Summary keys of every tracker table (``bench-trackers``, ``compare``, ``teach``), in order: the
 OTB box measures, DAVIS J and F, the gaze measures, papers/001's F, losses and speed."""
+COLUMN_LABELS = {
+    "otb_precision_20px": "OTB P@20px",
+    "otb_success_auc": "OTB AUC",
+    "otb_success_rate": "OTB IoU>0.5",
+    "otb_center_error_px": "OTB err px",
+    "davis_j": "DAVIS J",
+    "davis_f": "DAVIS F",
+    "inside_rate": "gaze inside",
+    "centroid_precision_20px": "gaze P@20px",
+    "centroid_error_px": "gaze err px",
+    "mean_f": "F (p. 001)",
+    "lost_rate": "lost",
+    "fps": "fps",
+    "frames": "frames",
+}
+"""Short headers of :data:`TABLE_COLUMNS` for pages a reader sees (the CSV keeps the keys)."""
 OFFSET_KEYS = ("gaze_offset", "inside_rate_offset", "centroid_precision_20px_offset")
 """The gaze measures with a teaching-frame offset (:func:`brainprog.tracking.scoring.evaluate`)."""
 PIXEL_COLUMNS = ("otb_center_error_px", "centroid_error_px", "fps")
@@ -59,6 +75,11 @@ def format_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def looks_at_frames(summary: dict) -> bool:
+    """False for the floors and oracles, which answer without looking at the frame (their fps says nothing)."""
+    return not set(summary.get("modes") or {}) <= {"fixed", "oracle", "lost"}
+
+
 def reference_line(label: str, summary: dict, *, width: int = 30) -> str:
     """One row of a comparison printed in a terminal: every convention's headline number."""
     offset = ""
@@ -67,9 +88,7 @@ def reference_line(label: str, summary: dict, *, width: int = 30) -> str:
             f"  | +offset inside {fmt(summary['inside_rate_offset'])}"
             f" P@20 {fmt(summary['centroid_precision_20px_offset'])}"
         )
-    # the floors and oracles answer without looking at the frame: their fps says nothing
-    blind = set(summary.get("modes") or {}) <= {"fixed", "oracle", "lost"}
-    fps = "–" if blind else fmt(summary["fps"], 1)
+    fps = fmt(summary["fps"], 1) if looks_at_frames(summary) else "–"
     return (
         f"    {label:{width}s} OTB P@20 {fmt(summary['otb_precision_20px'])} AUC {fmt(summary['otb_success_auc'])}"
         f"  J {fmt(summary['davis_j'])} F {fmt(summary['davis_f'])}"
