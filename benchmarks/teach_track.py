@@ -41,7 +41,7 @@ from brainprog.tracking.attention import COMBINATIONS, Attention, with_settings 
 from brainprog.tracking.field import FieldParams  # noqa: E402
 from brainprog.tracking.references import reference_trackers  # noqa: E402
 from brainprog.tracking.scoring import evaluate  # noqa: E402
-from brainprog.tracking.tables import TABLE_COLUMNS  # noqa: E402
+from brainprog.tracking.tables import TABLE_COLUMNS, looks_at_frames  # noqa: E402
 from brainprog.tracking.trackers import OPENCV_TRACKERS, make_tracker  # noqa: E402
 
 KEYS = (*TABLE_COLUMNS, "inside_rate_offset", "centroid_precision_20px_offset")
@@ -141,6 +141,7 @@ def main(argv=None) -> int:
         for label, tracker in trackers:
             _, summary = evaluate(tracker, source, start_frame=args.teach, gaze_offset=offset)
             row = {"sequence": source.name, "tracker": label, **{key: summary[key] for key in KEYS}}
+            row["fps"] = row["fps"] if looks_at_frames(summary) else None
             rows.append(row)
         best = [
             r

@@ -64,6 +64,7 @@ def run(args) -> int:
     from brainprog.tracking.tables import (
         BENCH_RUNS,
         TABLE_COLUMNS,
+        looks_at_frames,
         markdown_table,
         mean_row,
         reference_line,
@@ -97,7 +98,8 @@ def run(args) -> int:
             _, summary = evaluate(tracker, source, start_frame=args.start_frame)
             summary = {"sequence": source.name, "tracker": name, "size": list(source.size), **summary}
             write_json(out / BENCH_RUNS / source.name / safe_name(name) / "summary.json", summary)
-            rows.append({"sequence": source.name, "tracker": name, **{key: summary[key] for key in TABLE_COLUMNS}})
+            row = {"sequence": source.name, "tracker": name, **{key: summary[key] for key in TABLE_COLUMNS}}
+            rows.append(row if looks_at_frames(summary) else {**row, "fps": None})
             names += [name] if name not in names else []
             print(reference_line(name, summary, width=24), file=report)
     means = [mean_row(name, [r for r in rows if r["tracker"] == name]) for name in names]
