@@ -64,7 +64,7 @@ def main(argv=None) -> int:
             totals[label][2] += count
             line += f"  {label} {count / wall[label]:.1f} fps ({count / cpu[label]:.1f} per CPU s)"
         print(line, flush=True)
-    print("\n| tracker | fps (wall) | fps (per CPU second) | CPU ms per frame | taught / this (CPU) |")
+    print("\n| tracker | fps (wall) | fps (per CPU second) | CPU ms per frame | CPU per frame ÷ taught's |")
     print("|---|---|---|---|---|")
     taught_cpu = totals["taught"][1] / totals["taught"][2]
     for label, (seconds, cpu_seconds, count) in totals.items():
