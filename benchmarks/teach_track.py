@@ -3,7 +3,9 @@
 For every sequence: teach a model on frames 0..T-1 (``--teach T``; 10, or 1 for the DAVIS
 semi-supervised setting), then score, from frame T on and through the one scorer (OTB box
 measures, DAVIS J and F, the gaze point; :mod:`brainprog.tracking.scoring`), the default taught
-tracker (``--variants default``) or every combination (bu, td, fixed, dynamic, product, evolved,
+tracker (``--variants default``), its levers one at a time (``--variants levers``: the box sized by
+the region's extent, no appearance update, no gate, the closed loop, the Kalman filter, three other
+maps) or every combination (bu, td, fixed, dynamic, product, evolved,
 ensemble) gated and not, with the open, closed and Kalman filters, the appearance update switched
 off and the box sized by the region's extent (``--variants all``); beside them every OpenCV
 tracker that needs no downloaded weights, given the last teaching frame's truth box, the floors
@@ -79,6 +81,15 @@ def variants(which: str):
     yield "taught", "open", {}
     if which == "default":
         return
+    if which == "levers":
+        yield "taught, box sized by extent", "open", {"sizing": "extent"}
+        yield "taught, no appearance update", "open", {"update": False}
+        yield "taught, ungated", "open", {"gate": False}
+        yield "taught, closed loop", "closed", {}
+        yield "taught, Kalman", "kalman", {}
+        for mode in ("td", "fixed", "evolved"):
+            yield f"taught, {mode} map", "open", {"combination": mode}
+        return
     for mode in COMBINATIONS:
         for gate in (True, False):
             yield f"{mode}{'' if gate else ' ungated'}", "open", {"combination": mode, "gate": gate}
@@ -99,7 +110,12 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--only", nargs="*", help="sequence names to run (default all davis2016-*)")
     parser.add_argument("--field", action="store_true", help="score the default tracker with and without the field")
-    parser.add_argument("--variants", choices=("default", "all"), default="default", help="taught trackers scored")
+    parser.add_argument(
+        "--variants",
+        choices=("default", "levers", "all"),
+        default="default",
+        help="taught trackers scored: the default one, the levers of its box and map, or every combination",
+    )
     parser.add_argument(
         "--no-references",
         action="store_true",
