@@ -44,7 +44,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from brainprog.ads.saliency import StreamParams
+from brainprog.ads.saliency import ImageTerminals, StreamParams
 from brainprog.errors import DataError
 from brainprog.geometry import centre
 from brainprog.programs.json_form import program_from_dict, program_to_dict
@@ -454,11 +454,12 @@ class Attention:
         td = self.appearance.back_project(small)
         if "td" in needed:
             out["td"] = td
+        # one set of colour terminals for both programs: each is computed once a frame
+        terminals = ImageTerminals(small, appearance=td)
         for name in ("bu", "evolved"):
             if name in needed:
                 program: Program = self.model.programs[name]
-                appearance = td if program.reads_appearance else None
-                found = detect(program, small, self.model.params, appearance=appearance)
+                found = detect(program, small, self.model.params, terminals)
                 out[name] = normalised(found.saliency, small.shape[:2])
         return out
 
