@@ -17,7 +17,7 @@ from brainprog.cli import main
 from brainprog.datasets.videos import Frame, GroundTruth
 from brainprog.metrics import boundary_f, box_iou, box_mask, precision_curve, region_scores, success_curve
 from brainprog.records import write_json
-from brainprog.tracking.outputs import read_frames_csv, write_frames_csv
+from brainprog.tracking.outputs import read_frames_csv, read_summary, write_frames_csv
 from brainprog.tracking.plots import errors_figure, precision_figure, save_figure, success_figure, trajectory_figure
 from brainprog.tracking.rendering import AnnotatedVideo
 from brainprog.tracking.scoring import line_fit, score_frame, summarize, trajectory_stats
@@ -434,3 +434,31 @@ def test_cli_rejects_bad_kgain_and_resolution(tmp_path, capsys):
             main(["track", "--video", str(tmp_path), flag, value])
         assert exc.value.code == 2
     assert "--kgain: expected a number in [0, 1]" in capsys.readouterr().err
+
+
+def test_a_first_scorer_track_folder_still_loads_and_reports(tmp_path, capsys):
+    """A folder written before the OTB / DAVIS / gaze conventions: its gaze measures are renamed, what
+    it never measured is undefined, and ``report`` draws it."""
+    truth = GroundTruth.from_mask(square(10, 10, 8, (48, 64)))
+    steps = [step((13.5 + i, 13.5), box=(10 + i, 10, 8, 8), index=i) for i in range(4)]
+    scores = [score_frame(s, truth, (48, 64)) for s in steps]
+    folder = tmp_path / "old"
+    folder.mkdir()
+    write_frames_csv(scores, folder / "frames.csv")
+    table = read_frames_csv(folder / "frames.csv")
+    old = table.drop(columns=["otb_center_error", "davis_f", "region"]).rename(
+        columns={"centroid_error": "center_error", "davis_j": "j"}
+    )
+    old.to_csv(folder / "frames.csv", index=False)
+    first = {"sequence": "square", "tracker": "closed", "frames": 4, "scored_frames": 4, "skipped": 0}
+    first |= {"precision_20px": 1.0, "mean_center_error_px": 1.5, "success_rate": 1.0, "success_auc": 0.9}
+    first |= {"inside_rate": 1.0, "davis_j": 0.8, "fps": 50.0, "lost_frames": 0, "first_estimate_frame": 0}
+    write_json(folder / "summary.json", first)
+    summary = read_summary(folder / "summary.json")
+    assert summary["centroid_precision_20px"] == 1.0 and summary["centroid_error_px"] == 1.5
+    assert summary["otb_success_auc"] == 0.9 and summary["otb_precision_20px"] is None
+    assert summary["davis_f"] is None and summary["scorer"].startswith("first")
+    again = read_frames_csv(folder / "frames.csv")
+    assert again["centroid_error"].notna().all() and again["otb_center_error"].isna().all()
+    assert main(["report", str(folder), "--out", str(tmp_path / "report")]) == 0
+    assert (tmp_path / "report" / "report.html").is_file()
