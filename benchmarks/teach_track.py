@@ -3,10 +3,10 @@
 For every sequence: teach a model on frames 0..T-1 (``--teach T``; 10, or 1 for the DAVIS
 semi-supervised setting), then score, from frame T on and through the one scorer (OTB box
 measures, DAVIS J and F, the gaze point; :mod:`brainprog.tracking.scoring`), the default taught
-tracker (``--variants default``), its levers one at a time (``--variants levers``: the box sized by
-the region's extent, no appearance update, no gate, the closed loop, the Kalman filter, three other
-maps) or every combination (bu, td, fixed, dynamic, product, evolved,
-ensemble) gated and not, with the open, closed and Kalman filters, the appearance update switched
+tracker (``--variants default``), its levers one at a time (``--variants levers``: the box sized
+by the region's extent or kept at the start box's size, no appearance update, no gate, the closed
+loop, the Kalman filter, three other maps) or every combination (bu, td, fixed, dynamic, product,
+evolved, ensemble) gated and not, with the open, closed and Kalman filters, the appearance update switched
 off and the box sized by the region's extent (``--variants all``); beside them every OpenCV
 tracker that needs no downloaded weights, given the last teaching frame's truth box, the floors
 (frozen box, frame centre) and the oracles (truth box, truth centroid). Every tracker's gaze
@@ -83,6 +83,7 @@ def variants(which: str):
         return
     if which == "levers":
         yield "taught, box sized by extent", "open", {"sizing": "extent"}
+        yield "taught, box of the start size", "open", {"size_rate": 0.0}
         yield "taught, no appearance update", "open", {"update": False}
         yield "taught, ungated", "open", {"gate": False}
         yield "taught, closed loop", "closed", {}

@@ -577,8 +577,10 @@ def with_settings(
     gate: bool | None = None,
     update: bool | None = None,
     sizing: str | None = None,
+    size_rate: float | None = None,
 ) -> dict:
-    """Keyword overrides for :class:`Attention` from CLI-style options (None keeps the model's)."""
+    """Keyword overrides for :class:`Attention` from CLI-style options (None keeps the model's;
+    ``size_rate`` 0 keeps the start box's size)."""
     out = {}
     localisation = model.localisation
     if combination is not None:
@@ -589,6 +591,8 @@ def with_settings(
         localisation = replace(localisation, update=update)
     if sizing is not None:
         localisation = replace(localisation, sizing=sizing)
+    if size_rate is not None:
+        localisation = replace(localisation, size_rate=size_rate)
     if localisation != model.localisation:
         out["localisation"] = localisation
     return out
