@@ -156,7 +156,9 @@ def main(argv=None) -> int:
         if not args.no_references:
             trackers += reference_trackers(source, args.teach, opencv=OPENCV_TRACKERS)
         for label, tracker in trackers:
-            _, summary = evaluate(tracker, source, start_frame=args.teach, gaze_offset=offset)
+            _, summary = evaluate(
+                tracker, source, start_frame=args.teach, start_box=frames.boxes[-1], gaze_offset=offset
+            )
             row = {"sequence": source.name, "tracker": label, **{key: summary[key] for key in KEYS}}
             row["fps"] = row["fps"] if looks_at_frames(summary) else None
             rows.append(row)

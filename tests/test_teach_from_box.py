@@ -168,3 +168,16 @@ def test_bad_boxes_are_one_line_exit_2_and_nothing_written(tmp_path, sample_dir,
     err = capsys.readouterr().err
     assert code == 2 and message in err and err.strip().count("\n") == 0
     assert not out.exists()
+
+
+def test_a_drawn_start_box_is_what_the_trackers_start_from(tmp_path, sample_dir, first):
+    """CSRT started from a box drawn 60 px off the swan tracks something else; written to a folder or
+    not, the same box gives the same scores."""
+    video = sample_dir / SWAN
+    x, y, w, h = first.truth.box
+    off = (x + 60, y + 60, w, h)
+    truth_start = brainprog.track(video, tracker="csrt", start_frame=1)
+    drawn = brainprog.track(video, tracker="csrt", start_frame=1, box=off)
+    written = brainprog.track(video, tracker="csrt", start_frame=1, box=off, out=tmp_path / "t")
+    assert drawn["otb_success_auc"] < truth_start["otb_success_auc"]
+    assert written["otb_success_auc"] == drawn["otb_success_auc"]

@@ -63,7 +63,9 @@ def track_to_folder(
         frames = max(1, len(source) - start_frame)
         video = AnnotatedVideo(staging / "annotated", staging / "strip.png", size=source.size, frames=frames)
         try:
-            scores, summary = evaluate(tracker, source, video=video, start_frame=start_frame, gaze_offset=gaze_offset)
+            scores, summary = evaluate(
+                tracker, source, video=video, start_frame=start_frame, start_box=start_box, gaze_offset=gaze_offset
+            )
         finally:
             video.close()
         summary = {"sequence": source.name, "video": str(source.path), "size": list(source.size), **settings, **summary}
