@@ -181,3 +181,14 @@ def test_a_drawn_start_box_is_what_the_trackers_start_from(tmp_path, sample_dir,
     written = brainprog.track(video, tracker="csrt", start_frame=1, box=off, out=tmp_path / "t")
     assert drawn["otb_success_auc"] < truth_start["otb_success_auc"]
     assert written["otb_success_auc"] == drawn["otb_success_auc"]
+
+
+def test_no_video_writes_the_scores_and_plots_only(tmp_path, sample_dir, capsys):
+    out = tmp_path / "t"
+    argv = ["track", "--video", str(sample_dir / SWAN), "--tracker", "kcf", "--no-video", "--out", str(out)]
+    assert main(argv) == 0
+    written = sorted(p.name for p in out.iterdir())
+    assert written == sorted(
+        ["frames.csv", "summary.json", "trajectory.png", "errors.png", "precision.png", "success.png"]
+    )
+    assert main(["report", str(out), "--out", str(tmp_path / "r")]) == 0

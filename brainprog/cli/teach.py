@@ -99,6 +99,9 @@ def register(subparsers) -> None:
     add_model_options(parser)
     add_field_options(parser)
     parser.add_argument(
+        "--no-video", action="store_true", help="write no annotated video and strip (most of tracking's time)"
+    )
+    parser.add_argument(
         "--no-references",
         action="store_true",
         help="do not score the references (CSRT, KCF, MIL, the frozen box, the frame centre, the oracles)",
@@ -177,6 +180,7 @@ def run(args) -> int:
         kgain=args.kgain,
         attention=attention,
         references=not args.no_references,
+        video=not args.no_video,
     )
     summary = teach_video(source, config, out=args.out, report=report)
     write_json_output(args.json, summary)

@@ -154,6 +154,9 @@ def register(subparsers) -> None:
         "(default: that frame's truth box)",
     )
     parser.add_argument(
+        "--no-video", action="store_true", help="write no annotated video and strip (most of a run's time)"
+    )
+    parser.add_argument(
         "--tracker",
         choices=tuple(TRACKERS),
         default=None,
@@ -213,9 +216,11 @@ def run(args) -> int:
         "field": asdict(neural_field) if bp and neural_field is not None else None,
         "resolution": list(detectors[0].resolution) if detectors and detectors[0].resolution else None,
     }
-    _, summary = track_to_folder(tracker, source, out, settings=settings, start_frame=args.start_frame, start_box=box)
+    _, summary = track_to_folder(
+        tracker, source, out, settings=settings, start_frame=args.start_frame, start_box=box, video=not args.no_video
+    )
     report = human_output(args)
     print(format_summary(summary), file=report)
-    print(f"  wrote {out}/ ({', '.join(output_files())})", file=report)
+    print(f"  wrote {out}/ ({', '.join(output_files(video=not args.no_video))})", file=report)
     write_json_output(args.json, summary)
     return 0

@@ -53,6 +53,8 @@ class TeachConfig:
         ``neural_field``).
     references : bool
         Score the references beside the taught tracker.
+    video : bool
+        Write the annotated video and strip of the taught tracker.
     """
 
     frames: tuple[int, ...] = (0,)
@@ -70,6 +72,7 @@ class TeachConfig:
     kgain: float = DEFAULT_KGAIN
     attention: dict = field(default_factory=dict)
     references: bool = True
+    video: bool = True
 
 
 def check_teaching_frames(source: VideoSource, frames: tuple[int, ...]) -> int:
@@ -156,7 +159,14 @@ def teach_video(source: VideoSource, config: TeachConfig, *, out: Path, report: 
     start_box = frames.boxes[-1]
     offset = frames.gaze_offset
     _, summary = track_to_folder(
-        tracker, source, out, settings=settings, start_frame=start, start_box=start_box, gaze_offset=offset
+        tracker,
+        source,
+        out,
+        settings=settings,
+        start_frame=start,
+        start_box=start_box,
+        gaze_offset=offset,
+        video=config.video,
     )
     print(format_summary(summary), file=report)
     references = {}
@@ -175,7 +185,7 @@ def teach_video(source: VideoSource, config: TeachConfig, *, out: Path, report: 
         write_json(out / REFERENCES_JSON, references)
     print(
         f"  wrote {out}/ (model.json, appearance.json, bottom_up.*, evolved.*, summary.json, frames.csv, "
-        "plots, annotated video" + (", references.json" if references else "") + ")",
+        "plots" + (", annotated video" if config.video else "") + (", references.json" if references else "") + ")",
         file=report,
     )
     return {**summary, "references": references}

@@ -19,9 +19,10 @@ PLOTS = ("trajectory.png", "errors.png", "precision.png", "success.png")
 """The figures :func:`track_to_folder` draws."""
 
 
-def output_files() -> tuple[str, ...]:
+def output_files(*, video: bool = True) -> tuple[str, ...]:
     """What :func:`track_to_folder` writes into its folder (the video's suffix is its codec's)."""
-    return ("frames.csv", "summary.json", *PLOTS, "annotated" + browser_codec()[1], "strip.png")
+    written = ("frames.csv", "summary.json", *PLOTS)
+    return (*written, "annotated" + browser_codec()[1], "strip.png") if video else written
 
 
 def draw_track_plots(frames, summary: dict, out: Path, *, size: tuple[int, int] | None) -> list[Path]:
@@ -45,8 +46,10 @@ def track_to_folder(
     start_frame: int = 0,
     start_box: Box | None = None,
     gaze_offset: tuple[float, float] | None = None,
+    video: bool = True,
 ) -> tuple[list[FrameScore], dict]:
-    """Track ``source`` from ``start_frame``, score every frame, and write :func:`output_files` into ``out``.
+    """Track ``source`` from ``start_frame``, score every frame, and write :func:`output_files` into ``out``
+    (without the annotated video and strip when ``video`` is False: writing them is most of the time).
 
     ``settings`` (tracker name, program, options) head the summary; ``start_box`` is a drawn box
     on frame ``start_frame`` − 1 (see :func:`~brainprog.tracking.trackers.track`); ``gaze_offset`` adds the
@@ -61,13 +64,18 @@ def track_to_folder(
     staging.mkdir()
     try:
         frames = max(1, len(source) - start_frame)
-        video = AnnotatedVideo(staging / "annotated", staging / "strip.png", size=source.size, frames=frames)
+        annotated = (
+            AnnotatedVideo(staging / "annotated", staging / "strip.png", size=source.size, frames=frames)
+            if video
+            else None
+        )
         try:
             scores, summary = evaluate(
-                tracker, source, video=video, start_frame=start_frame, start_box=start_box, gaze_offset=gaze_offset
+                tracker, source, video=annotated, start_frame=start_frame, start_box=start_box, gaze_offset=gaze_offset
             )
         finally:
-            video.close()
+            if annotated is not None:
+                annotated.close()
         summary = {"sequence": source.name, "video": str(source.path), "size": list(source.size), **settings, **summary}
         summary.setdefault("tracker", tracker.name)
         write_frames_csv(scores, staging / "frames.csv")
