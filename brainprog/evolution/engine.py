@@ -394,18 +394,20 @@ def evolve(
     taught: bool = False,
     seeds: tuple[Program, ...] = (),
     deadline: float | None = None,
+    made_with: dict | None = None,
 ) -> RunState:
     """Run (or resume) one evolution; ``on_generation(state, row)`` is called after each generation.
 
     ``taught`` offers the taught terminals (``Iap``; the evaluator's images must carry an
     appearance map), as ``gp.centre_prior`` offers ``CP``; ``seeds`` warm-start generation 0, and ``deadline`` (a
     :func:`time.perf_counter` value) stops after the first generation that ends past it. With two
-    objectives (``gp.objectives``) the evaluator needs a cost model.
+    objectives (``gp.objectives``) the evaluator needs a cost model. ``made_with`` (what the run was
+    made with: config, seed, data) is written into every checkpoint, and a checkpoint resumed must hold it.
     """
     if gp.multi_objective and evaluator.cost_model is None:
         raise ValueError('gp.objectives ["f", "ms"] needs an evaluator with a cost model')
     offered = offered_terminals(gp, taught=taught)
-    state = load_checkpoint(checkpoint) if resume and checkpoint and checkpoint.exists() else None
+    state = load_checkpoint(checkpoint, made_with) if resume and checkpoint and checkpoint.exists() else None
     if state is not None:
         for island in state.islands:
             for ind in island.population:
@@ -418,7 +420,7 @@ def evolve(
         started = time.perf_counter()
         state, new_programs = initial_state(gp, seed_sequence, evaluator, offered=offered, warm=seeds)
         state.seconds = time.perf_counter() - started
-        _record(state, new_programs, state.seconds, checkpoint, on_generation)
+        _record(state, new_programs, state.seconds, checkpoint, on_generation, made_with)
     while state.generation < gp.generations and state.stopped is None:
         if deadline is not None and time.perf_counter() >= deadline:
             state.stopped = "budget"
@@ -428,15 +430,15 @@ def evolve(
         elapsed = time.perf_counter() - started
         state.seconds += elapsed
         state.stopped = stop_reason(state, gp) if state.generation < gp.generations else None
-        _record(state, new_programs, elapsed, checkpoint, on_generation)
+        _record(state, new_programs, elapsed, checkpoint, on_generation, made_with)
     return state
 
 
-def _record(state, new_programs, seconds, checkpoint, on_generation):
+def _record(state, new_programs, seconds, checkpoint, on_generation, made_with):
     row = generation_stats(state, new_programs, seconds)
     state.stats.append(row)
     if checkpoint is not None:
-        save_checkpoint(checkpoint, state)
+        save_checkpoint(checkpoint, state, made_with)
     if on_generation is not None:
         on_generation(state, row)
 
@@ -468,10 +470,11 @@ def _text_array(text: str) -> np.ndarray:
     return np.frombuffer(base64.b64decode(text, validate=True), dtype="<f8").astype(np.float64)
 
 
-def save_checkpoint(path: Path, state: RunState) -> None:
-    """Write the run state atomically (:func:`~brainprog.safety.write_atomic`, flushed to the disk)."""
+def save_checkpoint(path: Path, state: RunState, made_with: dict | None = None) -> None:
+    """Write the run state (and ``made_with``) atomically (:func:`~brainprog.safety.write_atomic`, flushed)."""
     data = {
         "version": CHECKPOINT_VERSION,
+        "made_with": made_with,
         "generation": state.generation,
         "islands": [
             {
@@ -493,13 +496,21 @@ def save_checkpoint(path: Path, state: RunState) -> None:
     write_atomic(path, json.dumps(data), fsync=True)  # one string: json.dump would take the pure-Python encoder
 
 
-def load_checkpoint(path: Path) -> RunState:
-    """Read a checkpoint written by :func:`save_checkpoint` (this version only; anything else is one RunDirError)."""
+def load_checkpoint(path: Path, made_with: dict | None = None) -> RunState:
+    """Read a checkpoint written by :func:`save_checkpoint` (this version only; anything else is one RunDirError).
+
+    A ``made_with`` given must be the one the checkpoint was written with (the same config, seed and data).
+    """
     data = read_json(path, what="checkpoint")
     if data.get("version") != CHECKPOINT_VERSION:
         raise RunDirError(
             f"{path}: checkpoint version {data.get('version')}, this brainprog reads {CHECKPOINT_VERSION}; finish "
             "the run with the brainprog that wrote it, or delete the checkpoint to start the run again"
+        )
+    if made_with is not None and data.get("made_with") != made_with:
+        raise RunDirError(
+            f"{path}: a checkpoint made with another config, seed or data than this resume; resuming would mix two "
+            "experiments: resume with the config, seed and data it was made with, or use another --out"
         )
     try:
         return _state_from_dict(data)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import hashlib
 import json
 import queue
 import sys
@@ -51,6 +52,30 @@ def _recorded_config(data) -> RunConfig | None:
         return config_from_dict(data)
     except ConfigError:
         return None
+
+
+def made_with(config: RunConfig, fingerprint: str | None) -> dict:
+    """The stamp of every file an experiment reuses: its config's hash (seed and cluster aside), seed and data.
+
+    Parameters
+    ----------
+    config : RunConfig
+        The experiment's config, its seed set.
+    fingerprint : str or None
+        The data's :meth:`ImageSet.fingerprint`.
+    """
+    settings = dataclasses.replace(config, seed=None, cluster=ClusterConfig()).as_dict()
+    digest = hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()
+    return {"config_sha256": digest, "seed": config.seed, "data": fingerprint}
+
+
+def _stamp_difference(found: dict, expected: dict) -> str:
+    """What a stamp differs in from the expected one, in words."""
+    if found.get("seed") != expected["seed"]:
+        return f"seed {found.get('seed')} (this resume: seed {expected['seed']})"
+    if found.get("config_sha256") != expected["config_sha256"]:
+        return "another config"
+    return "other data (images or masks added, removed or rewritten)"
 
 
 COST_IMAGES = 8
@@ -116,7 +141,7 @@ class Experiment:
                 earlier = float(self._check_same_config().get("wall_seconds") or 0.0)
             started = time.time()
             dataset = open_dataset(self.config)
-            self._check_same_data(dataset)
+            self._check_one_experiment(dataset)
             folds = folds_for(
                 dataset, k=self.config.data.folds, seed=self.config.data.fold_seed, path=self.folder.folds_csv
             )
@@ -142,6 +167,8 @@ class Experiment:
                 raise RunDirError(f"{self.out}: no experiment here to merge (no experiment.json)")
             recorded = self._check_same_config()
             self.data_record = recorded.get("data")
+            self.stamp = made_with(self.config, (self.data_record or {}).get("fingerprint"))
+            self._check_stamps()
             missing = [cell for cell in self.grid() if not self._finished(*cell)]
             if missing:
                 names = ", ".join(f"{'all' if g == FINAL else f'fold{g}'}/run{r}" for g, r in missing[:6])
@@ -248,22 +275,63 @@ class Experiment:
         self.config = dataclasses.replace(self.config, seed=earlier["config"]["seed"])
         return earlier
 
-    def _check_same_data(self, dataset: ImageSet) -> None:
-        """Record the data's fingerprint and skipped items; on resume, data already used must be unchanged."""
+    def _check_one_experiment(self, dataset: ImageSet) -> None:
+        """Refuse a folder whose files were not all made with this config, seed and data.
+
+        The data must be the recorded one (``experiment.json``); without that record (deleted) a
+        seed not given is taken from the files. Every run's ``config.json`` and ``summary.json``,
+        every fold's baselines and the stacks must carry this stamp (:func:`made_with`), and a
+        checkpoint is checked when it is resumed, so that a resume never mixes two experiments.
+        """
         self.data_record = {
             "path": str(dataset.root),
             "items": len(dataset),
             "fingerprint": dataset.fingerprint(),
             "skipped": dataset.skipped_record(),
         }
-        if not self.folder.experiment_json.exists() or not self.folder.stacks.exists():
-            return
-        recorded = read_json(self.folder.experiment_json, what="experiment record").get("data") or {}
-        if recorded.get("fingerprint") not in (None, self.data_record["fingerprint"]):
-            raise RunDirError(
-                f"{self.out}: the data in {dataset.root} changed since this experiment started (items added, removed "
-                "or rewritten); resuming would mix old and new images: restore them, or start afresh in another --out"
-            )
+        if self.folder.experiment_json.exists():
+            recorded = read_json(self.folder.experiment_json, what="experiment record").get("data") or {}
+            if recorded.get("fingerprint") != self.data_record["fingerprint"]:
+                raise RunDirError(
+                    f"{self.out}: the data in {dataset.root} changed since this experiment started (items added, "
+                    "removed or rewritten); resuming would mix old and new images: restore them, or start afresh "
+                    "in another --out"
+                )
+        elif not self.seed_given:
+            for path in self._stamped_files():
+                seed = (read_json(path, what="run record").get("made_with") or {}).get("seed")
+                if isinstance(seed, int):
+                    self.config = dataclasses.replace(self.config, seed=seed)
+                    break
+        self.stamp = made_with(self.config, self.data_record["fingerprint"])
+        self._check_stamps()
+
+    def _stamped_files(self) -> list[Path]:
+        """Every file of the folder that records what it was made with (checkpoints aside)."""
+        root = self.folder.root
+        runs = [
+            p
+            for group in ("fold*", FINAL)
+            for name in ("config.json", "summary.json")
+            for p in root.glob(f"{group}/run*/{name}")
+        ]
+        stacks = [self.folder.stacks / STACKS_STAMP] if any(self.folder.stacks.glob("*.npy")) else []
+        return sorted(runs) + sorted(root.glob("fold*/baselines.json")) + stacks
+
+    def _check_stamps(self) -> None:
+        """RunDirError naming the first file not stamped with :attr:`stamp`."""
+        for path in self._stamped_files():
+            found = read_json(path, what="record of the experiment").get("made_with") if path.exists() else None
+            if not isinstance(found, dict):
+                raise RunDirError(
+                    f"{path}: does not record the config, seed and data it was made with, so {self.out} cannot "
+                    "be proven to hold one experiment; start afresh in another --out"
+                )
+            if found != self.stamp:
+                raise RunDirError(
+                    f"{path}: made with {_stamp_difference(found, self.stamp)}; resuming would mix two experiments "
+                    f"in {self.out}: resume with the config, seed and data it was made with, or use another --out"
+                )
 
     def _write_experiment_json(self, started, finished, earlier: float = 0.0):
         """``wall_seconds`` adds ``earlier``, the sessions before a resume that ended (a killed one's is not known)."""
@@ -273,6 +341,7 @@ class Experiment:
             "versions": versions(),
             "source_commit": source_commit(),
             "data": self.data_record,
+            "made_with": self.stamp,
             "jobs": self.jobs,
             "started": started,
             "finished": finished,
@@ -301,6 +370,8 @@ class Experiment:
             stack.arrays()  # a damaged stack is one line here, not in a worker
             return stack
         images, masks = dataset.subset(keys).load_all(resolution=tuple(self.config.data.resolution))
+        if not (stacks / STACKS_STAMP).exists():
+            write_atomic(stacks / STACKS_STAMP, json.dumps({"made_with": self.stamp}, indent=1) + "\n")
         return ImageStack.write(stacks, prefix, images, masks)
 
     def _baselines(self, fold, test, train):
@@ -313,7 +384,7 @@ class Experiment:
                 seed=self.config.seed,
                 jobs=self.jobs,
             )
-            write_atomic(path, json.dumps({"fold": fold, **scores}, indent=1))
+            write_atomic(path, json.dumps({"fold": fold, **scores, "made_with": self.stamp}, indent=1))
 
     def run_seed(self, group: int | str, run: int) -> np.random.SeedSequence:
         """The child seed of one run; ``group`` is a fold or ``"all"`` (seeded as fold number k = folds)."""
@@ -346,19 +417,15 @@ class Experiment:
         gp = self.config.gp
         seed = self.run_seed(group, run)
         fold = None if group == FINAL else int(group)
-        (folder / "config.json").write_text(
-            json.dumps(
-                {
-                    "config": self.config.as_dict(),
-                    "fold": fold,
-                    "run": run,
-                    "seed": {"entropy": seed.entropy, "spawn_key": list(seed.spawn_key)},
-                    "versions": versions(),
-                },
-                indent=1,
-            )
-            + "\n"
-        )
+        record = {
+            "config": self.config.as_dict(),
+            "fold": fold,
+            "run": run,
+            "seed": {"entropy": seed.entropy, "spawn_key": list(seed.spawn_key)},
+            "made_with": self.stamp,
+            "versions": versions(),
+        }
+        write_atomic(folder / "config.json", json.dumps(record, indent=1) + "\n")
         evaluator = self._evaluator(train, self.jobs, cluster)
         bar = tqdm(
             position=position,
@@ -380,7 +447,9 @@ class Experiment:
 
         started = time.perf_counter()
         try:
-            state = evolve(gp, seed, evaluator, checkpoint=checkpoint, resume=resume, on_generation=progress)
+            state = evolve(
+                gp, seed, evaluator, checkpoint=checkpoint, resume=resume, on_generation=progress, made_with=self.stamp
+            )
         finally:
             evaluator.close()
             bar.close()
@@ -403,6 +472,7 @@ class Experiment:
             "resolution": list(self.config.data.resolution),
             "generations_run": state.generation,
             "stopped": state.stopped,
+            "made_with": self.stamp,
         }
         params = self.config.ads
         if best.threshold is not None:
@@ -480,9 +550,15 @@ class Experiment:
     def _baseline_table(self) -> pd.DataFrame:
         folds = sorted({r.group for r in self.folder.runs()})
         rows = [read_json(self.folder.baselines_json(f), what="baselines record") for f in folds]
+        for row in rows:
+            row.pop("made_with", None)
         table = pd.DataFrame(rows)
         table.to_csv(self.out / "baselines.csv", index=False)
         return table
+
+
+STACKS_STAMP = "made_with.json"
+"""The file in OUT/stacks that records the config, seed and data the stacks were made with."""
 
 
 class CellStopped(Exception):
