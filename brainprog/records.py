@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 from pathlib import Path
@@ -41,6 +43,25 @@ def read_json(path: str | Path, *, what: str) -> dict:
     if not isinstance(data, dict):
         raise RunDirError(f"{path}: unreadable {what} (not a JSON object); delete it to redo that step")
     return data
+
+
+def check_complete_csv(text: str, path: Path, *, what: str, error: type) -> None:
+    """Raise ``error`` naming ``path`` unless the CSV ``text`` is whole: a header, every row as wide, a final newline.
+
+    A table cut short by a killed writer or a full disk loses its last line's end or fields; it is
+    refused rather than reported as if it were complete.
+    """
+    rows = csv.reader(io.StringIO(text))
+    header = next(rows, None)
+    if not header:
+        raise error(f"{path}: an empty {what}")
+    if not text.endswith("\n"):
+        raise error(f"{path}: a {what} cut short (its last line does not end; truncated or damaged)")
+    for number, row in enumerate(rows, start=2):
+        if len(row) != len(header):
+            raise error(
+                f"{path}: line {number} has {len(row)} fields, the header {len(header)} (a truncated or damaged {what})"
+            )
 
 
 def write_json(path: str | Path, data) -> Path:

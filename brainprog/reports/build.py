@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from brainprog.errors import DataError
+from brainprog.safety import output_folder, refuse_links
 
 KINDS = ("evolution", "model", "track", "bench")
 
@@ -34,9 +35,11 @@ def write_report(root: str | Path, out: str | Path) -> tuple[str, Path, Path]:
     from brainprog.reports.evolution import evolution_page
     from brainprog.reports.tracks import bench_page, track_page
 
-    root, out = Path(root), Path(out)
+    root = Path(root)
     kind = folder_kind(root)
-    (out / "figures").mkdir(parents=True, exist_ok=True)
+    out = output_folder(out)
+    (out / "figures").mkdir(exist_ok=True)
     builders = {"evolution": evolution_page, "model": track_page, "track": track_page, "bench": bench_page}
     page = builders[kind](root, out)
+    refuse_links(out)  # nothing planted while the page was built is written through
     return (kind, *page.write(out))

@@ -12,6 +12,8 @@ import html
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from brainprog.safety import write_atomic
+
 STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; padding: 0 1em; color: #222; }
 h1 { border-bottom: 2px solid #444; } h2 { border-bottom: 1px solid #ccc; margin-top: 2em; }
@@ -118,27 +120,27 @@ class Page:
         )
 
     def markdown(self) -> str:
-        """The same page in Markdown."""
-        parts = [f"# {self.title}"]
+        """The same page in Markdown; text is escaped as in :meth:`html` (Markdown passes HTML through)."""
+        parts = [f"# {_md(self.title)}"]
         for block in self.blocks:
             kind = block[0]
             if kind == "heading":
-                parts.append("#" * block[1] + " " + block[2])
+                parts.append("#" * block[1] + " " + _md(block[2]))
             elif kind == "text":
-                parts.append(block[1])
+                parts.append(_md(block[1]))
             elif kind == "note":
-                parts.append(f"> **Note:** {block[1]}")
+                parts.append(f"> **Note:** {_md(block[1])}")
             elif kind == "figure":
-                parts.append(f"![{block[2]}]({block[1]})\n\n*{block[2]}*")
+                parts.append(f"![{_md(block[2])}]({_md(block[1])})\n\n*{_md(block[2])}*")
             elif kind == "video":
-                parts.append(f"[{block[2]}]({block[1]})")
+                parts.append(f"[{_md(block[2])}]({_md(block[1])})")
             elif kind == "table":
                 _, header, rows, caption = block
-                lines = ([f"*{caption}*", ""] if caption else []) + [
-                    "| " + " | ".join(str(h) for h in header) + " |",
+                lines = ([f"*{_md(caption)}*", ""] if caption else []) + [
+                    "| " + " | ".join(_md(h) for h in header) + " |",
                     "|" + "---|" * len(header),
                 ]
-                lines += ["| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |" for row in rows]
+                lines += ["| " + " | ".join(_md(c).replace("|", "\\|") for c in row) + " |" for row in rows]
                 parts.append("\n".join(lines))
             elif kind == "code":
                 parts.append(f"```\n{block[1]}\n```")
@@ -147,6 +149,11 @@ class Page:
     def write(self, out: Path) -> tuple[Path, Path]:
         """Write ``out/report.html`` and ``out/report.md``; return both paths."""
         page, twin = out / "report.html", out / "report.md"
-        page.write_text(self.html(), encoding="utf-8")
-        twin.write_text(self.markdown(), encoding="utf-8")
+        write_atomic(page, self.html())
+        write_atomic(twin, self.markdown())
         return page, twin
+
+
+def _md(value) -> str:
+    """``value`` as Markdown text: ``&``, ``<`` and ``>`` escaped, so that a name never becomes HTML."""
+    return html.escape(str(value), quote=False)

@@ -3,6 +3,7 @@ one plus its program) and a bench of trackers on sequences (``brainprog bench-tr
 
 from __future__ import annotations
 
+import io
 import json
 import shutil
 from pathlib import Path
@@ -13,8 +14,16 @@ import pandas as pd
 from brainprog.errors import BrainprogError, DataError
 from brainprog.programs.files import load_program_file
 from brainprog.programs.text_form import program_text
+from brainprog.records import check_complete_csv
 from brainprog.reports.pages import Page
-from brainprog.tracking.outputs import REFERENCES_JSON, read_frames_csv, read_references, read_summary
+from brainprog.safety import read_text
+from brainprog.tracking.outputs import (
+    MAX_TABLE_BYTES,
+    REFERENCES_JSON,
+    read_frames_csv,
+    read_references,
+    read_summary,
+)
 from brainprog.tracking.plots import precision_figure, save_figure, success_figure
 from brainprog.tracking.runner import PLOTS, draw_track_plots
 from brainprog.tracking.tables import BENCH_RUNS, PIXEL_COLUMNS, TABLE_COLUMNS, fmt
@@ -46,8 +55,25 @@ def _row(summary: dict) -> list[str]:
 
 
 def _cells(row, columns) -> list[str]:
-    """The cells of a trackers.csv row (read as text), numbers formatted like ``_row``."""
+    """The cells of a trackers.csv row (read as text and checked by :func:`_bench_table`), formatted like ``_row``."""
     return [fmt(float(row[c]), DIGITS.get(c, 3)) if row[c] != "" else "–" for c in columns]
+
+
+def _bench_table(path: Path) -> pd.DataFrame:
+    """A bench's trackers.csv as text cells, refused in one line unless whole: every row complete and
+    a number (or nothing) in every measure's column."""
+    text = read_text(path, what="bench table", error=DataError, limit=MAX_TABLE_BYTES)
+    check_complete_csv(text, path, what="bench table", error=DataError)
+    table = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
+    if "tracker" not in table or "sequence" not in table:
+        raise DataError(f"{path}: not a bench table (no tracker or sequence column)")
+    for column in (c for c in TABLE_COLUMNS if c in table):
+        for line, cell in enumerate(table[column], start=2):
+            try:
+                float(cell or 0)
+            except ValueError:
+                raise DataError(f"{path}: line {line}, column {column!r}: {cell!r} is not a number") from None
+    return table
 
 
 def _vector(values) -> str:
@@ -110,6 +136,11 @@ def track_page(root: Path, out: Path) -> Page:
     """The report page of the track folder ``root`` (a taught-model folder: also its model and program)."""
     summary = read_summary(root / "summary.json")
     frames = read_frames_csv(root / "frames.csv")
+    if isinstance(summary.get("frames"), int) and summary["frames"] != len(frames):
+        raise DataError(
+            f"{root / 'frames.csv'}: {len(frames)} rows, but summary.json counts {summary['frames']} frames "
+            "(a truncated or damaged per-frame table)"
+        )
     model_path = root / "model.json"
     kind = "Taught model" if model_path.is_file() else "Tracking"
     page = Page(f"{kind} report: {summary.get('sequence', root.name)} · {summary.get('tracker', '?')}")
@@ -199,13 +230,15 @@ def _model_section(page: Page, root: Path, model_path: Path) -> None:
 
 def bench_page(root: Path, out: Path) -> Page:
     """The report page of the bench folder ``root`` (``trackers.csv``, per-sequence summaries)."""
-    try:
-        table = pd.read_csv(root / "trackers.csv", dtype=str, keep_default_na=False)
-    except (OSError, ValueError) as exc:
-        raise DataError(f"{root / 'trackers.csv'}: cannot read the bench table ({exc.__class__.__name__})") from None
-    if "tracker" not in table or "sequence" not in table:
-        raise DataError(f"{root / 'trackers.csv'}: not a bench table (no tracker or sequence column)")
+    table = _bench_table(root / "trackers.csv")
     summaries = [read_summary(path) for path in sorted(root.glob(f"{BENCH_RUNS}/*/*/summary.json"))]
+    listed = set(zip(table["sequence"], table["tracker"]))
+    unlisted = [s for s in summaries if (s.get("sequence"), s.get("tracker")) not in listed]
+    if unlisted:
+        raise DataError(
+            f"{root / 'trackers.csv'}: no row for {unlisted[0].get('tracker')!r} on {unlisted[0].get('sequence')!r}, "
+            f"which {BENCH_RUNS}/ holds (a truncated or damaged bench table)"
+        )
     trackers = list(dict.fromkeys(table["tracker"]))
     sequences = [s for s in dict.fromkeys(table["sequence"]) if s != "mean"]
     page = Page(f"Tracker bench: {len(trackers)} trackers on {len(sequences)} sequence(s)")

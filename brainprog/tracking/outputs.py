@@ -10,8 +10,10 @@ leave what it never measured (the OTB centre error, DAVIS F) undefined.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import fields
 from pathlib import Path
@@ -19,7 +21,10 @@ from pathlib import Path
 import pandas as pd
 
 from brainprog.errors import DataError
+from brainprog.records import check_complete_csv
+from brainprog.safety import read_json_document, read_text
 from brainprog.tracking.scoring import FrameScore
+from brainprog.tracking.tables import TABLE_COLUMNS
 
 CSV_COLUMNS = (
     "index",
@@ -91,12 +96,21 @@ def write_frames_csv(scores: Sequence[FrameScore], path: str | Path) -> None:
             writer.writerow([_cell(row[column]) for column in CSV_COLUMNS])
 
 
+MAX_TABLE_BYTES = 256 * 2**20
+"""Largest per-frame or bench table read (256 MB: about a million frames)."""
+TEXT_COLUMNS = ("mode", "region")
+"""The ``frames.csv`` columns that hold words; every other one holds numbers or nothing."""
+
+
 def read_frames_csv(path: str | Path) -> pd.DataFrame:
     """The table of a ``frames.csv`` (empty cells as NaN; a first-scorer table's columns renamed and
-    its missing measures NaN); a one-line DataError when it is unusable."""
+    its missing measures NaN); a one-line DataError when it is unusable (cut short, a word where a
+    number belongs, a column missing)."""
+    text = read_text(path, what="per-frame table", error=DataError, limit=MAX_TABLE_BYTES)
+    check_complete_csv(text, path, what="per-frame table", error=DataError)
     try:
-        table = pd.read_csv(path)
-    except (OSError, ValueError) as exc:
+        table = pd.read_csv(io.StringIO(text))
+    except ValueError as exc:
         raise DataError(f"{path}: cannot read the per-frame table ({exc.__class__.__name__})") from None
     if "center_error" in table.columns and "centroid_error" not in table.columns:
         table = table.rename(columns=FIRST_SCORER_COLUMNS)
@@ -105,19 +119,60 @@ def read_frames_csv(path: str | Path) -> pd.DataFrame:
     missing = [c for c in CSV_COLUMNS if c not in table.columns]
     if missing:
         raise DataError(f"{path}: not a frames.csv of brainprog (no column {missing[0]!r})")
+    for column in CSV_COLUMNS:
+        if column in TEXT_COLUMNS:
+            continue
+        values = pd.to_numeric(table[column], errors="coerce")
+        bad = values.isna() & table[column].notna()
+        if bad.any():
+            line = int(bad.to_numpy().argmax()) + 2
+            raise DataError(f"{path}: line {line}, column {column!r}: {table[column][bad].iloc[0]!r} is not a number")
+        table[column] = values
     return table
+
+
+NUMBER_KEYS = (*TABLE_COLUMNS, "frames", "scored_frames", "first_estimate_frame")
+"""Keys of a tracking summary that hold a number or nothing."""
+LIST_KEYS = ("size", "otb_precision_curve", "otb_success_curve", "centroid_precision_curve")
+"""Keys of a tracking summary that hold a list of numbers, or nothing."""
+NESTED_KEYS = ("trajectory", "truth_trajectory", "line_fit", "truth_line_fit")
+"""Keys of a tracking summary that hold an object of numbers and lists of numbers, or nothing."""
+
+
+def _number(value) -> bool:
+    return value is None or (isinstance(value, numbers.Real) and not isinstance(value, bool))
+
+
+def _numbers(value) -> bool:
+    """Whether ``value`` is a number (or None) or a list of such, at any depth."""
+    return all(_numbers(item) for item in value) if isinstance(value, list) else _number(value)
+
+
+def check_summary_numbers(summary: dict, path) -> None:
+    """DataError naming ``path`` and the key of the first value of ``summary`` that should be numbers and is not."""
+    checks = [(key, summary.get(key), _number) for key in NUMBER_KEYS]
+    checks += [
+        (key, summary.get(key), lambda v: v is None or (isinstance(v, list) and _numbers(v))) for key in LIST_KEYS
+    ]
+    for key in NESTED_KEYS:
+        nested = summary.get(key)
+        if nested is not None and not isinstance(nested, dict):
+            raise DataError(f"{path}: {key} must be an object of numbers, got {type(nested).__name__}")
+        checks += [(f"{key}.{name}", value, _numbers) for name, value in (nested or {}).items()]
+    for key, value, check in checks:
+        if not check(value):
+            raise DataError(f"{path}: {key} must be numbers, got {json.dumps(value)[:40]}")
 
 
 def read_summary(path: str | Path) -> dict:
     """A tracking ``summary.json`` (a first scorer's keys renamed, see the module docstring); a
-    one-line DataError when it is unusable."""
-    try:
-        summary = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise DataError(f"{path}: cannot read the tracking summary ({exc.__class__.__name__})") from None
+    one-line DataError when it is unusable (not JSON, a word where numbers belong)."""
+    summary = read_json_document(path, what="tracking summary", error=DataError)
     if not isinstance(summary, dict):
         raise DataError(f"{path}: not a tracking summary (a JSON object)")
-    return summary if "scorer" in summary else upgraded_summary(summary)
+    summary = summary if "scorer" in summary else upgraded_summary(summary)
+    check_summary_numbers(summary, path)
+    return summary
 
 
 def upgraded_summary(summary: dict) -> dict:
@@ -142,4 +197,7 @@ def read_references(path: str | Path) -> dict[str, dict]:
         raise DataError(f"{path}: cannot read the reference summaries ({exc.__class__.__name__})") from None
     if not isinstance(found, dict) or not all(isinstance(v, dict) for v in found.values()):
         raise DataError(f"{path}: not a set of reference summaries (a JSON object of objects)")
-    return {str(label): s if "scorer" in s else upgraded_summary(s) for label, s in found.items()}
+    found = {str(label): s if "scorer" in s else upgraded_summary(s) for label, s in found.items()}
+    for summary in found.values():
+        check_summary_numbers(summary, path)
+    return found
