@@ -130,7 +130,7 @@ def track(
     from brainprog.tracking.attention import Attention, load_model
     from brainprog.tracking.detectors import load_detectors
     from brainprog.tracking.registry import BP_TRACKERS, TRACKERS
-    from brainprog.tracking.runner import track_to_folder
+    from brainprog.tracking.runner import check_start_frame, track_to_folder
     from brainprog.tracking.scoring import evaluate
     from brainprog.tracking.trackers import make_tracker, tracker_for
 
@@ -142,8 +142,7 @@ def track(
     if isinstance(start_frame, bool) or not isinstance(start_frame, int) or start_frame < 0:
         raise ConfigError(f"start_frame must be an integer >= 0, got {start_frame!r}")
     source = open_video(video)
-    if start_frame >= len(source):
-        raise ConfigError(f"{source.path}: start_frame {start_frame} is beyond its {len(source)} frames")
+    check_start_frame(source, start_frame)
     if box is not None:
         box = box_in_frame(drawn_box(box, where="box"), source.size, where="box")
     bp = tracker in BP_TRACKERS

@@ -194,3 +194,38 @@ def output_file(path: Path, *, option: str) -> Path:
     except OSError as exc:
         raise RunDirError(f"{path}: cannot create its folder ({exc.strerror or exc})") from None
     return path
+
+
+def process_start_time(pid: int) -> str | None:
+    """The start time of process ``pid`` in clock ticks since boot (``/proc``), None where unknown."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat.rsplit(")", 1)[-1].split()[19]
+
+
+def _is_brainprog(pid: int) -> bool:
+    """Whether process ``pid`` runs brainprog (True where ``/proc`` cannot tell)."""
+    try:
+        command = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return True
+    return b"brainprog" in command
+
+
+def process_alive(pid: int, started: str | None) -> bool:
+    """Whether the process that recorded ``pid`` (and ``started``, its start time) still runs.
+
+    A PID alive but started at another time is another process (the PID reused); without a start
+    time, a live PID counts when it runs brainprog.
+    """
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass
+    if started is not None:
+        return process_start_time(pid) in (None, started)
+    return _is_brainprog(pid)

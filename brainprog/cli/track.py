@@ -176,12 +176,13 @@ def run(args) -> int:
     from brainprog.tracking.attention import load_model, model_path
     from brainprog.tracking.detectors import load_detectors
     from brainprog.tracking.registry import BP_TRACKERS
-    from brainprog.tracking.runner import output_files, track_to_folder
+    from brainprog.tracking.runner import check_start_frame, output_files, track_to_folder
     from brainprog.tracking.tables import format_summary
     from brainprog.tracking.trackers import tracker_for
 
     neural_field = field_params(args)
     source = open_video(args.video, masks=args.masks, boxes=args.boxes, on_error=on_error(args))
+    check_start_frame(source, args.start_frame, option="--start-frame")
     box = None if args.box is None else box_in_frame(drawn_box(args.box, where="--box"), source.size, where="--box")
     if args.tracker is None:
         args.tracker = "open" if args.model is not None else "closed"

@@ -11,7 +11,7 @@ import os
 from pathlib import Path
 
 from brainprog.errors import RunDirError
-from brainprog.safety import output_folder
+from brainprog.safety import output_folder, process_alive, process_start_time
 
 
 class RunLock:
@@ -26,12 +26,12 @@ class RunLock:
             fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
         except FileExistsError:
             owner = self._owner()
-            if owner is not None and _alive(*owner):
+            if owner is not None and process_alive(*owner):
                 raise RunDirError(f"{self.path.parent}: in use by a live run (pid {owner[0]})") from None
             self.path.unlink(missing_ok=True)
             fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
         with os.fdopen(fd, "w") as handle:
-            handle.write(f"{os.getpid()} {_start_time(os.getpid()) or ''}".strip())
+            handle.write(f"{os.getpid()} {process_start_time(os.getpid()) or ''}".strip())
         return self
 
     def __exit__(self, *exc):
@@ -44,34 +44,3 @@ class RunLock:
             return int(fields[0]), (fields[1] if len(fields) > 1 else None)
         except (OSError, ValueError, IndexError):
             return None
-
-
-def _start_time(pid: int) -> str | None:
-    """The start time of process ``pid`` in clock ticks since boot (``/proc``), None where unknown."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return None
-    return stat.rsplit(")", 1)[-1].split()[19]
-
-
-def _is_brainprog(pid: int) -> bool:
-    """Whether process ``pid`` runs brainprog (True where ``/proc`` cannot tell)."""
-    try:
-        command = Path(f"/proc/{pid}/cmdline").read_bytes()
-    except OSError:
-        return True
-    return b"brainprog" in command
-
-
-def _alive(pid: int, started: str | None) -> bool:
-    """Whether the lock's owner still runs: PID alive and, if recorded, the same start time."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        pass
-    if started is not None:
-        return _start_time(pid) in (None, started)
-    return _is_brainprog(pid)

@@ -7,13 +7,18 @@ import shutil
 from pathlib import Path
 
 from brainprog.datasets.videos import VideoSource
+from brainprog.errors import ConfigError
 from brainprog.geometry import Box
 from brainprog.records import write_json
+from brainprog.safety import process_alive, process_start_time
 from brainprog.tracking.outputs import read_frames_csv, write_frames_csv
 from brainprog.tracking.plots import errors_figure, precision_figure, save_figure, success_figure, trajectory_figure
 from brainprog.tracking.rendering import AnnotatedVideo, browser_codec
 from brainprog.tracking.scoring import FrameScore, evaluate
 from brainprog.tracking.trackers import Tracker
+
+STAGING_OWNER = ".owner"
+"""The file in a staging folder ``OUT/.partial-PID`` naming the run that made it (its PID and start time)."""
 
 PLOTS = ("trajectory.png", "errors.png", "precision.png", "success.png")
 """The figures :func:`track_to_folder` draws."""
@@ -22,6 +27,15 @@ PLOTS = ("trajectory.png", "errors.png", "precision.png", "success.png")
 def output_files() -> tuple[str, ...]:
     """What :func:`track_to_folder` writes into its folder (the video's suffix is its codec's)."""
     return ("frames.csv", "summary.json", *PLOTS, "annotated" + browser_codec()[1], "strip.png")
+
+
+def check_start_frame(source: VideoSource, start_frame: int, *, option: str = "start_frame") -> None:
+    """ConfigError naming the video unless ``start_frame`` is one of its frames (a later one tracks nothing)."""
+    if start_frame >= len(source):
+        raise ConfigError(
+            f"{source.path}: {option} {start_frame} is beyond its {len(source)} frames (0 to {len(source) - 1}); "
+            "nothing would be tracked"
+        )
 
 
 def draw_track_plots(frames, summary: dict, out: Path, *, size: tuple[int, int] | None) -> list[Path]:
@@ -55,10 +69,10 @@ def track_to_folder(
     staging folder first and moved into ``out`` only when the run succeeded, so a failed rerun
     never leaves old and new outputs mixed.
     """
+    check_start_frame(source, start_frame)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    staging = out / f".partial-{os.getpid()}"
-    staging.mkdir()
+    staging = _staging(out)
     try:
         frames = max(1, len(source) - start_frame)
         video = AnnotatedVideo(staging / "annotated", staging / "strip.png", size=source.size, frames=frames)
@@ -72,7 +86,27 @@ def track_to_folder(
         write_json(staging / "summary.json", summary)
         draw_track_plots(read_frames_csv(staging / "frames.csv"), summary, staging, size=source.size)
         for written in staging.iterdir():
-            os.replace(written, out / written.name)
+            if written.name != STAGING_OWNER:
+                os.replace(written, out / written.name)
     finally:
         shutil.rmtree(staging, ignore_errors=True)  # only what this run wrote
     return scores, summary
+
+
+def _staging(out: Path) -> Path:
+    """A new staging folder in ``out``, after removing those a killed run left there.
+
+    A ``.partial-*`` folder is removed only when its owner file proves it a run's that no longer runs.
+    """
+    for stale in out.glob(".partial-*"):
+        try:
+            fields = (stale / STAGING_OWNER).read_text().split()
+            owner = int(fields[0]), (fields[1] if len(fields) > 1 else None)
+        except (OSError, ValueError, IndexError):
+            continue  # not provably a staging folder of brainprog's: left alone
+        if not process_alive(*owner):
+            shutil.rmtree(stale, ignore_errors=True)
+    staging = out / f".partial-{os.getpid()}"
+    staging.mkdir()
+    (staging / STAGING_OWNER).write_text(f"{os.getpid()} {process_start_time(os.getpid()) or ''}".strip())
+    return staging
