@@ -21,6 +21,7 @@ how long a first connection may take); the checkpoints written after every gener
 
 from __future__ import annotations
 
+import logging
 import warnings
 from concurrent.futures import CancelledError
 from dataclasses import dataclass
@@ -31,12 +32,15 @@ import numpy as np
 from brainprog.errors import ClusterError
 from brainprog.evolution.fitness import score_shard
 from brainprog.evolution.stacks import ImageStack, ShardStack
+from brainprog.safety import read_json_document
 
 WORKER_WAIT_SECONDS = 120
 """How long to wait for a first worker to join the scheduler."""
 TASK_RETRIES = 2
 """Retries of a scoring task that raised (a worker's transient failure); a dead worker's tasks are re-run anyway."""
 RESUME = "--resume continues from the last checkpoints"
+DASK_LOGGERS = ("distributed", "tornado", "asyncio")
+"""Loggers silenced once a client connects: a lost scheduler is brainprog's one line, not Dask's many."""
 
 
 def connect(*, scheduler: str = "", scheduler_file: str = ""):
@@ -48,13 +52,12 @@ def connect(*, scheduler: str = "", scheduler_file: str = ""):
         raise ClusterError("--backend dask needs dask.distributed: pip install 'brainprog[dask]'") from None
 
     where = scheduler or scheduler_file
-    if scheduler_file and not Path(scheduler_file).is_file():
-        raise ClusterError(f"{scheduler_file}: no such scheduler file (written by dask scheduler --scheduler-file)")
+    address = scheduler or scheduler_address(Path(scheduler_file))
+    for name in [*DASK_LOGGERS, *logging.root.manager.loggerDict]:
+        if name.split(".")[0] in DASK_LOGGERS:
+            logging.getLogger(name).setLevel(logging.CRITICAL)
     try:
-        if scheduler:
-            client = Client(scheduler, set_as_default=False)
-        else:
-            client = Client(scheduler_file=scheduler_file, set_as_default=False)
+        client = Client(address, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
         raise ClusterError(f"{where}: cannot reach the Dask scheduler ({_reason(exc)})") from None
     try:
@@ -63,6 +66,17 @@ def connect(*, scheduler: str = "", scheduler_file: str = ""):
         client.close()
         raise ClusterError(f"{where}: no Dask worker joined within {WORKER_WAIT_SECONDS} s ({_reason(exc)})") from None
     return client
+
+
+def scheduler_address(path: Path) -> str:
+    """The address in a scheduler file (``dask scheduler --scheduler-file``), read once; one line if it has none."""
+    if not path.exists():
+        raise ClusterError(f"{path}: no such scheduler file (written by dask scheduler --scheduler-file)")
+    data = read_json_document(path, what="scheduler file", error=ClusterError, limit=2**20)
+    address = data.get("address") if isinstance(data, dict) else None
+    if not isinstance(address, str) or "://" not in address:
+        raise ClusterError(f'{path}: not a Dask scheduler file (no "address": "tcp://HOST:PORT")')
+    return address
 
 
 def describe(client) -> str:
