@@ -9,9 +9,11 @@ read back later is written by :func:`write_atomic`, so it is never seen half wri
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import stat
+import sys
 import threading
 from pathlib import Path
 
@@ -229,3 +231,33 @@ def process_alive(pid: int, started: str | None) -> bool:
     if started is not None:
         return process_start_time(pid) in (None, started)
     return _is_brainprog(pid)
+
+
+_QUIET_LOCK = threading.Lock()
+_quiet = {"depth": 0, "saved": None}
+
+
+@contextlib.contextmanager
+def quiet_stderr():
+    """Point file descriptor 2 at the null device while the block runs.
+
+    A C library that prints its own line on a bad file (libpng's ``libpng error: ...``) then
+    never reaches standard error, where brainprog's one line about that file follows. Blocks
+    nested or running at once in threads share one redirection, undone when the last ends.
+    """
+    with _QUIET_LOCK:
+        if _quiet["depth"] == 0:
+            sys.stderr.flush()
+            _quiet["saved"] = os.dup(2)
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, 2)
+            os.close(null)
+        _quiet["depth"] += 1
+    try:
+        yield
+    finally:
+        with _QUIET_LOCK:
+            _quiet["depth"] -= 1
+            if _quiet["depth"] == 0:
+                os.dup2(_quiet["saved"], 2)
+                os.close(_quiet["saved"])

@@ -8,6 +8,7 @@ instead of raising.
 
 from __future__ import annotations
 
+import os
 import re
 import struct
 import warnings
@@ -18,7 +19,9 @@ import cv2
 import numpy as np
 
 from brainprog.errors import DataError
-from brainprog.safety import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, check_regular_file
+from brainprog.safety import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, check_regular_file, quiet_stderr
+
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # FFmpeg's own lines (AV_LOG_QUIET): brainprog says what is wrong
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 """File suffixes (case-insensitive) recognised as images or masks."""
@@ -205,7 +208,8 @@ def _decode(path: Path, flags: int) -> np.ndarray:
     if size is not None:
         _check_size(path, *size)
     try:
-        image = cv2.imdecode(np.frombuffer(data, np.uint8), flags | cv2.IMREAD_IGNORE_ORIENTATION)
+        with quiet_stderr():  # libpng and libjpeg print their own line on a damaged file
+            image = cv2.imdecode(np.frombuffer(data, np.uint8), flags | cv2.IMREAD_IGNORE_ORIENTATION)
     except cv2.error:
         image = None
     if image is None or image.size == 0:
