@@ -166,7 +166,8 @@ def write_atomic(path: str | Path, data: str | bytes | memoryview, *, fsync: boo
 
     The temporary file's name holds the process and the thread, so writers running at once never share
     it, and it is removed when the write fails; ``fsync`` flushes it to the disk before the rename (for
-    checkpoints). The folder of ``path`` is created if needed. Returns ``path``.
+    checkpoints). The folder of ``path`` is created if needed. Returns ``path``; an OSError (a full disk)
+    names ``path``, so that its one line says which file could not be written.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -178,6 +179,11 @@ def write_atomic(path: str | Path, data: str | bytes | memoryview, *, fsync: boo
                 handle.flush()
                 os.fsync(handle.fileno())
         os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        if exc.filename in (None, str(tmp)):
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
+        raise
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

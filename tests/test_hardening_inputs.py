@@ -364,3 +364,22 @@ def test_sigterm_ends_an_evolution_in_one_line_and_releases_the_lock(tmp_path):
     assert process.returncode == 143, err
     assert err.strip().splitlines() == ["brainprog: terminated (SIGTERM); an evolution continues with --resume"]
     assert checkpoint.exists() and not (out / ".lock").exists()
+
+
+@pytest.mark.parametrize(
+    ("text", "only", "needle"),
+    [
+        ("", None, "images.results is not set"),
+        ('[images]\nresults = "r"\n', None, "images.path is not set"),
+        ("", "trackers", "trackers.videos is not set"),
+        ('[trackers]\nvideos = "v"\n', "images", "images.results is not set"),
+    ],
+    ids=["empty", "no-images-path", "only-trackers", "only-images"],
+)
+def test_a_compare_config_without_a_needed_key_names_the_file(tmp_path, capsys, monkeypatch, text, only, needle):
+    config = tmp_path / "compare.toml"
+    config.write_text(text)
+    monkeypatch.chdir(tmp_path)
+    argv = ["compare", config, "--out", tmp_path / "o", *(["--only", only] if only else [])]
+    expect_one_line(run_cli(capsys, *argv), f"{config}: {needle}")
+    assert not (tmp_path / "o").exists()

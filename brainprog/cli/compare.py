@@ -44,16 +44,16 @@ def run(args) -> int:
     from brainprog.protocol.config import read_config_data
     from brainprog.provenance import source_commit, versions
     from brainprog.records import write_json
-    from brainprog.safety import output_folder
+    from brainprog.safety import output_folder, write_atomic
 
     report = human_output(args)
-    config = load_compare_config(args.config)
+    parts = PARTS if args.only is None else (args.only,)
+    config = load_compare_config(args.config, parts)
     out = output_folder(args.out or default_out(config.name))
 
     def log(text: str) -> None:
         print(text, file=report, flush=True)
 
-    parts = PARTS if args.only is None else (args.only,)
     began = time.perf_counter()
     timings, image_rows, tracker_rows = {}, [], []
     if "images" in parts:
@@ -71,7 +71,7 @@ def run(args) -> int:
     timings["seconds"] = round(time.perf_counter() - began, 1)
     rows = summary_rows(image_rows, tracker_rows)
     table = markdown_table(rows)
-    (out / "compare.md").write_text(table, encoding="utf-8")
+    write_atomic(out / "compare.md", table)
     record = {
         "config_file": str(args.config),
         "config": read_config_data(args.config),

@@ -67,13 +67,14 @@ def _mask_of(image: Path) -> Path | None:
 
 
 def _write_png(path: Path, image) -> None:
-    """Write a PNG; a file OpenCV could not write is a one-line error, never a silent success."""
-    import cv2
-
+    """Write a PNG; a file that could not be written is a one-line error, never a silent success."""
+    from brainprog.datasets.readers import write_png
     from brainprog.errors import RunDirError
 
-    if not cv2.imwrite(str(path), image):
-        raise RunDirError(f"{path}: could not be written (disk full, or not writable?)")
+    try:
+        write_png(path, image)
+    except OSError as exc:
+        raise RunDirError(f"{path}: could not be written ({exc.strerror or exc})") from None
 
 
 def run(args) -> int:

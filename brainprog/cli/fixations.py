@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import io
 from pathlib import Path
 
 from brainprog.cli.options import (
@@ -67,14 +68,14 @@ def run(args) -> int:
     import csv
     import time
 
-    import cv2
     import numpy as np
 
+    from brainprog.datasets.readers import write_png
     from brainprog.datasets.videos import open_video
     from brainprog.errors import ConfigError
     from brainprog.provenance import versions
     from brainprog.records import write_json
-    from brainprog.safety import output_folder
+    from brainprog.safety import output_folder, write_atomic
     from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector
     from brainprog.tracking.fixations import IORParams, scanpath
     from brainprog.tracking.rendering import FIXATION_LEGEND, OverlayVideo, draw_fixations, with_legend
@@ -121,15 +122,16 @@ def run(args) -> int:
             frames.clear()
     finally:
         video.close()
-    with (out / "fixations.csv").open("w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(CSV_COLUMNS)
-        writer.writerows(
-            ["" if value is None else int(value) if isinstance(value, bool) else value for value in row] for row in rows
-        )
+    table = io.StringIO(newline="")
+    writer = csv.writer(table)
+    writer.writerow(CSV_COLUMNS)
+    writer.writerows(
+        ["" if value is None else int(value) if isinstance(value, bool) else value for value in row] for row in rows
+    )
+    write_atomic(out / "fixations.csv", table.getvalue())
     if last is not None:
         picture = with_legend(draw_fixations(last.rgb, path, truth=last.truth.mask), FIXATION_LEGEND[:3])
-        cv2.imwrite(str(out / "scanpath.png"), picture)
+        write_png(out / "scanpath.png", picture)
     scored = [row[-1] for row in rows if row[-1] is not None]
     steps = [float(np.hypot(b[0] - a[0], b[1] - a[1])) for a, b in zip(path, path[1:])]
     summary = {

@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from brainprog.errors import DataError
-from brainprog.safety import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, check_regular_file, quiet_stderr
+from brainprog.safety import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, check_regular_file, quiet_stderr, write_atomic
 
 os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # FFmpeg's own lines (AV_LOG_QUIET): brainprog says what is wrong
 
@@ -216,6 +216,18 @@ def _decode(path: Path, flags: int) -> np.ndarray:
         raise ItemError(path, "cannot decode image (corrupt file, not an image, or too large)")
     _check_size(path, image.shape[1], image.shape[0])
     return image
+
+
+def write_png(path: str | Path, image: np.ndarray) -> Path:
+    """Write ``image`` (BGR or grey, as OpenCV holds it) as a PNG, atomically (:func:`~brainprog.safety.write_atomic`).
+
+    It is encoded in memory, so a full disk is an OSError naming ``path``, never a silent failure
+    or libpng's own line.
+    """
+    ok, png = cv2.imencode(".png", image)
+    if not ok:
+        raise ValueError(f"{path}: OpenCV cannot encode this image as PNG")
+    return write_atomic(path, png.tobytes())
 
 
 def read_rgb(path: str | Path) -> np.ndarray:

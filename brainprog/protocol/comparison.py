@@ -15,6 +15,7 @@ Every method says what it was given (:data:`GIVEN`).
 from __future__ import annotations
 
 import csv
+import io
 import math
 import tempfile
 import time
@@ -26,7 +27,7 @@ import numpy as np
 from brainprog.errors import ConfigError
 from brainprog.paths import SHARED, expand_shared
 from brainprog.protocol.config import build_strict, read_config_data
-from brainprog.safety import MAX_RESOLUTION_SIDE, MAX_SEED, MIN_IMAGE_SIDE, check_name
+from brainprog.safety import MAX_RESOLUTION_SIDE, MAX_SEED, MIN_IMAGE_SIDE, check_name, write_atomic
 
 IMAGE_METHODS = ("evolved", "itti", "itti-topdown", "itti-topdown-context", "pixel-classifier", "central-ellipse")
 """Methods scored on the image folds."""
@@ -195,14 +196,25 @@ def _absolute(value: str, folder: Path) -> str:
     return str((folder / value).resolve())
 
 
-def load_compare_config(path: Path) -> CompareConfig:
-    """Read a comparison config (TOML or YAML); relative paths resolve against its folder."""
+REQUIRED = {"images": ("images.results", "images.path"), "trackers": ("trackers.videos",)}
+"""The keys a comparison config must set for each part it runs."""
+
+
+def load_compare_config(path: Path, parts=tuple(REQUIRED)) -> CompareConfig:
+    """Read a comparison config (TOML or YAML); relative paths resolve against its folder.
+
+    Every key of :data:`REQUIRED` for ``parts`` must be set; a ConfigError naming the file otherwise.
+    """
     path = Path(path)
     data = read_config_data(path)
     try:
         config = build_strict(CompareConfig, data, "")
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
+    for key in (key for part in parts for key in REQUIRED[part]):
+        section, name = key.split(".")
+        if not getattr(getattr(config, section), name):
+            raise ConfigError(f"{path}: {key} is not set")
     images = {k: _absolute(getattr(config.images, k), path.parent) for k in ("path", "results")}
     trackers = {k: _absolute(getattr(config.trackers, k), path.parent) for k in ("videos", "program")}
     return CompareConfig(
@@ -455,8 +467,8 @@ def markdown_table(rows: list[dict]) -> str:
 def write_csv(path: Path, rows: list[dict]) -> Path:
     """``rows`` as CSV, columns in first-seen order (nested values as their text)."""
     columns = list(dict.fromkeys(key for row in rows for key in row))
-    with path.open("w", newline="", encoding="utf-8") as handle:
-        writer = csv.DictWriter(handle, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(rows)
-    return path
+    text = io.StringIO(newline="")
+    writer = csv.DictWriter(text, fieldnames=columns)
+    writer.writeheader()
+    writer.writerows(rows)
+    return write_atomic(path, text.getvalue())

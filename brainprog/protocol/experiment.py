@@ -524,14 +524,14 @@ class Experiment:
                 target / f"m{index:02d}", member.program, params, meta | {"resolution": summary["resolution"]}
             )
             rows.append(row)
-        pd.DataFrame(rows).to_csv(folder / "front.csv", index=False)
+        write_atomic(folder / "front.csv", pd.DataFrame(rows).to_csv(index=False))
 
     def _tables(self) -> pd.DataFrame:
         columns = ("fold", "run", "train_f", "test_f", "nodes", "evolution_seconds")
         runs = self.folder.runs()
         rows = [{k: r.summary.get(k) for k in columns + METRIC_COLUMNS} for r in runs]
         table = pd.DataFrame(rows).sort_values(["fold", "run"])
-        table.to_csv(self.out / "results.csv", index=False)
+        write_atomic(self.out / "results.csv", table.to_csv(index=False))
         final = [r.summary for r in self.folder.runs(final=True)]
         baselines = self._baseline_table()
         text = results_markdown(table, baselines) + metrics_markdown(table, baselines) + baselines_markdown(baselines)
@@ -540,11 +540,11 @@ class Experiment:
                 "\nFinal runs, trained on every item (no test set):\n\n| run | train F | nodes |\n|---|---|---|\n"
                 + "".join(f"| {s['run']} | {s['train_f']:.3f} | {s['nodes']} |\n" for s in final)
             )
-        (self.out / "results.md").write_text(text)
+        write_atomic(self.out / "results.md", text)
         programs = [load_program_file(r.program).program for r in runs]
-        usage_table(programs).to_csv(self.out / "usage.csv", index=False)
+        write_atomic(self.out / "usage.csv", usage_table(programs).to_csv(index=False))
         if self.config.gp.multi_objective:
-            self.folder.front_table().to_csv(self.folder.front_csv, index=False)
+            write_atomic(self.folder.front_csv, self.folder.front_table().to_csv(index=False))
         return table
 
     def _baseline_table(self) -> pd.DataFrame:
@@ -553,7 +553,7 @@ class Experiment:
         for row in rows:
             row.pop("made_with", None)
         table = pd.DataFrame(rows)
-        table.to_csv(self.out / "baselines.csv", index=False)
+        write_atomic(self.out / "baselines.csv", table.to_csv(index=False))
         return table
 
 

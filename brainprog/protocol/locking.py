@@ -30,8 +30,12 @@ class RunLock:
                 raise RunDirError(f"{self.path.parent}: in use by a live run (pid {owner[0]})") from None
             self.path.unlink(missing_ok=True)
             fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        with os.fdopen(fd, "w") as handle:
-            handle.write(f"{os.getpid()} {process_start_time(os.getpid()) or ''}".strip())
+        try:
+            with os.fdopen(fd, "w") as handle:
+                handle.write(f"{os.getpid()} {process_start_time(os.getpid()) or ''}".strip())
+        except OSError as exc:
+            self.path.unlink(missing_ok=True)
+            raise OSError(exc.errno, exc.strerror, str(self.path)) from None
         return self
 
     def __exit__(self, *exc):

@@ -18,6 +18,7 @@ import pandas as pd
 from brainprog.protocol.config import RunConfig, sweep_points
 from brainprog.protocol.experiment import Experiment
 from brainprog.records import read_json
+from brainprog.safety import write_atomic
 
 
 def run_sweep(
@@ -33,8 +34,8 @@ def run_sweep(
         Experiment(variant, folder, jobs=jobs, quiet=quiet).run(resume=resume and (folder / "experiment.json").exists())
         rows.append(sweep_row(label, folder))
     table = pd.DataFrame(rows)
-    table.to_csv(Path(out) / "sweep.csv", index=False)
-    (Path(out) / "sweep.md").write_text(sweep_markdown(table))
+    write_atomic(Path(out) / "sweep.csv", table.to_csv(index=False))
+    write_atomic(Path(out) / "sweep.md", sweep_markdown(table))
     return table
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 from pathlib import Path
 
 import pandas as pd
@@ -10,6 +11,7 @@ from deap import gp
 
 from brainprog.evolution.engine import STAT_COLUMNS
 from brainprog.programs.trees import KIND_NAMES, is_constant
+from brainprog.safety import write_atomic
 
 
 def usage_table(programs: list) -> pd.DataFrame:
@@ -97,11 +99,13 @@ def results_markdown(table: pd.DataFrame, baselines: pd.DataFrame) -> str:
 
 
 def write_generations(path: Path, stats: list) -> None:
-    with open(path, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=STAT_COLUMNS)
-        writer.writeheader()
-        for row in stats:
-            writer.writerow({k: row[k] for k in STAT_COLUMNS})
+    """A run's generations.csv, one row per generation, written atomically."""
+    text = io.StringIO(newline="")
+    writer = csv.DictWriter(text, fieldnames=STAT_COLUMNS)
+    writer.writeheader()
+    for row in stats:
+        writer.writerow({k: row[k] for k in STAT_COLUMNS})
+    write_atomic(path, text.getvalue())
 
 
 def metrics_markdown(table: pd.DataFrame, baselines: pd.DataFrame) -> str:

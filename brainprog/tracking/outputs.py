@@ -22,7 +22,7 @@ import pandas as pd
 
 from brainprog.errors import DataError
 from brainprog.records import check_complete_csv
-from brainprog.safety import read_json_document, read_text
+from brainprog.safety import read_json_document, read_text, write_atomic
 from brainprog.tracking.scoring import FrameScore
 from brainprog.tracking.tables import TABLE_COLUMNS
 
@@ -83,17 +83,18 @@ def _cell(value) -> str:
 
 
 def write_frames_csv(scores: Sequence[FrameScore], path: str | Path) -> None:
-    """One row per frame (columns :data:`CSV_COLUMNS`; empty cell = undefined)."""
-    with Path(path).open("w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(CSV_COLUMNS)
-        for score in scores:
-            row = {f.name: getattr(score, f.name) for f in fields(score)}
-            for key in ("box", "truth_box"):
-                box = row.pop(key)
-                for part, value in zip("xywh", box if box is not None else (None,) * 4):
-                    row[f"{key}_{part}"] = value
-            writer.writerow([_cell(row[column]) for column in CSV_COLUMNS])
+    """One row per frame (columns :data:`CSV_COLUMNS`; empty cell = undefined), written atomically."""
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(CSV_COLUMNS)
+    for score in scores:
+        row = {f.name: getattr(score, f.name) for f in fields(score)}
+        for key in ("box", "truth_box"):
+            box = row.pop(key)
+            for part, value in zip("xywh", box if box is not None else (None,) * 4):
+                row[f"{key}_{part}"] = value
+        writer.writerow([_cell(row[column]) for column in CSV_COLUMNS])
+    write_atomic(path, text.getvalue())
 
 
 MAX_TABLE_BYTES = 256 * 2**20

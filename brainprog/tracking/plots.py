@@ -8,6 +8,7 @@ and a report draw the same pictures from the same file.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from brainprog.metrics import PRECISION_AT, PRECISION_THRESHOLDS, SUCCESS_THRESHOLDS
+from brainprog.safety import write_atomic
 
 TRUTH_COLOUR = "tab:green"
 ESTIMATE_COLOUR = "tab:red"
@@ -26,8 +28,9 @@ LINE_STYLES = ("-", "--", "-.", ":")
 def save_figure(figure: Figure, path: str | Path, *, dpi: int = 100) -> Path:
     """Write ``figure`` as a PNG with nothing clipped; return the path."""
     FigureCanvasAgg(figure)
-    figure.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.1, facecolor="white")
-    return Path(path)
+    png = io.BytesIO()
+    figure.savefig(png, format="png", dpi=dpi, bbox_inches="tight", pad_inches=0.1, facecolor="white")
+    return write_atomic(path, png.getbuffer())
 
 
 def trajectory_figure(frames: pd.DataFrame, *, title: str, size: tuple[int, int] | None = None) -> Figure:

@@ -15,6 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from brainprog.datasets.readers import write_png
 from brainprog.datasets.videos import Frame
 from brainprog.tracking.trackers import TrackStep
 
@@ -261,4 +262,4 @@ class AnnotatedVideo:
             blank = np.zeros_like(self._thumbs[0])
             rows = [self._thumbs[i : i + per_row] for i in range(0, len(self._thumbs), per_row)]
             rows = [np.hstack(row + [blank] * (per_row - len(row))) for row in rows]
-            cv2.imwrite(str(self.strip_path), with_legend(np.vstack(rows), TRACKING_LEGEND))
+            write_png(self.strip_path, with_legend(np.vstack(rows), TRACKING_LEGEND))

@@ -10,7 +10,7 @@ from brainprog.datasets.videos import VideoSource
 from brainprog.errors import ConfigError
 from brainprog.geometry import Box
 from brainprog.records import write_json
-from brainprog.safety import process_alive, process_start_time
+from brainprog.safety import process_alive, process_start_time, write_atomic
 from brainprog.tracking.outputs import read_frames_csv, write_frames_csv
 from brainprog.tracking.plots import errors_figure, precision_figure, save_figure, success_figure, trajectory_figure
 from brainprog.tracking.rendering import AnnotatedVideo, browser_codec
@@ -108,5 +108,5 @@ def _staging(out: Path) -> Path:
             shutil.rmtree(stale, ignore_errors=True)
     staging = out / f".partial-{os.getpid()}"
     staging.mkdir()
-    (staging / STAGING_OWNER).write_text(f"{os.getpid()} {process_start_time(os.getpid()) or ''}".strip())
+    write_atomic(staging / STAGING_OWNER, f"{os.getpid()} {process_start_time(os.getpid()) or ''}".strip())
     return staging
