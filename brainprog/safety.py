@@ -9,9 +9,11 @@ read back later is written by :func:`write_atomic`, so it is never seen half wri
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import stat
+import sys
 import threading
 from pathlib import Path
 
@@ -164,7 +166,8 @@ def write_atomic(path: str | Path, data: str | bytes | memoryview, *, fsync: boo
 
     The temporary file's name holds the process and the thread, so writers running at once never share
     it, and it is removed when the write fails; ``fsync`` flushes it to the disk before the rename (for
-    checkpoints). The folder of ``path`` is created if needed. Returns ``path``.
+    checkpoints). The folder of ``path`` is created if needed. Returns ``path``; an OSError (a full disk)
+    names ``path``, so that its one line says which file could not be written.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -176,6 +179,11 @@ def write_atomic(path: str | Path, data: str | bytes | memoryview, *, fsync: boo
                 handle.flush()
                 os.fsync(handle.fileno())
         os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        if exc.filename in (None, str(tmp)):
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
+        raise
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
@@ -194,3 +202,68 @@ def output_file(path: Path, *, option: str) -> Path:
     except OSError as exc:
         raise RunDirError(f"{path}: cannot create its folder ({exc.strerror or exc})") from None
     return path
+
+
+def process_start_time(pid: int) -> str | None:
+    """The start time of process ``pid`` in clock ticks since boot (``/proc``), None where unknown."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat.rsplit(")", 1)[-1].split()[19]
+
+
+def _is_brainprog(pid: int) -> bool:
+    """Whether process ``pid`` runs brainprog (True where ``/proc`` cannot tell)."""
+    try:
+        command = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return True
+    return b"brainprog" in command
+
+
+def process_alive(pid: int, started: str | None) -> bool:
+    """Whether the process that recorded ``pid`` (and ``started``, its start time) still runs.
+
+    A PID alive but started at another time is another process (the PID reused); without a start
+    time, a live PID counts when it runs brainprog.
+    """
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass
+    if started is not None:
+        return process_start_time(pid) in (None, started)
+    return _is_brainprog(pid)
+
+
+_QUIET_LOCK = threading.Lock()
+_quiet = {"depth": 0, "saved": None}
+
+
+@contextlib.contextmanager
+def quiet_stderr():
+    """Point file descriptor 2 at the null device while the block runs.
+
+    A C library that prints its own line on a bad file (libpng's ``libpng error: ...``) then
+    never reaches standard error, where brainprog's one line about that file follows. Blocks
+    nested or running at once in threads share one redirection, undone when the last ends.
+    """
+    with _QUIET_LOCK:
+        if _quiet["depth"] == 0:
+            sys.stderr.flush()
+            _quiet["saved"] = os.dup(2)
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, 2)
+            os.close(null)
+        _quiet["depth"] += 1
+    try:
+        yield
+    finally:
+        with _QUIET_LOCK:
+            _quiet["depth"] -= 1
+            if _quiet["depth"] == 0:
+                os.dup2(_quiet["saved"], 2)
+                os.close(_quiet["saved"])
