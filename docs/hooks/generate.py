@@ -32,7 +32,7 @@ def readme_section(title: str) -> str:
 def troubleshooting() -> str:
     """The troubleshooting page: the README's section, under the page's own title."""
     body = readme_section("When something goes wrong").split("\n", 1)[1]
-    return f"# Troubleshooting\n\n*The same table as the README's \"When something goes wrong\".*\n{body}"
+    return f'# Troubleshooting\n\n*The same table as the README\'s "When something goes wrong".*\n{body}'
 
 
 def archive() -> str:
