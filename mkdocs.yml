@@ -10,6 +10,8 @@ theme:
   highlightjs: false  # highlight.js comes from a CDN: code stays plain, the site needs no network
   collapse_navigation: false
   navigation_depth: 3
+extra_css:
+  - css/extra.css
 hooks:
   - docs/hooks/generate.py
 markdown_extensions:

@@ -145,20 +145,19 @@ def _evolution_section(root: Path, known: dict[str, str], title: str, prefix: st
         "Mean ± σ over every run of every fold (`results.csv`); the references are the means over the folds",
         "of `baselines.csv`, scored on the same test folds.",
         "",
-        "| folder | config | runs | test F | Itti-Koch | central ellipse | pixel classifier | |",
-        "|---|---|---|---|---|---|---|---|",
+        "| folder | runs | test F | Itti-Koch | central ellipse | pixel classifier | |",
+        "|---|---|---|---|---|---|---|",
     ]
     tops = []
     for folder in experiments(root, prefix):
         runs = pd.read_csv(folder / "results.csv")
         base = pd.read_csv(folder / "baselines.csv")
-        name = json.loads((folder / "experiment.json").read_text(encoding="utf-8"))["config"]["name"]
         classifier = base["pixel_classifier_test_f"].mean() if "pixel_classifier_test_f" in base else None
         top = folder.relative_to(root).parts[0]
         role = ROLES.get(folder.name, "earlier protocol" if prefix == "horse" else "")
         test_f = f"{_f(runs.test_f.mean())} ± {_f(runs.test_f.std(ddof=0))}"
         lines.append(
-            f"| `{_rel(folder, root)}/` | {name} | {len(runs)} | {test_f} "
+            f"| `{_rel(folder, root)}/` | {len(runs)} | {test_f} "
             f"| {_f(base.itti_test_f.mean())} | {_f(base.ellipse_test_f.mean())} | {_f(classifier)} | {role} |"
         )
         if top not in tops:
