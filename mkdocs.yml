@@ -19,6 +19,7 @@ markdown_extensions:
       permalink: false
   - tables
   - admonition
+  - pymdownx.superfences  # code blocks inside lists
 plugins:
   - search
   - mkdocstrings:

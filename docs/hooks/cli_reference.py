@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import html
 
 from brainprog.cli.main import build_parser
 
@@ -25,6 +26,11 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
+def _code(text: str) -> str:
+    """``text`` as inline code that a table cell can hold (its ``|`` as an entity)."""
+    return "<code>" + html.escape(text).replace("|", "&#124;") + "</code>"
+
+
 def _option_rows(parser: argparse.ArgumentParser) -> list[str]:
     rows = []
     for action in parser._actions:
@@ -39,7 +45,7 @@ def _option_rows(parser: argparse.ArgumentParser) -> list[str]:
         stated = "default" in help_text
         if action.default not in (None, False, argparse.SUPPRESS) and action.option_strings and not stated:
             notes.append(f"default `{action.default}`")
-        rows.append(f"| `{_cell(names)}` | {_cell(help_text)} | {', '.join(notes)} |")
+        rows.append(f"| {_code(names)} | {_cell(help_text)} | {', '.join(notes)} |")
     return rows
 
 
