@@ -422,10 +422,13 @@ def test_bench_trackers_writes_tables(tmp_path, capsys):
         (["bench-trackers", "--videos", "{tmp}", "--trackers", "kcf"], "no sequence"),
     ],
 )
-def test_cli_bad_input_exits_2_with_one_line(tmp_path, capsys, argv, message):
-    code = main([a.format(tmp=tmp_path) for a in argv])
+def test_cli_bad_input_exits_2_with_one_line(tmp_path, capsys, monkeypatch, argv, message):
+    monkeypatch.chdir(tmp_path)  # the default output folder would be under here: nothing may be written
+    (tmp_path / "videos").mkdir()
+    code = main([a.format(tmp=tmp_path / "videos") for a in argv])
     err = capsys.readouterr().err
     assert code == 2 and message in err and err.count("\n") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["videos"]
 
 
 def test_cli_rejects_bad_kgain_and_resolution(tmp_path, capsys):

@@ -74,12 +74,12 @@ def run(args) -> int:
     from brainprog.tracking.trackers import tracker_for
 
     report = human_output(args)
-    out = output_folder(args.out or default_out("bench_trackers"))
     check_json_destination(args.json)
     sequences = [open_video(p, on_error=on_error(args)) for p in find_sequences(args.videos)]
     needs_detector = any(name in BP_TRACKERS for name in args.trackers)
     detectors = load_detectors(args.program, args.resolution) if needs_detector else None
     neural_field = field_params(args)
+    out = output_folder(args.out or default_out("bench_trackers"))  # only once every input is good
     rows, names = [], []
     for source in sequences:
         print(source.name, file=report)

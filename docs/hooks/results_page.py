@@ -17,13 +17,25 @@ import pandas as pd
 
 from brainprog.tracking.outputs import FIRST_SCORER_KEYS, read_summary
 
-TEACH_TRACK_ROWS = ("ensemble", "ensemble + field", "csrt", "kcf", "frame centre", "frozen last taught centroid")
-"""The rows of a teach_track ``means.csv`` shown here (the default taught tracker, with the field, the references)."""
+TEACH_TRACK_ROWS = (
+    "taught",
+    "csrt",
+    "kcf",
+    "mil",
+    "mosse",
+    "frozen box",
+    "frame centre",
+    "oracle: truth box",
+    "oracle: truth centroid",
+)
+"""The rows of a teach_track ``means.csv`` shown here (the default taught tracker and the references)."""
 TRACKING_COLUMNS = {
-    "inside_rate": "inside",
-    "centroid_precision_20px": "centroid precision@20px",
-    "otb_success_rate": "OTB success (IoU > 0.5)",
-    "centroid_error_px": "centroid error px",
+    "otb_precision_20px": "OTB precision@20px",
+    "otb_success_auc": "OTB success AUC",
+    "davis_j": "DAVIS J",
+    "davis_f": "DAVIS F",
+    "inside_rate": "gaze inside",
+    "centroid_precision_20px": "gaze centroid precision@20px",
     "fps": "fps",
 }
 """Tracking keys shown, by today's name (first-scorer keys are renamed, see ``brainprog.tracking.outputs``)."""
@@ -126,8 +138,14 @@ ROLES = {
     "horse_5fold_pareto": "two objectives: F and ms per frame",
 }
 """What the current folders of the horse protocol stand for; the others are earlier protocols (see the archive)."""
-CURRENT_TEACH_TRACK = ("run3_teach10", "run3_teach1", "field_teach10")
-"""The teach_track runs of the shipped defaults; the earlier runs came before two fixes (see the archive)."""
+CURRENT_TEACH_TRACK = {
+    "otb_davis_teach10_seed2027_levers": "taught on frames 0–9 (masks), scored from frame 10; with the levers",
+    "otb_davis_teach10_seed2028": "the same with seed 2028 (the taught tracker alone)",
+    "otb_davis_box1_seed2027": "taught from one box drawn on frame 0, scored from frame 1",
+    "otb_davis_box1_seed2027_levers": "the same, its levers (the taught tracker alone)",
+    "otb_davis_teach1_seed2027": "taught on frame 0's mask, scored from frame 1",
+}
+"""The teach_track runs scored in the field's conventions; the earlier ones used the first scorer."""
 FLOORS = ("frame centre", "frozen", "oracle")
 """Rows that do not look at the frame: their fps is not a tracker's and is not shown."""
 
@@ -187,20 +205,23 @@ def _compare_section(root: Path, known: dict[str, str]) -> list[str]:
 
 def _teach_track_section(root: Path, known: dict[str, str]) -> list[str]:
     lines = [
-        "## Teach, then track: means over the DAVIS sequences",
+        "## Teach, then track: means over the 15 DAVIS sequences",
         "",
-        "Each folder's `means.csv`: the default taught tracker (`ensemble`) and the references; the other",
-        "variants of each run are in the same file. `run3_teach10` is taught on frames 0–9 and scored from",
-        "frame 10, `run3_teach1` taught on frame 0 alone (DAVIS's semi-supervised setting).",
+        "Each folder's `means.csv`: the default taught tracker and the references (OpenCV's trackers from the",
+        "same box, the floors, the oracles); the other rows of each run are in the same file.",
     ]
-    for folder in (root / "teach_track" / name for name in CURRENT_TEACH_TRACK):
+    for name, what in CURRENT_TEACH_TRACK.items():
+        folder = root / "teach_track" / name
+        if not (folder / "means.csv").is_file():
+            continue
         means = pd.read_csv(folder / "means.csv")
         shown = [(r["tracker"], r) for r in means.to_dict("records") if r["tracker"] in TEACH_TRACK_ROWS]
-        lines += ["", f"### {folder.name}", "", _where(folder, root, known), "", *_tracking_table(shown)]
+        lines += ["", f"### {name}", "", f"{what[0].upper()}{what[1:]}.", "", _where(folder, root, known)]
+        lines += ["", *_tracking_table(shown)]
         if len(means) > len(shown):
             lines += ["", f"and {len(means) - len(shown)} more variants in `{_rel(folder, root)}/means.csv`."]
     earlier = sorted(p.name for p in (root / "teach_track").iterdir() if p.name not in CURRENT_TEACH_TRACK)
-    lines += ["", "Earlier runs of the same protocol, before two fixes (the archive tells which): "]
+    lines += ["", "Earlier runs, scored by the first scorer (a box tracker's centre against the mask centroid): "]
     lines[-1] += ", ".join(f"`results/teach_track/{name}/`" for name in earlier) + "."
     return lines
 
