@@ -1,10 +1,14 @@
-"""Shared fixtures: the shipped sample and, when present, ../shared/data."""
+"""Shared fixtures: the shipped sample, ../shared/data when present, and a run killed at a named point."""
 
+import os
+import signal
+import subprocess
 from pathlib import Path
 
 import pytest
 
 from brainprog import paths
+from brainprog.evolution.engine import KILL_AFTER
 from brainprog.primitives import TERMINALS
 
 
@@ -36,3 +40,18 @@ def eager_efi_terminals(maps: dict) -> dict:
 def efi_terminals():
     """:func:`eager_efi_terminals`, for tests that compare against a straight-line reference."""
     return eager_efi_terminals
+
+
+@pytest.fixture
+def run_killed():
+    """Run a command with ``BRAINPROG_TEST_KILL_AFTER="checkpoint:N"``; it must die of SIGKILL right there.
+
+    Call as ``run_killed(argv, checkpoints=N)``: the same on an idle and on a loaded machine.
+    """
+
+    def run(argv, *, checkpoints: int) -> None:
+        env = os.environ | {KILL_AFTER: f"checkpoint:{checkpoints}"}
+        done = subprocess.run(argv, env=env, capture_output=True, text=True)
+        assert done.returncode == -signal.SIGKILL, done.stderr
+
+    return run

@@ -4,10 +4,8 @@ import csv
 import dataclasses
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -134,22 +132,14 @@ def _generations(path):
         return [{k: v for k, v in row.items() if k != "seconds"} for row in csv.DictReader(handle)]
 
 
-def test_resume_after_sigkill_matches_an_uninterrupted_run(tmp_path, sample_dir):
+def test_resume_after_sigkill_matches_an_uninterrupted_run(tmp_path, sample_dir, run_killed):
     config = _tiny_config(tmp_path, sample_dir)
     whole = tmp_path / "whole"
     subprocess.run(_evolve_cmd(config, whole), check=True, capture_output=True)
 
     killed = tmp_path / "killed"
-    checkpoint = killed / "fold1" / "run0" / "checkpoint.json"
-    process = subprocess.Popen(_evolve_cmd(config, killed), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    while time.time() < deadline and process.poll() is None:
-        if checkpoint.exists() and json.loads(checkpoint.read_text())["generation"] >= 2:
-            break
-        time.sleep(0.02)
-    assert process.poll() is None, "the run finished before it could be killed"
-    os.kill(process.pid, signal.SIGKILL)
-    process.wait()
+    run_killed(_evolve_cmd(config, killed), checkpoints=3)  # generations 0, 1 and 2 are checkpointed
+    assert json.loads((killed / "fold1" / "run0" / "checkpoint.json").read_text())["generation"] == 2
     assert not (killed / "fold1" / "run0" / "summary.json").exists()
 
     refused = subprocess.run(_evolve_cmd(config, killed), capture_output=True, text=True)
@@ -199,8 +189,8 @@ def test_resuming_a_finished_experiment_adds_to_its_wall_time(tmp_path, sample_d
     subprocess.run(_evolve_cmd(config, out, "--resume"), check=True, capture_output=True)
     again = json.loads((out / "experiment.json").read_text())
     resumed = again["finished"] - again["started"]
+    assert first["wall_seconds"] > 0  # so that the sum below holds only if that session is counted
     assert again["wall_seconds"] == pytest.approx(first["wall_seconds"] + resumed, abs=0.02)
-    assert again["wall_seconds"] > resumed + 0.5 * first["wall_seconds"]
 
 
 def test_resume_refuses_another_seed_or_config(tmp_path, sample_dir):

@@ -1,12 +1,9 @@
 """The levers of the 'better evolved programs' issue: selection, islands, seeding, stops, thresholds, fitness."""
 
 import json
-import os
 import shutil
-import signal
 import subprocess
 import sys
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -298,21 +295,13 @@ def test_an_experiment_with_every_lever_reports_metrics_and_hands_on_its_program
     assert "pixel_classifier_test_f" in pd.read_csv(out / "baselines.csv").columns
 
 
-def test_resume_after_sigkill_with_islands_lexicase_and_thresholds(tmp_path, sample_dir):
+def test_resume_after_sigkill_with_islands_lexicase_and_thresholds(tmp_path, sample_dir, run_killed):
     config = tmp_path / "tiny.toml"
     config.write_text(CONFIG.replace("{sample}", str(sample_dir / "weizmann_horse")).replace("final_runs = 1", ""))
     whole, killed = tmp_path / "whole", tmp_path / "killed"
     subprocess.run(_evolve_cmd(config, whole), check=True, capture_output=True)
-    checkpoint = killed / "fold1" / "run0" / "checkpoint.json"
-    process = subprocess.Popen(_evolve_cmd(config, killed), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    while time.time() < deadline and process.poll() is None:
-        if checkpoint.exists() and json.loads(checkpoint.read_text())["generation"] >= 2:
-            break
-        time.sleep(0.02)
-    assert process.poll() is None, "the run finished before it could be killed"
-    os.kill(process.pid, signal.SIGKILL)
-    process.wait()
+    run_killed(_evolve_cmd(config, killed), checkpoints=3)
+    assert json.loads((killed / "fold1" / "run0" / "checkpoint.json").read_text())["generation"] == 2
     subprocess.run(_evolve_cmd(config, killed, "--resume"), check=True, capture_output=True)
     a, b = (json.loads((d / "fold1" / "run0" / "summary.json").read_text()) for d in (whole, killed))
     assert a["test_f"] == b["test_f"] and a["proto_threshold"] == b["proto_threshold"]

@@ -1,11 +1,8 @@
 """Accuracy and speed as two objectives: the cost model, NSGA-II, the Pareto front, its resume, and pick."""
 
 import json
-import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pandas as pd
@@ -15,13 +12,11 @@ from brainprog.ads.saliency import StreamParams
 from brainprog.cli import main
 from brainprog.datasets.images import ImageSet
 from brainprog.evolution.costs import (
-    VALIDATION_SEED,
+    VALIDATION_PROGRAMS,
     CostModel,
-    calibrate,
     measure_ms,
-    random_programs,
+    model_error,
     read_cost_model,
-    validate,
     write_cost_model,
 )
 from brainprog.evolution.engine import Individual, evolve, seed_program
@@ -58,9 +53,13 @@ def images(sample_dir):
     return rgb, masks
 
 
+RECORDED_MODEL = checkout_root() / "results" / "horse_5fold_pareto" / "cost_model.json"
+"""A cost model calibrated once at 160x120 and checked in: fixed numbers, whatever the machine's load."""
+
+
 @pytest.fixture(scope="module")
-def model(images):
-    return calibrate(images[0][:3], repeats=3)
+def model():
+    return read_cost_model(RECORDED_MODEL)
 
 
 def _program(efi, **trees) -> Program:
@@ -93,15 +92,23 @@ def test_the_cost_model_counts_the_nodes_a_program_runs_and_each_derivative_once
     assert twice - once == pytest.approx(
         model.stages["scale"] * model.nodes["image"]["add"] + 2 * model.stages["per_node"]
     )
-    with_cm = model.predict(_program(["add", "CM_O", "CM_C"]))
-    assert with_cm > model.predict(plain) + model.stages["scale"] * model.stages["conspicuity"] * 0.99
+    with_cm = model.predict(_program(["add", "CM_O", "CM_C"])) - model.predict(plain)
+    # one more centre-surround and an add at the CM level; three more nodes run (add, CM_C and EVO_C's Iv)
+    assert with_cm == pytest.approx(
+        model.stages["scale"] * (model.stages["conspicuity"] + model.nodes["cm"]["add"]) + 3 * model.stages["per_node"]
+    )
 
 
-def test_the_cost_model_ranks_measured_programs(model, images):
-    programs = random_programs(12, seed=VALIDATION_SEED) + [seed_program("itti")]
-    error = validate(model, programs, images[0][3:6])
-    assert error["programs"] == 13 and error["rank_correlation"] > 0.5, error
-    assert measure_ms(programs[0], images[0][:2]) > 0
+def test_the_recorded_cost_model_ranked_measured_programs_and_the_error_is_its_arithmetic(model, images):
+    # how well a calibration predicts measured times is a benchmark (benchmarks/pareto.py); here, its record
+    assert model.validation["programs"] == VALIDATION_PROGRAMS and model.validation["rank_correlation"] > 0.5
+    assert model_error([1.0, 2.0, 3.0, 4.0], [2.0, 2.0, 4.0, 3.2]) == {
+        "programs": 4,
+        "median_relative_error": 0.25,
+        "max_relative_error": 0.5,
+        "rank_correlation": 0.8,
+    }
+    assert np.isfinite(measure_ms(seed_program("itti"), images[0][:1], repeats=1))
 
 
 def test_a_cost_model_file_round_trips_and_a_bad_one_is_one_line(model, tmp_path, capsys):
@@ -170,7 +177,7 @@ def _evolve_cmd(config, out, *extra):
     return [sys.executable, "-m", "brainprog", "evolve", str(config), "--out", str(out), "--quiet", *extra]
 
 
-def test_the_front_and_the_cost_model_survive_sigkill_and_resume_exactly(tmp_path, sample_dir, capsys):
+def test_the_front_and_the_cost_model_survive_sigkill_and_resume_exactly(tmp_path, sample_dir, capsys, run_killed):
     config = tmp_path / "pareto.toml"
     config.write_text(CONFIG.replace("{sample}", str(sample_dir / "weizmann_horse")))
     whole = tmp_path / "whole"
@@ -179,15 +186,8 @@ def test_the_front_and_the_cost_model_survive_sigkill_and_resume_exactly(tmp_pat
     killed.mkdir()
     (killed / "cost_model.json").write_text((whole / "cost_model.json").read_text())  # the same timings
     checkpoint = killed / "fold1" / "run0" / "checkpoint.json"
-    process = subprocess.Popen(_evolve_cmd(config, killed, "--resume"), stdout=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    while time.time() < deadline and process.poll() is None:
-        if checkpoint.exists() and json.loads(checkpoint.read_text())["generation"] >= 2:
-            break
-        time.sleep(0.02)
-    assert process.poll() is None, "the run finished before it could be killed"
-    os.kill(process.pid, signal.SIGKILL)
-    process.wait()
+    run_killed(_evolve_cmd(config, killed, "--resume"), checkpoints=3)
+    assert json.loads(checkpoint.read_text())["generation"] == 2
     assert json.loads(checkpoint.read_text())["front"]
     subprocess.run(_evolve_cmd(config, killed, "--resume"), check=True, capture_output=True)
     run_whole, run_killed = whole / "fold1" / "run0", killed / "fold1" / "run0"

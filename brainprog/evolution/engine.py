@@ -13,6 +13,7 @@ import base64
 import binascii
 import json
 import os
+import signal
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -496,6 +497,23 @@ def save_checkpoint(path: Path, state: RunState) -> None:
         handle.flush()
         os.fsync(handle.fileno())
     os.replace(tmp, path)
+    _kill_point()
+
+
+KILL_AFTER = "BRAINPROG_TEST_KILL_AFTER"
+_checkpoints_written = 0
+
+
+def _kill_point() -> None:
+    """SIGKILL this process right after its Nth checkpoint when ``BRAINPROG_TEST_KILL_AFTER="checkpoint:N"``.
+
+    A test hook, off unless the variable is set: the resume tests kill a run at this named point, so an
+    idle and a loaded machine give the same test. The count is of the checkpoints this process wrote.
+    """
+    global _checkpoints_written
+    _checkpoints_written += 1
+    if os.environ.get(KILL_AFTER) == f"checkpoint:{_checkpoints_written}":
+        os.kill(os.getpid(), signal.SIGKILL)
 
 
 def load_checkpoint(path: Path) -> RunState:
