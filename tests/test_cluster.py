@@ -21,6 +21,7 @@ import pytest
 
 from brainprog.cli.main import main
 from brainprog.errors import ConfigError
+from brainprog.evolution import engine
 from brainprog.evolution.cluster import WorkerSlice
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
@@ -153,72 +154,56 @@ def test_evaluator_on_a_cluster_matches_local_processes(sample_dir, tmp_path, tw
     assert all(np.array_equal(a, b) for a, b in zip(found, expected))
 
 
-def test_a_worker_killed_mid_run_is_replaced_and_the_result_is_unchanged(sample_dir, tmp_path, reference):
+def _after_checkpoint(monkeypatch, generation: int, action) -> threading.Event:
+    """Call ``action()`` once, right after the first checkpoint of ``generation`` is written; the event tells it was.
+
+    The job runs in this process, so the named point replaces polling the checkpoint file from another thread.
+    """
+    done, lock, save = threading.Event(), threading.Lock(), engine.save_checkpoint
+
+    def save_then_act(path, state):
+        save(path, state)
+        with lock:
+            if state.generation == generation and not done.is_set():
+                action()
+                done.set()
+
+    monkeypatch.setattr(engine, "save_checkpoint", save_then_act)
+    return done
+
+
+def test_a_worker_killed_mid_run_is_replaced_and_the_result_is_unchanged(sample_dir, tmp_path, reference, monkeypatch):
     with local_cluster(tmp_path, 2) as cluster:
         with cluster.client() as client:
             pids = client.run(os.getpid)
         victim = next(p for p in cluster.workers if p.pid in pids.values())
         config = config_from_dict(_config(sample_dir, backend="dask", scheduler_file=str(cluster.scheduler_file)))
-        out = tmp_path / "out"
-        errors = []
-
-        def job():
-            try:
-                Experiment(config, out, quiet=True).run()
-            except Exception as exc:  # noqa: BLE001 - re-raised by the test below
-                errors.append(exc)
-
-        thread = threading.Thread(target=job)
-        thread.start()
-        deadline = time.monotonic() + 60
-        while not any(_generation(c) >= 1 for c in out.glob("fold0/run*/checkpoint.json")):
-            assert time.monotonic() < deadline and thread.is_alive(), errors
-            time.sleep(0.01)
-        victim.send_signal(signal.SIGKILL)
-        unfinished = [run for run in ("run0", "run1") if not (out / "fold0" / run / "summary.json").exists()]
-        thread.join(120)
-        assert not errors and not thread.is_alive()
-        assert unfinished, "the worker died after the job had finished"
-        assert victim.wait(10) == -signal.SIGKILL
+        killed = _after_checkpoint(monkeypatch, 1, lambda: (victim.send_signal(signal.SIGKILL), victim.wait(10)))
+        Experiment(config, tmp_path / "out", quiet=True).run()
+        assert killed.is_set() and victim.returncode == -signal.SIGKILL
         with cluster.client() as client:
             assert len(client.ncores()) == 1
-    assert _outcome(out) == reference
+    assert _outcome(tmp_path / "out") == reference
 
 
-def _generation(checkpoint: Path) -> int:
-    try:
-        return json.loads(checkpoint.read_text())["generation"]
-    except (OSError, ValueError):
-        return -1
-
-
-def test_a_lost_scheduler_stops_with_one_line_and_resume_finishes(sample_dir, tmp_path, reference, capsys):
+def test_a_lost_scheduler_stops_with_one_line_and_resume_finishes(sample_dir, tmp_path, reference, capsys, monkeypatch):
     out = tmp_path / "out"
     with local_cluster(tmp_path, 1) as cluster:
         config_file = tmp_path / "cluster.yaml"
         config_file.write_text(
             json.dumps(_config(sample_dir, backend="dask", scheduler_file=str(cluster.scheduler_file)))
         )
-
-        def kill_the_scheduler_after_a_generation():
-            deadline = time.monotonic() + 60
-            while not any(_generation(c) >= 1 for c in out.glob("fold0/run*/checkpoint.json")):
-                if time.monotonic() > deadline:
-                    return
-                time.sleep(0.01)
-            cluster.scheduler.send_signal(signal.SIGKILL)
-
-        killer = threading.Thread(target=kill_the_scheduler_after_a_generation)
-        killer.start()
+        scheduler = cluster.scheduler
+        killed = _after_checkpoint(monkeypatch, 1, lambda: (scheduler.send_signal(signal.SIGKILL), scheduler.wait(10)))
         with dask.config.set({"distributed.comm.timeouts.connect": "2s"}):  # reconnect for 2 s, not 30
             code = main(["evolve", str(config_file), "--out", str(out), "--quiet"])
-        killer.join()
     stderr = capsys.readouterr().err
     errors = [line for line in stderr.splitlines() if line.startswith("brainprog: error:")]
     assert code == 2, stderr
-    assert cluster.scheduler.returncode == -signal.SIGKILL
+    assert killed.is_set() and scheduler.returncode == -signal.SIGKILL
     assert len(errors) == 1 and "lost the Dask scheduler" in errors[0] and "--resume" in errors[0], stderr
     assert not (out / "results.csv").exists()
+    monkeypatch.undo()
     assert main(["evolve", str(config_file), "--out", str(out), "--quiet", "--resume", "--backend", "local"]) == 0
     assert _outcome(out) == reference
 
