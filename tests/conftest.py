@@ -1,6 +1,8 @@
-"""Shared fixtures: the shipped sample, ../shared/data when present, and a run killed at a named point."""
+"""Shared fixtures: the shipped sample, ../shared/data when present, a run killed at a named point, and the
+helpers of the hardening catalogue (tests/test_hardening_*.py: the real CLI on real files)."""
 
 import os
+import shutil
 import signal
 import subprocess
 from pathlib import Path
@@ -8,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from brainprog import paths
+from brainprog.cli.main import main
 from brainprog.evolution.engine import KILL_AFTER
 from brainprog.primitives import TERMINALS
 
@@ -55,3 +58,91 @@ def run_killed():
         assert done.returncode == -signal.SIGKILL, done.stderr
 
     return run
+
+
+HORSES = ("horse001", "horse011", "horse023", "horse034", "horse046", "horse057", "horse067", "horse079", "horse090")
+
+
+@pytest.fixture
+def run_cli(capsys):
+    """``run_cli(*argv)`` runs ``brainprog ARGV`` in this process: the exit code and the lines of standard error."""
+
+    def run(*argv) -> tuple[int, list[str]]:
+        try:
+            code = main([str(a) for a in argv])
+        except SystemExit as exc:  # argparse
+            code = exc.code
+        return code, capsys.readouterr().err.strip().splitlines()
+
+    return run
+
+
+def _expect_one_line(result: tuple[int, list[str]], *needles: str) -> str:
+    code, lines = result
+    assert code == 2, lines
+    errors = [line for line in lines if "error:" in line]
+    assert len(errors) == 1, lines
+    if lines[0].startswith("brainprog: error:"):
+        assert len(lines) == 1, lines
+    for needle in needles:
+        assert needle in errors[0], errors[0]
+    return errors[0]
+
+
+@pytest.fixture(scope="session")
+def expect_one_line():
+    """``expect_one_line(run_cli(...), *needles)``: exit 2 with one ``brainprog: error:`` line (argparse: its
+    last line) holding every needle; returns that line."""
+    return _expect_one_line
+
+
+def _small_set(root: Path, stems=HORSES) -> Path:
+    sample = paths.sample_dir() / "weizmann_horse"
+    (root / "images").mkdir(parents=True)
+    (root / "masks").mkdir()
+    for stem in stems:
+        shutil.copy(sample / "images" / f"{stem}.jpg", root / "images")
+        shutil.copy(sample / "masks" / f"{stem}.png", root / "masks")
+    return root
+
+
+@pytest.fixture(scope="session")
+def small_set():
+    """``small_set(root, stems=HORSES)``: an image set of those shipped horses (real JPEGs, PNG masks) in ``root``."""
+    return _small_set
+
+
+def _tiny_config(path: Path, data: Path, **extra: str) -> Path:
+    sections = {
+        "top": f'name = "tiny"\nseed = 1\n{extra.pop("top", "")}',
+        "data": f'path = "{data}"\nresolution = [64, 48]\nfolds = 3\n{extra.pop("data", "")}',
+        "protocol": f"runs_per_fold = 1\ntest_folds = [0]\n{extra.pop('protocol', '')}",
+        "gp": f"population = 6\ngenerations = 1\n{extra.pop('gp', '')}",
+    }
+    assert not extra, extra
+    text = sections.pop("top") + "".join(f"\n[{name}]\n{body}" for name, body in sections.items())
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="session")
+def tiny_config():
+    """``tiny_config(path, data, top=, data=, protocol=, gp=)``: a seconds-long experiment on ``data`` written to
+    ``path`` (64x48, 6 programs x 1 generation, 3 folds, one test fold); the keywords add lines to a section."""
+    return _tiny_config
+
+
+def _root_bypasses_permissions(path: Path) -> None:
+    probe = path / ".probe"
+    try:
+        probe.write_text("x")
+    except OSError:
+        return
+    probe.unlink()
+    pytest.skip("running as root: a read-only folder is writable here")
+
+
+@pytest.fixture(scope="session")
+def root_bypasses_permissions():
+    """``root_bypasses_permissions(folder)`` skips the test when a read-only ``folder`` is still writable (root)."""
+    return _root_bypasses_permissions

@@ -10,7 +10,6 @@ import json
 import os
 
 import pytest
-from hardening import expect_one_line, run_cli, small_set, tiny_config
 
 from brainprog import paths
 from brainprog.protocol.locking import RunLock
@@ -20,7 +19,7 @@ SWAN = paths.sample_dir() / "davis2016-blackswan"
 
 
 @pytest.fixture
-def config(tmp_path):
+def config(tmp_path, small_set, tiny_config):
     return tiny_config(tmp_path / "tiny.toml", small_set(tmp_path / "set"))
 
 
@@ -31,29 +30,29 @@ def _other_experiment(folder):
     return folder
 
 
-def test_demo_respects_the_lock_of_a_live_run(tmp_path, capsys):
+def test_demo_respects_the_lock_of_a_live_run(tmp_path, run_cli, expect_one_line):
     folder = _other_experiment(tmp_path / "live")
     with RunLock(folder):
-        expect_one_line(run_cli(capsys, "demo", "--quick", "--out", folder), str(folder), "in use by a live run")
+        expect_one_line(run_cli("demo", "--quick", "--out", folder), str(folder), "in use by a live run")
     assert (folder / "notes.txt").read_text() == "mine" and (folder / "experiment.json").exists()
 
 
-def test_demo_refuses_a_folder_of_another_experiment(tmp_path, capsys):
+def test_demo_refuses_a_folder_of_another_experiment(tmp_path, run_cli, expect_one_line):
     folder = _other_experiment(tmp_path / "other")
-    expect_one_line(run_cli(capsys, "demo", "--quick", "--out", folder), str(folder), "started with seed 3")
+    expect_one_line(run_cli("demo", "--quick", "--out", folder), str(folder), "started with seed 3")
     assert sorted(p.name for p in folder.iterdir()) == ["experiment.json", "notes.txt"]
 
 
-def test_evolve_refuses_a_folder_of_another_experiment(tmp_path, config, capsys):
+def test_evolve_refuses_a_folder_of_another_experiment(tmp_path, config, run_cli, expect_one_line):
     folder = _other_experiment(tmp_path / "other")
-    expect_one_line(run_cli(capsys, "evolve", config, "--out", folder, "--quiet"), "holds an earlier experiment")
+    expect_one_line(run_cli("evolve", config, "--out", folder, "--quiet"), "holds an earlier experiment")
     assert sorted(p.name for p in folder.iterdir()) == ["experiment.json", "notes.txt"]
 
 
-def test_evolve_resume_respects_the_lock_of_a_live_run(tmp_path, config, capsys):
+def test_evolve_resume_respects_the_lock_of_a_live_run(tmp_path, config, run_cli, expect_one_line):
     folder = _other_experiment(tmp_path / "live")
     with RunLock(folder):
-        expect_one_line(run_cli(capsys, "evolve", config, "--out", folder, "--resume"), "in use by a live run")
+        expect_one_line(run_cli("evolve", config, "--out", folder, "--resume"), "in use by a live run")
     assert (folder / "notes.txt").read_text() == "mine"
 
 
@@ -69,12 +68,14 @@ def test_evolve_resume_respects_the_lock_of_a_live_run(tmp_path, config, capsys)
     ],
     ids=["absolute", "climbs", "separator", "empty", "hidden", "too-long"],
 )
-def test_a_config_name_never_becomes_a_path(tmp_path, capsys, monkeypatch, name, needle):
+def test_a_config_name_never_becomes_a_path(
+    tmp_path, monkeypatch, name, needle, run_cli, expect_one_line, small_set, tiny_config
+):
     config = tiny_config(tmp_path / "named.toml", small_set(tmp_path / "set"))
     config.write_text(config.read_text().replace('name = "tiny"', f"name = {json.dumps(name)}"))
     monkeypatch.chdir(tmp_path)
     before = set(tmp_path.parent.iterdir())
-    expect_one_line(run_cli(capsys, "evolve", config, "--quiet"), str(config), needle)
+    expect_one_line(run_cli("evolve", config, "--quiet"), str(config), needle)
     assert set(tmp_path.parent.iterdir()) == before and not (tmp_path / "results").exists()
 
 
@@ -89,11 +90,11 @@ def test_a_config_name_never_becomes_a_path(tmp_path, capsys, monkeypatch, name,
     ],
     ids=["evolve", "detect", "track", "bench-trackers", "demo"],
 )
-def test_an_empty_out_is_not_the_working_directory(tmp_path, config, capsys, monkeypatch, argv):
+def test_an_empty_out_is_not_the_working_directory(tmp_path, config, monkeypatch, argv, run_cli, expect_one_line):
     monkeypatch.chdir(tmp_path)
     before = sorted(tmp_path.iterdir())
     argv = [str(config) if a == "CONFIG" else a for a in argv]
-    expect_one_line(run_cli(capsys, *argv), "--out", "working directory")
+    expect_one_line(run_cli(*argv), "--out", "working directory")
     assert sorted(tmp_path.iterdir()) == before
 
 
@@ -117,11 +118,11 @@ def _planted(tmp_path):
     ],
     ids=["evolve-file", "evolve-folder", "detect", "track", "bench-trackers"],
 )
-def test_a_symlink_planted_in_out_is_never_followed(tmp_path, config, capsys, argv, link):
+def test_a_symlink_planted_in_out_is_never_followed(tmp_path, config, argv, link, run_cli, expect_one_line):
     out, outside = _planted(tmp_path)
     (out / link).symlink_to(outside if "." in link else tmp_path)
     argv = [str(config) if a == "CONFIG" else str(out) if a == "OUT" else a for a in argv]
-    expect_one_line(run_cli(capsys, *argv), str(out / link), "symbolic link")
+    expect_one_line(run_cli(*argv), str(out / link), "symbolic link")
     assert outside.read_text() == "keep"
 
 
@@ -148,11 +149,11 @@ def test_a_symlink_planted_in_out_is_never_followed(tmp_path, config, capsys, ar
         "bench-under-file",
     ],
 )
-def test_an_out_that_is_no_folder_is_one_line_before_any_work(tmp_path, config, capsys, argv):
+def test_an_out_that_is_no_folder_is_one_line_before_any_work(tmp_path, config, argv, run_cli, expect_one_line):
     blocker = tmp_path / "afile"
     blocker.write_text("not a folder")
     argv = [str(config) if a == "CONFIG" else a.replace("FILE", str(blocker)) for a in argv]
-    line = expect_one_line(run_cli(capsys, *argv), str(blocker))
+    line = expect_one_line(run_cli(*argv), str(blocker))
     assert "not a folder" in line or "cannot create" in line
     assert blocker.read_text() == "not a folder"
 
@@ -162,35 +163,33 @@ def test_an_out_that_is_no_folder_is_one_line_before_any_work(tmp_path, config, 
     [("FILE/x.json", "cannot create its folder"), ("DIR", "not a regular file"), ("/dev/null", "not a regular file")],
     ids=["under-a-file", "a-folder", "a-device"],
 )
-def test_an_unwritable_json_path_is_refused_before_the_work(tmp_path, capsys, target, needle):
+def test_an_unwritable_json_path_is_refused_before_the_work(tmp_path, target, needle, run_cli, expect_one_line):
     blocker = tmp_path / "afile"
     blocker.write_text("x")
     target = target.replace("FILE", str(blocker)).replace("DIR", str(tmp_path))
     out = tmp_path / "maps"
-    expect_one_line(run_cli(capsys, "detect", "--program", "itti", HORSE, "--out", out, "--json", target), needle)
+    expect_one_line(run_cli("detect", "--program", "itti", HORSE, "--out", out, "--json", target), needle)
     assert not list(out.iterdir())
 
 
-def test_export_under_a_file_is_one_line(tmp_path, capsys):
+def test_export_under_a_file_is_one_line(tmp_path, run_cli, expect_one_line):
     blocker = tmp_path / "afile"
     blocker.write_text("x")
-    expect_one_line(run_cli(capsys, "export", "table7", "--out", blocker / "p.txt"), str(blocker), "cannot write")
+    expect_one_line(run_cli("export", "table7", "--out", blocker / "p.txt"), str(blocker), "cannot write")
 
 
-def test_a_read_only_out_is_one_line(tmp_path, capsys):
+def test_a_read_only_out_is_one_line(tmp_path, run_cli, expect_one_line, root_bypasses_permissions):
     locked = tmp_path / "ro"
     locked.mkdir()
     os.chmod(locked, 0o500)
     try:
-        from hardening import root_bypasses_permissions
-
         root_bypasses_permissions(locked)
-        expect_one_line(run_cli(capsys, "detect", "--program", "itti", HORSE, "--out", locked), str(locked))
+        expect_one_line(run_cli("detect", "--program", "itti", HORSE, "--out", locked), str(locked))
     finally:
         os.chmod(locked, 0o700)
 
 
-def test_a_failed_track_rerun_leaves_the_earlier_outputs_whole(tmp_path, capsys):
+def test_a_failed_track_rerun_leaves_the_earlier_outputs_whole(tmp_path, run_cli, expect_one_line):
     """Family 6: a rerun that fails on a bad frame writes nothing into the folder (staging is discarded)."""
     import shutil
 
@@ -198,9 +197,9 @@ def test_a_failed_track_rerun_leaves_the_earlier_outputs_whole(tmp_path, capsys)
     shutil.copytree(paths.sample_dir() / "davis2016-blackswan", video)
     out = tmp_path / "out"
     argv = ("track", "--video", video, "--tracker", "open", "--out", out)
-    assert run_cli(capsys, *argv)[0] == 0
+    assert run_cli(*argv)[0] == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     last = sorted((video / "frames").iterdir())[-1]
     last.write_bytes(last.read_bytes()[:200])  # truncated JPEG: the rerun stops on it
-    expect_one_line(run_cli(capsys, *argv), "truncated")
+    expect_one_line(run_cli(*argv), "truncated")
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before

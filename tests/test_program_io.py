@@ -272,11 +272,14 @@ json_values = st.recursive(
 
 
 def _only_value_errors(data) -> None:
+    """``data`` loads as a program of four trees, or fails with a one-line ValueError."""
     try:
         with no_code_execution():
-            program_from_dict(data)
+            loaded = program_from_dict(data)
     except ValueError as exc:
         assert "\n" not in str(exc)
+    else:
+        assert len(loaded.program.trees) == 4
 
 
 @FUZZ

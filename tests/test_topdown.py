@@ -1,7 +1,6 @@
 """Top-down weighted Itti-Koch (papers/003 §4.2): the weighted stream, the e_ROI fit, the weights file, the verbs."""
 
 import json
-import warnings
 
 import numpy as np
 import pytest
@@ -94,6 +93,7 @@ def test_the_averaged_weights_are_the_mean_of_the_per_image_optima(horses):
 
 
 def test_the_numpy_context_network_predicts_what_scikit_learn_predicts(horses):
+    from sklearn.exceptions import ConvergenceWarning
     from sklearn.neural_network import MLPRegressor
 
     from brainprog.ads import topdown
@@ -110,8 +110,7 @@ def test_the_numpy_context_network_predicts_what_scikit_learn_predicts(horses):
         random_state=3,
     )
     scale = np.where(contexts.std(axis=0) > 1e-12, contexts.std(axis=0), 1.0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the ConvergenceWarning fit_context_network records instead
+    with pytest.warns(ConvergenceWarning):  # which fit_context_network records instead
         reference.fit((contexts - contexts.mean(axis=0)) / scale, np.stack([f.log_weights for f in fits]))
     expected = np.clip(reference.predict((contexts - contexts.mean(axis=0)) / scale), -5, 5)
     np.testing.assert_allclose([network.log_weights(c) for c in contexts], expected, rtol=1e-9, atol=1e-12)

@@ -80,11 +80,8 @@ def test_davis_folder_streams_frames_and_masks(tmp_path):
     assert len(list(source)) == 4 and source.skipped == 0  # iterable again
 
 
-def test_shared_davis_sequence_opens():
-    shared = Path(__file__).resolve().parents[2] / "shared" / "data" / "videos"
-    if not shared.is_dir():
-        pytest.skip("../shared/data not available")
-    source = open_video(shared / "davis2016-car-shadow")
+def test_shared_davis_sequence_opens(shared_data):
+    source = open_video(shared_data / "videos" / "davis2016-car-shadow")
     assert len(source) == 40 and source.size == (854, 480)
 
 
