@@ -84,6 +84,20 @@ def test_cli_reports_config_errors_in_one_line_with_exit_2(tmp_path, capsys):
     assert err.count("\n") == 0 and str(path) in err and "gp.generations" in err
 
 
+def test_the_pixel_classifier_is_trained_where_set_or_where_the_evolution_dwarfs_it():
+    from brainprog.protocol.config import PIXEL_CLASSIFIER_PROGRAMS, config_from_dict
+
+    small = {"protocol": {"runs_per_fold": 1}, "gp": {"population": 30, "generations": 15}}
+    assert config_from_dict(small).programs_per_fold() == 480 and not config_from_dict(small).pixel_classifier()
+    assert config_from_dict(small | {"protocol": {"runs_per_fold": 1, "pixel_classifier": True}}).pixel_classifier()
+    default = config_from_dict({})
+    assert default.programs_per_fold() == 6 * 30 * 31 >= PIXEL_CLASSIFIER_PROGRAMS and default.pixel_classifier()
+    islands = config_from_dict({"gp": {"islands": 2}, "protocol": {"pixel_classifier": False}})
+    assert islands.programs_per_fold() == 2 * default.programs_per_fold() and not islands.pixel_classifier()
+    with pytest.raises(ConfigError, match="protocol.pixel_classifier must be bool, got 'yes'"):
+        config_from_dict({"protocol": {"pixel_classifier": "yes"}})
+
+
 def test_resolved_config_round_trips():
     from brainprog.protocol.config import config_from_dict
 

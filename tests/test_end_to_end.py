@@ -2,6 +2,7 @@
 
 import json
 
+import pandas as pd
 import pytest
 
 from brainprog.cli import main
@@ -23,10 +24,11 @@ generations = 3
 """
 
 
-def _evolve(tmp_path, name: str, jobs: int, sample_dir, *, pixel_classifier: bool = True) -> ResultsFolder:
+def _evolve(tmp_path, name: str, jobs: int, sample_dir, *, protocol: str = "") -> ResultsFolder:
+    """TINY (``protocol``: lines added to its protocol table) run by the CLI into ``tmp_path/name``."""
     config = tmp_path / f"{name}.toml"
     text = TINY.replace("{horses}", str(sample_dir / "weizmann_horse"))
-    config.write_text(text if pixel_classifier else text.replace("[protocol]", "[protocol]\npixel_classifier = false"))
+    config.write_text(text.replace("[protocol]", f"[protocol]\n{protocol}"))
     out = tmp_path / name
     assert main(["evolve", str(config), "--out", str(out), "--jobs", str(jobs), "--quiet"]) == 0
     return ResultsFolder(out)
@@ -35,7 +37,8 @@ def _evolve(tmp_path, name: str, jobs: int, sample_dir, *, pixel_classifier: boo
 def test_a_tiny_experiment_end_to_end_is_reproducible(tmp_path, sample_dir):
     """Every file of the layout is written, and the same config and seed give the same programs and
     numbers with one process and with two."""
-    one, two = _evolve(tmp_path, "one", 1, sample_dir), _evolve(tmp_path, "two", 2, sample_dir)
+    trained = "pixel_classifier = true"
+    one, two = (_evolve(tmp_path, name, jobs, sample_dir, protocol=trained) for name, jobs in (("one", 1), ("two", 2)))
     for name in ("experiment.json", "folds.csv", "results.csv", "results.md", "baselines.csv", "usage.csv"):
         assert (one.root / name).is_file(), name
     runs = one.runs()
@@ -50,14 +53,17 @@ def test_a_tiny_experiment_end_to_end_is_reproducible(tmp_path, sample_dir):
         assert (a.folder / "best.txt").read_text() == (b.folder / "best.txt").read_text()
     baselines = json.loads((one.root / "fold0" / "baselines.json").read_text())
     assert 0.0 < baselines["pixel_classifier_test_f"] <= 1.0 and 0.0 < baselines["itti_test_f"] <= 1.0
+    assert set(pd.read_csv(one.root / "results.csv").baselines) == {"itti ellipse pixel_classifier"}
     handed_on = one.handed_on()
     assert handed_on.group == "all" and (one.root / "best.json").read_text() == handed_on.program.read_text()
 
 
 def test_score_of_a_run_on_its_test_fold_equals_the_recorded_test_f(tmp_path, sample_dir):
-    folder = _evolve(tmp_path, "scored", 2, sample_dir, pixel_classifier=False)
+    folder = _evolve(tmp_path, "scored", 2, sample_dir)  # a job this small does not train the pixel classifier
     baselines = json.loads((folder.root / "fold0" / "baselines.json").read_text())
     assert "pixel_classifier_test_f" not in baselines and 0.0 < baselines["ellipse_test_f"] <= 1.0
+    assert set(pd.read_csv(folder.root / "results.csv").baselines) == {"itti ellipse"}
+    assert "pixel classifier was not trained" in (folder.root / "results.md").read_text()
     for record in folder.runs():
         result = tmp_path / f"fold{record.group}.json"
         argv = ["score", "--program", str(record.program), "--images", str(sample_dir / "weizmann_horse")]

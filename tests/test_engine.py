@@ -193,12 +193,20 @@ def test_resuming_a_finished_experiment_adds_to_its_wall_time(tmp_path, sample_d
     assert again["wall_seconds"] == pytest.approx(first["wall_seconds"] + resumed, abs=0.02)
 
 
-def test_resume_refuses_another_seed_or_config(tmp_path, sample_dir):
+def test_resume_refuses_another_seed_or_config_and_an_unset_pixel_classifier_yields(tmp_path, sample_dir, capsys):
+    from brainprog.cli import main
+
     config = _tiny_config(tmp_path, sample_dir, generations=1)
     out = tmp_path / "out"
-    subprocess.run(_evolve_cmd(config, out), check=True, capture_output=True)
-    other_seed = subprocess.run(_evolve_cmd(config, out, "--resume", "--seed", "4"), capture_output=True, text=True)
-    assert other_seed.returncode == 2 and "started with seed 3" in other_seed.stderr
-    config.write_text(config.read_text().replace("population = 8", "population = 9"))
-    other_config = subprocess.run(_evolve_cmd(config, out, "--resume"), capture_output=True, text=True)
-    assert other_config.returncode == 2 and "different config" in other_config.stderr
+    argv = ["evolve", str(config), "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    assert main([*argv, "--resume", "--seed", "4"]) == 2 and "started with seed 3" in capsys.readouterr().err
+    record = json.loads((out / "experiment.json").read_text())
+    assert record["config"]["protocol"]["pixel_classifier"] is None
+    record["config"]["protocol"]["pixel_classifier"] = True  # as recorded when it defaulted to true
+    (out / "experiment.json").write_text(json.dumps(record))
+    assert main([*argv, "--resume"]) == 0, capsys.readouterr().err  # unset yields to the recorded value
+    text = config.read_text()
+    for changed in (text.replace("[protocol]", "[protocol]\npixel_classifier = false"), text.replace("= 8", "= 9")):
+        config.write_text(changed)
+        assert main([*argv, "--resume"]) == 2 and "different config" in capsys.readouterr().err

@@ -292,7 +292,7 @@ def test_an_experiment_with_every_lever_reports_metrics_and_hands_on_its_program
     handed = load_program_file(out / "best.json")
     assert handed.params.proto_threshold == final["proto_threshold"]
     assert (out / "best.txt").exists() and (out / "best.py").exists()
-    assert "pixel_classifier_test_f" in pd.read_csv(out / "baselines.csv").columns
+    assert set(table.baselines) == {"itti ellipse"}  # too small a job for the pixel classifier
 
 
 def test_resume_after_sigkill_with_islands_lexicase_and_thresholds(tmp_path, sample_dir, run_killed):

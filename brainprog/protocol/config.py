@@ -75,6 +75,12 @@ class DataConfig:
         return expand_shared(self.path).absolute()
 
 
+PIXEL_CLASSIFIER_PROGRAMS = 3000
+"""Programs a test fold's evolution scores from which an unset ``protocol.pixel_classifier`` trains the classifier:
+its training (features of every training image, a 20-tree forest) takes about as long as scoring 500 programs
+on that fold, so from here on it adds at most a sixth to the job (benchmarks/baselines_wait.py)."""
+
+
 @dataclass(frozen=True)
 class ProtocolConfig:
     """Cross-validation: which test folds to run, and how many independent runs per fold."""
@@ -84,8 +90,9 @@ class ProtocolConfig:
     runs_per_fold: int = 6
     final_runs: int = 0
     """Extra runs trained on every item (no test set): the programs to deploy, in OUT/all/."""
-    pixel_classifier: bool = True
-    """Train and score the pixel-classifier baseline on every fold (Itti-Koch and the ellipse always are)."""
+    pixel_classifier: bool | None = None
+    """Train and score the pixel-classifier baseline on every test fold (Itti-Koch and the ellipse always are):
+    true, false, or unset: only where it costs little beside the evolution (see :meth:`RunConfig.pixel_classifier`)."""
 
     def __post_init__(self):
         _at_least("protocol.runs_per_fold", self.runs_per_fold, 1)
@@ -295,6 +302,18 @@ class RunConfig:
                 f"gives folds 0..{self.data.folds - 1}"
             )
 
+    def pixel_classifier(self) -> bool:
+        """Whether the pixel classifier is trained: ``protocol.pixel_classifier`` when set, else whether each test
+        fold's evolution scores at least :data:`PIXEL_CLASSIFIER_PROGRAMS` programs."""
+        if self.protocol.pixel_classifier is not None:
+            return self.protocol.pixel_classifier
+        return self.programs_per_fold() >= PIXEL_CLASSIFIER_PROGRAMS
+
+    def programs_per_fold(self) -> int:
+        """Programs one test fold's runs score: runs x islands x population x (generations + 1)."""
+        gp = self.gp
+        return self.protocol.runs_per_fold * gp.islands * gp.population * (gp.generations + 1)
+
     def as_dict(self) -> dict:
         return _to_plain(dataclasses.asdict(self))
 
@@ -366,6 +385,8 @@ def _coerce(raw, hint, name):
         return tuple(raw)
     if hint is bool or hint is str:
         ok = isinstance(raw, hint)
+    elif text == "bool | None":
+        ok = raw is None or isinstance(raw, bool)
     elif hint is int or text == "int | None":
         ok = (isinstance(raw, int) and not isinstance(raw, bool)) or (raw is None and "None" in text)
     elif hint is float:

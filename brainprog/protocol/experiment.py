@@ -240,11 +240,16 @@ class Experiment:
                 f"started with seed {recorded_seed}"
             )
         # Compared as configs, so that a key added since with its default (gp.objectives) is no difference;
-        # where the job runs (the cluster table) is no difference either.
-        recorded = {key: value for key, value in earlier["config"].items() if key != "cluster"}
-        if _recorded_config(recorded) != dataclasses.replace(self.config, seed=recorded_seed, cluster=ClusterConfig()):
+        # where the job runs (the cluster table) is no difference either. An unset protocol.pixel_classifier
+        # yields to the recorded one (experiments from when it defaulted to true).
+        recorded = _recorded_config({key: value for key, value in earlier["config"].items() if key != "cluster"})
+        config = dataclasses.replace(self.config, seed=recorded_seed)
+        if config.protocol.pixel_classifier is None and recorded is not None:
+            protocol = dataclasses.replace(config.protocol, pixel_classifier=recorded.protocol.pixel_classifier)
+            config = dataclasses.replace(config, protocol=protocol)
+        if recorded != dataclasses.replace(config, cluster=ClusterConfig()):
             raise RunDirError(f"{self.out}: --resume with a different config than the one recorded")
-        self.config = dataclasses.replace(self.config, seed=earlier["config"]["seed"])
+        self.config = config
         return earlier
 
     def _check_same_data(self, dataset: ImageSet) -> None:
@@ -308,7 +313,7 @@ class Experiment:
             scores = baseline_scores(
                 test,
                 self.config.ads,
-                train=train if self.config.protocol.pixel_classifier else None,
+                train=train if self.config.pixel_classifier() else None,
                 seed=self.config.seed,
                 jobs=self.jobs,
             )
@@ -460,9 +465,10 @@ class Experiment:
         runs = self.folder.runs()
         rows = [{k: r.summary.get(k) for k in columns + METRIC_COLUMNS} for r in runs]
         table = pd.DataFrame(rows).sort_values(["fold", "run"])
+        baselines = self._baseline_table()
+        table["baselines"] = table["fold"].map(baselines.set_index("fold").apply(scored_baselines, axis=1))
         table.to_csv(self.out / "results.csv", index=False)
         final = [r.summary for r in self.folder.runs(final=True)]
-        baselines = self._baseline_table()
         text = results_markdown(table, baselines) + metrics_markdown(table, baselines) + baselines_markdown(baselines)
         if final:
             text += (
@@ -499,6 +505,13 @@ METRIC_COLUMNS = (
     "stopped",
 )
 """Per-run columns of results.csv beyond papers/001's (see :func:`run_metrics`)."""
+
+
+def scored_baselines(record: pd.Series) -> str:
+    """The baselines a fold's record scored, named as in its columns: ``"itti ellipse pixel_classifier"``."""
+    return " ".join(
+        key.removesuffix("_test_f") for key, value in record.items() if key.endswith("_test_f") and pd.notna(value)
+    )
 
 
 def run_metrics(best, test_metrics) -> dict:

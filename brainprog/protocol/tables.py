@@ -10,6 +10,7 @@ from deap import gp
 
 from brainprog.evolution.engine import STAT_COLUMNS
 from brainprog.programs.trees import KIND_NAMES, is_constant
+from brainprog.protocol.config import PIXEL_CLASSIFIER_PROGRAMS
 
 
 def usage_table(programs: list) -> pd.DataFrame:
@@ -133,7 +134,11 @@ def metrics_markdown(table: pd.DataFrame, baselines: pd.DataFrame) -> str:
 def baselines_markdown(baselines: pd.DataFrame) -> str:
     """Per test fold: the three baselines' test F (the pixel classifier's as a plain mask F) and its ms/image."""
     if "pixel_classifier_test_f" not in baselines:
-        return ""
+        return (
+            "\nThe pixel classifier was not trained (protocol.pixel_classifier = false, or unset on a job scoring "
+            f"fewer than {PIXEL_CLASSIFIER_PROGRAMS} programs per test fold); protocol.pixel_classifier = true "
+            "trains it.\n"
+        )
     lines = [
         "",
         "Baselines on the test folds (pixel classifier: scikit-image multiscale features + random forest trained "
