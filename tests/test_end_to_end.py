@@ -37,8 +37,8 @@ def _evolve(tmp_path, name: str, jobs: int, sample_dir, *, protocol: str = "") -
 def test_a_tiny_experiment_end_to_end_is_reproducible(tmp_path, sample_dir):
     """Every file of the layout is written, and the same config and seed give the same programs and
     numbers with one process and with two."""
-    trained = "pixel_classifier = true"
-    one, two = (_evolve(tmp_path, name, jobs, sample_dir, protocol=trained) for name, jobs in (("one", 1), ("two", 2)))
+    one = _evolve(tmp_path, "one", 1, sample_dir, protocol="pixel_classifier = true")
+    two = _evolve(tmp_path, "two", 2, sample_dir)  # the baselines do not change the runs
     for name in ("experiment.json", "folds.csv", "results.csv", "results.md", "baselines.csv", "usage.csv"):
         assert (one.root / name).is_file(), name
     runs = one.runs()

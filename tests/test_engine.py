@@ -182,11 +182,13 @@ def test_usage_table_counts_only_trees_the_efi_reads():
 
 
 def test_resuming_a_finished_experiment_adds_to_its_wall_time(tmp_path, sample_dir):
+    from brainprog.cli import main
+
     config = _tiny_config(tmp_path, sample_dir, generations=1)
     out = tmp_path / "out"
-    subprocess.run(_evolve_cmd(config, out), check=True, capture_output=True)
+    assert main(_evolve_cmd(config, out)[3:]) == 0
     first = json.loads((out / "experiment.json").read_text())
-    subprocess.run(_evolve_cmd(config, out, "--resume"), check=True, capture_output=True)
+    assert main(_evolve_cmd(config, out, "--resume")[3:]) == 0
     again = json.loads((out / "experiment.json").read_text())
     resumed = again["finished"] - again["started"]
     assert first["wall_seconds"] > 0  # so that the sum below holds only if that session is counted

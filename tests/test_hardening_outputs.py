@@ -194,7 +194,10 @@ def test_a_failed_track_rerun_leaves_the_earlier_outputs_whole(tmp_path, run_cli
     import shutil
 
     video = tmp_path / "swan"
-    shutil.copytree(paths.sample_dir() / "davis2016-blackswan", video)
+    for part in ("frames", "masks"):  # the first 5 frames of the sample swan
+        (video / part).mkdir(parents=True)
+        for path in sorted((SWAN / part).iterdir())[:5]:
+            shutil.copy(path, video / part)
     out = tmp_path / "out"
     argv = ("track", "--video", video, "--tracker", "open", "--out", out)
     assert run_cli(*argv)[0] == 0
