@@ -180,11 +180,11 @@ def _evolve_cmd(config, out, *extra):
 def test_the_front_and_the_cost_model_survive_sigkill_and_resume_exactly(tmp_path, sample_dir, capsys, run_killed):
     config = tmp_path / "pareto.toml"
     config.write_text(CONFIG.replace("{sample}", str(sample_dir / "weizmann_horse")))
-    whole = tmp_path / "whole"
-    subprocess.run(_evolve_cmd(config, whole), check=True, capture_output=True)
-    killed = tmp_path / "killed"
-    killed.mkdir()
-    (killed / "cost_model.json").write_text((whole / "cost_model.json").read_text())  # the same timings
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    for out in (whole, killed):  # the recorded timings: both predict the same, and nothing is timed here
+        out.mkdir()
+        (out / "cost_model.json").write_text(RECORDED_MODEL.read_text())
+    subprocess.run(_evolve_cmd(config, whole, "--resume"), check=True, capture_output=True)
     checkpoint = killed / "fold1" / "run0" / "checkpoint.json"
     run_killed(_evolve_cmd(config, killed, "--resume"), checkpoints=3)
     assert json.loads(checkpoint.read_text())["generation"] == 2
