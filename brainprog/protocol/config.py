@@ -77,8 +77,8 @@ class DataConfig:
 
 PIXEL_CLASSIFIER_PROGRAMS = 3000
 """Programs a test fold's evolution scores from which an unset ``protocol.pixel_classifier`` trains the classifier:
-its training (features of every training image, a 20-tree forest) takes about as long as scoring 500 programs
-on that fold, so from here on it adds at most a sixth to the job (benchmarks/baselines_wait.py)."""
+its training and scoring (features of every image, a 20-tree forest) take about as long as scoring 800 programs
+on that fold, so from here on it adds at most about a quarter to the job (benchmarks/baselines_wait.py)."""
 
 
 @dataclass(frozen=True)
