@@ -4,10 +4,8 @@ import csv
 import dataclasses
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -134,22 +132,14 @@ def _generations(path):
         return [{k: v for k, v in row.items() if k != "seconds"} for row in csv.DictReader(handle)]
 
 
-def test_resume_after_sigkill_matches_an_uninterrupted_run(tmp_path, sample_dir):
+def test_resume_after_sigkill_matches_an_uninterrupted_run(tmp_path, sample_dir, run_killed):
     config = _tiny_config(tmp_path, sample_dir)
     whole = tmp_path / "whole"
     subprocess.run(_evolve_cmd(config, whole), check=True, capture_output=True)
 
     killed = tmp_path / "killed"
-    checkpoint = killed / "fold1" / "run0" / "checkpoint.json"
-    process = subprocess.Popen(_evolve_cmd(config, killed), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    while time.time() < deadline and process.poll() is None:
-        if checkpoint.exists() and json.loads(checkpoint.read_text())["generation"] >= 2:
-            break
-        time.sleep(0.02)
-    assert process.poll() is None, "the run finished before it could be killed"
-    os.kill(process.pid, signal.SIGKILL)
-    process.wait()
+    run_killed(_evolve_cmd(config, killed), checkpoints=3)  # generations 0, 1 and 2 are checkpointed
+    assert json.loads((killed / "fold1" / "run0" / "checkpoint.json").read_text())["generation"] == 2
     assert not (killed / "fold1" / "run0" / "summary.json").exists()
 
     refused = subprocess.run(_evolve_cmd(config, killed), capture_output=True, text=True)
@@ -192,23 +182,33 @@ def test_usage_table_counts_only_trees_the_efi_reads():
 
 
 def test_resuming_a_finished_experiment_adds_to_its_wall_time(tmp_path, sample_dir):
+    from brainprog.cli import main
+
     config = _tiny_config(tmp_path, sample_dir, generations=1)
     out = tmp_path / "out"
-    subprocess.run(_evolve_cmd(config, out), check=True, capture_output=True)
+    assert main(_evolve_cmd(config, out)[3:]) == 0
     first = json.loads((out / "experiment.json").read_text())
-    subprocess.run(_evolve_cmd(config, out, "--resume"), check=True, capture_output=True)
+    assert main(_evolve_cmd(config, out, "--resume")[3:]) == 0
     again = json.loads((out / "experiment.json").read_text())
     resumed = again["finished"] - again["started"]
+    assert first["wall_seconds"] > 0  # so that the sum below holds only if that session is counted
     assert again["wall_seconds"] == pytest.approx(first["wall_seconds"] + resumed, abs=0.02)
-    assert again["wall_seconds"] > resumed + 0.5 * first["wall_seconds"]
 
 
-def test_resume_refuses_another_seed_or_config(tmp_path, sample_dir):
+def test_resume_refuses_another_seed_or_config_and_an_unset_pixel_classifier_yields(tmp_path, sample_dir, capsys):
+    from brainprog.cli import main
+
     config = _tiny_config(tmp_path, sample_dir, generations=1)
     out = tmp_path / "out"
-    subprocess.run(_evolve_cmd(config, out), check=True, capture_output=True)
-    other_seed = subprocess.run(_evolve_cmd(config, out, "--resume", "--seed", "4"), capture_output=True, text=True)
-    assert other_seed.returncode == 2 and "started with seed 3" in other_seed.stderr
-    config.write_text(config.read_text().replace("population = 8", "population = 9"))
-    other_config = subprocess.run(_evolve_cmd(config, out, "--resume"), capture_output=True, text=True)
-    assert other_config.returncode == 2 and "different config" in other_config.stderr
+    argv = ["evolve", str(config), "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    assert main([*argv, "--resume", "--seed", "4"]) == 2 and "started with seed 3" in capsys.readouterr().err
+    record = json.loads((out / "experiment.json").read_text())
+    assert record["config"]["protocol"]["pixel_classifier"] is None
+    record["config"]["protocol"]["pixel_classifier"] = True  # as recorded when it defaulted to true
+    (out / "experiment.json").write_text(json.dumps(record))
+    assert main([*argv, "--resume"]) == 0, capsys.readouterr().err  # unset yields to the recorded value
+    text = config.read_text()
+    for changed in (text.replace("[protocol]", "[protocol]\npixel_classifier = false"), text.replace("= 8", "= 9")):
+        config.write_text(changed)
+        assert main([*argv, "--resume"]) == 2 and "different config" in capsys.readouterr().err

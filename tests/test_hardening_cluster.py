@@ -15,7 +15,6 @@ import sys
 import time
 
 import pytest
-from hardening import expect_one_line, run_cli
 from test_cluster import LocalCluster, _config
 
 pytest.importorskip("distributed")
@@ -35,14 +34,16 @@ pytest.importorskip("distributed")
     ],
     ids=["garbage", "empty", "no-address", "a-list", "a-number", "no-scheme", "not-utf8", "a-folder"],
 )
-def test_a_scheduler_file_without_an_address_is_one_line(sample_dir, tmp_path, capsys, content, needle):
+def test_a_scheduler_file_without_an_address_is_one_line(
+    expect_one_line, run_cli, sample_dir, tmp_path, capsys, content, needle
+):
     config = tmp_path / "c.yaml"
     config.write_text(json.dumps(_config(sample_dir)))
     scheduler = tmp_path / "scheduler.json"
     scheduler.mkdir() if content == "FOLDER" else scheduler.write_bytes(content)
     out = tmp_path / "o"
     argv = ["evolve", config, "--out", out, "--quiet", "--scheduler-file", scheduler]
-    expect_one_line(run_cli(capsys, *argv), str(scheduler), needle)
+    expect_one_line(run_cli(*argv), str(scheduler), needle)
     assert not out.exists()
 
 

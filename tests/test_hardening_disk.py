@@ -11,7 +11,6 @@ import subprocess
 import sys
 
 import pytest
-from hardening import expect_one_line, run_cli, small_set, tiny_config
 
 from brainprog import paths
 
@@ -72,23 +71,27 @@ VERBS = {
 
 
 @pytest.mark.parametrize("verb", list(VERBS))
-def test_a_full_disk_is_one_line_naming_the_file(disk, finished_track, tmp_path, capsys, verb):
+def test_a_full_disk_is_one_line_naming_the_file(
+    expect_one_line, run_cli, small_set, tiny_config, disk, finished_track, tmp_path, capsys, verb
+):
     config = tiny_config(tmp_path / "tiny.toml", small_set(tmp_path / "set"))
     _fill(disk)
     argv = [str(a).replace("DISK", str(disk)).replace("TRACK", str(finished_track)) for a in VERBS[verb]]
     argv = [str(config) if a == "CONFIG" else a for a in argv]
-    line = expect_one_line(run_cli(capsys, *argv), "No space left on device")
+    line = expect_one_line(run_cli(*argv), "No space left on device")
     assert line.startswith(f"brainprog: error: {disk}/"), line
 
 
-def test_an_evolution_stopped_by_a_full_disk_continues_with_resume(disk, tmp_path, capsys):
+def test_an_evolution_stopped_by_a_full_disk_continues_with_resume(
+    expect_one_line, run_cli, small_set, tiny_config, disk, tmp_path, capsys
+):
     config = tiny_config(tmp_path / "tiny.toml", small_set(tmp_path / "set"))
     _fill(disk, leave=96 * 1024)
     out = disk / "e"
-    line = expect_one_line(run_cli(capsys, "evolve", config, "--out", out, "--quiet"), "No space left on device")
+    line = expect_one_line(run_cli("evolve", config, "--out", out, "--quiet"), "No space left on device")
     assert line.startswith(f"brainprog: error: {out}/"), line
     assert not (out / ".lock").exists() and not list(out.rglob("*.tmp"))
     (disk / "filler").unlink()
-    code, lines = run_cli(capsys, "evolve", config, "--out", out, "--quiet", "--resume")
+    code, lines = run_cli("evolve", config, "--out", out, "--quiet", "--resume")
     assert code == 0, lines
     assert (out / "results.csv").is_file()

@@ -12,7 +12,6 @@ import sys
 
 import cv2
 import pytest
-from hardening import small_set, tiny_config
 
 from brainprog import paths
 
@@ -50,7 +49,7 @@ def video(tmp_path_factory) -> bytes:
 
 @pytest.mark.parametrize("keep", [60, 100, 200, -20, -5], ids=["header", "in-ihdr", "in-idat", "no-iend", "cut-iend"])
 @pytest.mark.parametrize("which", ["mask", "image"])
-def test_a_truncated_png_is_one_line(tmp_path, keep, which):
+def test_a_truncated_png_is_one_line(small_set, tmp_path, keep, which):
     data = small_set(tmp_path / "set", stems=("horse001", "horse011"))
     if which == "image":
         image = cv2.imread(str(data / "images" / "horse011.jpg"))
@@ -64,7 +63,7 @@ def test_a_truncated_png_is_one_line(tmp_path, keep, which):
     _one_line(_stderr("score", "--images", data), target, "")
 
 
-def test_an_evolution_on_a_truncated_png_is_one_line(tmp_path):
+def test_an_evolution_on_a_truncated_png_is_one_line(small_set, tiny_config, tmp_path):
     data = small_set(tmp_path / "set")
     mask = data / "masks" / "horse034.png"
     mask.write_bytes(mask.read_bytes()[:200])

@@ -10,7 +10,6 @@ import json
 import shutil
 
 import pytest
-from hardening import expect_one_line, run_cli, small_set, tiny_config
 
 from brainprog.cli.main import main
 
@@ -18,7 +17,7 @@ FRONT = "fold0/run0/front.csv"
 
 
 @pytest.fixture(scope="module")
-def evolved(tmp_path_factory):
+def evolved(small_set, tiny_config, tmp_path_factory):
     """Two finished two-objective experiments: the one picked from, and another beside it."""
     root = tmp_path_factory.mktemp("pick")
     data = small_set(root / "set")
@@ -48,8 +47,8 @@ def _edit(out, line, column, value):
     return path
 
 
-def test_pick_picks_from_a_whole_front(out, capsys):
-    code, _ = run_cli(capsys, "pick", out, "--fps", "1", "--json", out.parent / "p.json")
+def test_pick_picks_from_a_whole_front(run_cli, out, capsys):
+    code, _ = run_cli("pick", out, "--fps", "1", "--json", out.parent / "p.json")
     assert code == 0 and json.loads((out.parent / "p.json").read_text())["picked"]["program"].startswith("fold0/")
 
 
@@ -67,17 +66,17 @@ def test_pick_picks_from_a_whole_front(out, capsys):
     ],
     ids=["climbs", "climbs-from-front", "absolute", "missing", "hidden", "not-json", "outside-front", "empty"],
 )
-def test_a_member_path_outside_its_front_folder_is_refused(out, capsys, program, needle):
+def test_a_member_path_outside_its_front_folder_is_refused(expect_one_line, run_cli, out, capsys, program, needle):
     program = program.replace("ABSOLUTE", str(out.parent / "other" / "fold0" / "run0" / "front" / "m00.json"))
     path = _edit(out, 2, "program", program)
-    expect_one_line(run_cli(capsys, "pick", out, "--fps", "1"), str(path), "line 2", needle)
+    expect_one_line(run_cli("pick", out, "--fps", "1"), str(path), "line 2", needle)
 
 
-def test_a_member_that_is_a_link_is_refused(out, capsys):
+def test_a_member_that_is_a_link_is_refused(expect_one_line, run_cli, out, capsys):
     member = out / "fold0" / "run0" / "front" / "m00.json"
     member.unlink()
     member.symlink_to(out.parent / "other" / "fold0" / "run0" / "front" / "m00.json")
-    expect_one_line(run_cli(capsys, "pick", out, "--fps", "1"), str(out / FRONT), "symbolic link")
+    expect_one_line(run_cli("pick", out, "--fps", "1"), str(out / FRONT), "symbolic link")
 
 
 @pytest.mark.parametrize(
@@ -85,13 +84,13 @@ def test_a_member_that_is_a_link_is_refused(out, capsys):
     [("test_f", "nan"), ("test_f", ""), ("train_f", "inf"), ("predicted_ms", "fast"), ("nodes", "")],
     ids=["nan", "empty-test-f", "inf", "word", "empty-nodes"],
 )
-def test_a_score_that_is_no_finite_number_is_refused(out, capsys, column, value):
+def test_a_score_that_is_no_finite_number_is_refused(expect_one_line, run_cli, out, capsys, column, value):
     path = _edit(out, 2, column, value)
-    expect_one_line(run_cli(capsys, "pick", out, "--fps", "1"), str(path), "line 2", column, "not a finite number")
+    expect_one_line(run_cli("pick", out, "--fps", "1"), str(path), "line 2", column, "not a finite number")
 
 
 @pytest.mark.parametrize("how", ["short-row", "cut-mid-line", "empty", "header-only-cut"])
-def test_a_cut_short_front_is_refused(out, capsys, how):
+def test_a_cut_short_front_is_refused(expect_one_line, run_cli, out, capsys, how):
     path = out / FRONT
     text = path.read_text()
     if how == "short-row":
@@ -103,20 +102,20 @@ def test_a_cut_short_front_is_refused(out, capsys, how):
     else:
         text = text.splitlines()[0][:20]
     path.write_text(text)
-    expect_one_line(run_cli(capsys, "pick", out, "--fps", "1"), str(path))
+    expect_one_line(run_cli("pick", out, "--fps", "1"), str(path))
 
 
-def test_a_front_without_a_column_is_refused(out, capsys):
+def test_a_front_without_a_column_is_refused(expect_one_line, run_cli, out, capsys):
     path = out / FRONT
     lines = [",".join(line.split(",")[:-1]) for line in path.read_text().splitlines()]
     path.write_text("\n".join(lines) + "\n")
-    expect_one_line(run_cli(capsys, "pick", out, "--fps", "1"), str(path), "without the column 'program'")
+    expect_one_line(run_cli("pick", out, "--fps", "1"), str(path), "without the column 'program'")
 
 
 @pytest.mark.parametrize("how", ["folder", "missing"])
-def test_a_front_that_is_no_file_is_refused(out, capsys, how):
+def test_a_front_that_is_no_file_is_refused(expect_one_line, run_cli, out, capsys, how):
     path = out / FRONT
     path.unlink()
     if how == "folder":
         path.mkdir()
-    expect_one_line(run_cli(capsys, "pick", out, "--fps", "1"), str(path), "folder" if how == "folder" else "no such")
+    expect_one_line(run_cli("pick", out, "--fps", "1"), str(path), "folder" if how == "folder" else "no such")

@@ -13,12 +13,11 @@ import shutil
 import cv2
 import pandas as pd
 import pytest
-from hardening import expect_one_line, run_cli, small_set, tiny_config
 
 from brainprog.cli.main import main
 
 
-def _two_folds(root, seed=1):
+def _two_folds(small_set, tiny_config, root, seed=1):
     config = tiny_config(root / "tiny.toml", small_set(root / "set"))
     config.write_text(
         config.read_text().replace("test_folds = [0]", "test_folds = [0, 1]").replace("seed = 1", f"seed = {seed}")
@@ -27,19 +26,19 @@ def _two_folds(root, seed=1):
 
 
 @pytest.fixture(scope="module")
-def finished(tmp_path_factory):
+def finished(small_set, tiny_config, tmp_path_factory):
     """A finished experiment over folds 0 and 1 (seed 1), copied by each test that changes it."""
     root = tmp_path_factory.mktemp("resume")
-    config = _two_folds(root)
+    config = _two_folds(small_set, tiny_config, root)
     assert main(["evolve", str(config), "--out", str(root / "out"), "--quiet"]) == 0
     return root
 
 
 @pytest.fixture(scope="module")
-def other(tmp_path_factory):
+def other(small_set, tiny_config, tmp_path_factory):
     """Another finished experiment on the same images (seed 3), to take files from."""
     root = tmp_path_factory.mktemp("other")
-    config = _two_folds(root, seed=3)
+    config = _two_folds(small_set, tiny_config, root, seed=3)
     assert main(["evolve", str(config), "--out", str(root / "out"), "--quiet"]) == 0
     return root / "out"
 
@@ -61,8 +60,8 @@ def copy(finished, tmp_path):
     shutil.copytree(tmp_path / "set-backup", finished / "set")
 
 
-def _resume(capsys, config, out, *extra):
-    return run_cli(capsys, "evolve", config, "--out", out, "--resume", "--quiet", *extra)
+def _resume(run_cli, config, out, *extra):
+    return run_cli("evolve", config, "--out", out, "--resume", "--quiet", *extra)
 
 
 def _files(out):
@@ -78,12 +77,12 @@ def _flip(image):
     cv2.imwrite(str(image), cv2.flip(cv2.imread(str(image)), 1))  # same name and size, other pixels
 
 
-def test_changed_images_with_the_stacks_deleted_are_refused(finished, copy, capsys):
+def test_changed_images_with_the_stacks_deleted_are_refused(run_cli, expect_one_line, finished, copy, capsys):
     config, out = copy
     _flip(finished / "set" / "images" / "horse001.jpg")
     shutil.rmtree(out / "stacks")
     before = _files(out)
-    expect_one_line(_resume(capsys, config, out), str(out), "data in", "changed")
+    expect_one_line(_resume(run_cli, config, out), str(out), "data in", "changed")
     assert _files(out) == before
 
 
@@ -98,35 +97,37 @@ def test_changed_images_with_the_stacks_deleted_are_refused(finished, copy, caps
     ],
     ids=["population", "seed", "generations", "resolution", "folds"],
 )
-def test_a_resume_without_experiment_json_under_another_config_is_refused(copy, capsys, edit, needle):
+def test_a_resume_without_experiment_json_under_another_config_is_refused(
+    run_cli, expect_one_line, copy, capsys, edit, needle
+):
     config, out = copy
     (out / "experiment.json").unlink()
     config.write_text(config.read_text().replace(*edit))
     before = _files(out)
-    line = expect_one_line(_resume(capsys, config, out), needle, "mix two experiments")
+    line = expect_one_line(_resume(run_cli, config, out), needle, "mix two experiments")
     assert str(out) in line and not (out / "fold1").exists() and _files(out) == before
 
 
-def test_a_seed_option_without_experiment_json_is_checked_too(copy, capsys):
+def test_a_seed_option_without_experiment_json_is_checked_too(run_cli, expect_one_line, copy, capsys):
     config, out = copy
     (out / "experiment.json").unlink()
-    expect_one_line(_resume(capsys, config, out, "--seed", "99"), "seed 1 (this resume: seed 99)")
+    expect_one_line(_resume(run_cli, config, out, "--seed", "99"), "seed 1 (this resume: seed 99)")
 
 
-def test_changed_images_without_experiment_json_are_refused(finished, copy, capsys):
+def test_changed_images_without_experiment_json_are_refused(run_cli, expect_one_line, finished, copy, capsys):
     config, out = copy
     (out / "experiment.json").unlink()
     _flip(finished / "set" / "images" / "horse011.jpg")
-    expect_one_line(_resume(capsys, config, out), "other data")
+    expect_one_line(_resume(run_cli, config, out), "other data")
 
 
 @pytest.mark.parametrize("seeded", [True, False], ids=["seed-in-config", "seed-taken-from-the-runs"])
-def test_a_deleted_experiment_json_is_rebuilt_when_everything_agrees(finished, copy, capsys, seeded):
+def test_a_deleted_experiment_json_is_rebuilt_when_everything_agrees(run_cli, finished, copy, capsys, seeded):
     config, out = copy
     (out / "experiment.json").unlink()
     if not seeded:
         config.write_text(config.read_text().replace("seed = 1\n", ""))
-    code, lines = _resume(capsys, config, out)
+    code, lines = _resume(run_cli, config, out)
     assert code == 0, lines
     assert json.loads((out / "experiment.json").read_text())["seed"] == 1
     assert _results(out) == _results(finished / "out")
@@ -145,7 +146,7 @@ def test_a_deleted_experiment_json_is_rebuilt_when_everything_agrees(finished, c
     ],
     ids=["a-whole-run", "a-summary", "a-run-config", "baselines-new-fold", "baselines", "summary-replaced", "stacks"],
 )
-def test_a_file_of_another_experiment_is_refused(copy, other, capsys, taken):
+def test_a_file_of_another_experiment_is_refused(run_cli, expect_one_line, copy, other, capsys, taken):
     config, out = copy
     source, target = other / taken, out / taken
     if target.is_dir():
@@ -153,16 +154,16 @@ def test_a_file_of_another_experiment_is_refused(copy, other, capsys, taken):
     target.parent.mkdir(parents=True, exist_ok=True)
     (shutil.copytree if source.is_dir() else shutil.copyfile)(source, target)
     before = _files(out)
-    expect_one_line(_resume(capsys, config, out), "made with seed 3 (this resume: seed 1)", "mix two experiments")
+    expect_one_line(_resume(run_cli, config, out), "made with seed 3 (this resume: seed 1)", "mix two experiments")
     assert _files(out) == before
 
 
-def test_a_checkpoint_of_another_experiment_is_refused(copy, other, capsys):
+def test_a_checkpoint_of_another_experiment_is_refused(run_cli, expect_one_line, copy, other, capsys):
     config, out = copy
     (out / "fold0" / "run0" / "summary.json").unlink()
     (out / "fold0" / "run0" / "config.json").unlink()
     shutil.copyfile(other / "fold0" / "run0" / "checkpoint.json", out / "fold0" / "run0" / "checkpoint.json")
-    line = expect_one_line(_resume(capsys, config, out), "checkpoint made with another config, seed or data")
+    line = expect_one_line(_resume(run_cli, config, out), "checkpoint made with another config, seed or data")
     assert str(out / "fold0" / "run0" / "checkpoint.json") in line
     assert not (out / "fold0" / "run0" / "summary.json").exists() and not (out / ".lock").exists()
 
@@ -172,19 +173,19 @@ def test_a_checkpoint_of_another_experiment_is_refused(copy, other, capsys):
     ["fold0/run0/summary.json", "fold0/run0/config.json", "fold0/baselines.json", "stacks/made_with.json"],
     ids=["summary", "config", "baselines", "stacks"],
 )
-def test_a_file_that_records_nothing_cannot_prove_one_experiment(copy, capsys, relative):
+def test_a_file_that_records_nothing_cannot_prove_one_experiment(run_cli, expect_one_line, copy, capsys, relative):
     config, out = copy
     target = out / relative
     record = json.loads(target.read_text())
     record.pop("made_with")
     target.write_text(json.dumps(record))
-    expect_one_line(_resume(capsys, config, out), str(target), "cannot be proven to hold one experiment")
+    expect_one_line(_resume(run_cli, config, out), str(target), "cannot be proven to hold one experiment")
 
 
-def test_stacks_without_their_record_cannot_prove_one_experiment(copy, capsys):
+def test_stacks_without_their_record_cannot_prove_one_experiment(run_cli, expect_one_line, copy, capsys):
     config, out = copy
     (out / "stacks" / "made_with.json").unlink()
-    expect_one_line(_resume(capsys, config, out), str(out / "stacks" / "made_with.json"), "cannot be proven")
+    expect_one_line(_resume(run_cli, config, out), str(out / "stacks" / "made_with.json"), "cannot be proven")
 
 
 @pytest.mark.parametrize(
@@ -192,23 +193,23 @@ def test_stacks_without_their_record_cannot_prove_one_experiment(copy, capsys):
     ["experiment.json", "fold0/run0/summary.json", "fold0/run0/checkpoint.json", "stacks", "fold0/baselines.json"],
     ids=["experiment", "summary", "checkpoint", "stacks", "baselines"],
 )
-def test_the_readme_advice_for_a_damaged_file_ends_in_the_same_results(finished, copy, capsys, damaged):
+def test_the_readme_advice_for_a_damaged_file_ends_in_the_same_results(run_cli, finished, copy, capsys, damaged):
     """Delete the named file (the stacks' folder for a stack) and --resume: that step is redone, nothing mixed."""
     config, out = copy
     if damaged.endswith("checkpoint.json"):
         (out / "fold0" / "run0" / "summary.json").unlink()
     target = out / damaged
     shutil.rmtree(target) if target.is_dir() else target.unlink()
-    code, lines = _resume(capsys, config, out)
+    code, lines = _resume(run_cli, config, out)
     assert code == 0, lines
     assert _results(out) == _results(finished / "out")
     recorded = json.loads((out / "experiment.json").read_text())
     assert recorded["made_with"] == json.loads((out / "fold1" / "run0" / "config.json").read_text())["made_with"]
 
 
-def test_a_resume_with_changed_images_keeps_the_recorded_fingerprint(finished, copy, capsys):
+def test_a_resume_with_changed_images_keeps_the_recorded_fingerprint(run_cli, expect_one_line, finished, copy, capsys):
     config, out = copy
     recorded = json.loads((out / "experiment.json").read_text())["data"]["fingerprint"]
     _flip(finished / "set" / "images" / "horse001.jpg")
-    expect_one_line(_resume(capsys, config, out), "changed")
+    expect_one_line(_resume(run_cli, config, out), "changed")
     assert json.loads((out / "experiment.json").read_text())["data"]["fingerprint"] == recorded

@@ -13,7 +13,6 @@ import subprocess
 import sys
 
 import pytest
-from hardening import expect_one_line, run_cli
 
 import brainprog
 from brainprog import paths
@@ -41,15 +40,17 @@ def taught(tmp_path_factory):
     [["--program", "itti"], ["--program", "itti", "--tracker", "open"], ["--tracker", "kcf"], "MODEL"],
     ids=["program-closed", "program-open", "kcf", "model"],
 )
-def test_a_start_frame_beyond_the_video_is_one_line_and_writes_nothing(taught, tmp_path, capsys, start, driver):
+def test_a_start_frame_beyond_the_video_is_one_line_and_writes_nothing(
+    expect_one_line, run_cli, taught, tmp_path, capsys, start, driver
+):
     driver = ["--model", str(taught)] if driver == "MODEL" else driver
     out = tmp_path / "t"
     argv = ["track", "--video", SWAN, *driver, "--start-frame", start, "--out", out]
-    expect_one_line(run_cli(capsys, *argv), str(SWAN), f"--start-frame {start} is beyond its {FRAMES} frames")
+    expect_one_line(run_cli(*argv), str(SWAN), f"--start-frame {start} is beyond its {FRAMES} frames")
     assert not out.exists()
 
 
-def test_the_last_frame_is_a_start_frame(tmp_path, capsys):
+def test_the_last_frame_is_a_start_frame(run_cli, tmp_path, capsys):
     out = tmp_path / "t"
     code, lines = run_cli(
         capsys, "track", "--video", SWAN, "--tracker", "kcf", "--start-frame", FRAMES - 1, "--out", out
@@ -93,13 +94,13 @@ def _staging(out, name, owner):
     ],
     ids=["dead", "dead-with-start", "pid-reused", "live", "no-owner-file", "unreadable-owner"],
 )
-def test_a_staging_folder_of_a_killed_run_is_removed_by_the_next(tmp_path, capsys, owner, removed):
+def test_a_staging_folder_of_a_killed_run_is_removed_by_the_next(run_cli, tmp_path, capsys, owner, removed):
     out = tmp_path / "t"
     if owner is not None:
         owner = owner.replace("DEAD", str(_dead_pid()))
         owner = owner.replace("SELF", f"{os.getpid()} {process_start_time(os.getpid()) or ''}".strip())
     stale = _staging(out, ".partial-424242", owner)
-    code, lines = run_cli(capsys, "track", "--video", SWAN, "--tracker", "kcf", "--out", out)
+    code, lines = run_cli("track", "--video", SWAN, "--tracker", "kcf", "--out", out)
     assert code == 0, lines
     assert stale.exists() != removed
     assert [p.name for p in out.glob(".partial-*")] == ([] if removed else [stale.name])
@@ -107,11 +108,11 @@ def test_a_staging_folder_of_a_killed_run_is_removed_by_the_next(tmp_path, capsy
     shutil.rmtree(out)
 
 
-def test_a_failed_run_removes_its_own_staging_folder(tmp_path, capsys):
+def test_a_failed_run_removes_its_own_staging_folder(expect_one_line, run_cli, tmp_path, capsys):
     video = tmp_path / "swan"
     shutil.copytree(SWAN, video)
     last = sorted((video / "frames").iterdir())[-1]
     last.write_bytes(last.read_bytes()[:200])
     out = tmp_path / "t"
-    expect_one_line(run_cli(capsys, "track", "--video", video, "--tracker", "kcf", "--out", out), "truncated")
+    expect_one_line(run_cli("track", "--video", video, "--tracker", "kcf", "--out", out), "truncated")
     assert not list(out.glob(".partial-*"))
