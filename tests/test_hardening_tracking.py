@@ -52,9 +52,7 @@ def test_a_start_frame_beyond_the_video_is_one_line_and_writes_nothing(
 
 def test_the_last_frame_is_a_start_frame(run_cli, tmp_path, capsys):
     out = tmp_path / "t"
-    code, lines = run_cli(
-        capsys, "track", "--video", SWAN, "--tracker", "kcf", "--start-frame", FRAMES - 1, "--out", out
-    )
+    code, lines = run_cli("track", "--video", SWAN, "--tracker", "kcf", "--start-frame", FRAMES - 1, "--out", out)
     assert code == 0, lines
     assert len((out / "frames.csv").read_text().splitlines()) == 2
 
