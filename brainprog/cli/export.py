@@ -1,4 +1,4 @@
-"""``brainprog export``: a program as readable text, a standalone Python module or JSON."""
+"""``brainprog export``: a program as readable text, a standalone Python module, JSON or a C++ source."""
 
 from __future__ import annotations
 
@@ -10,14 +10,15 @@ from brainprog.cli.options import ITTI, add_program_source
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
-        "export", help="write a program as readable text, a standalone Python module or JSON"
+        "export", help="write a program as readable text, a standalone Python module, JSON or a C++ source"
     )
     add_program_source(parser)
     parser.add_argument(
         "--format",
-        choices=("text", "python", "json"),
+        choices=("text", "python", "json", "cpp"),
         default=None,
-        help="output form (default: from the suffix of --out: .txt, .py, .json)",
+        help="output form (default: from the suffix of --out: .txt, .py, .json, .cpp; cpp also writes a "
+        "CMakeLists.txt next to it)",
     )
     parser.add_argument("--out", type=Path, required=True, metavar="FILE", help="the file to write")
     parser.add_argument(

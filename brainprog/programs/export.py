@@ -1,8 +1,9 @@
-"""Exporting programs in three forms: readable text, a standalone Python module, JSON.
+"""Exporting programs in four forms: readable text, a standalone Python module, JSON, a C++ source.
 
 The Python module needs NumPy and OpenCV only: it embeds ``primitives/kernels.py``
 and ``brainprog/ads/skeleton.py`` and spells the program out as one named line per node.
-The text and Python forms are simplified by default (exact rewrites, see
+The C++ source (:mod:`brainprog.programs.cpp_export`) needs a compiler and OpenCV's C++ library.
+The text, Python and C++ forms are simplified by default (exact rewrites, see
 :mod:`brainprog.programs.simplify`); the JSON form is the program as given unless asked.
 """
 
@@ -20,14 +21,17 @@ from brainprog.ads.saliency import StreamParams
 from brainprog.errors import ProgramError
 from brainprog.primitives import PRIMITIVES, TERMINALS, kernels
 from brainprog.primitives.catalogue import OPPONENTS, PRIORS
+from brainprog.programs.cpp_export import cmake_lists, program_cpp
 from brainprog.programs.files import save_program_file
 from brainprog.programs.simplify import simplify as simplify_program
 from brainprog.programs.text_form import cm_order, meta_lines, params_line, program_text, summary_lines
 from brainprog.programs.trees import CM_OF_KIND, Program, is_constant, reads_prior, terminal_names, tree_text, used_maps
 from brainprog.safety import write_atomic
 
-FORMATS = ("text", "python", "json")
-SUFFIXES = {"text": ".txt", "python": ".py", "json": ".json"}
+FORMATS = ("text", "python", "json", "cpp")
+SUFFIXES = {"text": ".txt", "python": ".py", "json": ".json", "cpp": ".cpp"}
+RUN_FORMATS = ("text", "python", "json")
+"""The forms :func:`write_all_forms` writes into a run folder."""
 META_WIDTH = 160
 """Longest metadata value shown in the text and Python headers (the JSON form keeps it all)."""
 _VARIABLE_PREFIX = {"EVO_O": "o", "EVO_C": "c", "EVO_S": "s", "EFI": "e"}
@@ -263,9 +267,10 @@ def export_program(
     *,
     simplify: bool | None = None,
 ) -> Path:
-    """Write ``program`` to ``path`` in one form: ``text``, ``python`` or ``json``.
+    """Write ``program`` to ``path`` in one form: ``text``, ``python``, ``json`` or ``cpp``.
 
-    ``simplify`` (default: yes for text and python, no for json) applies the exact rewrites;
+    The ``cpp`` form also writes a ``CMakeLists.txt`` next to the source (it builds the source's stem).
+    ``simplify`` (default: yes but for json) applies the exact rewrites;
     only the JSON form then also replaces unused trees by a terminal (the text form marks
     them [unused], the Python module does not compute them). What was removed is recorded.
     """
@@ -280,6 +285,10 @@ def export_program(
         return save_program_file(
             path, program, params=params, meta={**(meta or {}), "simplified": notes} if notes else meta
         )
+    if fmt == "cpp":
+        source = program_cpp(program, params, meta, notes)
+        write_atomic(path.with_name("CMakeLists.txt"), cmake_lists(path.name))
+        return write_atomic(path, source)
     write = program_text if fmt == "text" else program_python
     return write_atomic(path, write(program, params, meta, notes))
 
@@ -293,7 +302,7 @@ def write_all_forms(
     """
     target = Path(run_dir_or_prefix)
     prefix = target / "best" if target.is_dir() else target
-    paths = {fmt: prefix.with_name(prefix.name + SUFFIXES[fmt]) for fmt in FORMATS}
+    paths = {fmt: prefix.with_name(prefix.name + SUFFIXES[fmt]) for fmt in RUN_FORMATS}
     for fmt, path in paths.items():
         export_program(program, params, fmt, path, meta)
     return paths

@@ -1,0 +1,308 @@
+// ---- helpers: brainprog's primitives/kernels.py (finite, the mean) in C++ ----
+
+/** Clip into [-BOUND, BOUND] and replace NaN by 0, in place (m is a fresh float32 map); returns m. */
+cv::Mat finite(cv::Mat m) {
+    float* p = m.ptr<float>();
+    for (size_t i = 0, n = m.total(); i < n; ++i) {
+        const float v = p[i];
+        p[i] = std::isnan(v) ? 0.0f : std::min(std::max(v, -BOUND32), BOUND32);
+    }
+    return m;
+}
+
+/** f of each pixel of a (continuous float32) map, as a new map. */
+template <class F>
+cv::Mat map1(const cv::Mat& a, F f) {
+    CV_Assert(a.type() == CV_32F && a.isContinuous());
+    cv::Mat out(a.size(), CV_32F);
+    const float* x = a.ptr<float>();
+    float* y = out.ptr<float>();
+    for (size_t i = 0, n = a.total(); i < n; ++i) y[i] = f(x[i]);
+    return out;
+}
+
+/** f of each pair of pixels of two maps of one size, as a new map. */
+template <class F>
+cv::Mat map2(const cv::Mat& a, const cv::Mat& b, F f) {
+    CV_Assert(a.type() == CV_32F && b.type() == CV_32F && a.size() == b.size());
+    CV_Assert(a.isContinuous() && b.isContinuous());
+    cv::Mat out(a.size(), CV_32F);
+    const float* x = a.ptr<float>();
+    const float* z = b.ptr<float>();
+    float* y = out.ptr<float>();
+    for (size_t i = 0, n = a.total(); i < n; ++i) y[i] = f(x[i], z[i]);
+    return out;
+}
+
+/** NumPy's float32 sum: pairwise, eight accumulators per block of at most 128 values. */
+float pairwise_sum(const float* a, size_t n) {
+    if (n < 8) {
+        float sum = 0.0f;
+        for (size_t i = 0; i < n; ++i) sum += a[i];
+        return sum;
+    }
+    if (n <= 128) {
+        float r[8];
+        for (int j = 0; j < 8; ++j) r[j] = a[j];
+        const size_t blocks = n - n % 8;
+        for (size_t i = 8; i < blocks; i += 8)
+            for (int j = 0; j < 8; ++j) r[j] += a[i + j];
+        float sum = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+        for (size_t i = blocks; i < n; ++i) sum += a[i];
+        return sum;
+    }
+    size_t half = n / 2;
+    half -= half % 8;
+    return pairwise_sum(a, half) + pairwise_sum(a + half, n - half);
+}
+
+/** The mean of a map as NumPy's a.mean() gives it: the float32 sum over the count, rounded to float32. */
+float mean_of(const cv::Mat& a) {
+    CV_Assert(a.type() == CV_32F && a.isContinuous());
+    return static_cast<float>(static_cast<double>(pairwise_sum(a.ptr<float>(), a.total())) / a.total());
+}
+
+/** A side x side uint8 structuring element. */
+cv::Mat element(int side, std::initializer_list<unsigned char> values) {
+    cv::Mat m(side, side, CV_8U);
+    std::copy(values.begin(), values.end(), m.ptr<unsigned char>());
+    return m;
+}
+
+// ---- brainprog/ads/skeleton.py in C++: the fixed artificial dorsal stream ----
+
+/** The colour terminals of an HxWx3 uint8 RGB image (float32 in [0, 1]) and the opponencies, each computed
+ * on first use and kept: Ir Ig Ib (RGB), Ic Im Iy Ik (CMYK), Ih Is Iv (HSV), rgopon byopon (Itti-Koch). */
+class Channels {
+public:
+    explicit Channels(const cv::Mat& rgb) : rgb_(rgb) { CV_Assert(rgb.type() == CV_8UC3 && rgb.isContinuous()); }
+    const cv::Mat& operator[](const std::string& name);
+    cv::Size size() const { return rgb_.size(); }
+
+private:
+    cv::Mat rgb_;
+    std::map<std::string, cv::Mat> known_;
+    void opponents();
+};
+
+const cv::Mat& Channels::operator[](const std::string& name) {
+    const auto found = known_.find(name);
+    if (found != known_.end()) return found->second;
+    cv::Mat value;
+    if (name == "Ir" || name == "Ig" || name == "Ib") {
+        const int channel = name == "Ir" ? 0 : name == "Ig" ? 1 : 2;
+        value.create(rgb_.size(), CV_32F);
+        const unsigned char* p = rgb_.ptr<unsigned char>();
+        float* q = value.ptr<float>();
+        for (size_t i = 0, n = value.total(); i < n; ++i) q[i] = static_cast<float>(p[3 * i + channel]) * INV255;
+    } else if (name == "Iv") {
+        const cv::Mat r = (*this)["Ir"], g = (*this)["Ig"], b = (*this)["Ib"];
+        value = map2(map2(r, g, [](float x, float y) { return std::max(x, y); }), b,
+                     [](float x, float y) { return std::max(x, y); });
+    } else if (name == "Ik") {
+        value = map1((*this)["Iv"], [](float v) { return 1.0f - v; });
+    } else if (name == "Ic" || name == "Im" || name == "Iy") {
+        const cv::Mat base = (*this)[name == "Ic" ? "Ir" : name == "Im" ? "Ig" : "Ib"];
+        value = map2((*this)["Iv"], base, [](float v, float x) { return v > EPS32 ? (v - x) / v : 0.0f; });
+    } else if (name == "Ih" || name == "Is") {
+        cv::Mat scaled(rgb_.size(), CV_32FC3), hsv;
+        const unsigned char* p = rgb_.ptr<unsigned char>();
+        float* q = scaled.ptr<float>();
+        for (size_t i = 0, n = 3 * scaled.total(); i < n; ++i) q[i] = static_cast<float>(p[i]) * INV255;
+        cv::cvtColor(scaled, hsv, cv::COLOR_RGB2HSV);
+        cv::Mat planes[3];
+        cv::split(hsv, planes);
+        known_["Ih"] = map1(planes[0], [](float h) { return h * INV360; });
+        known_["Is"] = planes[1];
+        return known_[name];
+    } else if (name == "rgopon" || name == "byopon") {
+        opponents();
+        return known_[name];
+    } else {
+        throw std::invalid_argument(name + " is not a colour terminal");
+    }
+    return known_[name] = value;
+}
+
+/** VM_I = (Ir + Ig + Ib) / 3, the fixed intensity visual map. */
+cv::Mat intensity(Channels& channels) {
+    const cv::Mat r = channels["Ir"], g = channels["Ig"], b = channels["Ib"];
+    return map2(map2(r, g, [](float x, float y) { return x + y; }), b, [](float x, float y) { return (x + y) * INV3; });
+}
+
+/** Itti-Koch red-green and blue-yellow opponencies of the broadly tuned colour channels R, G, B, Y; hue is
+ * decoupled from intensity by dividing by it where it exceeds a tenth of its maximum. */
+void Channels::opponents() {
+    const cv::Mat lum = intensity(*this);
+    const cv::Mat r = (*this)["Ir"], g = (*this)["Ig"], b = (*this)["Ib"];
+    double low, high;
+    cv::minMaxLoc(lum, &low, &high);
+    const float bright = static_cast<float>(std::max(high * 0.1, EPS));
+    cv::Mat rg(lum.size(), CV_32F), by(lum.size(), CV_32F);
+    const float *pl = lum.ptr<float>(), *pr = r.ptr<float>(), *pg = g.ptr<float>(), *pb = b.ptr<float>();
+    float *qrg = rg.ptr<float>(), *qby = by.ptr<float>();
+    for (size_t i = 0, n = lum.total(); i < n; ++i) {
+        const float scale = pl[i] > bright ? 1.0f / pl[i] : 0.0f;
+        const float rn = pr[i] * scale, gn = pg[i] * scale, bn = pb[i] * scale;
+        const float red = std::max(rn - (gn + bn) * 0.5f, 0.0f);
+        const float green = std::max(gn - (rn + bn) * 0.5f, 0.0f);
+        const float blue = std::max(bn - (rn + gn) * 0.5f, 0.0f);
+        const float yellow = std::max((rn + gn) * 0.5f - std::fabs(rn - gn) * 0.5f - bn, 0.0f);
+        qrg[i] = red - green;
+        qby[i] = blue - yellow;
+    }
+    known_["rgopon"] = finite(rg);
+    known_["byopon"] = finite(by);
+}
+
+/** Dyadic Gaussian pyramid; a level never shrinks below 1x1 (it repeats the previous one). */
+std::vector<cv::Mat> gaussian_pyramid(const cv::Mat& image, int levels) {
+    std::vector<cv::Mat> pyramid{image};
+    for (int level = 1; level < levels; ++level) {
+        const cv::Mat prev = pyramid.back();
+        if (prev.rows < 2 || prev.cols < 2) {
+            pyramid.push_back(prev);
+            continue;
+        }
+        cv::Mat down;
+        cv::pyrDown(prev, down, cv::Size((prev.cols + 1) / 2, (prev.rows + 1) / 2));
+        pyramid.push_back(down);
+    }
+    return pyramid;
+}
+
+/** Size of pyramid level `level` of an image of `size`, as gaussian_pyramid makes it. */
+cv::Size level_shape(cv::Size size, int level, int levels) {
+    int h = size.height, w = size.width;
+    for (int i = 0; i < std::min(level, levels - 1); ++i) {
+        if (h < 2 || w < 2) break;
+        h = (h + 1) / 2;
+        w = (w + 1) / 2;
+    }
+    return cv::Size(w, h);
+}
+
+/** The centre prior CP: a Gaussian at the centre of a map of `size`, sigma a sixth of each side. */
+cv::Mat centre_prior(cv::Size size) {
+    const int h = size.height, w = size.width;
+    cv::Mat prior(size, CV_32F);
+    for (int i = 0; i < h; ++i) {
+        const double y = (i - (h - 1) / 2.0) / (h / 6.0);
+        float* row = prior.ptr<float>(i);
+        for (int j = 0; j < w; ++j) {
+            const double x = (j - (w - 1) / 2.0) / (w / 6.0);
+            row[j] = static_cast<float>(std::exp(-0.5 * (y * y + x * x)));
+        }
+    }
+    return prior;
+}
+
+/** Bilinear resize to `size` (the map itself when already that size). */
+cv::Mat resize_to(const cv::Mat& image, cv::Size size) {
+    if (image.size() == size) return image;
+    cv::Mat out;
+    cv::resize(image, out, size, 0, 0, cv::INTER_LINEAR);
+    return out;
+}
+
+/** Itti's N(.): scale to [0, 1], then multiply by (1 - m)^2, m = mean of the other local maxima (those above
+ * 0.05, the largest value of their 3x3 neighbourhood). A constant map gives zeros. */
+cv::Mat itti_normalize(const cv::Mat& image) {
+    double low, high;
+    cv::minMaxLoc(image, &low, &high);
+    const bool live = high - low > EPS;
+    const float low32 = static_cast<float>(low);
+    const float scale32 = static_cast<float>(live ? 1.0 / (high - low) : 0.0);
+    const cv::Mat scaled = map1(image, [=](float v) { return (v - low32) * scale32; });
+    cv::Mat around;
+    cv::dilate(scaled, around, cv::Mat::ones(3, 3, CV_8U));
+    std::vector<float> peaks;
+    const float *s = scaled.ptr<float>(), *d = around.ptr<float>();
+    for (size_t i = 0, n = scaled.total(); i < n; ++i)
+        if (s[i] == d[i] && s[i] > 0.05f) peaks.push_back(s[i]);
+    const size_t found = peaks.size();
+    double factor = 0.0;
+    if (live) {
+        const double others =
+            found > 1 ? (static_cast<double>(pairwise_sum(peaks.data(), found)) - 1.0) / (found - 1) : 0.0;
+        factor = (1.0 - others) * (1.0 - others);
+    }
+    const float factor32 = static_cast<float>(factor);
+    return map1(scaled, [=](float v) { return v * factor32; });
+}
+
+/** Centre-surround of one visual map: the sum over c, s = c + delta of N(|VM(c) - VM(s)|) at cm_level,
+ * normalised once more with N(.). */
+cv::Mat conspicuity(const cv::Mat& visual_map, const std::vector<int>& centres, const std::vector<int>& deltas,
+                    int cm_level, int levels) {
+    const std::vector<cv::Mat> pyramid = gaussian_pyramid(finite(visual_map.clone()), levels);
+    const cv::Size out_size = pyramid[cm_level].size();
+    cv::Mat total = cv::Mat::zeros(out_size, CV_32F);
+    for (int c : centres) {
+        const cv::Mat& centre = pyramid[c];
+        for (int delta : deltas) {
+            const cv::Mat surround = resize_to(pyramid[std::min(c + delta, levels - 1)], centre.size());
+            const cv::Mat contrast = map2(centre, surround, [](float x, float y) { return std::fabs(x - y); });
+            const cv::Mat normalised = resize_to(itti_normalize(contrast), out_size);
+            total = map2(total, normalised, [](float x, float y) { return x + y; });
+        }
+    }
+    return itti_normalize(total);
+}
+
+/** True when a saliency map cannot define a proto-object (constant, or not finite). */
+bool is_degenerate(const cv::Mat& saliency) {
+    const float* p = saliency.ptr<float>();
+    const size_t n = saliency.total();
+    float low32 = p[0], high32 = p[0];
+    bool any_nan = false;
+    for (size_t i = 0; i < n; ++i) {
+        any_nan = any_nan || std::isnan(p[i]);
+        low32 = std::min(low32, p[i]);
+        high32 = std::max(high32, p[i]);
+    }
+    const double low = low32, high = high32;
+    if (any_nan || !std::isfinite(low) || !std::isfinite(high)) return true;
+    double smallest, largest;
+    if (low >= 0.0) {
+        smallest = low;
+        largest = high;
+    } else if (high <= 0.0) {
+        smallest = -high;
+        largest = -low;
+    } else {
+        float nearest = std::fabs(p[0]);
+        for (size_t i = 0; i < n; ++i) nearest = std::min(nearest, std::fabs(p[i]));
+        smallest = nearest;
+        largest = std::max(-low, high);
+    }
+    return !(largest - smallest > EPS * std::max(1.0, largest));
+}
+
+/** The proto-object as a 0/1 uint8 map of `size`: spread from the peak of |SM| (upsampled to `size`) over the
+ * 8-connected region at or above threshold * peak; the peak pixel alone when `single` or the peak is 0. */
+cv::Mat proto_region(const cv::Mat& saliency, cv::Size size, double threshold, bool single, cv::Point& peak,
+                     int& area) {
+    const cv::Mat magnitude =
+        resize_to(map1(saliency, [](float v) { return std::fabs(std::min(std::max(v, -BOUND32), BOUND32)); }), size);
+    const float* m = magnitude.ptr<float>();
+    size_t best = 0;
+    for (size_t i = 1, n = magnitude.total(); i < n; ++i)
+        if (m[i] > m[best]) best = i;
+    peak = cv::Point(static_cast<int>(best % size.width), static_cast<int>(best / size.width));
+    const double top = m[best];
+    if (single || !(top > 0.0)) {
+        cv::Mat region = cv::Mat::zeros(size, CV_8U);
+        region.at<unsigned char>(peak) = 1;
+        area = 1;
+        return region;
+    }
+    const float cut = static_cast<float>(threshold * top);
+    cv::Mat above(size, CV_8U);
+    unsigned char* a = above.ptr<unsigned char>();
+    for (size_t i = 0, n = magnitude.total(); i < n; ++i) a[i] = m[i] >= cut ? 1 : 0;
+    cv::Mat mask = cv::Mat::zeros(size.height + 2, size.width + 2, CV_8U);
+    area = cv::floodFill(above, mask, peak, cv::Scalar(1), nullptr, cv::Scalar(0), cv::Scalar(0),
+                         8 | cv::FLOODFILL_MASK_ONLY | (1 << 8));
+    return mask(cv::Rect(1, 1, size.width, size.height)).clone();
+}

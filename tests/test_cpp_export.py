@@ -1,0 +1,244 @@
+"""The C++ export: compiled against OpenCV's C++ library, it finds what the Python engine finds.
+
+The reference is the engine as installed (the OpenCV wheel, which hands float32 resizes to Intel IPP)
+and the engine with IPP switched off (``cv2.ipp.setUseIPP(False)``): the same OpenCV code paths as a
+C++ library built without IPP (Debian's), so the port itself is checked to a few float32 ulps.
+"""
+
+import json
+import shutil
+import subprocess
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
+
+import cv2
+import numpy as np
+import pytest
+
+from brainprog import paths
+from brainprog.cli import main
+from brainprog.datasets.readers import read_rgb
+from brainprog.evolution.variation import random_program
+from brainprog.geometry import mask_centroid
+from brainprog.primitives import PRIMITIVES
+from brainprog.primitives.registry import DERIVATIVES
+from brainprog.programs import cpp_export
+from brainprog.programs.export import export_program, output_format
+from brainprog.programs.files import load_program_file
+from brainprog.tracking.detectors import ADSDetector, resolve_detector
+
+TABLE7 = paths.builtin_program("table7")
+HORSE = paths.checkout_root() / "results" / "horse_5fold" / "best.json"
+LIBRARIES = ("opencv_core", "opencv_imgproc", "opencv_imgcodecs")
+SM_TOLERANCE = {"ipp": 1e-2, "no_ipp": 1e-5, "random": 1e-3}
+"""Largest |SM difference| allowed, relative to max(1, max |SM|). With IPP on, its float32 resize (1 ulp off
+OpenCV's own) moves N(.)'s local maxima on plateaus; with IPP off only exp differs (NumPy's own SIMD exp
+against glibc's expf, an ulp or two), which chains of exp in random programs grow to a few 1e-4."""
+
+
+def _toolchain() -> tuple[list[str], str]:
+    """The compile command's fixed part, or why there is none (a skip reason)."""
+    compiler = shutil.which("g++") or shutil.which("c++")
+    if compiler is None:
+        return [], "no C++ compiler (g++ or c++) on PATH"
+    if shutil.which("pkg-config") is None:
+        return [], "no pkg-config to find OpenCV's C++ library"
+    flags = subprocess.run(["pkg-config", "--cflags", "opencv4"], capture_output=True, text=True)
+    if flags.returncode != 0:
+        return [], "no OpenCV C++ library (pkg-config opencv4 fails; apt-get install libopencv-dev)"
+    found = subprocess.run(["pkg-config", "--libs-only-L", "opencv4"], capture_output=True, text=True).stdout
+    return [compiler, "-std=c++17", "-O1", "-ffp-contract=off", *flags.stdout.split(), *found.split()], ""
+
+
+COMPILE, NO_TOOLCHAIN = _toolchain()
+needs_toolchain = pytest.mark.skipif(bool(NO_TOOLCHAIN), reason=NO_TOOLCHAIN)
+
+
+def build(program, params, folder, meta=None, *, cmake=False):
+    """Export ``program`` into ``folder`` and compile it with g++, or with cmake and the CMakeLists.txt written
+    next to it; the executable."""
+    folder.mkdir(parents=True, exist_ok=True)
+    source = export_program(program, params, "cpp", folder / "best.cpp", meta)
+    if cmake:
+        steps = [["cmake", "-S", str(folder), "-B", str(folder / "build")], ["cmake", "--build", str(folder / "build")]]
+        executable = folder / "build" / "best"
+    else:
+        executable = folder / "best"
+        steps = [[*COMPILE, str(source), "-o", str(executable), *(f"-l{name}" for name in LIBRARIES)]]
+    for step in steps:
+        done = subprocess.run(step, capture_output=True, text=True)
+        assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    return executable
+
+
+def run_cpp(executable, images, folder):
+    """The C++ program on a folder of images in one run: per image, (centroid, peak (x, y), max |SM|,
+    pixel count, proto-object, SM)."""
+    frames, out = folder / "frames", folder / "out"
+    for path in (frames, out):
+        shutil.rmtree(path, ignore_errors=True)
+        path.mkdir(parents=True)
+    for image in images:
+        (frames / image.name).symlink_to(image)
+    done = subprocess.run([str(executable), "--frames", str(frames), str(out)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert f"{len(images)} frames" in done.stderr and "ms per frame" in done.stderr
+    lines = done.stdout.splitlines()
+    assert [line.split()[0] for line in lines] == [image.name for image in images]
+    found = []
+    for line, image in zip(lines, images):
+        fields = (out / f"{image.stem}.txt").read_text().split()
+        assert fields[0] == "peak" and fields[3] == "|SM|" and fields[5] == "pixels"
+        proto = cv2.imread(str(out / f"{image.stem}.png"), cv2.IMREAD_UNCHANGED)
+        assert set(np.unique(proto)) <= {0, 255}
+        centroid = tuple(float(v) for v in line.split()[1:])
+        peak, value, pixels = (int(fields[1]), int(fields[2])), float(fields[4]), int(fields[6])
+        found.append((centroid, peak, value, pixels, proto == 255, cv2.imread(str(out / f"{image.stem}.tiff"), -1)))
+    return found
+
+
+@contextmanager
+def ipp(on: bool):
+    before = cv2.ipp.useIPP()
+    cv2.ipp.setUseIPP(on)
+    try:
+        yield
+    finally:
+        cv2.ipp.setUseIPP(before)
+
+
+def compare(found, detector, images, ipp_on, tolerance=None):
+    """Every image: the same peak within one pixel, proto-object IoU >= 0.99, SM within SM_TOLERANCE, the
+    centroid of the proto-object; the worst (peak distance, IoU, SM difference)."""
+    tolerance = SM_TOLERANCE["ipp" if ipp_on else "no_ipp"] if tolerance is None else tolerance
+    worst_peak, worst_iou, worst_sm = 0, 1.0, 0.0
+    for (centroid, peak, value, pixels, proto, saliency), image in zip(found, images):
+        with ipp(ipp_on):
+            expected = detector.detect(read_rgb(image))
+        assert proto.shape == expected.proto_object.shape and pixels == np.count_nonzero(proto)
+        assert saliency.dtype == np.float32 and saliency.shape == expected.saliency.shape
+        distance = max(abs(peak[0] - expected.peak[0]), abs(peak[1] - expected.peak[1]))
+        iou = np.count_nonzero(proto & expected.proto_object) / np.count_nonzero(proto | expected.proto_object)
+        scale = max(1.0, float(np.abs(expected.saliency).max()))
+        difference = float(np.abs(saliency - expected.saliency).max()) / scale
+        assert distance <= 1 and iou >= 0.99, (image.name, peak, expected.peak, iou)
+        assert difference <= tolerance and abs(value - expected.peak_value) <= tolerance * scale, image.name
+        assert np.allclose(centroid, mask_centroid(proto), atol=1e-3)
+        worst_peak, worst_iou, worst_sm = max(worst_peak, distance), min(worst_iou, iou), max(worst_sm, difference)
+    return worst_peak, worst_iou, worst_sm
+
+
+@pytest.fixture(scope="module")
+def horses(sample_dir):
+    return sorted((sample_dir / "weizmann_horse" / "images").glob("*.jpg"))
+
+
+@pytest.fixture(scope="module")
+def shipped(tmp_path_factory):
+    """table7 (built with its CMakeLists.txt when cmake is there, else g++) and the checked-in horse program
+    (g++), compiled side by side."""
+    if NO_TOOLCHAIN:
+        pytest.skip(NO_TOOLCHAIN)
+    root = tmp_path_factory.mktemp("cpp")
+    table7, horse = load_program_file(TABLE7), load_program_file(HORSE)
+    nasty = {"note": 'a */ b \\ c \n d "\\', "x\\": "\\"}  # metadata cannot break the comments
+    with ThreadPoolExecutor(2) as pool:
+        made = [
+            pool.submit(
+                build, table7.program, table7.params, root / "table7", nasty, cmake=bool(shutil.which("cmake"))
+            ),
+            pool.submit(build, horse.program, horse.params, root / "horse", horse.meta),
+        ]
+        made = [job.result() for job in made]
+        executables = dict(zip(("table7", "horse"), made))
+    return executables
+
+
+@pytest.fixture(scope="module")
+def shipped_results(shipped, horses, tmp_path_factory):
+    """What each shipped program's C++ finds on the 30 sample horses (one run each)."""
+    return {name: run_cpp(executable, horses, tmp_path_factory.mktemp(name)) for name, executable in shipped.items()}
+
+
+# --- no compiler needed ---------------------------------------------------------
+
+
+def test_every_kernel_has_a_cpp_form():
+    kernels = {p.function.__name__ for p in PRIMITIVES.values()} | {kernel for kernel, _ in DERIVATIVES.values()}
+    assert kernels <= set(cpp_export.KERNELS)
+
+
+def test_the_suffix_and_the_verb_name_the_cpp_form(tmp_path, capsys):
+    assert output_format(None, tmp_path / "best.cpp") == "cpp"
+    assert main(["export", str(TABLE7), "--out", str(tmp_path / "t7.cpp")]) == 0
+    source = (tmp_path / "t7.cpp").read_text()
+    cmake = (tmp_path / "CMakeLists.txt").read_text()
+    assert "add_executable(t7 t7.cpp)" in cmake and "find_package(OpenCV REQUIRED" in cmake
+    assert "// EFI   = |(Dx(Dx(CM_C))" in source and "int main(int argc, char** argv)" in source
+    assert "const cv::Mat c1 = finite(k::thresh(rgopon));  // 1 above the image mean, else 0" in source
+    assert "(cpp)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "trees, message",
+    [
+        ({"EFI": ["sub", "CM_C", "CM_S"]}, "does not know the primitive 'perim'"),
+        ({"EVO_C": "Iap", "EFI": "CM_C"}, "reads Iap"),
+    ],
+)
+def test_what_the_cpp_export_cannot_run_is_refused_in_one_line(tmp_path, capsys, monkeypatch, trees, message):
+    monkeypatch.delitem(cpp_export.KERNELS, "perim")
+    data = json.loads(TABLE7.read_text())
+    data["trees"].update(trees)
+    (tmp_path / "p.json").write_text(json.dumps(data))
+    assert main(["export", str(tmp_path / "p.json"), "--out", str(tmp_path / "p.cpp")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and not (tmp_path / "p.cpp").exists()
+
+
+# --- compiled --------------------------------------------------------------------
+
+
+@needs_toolchain
+@pytest.mark.parametrize("name", ["table7", "horse"])
+@pytest.mark.parametrize("ipp_on", [True, False], ids=["ipp", "no_ipp"])
+def test_the_shipped_programs_in_cpp_find_what_the_engine_finds(shipped_results, horses, name, ipp_on):
+    detector = resolve_detector(str(TABLE7 if name == "table7" else HORSE))
+    compare(shipped_results[name], detector, horses, ipp_on)
+
+
+@needs_toolchain
+def test_one_image_writes_the_proto_object_and_prints_the_peak(shipped, shipped_results, horses, tmp_path):
+    out = subprocess.run(
+        [str(shipped["horse"]), str(horses[0]), str(tmp_path / "m.png")], capture_output=True, text=True, check=True
+    ).stdout
+    _, peak, value, pixels, proto, _ = shipped_results["horse"][0]
+    assert out == f"peak {peak[0]} {peak[1]} |SM| {value:.9g} pixels {pixels}\n"
+    np.testing.assert_array_equal(cv2.imread(str(tmp_path / "m.png"), cv2.IMREAD_UNCHANGED) == 255, proto)
+
+
+@needs_toolchain
+def test_the_cpp_program_reports_bad_arguments(shipped, tmp_path):
+    usage = subprocess.run([str(shipped["table7"])], capture_output=True, text=True)
+    missing = subprocess.run(
+        [str(shipped["table7"]), str(tmp_path / "none.png"), "o.png"], capture_output=True, text=True
+    )
+    empty = subprocess.run([str(shipped["table7"]), "--frames", str(tmp_path)], capture_output=True, text=True)
+    assert usage.returncode == 2 and "usage" in usage.stderr
+    assert missing.returncode == 2 and "cannot read image" in missing.stderr
+    assert empty.returncode == 2 and "no image files" in empty.stderr
+
+
+@needs_toolchain
+@pytest.mark.slow
+def test_random_programs_in_cpp_find_what_the_engine_finds(tmp_path, horses):
+    """Random programs against the engine with IPP off: some divide by near-zero second derivatives, where
+    IPP's 1-ulp resize differences grow into another proto-object (the port is not what differs there)."""
+    rng = np.random.default_rng(1)
+    programs = [random_program(rng, 1, 6) for _ in range(6)]
+    assert set().union(*(p.used_kinds() for p in programs)) == {"EVO_O", "EVO_C", "EVO_S"}
+    with ThreadPoolExecutor(2) as pool:
+        executables = list(pool.map(lambda i: build(programs[i], None, tmp_path / f"p{i}"), range(len(programs))))
+    for index, (program, executable) in enumerate(zip(programs, executables)):
+        found = run_cpp(executable, horses, tmp_path)
+        compare(found, ADSDetector(f"random{index}", program=program), horses, False, SM_TOLERANCE["random"])
