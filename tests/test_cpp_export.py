@@ -47,7 +47,16 @@ def _toolchain() -> tuple[list[str], str]:
     if flags.returncode != 0:
         return [], "no OpenCV C++ library (pkg-config opencv4 fails; apt-get install libopencv-dev)"
     found = subprocess.run(["pkg-config", "--libs-only-L", "opencv4"], capture_output=True, text=True).stdout
-    return [compiler, "-std=c++17", "-O1", "-ffp-contract=off", *flags.stdout.split(), *found.split()], ""
+    return [
+        compiler,
+        "-std=c++17",
+        "-O1",
+        "-ffp-contract=off",
+        "-fno-math-errno",
+        "-fno-trapping-math",
+        *flags.stdout.split(),
+        *found.split(),
+    ], ""
 
 
 COMPILE, NO_TOOLCHAIN = _toolchain()
@@ -175,7 +184,8 @@ def test_the_suffix_and_the_verb_name_the_cpp_form(tmp_path, capsys):
     cmake = (tmp_path / "CMakeLists.txt").read_text()
     assert "add_executable(t7 t7.cpp)" in cmake and "find_package(OpenCV REQUIRED" in cmake
     assert "// EFI   = |(Dx(Dx(CM_C))" in source and "int main(int argc, char** argv)" in source
-    assert "const cv::Mat c1 = finite(k::thresh(rgopon));  // 1 above the image mean, else 0" in source
+    assert "const cv::Mat c1 = k::thresh(rgopon);  // 1 above the image mean, else 0" in source  # bounded
+    assert "const cv::Mat c3 = finite(k::scaled_exp(c2, 0.39));  // exponential of k times the image" in source
     assert "(cpp)" in capsys.readouterr().out
 
 

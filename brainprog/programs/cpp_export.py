@@ -12,7 +12,7 @@ from importlib import resources
 
 from deap import gp
 
-from brainprog import __version__
+from brainprog import __version__, allocator
 from brainprog.ads import skeleton
 from brainprog.ads.saliency import StreamParams
 from brainprog.errors import ProgramError
@@ -131,7 +131,8 @@ KERNELS = {
 }
 """C++ of each kernel of ``primitives/kernels.py`` (by its Python name; ``binary`` is its ``_binary``): the
 parameter list and body of ``cv::Mat k::NAME``. Same border modes, kernel sizes, protections and thresholds;
-elementwise ones in float32 as NumPy computes them, each node then clipped by ``finite`` as in Python."""
+elementwise ones in float32 as NumPy computes them; each node's output is then clipped by ``finite`` unless the
+primitive is ``bounded`` (in range already, as the engine's ``Primitive.apply`` has it)."""
 
 _HELPERS = ("binary", "opening", "closing")
 """Kernels other kernels call, defined first."""
@@ -146,9 +147,9 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 add_executable({name} {source})
 set_target_properties({name} PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON CXX_EXTENSIONS OFF)
-# float32 as NumPy computes it: no fused multiply-adds, no fast math
+# float32 as NumPy computes it: no fused multiply-adds, no fast math (no errno, no traps: the same values)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  target_compile_options({name} PRIVATE -ffp-contract=off)
+  target_compile_options({name} PRIVATE -ffp-contract=off -fno-math-errno -fno-trapping-math)
 endif()
 target_include_directories({name} PRIVATE ${{OpenCV_INCLUDE_DIRS}})
 target_link_libraries({name} PRIVATE ${{OpenCV_LIBS}})
@@ -220,7 +221,8 @@ def _tree_function(kind_name: str, tree) -> list[str]:
         computed.append(node.name)
         variable = f"{prefix}{len(computed)}"
         call = f"k::{_kernel_name(node.name)}({', '.join(args + [_cpp_param(p) for p in prim.params])})"
-        body.append(f"    const cv::Mat {variable} = finite({call});  // {prim.summary}")
+        value = call if prim.bounded else f"finite({call})"  # a bounded output is in range already
+        body.append(f"    const cv::Mat {variable} = {value};  // {prim.summary}")
         return variable, after
 
     result, _ = emit(0)
@@ -273,6 +275,8 @@ def _constants(params: StreamParams, meta: dict | None) -> list[str]:
         "constexpr float EPS32 = static_cast<float>(EPS);",
         f"constexpr float EXP_LIMIT32 = static_cast<float>({kernels.EXP_LIMIT!r});",
         f"constexpr int SKELETON_MAX_ITERATIONS = {kernels.SKELETON_MAX_ITERATIONS};",
+        f"constexpr int MMAP_THRESHOLD_BYTES = {allocator.MMAP_THRESHOLD_BYTES};",
+        f"constexpr int TRIM_THRESHOLD_BYTES = {allocator.TRIM_THRESHOLD_BYTES};",
         "constexpr float INV255 = static_cast<float>(1.0 / 255.0);",
         "constexpr float INV360 = static_cast<float>(1.0 / 360.0);",
         "constexpr float INV3 = static_cast<float>(1.0 / 3.0);",
@@ -315,7 +319,8 @@ def program_cpp(
         *(f"Meta {line}" for line in meta_lines(meta)),
         "",
         "Build: cmake -B build && cmake --build build (the CMakeLists.txt next to this file), or",
-        "  g++ -std=c++17 -O2 -ffp-contract=off THIS.cpp $(pkg-config --cflags --libs opencv4)",
+        "  g++ -std=c++17 -O2 -ffp-contract=off -fno-math-errno -fno-trapping-math THIS.cpp "
+        "$(pkg-config --cflags --libs opencv4)",
         "Use: ./best IMAGE OUT.png [SALIENCY.tiff]  writes the proto-object as a 0/255 PNG (and SM as float32),",
         "  prints the |SM| peak (x y in the image), max |SM| and the proto-object's pixel count;",
         "  ./best --frames DIR  prints the proto-object's centroid of each image of DIR: NAME X Y.",
@@ -338,6 +343,9 @@ def program_cpp(
         "#include <opencv2/core.hpp>",
         "#include <opencv2/imgcodecs.hpp>",
         "#include <opencv2/imgproc.hpp>",
+        "#ifdef __GLIBC__",
+        "#include <malloc.h>",
+        "#endif",
         "",
         f"// ---- {kernels.__name__} and {skeleton.__name__}: constants; the program's skeleton parameters ----",
         *_constants(params, meta),

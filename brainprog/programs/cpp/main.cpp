@@ -139,6 +139,11 @@ int frames(const char* self, const std::string& folder, const std::string& out) 
 }
 
 int main(int argc, char** argv) {
+#ifdef __GLIBC__
+    // keep freed blocks (the stream makes and drops many 0.1-2 MB maps), as brainprog's allocator.py does
+    mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES);
+    mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES);
+#endif
     if ((argc == 3 || argc == 4) && std::string(argv[1]) == "--frames")
         return frames(argv[0], argv[2], argc == 4 ? argv[3] : "");
     if (argc == 3 || argc == 4) return one_image(argv[0], argv[1], argv[2], argc == 4 ? argv[3] : "");

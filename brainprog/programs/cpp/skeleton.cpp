@@ -71,6 +71,16 @@ cv::Mat element(int side, std::initializer_list<unsigned char> values) {
 
 // ---- brainprog/ads/skeleton.py in C++: the fixed artificial dorsal stream ----
 
+/** uint8 values times 1/255 in float32 (NumPy's uint8 array * np.float32(1 / 255)), of any channel count. */
+cv::Mat scaled_bytes(const cv::Mat& bytes) {
+    CV_Assert(bytes.depth() == CV_8U && bytes.isContinuous());
+    cv::Mat out(bytes.size(), CV_MAKETYPE(CV_32F, bytes.channels()));
+    const unsigned char* p = bytes.ptr<unsigned char>();
+    float* q = out.ptr<float>();
+    for (size_t i = 0, n = bytes.total() * bytes.channels(); i < n; ++i) q[i] = static_cast<float>(p[i]) * INV255;
+    return out;
+}
+
 /** The colour terminals of an HxWx3 uint8 RGB image (float32 in [0, 1]) and the opponencies, each computed
  * on first use and kept: Ir Ig Ib (RGB), Ic Im Iy Ik (CMYK), Ih Is Iv (HSV), rgopon byopon (Itti-Koch). */
 class Channels {
@@ -90,11 +100,11 @@ const cv::Mat& Channels::operator[](const std::string& name) {
     if (found != known_.end()) return found->second;
     cv::Mat value;
     if (name == "Ir" || name == "Ig" || name == "Ib") {
-        const int channel = name == "Ir" ? 0 : name == "Ig" ? 1 : 2;
-        value.create(rgb_.size(), CV_32F);
-        const unsigned char* p = rgb_.ptr<unsigned char>();
-        float* q = value.ptr<float>();
-        for (size_t i = 0, n = value.total(); i < n; ++i) q[i] = static_cast<float>(p[3 * i + channel]) * INV255;
+        cv::Mat planes[3];
+        cv::split(rgb_, planes);
+        const char* names[3] = {"Ir", "Ig", "Ib"};
+        for (int c = 0; c < 3; ++c) known_[names[c]] = scaled_bytes(planes[c]);
+        return known_[name];
     } else if (name == "Iv") {
         const cv::Mat r = (*this)["Ir"], g = (*this)["Ig"], b = (*this)["Ib"];
         value = map2(map2(r, g, [](float x, float y) { return std::max(x, y); }), b,
@@ -105,11 +115,8 @@ const cv::Mat& Channels::operator[](const std::string& name) {
         const cv::Mat base = (*this)[name == "Ic" ? "Ir" : name == "Im" ? "Ig" : "Ib"];
         value = map2((*this)["Iv"], base, [](float v, float x) { return v > EPS32 ? (v - x) / v : 0.0f; });
     } else if (name == "Ih" || name == "Is") {
-        cv::Mat scaled(rgb_.size(), CV_32FC3), hsv;
-        const unsigned char* p = rgb_.ptr<unsigned char>();
-        float* q = scaled.ptr<float>();
-        for (size_t i = 0, n = 3 * scaled.total(); i < n; ++i) q[i] = static_cast<float>(p[i]) * INV255;
-        cv::cvtColor(scaled, hsv, cv::COLOR_RGB2HSV);
+        cv::Mat hsv;
+        cv::cvtColor(scaled_bytes(rgb_), hsv, cv::COLOR_RGB2HSV);
         cv::Mat planes[3];
         cv::split(hsv, planes);
         known_["Ih"] = map1(planes[0], [](float h) { return h * INV360; });
