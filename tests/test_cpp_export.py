@@ -20,7 +20,7 @@ from brainprog.cli import main
 from brainprog.datasets.readers import read_rgb
 from brainprog.evolution.variation import random_program
 from brainprog.geometry import mask_centroid
-from brainprog.primitives import PRIMITIVES
+from brainprog.primitives import PRIMITIVES, TERMINALS
 from brainprog.primitives.registry import DERIVATIVES
 from brainprog.programs import cpp_export
 from brainprog.programs.export import export_program, output_format
@@ -29,6 +29,17 @@ from brainprog.tracking.detectors import ADSDetector, resolve_detector
 
 TABLE7 = paths.builtin_program("table7")
 HORSE = paths.checkout_root() / "results" / "horse_5fold" / "best.json"
+KERNEL_TREES = {
+    "EVO_O": ["supr", "Dxx_Ir", ["sub", "Dyy_Ig", ["add", "Dxy_Ib", ["add", "G1_Iv", "G2_Is"]]]],
+    "EVO_C": ["abs_add", ["complement", ["exp", "Ir"]], ["abs_sub", ["square", "byopon"], ["log2", "Ih"]]],
+    "EVO_S": [
+        "add",
+        ["sub", ["skeleton", "Ig"], ["top_hat", ["boundary", ["hitmiss_disk", ["perim", "Ik"]]]]],
+        ["sub", ["close", ["floor", ["erode_diamond", ["open", "Ib"]]]], ["bottom_hat", ["round", ["ceil", "Ic"]]]],
+    ],
+    "EFI": ["add", ["add", "CM_O", "CM_C"], ["mul", "CM_S", ["div", "CM_I", ["half", "Dx_CM_I"]]]],
+}
+"""A program reading what the shipped programs do not (with them, every kernel and most terminals)."""
 LIBRARIES = ("opencv_core", "opencv_imgproc", "opencv_imgcodecs")
 SM_TOLERANCE = {"ipp": 1e-2, "no_ipp": 1e-5, "random": 1e-3}
 """Largest |SM difference| allowed, relative to max(1, max |SM|). With IPP on, its float32 resize (1 ulp off
@@ -137,6 +148,12 @@ def compare(found, detector, images, ipp_on, tolerance=None):
     return worst_peak, worst_iou, worst_sm
 
 
+def kernel_program(folder):
+    """The KERNEL_TREES program, through a program file in ``folder``."""
+    (folder / "kernels.json").write_text(json.dumps({**json.loads(TABLE7.read_text()), "trees": KERNEL_TREES}))
+    return load_program_file(folder / "kernels.json").program
+
+
 @pytest.fixture(scope="module")
 def horses(sample_dir):
     return sorted((sample_dir / "weizmann_horse" / "images").glob("*.jpg"))
@@ -144,12 +161,13 @@ def horses(sample_dir):
 
 @pytest.fixture(scope="module")
 def shipped(tmp_path_factory):
-    """table7 (built with its CMakeLists.txt when cmake is there, else g++) and the checked-in horse program
-    (g++), compiled side by side."""
+    """table7 (built with its CMakeLists.txt when cmake is there, else g++), the checked-in horse program and
+    the KERNEL_TREES program (g++), compiled side by side."""
     if NO_TOOLCHAIN:
         pytest.skip(NO_TOOLCHAIN)
     root = tmp_path_factory.mktemp("cpp")
     table7, horse = load_program_file(TABLE7), load_program_file(HORSE)
+    kernels = kernel_program(root)
     nasty = {"note": 'a */ b \\ c \n d "\\', "x\\": "\\"}  # metadata cannot break the comments
     with ThreadPoolExecutor(2) as pool:
         made = [
@@ -157,9 +175,10 @@ def shipped(tmp_path_factory):
                 build, table7.program, table7.params, root / "table7", nasty, cmake=bool(shutil.which("cmake"))
             ),
             pool.submit(build, horse.program, horse.params, root / "horse", horse.meta),
+            pool.submit(build, kernels, None, root / "kernels"),
         ]
         made = [job.result() for job in made]
-        executables = dict(zip(("table7", "horse"), made))
+        executables = dict(zip(("table7", "horse", "kernels"), made))
     return executables
 
 
@@ -215,6 +234,22 @@ def test_what_the_cpp_export_cannot_run_is_refused_in_one_line(tmp_path, capsys,
 def test_the_shipped_programs_in_cpp_find_what_the_engine_finds(shipped_results, horses, name, ipp_on):
     detector = resolve_detector(str(TABLE7 if name == "table7" else HORSE))
     compare(shipped_results[name], detector, horses, ipp_on)
+
+
+@needs_toolchain
+def test_every_kernel_in_cpp_computes_what_numpy_and_opencv_compute(shipped_results, horses, tmp_path):
+    """With the shipped programs, every kernel: against the engine with IPP off (see the module's docstring)."""
+    programs = [load_program_file(path).program for path in (TABLE7, HORSE)] + [kernel_program(tmp_path)]
+    used = set()
+    for tree in (program.tree(kind) for program in programs for kind in [*program.used_kinds(), "EFI"]):
+        for node in tree:
+            if node.name in PRIMITIVES:
+                used.add(PRIMITIVES[node.name].function.__name__)
+            elif node.name in TERMINALS and TERMINALS[node.name].derivative:
+                used.add(TERMINALS[node.name].derivative)
+    assert set(cpp_export.KERNELS) - used == {"binary"}  # what perim and skeleton call
+    detector = ADSDetector("kernels", program=programs[-1])
+    compare(shipped_results["kernels"], detector, horses, False, SM_TOLERANCE["random"])
 
 
 @needs_toolchain
