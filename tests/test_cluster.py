@@ -161,8 +161,8 @@ def _after_checkpoint(monkeypatch, generation: int, action) -> threading.Event:
     """
     done, lock, save = threading.Event(), threading.Lock(), engine.save_checkpoint
 
-    def save_then_act(path, state):
-        save(path, state)
+    def save_then_act(path, state, made_with=None):
+        save(path, state, made_with)
         with lock:
             if state.generation == generation and not done.is_set():
                 action()
