@@ -354,6 +354,7 @@ def teach(
     boxes: str | Path | None = None,
     mask_from: str = "grabcut",
     budget_seconds: float = 10.0,
+    generations: int | None = None,
     seed: int | None = None,
     jobs: int = 2,
     references: bool = True,
@@ -378,9 +379,10 @@ def teach(
         Drawn boxes of ``frames``: an OTB ``groundtruth_rect.txt`` or a ``frame,x,y,w,h`` CSV.
     mask_from : {"grabcut", "ellipse", "box"}
         How a box's mask is estimated (:mod:`brainprog.tracking.box_masks`).
-    budget_seconds, seed, jobs
-        Seconds of evolution (both programs together), random seed (None: drawn and recorded),
-        worker processes.
+    budget_seconds, generations, seed, jobs
+        Seconds of evolution (both programs together) — or, with ``generations``, that many
+        generations each, the same model for the same seed on any machine — the random seed (None:
+        drawn and recorded) and the worker processes.
     references : bool
         Score the references beside the taught tracker.
     quiet : bool
@@ -442,6 +444,7 @@ def teach(
         boxes=drawn,
         mask_method=mask_from,
         budget_seconds=float(budget_seconds),
+        generations=generations,
         seed=seed,
         jobs=jobs,
         references=references,

@@ -192,3 +192,16 @@ def test_no_video_writes_the_scores_and_plots_only(tmp_path, sample_dir, capsys)
         ["frames.csv", "summary.json", "trajectory.png", "errors.png", "precision.png", "success.png"]
     )
     assert main(["report", str(out), "--out", str(tmp_path / "r")]) == 0
+
+
+def test_a_budget_of_generations_gives_the_same_model_for_the_same_seed(tmp_path, sample_dir, first):
+    """The seconds' budget depends on the machine's load; a number of generations does not."""
+    video = sample_dir / SWAN
+    for name in ("a", "b"):
+        brainprog.teach(
+            video, box=first.truth.box, out=tmp_path / name, generations=2, seed=3, jobs=1, references=False
+        )
+    models = [json.loads((tmp_path / name / "model.json").read_text()) for name in ("a", "b")]
+    assert models[0]["programs"] == models[1]["programs"] and models[0]["box_offsets"] == models[1]["box_offsets"]
+    assert models[0]["meta"]["generations"] == 2 and models[0]["meta"]["budget_seconds"] is None
+    assert models[0]["meta"]["fitness"]["bu"]["generations"] == 2

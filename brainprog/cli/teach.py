@@ -39,6 +39,14 @@ def _frames(text: str) -> tuple[int, ...]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _generations(text: str) -> int:
+    from brainprog.safety import MAX_GENERATIONS
+
+    if not text.isdigit() or not 1 <= int(text) <= MAX_GENERATIONS:
+        raise argparse.ArgumentTypeError(f"generations must be an integer in [1, {MAX_GENERATIONS}], got {text!r}")
+    return int(text)
+
+
 def _bins(text: str) -> int:
     if not text.isdigit() or not 2 <= int(text) <= MAX_BINS:
         raise argparse.ArgumentTypeError(f"bins must be an integer in [2, {MAX_BINS}], got {text!r}")
@@ -79,6 +87,12 @@ def register(subparsers) -> None:
         type=parse_positive,
         default=DEFAULT_BUDGET,
         help=f"seconds of evolution, both programs together (default {DEFAULT_BUDGET:g})",
+    )
+    parser.add_argument(
+        "--generations",
+        type=_generations,
+        help="generations of each evolution instead of --budget-seconds: the same model for the same seed on any "
+        "machine (the seconds' budget depends on the load)",
     )
     parser.add_argument("--seed", type=int, help="random seed (drawn and recorded when absent)")
     parser.add_argument("--from", dest="start", type=Path, help="warm-start evolution from this program file")
@@ -169,6 +183,7 @@ def run(args) -> int:
         boxes=boxes,
         mask_method=args.mask_from,
         budget_seconds=args.budget_seconds,
+        generations=args.generations,
         seed=args.seed,
         jobs=args.jobs,
         start=None if args.start is None else load_program_file(args.start).program,

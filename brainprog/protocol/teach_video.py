@@ -43,8 +43,9 @@ class TeachConfig:
         video's own annotation (its masks; a box-only annotation is estimated like a drawn box).
     mask_method : str
         How a box's mask is estimated (:data:`~brainprog.tracking.box_masks.MASK_METHODS`).
-    budget_seconds, seed, jobs, start, space, bins, combination, objectives
-        As :func:`brainprog.protocol.teaching.teach` takes them (``start``: a warm-start program;
+    budget_seconds, generations, seed, jobs, start, space, bins, combination, objectives
+        As :func:`brainprog.protocol.teaching.teach` takes them (``generations`` instead of the
+        wall-time budget: the same model for the same seed on any machine) (``start``: a warm-start program;
         ``seed`` None draws one and records it).
     tracker, kgain
         The position filter of the taught tracker (``open``, ``closed``, ``kalman``) and kGain.
@@ -61,6 +62,7 @@ class TeachConfig:
     boxes: dict[int, Box] | None = None
     mask_method: str = DEFAULT_MASK_METHOD
     budget_seconds: float = DEFAULT_BUDGET
+    generations: int | None = None
     seed: int | None = None
     jobs: int = 2
     start: Program | None = None
@@ -123,6 +125,7 @@ def teach_video(source: VideoSource, config: TeachConfig, *, out: Path, report: 
     model = teach(
         frames,
         budget_seconds=config.budget_seconds,
+        generations=config.generations,
         seed=seed,
         jobs=config.jobs,
         start=config.start,

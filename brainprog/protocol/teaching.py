@@ -197,7 +197,7 @@ def _evolve(
     frames: TeachingFrames,
     appearance: AppearanceModel | None,
     *,
-    seconds: float,
+    seconds: float | None,
     seed: np.random.SeedSequence,
     jobs: int,
     gp: GPConfig,
@@ -205,7 +205,8 @@ def _evolve(
     params: StreamParams,
     cost_model=None,
 ):
-    """The final run state (best program, front, generations run) of an evolution within ``seconds``."""
+    """The final run state (best program, front, generations run) of an evolution within ``seconds``
+    (None: the generations of ``gp``)."""
     maps = None if appearance is None else [appearance.back_project(image) for image in frames.images]
     with tempfile.TemporaryDirectory(prefix="brainprog-teach-") as folder:
         stack = ImageStack.write(Path(folder), "teach", frames.images, frames.masks, appearance=maps)
@@ -216,7 +217,7 @@ def _evolve(
             evaluator,
             taught=appearance is not None,
             seeds=() if start is None else (start,),
-            deadline=time.perf_counter() + seconds,
+            deadline=None if seconds is None else time.perf_counter() + seconds,
         )
 
 
@@ -236,12 +237,21 @@ def teach(
     localisation: Localisation = Localisation(),
     population: int = 30,
     objectives: tuple[str, ...] = ("f",),
+    generations: int | None = None,
 ) -> TaughtModel:
-    """Learn a :class:`TaughtModel` from ``frames`` (see the module docstring); ``meta`` records the run."""
-    if not budget_seconds > 0:
+    """Learn a :class:`TaughtModel` from ``frames`` (see the module docstring); ``meta`` records the run.
+
+    ``budget_seconds`` of wall time stop both evolutions (half each), so how far they get depends on
+    the machine and its load; ``generations`` (each evolution runs that many) makes the model the
+    same for the same seed on any machine.
+    """
+    if generations is None and not budget_seconds > 0:
         raise ValueError(f"budget_seconds must be > 0, got {budget_seconds}")
+    if generations is not None and not 1 <= generations <= MAX_GENERATIONS:
+        raise ValueError(f"generations must lie in [1, {MAX_GENERATIONS}], got {generations}")
     appearance = AppearanceModel.fit(frames.images, frames.masks, space=space, bins=bins)
-    gp = GPConfig(population=population, generations=MAX_GENERATIONS, objectives=objectives)  # the deadline stops it
+    # without generations the deadline stops each evolution
+    gp = GPConfig(population=population, generations=generations or MAX_GENERATIONS, objectives=objectives)
     cost_model = calibrated_and_checked(frames.images, params) if gp.multi_objective else None
     runs, fronts = {}, {}
     for index, name in enumerate(("bu", "evolved")):
@@ -249,7 +259,7 @@ def teach(
         state = _evolve(
             frames,
             appearance if name == "evolved" else None,
-            seconds=budget_seconds / 2,
+            seconds=None if generations is not None else budget_seconds / 2,
             seed=np.random.SeedSequence(seed, spawn_key=(index,)),
             jobs=jobs,
             gp=gp,
@@ -282,7 +292,8 @@ def teach(
         model.box_offsets[mode] = box_offset(combined, frames.scaled_boxes, gate=gate, localisation=localisation)
     model.meta = {
         "teaching_frames": list(frames.indices),
-        "budget_seconds": budget_seconds,
+        "budget_seconds": None if generations is not None else budget_seconds,
+        "generations": generations,
         "seed": seed,
         "population": population,
         "warm_start": start is not None,
