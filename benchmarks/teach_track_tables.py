@@ -16,18 +16,9 @@ from pathlib import Path
 
 import pandas as pd
 
-COLUMNS = (
-    "otb_precision_20px",
-    "otb_success_auc",
-    "otb_success_rate",
-    "davis_j",
-    "davis_f",
-    "inside_rate",
-    "centroid_precision_20px",
-    "inside_rate_offset",
-    "centroid_precision_20px_offset",
-    "fps",
-)
+from brainprog.protocol.comparison import TRACKER_KEYS
+
+COLUMNS = tuple(key for key in TRACKER_KEYS if key != "lost_rate")
 PER_SEQUENCE = ("otb_precision_20px", "otb_success_auc", "inside_rate")
 
 

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -163,18 +163,10 @@ def score_frame(step: TrackStep, truth: GroundTruth, shape: tuple[int, int]) -> 
     )
 
 
-_MEASURES = (
-    "centroid_error",
-    "otb_center_error",
-    "iou",
-    "davis_j",
-    "davis_f",
-    "f",
-    "precision",
-    "recall",
-    "tp_pct",
-    "fp_pct",
-    "fn_pct",
+_MEASURES = tuple(
+    f.name
+    for f in fields(FrameScore)
+    if f.type == "float" and f.name not in ("x", "y", "truth_x", "truth_y", "seconds")
 )
 """The per-frame measures that are NaN on a frame without truth."""
 
