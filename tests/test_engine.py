@@ -199,15 +199,16 @@ def test_resume_refuses_another_seed_or_config_and_an_unset_pixel_classifier_yie
     from brainprog.cli import main
 
     config = _tiny_config(tmp_path, sample_dir, generations=1)
+    unset = config.read_text()
+    config.write_text(unset.replace("[protocol]", "[protocol]\npixel_classifier = true"))
     out = tmp_path / "out"
     argv = ["evolve", str(config), "--out", str(out), "--quiet"]
     assert main(argv) == 0
     assert main([*argv, "--resume", "--seed", "4"]) == 2 and "started with seed 3" in capsys.readouterr().err
     record = json.loads((out / "experiment.json").read_text())
-    assert record["config"]["protocol"]["pixel_classifier"] is None
-    record["config"]["protocol"]["pixel_classifier"] = True  # as recorded when it defaulted to true
-    (out / "experiment.json").write_text(json.dumps(record))
-    assert main([*argv, "--resume"]) == 0, capsys.readouterr().err  # unset yields to the recorded value
+    assert record["config"]["protocol"]["pixel_classifier"] is True
+    config.write_text(unset)  # the key left out: unset yields to the recorded value
+    assert main([*argv, "--resume"]) == 0, capsys.readouterr().err
     text = config.read_text()
     for changed in (text.replace("[protocol]", "[protocol]\npixel_classifier = false"), text.replace("= 8", "= 9")):
         config.write_text(changed)
