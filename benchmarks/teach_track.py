@@ -81,9 +81,13 @@ def variants(which: str):
     yield "taught", "open", {}
     if which == "default":
         return
+    if which == "gaze":
+        yield "taught, gaze at the region's peak", "open", {"gaze": "peak"}
+        return
     if which == "levers":
         yield "taught, box sized by extent", "open", {"sizing": "extent"}
         yield "taught, box of the start size", "open", {"size_rate": 0.0}
+        yield "taught, gaze at the region's peak", "open", {"gaze": "peak"}
         yield "taught, no appearance update", "open", {"update": False}
         yield "taught, ungated", "open", {"gate": False}
         yield "taught, closed loop", "closed", {}
@@ -113,9 +117,10 @@ def main(argv=None) -> int:
     parser.add_argument("--field", action="store_true", help="score the default tracker with and without the field")
     parser.add_argument(
         "--variants",
-        choices=("default", "levers", "all"),
+        choices=("default", "gaze", "levers", "all"),
         default="default",
-        help="taught trackers scored: the default one, the levers of its box and map, or every combination",
+        help="taught trackers scored: the default one, with the gaze at the region's peak too, the levers of its "
+        "box and map, or every combination",
     )
     parser.add_argument(
         "--no-references",

@@ -126,6 +126,13 @@ class Gate:
             raise ValueError("gate scale must be > 0 and min_side >= 1")
 
 
+GAZE_POINTS = {
+    "centroid": "the region's centroid",
+    "peak": "the region's most salient place: the maximum inside it of the map averaged over a quarter of the box",
+}
+"""Where a taught tracker looks (its gaze point); its box is placed from the centroid either way."""
+
+
 @dataclass(frozen=True)
 class Localisation:
     """Region, lost test, size adaptation and update guard (see the module docstring)."""
@@ -138,6 +145,7 @@ class Localisation:
     area_ratio: float = 3.0
     min_support: float = 0.5
     update: bool = True
+    gaze: str = "centroid"
 
     def __post_init__(self):
         for name in ("threshold", "lost_level", "size_rate", "min_support"):
@@ -147,6 +155,8 @@ class Localisation:
             raise ValueError(f"area_ratio must be >= 1, got {self.area_ratio}")
         if self.sizing not in ("extent", "area"):
             raise ValueError(f"sizing must be 'extent' or 'area', got {self.sizing!r}")
+        if self.gaze not in GAZE_POINTS:
+            raise ValueError(f"gaze must be one of {', '.join(GAZE_POINTS)}, got {self.gaze!r}")
         if not 1.0 <= self.grow <= 4.0:
             raise ValueError(f"grow must lie in [1, 4], got {self.grow}")
 
@@ -385,6 +395,14 @@ def box_offset(maps, boxes, *, gate: Gate, localisation: Localisation) -> tuple[
     return float(median[0]), float(median[1])
 
 
+def _peak(values: np.ndarray, region: np.ndarray, size: tuple[float, float]) -> tuple[float, float]:
+    """(x, y) of the maximum inside ``region`` of ``values`` averaged over a quarter of the box ``size``."""
+    kw, kh = max(1, int(round(size[0] / 4))), max(1, int(round(size[1] / 4)))
+    smooth = np.where(region, cv2.blur(values, (kw, kh)), -np.inf)
+    row, col = np.unravel_index(int(np.argmax(smooth)), smooth.shape)
+    return float(col), float(row)
+
+
 def _locate(values, size, window, threshold, grow):
     """(region mask, seed level): the box of ``size`` whose mean is largest with its centre in ``window``;
     the region is sought in that box enlarged ``grow`` times (so the running size can grow)."""
@@ -542,7 +560,8 @@ class Attention:
         self._size = (w, h)
         rx, ry = float(xs.mean()), float(ys.mean())
         self._learn(small, region, maps.get("td"))
-        position = ((rx + 0.5) / scale[0] - 0.5, (ry + 0.5) / scale[1] - 0.5)
+        gx, gy = (rx, ry) if self.localisation.gaze == "centroid" else _peak(values, region, (w, h))
+        position = ((gx + 0.5) / scale[0] - 0.5, (gy + 0.5) / scale[1] - 0.5)
         bx, by = rx + self.box_offset[0] * w, ry + self.box_offset[1] * h
         box_w, box_h = max(1, int(round(w / scale[0]))), max(1, int(round(h / scale[1])))
         # the box's centre x + (w - 1) / 2 lands on the frame pixel of (bx, by)
@@ -578,6 +597,7 @@ def with_settings(
     update: bool | None = None,
     sizing: str | None = None,
     size_rate: float | None = None,
+    gaze: str | None = None,
 ) -> dict:
     """Keyword overrides for :class:`Attention` from CLI-style options (None keeps the model's;
     ``size_rate`` 0 keeps the start box's size)."""
@@ -593,6 +613,8 @@ def with_settings(
         localisation = replace(localisation, sizing=sizing)
     if size_rate is not None:
         localisation = replace(localisation, size_rate=size_rate)
+    if gaze is not None:
+        localisation = replace(localisation, gaze=gaze)
     if localisation != model.localisation:
         out["localisation"] = localisation
     return out
