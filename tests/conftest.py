@@ -22,6 +22,14 @@ def sample_dir() -> Path:
 
 
 @pytest.fixture(scope="session")
+def swan(sample_dir):
+    """The shipped sample sequence (davis2016-blackswan, 25 frames with masks), opened."""
+    from brainprog.datasets.videos import open_video
+
+    return open_video(sample_dir / "davis2016-blackswan")
+
+
+@pytest.fixture(scope="session")
 def shared_data() -> Path:
     """``../shared/data``; the test is skipped where it does not exist."""
     found = paths.shared_data_dir()

@@ -9,7 +9,7 @@ import pytest
 
 import brainprog
 from brainprog.cli import main
-from brainprog.datasets.videos import drawn_box, open_video, read_box_file
+from brainprog.datasets.videos import drawn_box, read_box_file
 from brainprog.errors import DataError
 from brainprog.geometry import box_from_mask
 from brainprog.metrics import region_scores
@@ -18,11 +18,6 @@ from brainprog.tracking.box_masks import MASK_METHODS, estimate_mask
 from brainprog.tracking.references import gaze_offset
 
 SWAN = "davis2016-blackswan"
-
-
-@pytest.fixture(scope="module")
-def swan(sample_dir):
-    return open_video(sample_dir / SWAN)
 
 
 @pytest.fixture(scope="module")

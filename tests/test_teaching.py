@@ -12,7 +12,7 @@ import pytest
 
 from brainprog.ads.saliency import ImageTerminals, StreamParams
 from brainprog.cli import main
-from brainprog.datasets.videos import GroundTruth, open_video
+from brainprog.datasets.videos import GroundTruth
 from brainprog.errors import DataError, ProgramError
 from brainprog.evolution.engine import evolve
 from brainprog.evolution.evaluator import Evaluator
@@ -33,11 +33,6 @@ from brainprog.tracking.scoring import score_frame, summarize
 from brainprog.tracking.trackers import TrackStep, make_tracker, track
 
 SWAN = "davis2016-blackswan"
-
-
-@pytest.fixture(scope="module")
-def swan(sample_dir):
-    return open_video(sample_dir / SWAN)
 
 
 @pytest.fixture(scope="module")
