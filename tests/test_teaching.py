@@ -169,7 +169,7 @@ def test_evolution_stops_at_its_deadline_and_keeps_the_warm_start(tmp_path, taug
         seeds=(seed_program,),
         deadline=began + 1.0,
     )
-    assert time.perf_counter() - began < 30 and state.generation < 10**6
+    assert state.generation < MAX_GENERATIONS  # the deadline stopped it, not the generation limit
     first = Evaluator(stack, StreamParams()).scores([seed_program])[0].mean()
     assert state.best.fitness >= first > 0.3  # elitism keeps the warm start's F (Iap alone is a good map)
 

@@ -254,14 +254,9 @@ def test_make_tracker_rejects_unknown_names_and_missing_detector():
         make_tracker("open")
 
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "videos" / "davis2016-blackswan"
-
-
-def test_itti_detector_tracks_a_shared_davis_sequence():
+def test_itti_detector_tracks_a_shared_davis_sequence(shared_data):
     detectors = pytest.importorskip("brainprog.tracking.detectors")
-    if not SHARED.is_dir():
-        pytest.skip("../shared/data not available")
-    source = open_video(SHARED)
+    source = open_video(shared_data / "videos" / "davis2016-blackswan")
     frames = [frame for frame, _ in zip(source, range(4))]
     tracker = make_tracker("closed", detectors.resolve_detector("itti"), reacquire=True)
     steps = run(tracker, frames)
