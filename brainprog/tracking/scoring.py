@@ -113,6 +113,15 @@ def inside(position: tuple[float, float], truth: GroundTruth) -> bool:
     return bx - 0.5 <= x < bx + bw - 0.5 and by - 0.5 <= y < by + bh - 0.5
 
 
+def gaze_scores(point: tuple[float, float] | None, lost: bool, truth: GroundTruth) -> tuple[float, bool]:
+    """(distance to the truth centroid, inside the truth) of a gaze ``point`` on a scored frame: NaN
+    without a point; never inside when ``lost``."""
+    if point is None:
+        return NAN, False
+    tx, ty = mask_centroid(truth.mask) if truth.mask is not None else centre(truth.box)
+    return math.hypot(point[0] - tx, point[1] - ty), not lost and inside(point, truth)
+
+
 def score_frame(step: TrackStep, truth: GroundTruth, shape: tuple[int, int]) -> FrameScore:
     """Score one tracker output against its frame's ground truth (frame ``shape`` = (H, W))."""
     x, y = step.position if step.position is not None else (NAN, NAN)
@@ -131,7 +140,7 @@ def score_frame(step: TrackStep, truth: GroundTruth, shape: tuple[int, int]) -> 
         undefined = dict.fromkeys(_MEASURES, NAN)
         return FrameScore(scored=False, truth_x=NAN, truth_y=NAN, inside=None, **undefined, **common)
     tx, ty = mask_centroid(truth.mask) if truth.mask is not None else centre(truth.box)
-    has_point = step.position is not None
+    centroid_error, is_inside = gaze_scores(step.position, step.lost, truth)
     predicted = step.mask if step.mask is not None else box_mask(step.box, shape)
     if step.lost:
         predicted = np.zeros(shape, bool)
@@ -147,8 +156,8 @@ def score_frame(step: TrackStep, truth: GroundTruth, shape: tuple[int, int]) -> 
         scored=True,
         truth_x=tx,
         truth_y=ty,
-        centroid_error=math.hypot(x - tx, y - ty) if has_point else NAN,
-        inside=inside(step.position, truth) if has_point and not step.lost else False,
+        centroid_error=centroid_error,
+        inside=is_inside,
         otb_center_error=otb_error,
         iou=0.0 if step.lost else box_iou(step.box, truth.box),
         davis_j=region["iou"] if truth.mask is not None else NAN,
@@ -314,20 +323,20 @@ def evaluate(
     ``inside_rate_offset``, ``centroid_precision_20px_offset`` and ``gaze_offset``.
     """
     shape = (source.size[1], source.size[0])
-    scores, moved = [], []
+    scores, moved = [], []  # moved: (centroid error, inside) of the offset gaze on each scored frame
     for frame, step in track(tracker, source, start_frame=start_frame, start_box=start_box):
         scores.append(score_frame(step, frame.truth, shape))
-        if gaze_offset is not None:
-            point = offset_gaze(step.box, gaze_offset)
-            moved.append(score_frame(TrackStep(step.index, point, None, None, step.lost, 0.0, ""), frame.truth, shape))
+        if gaze_offset is not None and frame.truth.has_object:
+            error, is_inside = gaze_scores(offset_gaze(step.box, gaze_offset), step.lost, frame.truth)
+            moved.append((math.inf if step.lost else error, is_inside))
         if video is not None:
             video.add(frame, step)
     summary = summarize(scores)
     summary["skipped"] = source.skipped
     summary["scored_from_frame"] = start_frame
     if gaze_offset is not None:
-        shifted = summarize(moved)
+        curve = precision_curve([error for error, _ in moved])
         summary["gaze_offset"] = [float(gaze_offset[0]), float(gaze_offset[1])]
-        summary["inside_rate_offset"] = shifted["inside_rate"]
-        summary["centroid_precision_20px_offset"] = shifted["centroid_precision_20px"]
+        summary["inside_rate_offset"] = sum(1 for _, hit in moved if hit) / len(moved) if moved else None
+        summary["centroid_precision_20px_offset"] = _at(curve, PRECISION_THRESHOLDS, PRECISION_AT) if moved else None
     return scores, summary
