@@ -413,9 +413,9 @@ def teach(
     import io
     import sys
 
-    from brainprog.datasets.videos import drawn_box, open_video, read_box_file
+    from brainprog.datasets.videos import drawn_box, open_video
     from brainprog.errors import ConfigError
-    from brainprog.protocol.teach_video import TeachConfig, teach_video
+    from brainprog.protocol.teach_video import TeachConfig, teach_video, teaching_boxes
     from brainprog.protocol.teaching import parse_frames
     from brainprog.tracking.box_masks import MASK_METHODS
 
@@ -432,13 +432,7 @@ def teach(
             indices = parse_frames(frames) if isinstance(frames, str) else tuple(sorted({int(i) for i in frames}))
         except ValueError as exc:
             raise ConfigError(f"frames: {exc}") from None
-        drawn = None
-        if boxes is not None:
-            found = read_box_file(Path(boxes))
-            missing = [i for i in indices if found.get(i) is None]
-            if missing:
-                raise ConfigError(f"{boxes}: no box for teaching frame {missing[0]}")
-            drawn = {i: found[i] for i in indices}
+        drawn = None if boxes is None else teaching_boxes(Path(boxes), indices)
     config = TeachConfig(
         frames=indices,
         boxes=drawn,

@@ -126,8 +126,9 @@ def register(subparsers) -> None:
 
 def _teaching(args) -> tuple[tuple[int, ...], dict | None]:
     """The teaching frames and drawn boxes the options name; ConfigError on a contradiction."""
-    from brainprog.datasets.videos import drawn_box, read_box_file
+    from brainprog.datasets.videos import drawn_box
     from brainprog.errors import ConfigError
+    from brainprog.protocol.teach_video import teaching_boxes
 
     if args.box is not None:
         if args.boxes is not None or args.frames is not None:
@@ -142,13 +143,7 @@ def _teaching(args) -> tuple[tuple[int, ...], dict | None]:
         raise ConfigError("give the teaching frames: --frames 0-9 (masks or --boxes FILE), or --box X,Y,W,H")
     if args.boxes is None:
         return args.frames, None
-    drawn = read_box_file(args.boxes)
-    missing = [i for i in args.frames if drawn.get(i) is None]
-    if missing:
-        have = sorted(i for i, box in drawn.items() if box is not None)
-        span = f"frames {have[0]}-{have[-1]}" if have else "no frame"
-        raise ConfigError(f"{args.boxes}: no box for teaching frame {missing[0]} (it has boxes for {span})")
-    return args.frames, {i: drawn[i] for i in args.frames}
+    return args.frames, teaching_boxes(args.boxes, args.frames)
 
 
 def run(args) -> int:

@@ -354,7 +354,7 @@ def _trackers(part: TrackerPart, source, frames, *, seed: int, log) -> list[tupl
 
     trackers = []
     fits = None
-    references = dict(reference_trackers(source, frames.indices[-1] + 1, opencv=()))
+    references = dict(reference_trackers(source, frames.indices[-1] + 1, box=frames.boxes[-1], opencv=()))
     for method in part.methods:
         if method == "taught":
             began = time.perf_counter()

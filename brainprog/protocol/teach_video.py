@@ -20,8 +20,8 @@ from typing import TextIO
 
 import numpy as np
 
-from brainprog.datasets.videos import VideoSource
-from brainprog.errors import DataError
+from brainprog.datasets.videos import VideoSource, read_box_file
+from brainprog.errors import ConfigError, DataError
 from brainprog.geometry import Box
 from brainprog.programs.trees import Program
 from brainprog.protocol.teaching import DEFAULT_BUDGET, DEFAULT_SPACE, TeachingFrames, read_teaching_frames, teach
@@ -75,6 +75,18 @@ class TeachConfig:
     attention: dict = field(default_factory=dict)
     references: bool = True
     video: bool = True
+
+
+def teaching_boxes(path: Path, frames: tuple[int, ...]) -> dict[int, Box]:
+    """The drawn boxes of ``frames`` from a box file (:func:`~brainprog.datasets.videos.read_box_file`);
+    ConfigError naming the file and the first teaching frame it has no box for."""
+    drawn = read_box_file(Path(path))
+    missing = [i for i in frames if drawn.get(i) is None]
+    if missing:
+        have = sorted(i for i, box in drawn.items() if box is not None)
+        span = f"frames {have[0]}-{have[-1]}" if have else "no frame"
+        raise ConfigError(f"{path}: no box for teaching frame {missing[0]} (it has boxes for {span})")
+    return {i: drawn[i] for i in frames}
 
 
 def check_teaching_frames(source: VideoSource, frames: tuple[int, ...]) -> int:
