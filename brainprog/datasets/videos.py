@@ -50,6 +50,7 @@ from brainprog.datasets.readers import (
 )
 from brainprog.errors import DataError
 from brainprog.geometry import Box, box_from_mask, centre, mask_centroid
+from brainprog.metrics import box_mask
 from brainprog.safety import read_text
 
 
@@ -76,6 +77,10 @@ class GroundTruth:
         if self.mask is not None:
             return mask_centroid(self.mask)
         return None if self.box is None else centre(self.box)
+
+    def region(self, shape: tuple[int, int]) -> np.ndarray:
+        """The object's pixels in a frame of ``shape`` (H, W): the mask, else the box filled."""
+        return self.mask if self.mask is not None else box_mask(self.box, shape)
 
 
 @dataclass(frozen=True)

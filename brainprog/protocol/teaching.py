@@ -40,7 +40,7 @@ from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.settings import GPConfig
 from brainprog.evolution.stacks import ImageStack
 from brainprog.geometry import Box
-from brainprog.metrics import box_mask, region_scores
+from brainprog.metrics import region_scores
 from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.programs.trees import Program
 from brainprog.safety import MAX_GENERATIONS
@@ -122,7 +122,7 @@ def read_teaching_frames(
     DataError
         A teaching frame is missing, shows no annotated object or has no drawn box.
     """
-    wanted, images, masks, found_boxes, ious, offsets = set(indices), {}, {}, {}, {}, {}
+    wanted, images, masks, found_boxes, ious, full_masks = set(indices), {}, {}, {}, {}, {}
     estimated = boxes is not None
     if boxes is not None:
         missing_box = [i for i in indices if boxes.get(i) is None]
@@ -147,7 +147,7 @@ def read_teaching_frames(
             estimated = True
             ious[frame.index] = region_scores(mask, truth.mask)["iou"] if truth.mask is not None else None
         found_boxes[frame.index] = tuple(float(v) for v in box)
-        offsets[frame.index] = gaze_offset([mask], [box])
+        full_masks[frame.index] = mask
         images[frame.index], masks[frame.index] = _resized(frame.rgb, mask, resolution)
         if not masks[frame.index].any():
             raise DataError(f"{source.path}: the object of teaching frame {frame.index} vanishes at {resolution}")
@@ -162,7 +162,7 @@ def read_teaching_frames(
         scaled_boxes=tuple(_scaled(found_boxes[i], source.size, resolution) for i in indices),
         taught_from=mask_method if estimated else "masks",
         mask_ious=tuple(ious.get(i) for i in indices) if estimated else (),
-        gaze_offset=tuple(float(v) for v in np.median([offsets[i] for i in indices], axis=0)),
+        gaze_offset=gaze_offset([full_masks[i] for i in indices], [found_boxes[i] for i in indices]),
     )
 
 
@@ -184,9 +184,7 @@ def frames_after(source: VideoSource, start: int, *, resolution: tuple[int, int]
     for frame in source:
         if frame.index < start or not frame.truth.has_object:
             continue
-        truth = frame.truth
-        full = truth.mask if truth.mask is not None else box_mask(truth.box, frame.rgb.shape[:2])
-        image, mask = _resized(frame.rgb, full, resolution)
+        image, mask = _resized(frame.rgb, frame.truth.region(frame.rgb.shape[:2]), resolution)
         if mask.any():
             images.append(image)
             masks.append(mask)

@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from brainprog.datasets.videos import GroundTruth, VideoSource
-from brainprog.geometry import Box, centre, mask_centroid
+from brainprog.geometry import Box, centre
 from brainprog.metrics import (
     PRECISION_AT,
     PRECISION_THRESHOLDS,
@@ -118,7 +118,7 @@ def gaze_scores(point: tuple[float, float] | None, lost: bool, truth: GroundTrut
     without a point; never inside when ``lost``."""
     if point is None:
         return NAN, False
-    tx, ty = mask_centroid(truth.mask) if truth.mask is not None else centre(truth.box)
+    tx, ty = truth.centre
     return math.hypot(point[0] - tx, point[1] - ty), not lost and inside(point, truth)
 
 
@@ -139,12 +139,12 @@ def score_frame(step: TrackStep, truth: GroundTruth, shape: tuple[int, int]) -> 
     if not truth.has_object:
         undefined = dict.fromkeys(_MEASURES, NAN)
         return FrameScore(scored=False, truth_x=NAN, truth_y=NAN, inside=None, **undefined, **common)
-    tx, ty = mask_centroid(truth.mask) if truth.mask is not None else centre(truth.box)
+    tx, ty = truth.centre
     centroid_error, is_inside = gaze_scores(step.position, step.lost, truth)
     predicted = step.mask if step.mask is not None else box_mask(step.box, shape)
     if step.lost:
         predicted = np.zeros(shape, bool)
-    actual = truth.mask if truth.mask is not None else box_mask(truth.box, shape)
+    actual = truth.region(shape)
     region = region_scores(predicted, actual)
     if step.box is not None:
         bx, by = centre(step.box)
