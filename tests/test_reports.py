@@ -103,7 +103,7 @@ def test_a_track_report_shows_plots_statistics_strip_and_video(runs, tmp_path):
 
 def test_a_bench_report_puts_every_tracker_on_one_chart(runs, tmp_path, capsys):
     found = sorted(p.parent.name for p in (runs / "bench").glob("runs/*/*/summary.json"))
-    references = ["frame_centre", "frozen_box", "oracle_truth_box", "oracle_truth_centroid"]
+    references = ["frame_centre", "frozen_box", "oracle_truth_box", "oracle_truth_centroid", "oracle_truth_mask"]
     assert found == sorted(["closed", "csrt", *references])
     out = tmp_path / "report"
     assert main(["report", str(runs / "bench"), "--out", str(out)]) == 0

@@ -200,3 +200,20 @@ def test_a_budget_of_generations_gives_the_same_model_for_the_same_seed(tmp_path
     assert models[0]["programs"] == models[1]["programs"] and models[0]["box_offsets"] == models[1]["box_offsets"]
     assert models[0]["meta"]["generations"] == 2 and models[0]["meta"]["budget_seconds"] is None
     assert models[0]["meta"]["fitness"]["bu"]["generations"] == 2
+
+
+def test_the_truth_scores_the_top_of_every_measure(swan):
+    """On the swan (a raised neck: its centroid can leave the mask) every measure's best score is an
+    oracle's: the truth mask for the box, region and inside measures, the truth centroid for the
+    distance to the centroid; and no other reference beats them."""
+    from brainprog.tracking.references import reference_trackers
+    from brainprog.tracking.scoring import evaluate
+
+    results = {label: evaluate(t, swan, start_frame=10)[1] for label, t in reference_trackers(swan, 10)}
+    mask, centroid = results["oracle: truth mask"], results["oracle: truth centroid"]
+    assert mask["otb_precision_20px"] == 1.0 and mask["otb_success_auc"] == pytest.approx(20 / 21)
+    assert mask["davis_j"] == 1.0 and mask["davis_f"] == 1.0 and mask["inside_rate"] == 1.0
+    assert centroid["centroid_precision_20px"] == 1.0 and centroid["centroid_error_px"] == 0.0
+    for key in ("otb_precision_20px", "otb_success_auc", "davis_j", "davis_f", "inside_rate"):
+        assert all(r[key] <= mask[key] for r in results.values()), key
+    assert all(r["centroid_error_px"] >= 0.0 for r in results.values())

@@ -401,7 +401,7 @@ def test_bench_trackers_writes_tables(tmp_path, capsys):
     out = tmp_path / "bench"
     assert main(["bench-trackers", "--videos", str(videos), "--trackers", "mil", "csrt", "--out", str(out)]) == 0
     rows = list(csv.DictReader((out / "trackers.csv").open()))
-    references = ["frozen box", "frame centre", "oracle: truth box", "oracle: truth centroid"]
+    references = ["frozen box", "frame centre", "oracle: truth box", "oracle: truth centroid", "oracle: truth mask"]
     names = ["mil", "csrt", *references]
     assert [(r["sequence"], r["tracker"]) for r in rows] == [(s, n) for s in "ab" for n in names]
     means = list(csv.DictReader((out / "trackers_summary.csv").open()))

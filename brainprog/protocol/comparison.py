@@ -44,6 +44,7 @@ TRACKER_METHODS = (
     "frozen",
     "truth-box",
     "truth-centroid",
+    "truth-mask",
 )
 """Methods scored on the sequences."""
 ROWS = (
@@ -60,9 +61,10 @@ ROWS = (
     ("Frozen last teaching box", None, "frozen"),
     ("Oracle: the truth box", None, "truth-box"),
     ("Oracle: the truth centroid, last teaching box's size", None, "truth-centroid"),
+    ("Oracle: the truth mask (gaze at its pixel nearest the centroid)", None, "truth-mask"),
 )
 """The table's rows: label, image method, tracker method (None: not run on that part)."""
-FIXED_POINTS = ("frame-centre", "frozen", "truth-box", "truth-centroid")
+FIXED_POINTS = ("frame-centre", "frozen", "truth-box", "truth-centroid", "truth-mask")
 """Tracker methods that answer without looking at the frame: their fps says nothing."""
 GIVEN = {
     ("images", "evolved"): "training folds (evolution; the results folder's best run per fold)",
@@ -83,6 +85,7 @@ GIVEN = {
     ("trackers", "frozen"): "last teaching frame's box",
     ("trackers", "truth-box"): "every frame's truth box",
     ("trackers", "truth-centroid"): "every frame's truth mask; last teaching box's size",
+    ("trackers", "truth-mask"): "every frame's truth mask",
 }
 TRACKER_KEYS = (
     "otb_precision_20px",
@@ -104,6 +107,7 @@ REFERENCE_LABELS = {
     "frozen": "frozen box",
     "truth-box": "oracle: truth box",
     "truth-centroid": "oracle: truth centroid",
+    "truth-mask": "oracle: truth mask",
 }
 """The comparison's names of the references of :mod:`brainprog.tracking.references`."""
 

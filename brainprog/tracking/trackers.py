@@ -272,8 +272,25 @@ class FixedBoxTracker(Tracker):
 ORACLES = {
     "truth box": "the frame's truth box; gaze at its centre",
     "truth centroid": "gaze at the truth mask's centroid; a box of the start box's size centred there",
+    "truth mask": "the truth mask and its box; gaze at the mask's pixel nearest its centroid",
 }
-"""The oracles by name: each metric's ceiling for a tracker that outputs what they output."""
+"""The oracles by name. ``truth mask`` scores the top of every measure but the distance to the
+centroid (its gaze stays inside the mask, which a concave object's centroid can leave), where
+``truth centroid`` does; the others show what a tracker outputting a box or a point can reach."""
+
+
+def _inside_point(truth: GroundTruth) -> tuple[float, float]:
+    """The truth's centroid if it lies in the mask, else the mask pixel nearest it (the box centre without a mask)."""
+    cx, cy = truth.centre
+    if truth.mask is None:
+        return cx, cy
+    row, col = int(round(cy)), int(round(cx))
+    height, width = truth.mask.shape
+    if 0 <= row < height and 0 <= col < width and truth.mask[row, col]:
+        return cx, cy
+    ys, xs = np.nonzero(truth.mask)
+    nearest = int(np.argmin((xs - cx) ** 2 + (ys - cy) ** 2))
+    return float(xs[nearest]), float(ys[nearest])
 
 
 class TruthTracker(Tracker):
@@ -299,6 +316,8 @@ class TruthTracker(Tracker):
             return Estimate(None, None, None, True, "lost")
         if self.name == "truth box":
             return Estimate(centre(truth.box), truth.box, None, False, "oracle")
+        if self.name == "truth mask":
+            return Estimate(_inside_point(truth), truth.box, truth.mask, False, "oracle")
         point = truth.centre
         width, height = self._size or truth.box[2:]
         box = (point[0] - (width - 1) / 2, point[1] - (height - 1) / 2, width, height)

@@ -27,6 +27,7 @@ TEACH_TRACK_ROWS = (
     "frame centre",
     "oracle: truth box",
     "oracle: truth centroid",
+    "oracle: truth mask",
 )
 """The rows of a teach_track ``means.csv`` shown here (the default taught tracker and the references)."""
 TRACKING_COLUMNS = {
