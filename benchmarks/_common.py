@@ -4,9 +4,14 @@ from __future__ import annotations
 
 import os
 import platform
+import subprocess
+import tarfile
 import time
 from datetime import date
+from io import BytesIO
+from pathlib import Path
 
+from brainprog.paths import checkout_root
 from brainprog.provenance import processor_name
 
 
@@ -27,3 +32,18 @@ def machine() -> str:
     return (
         f"{date.today().isoformat()}, {cpu}, {len(os.sched_getaffinity(0))} cores, Python {platform.python_version()}"
     )
+
+
+def extract(commit: str, into: Path) -> Path:
+    """The tree of ``commit`` written under ``into``; returns its root."""
+    archive = subprocess.run(
+        ["git", "-C", str(checkout_root()), "archive", commit], check=True, capture_output=True
+    ).stdout
+    root = into / commit
+    with tarfile.open(fileobj=BytesIO(archive)) as tar:
+        tar.extractall(root, filter="data")
+    # A checkout whose primitives install as brainprog.primitives needs that name on the path too.
+    if (root / "primitives").is_dir() and not (root / "brainprog" / "primitives").exists():
+        if "brainprog.primitives" in (root / "pyproject.toml").read_text():
+            (root / "brainprog" / "primitives").symlink_to(root / "primitives")
+    return root

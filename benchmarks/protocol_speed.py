@@ -24,35 +24,18 @@ import os
 import resource
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 import tomllib
-from io import BytesIO
 from pathlib import Path
 
 import pandas as pd
-from _common import machine
+from _common import extract, machine
 
 from brainprog.paths import checkout_root, shared_data_dir
 
 DEFAULT_REFERENCE = "980474b"
 """The engine before the second round of speed work."""
-
-
-def extract(commit: str, into: Path) -> Path:
-    """The tree of ``commit`` written under ``into``; returns its root."""
-    archive = subprocess.run(
-        ["git", "-C", str(checkout_root()), "archive", commit], check=True, capture_output=True
-    ).stdout
-    root = into / commit
-    with tarfile.open(fileobj=BytesIO(archive)) as tar:
-        tar.extractall(root, filter="data")
-    # A checkout whose primitives install as brainprog.primitives needs that name on the path too.
-    if (root / "primitives").is_dir() and not (root / "brainprog" / "primitives").exists():
-        if "brainprog.primitives" in (root / "pyproject.toml").read_text():
-            (root / "brainprog" / "primitives").symlink_to(root / "primitives")
-    return root
 
 
 def protocol_config(config: Path, *, full: bool, out: Path, name: str, extra: str = "") -> Path:

@@ -23,6 +23,7 @@ a frame with an unreadable file or a missing or bad annotation is dropped with a
 
 from __future__ import annotations
 
+import copy
 import csv
 import io
 import math
@@ -258,9 +259,21 @@ class VideoSource(ABC):
         )
 
     def __iter__(self) -> Iterator[Frame]:
+        return self.frames()
+
+    def twin(self) -> VideoSource:
+        """Another reader of the same frames, with its own :attr:`skipped` and error record, for
+        another thread to iterate meanwhile."""
+        twin = copy.copy(self)
+        twin.errors = ErrorPolicy(self.on_error)
+        return twin
+
+    def frames(self, *, start: int = 0) -> Iterator[Frame]:
+        """The frames from index ``start`` on (those before are not decoded; iterating the source is
+        ``frames(start=0)``); :attr:`skipped` then counts the bad ones among those read."""
         self.skipped = self._skipped_at_open
         shape = (self.size[1], self.size[0])
-        for index, rgb in self._read_frames():
+        for index, rgb in self._read_frames(start):
             if rgb is None:
                 continue
             try:
@@ -288,8 +301,8 @@ class VideoSource(ABC):
         """Frame ``(width, height)``, found when the source is opened."""
 
     @abstractmethod
-    def _read_frames(self) -> Iterator[tuple[int, np.ndarray | None]]:
-        """Yield ``(index, rgb)`` per annotated frame, ``(index, None)`` after a skipped error."""
+    def _read_frames(self, start: int) -> Iterator[tuple[int, np.ndarray | None]]:
+        """Yield ``(index, rgb)`` per annotated frame from ``start`` on, ``(index, None)`` after a skipped error."""
 
     @abstractmethod
     def _frame_label(self, index: int) -> str:
@@ -316,8 +329,10 @@ class FolderSource(VideoSource):
             return rgb.shape[1], rgb.shape[0]
         raise DataError(f"{self.path}: no readable frame (first error: {errors[0]})")
 
-    def _read_frames(self) -> Iterator[tuple[int, np.ndarray | None]]:
+    def _read_frames(self, start: int) -> Iterator[tuple[int, np.ndarray | None]]:
         for index in self._annotations:
+            if index < start:
+                continue
             try:
                 rgb = read_rgb(self._frames[index])
             except DataError as exc:
@@ -343,11 +358,14 @@ class FileSource(VideoSource):
         finally:
             capture.release()
 
-    def _read_frames(self) -> Iterator[tuple[int, np.ndarray | None]]:
+    def _read_frames(self, start: int) -> Iterator[tuple[int, np.ndarray | None]]:
         capture = _open_capture(self.path)
         try:
             for index in range(self._count):
-                ok, bgr = capture.read()
+                if index < start:
+                    ok, bgr = capture.grab(), True  # demuxed, not converted
+                else:
+                    ok, bgr = capture.read()
                 if not ok or bgr is None:
                     lost = sum(1 for i in self._annotations if i >= index)
                     self._fail(
@@ -358,7 +376,7 @@ class FileSource(VideoSource):
                         count=lost,
                     )
                     return
-                if index in self._annotations:
+                if index >= start and index in self._annotations:
                     yield index, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
         finally:
             capture.release()

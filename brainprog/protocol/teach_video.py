@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
@@ -112,17 +113,11 @@ def teach_video(source: VideoSource, config: TeachConfig, *, out: Path, report: 
         A teaching frame is missing or unannotated, a drawn box lies outside its frame, or no frame
         is left to track.
     """
-    from brainprog.programs.export import write_all_forms
     from brainprog.records import write_json
     from brainprog.safety import output_folder
-    from brainprog.tracking.appearance import save_appearance
-    from brainprog.tracking.attention import Attention, Combination, save_model
     from brainprog.tracking.outputs import REFERENCES_JSON
-    from brainprog.tracking.references import reference_trackers
-    from brainprog.tracking.runner import track_to_folder
-    from brainprog.tracking.scoring import evaluate
-    from brainprog.tracking.tables import format_summary, reference_line
-    from brainprog.tracking.trackers import make_tracker
+    from brainprog.tracking.references import score_references
+    from brainprog.tracking.tables import reference_line
 
     start = check_teaching_frames(source, config.frames)
     seed = config.seed if config.seed is not None else int(np.random.SeedSequence().entropy % 2**31)
@@ -133,6 +128,49 @@ def teach_video(source: VideoSource, config: TeachConfig, *, out: Path, report: 
         f"{_taught_from(frames)}), seed {seed}",
         file=report,
     )
+    start_box, offset = frames.boxes[-1], frames.gaze_offset
+    # The references need only the start box: they are scored on a second core while the evolution runs.
+    pool = ThreadPoolExecutor(max_workers=1) if config.references else None
+    references_job = (
+        pool.submit(score_references, source.twin(), start, box=start_box, gaze_offset=offset) if pool else None
+    )
+    try:
+        summary = _teach_and_track(source, config, frames, seed=seed, start=start, out=out, report=report)
+        references = {} if references_job is None else references_job.result()
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+    if references:
+        print(
+            f"  on the same frames (from {start}; box trackers given frame {start - 1}'s "
+            f"{'drawn' if config.boxes else 'truth'} box; +offset: every gaze point moved by the teaching masks' "
+            f"offset {offset[0]:+.3f}, {offset[1]:+.3f} box):",
+            file=report,
+        )
+        print(reference_line("taught", summary), file=report)
+        for label, result in references.items():
+            print(reference_line(label, result), file=report)
+        write_json(out / REFERENCES_JSON, references)
+    print(
+        f"  wrote {out}/ (model.json, appearance.json, bottom_up.*, evolved.*, summary.json, frames.csv, "
+        "plots" + (", annotated video" if config.video else "") + (", references.json" if references else "") + ")",
+        file=report,
+    )
+    return {**summary, "references": references}
+
+
+def _teach_and_track(
+    source: VideoSource, config: TeachConfig, frames: TeachingFrames, *, seed: int, start: int, out: Path, report
+) -> dict:
+    """Teach the model on ``frames``, write it with its programs into ``out``, then track and score the
+    video from ``start`` into ``out``; the taught tracker's summary."""
+    from brainprog.programs.export import write_all_forms
+    from brainprog.tracking.appearance import save_appearance
+    from brainprog.tracking.attention import Attention, Combination, save_model
+    from brainprog.tracking.runner import track_to_folder
+    from brainprog.tracking.tables import format_summary
+    from brainprog.tracking.trackers import make_tracker
+
     began = time.perf_counter()
     model = teach(
         frames,
@@ -171,39 +209,18 @@ def teach_video(source: VideoSource, config: TeachConfig, *, out: Path, report: 
         "teaching_frames": list(config.frames),
         "taught_from": frames.taught_from,
     }
-    start_box = frames.boxes[-1]
-    offset = frames.gaze_offset
     _, summary = track_to_folder(
         tracker,
         source,
         out,
         settings=settings,
         start_frame=start,
-        start_box=start_box,
-        gaze_offset=offset,
+        start_box=frames.boxes[-1],
+        gaze_offset=frames.gaze_offset,
         video=config.video,
     )
     print(format_summary(summary), file=report)
-    references = {}
-    if config.references:
-        print(
-            f"  on the same frames (from {start}; box trackers given frame {start - 1}'s "
-            f"{'drawn' if config.boxes else 'truth'} box; +offset: every gaze point moved by the teaching masks' "
-            f"offset {offset[0]:+.3f}, {offset[1]:+.3f} box):",
-            file=report,
-        )
-        print(reference_line("taught", summary), file=report)
-        for label, reference in reference_trackers(source, start, box=start_box):
-            _, result = evaluate(reference, source, start_frame=start, start_box=start_box, gaze_offset=offset)
-            references[label] = {"tracker": label, **result}
-            print(reference_line(label, result), file=report)
-        write_json(out / REFERENCES_JSON, references)
-    print(
-        f"  wrote {out}/ (model.json, appearance.json, bottom_up.*, evolved.*, summary.json, frames.csv, "
-        "plots" + (", annotated video" if config.video else "") + (", references.json" if references else "") + ")",
-        file=report,
-    )
-    return {**summary, "references": references}
+    return summary
 
 
 def _taught_from(frames: TeachingFrames) -> str:

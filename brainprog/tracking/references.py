@@ -20,6 +20,7 @@ import numpy as np
 from brainprog.datasets.videos import VideoSource
 from brainprog.errors import DataError
 from brainprog.geometry import Box, box_from_mask, centre, mask_centroid
+from brainprog.tracking.scoring import evaluate_all
 from brainprog.tracking.trackers import ORACLES, FixedBoxTracker, Tracker, TruthTracker, make_tracker
 
 DEFAULT_OPENCV = ("csrt", "kcf", "mil")
@@ -62,6 +63,23 @@ def reference_trackers(
     if oracles and source.annotated:
         found += [(f"oracle: {name}", TruthTracker(name)) for name in ORACLES]
     return found
+
+
+def score_references(
+    source: VideoSource,
+    start_frame: int,
+    *,
+    box: Box | None = None,
+    gaze_offset: tuple[float, float] | None = None,
+    opencv: Iterable[str] = DEFAULT_OPENCV,
+) -> dict[str, dict]:
+    """Label -> summary (:func:`~brainprog.tracking.scoring.evaluate`'s, with ``tracker``) of every
+    reference of :func:`reference_trackers`, all scored in one pass over the frames from ``start_frame``."""
+    labelled = reference_trackers(source, start_frame, box=box, opencv=opencv)
+    results = evaluate_all(
+        [tracker for _, tracker in labelled], source, start_frame=start_frame, start_box=box, gaze_offset=gaze_offset
+    )
+    return {label: {"tracker": label, **summary} for (label, _), (_, summary) in zip(labelled, results)}
 
 
 def gaze_offset(masks: Iterable[np.ndarray], boxes: Iterable[Box | None] | None = None) -> tuple[float, float]:

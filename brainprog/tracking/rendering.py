@@ -9,7 +9,9 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+import queue
 import tempfile
+import threading
 from pathlib import Path
 
 import cv2
@@ -171,22 +173,52 @@ def annotate(frame: Frame, step: TrackStep) -> np.ndarray:
     return image
 
 
+VIDEO_WIDTH = 640
+"""The widest video written (wider frames are scaled down): VP8 encodes an 854×480 frame about 3×
+slower than a 640×360 one (benchmarks/RESULTS.md, "The whole command")."""
+
+
 class OverlayVideo:
-    """A video in a browser-playable codec (:func:`browser_codec`) of ``size`` (w, h) frames with a
-    legend band under each; the file is ``video_stem`` plus the codec's suffix (:attr:`path`)."""
+    """A video in a browser-playable codec (:func:`browser_codec`) of ``size`` (w, h) frames, scaled
+    down to at most :data:`VIDEO_WIDTH` wide, with a legend band under each; the file is
+    ``video_stem`` plus the codec's suffix (:attr:`path`). Frames are encoded by a thread of
+    their own, so the caller goes on meanwhile; :meth:`close` waits for the last one."""
 
     def __init__(self, video_stem: str | Path, *, size: tuple[int, int], legend, fps: float = 10.0):
         fourcc, suffix, self.codec = browser_codec()
         self.path = Path(video_stem).with_suffix(suffix)
-        self.band = legend_band(size[0], legend)
-        self._writer = _video_writer(self.path, fourcc, fps, (size[0], size[1] + self.band.shape[0]))
+        width = min(size[0], VIDEO_WIDTH)
+        self.size = (width, max(2, round(size[1] * width / size[0] / 2) * 2))
+        self.band = legend_band(self.size[0], legend)
+        self._writer = _video_writer(self.path, fourcc, fps, (self.size[0], self.size[1] + self.band.shape[0]))
+        self._queue: queue.Queue = queue.Queue(maxsize=8)
+        self._failure: BaseException | None = None
+        self._thread = threading.Thread(target=self._encode, name="brainprog-video", daemon=True)
+        self._thread.start()
 
     def add(self, image: np.ndarray) -> None:
-        """Write one BGR frame (the legend band is added under it)."""
-        self._writer.write(np.vstack([image, self.band]))
+        """Write one BGR frame of ``size`` (the legend band is added under it)."""
+        if self._failure is not None:
+            raise self._failure
+        if image.shape[1] != self.size[0]:
+            image = cv2.resize(image, self.size, interpolation=cv2.INTER_AREA)
+        self._queue.put(np.vstack([image, self.band]))
 
     def close(self) -> None:
+        """Encode what is queued and finish the file."""
+        self._queue.put(None)
+        self._thread.join()
         self._writer.release()
+        if self._failure is not None:
+            raise self._failure
+
+    def _encode(self) -> None:
+        while (frame := self._queue.get()) is not None:
+            if self._failure is None:
+                try:
+                    self._writer.write(frame)
+                except BaseException as exc:  # raised in the caller's thread by add() or close()
+                    self._failure = exc
 
 
 def draw_fixations(rgb: np.ndarray, path, *, ior: np.ndarray | None = None, truth: np.ndarray | None = None):

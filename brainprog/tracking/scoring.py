@@ -38,6 +38,7 @@ Conventions shared by all three:
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
@@ -45,7 +46,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from brainprog.datasets.videos import GroundTruth, VideoSource
+from brainprog.datasets.videos import Frame, GroundTruth, VideoSource
 from brainprog.geometry import Box, centre
 from brainprog.metrics import (
     PRECISION_AT,
@@ -304,6 +305,35 @@ def offset_gaze(box: Box | None, offset: tuple[float, float]) -> tuple[float, fl
     return cx + offset[0] * box[2], cy + offset[1] * box[3]
 
 
+class _Scoring:
+    """One tracker's per-frame scores as it tracks (what :func:`evaluate` accumulates)."""
+
+    def __init__(self, shape: tuple[int, int], gaze_offset: tuple[float, float] | None):
+        self.shape, self.gaze_offset = shape, gaze_offset
+        self.scores: list[FrameScore] = []
+        self.moved: list[tuple[float, bool]] = []  # (centroid error, inside) of the offset gaze per scored frame
+
+    def add(self, frame: Frame, step: TrackStep) -> None:
+        self.scores.append(score_frame(step, frame.truth, self.shape))
+        if self.gaze_offset is not None and frame.truth.has_object:
+            error, is_inside = gaze_scores(offset_gaze(step.box, self.gaze_offset), step.lost, frame.truth)
+            self.moved.append((math.inf if step.lost else error, is_inside))
+
+    def summary(self, source: VideoSource, start_frame: int) -> dict:
+        summary = summarize(self.scores)
+        summary["skipped"] = source.skipped
+        summary["scored_from_frame"] = start_frame
+        if self.gaze_offset is not None:
+            moved = self.moved
+            curve = precision_curve([error for error, _ in moved])
+            summary["gaze_offset"] = [float(self.gaze_offset[0]), float(self.gaze_offset[1])]
+            summary["inside_rate_offset"] = sum(1 for _, hit in moved if hit) / len(moved) if moved else None
+            summary["centroid_precision_20px_offset"] = (
+                _at(curve, PRECISION_THRESHOLDS, PRECISION_AT) if moved else None
+            )
+        return summary
+
+
 def evaluate(
     tracker: Tracker,
     source: VideoSource,
@@ -322,21 +352,32 @@ def evaluate(
     measures of the point that offset moves from each box's centre:
     ``inside_rate_offset``, ``centroid_precision_20px_offset`` and ``gaze_offset``.
     """
-    shape = (source.size[1], source.size[0])
-    scores, moved = [], []  # moved: (centroid error, inside) of the offset gaze on each scored frame
+    scoring = _Scoring((source.size[1], source.size[0]), gaze_offset)
     for frame, step in track(tracker, source, start_frame=start_frame, start_box=start_box):
-        scores.append(score_frame(step, frame.truth, shape))
-        if gaze_offset is not None and frame.truth.has_object:
-            error, is_inside = gaze_scores(offset_gaze(step.box, gaze_offset), step.lost, frame.truth)
-            moved.append((math.inf if step.lost else error, is_inside))
+        scoring.add(frame, step)
         if video is not None:
             video.add(frame, step)
-    summary = summarize(scores)
-    summary["skipped"] = source.skipped
-    summary["scored_from_frame"] = start_frame
-    if gaze_offset is not None:
-        curve = precision_curve([error for error, _ in moved])
-        summary["gaze_offset"] = [float(gaze_offset[0]), float(gaze_offset[1])]
-        summary["inside_rate_offset"] = sum(1 for _, hit in moved if hit) / len(moved) if moved else None
-        summary["centroid_precision_20px_offset"] = _at(curve, PRECISION_THRESHOLDS, PRECISION_AT) if moved else None
-    return scores, summary
+    return scoring.scores, scoring.summary(source, start_frame)
+
+
+def evaluate_all(
+    trackers: Sequence[Tracker],
+    source: VideoSource,
+    *,
+    start_frame: int = 0,
+    start_box: Box | None = None,
+    gaze_offset: tuple[float, float] | None = None,
+) -> list[tuple[list[FrameScore], dict]]:
+    """:func:`evaluate` of every tracker of ``trackers`` on the same frames, decoded once: the
+    trackers take each frame in turn. Returns what :func:`evaluate` returns, per tracker."""
+    shape = (source.size[1], source.size[0])
+    scorings = [_Scoring(shape, gaze_offset) for _ in trackers]
+    copies = itertools.tee(source.frames(start=max(start_frame - 1, 0)), len(trackers))
+    streams = [
+        track(tracker, frames, start_frame=start_frame, start_box=start_box)
+        for tracker, frames in zip(trackers, copies)
+    ]
+    for steps in zip(*streams):
+        for scoring, (frame, step) in zip(scorings, steps):
+            scoring.add(frame, step)
+    return [(scoring.scores, scoring.summary(source, start_frame)) for scoring in scorings]

@@ -127,7 +127,8 @@ def track(
     if start_frame < 0:
         raise ValueError(f"start_frame must be >= 0, got {start_frame}")
     started = False
-    for frame in frames:
+    read = frames.frames(start=max(start_frame - 1, 0)) if isinstance(frames, VideoSource) else frames
+    for frame in read:
         if frame.index < start_frame - 1:
             continue
         if frame.index == start_frame - 1:
