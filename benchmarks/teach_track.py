@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine  # noqa: E402
 
 from brainprog.datasets.videos import open_video  # noqa: E402
-from brainprog.protocol.teaching import read_teaching_frames, teach  # noqa: E402
+from brainprog.protocol.teaching import read_teaching_frames, self_taught_frames, teach  # noqa: E402
 from brainprog.tracking.attention import COMBINATIONS, Attention, with_settings  # noqa: E402
 from brainprog.tracking.field import FieldParams  # noqa: E402
 from brainprog.tracking.references import reference_trackers  # noqa: E402
@@ -128,6 +128,19 @@ def main(argv=None) -> int:
         help="score the taught trackers alone (the references do not depend on the seed: rerun them once)",
     )
     parser.add_argument(
+        "--generations",
+        type=int,
+        help="generations of each evolution instead of --budget (the same models on any machine and load)",
+    )
+    parser.add_argument(
+        "--self-train",
+        type=int,
+        default=0,
+        metavar="N",
+        help="self-training: teach, track N frames ahead, teach again with the supported ones (the budget, or "
+        "--generations, shared by the two passes)",
+    )
+    parser.add_argument(
         "--from-boxes",
         action="store_true",
         help="teach from each teaching frame's truth box (its mask estimated by GrabCut), as a user who draws boxes",
@@ -145,7 +158,15 @@ def main(argv=None) -> int:
         drawn = {i: source.frames[i].truth.box for i in indices} if args.from_boxes else None
         frames = read_teaching_frames(source, indices, boxes=drawn)
         began = time.perf_counter()
-        model = teach(frames, budget_seconds=args.budget, seed=args.seed, jobs=args.jobs)
+        passes = 2 if args.self_train else 1
+        budget = {
+            "budget_seconds": args.budget / passes,
+            "generations": None if args.generations is None else max(1, args.generations // passes),
+        }
+        model = teach(frames, **budget, seed=args.seed, jobs=args.jobs)
+        if args.self_train:
+            taught = self_taught_frames(model, source, frames, ahead=args.self_train)
+            model = teach(taught, **budget, seed=args.seed, jobs=args.jobs)
         taught = time.perf_counter() - began
         offset = frames.gaze_offset
         if args.field:
@@ -197,7 +218,9 @@ def main(argv=None) -> int:
             writer = csv.DictWriter(handle, fieldnames=("sequence", "tracker") + KEYS)
             writer.writeheader()
             writer.writerows(table)
-    lines = [f"Machine: {machine()}; teach frames 0..{args.teach - 1}, budget {args.budget} s, seed {args.seed}", ""]
+    effort = f"budget {args.budget} s" if args.generations is None else f"{args.generations} generations"
+    effort += f", self-training {args.self_train} frames ahead" if args.self_train else ""
+    lines = [f"Machine: {machine()}; teach frames 0..{args.teach - 1}, {effort}, seed {args.seed}", ""]
     lines += ["| tracker | " + " | ".join(KEYS) + " |", "|---" * (len(KEYS) + 1) + "|"]
     for mean in means:
         cells = ["–" if mean[k] is None else f"{mean[k]:.1f}" if k == "fps" else f"{mean[k]:.3f}" for k in KEYS]

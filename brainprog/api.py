@@ -358,6 +358,7 @@ def teach(
     seed: int | None = None,
     jobs: int = 2,
     references: bool = True,
+    self_train: int = 0,
     quiet: bool = True,
 ) -> dict:
     """Teach a tracker on a few frames of ``video``, then track and score the rest (``brainprog teach``).
@@ -385,6 +386,9 @@ def teach(
         drawn and recorded) and the worker processes.
     references : bool
         Score the references beside the taught tracker.
+    self_train : int
+        Self-training (``teach --self-train``): track this many frames ahead, then teach again with
+        the confident ones (their masks the tracker's regions); 0 teaches once.
     quiet : bool
         No readable report on standard output.
 
@@ -442,6 +446,7 @@ def teach(
         seed=seed,
         jobs=jobs,
         references=references,
+        self_train=int(self_train),
     )
     return teach_video(open_video(video), config, out=Path(out), report=io.StringIO() if quiet else sys.stdout)
 

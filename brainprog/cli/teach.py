@@ -47,6 +47,12 @@ def _generations(text: str) -> int:
     return int(text)
 
 
+def _frames_ahead(text: str) -> int:
+    if not text.isdigit() or not 0 <= int(text) <= 1000:
+        raise argparse.ArgumentTypeError(f"self-training looks 0 to 1000 frames ahead, got {text!r}")
+    return int(text)
+
+
 def _bins(text: str) -> int:
     if not text.isdigit() or not 2 <= int(text) <= MAX_BINS:
         raise argparse.ArgumentTypeError(f"bins must be an integer in [2, {MAX_BINS}], got {text!r}")
@@ -114,6 +120,15 @@ def register(subparsers) -> None:
     add_field_options(parser)
     parser.add_argument(
         "--no-video", action="store_true", help="write no annotated video and strip (most of tracking's time)"
+    )
+    parser.add_argument(
+        "--self-train",
+        type=_frames_ahead,
+        default=0,
+        metavar="N",
+        help="self-training: track N frames ahead, then teach again with every third of them whose region the "
+        "taught appearance supports (the tracker's region as its mask; no truth read); the seconds' budget is "
+        "shared by the two passes (default 0: teach once)",
     )
     parser.add_argument(
         "--no-references",
@@ -191,6 +206,7 @@ def run(args) -> int:
         attention=attention,
         references=not args.no_references,
         video=not args.no_video,
+        self_train=args.self_train,
     )
     summary = teach_video(source, config, out=args.out, report=report)
     write_json_output(args.json, summary)

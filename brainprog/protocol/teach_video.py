@@ -25,7 +25,14 @@ from brainprog.datasets.videos import VideoSource, read_box_file
 from brainprog.errors import ConfigError, DataError
 from brainprog.geometry import Box
 from brainprog.programs.trees import Program
-from brainprog.protocol.teaching import DEFAULT_BUDGET, DEFAULT_SPACE, TeachingFrames, read_teaching_frames, teach
+from brainprog.protocol.teaching import (
+    DEFAULT_BUDGET,
+    DEFAULT_SPACE,
+    TeachingFrames,
+    read_teaching_frames,
+    self_taught_frames,
+    teach,
+)
 from brainprog.tracking.appearance import DEFAULT_BINS
 from brainprog.tracking.box_masks import DEFAULT_MASK_METHOD
 from brainprog.tracking.registry import DEFAULT_KGAIN
@@ -53,8 +60,11 @@ class TeachConfig:
     attention : dict
         Overrides of the taught tracker's attention (:func:`~brainprog.tracking.attention.with_settings`,
         ``neural_field``).
-    references : bool
-        Score the references beside the taught tracker.
+    self_train : int
+        Self-training: after teaching, track this many frames ahead and teach again with the
+        confident ones as more teaching frames (:func:`~brainprog.protocol.teaching.self_taught_frames`),
+        the seconds' budget shared by the two passes (``generations``: each pass runs that many);
+        0 (default) teaches once. Scoring still starts after the last given teaching frame.
     video : bool
         Write the annotated video and strip of the taught tracker.
     """
@@ -76,6 +86,7 @@ class TeachConfig:
     attention: dict = field(default_factory=dict)
     references: bool = True
     video: bool = True
+    self_train: int = 0
 
 
 def teaching_boxes(path: Path, frames: tuple[int, ...]) -> dict[int, Box]:
@@ -172,18 +183,28 @@ def _teach_and_track(
     from brainprog.tracking.trackers import make_tracker
 
     began = time.perf_counter()
-    model = teach(
-        frames,
-        budget_seconds=config.budget_seconds,
-        generations=config.generations,
-        seed=seed,
-        jobs=config.jobs,
-        start=config.start,
-        space=config.space,
-        bins=config.bins,
-        combination=Combination(mode=config.combination),
-        objectives=config.objectives,
-    )
+    taught = frames
+    taught_with = {
+        "budget_seconds": config.budget_seconds / (2 if config.self_train else 1),
+        "generations": config.generations,
+        "seed": seed,
+        "jobs": config.jobs,
+        "start": config.start,
+        "space": config.space,
+        "bins": config.bins,
+        "combination": Combination(mode=config.combination),
+        "objectives": config.objectives,
+    }
+    model = teach(taught, **taught_with)
+    if config.self_train:
+        taught = self_taught_frames(model, source, frames, ahead=config.self_train)
+        print(
+            f"  self-training: the tracker's regions on {len(taught.self_taught)} frames of the {config.self_train} "
+            f"after frame {frames.indices[-1]} ({', '.join(map(str, taught.self_taught)) or 'none supported'}) "
+            "teach again",
+            file=report,
+        )
+        model = teach(taught, **taught_with)
     model.meta.update(
         {"video": str(source.path), "sequence": source.name, "teach_seconds": time.perf_counter() - began}
     )
@@ -208,6 +229,7 @@ def _teach_and_track(
         "combination": tracker.attention.combination.mode,
         "teaching_frames": list(config.frames),
         "taught_from": frames.taught_from,
+        "self_taught_frames": list(taught.self_taught),
     }
     _, summary = track_to_folder(
         tracker,

@@ -63,6 +63,8 @@ DEFAULT_SPACE = "hsv"
 """Colour space of taught appearance models: HSV beat c1c2c3 on the 15 DAVIS sequences (benchmarks/RESULTS.md)."""
 DEFAULT_BUDGET = 10.0
 """Seconds of evolution (both programs together)."""
+SELF_TRAINING_EVERY = 3
+"""Self-training (:func:`self_taught_frames`) considers every third frame ahead: neighbours add little."""
 
 
 @dataclass(frozen=True)
@@ -85,6 +87,9 @@ class TeachingFrames:
     taught_from: str = "masks"
     mask_ious: tuple = ()
     gaze_offset: tuple[float, float] = (0.0, 0.0)
+    self_taught: tuple[int, ...] = ()
+    """Frames whose masks are the taught tracker's own regions (:func:`self_taught_frames`), not the
+    truth's nor estimated from a drawn box: they teach the appearance and the programs, not the box offset."""
 
 
 def parse_frames(text: str) -> tuple[int, ...]:
@@ -284,10 +289,12 @@ def teach(
         gate=gate,
         localisation=localisation,
     )
+    given = [i for i, index in enumerate(frames.indices) if index not in frames.self_taught]
     for mode in COMBINATIONS:
         attention = Attention(model, combination=replace(combination, mode=mode))
-        combined = [attention.combine(attention.maps(image)) for image in frames.images]
-        model.box_offsets[mode] = box_offset(combined, frames.scaled_boxes, gate=gate, localisation=localisation)
+        combined = [attention.combine(attention.maps(frames.images[i])) for i in given]
+        boxes = [frames.scaled_boxes[i] for i in given]
+        model.box_offsets[mode] = box_offset(combined, boxes, gate=gate, localisation=localisation)
     model.meta = {
         "teaching_frames": list(frames.indices),
         "budget_seconds": None if generations is not None else budget_seconds,
@@ -300,12 +307,55 @@ def teach(
         "taught_from": frames.taught_from,
         "teaching_boxes": [list(box) for box in frames.boxes],
         "mask_estimate_iou": list(frames.mask_ious),
+        "self_taught_frames": list(frames.self_taught),
         "objectives": list(objectives),
     }
     if cost_model is not None:
         model.meta["cost_model"] = cost_model.to_dict()
         model.meta["fronts"] = fronts
     return model
+
+
+def self_taught_frames(
+    model: TaughtModel,
+    source: VideoSource,
+    frames: TeachingFrames,
+    *,
+    ahead: int,
+    every: int = SELF_TRAINING_EVERY,
+) -> TeachingFrames:
+    """``frames`` and, as more teaching frames, every ``every``-th of the ``ahead`` frames after them on
+    which the tracker taught by ``model`` (open loop, from the last teaching box) finds a region
+    :meth:`~brainprog.tracking.attention.Attention.supported` by the taught appearance: that region is
+    the frame's mask (self-training; no truth is read). Lost and unsupported frames are left out."""
+    from brainprog.tracking.trackers import make_tracker, track
+
+    tracker = make_tracker("open", attention=Attention(model))
+    start = frames.indices[-1] + 1
+    images, masks, boxes, scaled, indices = [], [], [], [], []
+    for frame, step in track(tracker, source, start_frame=start, start_box=frames.boxes[-1]):
+        if frame.index >= start + ahead:
+            break
+        if (frame.index - start) % every or step.lost or step.mask is None:
+            continue
+        image, mask = _resized(frame.rgb, step.mask, model.resolution)
+        if mask.sum() < 4 or not tracker.attention.supported(image, mask):
+            continue
+        indices.append(frame.index)
+        images.append(image)
+        masks.append(mask)
+        boxes.append(step.box)
+        scaled.append(_scaled(step.box, source.size, model.resolution))
+    return replace(
+        frames,
+        indices=frames.indices + tuple(indices),
+        images=[*frames.images, *images],
+        masks=[*frames.masks, *masks],
+        boxes=frames.boxes + tuple(boxes),
+        scaled_boxes=frames.scaled_boxes + tuple(scaled),
+        mask_ious=frames.mask_ious + (None,) * len(indices) if frames.mask_ious else (),
+        self_taught=tuple(indices),
+    )
 
 
 def front_members(model: TaughtModel) -> list[tuple[str, int, Program, dict]]:

@@ -574,19 +574,23 @@ class Attention:
         mask = cv2.resize(region.view(np.uint8), (frame_w, frame_h), interpolation=cv2.INTER_NEAREST).view(bool)
         return Measurement(position, box, mask, level)
 
-    def _learn(self, small: np.ndarray, region: np.ndarray, td: np.ndarray | None) -> None:
-        """The guarded online update (papers/000 Eq. 4) of the appearance model."""
+    def supported(self, small: np.ndarray, region: np.ndarray, td: np.ndarray | None = None) -> bool:
+        """Whether ``region`` (of ``small``, a frame at the model's resolution) looks like the taught
+        object: its area within ``area_ratio`` times the taught one and its mean P(object | colour)
+        (``td``, else back-projected) at least ``min_support``."""
         settings = self.localisation
-        if not settings.update:
-            return
         area = float(region.sum())
         taught = max(self.model.area, 1.0)
         if not taught / settings.area_ratio <= area <= taught * settings.area_ratio:
-            return
+            return False
         td = self.appearance.back_project(small) if td is None else td
-        if float(td[region].mean()) < settings.min_support:
-            return
-        self.appearance.update(small, region)
+        return float(td[region].mean()) >= settings.min_support
+
+    def _learn(self, small: np.ndarray, region: np.ndarray, td: np.ndarray | None) -> None:
+        """The guarded online update (papers/000 Eq. 4) of the appearance model: only from a
+        :meth:`supported` region."""
+        if self.localisation.update and self.supported(small, region, td):
+            self.appearance.update(small, region)
 
 
 def with_settings(
