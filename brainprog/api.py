@@ -359,6 +359,7 @@ def teach(
     jobs: int = 2,
     references: bool = True,
     self_train: int = 0,
+    video_out: bool = True,
     quiet: bool = True,
 ) -> dict:
     """Teach a tracker on a few frames of ``video``, then track and score the rest (``brainprog teach``).
@@ -389,6 +390,8 @@ def teach(
     self_train : int
         Self-training (``teach --self-train``): track this many frames ahead, then teach again with
         the confident ones (their masks the tracker's regions); 0 teaches once.
+    video_out : bool
+        Write the annotated video and strip (``teach --no-video`` when False).
     quiet : bool
         No readable report on standard output.
 
@@ -447,6 +450,7 @@ def teach(
         jobs=jobs,
         references=references,
         self_train=int(self_train),
+        video=video_out,
     )
     return teach_video(open_video(video), config, out=Path(out), report=io.StringIO() if quiet else sys.stdout)
 

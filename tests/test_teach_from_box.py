@@ -165,6 +165,16 @@ def test_bad_boxes_are_one_line_exit_2_and_nothing_written(tmp_path, sample_dir,
     assert not out.exists()
 
 
+@pytest.mark.parametrize("ahead", ["-1", "many", "1001"])
+def test_a_bad_self_training_horizon_is_one_error_and_nothing_written(
+    tmp_path, sample_dir, run_cli, expect_one_line, ahead
+):
+    out = tmp_path / "out"
+    result = run_cli("teach", "--video", sample_dir / SWAN, "--box", "1,2,30,40", "--self-train", ahead, "--out", out)
+    expect_one_line(result, "--self-train", f"self-training looks 0 to 1000 frames ahead, got {ahead!r}")
+    assert not out.exists()
+
+
 def test_a_drawn_start_box_is_what_the_trackers_start_from(tmp_path, sample_dir, first):
     """CSRT started from a box drawn 60 px off the swan tracks something else; written to a folder or
     not, the same box gives the same scores."""
@@ -189,17 +199,32 @@ def test_no_video_writes_the_scores_and_plots_only(tmp_path, sample_dir, capsys)
     assert main(["report", str(out), "--out", str(tmp_path / "r")]) == 0
 
 
-def test_a_budget_of_generations_gives_the_same_model_for_the_same_seed(tmp_path, sample_dir, first):
-    """The seconds' budget depends on the machine's load; a number of generations does not."""
+def test_a_budget_of_generations_gives_the_same_self_trained_model_for_the_same_seed(tmp_path, sample_dir, first):
+    """The seconds' budget depends on the machine's load; a number of generations does not, with
+    self-training too: its frames are every third ahead that the tracker found, scoring still from frame 1."""
     video = sample_dir / SWAN
-    for name in ("a", "b"):
+    summaries = [
         brainprog.teach(
-            video, box=first.truth.box, out=tmp_path / name, generations=2, seed=3, jobs=1, references=False
+            video,
+            box=first.truth.box,
+            out=tmp_path / name,
+            generations=2,
+            seed=3,
+            jobs=1,
+            references=False,
+            video_out=False,
+            self_train=7,
         )
+        for name in ("a", "b")
+    ]
     models = [json.loads((tmp_path / name / "model.json").read_text()) for name in ("a", "b")]
     assert models[0]["programs"] == models[1]["programs"] and models[0]["box_offsets"] == models[1]["box_offsets"]
     assert models[0]["meta"]["generations"] == 2 and models[0]["meta"]["budget_seconds"] is None
     assert models[0]["meta"]["fitness"]["bu"]["generations"] == 2
+    self_taught = models[0]["meta"]["self_taught_frames"]
+    assert self_taught and set(self_taught) <= {1, 4, 7} and models[0]["meta"]["teaching_frames"] == [0, *self_taught]
+    assert summaries[0]["self_taught_frames"] == self_taught and summaries[0]["scored_from_frame"] == 1
+    assert not list((tmp_path / "a").glob("annotated.*"))
 
 
 def test_the_truth_scores_the_top_of_every_measure(swan):
