@@ -36,7 +36,8 @@ class Evaluator:
     (``jobs`` is then their number when the first batch is scored).
     ``cache_bytes`` and ``map_cache_bytes`` are the budgets of all processes together for
     the terminal and conspicuity-map caches.
-    The per-image fitness is ``(1 - peak_weight) * F + peak_weight * [peak inside]``.
+    The per-image fitness is ``(1 - peak_weight - centroid_weight) * F + peak_weight * [peak inside]
+    + centroid_weight * [proto-object's centroid inside]``.
     ``cost_model`` (a :class:`~brainprog.evolution.costs.CostModel`) predicts each program's
     milliseconds per frame, for the ``ms`` objective.
     """
@@ -50,6 +51,7 @@ class Evaluator:
         cache_bytes: int = 1024 * 2**20,
         map_cache_bytes: int = 256 * 2**20,
         peak_weight: float = 0.0,
+        centroid_weight: float = 0.0,
         cluster=None,
         cost_model=None,
     ):
@@ -61,6 +63,7 @@ class Evaluator:
         self.cache_bytes = cache_bytes
         self.map_cache_bytes = map_cache_bytes
         self.peak_weight = float(peak_weight)
+        self.centroid_weight = float(centroid_weight)
         self.cost_model = cost_model
         self._memo: dict[str, np.ndarray] = {}
         self._effective: dict[str, np.ndarray] = {}
@@ -115,13 +118,15 @@ class Evaluator:
         known[self._rows(images)] = metrics
 
     def scores(self, programs: list[Program], thresholds: list | None = None, images=None) -> list[np.ndarray]:
-        """Per-image fitness vectors of ``programs`` (see the class); F alone when ``peak_weight`` is 0."""
+        """Per-image fitness vectors of ``programs`` (see the class); F alone when both weights are 0."""
         return [self.fitness(m) for m in self.metrics(programs, thresholds, images)]
 
     def fitness(self, metrics: np.ndarray) -> np.ndarray:
         """The per-image fitness of one program's metrics (images x 3)."""
-        w = self.peak_weight
-        return metrics[:, 0] if w == 0 else (1.0 - w) * metrics[:, 0] + w * metrics[:, 1]
+        peak, centroid = self.peak_weight, self.centroid_weight
+        if peak == 0 and centroid == 0:
+            return metrics[:, 0]
+        return (1.0 - peak - centroid) * metrics[:, 0] + peak * metrics[:, 1] + centroid * metrics[:, 2]
 
     def metrics(self, programs: list[Program], thresholds: list | None = None, images=None) -> list[np.ndarray]:
         """Per-image (F, peak inside, centroid inside) arrays, images x 3; nothing already computed is recomputed.

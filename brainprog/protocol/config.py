@@ -15,6 +15,7 @@ from typing import get_type_hints
 import yaml
 
 from brainprog.ads.saliency import StreamParams
+from brainprog.datasets.augment import Augmentation
 from brainprog.errors import ConfigError
 from brainprog.evolution.settings import GPConfig
 from brainprog.paths import SHARED, expand_shared
@@ -49,6 +50,9 @@ class DataConfig:
     fold_seed: int = 0
     frame_step: int = 1
     """For 'frames': keep every n-th frame."""
+    sequences: tuple[str, ...] = ()
+    """For 'frames': only these sequence folders under ``path`` (empty = every one). With ``folds`` equal to their
+    number each fold holds one sequence: leave one sequence out."""
     on_error: str = "raise"
     """'raise' stops at the first bad item; 'skip' drops it with a warning and a count."""
 
@@ -67,6 +71,10 @@ class DataConfig:
         check_at_least("data.fold_seed", self.fold_seed, 0)
         check_at_most("data.fold_seed", self.fold_seed, MAX_SEED)
         check_at_least("data.frame_step", self.frame_step, 1)
+        if self.sequences and self.kind != "frames":
+            raise ValueError("data.sequences selects sequences of data.kind 'frames'")
+        if len(set(self.sequences)) != len(self.sequences):
+            raise ValueError(f"data.sequences names a sequence twice: {list(self.sequences)}")
 
     def resolved_path(self) -> Path:
         """The data's folder (see :attr:`path`); a ConfigError when it is not set."""
@@ -108,11 +116,20 @@ class FitnessConfig:
     """What a program is scored for, per image."""
 
     peak_weight: float = 0.0
-    """Per-image fitness = (1 - w) * F + w * [peak of |SM| inside the object]; 0 = F alone (papers/001)."""
+    """w_p of the per-image fitness (1 - w_p - w_c) * F + w_p * [peak of |SM| inside the object]
+    + w_c * [proto-object's centroid inside the object]; both 0 = F alone (papers/001)."""
+    centroid_weight: float = 0.0
+    """w_c: the weight of the proto-object's centroid inside the object, the gaze point a centroid tracker follows."""
 
     def __post_init__(self):
-        if not 0.0 <= self.peak_weight <= 1.0:
-            raise ValueError(f"fitness.peak_weight must lie in [0, 1], got {self.peak_weight}")
+        for key in ("peak_weight", "centroid_weight"):
+            if not 0.0 <= getattr(self, key) <= 1.0:
+                raise ValueError(f"fitness.{key} must lie in [0, 1], got {getattr(self, key)}")
+        if self.peak_weight + self.centroid_weight > 1.0:
+            raise ValueError(
+                f"fitness.peak_weight + fitness.centroid_weight must be at most 1, got "
+                f"{self.peak_weight} + {self.centroid_weight}"
+            )
 
 
 BACKENDS = ("local", "dask")
@@ -159,6 +176,8 @@ class RunConfig:
     gp: GPConfig = field(default_factory=GPConfig)
     ads: StreamParams = field(default_factory=StreamParams)
     fitness: FitnessConfig = field(default_factory=FitnessConfig)
+    augment: Augmentation = field(default_factory=Augmentation)
+    """Altered copies of every training image (none by default); test images are never altered."""
     sweep: dict = field(default_factory=dict)
     """Departures from this config, each run as its own experiment: 'section.key' -> list of values."""
     cache_mb: int = 1024
@@ -330,6 +349,10 @@ def config_from_dict(data: dict) -> RunConfig:
     return config
 
 
+SWEEP_SECTIONS = ("data", "protocol", "gp", "ads", "fitness", "augment")
+"""The sections of a config a sweep may change."""
+
+
 def sweep_points(config: RunConfig) -> list[tuple[str, RunConfig]]:
     """The sweep as (label, config) pairs: one departure from ``config`` per listed value, sweep removed.
 
@@ -339,8 +362,8 @@ def sweep_points(config: RunConfig) -> list[tuple[str, RunConfig]]:
     points = []
     for key, values in config.sweep.items():
         section, _, field_name = key.partition(".")
-        if section not in ("data", "protocol", "gp", "ads", "fitness") or not field_name:
-            raise ConfigError(f"sweep.{key}: a sweep key is 'section.key', section data/protocol/gp/ads/fitness")
+        if section not in SWEEP_SECTIONS or not field_name:
+            raise ConfigError(f"sweep.{key}: a sweep key is 'section.key', section {'/'.join(SWEEP_SECTIONS)}")
         if not isinstance(values, list) or not values:
             raise ConfigError(f"sweep.{key} must be a non-empty list of values")
         for value in values:

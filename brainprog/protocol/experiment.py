@@ -20,8 +20,10 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from brainprog.datasets.augment import augmented
 from brainprog.datasets.folds import folds_for, train_test
 from brainprog.datasets.images import ImageSet
+from brainprog.datasets.readers import is_sequence
 from brainprog.errors import ConfigError, RunDirError
 from brainprog.evolution.costs import recorded_or_calibrated
 from brainprog.evolution.engine import evolve
@@ -86,7 +88,12 @@ def config_dataset(config: RunConfig) -> ImageSet:
     """The config's data as an image set (an image folder, or every ``frame_step``-th frame of videos), unchecked."""
     data = config.data
     if data.kind == "frames":
-        return ImageSet.open_frames(data.resolved_path(), every=data.frame_step, on_error=data.on_error)
+        root = data.resolved_path()
+        missing = [name for name in data.sequences if not is_sequence(root / name)]
+        if missing:
+            raise ConfigError(f"data.sequences: {missing[0]!r} is not a sequence folder (with frames/) in {root}")
+        sequences = list(data.sequences) or None
+        return ImageSet.open_frames(root, sequences=sequences, every=data.frame_step, on_error=data.on_error)
     return ImageSet.open(data.resolved_path(), on_error=data.on_error)
 
 
@@ -151,7 +158,7 @@ class Experiment:
             stacks = {}
             for group in dict.fromkeys(group for group, _ in selected):
                 if group == FINAL:
-                    stacks[group] = (self._stack(FINAL, dataset, dataset.stems), None)
+                    stacks[group] = (self._stack(FINAL, dataset, dataset.stems, augment=FINAL), None)
                 else:
                     stacks[group] = self._stacks(dataset, folds, group)
                     self._baselines(group, stacks[group][1], stacks[group][0])
@@ -365,16 +372,24 @@ class Experiment:
 
     def _stacks(self, dataset, folds, fold):
         train, test = train_test(folds, fold)
-        return self._stack(f"fold{fold}_train", dataset, train), self._stack(f"fold{fold}_test", dataset, test)
+        return (
+            self._stack(f"fold{fold}_train", dataset, train, augment=fold),
+            self._stack(f"fold{fold}_test", dataset, test),
+        )
 
-    def _stack(self, prefix: str, dataset, keys) -> ImageStack:
-        """The items ``keys`` at the evaluation resolution, written once under OUT/stacks."""
+    def _stack(self, prefix: str, dataset, keys, *, augment=None) -> ImageStack:
+        """The items ``keys`` at the evaluation resolution, written once under OUT/stacks; a training stack
+        (``augment``: its group, a fold or ``"all"``) with the config's altered copies after them."""
         stacks = self.folder.stacks
         stack = ImageStack(stacks / f"{prefix}_images.npy", stacks / f"{prefix}_masks.npy")
         if stack.images_path.exists() and stack.masks_path.exists():
             stack.arrays()  # a damaged stack is one line here, not in a worker
             return stack
         images, masks = dataset.subset(keys).load_all(resolution=tuple(self.config.data.resolution))
+        if augment is not None and self.config.augment.copies:
+            group = self.config.data.folds if augment == FINAL else int(augment)
+            seed = np.random.SeedSequence(self.config.seed, spawn_key=(AUGMENT_SPAWN, group))
+            images, masks = augmented(images, masks, self.config.augment, rng=np.random.default_rng(seed))
         if not (stacks / STACKS_STAMP).exists():
             write_atomic(stacks / STACKS_STAMP, json.dumps({"made_with": self.stamp}, indent=1) + "\n")
         return ImageStack.write(stacks, prefix, images, masks)
@@ -405,6 +420,7 @@ class Experiment:
             cache_bytes=self.config.cache_mb * 2**20,
             map_cache_bytes=self.config.map_cache_mb * 2**20,
             peak_weight=self.config.fitness.peak_weight,
+            centroid_weight=self.config.fitness.centroid_weight,
             cost_model=self.cost_model,
         )
 
@@ -563,6 +579,8 @@ class Experiment:
         return table
 
 
+AUGMENT_SPAWN = 1 << 20
+"""First spawn key of the seeds that alter a group's training images (runs' seeds start with their fold, below it)."""
 STACKS_STAMP = "made_with.json"
 """The file in OUT/stacks that records the config, seed and data the stacks were made with."""
 
