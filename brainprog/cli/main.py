@@ -26,6 +26,7 @@ VERB_MODULES = (
     "detect",
     "score",
     "evolve",
+    "chain",
     "export",
     "show",
     "track",

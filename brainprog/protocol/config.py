@@ -305,7 +305,11 @@ def read_config_data(path: Path) -> dict:
 def load_config(path: Path) -> RunConfig:
     """Read a TOML (.toml) or YAML (.yaml/.yml) experiment file; errors name the file."""
     path = Path(path)
-    data = read_config_data(path)
+    return config_from_file_data(read_config_data(path), path)
+
+
+def config_from_file_data(data: dict, path: Path) -> RunConfig:
+    """The experiment of the plain ``data`` read from the config file ``path`` (see :func:`load_config`)."""
     try:
         config = config_from_dict(data)
     except ConfigError as exc:

@@ -39,6 +39,7 @@ from brainprog.tracking.attention import Attention
 from brainprog.tracking.detectors import Detector, Measurement, measure_detection
 from brainprog.tracking.field import FieldDetector, FieldParams
 from brainprog.tracking.filters import ClosedLoop, Kalman, OpenLoop, PositionFilter
+from brainprog.tracking.prior import PredictionPrior
 from brainprog.tracking.reacquisition import Reacquirer, Reacquisition
 from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN, TRACKERS
 
@@ -221,6 +222,9 @@ class BPTracker(Tracker):
     def update(self, rgb: np.ndarray) -> Estimate:
         if self.attention is not None:
             return self._attend(rgb)
+        prediction = self.filter.predict() if self._started else None
+        if isinstance(self.detector, PredictionPrior):
+            self.detector.expect(prediction)
         detection = self.detector.detect(rgb)
         found = measure_detection(detection)
         if not self._started:
@@ -228,7 +232,6 @@ class BPTracker(Tracker):
                 return Estimate(None, None, None, True, "lost")
             self._restart(found)
             return _estimate(found, found.position, "detect")
-        prediction = self.filter.predict()
         if self.reacquirer is None:
             if found is None:
                 return Estimate(prediction, None, None, True, "lost")
@@ -412,17 +415,25 @@ def tracker_for(
     kgain: float = DEFAULT_KGAIN,
     reacquire: bool = False,
     neural_field: FieldParams | None = None,
+    prior_sigma: float | None = None,
 ) -> Tracker:
     """Tracker ``name`` for frames of ``size`` (w, h); BP trackers at a reduced resolution get
     search windows scaled like the frames. ``neural_field`` puts a dynamic neural field between
-    the frame detector's saliency map and its proto-object (:class:`FieldDetector`; search
-    windows are detected without it)."""
+    the frame detector's saliency map and its proto-object (:class:`FieldDetector`); ``prior_sigma``
+    weights that map by a Gaussian at the filter's prediction instead (:class:`PredictionPrior`, sigma
+    a share of each side). Search windows are detected without either."""
     if detectors is None or name not in BP_TRACKERS:
         return make_tracker(name)
     detector, native = detectors
-    if neural_field is not None:
+    if neural_field is not None and prior_sigma is not None:
+        raise ValueError("a BP tracker takes the neural field or the prediction prior, not both")
+    if neural_field is not None or prior_sigma is not None:
         native = detector if native is None else native
-        detector = FieldDetector(detector, neural_field)
+        detector = (
+            FieldDetector(detector, neural_field)
+            if neural_field is not None
+            else PredictionPrior(detector, sigma=prior_sigma)
+        )
     scale = (
         (1.0, 1.0)
         if detector.resolution is None

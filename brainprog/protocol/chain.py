@@ -1,0 +1,239 @@
+"""The chain of papers/001: evolve on one object class, then track that object, with no box, in videos never seen.
+
+A chain config is an experiment config (``data.kind = "frames"``) whose ``data.sequences`` name the
+sequences of one class and whose ``data.folds`` equals their number, so that each fold holds one
+sequence: every fold's runs evolve on the frames of the other sequences (leave one sequence out).
+Its ``[chain]`` table (:class:`ChainTracking`) says how each left-out sequence is then tracked by
+its fold's best program, closed loop and with no box, from frame 0.
+
+Beside the evolved tracker every left-out sequence is tracked, on the same frames, by the same
+tracker with Itti-Koch's stream instead of the program, the floors (the frame centre; the frozen
+first-frame detection, the program's proto-object box on frame 0 on every frame; the frozen truth
+box of frame 0) and OpenCV's CSRT given frame 0's truth box, an advantage the others lack.
+
+Layout: the experiment's (:class:`~brainprog.protocol.results.ResultsFolder`), and::
+
+    OUT/chain.csv       one row per (left-out sequence, tracker), then one mean row per tracker
+    OUT/chain.md        the means, where the chain breaks per sequence, the full table
+    OUT/chain.json      the tracking settings, each sequence's fold and program, every summary
+    OUT/track/<seq>/    the evolved tracker's frames.csv, summary.json and plots
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from brainprog.datasets.folds import read_folds_csv
+from brainprog.datasets.videos import open_video
+from brainprog.errors import ConfigError, DataError
+from brainprog.protocol.config import RunConfig, build_strict, config_from_file_data, read_config_data
+from brainprog.protocol.experiment import Experiment
+from brainprog.protocol.results import ResultsFolder
+from brainprog.provenance import source_commit, versions
+from brainprog.safety import write_atomic
+from brainprog.tracking.detectors import load_detectors, measure_detection
+from brainprog.tracking.references import reference_trackers
+from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN
+from brainprog.tracking.runner import track_to_folder
+from brainprog.tracking.scoring import evaluate
+from brainprog.tracking.tables import TABLE_COLUMNS, looks_at_frames, markdown_table, mean_row, write_table_csv
+from brainprog.tracking.trackers import FixedBoxTracker, tracker_for
+
+EVOLVED, ITTI, FROZEN_DETECTION = "evolved", "itti-koch", "frozen detection"
+"""Labels of the evolved tracker, the same tracker on Itti-Koch's stream, and the frozen first-frame detection."""
+
+
+@dataclass(frozen=True)
+class ChainTracking:
+    """How a chain tracks each left-out sequence (the config's ``[chain]`` table)."""
+
+    tracker: str = "closed"
+    """The BP tracker: 'closed' (papers/001 Eq. 11-13), 'open' or 'kalman'."""
+    kgain: float = DEFAULT_KGAIN
+    """kGain of the closed loop."""
+    prior_sigma: float = 0.0
+    """The prediction as a position prior (:class:`~brainprog.tracking.prior.PredictionPrior`): the Gaussian's sigma
+    as a share of each side (the centre prior's is 1/6); 0 = off."""
+    reacquire: bool = False
+    """Re-acquisition when the detection jumps or collapses: a window search, then saccades with inhibition of
+    return."""
+    references: bool = True
+    """Also track with Itti-Koch, the floors and CSRT (false: the evolved tracker alone)."""
+
+    def __post_init__(self):
+        if self.tracker not in BP_TRACKERS:
+            raise ValueError(f"chain.tracker must be one of {', '.join(BP_TRACKERS)}, got {self.tracker!r}")
+        if not 0.0 <= self.kgain <= 1.0:
+            raise ValueError(f"chain.kgain must lie in [0, 1], got {self.kgain}")
+        if not 0.0 <= self.prior_sigma <= 10.0:
+            raise ValueError(f"chain.prior_sigma must lie in [0, 10] (0: off), got {self.prior_sigma}")
+
+
+def check_chain(config: RunConfig) -> None:
+    """ConfigError unless ``config`` leaves one sequence out (see the module docstring)."""
+    data = config.data
+    if data.kind != "frames" or len(data.sequences) < 2:
+        raise ConfigError("a chain needs data.kind = 'frames' and at least two data.sequences (one class)")
+    if data.folds != len(data.sequences):
+        raise ConfigError(
+            f"data.folds must equal the number of data.sequences ({len(data.sequences)}) so that each fold leaves "
+            f"one sequence out, got {data.folds}"
+        )
+    if config.protocol.test_folds:
+        raise ConfigError("a chain leaves every sequence out once: drop protocol.test_folds")
+    if config.sweep:
+        raise ConfigError("a chain runs one experiment: drop the [sweep] table")
+
+
+def load_chain_config(path: Path) -> tuple[RunConfig, ChainTracking]:
+    """The experiment and the ``[chain]`` table of a chain config file; errors name the file."""
+    path = Path(path)
+    data = read_config_data(path)
+    table = data.pop("chain", {})
+    config = config_from_file_data(data, path)
+    try:
+        tracking = build_strict(ChainTracking, table, "chain")
+        check_chain(config)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    return config, tracking
+
+
+def left_out(folder: ResultsFolder) -> dict[str, tuple[int, Path]]:
+    """Sequence -> (its fold, the best program of the runs that never saw it)."""
+    mapping, groups = read_folds_csv(folder.folds_csv)
+    best = folder.best_per_fold()
+    found = {}
+    for item, fold in mapping.items():
+        if fold not in best:
+            raise DataError(f"{folder.root}: no finished run for fold {fold}")
+        found[groups[item]] = (fold, best[fold].program)
+    return dict(sorted(found.items()))
+
+
+def run_chain(
+    config: RunConfig,
+    tracking: ChainTracking,
+    out: Path,
+    *,
+    jobs: int = 1,
+    quiet: bool = False,
+    resume: bool = False,
+) -> list[dict]:
+    """Evolve every fold (leave one sequence out), then track and score each left-out sequence (see
+    :func:`track_left_out`).
+
+    With ``resume`` the finished runs in ``out`` are kept (an unfinished one continues) and the
+    tracking is done afresh. Returns the rows of ``chain.csv``.
+    """
+    check_chain(config)
+    experiment = Experiment(config, out, jobs=jobs, quiet=quiet)
+    experiment.run(resume=resume)
+    return track_left_out(experiment.config, tracking, out, quiet=quiet)
+
+
+def track_left_out(
+    config: RunConfig, tracking: ChainTracking, experiment: Path, out: Path | None = None, *, quiet: bool = False
+) -> list[dict]:
+    """Track each left-out sequence of the finished chain experiment in ``experiment`` with the best program of
+    its fold, score it beside the references, and write chain.csv, chain.md, chain.json and track/ into
+    ``out`` (default: ``experiment``). ``config`` is the experiment's, its seed set. Returns the rows of chain.csv.
+    """
+    out = Path(experiment if out is None else out)
+    folder = ResultsFolder(experiment)
+    started = time.time()
+    rows, records = [], []
+    for sequence, (fold, program) in left_out(folder).items():
+        source = open_video(config.data.resolved_path() / sequence)
+        summaries = _track_sequence(source, program, config, tracking, out)
+        run = folder.best_run(fold=fold).summary
+        records.append({"sequence": sequence, "fold": fold, "program": str(program), "run": run, "tracking": summaries})
+        for label, summary in summaries.items():
+            rows.append({"sequence": sequence, "tracker": label, **{k: summary[k] for k in TABLE_COLUMNS}})
+            if not looks_at_frames(summary):
+                rows[-1]["fps"] = None
+        if not quiet:
+            evolved = summaries[EVOLVED]
+            gaze = f"inside {evolved['inside_rate']:.3f}, gaze P@20px {evolved['centroid_precision_20px']:.3f}"
+            print(f"{sequence}: {gaze}", flush=True)
+    labels = list(dict.fromkeys(row["tracker"] for row in rows))
+    means = [mean_row(label, [r for r in rows if r["tracker"] == label]) for label in labels]
+    out.mkdir(parents=True, exist_ok=True)
+    write_table_csv(out / "chain.csv", rows + means)
+    write_atomic(out / "chain.md", chain_markdown(config, tracking, records, rows, means))
+    record = {
+        "config": config.as_dict(),
+        "chain": dataclasses.asdict(tracking),
+        "seed": config.seed,
+        "experiment": str(Path(experiment).absolute()),
+        "sequences": records,
+        "versions": versions(),
+        "source_commit": source_commit(),
+        "tracking_seconds": round(time.time() - started, 2),
+    }
+    write_atomic(out / "chain.json", json.dumps(record, indent=1, default=float) + "\n")
+    return rows + means
+
+
+def _track_sequence(source, program: Path, config: RunConfig, tracking: ChainTracking, out: Path) -> dict:
+    """Every tracker's summary on one left-out sequence, the evolved tracker's outputs in OUT/track/<sequence>/."""
+    options = {"kgain": tracking.kgain, "reacquire": tracking.reacquire, "prior_sigma": tracking.prior_sigma or None}
+    detectors = load_detectors(str(program))
+    evolved = tracker_for(tracking.tracker, detectors, source.size, **options)
+    settings = {"tracker": EVOLVED, "program": str(program), **dataclasses.asdict(tracking)}
+    _, summary = track_to_folder(evolved, source, out / "track" / source.name, settings=settings, video=False)
+    summaries = {EVOLVED: summary}
+    if not tracking.references:
+        return summaries
+    itti = load_detectors("itti", resolution=tuple(config.data.resolution))
+    trackers = [(ITTI, tracker_for(tracking.tracker, itti, source.size, **options))]
+    trackers.append((FROZEN_DETECTION, FixedBoxTracker("frozen detection", _first_detection_box(detectors[0], source))))
+    trackers += reference_trackers(source, 0, opencv=("csrt",), oracles=False)
+    for label, tracker in trackers:
+        summaries[label] = evaluate(tracker, source)[1]
+    return summaries
+
+
+def _first_detection_box(detector, source) -> tuple:
+    """The box of the program's proto-object on the first frame (the whole frame when it finds nothing)."""
+    frame = next(iter(source))
+    found = measure_detection(detector.detect(frame.rgb))
+    width, height = source.size
+    return (0, 0, width, height) if found is None else found.box
+
+
+def chain_markdown(config: RunConfig, tracking: ChainTracking, records: list, rows: list, means: list) -> str:
+    """chain.md: the means, per sequence what the program did on the frames and in the tracker, the full table."""
+    lines = [
+        f"# The class chain: {config.name}",
+        "",
+        f"Leave one sequence out over {', '.join(config.data.sequences)}: each row's program evolved on the frames "
+        f"of the others (every {config.data.frame_step}th frame at {config.data.resolution[0]}x"
+        f"{config.data.resolution[1]}, population {config.gp.population}, {config.gp.generations} generations, "
+        f"seed {config.seed}), then tracked the left-out sequence with no box from frame 0: tracker "
+        f"{tracking.tracker} (kGain {tracking.kgain}), prediction prior "
+        f"{tracking.prior_sigma or 'off'}, re-acquisition {'on' if tracking.reacquire else 'off'}. CSRT is given "
+        "frame 0's truth box; the frozen box is that box on every frame.",
+        "",
+        "## Means over the left-out sequences",
+        "",
+        markdown_table(means),
+        "## Per left-out sequence: the program on the frames, then in the tracker",
+        "",
+        "| sequence | fold | train F | frames: test F | frames: peak inside | frames: centroid inside "
+        "| tracked: gaze inside | tracked: gaze P@20px | tracked: lost |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for record in records:
+        run, evolved = record["run"], record["tracking"][EVOLVED]
+        lines.append(
+            f"| {record['sequence']} | {record['fold']} | {run['train_f']:.3f} | {run['test_f']:.3f} | "
+            f"{run['test_peak_inside']:.3f} | {run['test_centroid_inside']:.3f} | {evolved['inside_rate']:.3f} | "
+            f"{evolved['centroid_precision_20px']:.3f} | {evolved['lost_rate']:.3f} |"
+        )
+    lines += ["", "## Every tracker on every left-out sequence", "", markdown_table(rows)]
+    return "\n".join(lines)
