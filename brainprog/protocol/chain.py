@@ -16,7 +16,7 @@ Layout: the experiment's (:class:`~brainprog.protocol.results.ResultsFolder`), a
     OUT/chain.csv       one row per (left-out sequence, tracker), then one mean row per tracker
     OUT/chain.md        the means, where the chain breaks per sequence, the full table
     OUT/chain.json      the tracking settings, each sequence's fold and program, every summary
-    OUT/track/<seq>/    the evolved tracker's frames.csv, summary.json and plots
+    OUT/track/<seq>/    the evolved tracker's frames.csv (per frame) and summary.json
 """
 
 from __future__ import annotations
@@ -31,14 +31,15 @@ from brainprog.datasets.folds import read_folds_csv
 from brainprog.datasets.videos import open_video
 from brainprog.errors import ConfigError, DataError
 from brainprog.protocol.config import RunConfig, build_strict, config_from_file_data, read_config_data
-from brainprog.protocol.experiment import Experiment
+from brainprog.protocol.experiment import Experiment, config_dataset
 from brainprog.protocol.results import ResultsFolder
 from brainprog.provenance import source_commit, versions
+from brainprog.records import write_json
 from brainprog.safety import write_atomic
 from brainprog.tracking.detectors import load_detectors, measure_detection
+from brainprog.tracking.outputs import write_frames_csv
 from brainprog.tracking.references import reference_trackers
 from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN
-from brainprog.tracking.runner import track_to_folder
 from brainprog.tracking.scoring import evaluate
 from brainprog.tracking.tables import TABLE_COLUMNS, looks_at_frames, markdown_table, mean_row, write_table_csv
 from brainprog.tracking.trackers import FixedBoxTracker, tracker_for
@@ -131,6 +132,7 @@ def run_chain(
     tracking is done afresh. Returns the rows of ``chain.csv``.
     """
     check_chain(config)
+    config_dataset(config)  # a sequence that is not there is refused before anything is written
     experiment = Experiment(config, out, jobs=jobs, quiet=quiet)
     experiment.run(resume=resume)
     return track_left_out(experiment.config, tracking, out, quiet=quiet)
@@ -184,8 +186,10 @@ def _track_sequence(source, program: Path, config: RunConfig, tracking: ChainTra
     options = {"kgain": tracking.kgain, "reacquire": tracking.reacquire, "prior_sigma": tracking.prior_sigma or None}
     detectors = load_detectors(str(program))
     evolved = tracker_for(tracking.tracker, detectors, source.size, **options)
-    settings = {"tracker": EVOLVED, "program": str(program), **dataclasses.asdict(tracking)}
-    _, summary = track_to_folder(evolved, source, out / "track" / source.name, settings=settings, video=False)
+    scores, summary = evaluate(evolved, source)
+    summary = {"sequence": source.name, "program": str(program), **dataclasses.asdict(tracking), **summary}
+    write_frames_csv(scores, out / "track" / source.name / "frames.csv")
+    write_json(out / "track" / source.name / "summary.json", summary)
     summaries = {EVOLVED: summary}
     if not tracking.references:
         return summaries

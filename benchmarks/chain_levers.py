@@ -1,0 +1,126 @@
+"""The levers of the class chain, each a departure from one chain config, over several seeds.
+
+    python benchmarks/chain_levers.py --config experiments/car_chain.toml --out DIR
+                                      [--seeds 2032 2033 2034] [--levers NAME ...] [--jobs 2]
+
+Evolution-side levers (fitness, augmentation, centre prior, proto-object threshold) each run the
+whole chain (``brainprog chain`` with that departure) into DIR/<lever>/seed<S>/; tracker-side
+levers (the prediction prior, re-acquisition, the Kalman filter) re-track the left-out sequences
+with the programs of an evolution-side lever (``base`` unless named ``EVOLVED+TRACKER``) into
+DIR/<lever>/seed<S>/. A finished folder is reused. Writes DIR/levers.csv and DIR/levers.md: per
+lever the means over the left-out sequences and seeds of the evolved tracker's gaze inside rate
+and centroid precision@20px (and their per-sequence means), beside Itti-Koch and the frame centre.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+import pandas as pd
+from _common import machine
+
+from brainprog.protocol.chain import ChainTracking, load_chain_config, run_chain, track_left_out
+from brainprog.protocol.config import build_strict, config_from_dict
+
+EVOLUTION = {
+    "base": {},
+    "centroid": {"fitness": {"centroid_weight": 0.5}},
+    "peak": {"fitness": {"peak_weight": 0.5}},
+    "centre_prior": {"gp": {"centre_prior": True}},
+    "augment": {"augment": {"copies": 2}},
+    "threshold05": {"ads": {"proto_threshold": 0.5}},
+    "centroid+augment": {"fitness": {"centroid_weight": 0.5}, "augment": {"copies": 2}},
+}
+"""Evolution-side levers: departures from the config, by section."""
+TRACKING = {
+    "prior": {"prior_sigma": 1 / 6},
+    "reacquire": {"reacquire": True},
+    "kalman": {"tracker": "kalman"},
+}
+"""Tracker-side levers: departures from the config's [chain] table."""
+
+
+def departed(config, changes: dict):
+    """``config`` with ``changes`` ({section: {key: value}}) applied, checked as a config file's would be."""
+    data = config.as_dict()
+    for section, values in changes.items():
+        data[section] = data[section] | values
+    return config_from_dict(data)
+
+
+def run_lever(name: str, config, tracking: ChainTracking, out: Path, seed: int, jobs: int) -> Path:
+    """One lever at one seed; returns its folder (with chain.csv)."""
+    evolved, _, tracker = name.rpartition("+") if name.split("+")[-1] in TRACKING else (name, "", "")
+    folder = out / name / f"seed{seed}"
+    if (folder / "chain.csv").exists():
+        return folder
+    variant = dataclasses.replace(departed(config, EVOLUTION[evolved]), seed=seed)
+    if not tracker:
+        run_chain(variant, tracking, folder, jobs=jobs, quiet=True, resume=(folder / "experiment.json").exists())
+        return folder
+    source = run_lever(evolved, config, tracking, out, seed, jobs)
+    changed = build_strict(ChainTracking, dataclasses.asdict(tracking) | TRACKING[tracker], "chain")
+    track_left_out(variant, changed, source, folder, quiet=True)
+    return folder
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", type=Path, required=True)
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[2032, 2033, 2034])
+    default = [*EVOLUTION, *(f"base+{t}" for t in TRACKING)]
+    parser.add_argument("--levers", nargs="+", default=default, help=f"default: {' '.join(default)}")
+    parser.add_argument("--jobs", type=int, default=2)
+    args = parser.parse_args()
+    config, tracking = load_chain_config(args.config)
+    rows = []
+    for name in args.levers:
+        for seed in args.seeds:
+            folder = run_lever(name, config, tracking, args.out, seed, args.jobs)
+            table = pd.read_csv(folder / "chain.csv")
+            for record in table.itertuples():
+                rows.append({"lever": name, "seed": seed, **record._asdict()})
+            print(name, seed, flush=True)
+    frame = pd.DataFrame(rows).drop(columns="Index")
+    frame.to_csv(args.out / "levers.csv", index=False)
+    (args.out / "levers.md").write_text(levers_markdown(frame, args.seeds))
+    print((args.out / "levers.md").read_text())
+
+
+def levers_markdown(frame: pd.DataFrame, seeds) -> str:
+    """Per lever: the evolved tracker's means (over sequences and seeds), per sequence, and the references'."""
+    per_sequence = frame[frame.sequence != "mean"]
+    sequences = sorted(per_sequence.sequence.unique())
+    head = "| lever | gaze inside | gaze P@20px | OTB P@20px | DAVIS J | " + " | ".join(
+        f"{s.removeprefix('davis2016-')} inside / P@20" for s in sequences
+    )
+    lines = [
+        f"machine: {machine()}; seeds {' '.join(map(str, seeds))}; means over the left-out sequences and the seeds.",
+        "",
+        head + " |",
+        "|" + "---|" * (5 + len(sequences)),
+    ]
+    for lever in dict.fromkeys(frame.lever):
+        for tracker in ("evolved", "itti-koch", "frame centre"):
+            rows = per_sequence[(per_sequence.lever == lever) & (per_sequence.tracker == tracker)]
+            if rows.empty or (tracker != "evolved" and lever != frame.lever.iloc[0]):
+                continue
+            label = lever if tracker == "evolved" else f"({tracker}, {lever})"
+            cells = [
+                f"{rows.inside_rate.mean():.3f}",
+                f"{rows.centroid_precision_20px.mean():.3f}",
+                f"{rows.otb_precision_20px.mean():.3f}",
+                f"{rows.davis_j.mean():.3f}",
+            ]
+            for sequence in sequences:
+                one = rows[rows.sequence == sequence]
+                cells.append(f"{one.inside_rate.mean():.2f} / {one.centroid_precision_20px.mean():.2f}")
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()

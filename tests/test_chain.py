@@ -1,0 +1,138 @@
+"""The class chain (``brainprog chain``): leave one sequence out, evolve, then track the left-out one with no box.
+
+Three short sequences cut from the shipped swan stand in for a class; the programs are tiny (4 programs,
+1 generation, 64x48), so the chain runs in seconds. What is checked: every left-out sequence is tracked by
+the program of the fold that never saw it, beside the references; the same seed gives the same tables;
+bad splits are one line and exit 2 with nothing written.
+"""
+
+import csv
+import shutil
+
+import numpy as np
+import pytest
+
+from brainprog.datasets.augment import Augmentation, augmented
+from brainprog.datasets.folds import read_folds_csv
+from brainprog.errors import ConfigError
+from brainprog.protocol.config import config_from_dict
+from brainprog.tracking.detectors import resolve_detector
+from brainprog.tracking.prior import PredictionPrior
+
+SEQUENCES = ("cut-a", "cut-b", "cut-c")
+
+
+@pytest.fixture(scope="module")
+def videos(sample_dir, tmp_path_factory):
+    """Three sequences of 5 swan frames each (frames 0-4, 8-12, 16-20), with their masks."""
+    root = tmp_path_factory.mktemp("videos")
+    swan = sample_dir / "davis2016-blackswan"
+    for number, name in enumerate(SEQUENCES):
+        for part, suffix in (("frames", ".jpg"), ("masks", ".png")):
+            (root / name / part).mkdir(parents=True)
+            for index in range(8 * number, 8 * number + 5):
+                shutil.copy(swan / part / f"{index:05d}{suffix}", root / name / part)
+    return root
+
+
+def chain_config(path, videos, *, sequences=SEQUENCES, folds=None, chain='tracker = "closed"\n'):
+    listed = ", ".join(f'"{name}"' for name in sequences)
+    path.write_text(
+        f'name = "tiny_chain"\nseed = 3\n\n[data]\nkind = "frames"\npath = "{videos}"\nsequences = [{listed}]\n'
+        f"resolution = [64, 48]\nfolds = {folds or len(sequences)}\nframe_step = 4\n\n"
+        f"[protocol]\nruns_per_fold = 1\npixel_classifier = false\n\n[gp]\npopulation = 4\ngenerations = 1\n\n"
+        f"[chain]\n{chain}"
+    )
+    return path
+
+
+def rows(path):
+    with path.open() as handle:
+        return [{k: v for k, v in row.items() if k != "fps"} for row in csv.DictReader(handle)]
+
+
+def test_chain_tracks_each_left_out_sequence_with_the_program_that_never_saw_it(run_cli, videos, tmp_path):
+    config = chain_config(tmp_path / "tiny_chain.toml", videos)
+    out = tmp_path / "first"
+    code, lines = run_cli("chain", config, "--out", out, "--quiet")
+    assert code == 0, lines
+    mapping, groups = read_folds_csv(out / "folds.csv")
+    fold_of = {groups[item]: fold for item, fold in mapping.items()}
+    assert sorted(fold_of) == list(SEQUENCES) and sorted(fold_of.values()) == [0, 1, 2]  # one sequence per fold
+    table = rows(out / "chain.csv")
+    trackers = ["evolved", "itti-koch", "frozen detection", "csrt", "frozen box", "frame centre"]
+    assert [(r["sequence"], r["tracker"]) for r in table] == [
+        *((s, t) for s in SEQUENCES for t in trackers),
+        *(("mean", t) for t in trackers),
+    ]
+    for sequence, fold in fold_of.items():
+        tracked = (out / "track" / sequence / "summary.json").read_text()
+        assert f"fold{fold}/run0/best.json" in tracked  # the program of the fold that left it out
+        trained = (out / f"fold{fold}" / "run0" / "config.json").read_text()
+        assert f'"fold": {fold}' in trained
+    assert "## Per left-out sequence" in (out / "chain.md").read_text()
+
+    again = tmp_path / "again"
+    assert run_cli("chain", config, "--out", again, "--quiet")[0] == 0
+    assert rows(again / "chain.csv") == table  # the same seed, the same chain
+    assert (again / "fold0" / "run0" / "best.txt").read_text() == (out / "fold0" / "run0" / "best.txt").read_text()
+
+    assert run_cli("chain", config, "--out", out, "--quiet", "--resume")[0] == 0  # the runs kept, tracked afresh
+    assert rows(out / "chain.csv") == table
+
+
+def test_a_sequence_of_the_split_that_does_not_exist_is_one_line(run_cli, expect_one_line, videos, tmp_path):
+    config = chain_config(tmp_path / "bad.toml", videos, sequences=("cut-a", "cut-b", "cut-z"))
+    out = tmp_path / "out"
+    expect_one_line(run_cli("chain", config, "--out", out), "data.sequences", "'cut-z'")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("changes", "needle"),
+    [
+        ({"folds": 2}, "data.folds must equal the number of data.sequences (3)"),
+        ({"sequences": ("cut-a",), "folds": 2}, "at least two data.sequences"),
+        ({"chain": "tracker = 'csrt'\n"}, "chain.tracker"),
+        ({"chain": "gate = 1\n"}, "unknown key 'chain.gate'"),
+    ],
+)
+def test_a_bad_chain_config_is_one_line(run_cli, expect_one_line, videos, tmp_path, changes, needle):
+    config = chain_config(tmp_path / "bad.toml", videos, **changes)
+    expect_one_line(run_cli("chain", config, "--out", tmp_path / "out"), str(config), needle)
+    assert not (tmp_path / "out").exists()
+
+
+def test_fitness_weights_may_not_add_beyond_one():
+    with pytest.raises(ConfigError, match="at most 1"):
+        config_from_dict({"fitness": {"peak_weight": 0.6, "centroid_weight": 0.5}})
+
+
+def test_altered_copies_keep_the_mask_on_the_object_and_follow_the_seed(sample_dir):
+    """A white square on black, its mask the square: in every copy the mask still covers the bright pixels."""
+    rgb = np.zeros((60, 80, 3), np.uint8)
+    rgb[20:40, 30:50] = 255
+    mask = rgb[..., 0] > 0
+    params = Augmentation(copies=6, blur=0.0, brightness=0.0)
+    images, masks = augmented([rgb], [mask], params, rng=11)
+    assert len(images) == 7 and images[0] is rgb
+    moved = 0
+    for image, copy in zip(images[1:], masks[1:]):
+        bright = image[..., 0] > 127
+        assert copy.any() and (bright == copy).mean() > 0.97
+        moved += not np.array_equal(copy, mask)
+    assert moved == 6
+    again, _ = augmented([rgb], [mask], params, rng=11)
+    assert all(np.array_equal(a, b) for a, b in zip(images, again))
+
+
+def test_the_prediction_prior_picks_the_salient_place_near_the_prediction():
+    """Two equal blobs: without a prior the proto-object is one of them; with it, the one expected."""
+    rgb = np.full((120, 160, 3), 40, np.uint8)
+    rgb[50:70, 20:40] = (250, 30, 30)
+    rgb[50:70, 120:140] = (250, 30, 30)
+    prior = PredictionPrior(resolve_detector("itti", resolution=None))
+    for expected, side in (((30.0, 60.0), slice(0, 80)), ((130.0, 60.0), slice(80, 160))):
+        prior.expect(expected)
+        found = prior.detect(rgb).proto_object
+        assert found[:, side].sum() > 0.9 * found.sum()
