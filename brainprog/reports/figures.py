@@ -14,10 +14,16 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
 
+from brainprog.primitives.names import as_mathtext, paper_name
 from brainprog.programs.trees import KIND_NAMES
 
 KIND_COLOURS = {"EVO_O": "tab:blue", "EVO_C": "tab:orange", "EVO_S": "tab:green", "EFI": "tab:purple"}
 ROLE_COLOURS = {"function": "tab:blue", "terminal": "tab:orange"}
+
+
+def _label(name: str) -> str:
+    """A tree kind, function or terminal as the papers name it (:mod:`brainprog.primitives.names`)."""
+    return as_mathtext(paper_name(name))
 
 
 def _band(
@@ -62,7 +68,7 @@ def diversity_figure(table: pd.DataFrame) -> Figure:
     axes = figure.add_subplot()
     scaled = table.assign(**{f"unique_{k}": 100 * table[f"unique_{k}"] for k in KIND_NAMES})
     for kind in KIND_NAMES:
-        _band(axes, scaled, f"unique_{kind}", colour=KIND_COLOURS[kind], label=f"unique {kind} trees")
+        _band(axes, scaled, f"unique_{kind}", colour=KIND_COLOURS[kind], label=f"unique {_label(kind)} trees")
     axes.set_ylim(0, 102)
     axes.set_xlabel("generation")
     axes.set_ylabel("unique trees (% of population)")
@@ -82,8 +88,8 @@ def complexity_figure(table: pd.DataFrame, *, max_depth: int) -> Figure:
     figure = Figure(figsize=(11, 4.2), layout="constrained")
     nodes, depth = figure.subplots(1, 2)
     for kind in KIND_NAMES:
-        _band(nodes, table, f"nodes_{kind}", colour=KIND_COLOURS[kind], label=kind)
-        _band(depth, table, f"depth_{kind}", colour=KIND_COLOURS[kind], label=kind)
+        _band(nodes, table, f"nodes_{kind}", colour=KIND_COLOURS[kind], label=_label(kind))
+        _band(depth, table, f"depth_{kind}", colour=KIND_COLOURS[kind], label=_label(kind))
     _band(depth, table, "dynamic_max_depth", colour="grey", label="dynamic depth limit", style="--")
     depth.axhline(max_depth, color="black", ls=":", lw=1, label=f"hard depth limit ({max_depth})")
     for axes, what, unit in ((nodes, "Nodes", "mean nodes per tree"), (depth, "Depth", "mean tree depth (levels)")):
@@ -116,7 +122,7 @@ def usage_figure(usage: pd.DataFrame, *, programs: int, readers: dict[str, int])
         axes.barh(positions, share, color=[ROLE_COLOURS[r] for r in rows["role"]], height=0.7)
         for y, value, count in zip(positions, share, rows["count"]):
             axes.text(value + 1.5, y, f"{int(count)}×", va="center", fontsize="x-small")
-        axes.set_yticks(positions, rows["name"], fontsize="small")
+        axes.set_yticks(positions, [_label(name) for name in rows["name"]])
         axes.set_ylim(rows_shown - 0.5, -0.5)
         axes.set_xlim(0, 118)
         axes.set_xlabel("best programs using it (%)")
@@ -124,7 +130,7 @@ def usage_figure(usage: pd.DataFrame, *, programs: int, readers: dict[str, int])
         where = "always read" if kind == "EFI" else f"read by the EFI in {read} of {programs}"
         hidden = len(per_kind[kind]) - len(rows)
         more = f"\n{hidden} rarer name{'s' if hidden > 1 else ''} not shown" if hidden > 0 else ""
-        axes.set_title(f"{kind}\n({where}){more}", fontsize="medium")
+        axes.set_title(f"{_label(kind)}\n({where}){more}", fontsize="medium")
         axes.grid(axis="x", alpha=0.3)
         if not len(rows):
             axes.text(0.5, 0.5, "never read", ha="center", va="center", transform=axes.transAxes)
@@ -186,10 +192,33 @@ def front_figure(table: pd.DataFrame, pooled: pd.DataFrame, *, column: str, reso
     axes.set_xlabel(f"predicted ms per frame at {width}×{height} (cost model)")
     axes.set_ylabel(("test F" if column == "test_f" else "training F") + " (0-1)")
     top = axes.secondary_xaxis("top", functions=(_per_second, _per_second))
+    top.set_xticks(_fps_ticks(*axes.get_xlim()))
     top.set_xlabel("frames per second")
     axes.grid(alpha=0.3)
     axes.legend(loc="lower right", fontsize="small")
     return figure
+
+
+FPS_MANTISSAS = (1, 1.2, 1.5, 2, 2.5, 3, 4, 5, 6, 8)
+"""Round frame rates the fps axis may label (times a power of ten)."""
+FPS_TICK_GAP = 0.12
+"""The least distance between two fps labels, as a share of the axis width."""
+
+
+def _fps_ticks(low_ms: float, high_ms: float) -> list[float]:
+    """Round frame rates to label on an axis of ``low_ms`` to ``high_ms`` per frame, at least
+    :data:`FPS_TICK_GAP` of its width apart (frames per second crowd where the milliseconds are few)."""
+    gap = FPS_TICK_GAP * (high_ms - low_ms)
+    low_ms = max(low_ms, gap)  # near 0 ms the rates run to infinity: the first label one gap from 0
+    decades = range(int(np.floor(np.log10(1000 / high_ms))), int(np.ceil(np.log10(1000 / low_ms))) + 1)
+    rates = sorted(m * 10.0**d for d in decades for m in FPS_MANTISSAS)
+    ticks, last = [], -np.inf
+    for fps in reversed(rates):  # from the fewest milliseconds
+        ms = 1000 / fps
+        if low_ms <= ms <= high_ms and ms - last >= gap:
+            ticks.append(fps)
+            last = ms
+    return ticks
 
 
 def _per_second(ms):
