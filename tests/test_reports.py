@@ -114,6 +114,52 @@ def test_a_bench_report_puts_every_tracker_on_one_chart(runs, tmp_path, capsys):
     assert page.count("<td>oracle: truth box</td>") >= 2
 
 
+@pytest.fixture(scope="module")
+def taught(tmp_path_factory, sample_dir):
+    """A taught model's folder with its references (two generations on the sample swan's first two frames)."""
+    out = tmp_path_factory.mktemp("taught") / "model"
+    argv = ["teach", "--video", str(sample_dir / "davis2016-blackswan"), "--frames", "0-1", "--out", str(out)]
+    assert main([*argv, "--generations", "2", "--seed", "3", "--no-video"]) == 0
+    return out
+
+
+def test_a_taught_model_report_shows_the_references_as_teach_prints_them(taught, tmp_path, capsys):
+    capsys.readouterr()
+    out = tmp_path / "report"
+    assert main(["report", str(taught), "--out", str(out)]) == 0
+    page = _check_page(out)
+    scores = page[page.index("<h2>Scores</h2>") : page.index("<h2>Trajectory")]
+    for label in ("taught", "csrt", "kcf", "frozen box", "frame centre", "oracle: truth box", "oracle: truth mask"):
+        assert scores.count(f"<td>{label}</td>") == 2, label  # both score tables
+    for header in ("OTB P@20px", "DAVIS J", "gaze inside", "+offset gaze inside", "+offset gaze P@20px", "fps"):
+        assert f"<th>{header}</th>" in scores, header
+    assert "<h2>Model settings</h2>" in page and "<td>localisation.threshold</td>" in page
+
+
+def test_a_taught_model_report_fits_the_page_width_in_headless_chromium(taught, tmp_path):
+    binary = shutil.which(CHROMIUM)
+    if binary is None:
+        pytest.skip("headless Chromium is not installed (Debian: apt-get install chromium)")
+    out = tmp_path / "report"
+    assert main(["report", str(taught), "--out", str(out)]) == 0
+    measure = (
+        "<script>window.addEventListener('load', function () { document.body.dataset.overflow = "
+        "Array.from(document.querySelectorAll('.wide, pre')).filter(function (e) "
+        "{ return e.scrollWidth > e.clientWidth; }).length; });</script>"
+    )
+    page = out / "report.html"
+    page.write_text(page.read_text().replace("</body>", measure + "</body>"))
+    flags = ["--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={tmp_path / 'profile'}"]
+    dom = subprocess.run(
+        [binary, *flags, "--window-size=1200,3000", "--virtual-time-budget=5000", "--dump-dom", page.as_uri()],
+        check=True,
+        timeout=120,
+        capture_output=True,
+        text=True,
+    )
+    assert 'data-overflow="0"' in dom.stdout, "a table or a code block is wider than the page"
+
+
 def test_an_unknown_or_missing_folder_is_one_line_and_exit_2(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     for folder in (tmp_path / "empty", tmp_path / "missing"):

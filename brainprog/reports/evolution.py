@@ -3,7 +3,6 @@ examples, and the run's config, seed, versions and timings."""
 
 from __future__ import annotations
 
-import json
 import re
 import time
 from pathlib import Path
@@ -17,7 +16,7 @@ from brainprog.protocol.tables import FOLD_HEADER, fold_rows
 from brainprog.records import read_json
 from brainprog.reports import figures
 from brainprog.reports.detection import example_figure, test_examples
-from brainprog.reports.pages import Page
+from brainprog.reports.pages import Page, key_value_rows
 from brainprog.tracking.plots import save_figure
 
 
@@ -28,16 +27,6 @@ def _generations(records: list[RunRecord]) -> pd.DataFrame:
         if path.is_file():
             tables.append(pd.read_csv(path).assign(run_label=f"{record.group}/{record.run}"))
     return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
-
-
-def _flatten(data: dict, prefix: str = "") -> list[list[str]]:
-    rows = []
-    for key, value in data.items():
-        if isinstance(value, dict):
-            rows += _flatten(value, f"{prefix}{key}.")
-        else:
-            rows.append([f"{prefix}{key}", json.dumps(value) if isinstance(value, list | tuple) else str(value)])
-    return rows
 
 
 def _when(stamp) -> str:
@@ -220,7 +209,7 @@ def _provenance(page: Page, record: dict, runs: list[RunRecord]) -> None:
         ],
     )
     page.table(["package", "version"], [[k, v] for k, v in record.get("versions", {}).items()], caption="Versions.")
-    page.table(["key", "value"], _flatten(record["config"]), caption="Resolved config (experiment.json).")
+    page.table(["key", "value"], key_value_rows(record["config"]), caption="Resolved config (experiment.json).")
 
 
 def evolution_page(root: Path, out: Path) -> Page:

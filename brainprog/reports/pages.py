@@ -9,6 +9,7 @@ the body, which the tests read in headless Chromium.
 from __future__ import annotations
 
 import html
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,12 +18,12 @@ from brainprog.safety import write_atomic
 STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; padding: 0 1em; color: #222; }
 h1 { border-bottom: 2px solid #444; } h2 { border-bottom: 1px solid #ccc; margin-top: 2em; }
-table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.9em; }
+table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.9em; } caption { text-align: left; }
 th, td { border: 1px solid #bbb; padding: 0.25em 0.6em; text-align: right; }
-th { background: #eee; } td:first-child, th:first-child { text-align: left; }
+th { background: #eee; } td:first-child, th:first-child { text-align: left; white-space: nowrap; }
 figure { margin: 1em 0; } figure img, figure video { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: 0.9em; color: #444; margin-top: 0.3em; }
-pre { background: #f6f6f6; padding: 0.8em; overflow-x: auto; font-size: 0.85em; }
+pre { background: #f6f6f6; padding: 0.8em; white-space: pre-wrap; overflow-wrap: anywhere; font-size: 0.85em; }
 .note { background: #fff4d6; border-left: 4px solid #e0a800; padding: 0.5em 0.8em; }
 .missing { outline: 3px solid #d00; } .wide { overflow-x: auto; }
 """
@@ -152,6 +153,25 @@ class Page:
         write_atomic(page, self.html())
         write_atomic(twin, self.markdown())
         return page, twin
+
+
+def key_value_rows(
+    data: dict, *, depth: int | None = None, width: int | None = None, prefix: str = ""
+) -> list[list[str]]:
+    """The rows ``[dotted key, value]`` of a nested dict (lists as JSON) for a two-column table; below
+    ``depth`` levels a dict is one JSON value, and a value longer than ``width`` characters is cut."""
+    rows = []
+    for key, value in data.items():
+        if isinstance(value, dict) and (depth is None or depth > 1):
+            rows += key_value_rows(
+                value, depth=None if depth is None else depth - 1, width=width, prefix=f"{prefix}{key}."
+            )
+            continue
+        text = json.dumps(value) if isinstance(value, list | tuple | dict) else str(value)
+        if width is not None and len(text) > width:
+            text = f"{text[: width - 1]}… ({len(text)} characters)"
+        rows.append([f"{prefix}{key}", text])
+    return rows
 
 
 def _md(value) -> str:

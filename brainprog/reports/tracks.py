@@ -15,7 +15,7 @@ from brainprog.errors import BrainprogError, DataError
 from brainprog.programs.files import load_program_file
 from brainprog.programs.text_form import program_text
 from brainprog.records import check_complete_csv
-from brainprog.reports.pages import Page
+from brainprog.reports.pages import Page, key_value_rows
 from brainprog.safety import read_text
 from brainprog.tracking.outputs import (
     MAX_TABLE_BYTES,
@@ -26,7 +26,15 @@ from brainprog.tracking.outputs import (
 )
 from brainprog.tracking.plots import precision_figure, save_figure, success_figure
 from brainprog.tracking.runner import PLOTS, draw_track_plots
-from brainprog.tracking.tables import BENCH_RUNS, COLUMN_LABELS, PIXEL_COLUMNS, TABLE_COLUMNS, fmt, looks_at_frames
+from brainprog.tracking.tables import (
+    BENCH_RUNS,
+    COLUMN_LABELS,
+    HEADLINE_COLUMNS,
+    PIXEL_COLUMNS,
+    TABLE_COLUMNS,
+    fmt,
+    looks_at_frames,
+)
 
 CODEC_NAMES = {"avc1": "H.264", "h264": "H.264", "vp80": "VP8", "vp90": "VP9", "mp4v": "MPEG-4 Part 2"}
 
@@ -47,12 +55,17 @@ def _codec(path: Path) -> str:
     return CODEC_NAMES.get(fourcc, fourcc or "unknown codec")
 
 
-DIGITS = {"frames": 0} | dict.fromkeys(PIXEL_COLUMNS, 1)
+DIGITS = {"frames": 0, "lost_frames": 0} | dict.fromkeys(PIXEL_COLUMNS, 1)
+MORE_COLUMNS = tuple(c for c in TABLE_COLUMNS if c not in HEADLINE_COLUMNS)
+"""The measures of a track's second table: those a comparison does not print."""
+OFFSET_COLUMN = "inside_rate_offset"
+MODEL_SETTINGS_WIDTH = 160
+"""Characters of a model setting shown on the page (model.json holds it whole)."""
 
 
-def _row(summary: dict) -> list[str]:
+def _row(summary: dict, columns) -> list[str]:
     shown = summary if looks_at_frames(summary) else {**summary, "fps": None}
-    return [fmt(shown.get(key), DIGITS.get(key, 3)) for key in TABLE_COLUMNS]
+    return [fmt(shown.get(key), DIGITS.get(key, 3)) for key in columns]
 
 
 def _cells(row, columns) -> list[str]:
@@ -151,18 +164,34 @@ def track_page(root: Path, out: Path) -> Page:
         f"({summary.get('scored_frames')} scored against ground truth), first estimate on frame "
         f"{summary.get('first_estimate_frame')}" + (f"; {', '.join(settings)}." if settings else ".")
     )
-    if model_path.is_file():
-        _model_section(page, root, model_path)
+    taught = model_path.is_file()
+    model_settings = _model_section(page, root, model_path) if taught else {}
     page.heading("Scores")
     references = read_references(root / REFERENCES_JSON) if (root / REFERENCES_JSON).is_file() else {}
-    rows = [[summary.get("tracker", "?"), *_row(summary)]] + [[label, *_row(r)] for label, r in references.items()]
+    label = "taught" if taught else summary.get("tracker", "?")
+    trackers = {label: summary} | references
+    headline = [c for c in HEADLINE_COLUMNS if any(s.get(c) is not None for s in trackers.values())]
     page.table(
-        ["tracker", *(COLUMN_LABELS[c] for c in TABLE_COLUMNS)],
-        rows,
-        caption="OTB box measures against the truth box (precision at 20 px, success AUC and rate at IoU 0.5, "
-        "mean centre error), DAVIS J and F of the tracker's region (its mask, else its box), the gaze point inside "
-        "the mask, within 20 px of its centroid and its mean distance, papers/001's F, lost share, fps"
-        + ("; the references on the same frames, box trackers given the start box." if references else "."),
+        ["tracker", *(COLUMN_LABELS[c] for c in headline)],
+        [[name, *_row(s, headline)] for name, s in trackers.items()],
+        caption="Each convention's headline number"
+        + (", as brainprog teach prints them" if taught else "")
+        + ": OTB precision at 20 px and success AUC of the box against the truth box, DAVIS J and F of the "
+        "tracker's region (its mask, else its box), the gaze point inside the mask and within 20 px of its centroid"
+        + (" (+offset: every gaze point moved by the teaching masks' offset)" if OFFSET_COLUMN in headline else "")
+        + ", lost frames, fps"
+        + (
+            "; the references on the same frames, box trackers given the start box (the floors and oracles do not "
+            "look at the frame: no fps)."
+            if references
+            else "."
+        ),
+    )
+    page.table(
+        ["tracker", *(COLUMN_LABELS[c] for c in MORE_COLUMNS)],
+        [[name, *_row(s, MORE_COLUMNS)] for name, s in trackers.items()],
+        caption="The other measures: OTB success rate at IoU 0.5 and mean centre error, the gaze point's mean "
+        "distance to the mask centroid, papers/001's F, lost share, frames.",
     )
     page.heading("Trajectory and error over time")
     size = summary.get("size")
@@ -180,7 +209,7 @@ def track_page(root: Path, out: Path) -> Page:
         )
     )
     if references:
-        curves = {summary.get("tracker", "?"): [summary]} | {label: [r] for label, r in references.items()}
+        curves = {name: [s] for name, s in trackers.items()}
         title = summary.get("sequence", root.name)
         figures[2] = save_figure(precision_figure(curves, title=title), out / "figures" / PLOTS[2])
         figures[3] = save_figure(success_figure(curves, title=title), out / "figures" / PLOTS[3])
@@ -191,7 +220,11 @@ def track_page(root: Path, out: Path) -> Page:
             )
         page.figure(f"figures/{path.name}", captions[path.name])
     page.heading("Trajectory statistics (papers/001 Tables 8-10)")
-    page.table(STATISTICS_HEADER, _statistics_rows(summary), caption="In image pixels; line fit y = a x + b.")
+    page.table(
+        STATISTICS_HEADER[2:],  # one sequence, one tracker: the page's title names them
+        [row[2:] for row in _statistics_rows(summary)],
+        caption="In image pixels; line fit y = a x + b.",
+    )
     page.heading("Annotated frames")
     if (root / "strip.png").is_file():
         page.figure(_copy(root / "strip.png", out), "Evenly spaced annotated frames (legend under them).")
@@ -203,16 +236,19 @@ def track_page(root: Path, out: Path) -> Page:
             page.note(f"{videos[0].name} is {codec}, which browsers do not play; track again to get H.264 or VP8.")
     else:
         page.note(f"{root} holds no annotated video.")
+    if model_settings:
+        _model_settings(page, model_settings)
     return page
 
 
-def _model_section(page: Page, root: Path, model_path: Path) -> None:
+def _model_section(page: Page, root: Path, model_path: Path) -> dict:
+    """The taught model's programs; return its settings (empty if model.json is not a JSON object)."""
     page.heading("Taught model")
     try:
         model = json.loads(model_path.read_text(encoding="utf-8"))
     except ValueError:
         page.note(f"{model_path}: not valid JSON.")
-        return
+        return {}
     found = [(root / name, what) for name, what in TAUGHT_PROGRAMS if (root / name).is_file()]
     if not found:
         page.note(f"No program file ({', '.join(name for name, _ in TAUGHT_PROGRAMS)}) next to {model_path.name}.")
@@ -223,11 +259,20 @@ def _model_section(page: Page, root: Path, model_path: Path) -> None:
             page.code(program_text(loaded.program, params=loaded.params, meta=loaded.meta).rstrip())
         except BrainprogError as exc:
             page.note(str(exc))
-    settings = (
-        {key: model[key] for key in model if key not in ("programs", "appearance")} if isinstance(model, dict) else {}
+    if not isinstance(model, dict):
+        return {}
+    return {key: value for key, value in model.items() if key not in ("programs", "appearance")}
+
+
+def _model_settings(page: Page, settings: dict) -> None:
+    """A taught model's settings as a table, three levels deep."""
+    page.heading("Model settings")
+    page.table(
+        ["setting", "value"],
+        key_value_rows(settings, depth=3, width=MODEL_SETTINGS_WIDTH),
+        caption=f"model.json without its programs (above) and appearance histograms; a value longer than "
+        f"{MODEL_SETTINGS_WIDTH} characters is cut here.",
     )
-    page.text("The model's settings (its programs and appearance histograms are in model.json):")
-    page.code("\n".join(f"{key}: {json.dumps(value)}" for key, value in settings.items())[:4000])
 
 
 def bench_page(root: Path, out: Path) -> Page:

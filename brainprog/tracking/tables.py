@@ -36,10 +36,26 @@ COLUMN_LABELS = {
     "lost_rate": "lost",
     "fps": "fps",
     "frames": "frames",
+    "inside_rate_offset": "+offset gaze inside",
+    "centroid_precision_20px_offset": "+offset gaze P@20px",
+    "lost_frames": "lost frames",
 }
-"""Short headers of :data:`TABLE_COLUMNS` for pages a reader sees (the CSV keeps the keys)."""
+"""Short headers of the summary keys in tables a reader sees (the CSV keeps the keys)."""
 OFFSET_KEYS = ("gaze_offset", "inside_rate_offset", "centroid_precision_20px_offset")
 """The gaze measures with a teaching-frame offset (:func:`brainprog.tracking.scoring.evaluate`)."""
+HEADLINE_COLUMNS = (
+    "otb_precision_20px",
+    "otb_success_auc",
+    "davis_j",
+    "davis_f",
+    "inside_rate",
+    "centroid_precision_20px",
+    *OFFSET_KEYS[1:],
+    "lost_frames",
+    "fps",
+)
+"""The measures :func:`reference_line` prints for each tracker of a comparison, in its order: every
+convention's headline number, the gaze measures with the teaching offset where there is one."""
 PIXEL_COLUMNS = ("otb_center_error_px", "centroid_error_px", "fps")
 """Columns printed with one decimal."""
 BENCH_RUNS = "runs"
@@ -81,7 +97,7 @@ def looks_at_frames(summary: dict) -> bool:
 
 
 def reference_line(label: str, summary: dict, *, width: int = 30) -> str:
-    """One row of a comparison printed in a terminal: every convention's headline number."""
+    """One row of a comparison printed in a terminal: the :data:`HEADLINE_COLUMNS`."""
     offset = ""
     if "inside_rate_offset" in summary:
         offset = (
