@@ -1,11 +1,14 @@
 """The documentation site builds strictly, reads offline, and its generated pages cover their sources."""
 
 import argparse
+import json
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 
+import pandas as pd
 import pytest
 
 import brainprog
@@ -77,3 +80,34 @@ def test_the_command_examples_parse():
             parser.parse_args(argv)
         except SystemExit:
             pytest.fail(f"{page}: brainprog {' '.join(argv)} does not parse")
+
+
+def _results_page(root):
+    sys.path.insert(0, str(ROOT / "docs" / "hooks"))
+    try:
+        import results_page
+    finally:
+        sys.path.remove(str(ROOT / "docs" / "hooks"))
+    return results_page.markdown(root)
+
+
+def test_the_current_page_follows_renamed_results_folders(tmp_path):
+    root = tmp_path / "results"
+    shutil.copytree(ROOT / "results", root, ignore=shutil.ignore_patterns("*.py", "stacks"))
+    (tmp_path / "experiments").symlink_to(ROOT / "experiments")
+    renamed = {}
+    for folder in sorted(p for p in root.iterdir() if p.is_dir()):
+        renamed[folder.name] = f"{folder.name}_renamed"
+        folder.rename(root / renamed[folder.name])
+    page = _results_page(root)
+    for old, new in renamed.items():
+        assert f"`results/{new}/" in page, new
+        assert f"`results/{old}/" not in page, old
+    best = max(
+        (pd.read_csv(p).test_f.mean(), p.parent.name)
+        for p in root.glob("*/results.csv")
+        if "horse" in json.loads((p.parent / "experiment.json").read_text())["config"]["data"]["path"]
+        and json.loads((p.parent / "experiment.json").read_text())["config"]["gp"].get("objectives", ["f"]) == ["f"]
+    )
+    headline = page[page.index("## Headline numbers") : page.index("\n## ", page.index("## Headline numbers") + 1)]
+    assert f"{best[0]:.3f}" in headline and f"--out results/{best[1]} " in headline

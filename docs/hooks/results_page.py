@@ -1,7 +1,11 @@
 """The page of current numbers, read from the checked-in results folders (``results/*/``).
 
-Each number comes with the command that produced it (from ``results/README.md``), the folder
-that holds it and where and when it was recorded (as the folder records it).
+No folder is named here: each is found by what it holds (an evolution's ``experiment.json`` and
+``results.csv``, a comparison's ``compare.json``, a teach-and-track bench's ``means.csv``, ...), so
+that renaming a folder changes the page and breaks nothing. Each number comes with the command that
+produced it (an evolution's own record, else ``results/README.md``), the folder that holds it and
+where and when it was recorded (as the folder records it). Every top-level folder is listed at the
+end with the sections that show it.
 """
 
 from __future__ import annotations
@@ -17,8 +21,7 @@ import pandas as pd
 
 from brainprog.tracking.outputs import FIRST_SCORER_KEYS, read_summary
 
-TEACH_TRACK_ROWS = (
-    "taught",
+REFERENCE_ROWS = (
     "csrt",
     "kcf",
     "mil",
@@ -29,7 +32,9 @@ TEACH_TRACK_ROWS = (
     "oracle: truth centroid",
     "oracle: truth mask",
 )
-"""The rows of a teach_track ``means.csv`` shown here (the default taught tracker and the references)."""
+"""The references of a teach-and-track ``means.csv`` shown beside its default taught tracker."""
+OPENCV_TRACKERS = ("csrt", "kcf", "mil", "mosse")
+TAUGHT = "taught"
 TRACKING_COLUMNS = {
     "otb_precision_20px": "OTB precision@20px",
     "otb_success_auc": "OTB success AUC",
@@ -40,6 +45,8 @@ TRACKING_COLUMNS = {
     "fps": "fps",
 }
 """Tracking keys shown, by today's name (first-scorer keys are renamed, see ``brainprog.tracking.outputs``)."""
+FLOORS = ("frame centre", "frozen", "oracle")
+"""Rows that do not look at the frame: their fps is not a tracker's and is not shown."""
 
 
 def _f(value, digits: int = 3) -> str:
@@ -55,8 +62,9 @@ def _expand(pattern: str) -> list[str]:
 
 def commands(root: Path) -> dict[str, str]:
     """``results/README.md``'s "produced by" cell for each folder pattern (``SEQ`` a wildcard)."""
+    readme = root / "README.md"
     found = {}
-    for line in (root / "README.md").read_text(encoding="utf-8").splitlines():
+    for line in readme.read_text(encoding="utf-8").splitlines() if readme.is_file() else ():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) != 2 or not cells[0].startswith("`"):
             continue
@@ -66,21 +74,35 @@ def commands(root: Path) -> dict[str, str]:
     return found
 
 
-def command_for(folder: str, known: dict[str, str]) -> str:
-    """The command that produced ``folder`` (a path under results/), or a note that none is listed."""
+def command_for(folder: Path, root: Path, known: dict[str, str]) -> str:
+    """The command that produced ``folder``: an evolution's from its record, else ``results/README.md``'s."""
+    top = root / folder.relative_to(root).parts[0]  # a sweep's points are inside its folder
+    record = _record(top)
+    if record is not None:
+        name = record["config"].get("name", "")
+        points = [p.name for p in top.iterdir() if p.is_dir()]
+        for config in sorted({name, *(name.removesuffix(f"-{point}") for point in points)}):  # a point: NAME-POINT
+            if (root.parent / "experiments" / f"{config}.toml").is_file():
+                return f"`brainprog evolve experiments/{config}.toml --out {_rel(top, root)} --jobs {record['jobs']}`"
+    relative = folder.relative_to(root).as_posix()
     for pattern, command in known.items():
-        if fnmatch.fnmatch(folder, pattern) or folder.startswith(pattern + "/"):
+        if fnmatch.fnmatch(relative, pattern) or relative.startswith(pattern + "/"):
             return command
     return "not listed in `results/README.md`"
 
 
+def _record(folder: Path) -> dict | None:
+    """The experiment record of an evolution folder, or of the first point of a sweep folder."""
+    for path in (folder / "experiment.json", *sorted(folder.glob("*/experiment.json"))):
+        if path.is_file():
+            return json.loads(path.read_text(encoding="utf-8"))
+    return None
+
+
 def recorded(folder: Path) -> str:
     """Where and when ``folder`` says it was made: its experiment record, a ``machine`` entry or line."""
-    experiment = next(iter(sorted(folder.glob("*/experiment.json"))), folder / "experiment.json")
-    if (folder / "experiment.json").is_file():
-        experiment = folder / "experiment.json"
-    if experiment.is_file():
-        record = json.loads(experiment.read_text(encoding="utf-8"))
+    record = _record(folder)
+    if record is not None:
         day = datetime.fromtimestamp(record["finished"], UTC).date().isoformat()
         versions = record["versions"]
         return f"{day}, {versions['platform']}, Python {versions['python']}, --jobs {record['jobs']}"
@@ -106,8 +128,7 @@ def _rel(path: Path, root: Path) -> str:
 
 
 def _where(folder: Path, root: Path, known: dict[str, str]) -> str:
-    name = folder.relative_to(root).as_posix()
-    return f"`{_rel(folder, root)}/` · {command_for(name, known)} · recorded: {recorded(folder)}"
+    return f"`{_rel(folder, root)}/` · {command_for(folder, root, known)} · recorded: {recorded(folder)}"
 
 
 def _renamed(row: dict) -> dict:
@@ -115,6 +136,11 @@ def _renamed(row: dict) -> dict:
     if any(key.startswith("otb_") or key.startswith("centroid_") for key in row):
         return row
     return {FIRST_SCORER_KEYS.get(key, key): value for key, value in row.items()}
+
+
+def _field_conventions(row: dict) -> bool:
+    """Scored by today's scorer (OTB box measures, DAVIS region measures), not the first scorer."""
+    return "otb_success_auc" in row
 
 
 def _tracking_table(rows: list[tuple[str, dict]]) -> list[str]:
@@ -133,180 +159,328 @@ def _tracking_cells(label: str, row: dict) -> list[str]:
     ]
 
 
-ROLES = {
-    "horse_5fold": "**the current program** (centre prior in the EFI)",
-    "horse_5fold_long": "the best without the centre prior",
-    "horse_5fold_pareto": "two objectives: F and ms per frame",
-}
-"""What the current folders of the horse protocol stand for; the others are earlier protocols (see the archive)."""
-CURRENT_TEACH_TRACK = {
-    "otb_davis_teach10_seed2027_levers": "taught on frames 0–9 (masks), scored from frame 10; with the levers",
-    "otb_davis_teach10_seed2028": "the same with seed 2028 (the taught tracker alone)",
-    "otb_davis_box1_seed2027": "taught from one box drawn on frame 0, scored from frame 1",
-    "otb_davis_box1_seed2027_levers": "the same, its levers (the taught tracker alone)",
-    "otb_davis_teach1_seed2027": "taught on frame 0's mask, scored from frame 1",
-}
-"""The teach_track runs scored in the field's conventions; the earlier ones used the first scorer."""
-FLOORS = ("frame centre", "frozen", "oracle")
-"""Rows that do not look at the frame: their fps is not a tracker's and is not shown."""
+class Folders:
+    """The results folders under ``root``, found by what they hold, and the page's sections that name them."""
+
+    def __init__(self, root: Path):
+        self.root = root
+        self.shown: dict[str, list[str]] = {}
+
+    def find(self, pattern: str) -> list[Path]:
+        """The folders holding a file matching ``pattern`` (at any depth), sorted."""
+        return sorted({path.parent for path in self.root.glob(f"**/{pattern}")})
+
+    def show(self, folder: Path, section: str) -> None:
+        """Record that ``section`` shows ``folder`` (for the list of every folder)."""
+        top = folder.relative_to(self.root).parts[0]
+        if section not in self.shown.setdefault(top, []):
+            self.shown[top].append(section)
+
+    def evolutions(self) -> list[tuple[Path, dict]]:
+        """Every finished evolution (``experiment.json`` beside ``results.csv``, sweep points too) and its config."""
+        found = []
+        for folder in self.find("experiment.json"):
+            if (folder / "results.csv").is_file() and (folder / "baselines.csv").is_file():
+                found.append((folder, json.loads((folder / "experiment.json").read_text(encoding="utf-8"))["config"]))
+        return found
 
 
-def experiments(root: Path, prefix: str) -> list[Path]:
-    """Every evolution folder (``experiment.json`` beside ``results.csv``) under ``root/prefix*``, sweep points too."""
-    found = root.glob(f"{prefix}*/**/experiment.json")
-    return sorted(p.parent for p in found if (p.parent / "results.csv").is_file())
+def _protocol(config: dict) -> str:
+    """Which data an evolution ran on: the horses or DAVIS frames (its ``data`` section)."""
+    data = config.get("data", {})
+    if data.get("kind") == "frames":
+        return "DAVIS frames"
+    return "the horses" if "horse" in str(data.get("path", "")) else str(data.get("path", "other images"))
 
 
-def _evolution_section(root: Path, known: dict[str, str], title: str, prefix: str) -> list[str]:
+def _evolution_rows(folders: Folders) -> dict[str, list[dict]]:
+    """Per protocol, one row per evolution folder: runs, test F, the references and what it changes."""
+    rows: dict[str, list[dict]] = {}
+    for folder, config in folders.evolutions():
+        runs = pd.read_csv(folder / "results.csv")
+        base = pd.read_csv(folder / "baselines.csv")
+        gp = config.get("gp", {})
+        rows.setdefault(_protocol(config), []).append(
+            {
+                "folder": folder,
+                "runs": len(runs),
+                "test_f": runs.test_f.mean(),
+                "test_f_sd": runs.test_f.std(ddof=0),
+                "itti": base.itti_test_f.mean(),
+                "ellipse": base.ellipse_test_f.mean(),
+                "classifier": base["pixel_classifier_test_f"].mean() if "pixel_classifier_test_f" in base else None,
+                "centre_prior": bool(gp.get("centre_prior")),
+                "objectives": list(gp.get("objectives") or ["f"]),
+            }
+        )
+    return dict(sorted(rows.items(), key=lambda item: item[0] != "the horses"))  # papers/001's protocol first
+
+
+def _note(row: dict) -> str:
+    notes = []
+    if row["centre_prior"]:
+        notes.append("centre prior `CP` in the EFI")
+    if "ms" in row["objectives"]:
+        notes.append("two objectives: F and ms per frame")
+    return "; ".join(notes)
+
+
+def _evolution_section(folders: Folders, known: dict[str, str], protocol: str, rows: list[dict]) -> list[str]:
+    title = f"Evolved programs on {protocol}"
     lines = [
         f"## {title}",
         "",
         "Mean ± σ over every run of every fold (`results.csv`); the references are the means over the folds",
-        "of `baselines.csv`, scored on the same test folds.",
+        "of `baselines.csv`, scored on the same test folds. The best mean test F is in bold.",
         "",
         "| folder | runs | test F | Itti-Koch | central ellipse | pixel classifier | |",
         "|---|---|---|---|---|---|---|",
     ]
+    best = max(rows, key=lambda r: r["test_f"])
     tops = []
-    for folder in experiments(root, prefix):
-        runs = pd.read_csv(folder / "results.csv")
-        base = pd.read_csv(folder / "baselines.csv")
-        classifier = base["pixel_classifier_test_f"].mean() if "pixel_classifier_test_f" in base else None
-        top = folder.relative_to(root).parts[0]
-        role = ROLES.get(folder.name, "earlier protocol" if prefix == "horse" else "")
-        test_f = f"{_f(runs.test_f.mean())} ± {_f(runs.test_f.std(ddof=0))}"
+    for row in rows:
+        test_f = f"{_f(row['test_f'])} ± {_f(row['test_f_sd'])}"
+        if row is best:
+            test_f = f"**{test_f}**"
         lines.append(
-            f"| `{_rel(folder, root)}/` | {len(runs)} | {test_f} "
-            f"| {_f(base.itti_test_f.mean())} | {_f(base.ellipse_test_f.mean())} | {_f(classifier)} | {role} |"
+            f"| `{_rel(row['folder'], folders.root)}/` | {row['runs']} | {test_f} | {_f(row['itti'])} "
+            f"| {_f(row['ellipse'])} | {_f(row['classifier'])} | {_note(row)} |"
         )
+        top = folders.root / row["folder"].relative_to(folders.root).parts[0]
+        folders.show(top, title)
         if top not in tops:
             tops.append(top)
-    return lines + ["", *(f"* {_where(root / top, root, known)}" for top in tops)]
+    return lines + ["", *(f"* {_where(top, folders.root, known)}" for top in tops)]
 
 
-def _compare_section(root: Path, known: dict[str, str]) -> list[str]:
-    folder = root / "compare"
-    record = json.loads((folder / "compare.json").read_text(encoding="utf-8"))
-    lines = [
-        "## Every method on the same data",
-        "",
-        f"Images: the horse folds {record['ran']['folds']}; tracking: {len(record['ran']['sequences'])} DAVIS "
-        "sequences, taught or fitted on frames 0–9 and scored from frame 10. " + _where(folder, root, known),
-        "",
-        "| method | test F (mean ± σ over folds) | peak inside | " + " | ".join(TRACKING_COLUMNS.values()) + " |",
-        "|---" * (len(TRACKING_COLUMNS) + 3) + "|",
-    ]
-    for row in record["rows"]:
-        row = _renamed(row)
-        test_f = f"{_f(row.get('test_f'))} ± {_f(row.get('test_f_sd'))}" if row.get("test_f") is not None else "–"
-        cells = _tracking_cells(row["label"], row)
-        lines.append(f"| {row['label']} | {test_f} | {_f(row.get('peak_inside'))} | " + " | ".join(cells) + " |")
+def _compare_section(folders: Folders, known: dict[str, str]) -> list[str]:
+    lines = []
+    for folder in folders.find("compare.json"):
+        record = json.loads((folder / "compare.json").read_text(encoding="utf-8"))
+        title = "Every method on the same data"
+        folders.show(folder, title)
+        lines += [
+            f"## {title}",
+            "",
+            f"Images: the horse folds {record['ran']['folds']}; tracking: {len(record['ran']['sequences'])} DAVIS "
+            "sequences, taught or fitted on frames 0–9 and scored from frame 10. "
+            + _where(folder, folders.root, known),
+            "",
+            "| method | test F (mean ± σ over folds) | peak inside | " + " | ".join(TRACKING_COLUMNS.values()) + " |",
+            "|---" * (len(TRACKING_COLUMNS) + 3) + "|",
+        ]
+        for row in record["rows"]:
+            row = _renamed(row)
+            test_f = f"{_f(row.get('test_f'))} ± {_f(row.get('test_f_sd'))}" if row.get("test_f") is not None else "–"
+            cells = _tracking_cells(row["label"], row)
+            lines.append(f"| {row['label']} | {test_f} | {_f(row.get('peak_inside'))} | " + " | ".join(cells) + " |")
+        lines.append("")
     return lines
 
 
-def _teach_track_section(root: Path, known: dict[str, str]) -> list[str]:
+def _teach_track_benches(folders: Folders) -> list[tuple[Path, pd.DataFrame]]:
+    """Every teach-and-track bench (``means.csv`` beside ``per_sequence.csv``) and its means."""
+    found = []
+    for folder in folders.find("means.csv"):
+        if (folder / "per_sequence.csv").is_file():
+            found.append((folder, pd.read_csv(folder / "means.csv")))
+    return found
+
+
+def _teach_track_section(folders: Folders, known: dict[str, str], benches) -> list[str]:
+    title = "Teach, then track: means over the DAVIS sequences"
     lines = [
-        "## Teach, then track: means over the 15 DAVIS sequences",
+        f"## {title}",
         "",
-        "Each folder's `means.csv`: the default taught tracker and the references (OpenCV's trackers from the",
-        "same box, the floors, the oracles); the other rows of each run are in the same file.",
+        "Each bench's `means.csv`: the default taught tracker (`taught`) and the references (OpenCV's trackers",
+        "from the same box, the floors, the oracles); the other rows of each run are in the same file.",
     ]
-    for name, what in CURRENT_TEACH_TRACK.items():
-        folder = root / "teach_track" / name
-        if not (folder / "means.csv").is_file():
+    earlier = []
+    for folder, means in benches:
+        folders.show(folder, title)
+        records = means.to_dict("records")
+        if not any(_field_conventions(r) for r in records):
+            earlier.append(folder)
             continue
-        means = pd.read_csv(folder / "means.csv")
-        shown = [(r["tracker"], r) for r in means.to_dict("records") if r["tracker"] in TEACH_TRACK_ROWS]
-        lines += ["", f"### {name}", "", f"{what[0].upper()}{what[1:]}.", "", _where(folder, root, known)]
-        lines += ["", *_tracking_table(shown)]
+        shown = [(r["tracker"], r) for r in records if r["tracker"] in (TAUGHT, *REFERENCE_ROWS)]
+        lines += ["", f"### {folder.name}", "", _where(folder, folders.root, known), "", *_tracking_table(shown)]
         if len(means) > len(shown):
-            lines += ["", f"and {len(means) - len(shown)} more variants in `{_rel(folder, root)}/means.csv`."]
-    earlier = sorted(p.name for p in (root / "teach_track").iterdir() if p.name not in CURRENT_TEACH_TRACK)
-    lines += ["", "Earlier runs, scored by the first scorer (a box tracker's centre against the mask centroid): "]
-    lines[-1] += ", ".join(f"`results/teach_track/{name}/`" for name in earlier) + "."
+            lines += ["", f"and {len(means) - len(shown)} more variants in `{_rel(folder, folders.root)}/means.csv`."]
+    if earlier:
+        lines += ["", "Earlier runs, scored by the first scorer (a box tracker's centre against the mask centroid): "]
+        lines[-1] += ", ".join(f"`{_rel(folder, folders.root)}/`" for folder in earlier) + "."
+    return lines + [""]
+
+
+def _tracking_cv_section(folders: Folders, known: dict[str, str]) -> list[str]:
+    lines = []
+    for folder in folders.find("tracking_cv.csv"):
+        title = "Cross-validated tracking with the evolved programs (no teaching)"
+        folders.show(folder, title)
+        table = pd.read_csv(folder / "tracking_cv.csv")
+        means = table.groupby("tracker", sort=False).mean(numeric_only=True).reset_index()
+        lines += [
+            f"## {title}",
+            "",
+            "Means over the sequences of `tracking_cv.csv`, each sequence tracked by its held-out fold's best "
+            "program. " + _where(folder, folders.root, known),
+            "",
+            *_tracking_table([(r["tracker"], r) for r in means.to_dict("records")]),
+            "",
+        ]
     return lines
 
 
-def _davis_frames_section(root: Path, known: dict[str, str]) -> list[str]:
-    folder = root / "davis_frames"
-    table = pd.read_csv(folder / "tracking_cv.csv")
-    means = table.groupby("tracker", sort=False).mean(numeric_only=True).reset_index()
-    return [
-        "## Cross-validated tracking with the evolved programs (no teaching)",
-        "",
-        "Means over the sequences of `tracking_cv.csv`, each sequence tracked by its held-out fold's best program. "
-        + _where(folder, root, known),
-        "",
-        *_tracking_table([(r["tracker"], r) for r in means.to_dict("records")]),
-    ]
-
-
-def _pareto_section(root: Path, known: dict[str, str]) -> list[str]:
-    folder = root / "pareto_benchmarks"
-    horses = json.loads((folder / "horses.json").read_text(encoding="utf-8"))["horses"]
-    cost = json.loads((root / "horse_5fold_pareto" / "cost_model.json").read_text(encoding="utf-8"))["validation"]
-    lines = [
-        "## Accuracy against speed",
-        "",
-        f"* The cost model's error on {cost['programs']} measured programs: median "
-        f"{100 * cost['median_relative_error']:.1f} %, rank correlation {cost['rank_correlation']:.2f} "
-        f"(`results/horse_5fold_pareto/cost_model.json`).",
-        f"* The front's {horses['front_members']} members span "
-        + ", ".join(f"{lo}–{hi} fps at {size}" for size, (lo, hi) in horses["front_fps_range"].items())
-        + " (`results/pareto_benchmarks/horses.json`).",
-        "",
-        "`brainprog pick` for a frame budget (`pick_*.json`):",
-        "",
-        "| budget | resolution | picked | its test F | measured fps |",
-        "|---|---|---|---|---|",
-    ]
-    for path in sorted(folder.glob("pick_*.json")):
-        pick = json.loads(path.read_text(encoding="utf-8"))
-        picked = pick["picked"] or {}
+def _pareto_section(folders: Folders, known: dict[str, str]) -> list[str]:
+    title = "Accuracy against speed"
+    lines = []
+    for folder in folders.find("cost_model.json"):
+        if (folder / "experiment.json").is_file():
+            cost = json.loads((folder / "cost_model.json").read_text(encoding="utf-8"))["validation"]
+            folders.show(folder, title)
+            lines.append(
+                f"* The cost model's error on {cost['programs']} measured programs: median "
+                f"{100 * cost['median_relative_error']:.1f} %, rank correlation {cost['rank_correlation']:.2f} "
+                f"(`{_rel(folder, folders.root)}/cost_model.json`)."
+            )
+    for folder in folders.find("horses.json"):
+        folders.show(folder, title)
+        horses = json.loads((folder / "horses.json").read_text(encoding="utf-8"))["horses"]
         lines.append(
-            f"| {pick['fps']:g} fps | {pick['resolution'][0]}x{pick['resolution'][1]} | `{picked.get('program', '–')}` "
-            f"| {_f(picked.get('test_f'))} | {_f(picked.get('fps'), 1)} |"
+            f"* The front's {horses['front_members']} members span "
+            + ", ".join(f"{lo}–{hi} fps at {size}" for size, (lo, hi) in horses["front_fps_range"].items())
+            + f" (`{_rel(folder, folders.root)}/horses.json`)."
         )
-    lines += ["", _where(folder, root, known), "", "Taught with one objective (`so`) and two (`mo`):", ""]
+    for folder in folders.find("pick_*.json"):
+        folders.show(folder, title)
+        lines += [
+            "",
+            f"`brainprog pick` for a frame budget (`{_rel(folder, folders.root)}/pick_*.json`):",
+            "",
+            "| budget | resolution | picked | its test F | measured fps |",
+            "|---|---|---|---|---|",
+        ]
+        for path in sorted(folder.glob("pick_*.json")):
+            pick = json.loads(path.read_text(encoding="utf-8"))
+            picked = pick["picked"] or {}
+            lines.append(
+                f"| {pick['fps']:g} fps | {pick['resolution'][0]}x{pick['resolution'][1]} "
+                f"| `{picked.get('program', '–')}` | {_f(picked.get('test_f'))} | {_f(picked.get('fps'), 1)} |"
+            )
+        lines += ["", _where(folder, folders.root, known)]
+    taught = [
+        path.parent for path in sorted(folders.root.glob("**/model.json")) if (path.parent / "summary.json").is_file()
+    ]
+    if taught:
+        lines += ["", "Taught models and their tracking (`summary.json`):", ""]
+        lines += _tracking_table(
+            [(_rel(folder, folders.root), read_summary(folder / "summary.json")) for folder in taught]
+        )
+        for folder in taught:
+            folders.show(folder, title)
+        lines += ["", f"{_where(taught[0], folders.root, known)} (and the same for the others)"]
+    return [f"## {title}", "", *lines, ""] if lines else []
+
+
+def _peers_section(folders: Folders, known: dict[str, str]) -> list[str]:
+    title = "A peer toolkit and attention-ranked keypoints"
+    lines = []
+    for folder in folders.find("kartezio.json"):
+        folders.show(folder, title)
+        kartezio = pd.DataFrame(json.loads((folder / "kartezio.json").read_text(encoding="utf-8")))
+        lines += [
+            "| system | test F on the horse folds (mean ± σ over folds) | image evaluations/s |",
+            "|---|---|---|",
+        ]
+        for system in ("brainprog", "kartezio"):
+            f = kartezio[f"{system}_test_f"]
+            evals = kartezio[f"{system}_evals_per_s"].mean()
+            lines.append(f"| {system} | {_f(f.mean())} ± {_f(f.std())} | {evals:.0f} |")
+        lines += ["", _where(folder, folders.root, known), ""]
+    for folder in folders.find("keypoints.json"):
+        folders.show(folder, title)
+        keypoints = pd.DataFrame(json.loads((folder / "keypoints.json").read_text(encoding="utf-8")))
+        lines += [
+            "Share of all ORB keypoints kept to retain half of the object's, pooled over the sequences:",
+            "",
+            "| saliency | uniform | S·(1−IOR) | S alone |",
+            "|---|---|---|---|",
+        ]
+        for saliency, group in keypoints.groupby("saliency"):
+            total = group["keypoints"].sum()
+            shares = [group[key].sum() / total for key in ("uniform_0.5", "attention_0.5", "attention_no_ior_0.5")]
+            lines.append(f"| {saliency} | " + " | ".join(_f(share) for share in shares) + " |")
+        lines += ["", _where(folder, folders.root, known), ""]
+    return [f"## {title}", "", *lines] if lines else []
+
+
+def _headline(folders: Folders, known: dict[str, str], evolutions: dict[str, list[dict]], benches) -> list[str]:
+    """The numbers in force, one row each, with the folder, the command and where and when."""
     rows = []
-    for path in sorted((root / "pareto_teach").glob("*/summary.json")):
-        rows.append((path.parent.name, read_summary(path)))
-    lines += _tracking_table(rows)
-    lines += ["", _where(root / "pareto_teach" / rows[0][0], root, known).replace(rows[0][0], "SEQ_{so,mo}")]
-    return lines
-
-
-def _peers_section(root: Path, known: dict[str, str]) -> list[str]:
-    kartezio = pd.DataFrame(json.loads((root / "kartezio" / "kartezio.json").read_text(encoding="utf-8")))
-    keypoints = pd.DataFrame(json.loads((root / "keypoints" / "keypoints.json").read_text(encoding="utf-8")))
+    for protocol, found in evolutions.items():
+        single = [r for r in found if r["objectives"] == ["f"]]
+        best = max(single or found, key=lambda r: r["test_f"])
+        refs = f"Itti-Koch {_f(best['itti'])}, central ellipse {_f(best['ellipse'])}"
+        if best["classifier"] is not None:
+            refs += f", pixel classifier {_f(best['classifier'])}"
+        what = f"Best evolved program on {protocol}: mean test F ({_note(best) or 'the papers’ primitive sets'})"
+        rows.append((what, f"{_f(best['test_f'])} ± {_f(best['test_f_sd'])}", best["folder"]))
+        rows.append((f"Its references on the same test folds, {protocol}", refs, best["folder"]))
+        paper = [r for r in single if not r["centre_prior"]]
+        if best["centre_prior"] and paper:
+            other = max(paper, key=lambda r: r["test_f"])
+            what = f"Best on {protocol} with the papers' primitive sets (no centre prior)"
+            rows.append((what, f"{_f(other['test_f'])} ± {_f(other['test_f_sd'])}", other["folder"]))
+    for folder, means in benches:
+        records = {r["tracker"]: r for r in means.to_dict("records")}
+        if TAUGHT not in records or not _field_conventions(records[TAUGHT]):
+            continue
+        taught = records[TAUGHT]
+        opencv = [records[name] for name in OPENCV_TRACKERS if name in records]
+        value = f"OTB AUC {_f(taught['otb_success_auc'])}, DAVIS J {_f(taught['davis_j'])}"
+        if opencv:
+            rival = max(opencv, key=lambda r: r["otb_success_auc"])
+            value += f"; best OpenCV tracker ({rival['tracker']}) AUC {_f(rival['otb_success_auc'])}, "
+            value += f"J {_f(rival['davis_j'])}"
+        rows.append((f"Taught tracker, mean over the sequences: {folder.name}", value, folder))
+    sources = list(dict.fromkeys(folder for _, _, folder in rows))
     lines = [
-        "## A peer toolkit and attention-ranked keypoints",
+        "## Headline numbers",
         "",
-        "| system | test F on the horse folds (mean ± σ over folds) | image evaluations/s |",
+        "Each number's source is listed under the table: its folder, the command that reproduces it, and",
+        "where and when it was recorded.",
+        "",
+        "| what | number | source |",
         "|---|---|---|",
     ]
-    for system in ("brainprog", "kartezio"):
-        f = kartezio[f"{system}_test_f"]
-        lines.append(f"| {system} | {_f(f.mean())} ± {_f(f.std())} | {kartezio[f'{system}_evals_per_s'].mean():.0f} |")
-    lines += [
-        "",
-        _where(root / "kartezio", root, known),
-        "",
-        "Share of all ORB keypoints kept to retain half of the object's, pooled over the sequences:",
-        "",
-        "| saliency | uniform | S·(1−IOR) | S alone |",
-        "|---|---|---|---|",
-    ]
-    for saliency, group in keypoints.groupby("saliency"):
-        share = {key: group[key].sum() / group["keypoints"].sum() for key in ("uniform_0.5", "attention_0.5")}
-        alone = group["attention_no_ior_0.5"].sum() / group["keypoints"].sum()
-        lines.append(f"| {saliency} | {_f(share['uniform_0.5'])} | {_f(share['attention_0.5'])} | {_f(alone)} |")
-    return lines + ["", _where(root / "keypoints", root, known)]
+    for what, value, folder in rows:
+        lines.append(f"| {what} | {value} | [{sources.index(folder) + 1}](#source-{sources.index(folder) + 1}) |")
+        folders.show(folder, "Headline numbers")
+    lines.append("")
+    for number, folder in enumerate(sources, start=1):
+        lines.append(
+            f'{number}. <span id="source-{number}"></span>`{_rel(folder, folders.root)}/` · '
+            f"{command_for(folder, folders.root, known)} · recorded: {recorded(folder)}"
+        )
+    return lines + [""]
+
+
+def _every_folder(folders: Folders) -> list[str]:
+    """Every top-level folder and the sections that show it; the others are in the archive."""
+    lines = ["## Every results folder", "", "| folder | shown in |", "|---|---|"]
+    for folder in sorted(p for p in folders.root.iterdir() if p.is_dir()):
+        sections = folders.shown.get(folder.name)
+        where = ", ".join(sections) if sections else "not on this page: see the [archive](archive.md)"
+        lines.append(f"| `{_rel(folder, folders.root)}/` | {where} |")
+    return lines + [""]
 
 
 def markdown(root: Path) -> str:
     """The whole page for the results folder ``root``."""
     known = commands(root)
+    folders = Folders(root)
+    evolutions = _evolution_rows(folders)
+    benches = _teach_track_benches(folders)
     sections = [
         "# Current results",
         "",
@@ -314,20 +488,20 @@ def markdown(root: Path) -> str:
         "these numbers were reached, with every caveat, is the dated [archive](archive.md)",
         "(`benchmarks/RESULTS.md`). Tracking folders written by the first scorer show its gaze measures",
         "under today's names: their precision@20px and error are the gaze point's against the mask centroid.",
-        "Every line names the folder, the command that produced it (`results/README.md`) and where and",
-        "when it was recorded.",
+        "Every number names its folder, the command that produced it (an evolution's own record, else",
+        "`results/README.md`) and where and when it was recorded.",
         "",
+        *_headline(folders, known, evolutions, benches),
     ]
-    sections += _evolution_section(root, known, "Evolved programs on the horses", "horse") + [""]
-    sections += _evolution_section(root, known, "Evolved programs on DAVIS frames", "davis") + [""]
-    for section in (
-        _compare_section,
-        _teach_track_section,
-        _davis_frames_section,
-        _pareto_section,
-        _peers_section,
-    ):
-        sections += section(root, known) + [""]
+    for protocol, rows in evolutions.items():
+        sections += _evolution_section(folders, known, protocol, rows) + [""]
+    sections += _compare_section(folders, known)
+    if benches:
+        sections += _teach_track_section(folders, known, benches)
+    sections += _tracking_cv_section(folders, known)
+    sections += _pareto_section(folders, known)
+    sections += _peers_section(folders, known)
+    sections += _every_folder(folders)
     return "\n".join(sections)
 
 
