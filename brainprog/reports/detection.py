@@ -17,6 +17,7 @@ from matplotlib.patches import Patch
 from brainprog.ads.saliency import Detection
 from brainprog.datasets.folds import read_folds_csv, train_test
 from brainprog.primitives.catalogue import CONSPICUITY_MAPS, PRIORS
+from brainprog.primitives.names import as_mathtext, paper_name
 from brainprog.programs.trees import reads_prior, used_maps
 from brainprog.protocol.config import config_from_dict
 from brainprog.protocol.experiment import open_dataset
@@ -127,7 +128,7 @@ def example_figure(example: Example, *, label: str) -> Figure:
         label,
         f"F {f:.3f}   precision {precision:.3f}   recall {recall:.3f}",
         f"proto-object {int(example.detection.proto_object.sum())} px, truth {int(example.truth.sum())} px",
-        f"EFI reads: {', '.join(example.used_maps) or 'no CM'}",
+        f"EFI reads: {', '.join(as_mathtext(paper_name(m)) for m in example.used_maps) or 'no CM'}",
     ]
     if example.detection.degenerate:
         lines.append("degenerate saliency map (constant or not finite)")
@@ -144,7 +145,7 @@ def example_figure(example: Example, *, label: str) -> Figure:
         else:
             axes.text(0.5, 0.5, "not computed", ha="center", va="center", transform=axes.transAxes)
         read = "read by the EFI" if name in example.used_maps else "not read by the EFI"
-        axes.set_title(f"{name} ({read})", fontsize="small")
+        axes.set_title(f"{as_mathtext(paper_name(name))} ({read})", fontsize="small")
     if shown is not None:
         figure.colorbar(shown, cax=maps_bar, label="CM value (shared scale)")
     for axes in top + maps:
