@@ -54,9 +54,13 @@ nav:
       - Brain programming: concepts/brain-programming.md
       - The protocol: concepts/protocol.md
       - Scoring trackers: concepts/scoring.md
+      - Speed: concepts/speed.md
   - Reference:
+      - Commands and API at a glance: reference/overview.md
       - Command line: reference/cli.md
       - Python API: reference/api.md
+      - Reports: reference/reports.md
+      - Layout, dependencies and data: reference/layout.md
   - Results:
       - Current results: results/current.md
       - Archive (benchmarks/RESULTS.md): results/archive.md

@@ -111,3 +111,14 @@ def test_the_current_page_follows_renamed_results_folders(tmp_path):
     )
     headline = page[page.index("## Headline numbers") : page.index("\n## ", page.index("## Headline numbers") + 1)]
     assert f"{best[0]:.3f}" in headline and f"--out results/{best[1]} " in headline
+
+
+def test_the_primitive_sets_are_generated_with_the_papers_names(site):
+    from brainprog.primitives import TREE_KINDS
+
+    page = (site / "concepts" / "dorsal-stream.html").read_text(encoding="utf-8")
+    assert "generated from the registry" not in page
+    for kind in TREE_KINDS:
+        for name in kind.functions:
+            assert f"<code>{name}</code>" in page, name
+    assert "CM<sub>I</sub>" in page and "G<sub>σ=1</sub>" in page and "EVO<sub>O</sub>" in page

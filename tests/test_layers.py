@@ -108,7 +108,7 @@ def test_every_module_is_in_exactly_one_layer():
     units = [unit for layer in LAYERS for unit in layer]
     assert len(units) == len(set(units)), "a unit is named in two layers"
     present = {_unit(parts) for parts in _modules().values()}
-    assert sorted(present - set(units)) == [], "modules in no layer: add them to LAYERS (and README's Layout)"
+    assert sorted(present - set(units)) == [], "modules in no layer: add them to LAYERS (and docs/reference/layout.md)"
     assert sorted(set(units) - present) == [], "LAYERS names modules that do not exist"
 
 

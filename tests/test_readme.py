@@ -1,4 +1,4 @@
-"""The README's Python API example runs as written, and the tree is ruff-clean."""
+"""The Python API example of the docs' overview page runs as written, and the tree is ruff-clean."""
 
 import os
 import re
@@ -10,16 +10,16 @@ import pytest
 
 from brainprog.paths import checkout_root
 
-README = checkout_root() / "README.md"
+OVERVIEW = checkout_root() / "docs" / "reference" / "overview.md"
 
 
 def test_the_python_api_example_runs(tmp_path, monkeypatch, capsys):
-    text = README.read_text()
+    text = OVERVIEW.read_text()
     section = text[text.index("## Python API") :]
     code = re.search(r"```python\n(.*?)```", section, flags=re.S).group(1)
     shutil.copytree(checkout_root() / "brainprog" / "sample", tmp_path / "brainprog" / "sample")
     monkeypatch.chdir(tmp_path)
-    exec(compile(code, "README.md", "exec"), {})
+    exec(compile(code, str(OVERVIEW), "exec"), {})
     printed = capsys.readouterr().out
     assert "Itti-Koch on the sample: mean F" in printed and "precision@20px" in printed
     assert (tmp_path / "results" / "notebook" / "best_module.py").is_file()

@@ -3,7 +3,8 @@
 * ``reference/cli.md`` from the argparse parsers of ``brainprog.cli`` (:mod:`cli_reference`);
 * ``results/current.md`` from the checked-in ``results/`` folders (:mod:`results_page`);
 * ``results/archive.md``: ``benchmarks/RESULTS.md`` as it is;
-* ``troubleshooting.md``: the README's "When something goes wrong" section.
+* in ``concepts/dorsal-stream.md``, the table of the primitive sets from the registry, named as the
+  papers name them (:mod:`brainprog.primitives.names`).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import cli_reference
+import primitive_table
 import results_page
 from mkdocs.structure.files import File
 
@@ -19,20 +21,6 @@ ARCHIVE_NOTE = (
     "*The dated archive: `benchmarks/RESULTS.md` as checked in, in the order the work was done. "
     "The numbers in force are on [Current results](current.md).*\n"
 )
-
-
-def readme_section(title: str) -> str:
-    """The README's ``## title`` section, up to the next ``## `` heading."""
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    start = text.index(f"\n## {title}\n") + 1
-    end = text.find("\n## ", start + 1)
-    return text[start : end if end >= 0 else None]
-
-
-def troubleshooting() -> str:
-    """The troubleshooting page: the README's section, under the page's own title."""
-    body = readme_section("When something goes wrong").split("\n", 1)[1]
-    return f'# Troubleshooting\n\n*The same table as the README\'s "When something goes wrong".*\n{body}'
 
 
 def archive() -> str:
@@ -47,8 +35,12 @@ def on_files(files, config):
         "reference/cli.md": cli_reference.markdown(),
         "results/current.md": results_page.markdown(ROOT / "results"),
         "results/archive.md": archive(),
-        "troubleshooting.md": troubleshooting(),
     }
     for uri, content in pages.items():
         files.append(File.generated(config, uri, content=content))
     return files
+
+
+def on_page_markdown(markdown, page, config, files):
+    """Put the generated table of the primitive sets where a page asks for it."""
+    return markdown.replace(primitive_table.MARKER, primitive_table.markdown())
