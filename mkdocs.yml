@@ -46,6 +46,7 @@ nav:
       - Evolve and read a program: tutorials/evolve.md
       - Export and run a program standalone: tutorials/export.md
       - Teach and track an object: tutorials/teach-track.md
+      - Track a class with no box: tutorials/chain.md
       - Compare methods: tutorials/compare.md
       - Run on a Dask cluster: tutorials/dask.md
       - Pick a program for a frame budget: tutorials/pick.md

@@ -83,7 +83,8 @@ def command_for(folder: Path, root: Path, known: dict[str, str]) -> str:
         points = [p.name for p in top.iterdir() if p.is_dir()]
         for config in sorted({name, *(name.removesuffix(f"-{point}") for point in points)}):  # a point: NAME-POINT
             if (root.parent / "experiments" / f"{config}.toml").is_file():
-                return f"`brainprog evolve experiments/{config}.toml --out {_rel(top, root)} --jobs {record['jobs']}`"
+                verb = "chain" if (top / "chain.json").is_file() else "evolve"  # a chain also tracks
+                return f"`brainprog {verb} experiments/{config}.toml --out {_rel(top, root)} --jobs {record['jobs']}`"
     relative = folder.relative_to(root).as_posix()
     for pattern, command in known.items():
         if fnmatch.fnmatch(relative, pattern) or relative.startswith(pattern + "/"):
