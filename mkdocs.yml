@@ -46,6 +46,7 @@ nav:
       - Evolve and read a program: tutorials/evolve.md
       - Export and run a program standalone: tutorials/export.md
       - Teach and track an object: tutorials/teach-track.md
+      - Track a class with no box: tutorials/chain.md
       - Compare methods: tutorials/compare.md
       - Run on a Dask cluster: tutorials/dask.md
       - Pick a program for a frame budget: tutorials/pick.md
@@ -54,9 +55,13 @@ nav:
       - Brain programming: concepts/brain-programming.md
       - The protocol: concepts/protocol.md
       - Scoring trackers: concepts/scoring.md
+      - Speed: concepts/speed.md
   - Reference:
+      - Commands and API at a glance: reference/overview.md
       - Command line: reference/cli.md
       - Python API: reference/api.md
+      - Reports: reference/reports.md
+      - Layout, dependencies and data: reference/layout.md
   - Results:
       - Current results: results/current.md
       - Archive (benchmarks/RESULTS.md): results/archive.md
