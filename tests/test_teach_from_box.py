@@ -242,3 +242,26 @@ def test_the_truth_scores_the_top_of_every_measure(swan):
     for key in ("otb_precision_20px", "otb_success_auc", "davis_j", "davis_f", "inside_rate"):
         assert all(r[key] <= mask[key] for r in results.values()), key
     assert all(r["centroid_error_px"] >= 0.0 for r in results.values())
+
+
+def test_the_references_scored_in_one_pass_equal_each_scored_alone(swan, first):
+    """score_references decodes the frames once and gives each reference every frame in turn: the
+    same scores as evaluating each alone (timing aside). MIL is left out: it draws its samples from a
+    random stream OpenCV keeps for the whole process, so a second MIL in one process tracks otherwise
+    (a command's MIL, the process's first, is the same run to run)."""
+    from brainprog.tracking.references import reference_trackers, score_references
+    from brainprog.tracking.scoring import evaluate
+
+    timing = {"seconds", "fps", "tracker"}
+    together = score_references(swan, 10, box=first.truth.box, gaze_offset=(0.1, -0.2))
+    alone = {
+        label: evaluate(tracker, swan, start_frame=10, start_box=first.truth.box, gaze_offset=(0.1, -0.2))[1]
+        for label, tracker in reference_trackers(swan, 10, box=first.truth.box)
+    }
+    assert list(together) == list(alone) and "csrt" in together and "oracle: truth mask" in together
+    for label, summary in alone.items():
+        if label == "mil":
+            continue
+        assert {k: v for k, v in together[label].items() if k not in timing} == {
+            k: v for k, v in summary.items() if k not in timing
+        }, label
