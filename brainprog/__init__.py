@@ -6,12 +6,12 @@ The Python API (:mod:`brainprog.api`) is available from the package itself::
     found = brainprog.detect("horse.jpg", program="table7")
 
 Functions: ``load_program``, ``detector``, ``detect``, ``score``, ``evolve``, ``export``,
-``teach`` and ``track`` (``help(brainprog.api)`` documents each, with an example).
+``teach``, ``track`` and ``stream`` (``help(brainprog.api)`` documents each, with an example).
 """
 
 __version__ = "0.1.0"
 
-API = ("load_program", "detector", "detect", "score", "evolve", "teach", "track", "export")
+API = ("load_program", "detector", "detect", "score", "evolve", "teach", "track", "stream", "export")
 """The functions of :mod:`brainprog.api`, imported on first use so that ``import brainprog`` stays light."""
 
 

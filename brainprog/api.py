@@ -18,6 +18,8 @@ teach
     Teach a tracker on a video from its masks or from one drawn box, then track and score the rest.
 track
     Track a video with a program, a taught model or an OpenCV tracker, and score it.
+stream
+    Follow the object on a live source (camera, stream URL, video file in real time), frame by frame.
 
 What the command line does, with the same defaults. Every function takes keyword-only options
 and raises a :class:`~brainprog.errors.BrainprogError` with a one-line message on bad input.
@@ -35,7 +37,9 @@ import numpy as np
 from brainprog.ads.saliency import Detection
 from brainprog.programs.json_form import LoadedProgram
 from brainprog.protocol.results import ResultsFolder
+from brainprog.safety import STALL_SECONDS
 from brainprog.tracking.detectors import PROGRAM_RESOLUTION, ADSDetector
+from brainprog.tracking.live import LiveTracking
 
 Resolution = tuple[int, int] | None | str
 
@@ -342,6 +346,93 @@ def track(
     settings = {"tracker": tracker, "program": str(program) if bp and model is None else None}
     settings["model"] = None if model is None else str(model)
     return track_to_folder(chosen, source, out, settings=settings, start_frame=start_frame, start_box=box)[1]
+
+
+def stream(
+    source: str | int | Path,
+    *,
+    program: str | Path = "itti",
+    model: str | Path | None = None,
+    tracker: str | None = None,
+    box: tuple[float, float, float, float] | None = None,
+    max_frames: int | None = None,
+    duration: float | None = None,
+    timeout: float = STALL_SECONDS,
+    kgain: float = 0.5,
+    resolution: tuple[int, int] | None = None,
+) -> LiveTracking:
+    """Follow the object on a live source, as ``brainprog track --source`` does.
+
+    Frames are read as they come (a reader thread); a frame that arrives while the previous one is
+    still being processed is dropped and counted. Iterate the result for one
+    :class:`~brainprog.tracking.live.LiveStep` per processed frame (``.as_json()`` is the line the
+    command prints); afterwards ``.ended`` says why it stopped and ``.summary()`` gives the counts and
+    latencies.
+
+    Parameters
+    ----------
+    source : str, int or Path
+        A camera index, a stream URL (``rtsp://``, ``http://``) or a video file, played at its own
+        frame rate.
+    program, model, tracker, kgain, resolution
+        As :func:`track` takes them; an OpenCV tracker needs ``box``.
+    box : (x, y, w, h), optional
+        A start box on the first processed frame, for the trackers that need one.
+    max_frames, duration : optional
+        Stop after that many processed frames, or seconds.
+    timeout : float
+        Seconds without a frame after which a source counts as stalled.
+
+    Returns
+    -------
+    LiveTracking
+        An iterable of the steps, read once.
+
+    Raises
+    ------
+    DataError
+        The source cannot be opened; while iterating, a camera or stream ended or stalled.
+    ConfigError
+        An unknown tracker, a model with an OpenCV tracker, or an OpenCV tracker without ``box``.
+
+    Examples
+    --------
+    >>> import cv2
+    >>> frames = sorted((brainprog.paths.sample_dir() / "davis2016-blackswan" / "frames").glob("*.jpg"))
+    >>> writer = cv2.VideoWriter(str(tmp / "swan.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 30, (854, 480))
+    >>> written = [writer.write(cv2.imread(str(path))) for path in frames]
+    >>> writer.release()
+    >>> run = brainprog.stream(tmp / "swan.avi", program="itti", max_frames=5)
+    >>> steps = [step.as_json() for step in run]
+    >>> counts = run.summary()
+    >>> 1 <= len(steps) <= 5, counts["read"] == counts["processed"] + counts["dropped"], run.ended
+    (True, True, 'max-frames')
+    """
+    from brainprog.datasets.streams import open_stream
+    from brainprog.datasets.videos import box_in_frame, drawn_box
+    from brainprog.errors import ConfigError
+    from brainprog.tracking.attention import Attention, load_model
+    from brainprog.tracking.detectors import load_detectors
+    from brainprog.tracking.live import LiveTracking
+    from brainprog.tracking.registry import BP_TRACKERS, TRACKERS
+    from brainprog.tracking.trackers import make_tracker, tracker_for
+
+    tracker = tracker or ("open" if model is not None else "closed")
+    if tracker not in TRACKERS:
+        raise ConfigError(f"unknown tracker {tracker!r}; choose one of {', '.join(TRACKERS)}")
+    if model is not None and tracker not in BP_TRACKERS:
+        raise ConfigError(f"a taught model drives the BP trackers ({', '.join(BP_TRACKERS)}), not {tracker!r}")
+    if tracker not in BP_TRACKERS and box is None:
+        raise ConfigError(f"tracker {tracker!r} needs a start box on a live stream: give box=(x, y, w, h)")
+    live = open_stream(source, timeout=timeout)
+    if box is not None:
+        box = box_in_frame(drawn_box(box, where="box"), live.size, where="box")
+    if model is not None:
+        chosen = make_tracker(tracker, kgain=kgain, attention=Attention(load_model(model)))
+    else:
+        detectors = load_detectors(str(program), resolution) if tracker in BP_TRACKERS else None
+        chosen = tracker_for(tracker, detectors, live.size, kgain=kgain)
+    return LiveTracking(chosen, live, start_box=box, max_frames=max_frames, duration=duration)
 
 
 def teach(

@@ -49,6 +49,8 @@ MAX_TEXT_BYTES = 16 * 1024 * 1024
 """Largest config, box or ground-truth file read (16 MB)."""
 MAX_NAME_LENGTH = 100
 """Longest experiment ``name`` (it becomes a folder name)."""
+STALL_SECONDS = 5.0
+"""Default longest wait for a live source's next frame before it counts as stalled (``track --timeout``)."""
 
 
 def check_at_least(name: str, value, low) -> None:

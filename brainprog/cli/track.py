@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from brainprog.cli.options import (
+    STDOUT,
     add_json,
     add_program,
     add_resolution,
@@ -15,9 +16,11 @@ from brainprog.cli.options import (
     human_output,
     on_error,
     parse_out,
+    parse_positive,
     parse_unit_interval,
     write_json_output,
 )
+from brainprog.safety import STALL_SECONDS
 from brainprog.tracking.registry import DEFAULT_KGAIN, TRACKERS
 
 
@@ -133,25 +136,35 @@ def taught_tracker(name: str, model, args):
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "track",
-        help="track the object of a video and score it against its ground truth",
+        help="track the object of a video and score it, or follow it on a live stream",
         description="Track an object through a video (DAVIS or OTB folder, or a video file) "
         "and write per-frame CSV, JSON summary, plots and an annotated video (H.264 .mp4 or VP8 .webm, "
-        "whichever the installed OpenCV can write).",
+        "whichever the installed OpenCV can write). With --source, follow it on a live stream instead "
+        "(a camera, a stream URL or a video file played at its own frame rate): one JSON line per processed "
+        "frame on standard output, frames that arrive while the previous one is processed dropped and "
+        "counted, a summary on standard error.",
     )
     add_tracking_options(parser)
     add_model_options(parser)
-    parser.add_argument(
+    given = parser.add_mutually_exclusive_group(required=True)
+    given.add_argument(
         "--video",
-        required=True,
         type=Path,
         help="DAVIS folder (frames/ + masks/), OTB folder (img/ + groundtruth_rect.txt), frame folder or video file",
+    )
+    given.add_argument(
+        "--source",
+        metavar="SPEC",
+        help="a live source: a camera index (0), a stream URL (rtsp://, http://) or a video file played in real "
+        "time; prints one JSON line per processed frame (frame, captured, latency_ms, step_ms, point, box, lost, "
+        "dropped)",
     )
     parser.add_argument("--masks", type=Path, help="mask folder for a video file or frame folder")
     parser.add_argument("--boxes", type=Path, help="CSV of boxes (frame,x,y,w,h) for a video file")
     parser.add_argument(
         "--box",
         help="a drawn start box X,Y,W,H on frame --start-frame - 1 (or 0) for the trackers that take one "
-        "(default: that frame's truth box)",
+        "(default: that frame's truth box; with --source, on the first processed frame, for OpenCV's trackers)",
     )
     parser.add_argument(
         "--no-video", action="store_true", help="write no annotated video and strip (most of a run's time)"
@@ -167,44 +180,78 @@ def register(subparsers) -> None:
         type=parse_out,
         help="output folder (default: results/tracks/<sequence>_<tracker> in the working directory)",
     )
+    parser.add_argument(
+        "--max-frames", type=parse_count, metavar="N", help="with --source: stop after N processed frames"
+    )
+    parser.add_argument("--duration", type=parse_positive, metavar="SECONDS", help="with --source: stop after SECONDS")
+    parser.add_argument(
+        "--timeout",
+        type=parse_positive,
+        default=STALL_SECONDS,
+        metavar="SECONDS",
+        help=f"with --source: a stream that gives no frame for SECONDS has stalled (default {STALL_SECONDS:g})",
+    )
     parser.set_defaults(func=run)
+
+
+def parse_count(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    if not text.strip().isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text[:40]!r}")
+    return int(text)
+
+
+def build_tracker(args, size: tuple[int, int]):
+    """The tracker of ``--tracker``, ``--model`` or ``--program`` for frames of ``size``, and its detectors
+    (None for a taught model or an OpenCV tracker)."""
+    from brainprog.errors import DataError
+    from brainprog.tracking.attention import load_model
+    from brainprog.tracking.detectors import load_detectors
+    from brainprog.tracking.registry import BP_TRACKERS
+    from brainprog.tracking.trackers import tracker_for
+
+    neural_field = field_params(args)
+    if args.tracker is None:
+        args.tracker = "open" if args.model is not None else "closed"
+    if args.model is not None:
+        if args.program != "itti":
+            raise DataError("give either --model or --program, not both")
+        return taught_tracker(args.tracker, load_model(args.model), args), None
+    bp = args.tracker in BP_TRACKERS
+    detectors = load_detectors(args.program, args.resolution) if bp else None
+    tracker = tracker_for(
+        args.tracker,
+        detectors,
+        size,
+        kgain=args.kgain,
+        reacquire=args.reacquire,
+        neural_field=neural_field if bp else None,
+    )
+    return tracker, detectors
 
 
 def run(args) -> int:
     from dataclasses import asdict
 
     from brainprog.datasets.videos import box_in_frame, drawn_box, open_video
-    from brainprog.errors import DataError
+    from brainprog.errors import ConfigError
     from brainprog.safety import output_folder
-    from brainprog.tracking.attention import load_model, model_path
-    from brainprog.tracking.detectors import load_detectors
+    from brainprog.tracking.attention import model_path
     from brainprog.tracking.registry import BP_TRACKERS
     from brainprog.tracking.runner import check_start_frame, output_files, track_to_folder
     from brainprog.tracking.tables import format_summary
-    from brainprog.tracking.trackers import tracker_for
 
-    neural_field = field_params(args)
+    if args.source is not None:
+        return run_live(args)
+    for option in ("max_frames", "duration"):
+        if getattr(args, option) is not None:
+            raise ConfigError(f"--{option.replace('_', '-')} applies to a live --source, not to --video")
     source = open_video(args.video, masks=args.masks, boxes=args.boxes, on_error=on_error(args))
     check_start_frame(source, args.start_frame, option="--start-frame")
     box = None if args.box is None else box_in_frame(drawn_box(args.box, where="--box"), source.size, where="--box")
-    if args.tracker is None:
-        args.tracker = "open" if args.model is not None else "closed"
+    tracker, detectors = build_tracker(args, source.size)
     bp = args.tracker in BP_TRACKERS
-    detectors = None
-    if args.model is not None:
-        if args.program != "itti":
-            raise DataError("give either --model or --program, not both")
-        tracker = taught_tracker(args.tracker, load_model(args.model), args)
-    else:
-        detectors = load_detectors(args.program, args.resolution) if bp else None
-        tracker = tracker_for(
-            args.tracker,
-            detectors,
-            source.size,
-            kgain=args.kgain,
-            reacquire=args.reacquire,
-            neural_field=neural_field if bp else None,
-        )
+    neural_field = field_params(args)
     out = output_folder(args.out or default_out("tracks", f"{source.name}_{args.tracker}"))
     check_json_destination(args.json)
     settings = {
@@ -224,4 +271,52 @@ def run(args) -> int:
     print(format_summary(summary), file=report)
     print(f"  wrote {out}/ ({', '.join(output_files(video=not args.no_video))})", file=report)
     write_json_output(args.json, summary)
+    return 0
+
+
+RECORDED_ONLY = {
+    "masks": "--masks",
+    "boxes": "--boxes",
+    "out": "--out",
+    "no_video": "--no-video",
+    "start_frame": "--start-frame",
+    "skip_bad": "--skip-bad",
+}
+"""The options of a recorded video that a live source has no use for."""
+
+
+def run_live(args) -> int:
+    """``track --source SPEC``: one JSON line per processed frame on standard output, the summary on standard error."""
+    import json
+    import sys
+
+    from brainprog.datasets.streams import open_stream
+    from brainprog.datasets.videos import box_in_frame, drawn_box
+    from brainprog.errors import ConfigError
+    from brainprog.tracking.live import LiveTracking, summary_line
+
+    for option, flag in RECORDED_ONLY.items():
+        if getattr(args, option):
+            raise ConfigError(f"{flag} applies to a recorded --video, not to a live --source")
+    if args.json == STDOUT:
+        raise ConfigError("--json -: standard output carries the per-frame lines with --source; give a file")
+    check_json_destination(args.json)
+    source = open_stream(args.source, timeout=args.timeout)
+    box = None if args.box is None else box_in_frame(drawn_box(args.box, where="--box"), source.size, where="--box")
+    tracker, _ = build_tracker(args, source.size)
+    if tracker.needs_initial_box and box is None:
+        raise ConfigError(f"--tracker {args.tracker} needs a start box on a live stream: give --box X,Y,W,H")
+    live = LiveTracking(tracker, source, start_box=box, max_frames=args.max_frames, duration=args.duration)
+    steps = iter(live)
+    try:
+        for step in steps:
+            print(json.dumps(step.as_json()), flush=True)
+    except KeyboardInterrupt:
+        steps.close()
+        print(summary_line(live.summary()), file=sys.stderr)
+        write_json_output(args.json, live.summary())
+        print("brainprog: interrupted", file=sys.stderr)
+        return 130
+    print(summary_line(live.summary()), file=sys.stderr)
+    write_json_output(args.json, live.summary())
     return 0
