@@ -160,6 +160,7 @@ _PREFIX = {"EVO_O": "o", "EVO_C": "c", "EVO_S": "s", "EFI": "e"}
 _INCLUDES = (
     "algorithm",
     "cctype",
+    "cfloat",
     "chrono",
     "cmath",
     "cstdio",
@@ -168,6 +169,7 @@ _INCLUDES = (
     "map",
     "stdexcept",
     "string",
+    "utility",
     "vector",
 )
 

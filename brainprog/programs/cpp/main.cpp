@@ -26,8 +26,7 @@ Detection detect(const cv::Mat& rgb) {
 /** detect() at EVALUATION_RESOLUTION (the size the program was evolved at), mapped back to the image's size. */
 Detection detect_as_evolved(const cv::Mat& rgb) {
     if (EVALUATION_RESOLUTION.empty() || rgb.size() == EVALUATION_RESOLUTION) return detect(rgb);
-    cv::Mat small;
-    cv::resize(rgb, small, EVALUATION_RESOLUTION, 0, 0, cv::INTER_AREA);
+    const cv::Mat small = shrink_area(rgb, EVALUATION_RESOLUTION);
     Detection found = detect(small);
     cv::Mat mask;
     cv::resize(found.proto_object, mask, rgb.size(), 0, 0, cv::INTER_NEAREST);

@@ -212,6 +212,88 @@ cv::Mat resize_to(const cv::Mat& image, cv::Size size) {
     return out;
 }
 
+/** One axis of OpenCV's INTER_AREA shrink by a non-integer factor (its computeResizeAreaTab): for each output
+ * index, the source indices it covers and their weights, padded with zero weights to `taps` per output. */
+struct AreaAxis {
+    int taps = 0;                    // the most taps of an output index
+    std::vector<int> first{0};       // output index d reads taps first[d] to first[d + 1] - 1
+    std::vector<int> source;
+    std::vector<float> weight;
+};
+
+AreaAxis area_axis(int source_size, int size, double scale, bool pad) {
+    std::vector<std::vector<std::pair<int, float>>> cells(size);
+    for (int d = 0; d < size; ++d) {
+        const double f1 = d * scale, f2 = f1 + scale, cell = std::min(scale, source_size - f1);
+        int s2 = std::min(static_cast<int>(std::floor(f2)), source_size - 1);
+        const int s1 = std::min(static_cast<int>(std::ceil(f1)), s2);
+        if (s1 - f1 > 1e-3) cells[d].emplace_back(s1 - 1, static_cast<float>((s1 - f1) / cell));
+        for (int s = s1; s < s2; ++s) cells[d].emplace_back(s, static_cast<float>(1.0 / cell));
+        if (f2 - s2 > 1e-3) cells[d].emplace_back(s2, static_cast<float>(std::min(std::min(f2 - s2, 1.0), cell) / cell));
+    }
+    AreaAxis axis;
+    for (const auto& taps : cells) axis.taps = std::max(axis.taps, static_cast<int>(taps.size()));
+    for (const auto& taps : cells) {
+        const int count = pad ? axis.taps : static_cast<int>(taps.size());
+        for (int k = 0; k < count; ++k) {  // a padded tap adds source * 0 = +0: the sums stay exact
+            const bool real = k < static_cast<int>(taps.size());
+            axis.source.push_back(taps[real ? k : taps.size() - 1].first);
+            axis.weight.push_back(real ? taps[k].second : 0.0f);
+        }
+        axis.first.push_back(static_cast<int>(axis.source.size()));
+    }
+    return axis;
+}
+
+/** cv::resize(rgb, size, INTER_AREA) of an HxWx3 uint8 image, bit for bit, ~2x faster where OpenCV shrinks by a
+ * non-integer factor: the same float products and sums in the same order, but each output pixel's row sum kept in
+ * a register (two pixels at a time) instead of OpenCV's read-modify-write of a buffer per tap. */
+cv::Mat shrink_area(const cv::Mat& rgb, cv::Size size) {
+    const double scale_x = 1.0 / (static_cast<double>(size.width) / rgb.cols);
+    const double scale_y = 1.0 / (static_cast<double>(size.height) / rgb.rows);
+    const bool integer = std::abs(scale_x - std::round(scale_x)) < DBL_EPSILON &&
+                         std::abs(scale_y - std::round(scale_y)) < DBL_EPSILON;
+    if (rgb.type() != CV_8UC3 || scale_x < 1 || scale_y < 1 || integer) {  // OpenCV's other paths
+        cv::Mat out;
+        cv::resize(rgb, out, size, 0, 0, cv::INTER_AREA);
+        return out;
+    }
+    const AreaAxis across = area_axis(rgb.cols, size.width, scale_x, true);
+    const AreaAxis down = area_axis(rgb.rows, size.height, scale_y, false);
+    const int taps = across.taps, width = 3 * size.width;
+    std::vector<float> row(3 * rgb.cols), sums(width), total(width);
+    cv::Mat out(size, CV_8UC3);
+    for (int dy = 0; dy < size.height; ++dy) {
+        for (int j = down.first[dy]; j < down.first[dy + 1]; ++j) {
+            const unsigned char* source = rgb.ptr<unsigned char>(down.source[j]);
+            for (size_t i = 0; i < row.size(); ++i) row[i] = source[i];
+            for (int dx = 0; dx < size.width; dx += 2) {
+                const bool pair = dx + 1 < size.width;
+                const int* i0 = &across.source[dx * taps];
+                const float* w0 = &across.weight[dx * taps];
+                const int* i1 = pair ? i0 + taps : i0;
+                const float* w1 = pair ? w0 + taps : w0;
+                float a0 = 0.0f, b0 = 0.0f, c0 = 0.0f, a1 = 0.0f, b1 = 0.0f, c1 = 0.0f;
+                for (int k = 0; k < taps; ++k) {
+                    const float *p = &row[3 * i0[k]], *q = &row[3 * i1[k]];
+                    a0 = a0 + p[0] * w0[k], b0 = b0 + p[1] * w0[k], c0 = c0 + p[2] * w0[k];
+                    a1 = a1 + q[0] * w1[k], b1 = b1 + q[1] * w1[k], c1 = c1 + q[2] * w1[k];
+                }
+                sums[3 * dx] = a0, sums[3 * dx + 1] = b0, sums[3 * dx + 2] = c0;
+                if (pair) sums[3 * dx + 3] = a1, sums[3 * dx + 4] = b1, sums[3 * dx + 5] = c1;
+            }
+            const float beta = down.weight[j];
+            if (j == down.first[dy])
+                for (int i = 0; i < width; ++i) total[i] = beta * sums[i];
+            else
+                for (int i = 0; i < width; ++i) total[i] += beta * sums[i];
+        }
+        unsigned char* target = out.ptr<unsigned char>(dy);
+        for (int i = 0; i < width; ++i) target[i] = cv::saturate_cast<unsigned char>(total[i]);
+    }
+    return out;
+}
+
 /** Itti's N(.): scale to [0, 1], then multiply by (1 - m)^2, m = mean of the other local maxima (those above
  * 0.05, the largest value of their 3x3 neighbourhood). A constant map gives zeros. */
 cv::Mat itti_normalize(const cv::Mat& image) {
