@@ -6,8 +6,9 @@ The same programs (table7, run at the frame's size, and the handed-on horse prog
 results/horse_5fold/best.json, run at its 160x120) on the same frames (default: the sample's 25
 DAVIS blackswan frames, 854x480), one OpenCV thread each (``cv2.setNumThreads(1)``,
 ``OPENCV_FOR_THREADS_NUM=1``). A pass times the detection of every frame, decoded beforehand;
-the three are measured in turn within each pass, and each gets its fastest pass. The C++ program is
-built with its CMakeLists.txt (Release) and times itself (``--frames``: detection only). The C++
+the three are measured in turn within each pass, and each gets its fastest pass, by wall time and, apart,
+by CPU time (steadier beside other jobs). The C++ program is built with its CMakeLists.txt (Release,
+``NATIVE`` on: ``-march=native``) and times itself (``--frames``: detection only). The C++
 proto-objects are checked against the engine's on the same frames (IoU, peak distance).
 """
 
@@ -59,21 +60,22 @@ def standalone_module(loaded, folder: Path):
     return module
 
 
-def python_pass(detect, frames) -> float:
-    """ms per frame of ``detect`` over every frame."""
-    started = time.perf_counter()
+def python_pass(detect, frames) -> tuple[float, float]:
+    """ms per frame of ``detect`` over every frame: wall and CPU."""
+    started, cpu = time.perf_counter(), time.process_time()
     for rgb in frames:
         detect(rgb)
-    return 1e3 * (time.perf_counter() - started) / len(frames)
+    return 1e3 * (time.perf_counter() - started) / len(frames), 1e3 * (time.process_time() - cpu) / len(frames)
 
 
-def cpp_pass(executable: Path, folder: Path, out: Path | None = None) -> float:
-    """ms per frame the C++ program reports for ``--frames folder`` (detection only)."""
+def cpp_pass(executable: Path, folder: Path, out: Path | None = None) -> tuple[float, float]:
+    """ms per frame the C++ program reports for ``--frames folder`` (detection only): wall and CPU."""
     argv = [str(executable), "--frames", str(folder), *([str(out)] if out else [])]
     done = subprocess.run(
         argv, check=True, capture_output=True, text=True, env={**os.environ, "OPENCV_FOR_THREADS_NUM": "1"}
     )
-    return float(re.search(r"([\d.]+) ms per frame", done.stderr).group(1))
+    found = re.search(r"([\d.]+) ms per frame \(detection\), ([\d.]+) ms of CPU", done.stderr)
+    return float(found.group(1)), float(found.group(2))
 
 
 def agreement(detector, names, frames, out: Path) -> dict:
@@ -114,13 +116,16 @@ def main() -> int:
                 times["cpp"].append(cpp_pass(executable, args.frames))
             (folder / "out").mkdir()
             cpp_pass(executable, args.frames, folder / "out")
-            best = {kind: min(values) for kind, values in times.items()}
+            best = {kind: min(wall for wall, _ in values) for kind, values in times.items()}
+            cpu = {kind: min(used for _, used in values) for kind, values in times.items()}
             results[label] = {
                 "resolution": loaded.meta.get("resolution") if loaded.meta else None,
                 "ms": best,
+                "cpu_ms": cpu,
                 "passes": times,
                 "cpp_vs_standalone": best["standalone"] / best["cpp"],
                 "cpp_vs_engine": best["engine"] / best["cpp"],
+                "cpu_cpp_vs_standalone": cpu["standalone"] / cpu["cpp"],
                 **agreement(detector, names, frames, folder / "out"),
             }
     load_after = os.getloadavg()
@@ -129,14 +134,16 @@ def main() -> int:
     print()
     print(
         "| program | runs at | engine (ms/frame) | standalone Python (ms/frame) | C++ (ms/frame) "
-        "| C++ faster than standalone / engine | C++ vs engine: min IoU, max peak distance |"
+        "| C++ faster than standalone / engine | CPU ms/frame: standalone, C++ (ratio) "
+        "| C++ vs engine: min IoU, max peak distance |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for label, r in results.items():
         at = "x".join(map(str, r["resolution"])) if r["resolution"] else "frame size"
         print(
             f"| {label} | {at} | {r['ms']['engine']:.2f} | {r['ms']['standalone']:.2f} | {r['ms']['cpp']:.2f} | "
             f"{r['cpp_vs_standalone']:.2f}x / {r['cpp_vs_engine']:.2f}x | "
+            f"{r['cpu_ms']['standalone']:.2f}, {r['cpu_ms']['cpp']:.2f} ({r['cpu_cpp_vs_standalone']:.2f}x) | "
             f"{r['min_iou']:.4f}, {r['max_peak_distance']} px |"
         )
     if args.out:

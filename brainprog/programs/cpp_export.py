@@ -65,10 +65,10 @@ KERNELS = {
     "sqrt": _pixelwise("std::sqrt(std::fabs(x))"),
     "log2": _pixelwise("std::fabs(x) > EPS32 ? std::log2(std::fabs(x)) : 0.0f"),
     "half": _pixelwise("x * 0.5f"),
-    "exp": _pixelwise("std::exp(std::min(std::max(x, -EXP_LIMIT32), EXP_LIMIT32))"),
+    "exp": _pixelwise("exp32(std::min(std::max(x, -EXP_LIMIT32), EXP_LIMIT32))"),
     "scaled_exp": (
         "(const cv::Mat& a, double k) { const float k32 = static_cast<float>(k); return map1(a, [=](float x) "
-        "{ return std::exp(std::min(std::max(x * k32, -EXP_LIMIT32), EXP_LIMIT32)); }); }"
+        "{ return exp32(std::min(std::max(x * k32, -EXP_LIMIT32), EXP_LIMIT32)); }); }"
     ),
     "complement": _pixelwise("1.0f - x"),
     "thresh": (
@@ -151,6 +151,12 @@ set_target_properties({name} PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options({name} PRIVATE -ffp-contract=off -fno-math-errno -fno-trapping-math)
 endif()
+# wider vectors for this machine's processor (AVX2 vectorises exp32 and the pixel loops; the values are the
+# same): -DNATIVE=OFF for a binary that runs on any processor of its architecture
+option(NATIVE "tune for the building machine's processor (-march=native)" ON)
+if(NATIVE AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options({name} PRIVATE -march=native)
+endif()
 target_include_directories({name} PRIVATE ${{OpenCV_INCLUDE_DIRS}})
 target_link_libraries({name} PRIVATE ${{OpenCV_LIBS}})
 """
@@ -163,7 +169,10 @@ _INCLUDES = (
     "cfloat",
     "chrono",
     "cmath",
+    "cstdint",
     "cstdio",
+    "cstring",
+    "ctime",
     "filesystem",
     "initializer_list",
     "map",
@@ -321,7 +330,7 @@ def program_cpp(
         *(f"Meta {line}" for line in meta_lines(meta)),
         "",
         "Build: cmake -B build && cmake --build build (the CMakeLists.txt next to this file), or",
-        "  g++ -std=c++17 -O2 -ffp-contract=off -fno-math-errno -fno-trapping-math THIS.cpp "
+        "  g++ -std=c++17 -O3 -march=native -ffp-contract=off -fno-math-errno -fno-trapping-math THIS.cpp "
         "$(pkg-config --cflags --libs opencv4)",
         "Use: ./best IMAGE OUT.png [SALIENCY.tiff]  writes the proto-object as a 0/255 PNG (and SM as float32),",
         "  prints the |SM| peak (x y in the image), max |SM| and the proto-object's pixel count;",

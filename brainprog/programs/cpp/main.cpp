@@ -91,8 +91,8 @@ int one_image(const char* self, const std::string& image, const std::string& out
 }
 
 /** --frames DIR [OUT_DIR]: the proto-object's centroid of each image of DIR (by name), one "NAME X Y" line per
- * frame; the detection time per frame (reading the files excluded) goes to stderr. With OUT_DIR, each frame's
- * proto-object, SM and peak line also go to OUT_DIR/NAME.png, NAME.tiff and NAME.txt. */
+ * frame; the detection time per frame (reading the files excluded), wall and CPU, goes to stderr. With OUT_DIR,
+ * each frame's proto-object, SM and peak line also go to OUT_DIR/NAME.png, NAME.tiff and NAME.txt. */
 int frames(const char* self, const std::string& folder, const std::string& out) {
     std::vector<std::filesystem::path> paths;
     std::error_code error;
@@ -108,7 +108,7 @@ int frames(const char* self, const std::string& folder, const std::string& out) 
         return 2;
     }
     std::sort(paths.begin(), paths.end());
-    double seconds = 0.0;
+    double seconds = 0.0, cpu_seconds = 0.0;
     for (const auto& path : paths) {
         const cv::Mat rgb = read_rgb(path.string());
         if (rgb.empty()) {
@@ -116,8 +116,10 @@ int frames(const char* self, const std::string& folder, const std::string& out) 
             return 2;
         }
         const auto start = std::chrono::steady_clock::now();
+        const std::clock_t cpu_start = std::clock();
         const Detection found = detect_as_evolved(rgb);
         seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        cpu_seconds += static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
         const std::string name = path.filename().string();
         if (!out.empty()) {
             const std::filesystem::path stem = std::filesystem::path(out) / path.stem();
@@ -133,7 +135,8 @@ int frames(const char* self, const std::string& folder, const std::string& out) 
         const cv::Moments moments = cv::moments(found.proto_object, true);
         std::printf("%s %.3f %.3f\n", name.c_str(), moments.m10 / moments.m00, moments.m01 / moments.m00);
     }
-    std::fprintf(stderr, "%zu frames, %.3f ms per frame (detection)\n", paths.size(), 1e3 * seconds / paths.size());
+    std::fprintf(stderr, "%zu frames, %.3f ms per frame (detection), %.3f ms of CPU\n", paths.size(),
+                 1e3 * seconds / paths.size(), 1e3 * cpu_seconds / paths.size());
     return 0;
 }
 
