@@ -10,8 +10,6 @@ from __future__ import annotations
 
 from importlib import resources
 
-from deap import gp
-
 from brainprog import __version__, allocator
 from brainprog.ads import skeleton
 from brainprog.ads.saliency import StreamParams
@@ -19,7 +17,7 @@ from brainprog.errors import ProgramError
 from brainprog.primitives import PRIMITIVES, TERMINALS, kernels
 from brainprog.primitives.catalogue import APPEARANCE, PRIORS
 from brainprog.programs.text_form import cm_order, meta_lines, params_line, summary_lines
-from brainprog.programs.trees import CM_OF_KIND, Program, is_constant, reads_prior, tree_text, used_maps
+from brainprog.programs.trees import CM_OF_KIND, Program, reads_prior, tree_steps, tree_text, used_maps
 
 _IMAGE = "const cv::Mat& a"
 _PAIR = "const cv::Mat& a, const cv::Mat& b"
@@ -203,40 +201,26 @@ def _cpp_param(value) -> str:
 def _tree_function(kind_name: str, tree) -> list[str]:
     """``cv::Mat evo_o(Channels& channels) {`` ... one named line per node, in evaluation order."""
     efi = kind_name == "EFI"
-    prefix = _PREFIX[kind_name]
-    body, seen, computed = [], set(), []
 
     def base_map(name: str) -> str:
         return f'cms.at("{name}")' if efi else f'channels["{name}"]'
 
-    def emit(index: int) -> tuple[str, int]:
-        node = tree[index]
-        if is_constant(node):
-            return repr(float(node.value)), index + 1
-        if isinstance(node, gp.Terminal):
-            if node.name not in seen:
-                seen.add(node.name)
-                terminal = TERMINALS[node.name]
-                value = (
-                    base_map(node.name)
-                    if terminal.derivative is None
-                    else f"finite(k::{_kernel_name(node.name)}({base_map(terminal.base)}))"
-                )
-                body.append(f"    const cv::Mat {node.name} = {value};  // {terminal.summary}")
-            return node.name, index + 1
-        prim = PRIMITIVES[node.name]
-        args, after = [], index + 1
-        for _ in range(prim.arity):
-            arg, after = emit(after)
-            args.append(arg)
-        computed.append(node.name)
-        variable = f"{prefix}{len(computed)}"
-        call = f"k::{_kernel_name(node.name)}({', '.join(args + [_cpp_param(p) for p in prim.params])})"
-        value = call if prim.bounded else f"finite({call})"  # a bounded output is in range already
-        body.append(f"    const cv::Mat {variable} = {value};  // {prim.summary}")
-        return variable, after
-
-    result, _ = emit(0)
+    steps, result = tree_steps(tree, _PREFIX[kind_name], literal=lambda value: repr(float(value)))
+    body = []
+    for step in steps:
+        if step.primitive is None:
+            terminal = TERMINALS[step.variable]
+            value = (
+                base_map(step.variable)
+                if terminal.derivative is None
+                else f"finite(k::{_kernel_name(step.variable)}({base_map(terminal.base)}))"
+            )
+            body.append(f"    const cv::Mat {step.variable} = {value};  // {terminal.summary}")
+        else:
+            prim = step.primitive
+            call = f"k::{_kernel_name(prim.name)}({', '.join([*step.args, *(_cpp_param(p) for p in prim.params)])})"
+            value = call if prim.bounded else f"finite({call})"  # a bounded output is in range already
+            body.append(f"    const cv::Mat {step.variable} = {value};  // {prim.summary}")
     signature = "const std::map<std::string, cv::Mat>& cms" if efi else "Channels& channels"
     return [
         f"// {kind_name} = {tree_text(tree)}",

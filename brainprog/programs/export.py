@@ -13,19 +13,25 @@ import ast
 import inspect
 from pathlib import Path
 
-from deap import gp
-
 from brainprog import __version__
 from brainprog.ads import skeleton
 from brainprog.ads.saliency import StreamParams
 from brainprog.errors import ProgramError
-from brainprog.primitives import PRIMITIVES, TERMINALS, kernels
+from brainprog.primitives import TERMINALS, kernels
 from brainprog.primitives.catalogue import OPPONENTS, PRIORS
 from brainprog.programs.cpp_export import cmake_lists, program_cpp
 from brainprog.programs.files import save_program_file
 from brainprog.programs.simplify import simplify as simplify_program
 from brainprog.programs.text_form import cm_order, meta_lines, params_line, program_text, summary_lines
-from brainprog.programs.trees import CM_OF_KIND, Program, is_constant, reads_prior, terminal_names, tree_text, used_maps
+from brainprog.programs.trees import (
+    CM_OF_KIND,
+    Program,
+    reads_prior,
+    terminal_names,
+    tree_steps,
+    tree_text,
+    used_maps,
+)
 from brainprog.safety import write_atomic
 
 FORMATS = ("text", "python", "json", "cpp")
@@ -58,35 +64,20 @@ def _embedded_source(module) -> str:
 def _tree_function(kind_name: str, tree) -> list[str]:
     """``def evo_o(channels):`` ... one named line per node, in evaluation order."""
     source = "cms" if kind_name == "EFI" else "channels"
-    prefix = _VARIABLE_PREFIX[kind_name]
-    body, seen, computed = [], set(), []
-
-    def emit(index: int) -> tuple[str, int]:
-        node = tree[index]
-        if is_constant(node):
-            return repr(node.value), index + 1
-        if isinstance(node, gp.Terminal):
-            terminal = TERMINALS[node.name]
-            if node.name not in seen:
-                seen.add(node.name)
-                value = (
-                    f'{source}["{terminal.base}"]'
-                    if terminal.derivative is None
-                    else f'finite({terminal.derivative}({source}["{terminal.base}"]))'
-                )
-                body.append(f"    {node.name} = {value}  # {terminal.summary}")
-            return node.name, index + 1
-        prim = PRIMITIVES[node.name]
-        args, after = [], index + 1
-        for _ in range(prim.arity):
-            arg, after = emit(after)
-            args.append(arg)
-        computed.append(node.name)
-        variable = f"{prefix}{len(computed)}"
-        body.append(f"    {variable} = finite({prim.call_source(args)})  # {prim.summary}")
-        return variable, after
-
-    result, _ = emit(0)
+    steps, result = tree_steps(tree, _VARIABLE_PREFIX[kind_name])
+    body = []
+    for step in steps:
+        if step.primitive is None:
+            terminal = TERMINALS[step.variable]
+            value = (
+                f'{source}["{terminal.base}"]'
+                if terminal.derivative is None
+                else f'finite({terminal.derivative}({source}["{terminal.base}"]))'
+            )
+            body.append(f"    {step.variable} = {value}  # {terminal.summary}")
+        else:
+            call = step.primitive.call_source(list(step.args))
+            body.append(f"    {step.variable} = finite({call})  # {step.primitive.summary}")
     return [
         f"def {kind_name.lower()}({source}):",
         f'    """{kind_name} = {tree_text(tree)}"""',

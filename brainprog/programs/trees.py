@@ -110,6 +110,59 @@ def tree_text(tree) -> str:
     return text[1:-1] if text.startswith("(") and text.endswith(")") and _balanced(text[1:-1]) else text
 
 
+@dataclass(frozen=True)
+class Step:
+    """One named line of an exported tree (see :func:`tree_steps`).
+
+    Attributes
+    ----------
+    variable : str
+        The name the line's value gets: a terminal's own name, or the tree's prefix and a number.
+    primitive : Primitive or None
+        The primitive applied, or None for a terminal read.
+    args : tuple of str
+        The primitive's arguments: earlier variables or constants' literals, in order.
+    """
+
+    variable: str
+    primitive: primitives.Primitive | None = None
+    args: tuple[str, ...] = ()
+
+
+def tree_steps(tree, prefix: str, *, literal=repr) -> tuple[list[Step], str]:
+    """The lines that compute ``tree``, in evaluation order, and the expression of its result.
+
+    Each terminal is read once, at its first use; each primitive node is one line, its variable
+    ``prefix`` 1, 2, ... in that order; constants are inlined as ``literal(value)``. The Python and
+    the C++ exports both write their trees from these steps.
+    """
+    steps: list[Step] = []
+    seen: set[str] = set()
+    count = 0
+
+    def walk(index: int) -> tuple[str, int]:
+        nonlocal count
+        node = tree[index]
+        if is_constant(node):
+            return literal(node.value), index + 1
+        if isinstance(node, gp.Terminal):
+            if node.name not in seen:
+                seen.add(node.name)
+                steps.append(Step(node.name))
+            return node.name, index + 1
+        prim = PRIMITIVES[node.name]
+        args, after = [], index + 1
+        for _ in range(prim.arity):
+            arg, after = walk(after)
+            args.append(arg)
+        count += 1
+        steps.append(Step(f"{prefix}{count}", prim, tuple(args)))
+        return steps[-1].variable, after
+
+    result, _ = walk(0)
+    return steps, result
+
+
 def _balanced(text: str) -> bool:
     depth = 0
     for char in text:
