@@ -44,7 +44,7 @@ LIBRARIES = ("opencv_core", "opencv_imgproc", "opencv_imgcodecs")
 SM_TOLERANCE = {"ipp": 1e-2, "no_ipp": 1e-5, "random": 1e-3}
 """Largest |SM difference| allowed, relative to max(1, max |SM|). With IPP on, its float32 resize (1 ulp off
 OpenCV's own) moves N(.)'s local maxima on plateaus; with IPP off only exp differs (NumPy's own SIMD exp
-against glibc's expf, an ulp or two), which chains of exp in random programs grow to a few 1e-4."""
+against the export's exp32, an ulp or two), which chains of exp in random programs grow to a few 1e-4."""
 
 
 def _toolchain() -> tuple[list[str], str]:
