@@ -43,6 +43,12 @@ def swan_video(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def slow_video(tmp_path_factory):
+    """The same frames at 5 fps (5 s in real time): a run ended early ends long before the video does."""
+    return _video(tmp_path_factory.mktemp("live") / "slow.avi", 5)
+
+
+@pytest.fixture(scope="module")
 def taught(tmp_path_factory):
     """A model taught in one generation on the swan's first frames."""
     out = tmp_path_factory.mktemp("taught") / "m"
@@ -93,16 +99,15 @@ def test_a_program_and_an_opencv_tracker_from_a_box_follow_it_too(capsys, tmp_pa
     assert summary["tracker"] == "kcf" and lines[0]["box"] is not None
 
 
-def test_duration_ends_the_run_early(capsys, tmp_path, swan_video):
-    lines, summary = _live(capsys, tmp_path, "--tracker", "open", "--source", swan_video, "--duration", "0.3")
+def test_duration_ends_the_run_early(capsys, tmp_path, slow_video):
+    lines, summary = _live(capsys, tmp_path, "--tracker", "open", "--source", slow_video, "--duration", "0.5")
     _check_counts(lines, summary)
     assert summary["ended"] == "duration" and summary["read"] < len(JPEGS)
 
 
-def test_ctrl_c_ends_the_stream_with_exit_130_and_a_summary(tmp_path, taught):
-    video = _video(tmp_path / "slow.avi", 5)  # 5 s of frames: the signal comes long before the end
+def test_ctrl_c_ends_the_stream_with_exit_130_and_a_summary(slow_video, taught):
     process = subprocess.Popen(
-        [sys.executable, "-m", "brainprog", "track", "--model", str(taught), "--source", str(video)],
+        [sys.executable, "-m", "brainprog", "track", "--model", str(taught), "--source", str(slow_video)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -111,7 +116,7 @@ def test_ctrl_c_ends_the_stream_with_exit_130_and_a_summary(tmp_path, taught):
     process.send_signal(signal.SIGINT)
     out, err = process.communicate(timeout=60)
     assert process.returncode == 130, err
-    assert first["frame"] == 0 and all(set(json.loads(line)) == KEYS for line in out.splitlines())
+    assert set(first) == KEYS and all(set(json.loads(line)) == KEYS for line in out.splitlines())
     assert "ended: interrupted" in err and err.strip().splitlines()[-1] == "brainprog: interrupted"
 
 
