@@ -247,3 +247,18 @@ def test_teach_with_two_objectives_exports_its_fronts_scored_on_the_untaught_fra
         assert (out / row.program.replace(".json", ".py")).is_file()
     best = {name: max(f for n, f in zip(front["evolution"], front["train_f"]) if n == name) for name in ("bu",)}
     assert best["bu"] == pytest.approx(model.meta["fitness"]["bu"]["fitness"])
+
+
+def test_the_checked_in_fronts_load_through_the_one_reader():
+    """The experiment's per-run fronts and the taught models' fronts are read by one reader, whatever their names."""
+    from brainprog.protocol.fronts import read_front_csv
+    from brainprog.protocol.results import ResultsFolder
+
+    results = checkout_root() / "results"
+    runs = ResultsFolder(results / "horse_5fold_pareto").front_table()
+    assert len(runs) > 0 and set(runs["fold"]) == set(range(5))
+    for path in sorted(results.glob("pareto_teach/*_mo/front.csv")):
+        table = read_front_csv(path)
+        assert set(table["evolution"]) == {"bu", "evolved"}
+        for program in table["program"]:
+            assert isinstance(load_program_file(path.parent / program).program, Program)

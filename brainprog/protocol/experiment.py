@@ -32,8 +32,9 @@ from brainprog.programs.export import write_all_forms
 from brainprog.programs.files import load_program_file
 from brainprog.protocol.baselines import baseline_scores
 from brainprog.protocol.config import ClusterConfig, RunConfig, config_from_dict
+from brainprog.protocol.fronts import FrontMember, write_front
 from brainprog.protocol.locking import RunLock
-from brainprog.protocol.results import FINAL, FRONT_DIR, ResultsFolder
+from brainprog.protocol.results import FINAL, ResultsFolder
 from brainprog.protocol.tables import (
     baselines_markdown,
     metrics_markdown,
@@ -502,34 +503,26 @@ class Experiment:
         write_atomic(folder / "summary.json", json.dumps(summary, indent=1) + "\n")
 
     def _write_front(self, folder: Path, front: list, test, summary: dict) -> None:
-        """A run's Pareto front: every member's three forms in ``front/`` and one row each in ``front.csv``."""
-        target = folder / FRONT_DIR
-        target.mkdir(exist_ok=True)
+        """A run's Pareto front (:func:`~brainprog.protocol.fronts.write_front`), each member tested on ``test``."""
         tested = (
             [None] * len(front)
             if test is None
             else self._evaluator(test, 1).metrics([m.program for m in front], [m.threshold for m in front])
         )
-        rows = []
-        for index, (member, metrics) in enumerate(zip(front, tested)):
-            params = self.config.ads
-            if member.threshold is not None:
-                params = dataclasses.replace(params, proto_threshold=member.threshold)
-            row = {
-                "member": index,
-                "train_f": float(member.metrics[:, 0].mean()),
-                "test_f": None if metrics is None else float(metrics[:, 0].mean()),
-                "predicted_ms": member.ms,
-                "nodes": size(member.program),
-                "program": f"{FRONT_DIR}/m{index:02d}.json",
-            }
-            meta = {"experiment": self.config.name, "fold": summary["fold"], "run": summary["run"]}
-            meta |= {k: row[k] for k in ("member", "train_f", "test_f", "predicted_ms")}
-            write_all_forms(
-                target / f"m{index:02d}", member.program, params, meta | {"resolution": summary["resolution"]}
+        members = [
+            FrontMember(
+                program=member.program,
+                params=self.config.ads
+                if member.threshold is None
+                else dataclasses.replace(self.config.ads, proto_threshold=member.threshold),
+                train_f=float(member.metrics[:, 0].mean()),
+                test_f=None if metrics is None else float(metrics[:, 0].mean()),
+                predicted_ms=member.ms,
             )
-            rows.append(row)
-        write_atomic(folder / "front.csv", pd.DataFrame(rows).to_csv(index=False))
+            for member, metrics in zip(front, tested)
+        ]
+        meta = {"experiment": self.config.name, "fold": summary["fold"], "run": summary["run"]}
+        write_front(folder, members, meta=meta | {"resolution": summary["resolution"]})
 
     def _tables(self) -> pd.DataFrame:
         columns = ("fold", "run", "train_f", "test_f", "nodes", "evolution_seconds")

@@ -17,28 +17,25 @@ With two objectives (``gp.objectives = ["f", "ms"]``) also::
 
     OUT/cost_model.json        the per-primitive cost model the runs predicted milliseconds with
     OUT/fold{f}/run{r}/front.csv, front/m{i}.{json,txt,py}   the run's Pareto front, fastest first
+                               (:mod:`brainprog.protocol.fronts`)
     OUT/front.csv              every run's front in one table
 """
 
 from __future__ import annotations
 
-import io
-import math
 import shutil
 from dataclasses import dataclass
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 
 from brainprog.errors import RunDirError
 from brainprog.programs.files import RUN_PROGRAM
-from brainprog.records import check_complete_csv, read_json
-from brainprog.safety import read_text
+from brainprog.protocol.fronts import FRONT_CSV, read_front_csv
+from brainprog.records import read_json
 
 FINAL = "all"
 """The group name of the runs trained on every item."""
 PROGRAM_FORMS = (".json", ".txt", ".py")
 """Suffixes of a best program's three forms."""
-FRONT_DIR = "front"
-"""The folder of a run's Pareto front members (two-objective runs)."""
 
 
 @dataclass(frozen=True)
@@ -91,7 +88,7 @@ class ResultsFolder:
 
     @property
     def front_csv(self) -> Path:
-        return self.root / "front.csv"
+        return self.root / FRONT_CSV
 
     def front_table(self):
         """Every finished run's Pareto front (two-objective runs) as a DataFrame, one row per member, with its
@@ -101,10 +98,9 @@ class ResultsFolder:
         frames = []
         for final in (False, True):
             for record in self.runs(final=final):
-                path = record.folder / "front.csv"
                 if record.summary.get("front_size") is None:
                     continue  # a run of one objective: no front
-                table = _read_front_csv(path, final=final)
+                table = read_front_csv(record.folder / FRONT_CSV, final=final)
                 table.insert(0, "run", record.run)
                 table.insert(0, "fold", record.group)
                 table["program"] = [str((record.folder / p).relative_to(self.root)) for p in table["program"]]
@@ -150,63 +146,6 @@ class ResultsFolder:
             if source.is_file():
                 shutil.copyfile(source, self.root / f"best{suffix}")
         return record
-
-
-def nondominated(table, column: str):
-    """The rows of a front table (see :meth:`ResultsFolder.front_table`) that no other row beats on both
-    ``column`` (an F, higher is better) and ``predicted_ms`` (lower is better), fastest first."""
-    ordered = table.sort_values(["predicted_ms", column], ascending=[True, False], kind="stable")
-    keep, best = [], -1.0
-    for index, value in zip(ordered.index, ordered[column]):
-        if value > best:
-            keep.append(index)
-            best = value
-    return ordered.loc[keep]
-
-
-FRONT_COLUMNS = ("member", "train_f", "test_f", "predicted_ms", "nodes", "program")
-"""The columns of a run's front.csv."""
-
-
-FRONT_NUMBERS = ("member", "train_f", "predicted_ms", "nodes")
-"""The columns of a front.csv that must hold a finite number in every row (``test_f`` too, but in final runs)."""
-
-
-def _read_front_csv(path: Path, *, final: bool = False):
-    """A run's front.csv, refused in one line unless whole: every row complete, a finite number in every
-    score (no ``test_f`` in a final run), and each program a file of the run's own ``front/`` folder."""
-    import pandas as pd
-
-    text = read_text(path, what="front table", error=RunDirError)
-    check_complete_csv(text, path, what="front table", error=RunDirError)
-    try:
-        table = pd.read_csv(io.StringIO(text))
-    except ValueError as exc:
-        raise RunDirError(f"{path}: unreadable front table ({exc.__class__.__name__}: truncated or damaged)") from None
-    missing = [c for c in FRONT_COLUMNS if c not in table.columns]
-    if missing:
-        raise RunDirError(f"{path}: front table without the column {missing[0]!r}")
-    numbers = FRONT_NUMBERS if final else (*FRONT_NUMBERS, "test_f")
-    for line, row in enumerate(table.to_dict("records"), start=2):
-        for column in numbers:
-            value = pd.to_numeric(row[column], errors="coerce")
-            if not math.isfinite(value):
-                raise RunDirError(f"{path}: line {line}: {column} is {row[column]!r}, not a finite number")
-        _check_member_path(path, line, row["program"])
-    return table
-
-
-def _check_member_path(path: Path, line: int, program) -> None:
-    """RunDirError unless ``program`` names a regular file ``front/NAME.json`` beside ``path`` (no link)."""
-    parts = PurePosixPath(str(program)).parts
-    plain = len(parts) == 2 and parts[0] == FRONT_DIR and parts[1].endswith(".json") and not parts[1].startswith(".")
-    member = path.parent / str(program)
-    if not plain or "\\" in str(program):
-        raise RunDirError(
-            f"{path}: line {line}: program {str(program)[:80]!r} is not a file of the run's {FRONT_DIR}/ folder"
-        )
-    if member.parent.is_symlink() or member.is_symlink() or not member.is_file():
-        raise RunDirError(f"{path}: line {line}: {member} is not a regular file (missing, or a symbolic link)")
 
 
 def _order(record: RunRecord) -> int:

@@ -215,36 +215,34 @@ def _taught_from(frames: TeachingFrames) -> str:
 
 
 def write_fronts(out: Path, model, source: VideoSource, start: int, report: TextIO) -> None:
-    """The Pareto fronts of a two-objective teach: every member's three forms in ``out/front/``, and
-    ``out/front.csv`` with its training F, its F on the scored frames (from ``start``) and predicted ms."""
-    import pandas as pd
-
+    """The Pareto fronts of a two-objective teach, one table labelled by ``evolution``
+    (:func:`~brainprog.protocol.fronts.write_front`): each member's training F, its F on the scored frames
+    (from ``start``) and predicted ms; and the cost model beside them."""
     from brainprog.evolution.costs import CostModel, write_cost_model
-    from brainprog.evolution.variation import size
-    from brainprog.programs.export import write_all_forms
-    from brainprog.protocol.results import FRONT_DIR
+    from brainprog.protocol.fronts import FRONT_CSV, FRONT_DIR, FrontMember, write_front
     from brainprog.protocol.teaching import frames_after, front_members, score_front
 
     cost_model = CostModel.from_dict(model.meta["cost_model"])
     write_cost_model(out / "cost_model.json", cost_model)
     images, masks = frames_after(source, start, resolution=model.resolution)
-    scored = score_front(model, images, masks) if images else [None] * len(front_members(model))
-    (out / FRONT_DIR).mkdir(exist_ok=True)
-    rows = []
-    for (name, index, program, record), test_f in zip(front_members(model), scored):
-        stem = f"{'bottom_up' if name == 'bu' else name}_m{index:02d}"
-        row = {"evolution": name, "member": index, "train_f": record["train_f"], "test_f": test_f}
-        row |= {"predicted_ms": record["predicted_ms"], "nodes": size(program), "program": f"{FRONT_DIR}/{stem}.json"}
-        meta = {"resolution": list(model.resolution), "taught_on": source.name} | {
-            k: row[k] for k in ("evolution", "member", "train_f", "test_f", "predicted_ms")
-        }
-        write_all_forms(out / FRONT_DIR / stem, program, model.params, meta)
-        rows.append(row)
-    pd.DataFrame(rows).to_csv(out / "front.csv", index=False)
+    kept = front_members(model)
+    scored = score_front(model, images, masks) if images else [None] * len(kept)
+    members = [
+        FrontMember(
+            program=program,
+            params=model.params,
+            train_f=record["train_f"],
+            test_f=test_f,
+            predicted_ms=record["predicted_ms"],
+            labels={"evolution": name},
+        )
+        for (name, _, program, record), test_f in zip(kept, scored)
+    ]
+    write_front(out, members, meta={"resolution": list(model.resolution), "taught_on": source.name})
     validation = cost_model.validation
     print(
-        f"  Pareto fronts: {len(rows)} members (front.csv, front/); cost model error on {validation['programs']} "
-        f"programs: median {validation['median_relative_error']:.1%}, rank correlation "
+        f"  Pareto fronts: {len(members)} members ({FRONT_CSV}, {FRONT_DIR}/); cost model error on "
+        f"{validation['programs']} programs: median {validation['median_relative_error']:.1%}, rank correlation "
         f"{validation['rank_correlation']:.2f}",
         file=report,
     )

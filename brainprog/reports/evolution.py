@@ -12,7 +12,8 @@ import pandas as pd
 
 from brainprog.errors import BrainprogError
 from brainprog.programs.trees import KIND_NAMES
-from brainprog.protocol.results import ResultsFolder, RunRecord, nondominated
+from brainprog.protocol.fronts import nondominated
+from brainprog.protocol.results import ResultsFolder, RunRecord
 from brainprog.protocol.tables import FOLD_HEADER, fold_rows
 from brainprog.records import read_json
 from brainprog.reports import figures
