@@ -25,15 +25,24 @@ class ImageStack:
     appearance_path: Path | None = None
 
     @classmethod
+    def named(cls, folder: Path, name: str, *, appearance: bool = False) -> ImageStack:
+        """The stack ``name`` of ``folder``: ``NAME_images.npy``, ``NAME_masks.npy`` (and ``NAME_appearance.npy``)."""
+        extra = folder / f"{name}_appearance.npy" if appearance else None
+        return cls(folder / f"{name}_images.npy", folder / f"{name}_masks.npy", extra)
+
+    @classmethod
     def write(cls, folder: Path, name: str, images: list, masks: list, *, appearance: list | None = None) -> ImageStack:
-        folder.mkdir(parents=True, exist_ok=True)
-        extra = None if appearance is None else folder / f"{name}_appearance.npy"
-        stack = cls(folder / f"{name}_images.npy", folder / f"{name}_masks.npy", extra)
-        _atomic_save(stack.images_path, np.stack(images).astype(np.uint8))
-        _atomic_save(stack.masks_path, np.stack(masks).astype(bool))
-        if extra is not None:
-            _atomic_save(extra, np.stack(appearance).astype(np.float32))
-        return stack
+        """The stack ``name`` of ``folder`` (:meth:`named`), written (:meth:`save`)."""
+        return cls.named(folder, name, appearance=appearance is not None).save(images, masks, appearance=appearance)
+
+    def save(self, images: list, masks: list, *, appearance: list | None = None) -> ImageStack:
+        """Write the arrays into this stack's files, each atomically (its folder made); return the stack."""
+        self.images_path.parent.mkdir(parents=True, exist_ok=True)
+        _atomic_save(self.images_path, np.stack(images).astype(np.uint8))
+        _atomic_save(self.masks_path, np.stack(masks).astype(bool))
+        if self.appearance_path is not None:
+            _atomic_save(self.appearance_path, np.stack(appearance).astype(np.float32))
+        return self
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         return _open_stack(self.identity(), str(self.masks_path))

@@ -152,7 +152,7 @@ class Experiment:
             stacks = {}
             for group in dict.fromkeys(group for group, _ in selected):
                 if group == FINAL:
-                    stacks[group] = (self._stack(FINAL, dataset, dataset.stems), None)
+                    stacks[group] = (self._stack(self.folder.stack(FINAL), dataset, dataset.stems), None)
                 else:
                     stacks[group] = self._stacks(dataset, folds, group)
                     self._baselines(group, stacks[group][1], stacks[group][0])
@@ -172,7 +172,7 @@ class Experiment:
             self._check_stamps()
             missing = [cell for cell in self.grid() if not self._finished(*cell)]
             if missing:
-                names = ", ".join(f"{'all' if g == FINAL else f'fold{g}'}/run{r}" for g, r in missing[:6])
+                names = ", ".join(self.folder.cell_name(g, r) for g, r in missing[:6])
                 more = f" and {len(missing) - 6} more" if len(missing) > 6 else ""
                 raise RunDirError(f"{self.out}: {len(missing)} cells not finished ({names}{more}); run them first")
             return self._finish(recorded.get("started") or time.time())
@@ -199,7 +199,7 @@ class Experiment:
         return [cell for cell in grid if cell in self.cells]
 
     def _finished(self, group, run) -> bool:
-        return (self.folder.run_dir(group, run) / "summary.json").exists()
+        return self.folder.run_folder(group, run).summary_json.exists()
 
     @contextlib.contextmanager
     def _client(self):
@@ -285,8 +285,8 @@ class Experiment:
         """Refuse a folder whose files were not all made with this config, seed and data.
 
         The data must be the recorded one (``experiment.json``); without that record (deleted) a
-        seed not given is taken from the files. Every run's ``config.json`` and ``summary.json``,
-        every fold's baselines and the stacks must carry this stamp (:func:`made_with`), and a
+        seed not given is taken from the files. Every file of :meth:`ResultsFolder.stamped_files`
+        must carry this stamp (:func:`made_with`), and a
         checkpoint is checked when it is resumed, so that a resume never mixes two experiments.
         """
         self.data_record = {
@@ -304,7 +304,7 @@ class Experiment:
                     "in another --out"
                 )
         elif not self.seed_given:
-            for path in self._stamped_files():
+            for path in self.folder.stamped_files():
                 seed = (read_json(path, what="run record").get("made_with") or {}).get("seed")
                 if isinstance(seed, int):
                     self.config = dataclasses.replace(self.config, seed=seed)
@@ -312,21 +312,9 @@ class Experiment:
         self.stamp = made_with(self.config, self.data_record["fingerprint"])
         self._check_stamps()
 
-    def _stamped_files(self) -> list[Path]:
-        """Every file of the folder that records what it was made with (checkpoints aside)."""
-        root = self.folder.root
-        runs = [
-            p
-            for group in ("fold*", FINAL)
-            for name in ("config.json", "summary.json")
-            for p in root.glob(f"{group}/run*/{name}")
-        ]
-        stacks = [self.folder.stacks / STACKS_STAMP] if any(self.folder.stacks.glob("*.npy")) else []
-        return sorted(runs) + sorted(root.glob("fold*/baselines.json")) + stacks
-
     def _check_stamps(self) -> None:
         """RunDirError naming the first file not stamped with :attr:`stamp`."""
-        for path in self._stamped_files():
+        for path in self.folder.stamped_files():
             found = read_json(path, what="record of the experiment").get("made_with") if path.exists() else None
             if not isinstance(found, dict):
                 raise RunDirError(
@@ -366,19 +354,20 @@ class Experiment:
 
     def _stacks(self, dataset, folds, fold):
         train, test = train_test(folds, fold)
-        return self._stack(f"fold{fold}_train", dataset, train), self._stack(f"fold{fold}_test", dataset, test)
+        return (
+            self._stack(self.folder.stack(fold, "train"), dataset, train),
+            self._stack(self.folder.stack(fold, "test"), dataset, test),
+        )
 
-    def _stack(self, prefix: str, dataset, keys) -> ImageStack:
-        """The items ``keys`` at the evaluation resolution, written once under OUT/stacks."""
-        stacks = self.folder.stacks
-        stack = ImageStack(stacks / f"{prefix}_images.npy", stacks / f"{prefix}_masks.npy")
+    def _stack(self, stack: ImageStack, dataset, keys) -> ImageStack:
+        """The items ``keys`` at the evaluation resolution in ``stack`` (under OUT/stacks), written once."""
         if stack.images_path.exists() and stack.masks_path.exists():
             stack.arrays()  # a damaged stack is one line here, not in a worker
             return stack
         images, masks = dataset.subset(keys).load_all(resolution=tuple(self.config.data.resolution))
-        if not (stacks / STACKS_STAMP).exists():
-            write_atomic(stacks / STACKS_STAMP, json.dumps({"made_with": self.stamp}, indent=1) + "\n")
-        return ImageStack.write(stacks, prefix, images, masks)
+        if not self.folder.stacks_stamp.exists():
+            write_atomic(self.folder.stacks_stamp, json.dumps({"made_with": self.stamp}, indent=1) + "\n")
+        return stack.save(images, masks)
 
     def _baselines(self, fold, test, train):
         path = self.folder.baselines_json(fold)
@@ -411,12 +400,12 @@ class Experiment:
 
     def _run_one(self, group, run, train, test, resume, *, cluster=None, position=None, stop=None):
         """One cell (``cluster``: its evaluation on those Dask workers), locked while it runs."""
-        folder = self.folder.run_dir(group, run)
-        with RunLock(folder):
-            if (folder / "summary.json").exists():
+        folder = self.folder.run_folder(group, run)
+        with RunLock(folder.root):
+            if folder.summary_json.exists():
                 return
-            if not resume and (folder / "checkpoint.json").exists():
-                raise RunDirError(f"{folder}: holds an interrupted run; pass --resume to continue it")
+            if not resume and folder.checkpoint_json.exists():
+                raise RunDirError(f"{folder.root}: holds an interrupted run; pass --resume to continue it")
             self._evolve_one(group, run, folder, train, test, resume, cluster, position, stop)
 
     def _evolve_one(self, group, run, folder, train, test, resume, cluster, position, stop):
@@ -431,35 +420,40 @@ class Experiment:
             "made_with": self.stamp,
             "versions": versions(),
         }
-        write_atomic(folder / "config.json", json.dumps(record, indent=1) + "\n")
+        write_atomic(folder.config_json, json.dumps(record, indent=1) + "\n")
         evaluator = self._evaluator(train, self.jobs, cluster)
         bar = tqdm(
             position=position,
             total=gp.generations + 1,
-            desc=f"{'all' if fold is None else f'fold{fold}'} run {run}",
+            desc=f"{self.folder.group_dir(group).name} run {run}",
             disable=self.quiet,
             unit="gen",
             leave=True,
             dynamic_ncols=True,
         )
-        checkpoint = folder / "checkpoint.json"
 
         def progress(state, row):
             bar.n = state.generation + 1
             bar.set_postfix(best=f"{state.best.fitness:.3f}", refresh=False)
             bar.refresh()
             if stop is not None and stop.is_set():
-                raise CellStopped(f"{folder}: stopped after generation {state.generation} (checkpointed)")
+                raise CellStopped(f"{folder.root}: stopped after generation {state.generation} (checkpointed)")
 
         started = time.perf_counter()
         try:
             state = evolve(
-                gp, seed, evaluator, checkpoint=checkpoint, resume=resume, on_generation=progress, made_with=self.stamp
+                gp,
+                seed,
+                evaluator,
+                checkpoint=folder.checkpoint_json,
+                resume=resume,
+                on_generation=progress,
+                made_with=self.stamp,
             )
         finally:
             evaluator.close()
             bar.close()
-        write_generations(folder / "generations.csv", state.stats)
+        write_generations(folder.generations_csv, state.stats)
         best = state.best
         test_metrics = None if test is None else self._evaluator(test, 1).metrics([best.program], [best.threshold])[0]
         summary = {
@@ -484,7 +478,7 @@ class Experiment:
         if best.threshold is not None:
             params = dataclasses.replace(params, proto_threshold=best.threshold)
         write_all_forms(
-            folder / "best",
+            folder.best,
             best.program,
             params,
             {
@@ -499,8 +493,8 @@ class Experiment:
         if gp.multi_objective:
             summary["predicted_ms"] = best.ms
             summary["front_size"] = len(state.front)
-            self._write_front(folder, state.front, test, summary)
-        write_atomic(folder / "summary.json", json.dumps(summary, indent=1) + "\n")
+            self._write_front(folder.root, state.front, test, summary)
+        write_atomic(folder.summary_json, json.dumps(summary, indent=1) + "\n")
 
     def _write_front(self, folder: Path, front: list, test, summary: dict) -> None:
         """A run's Pareto front (:func:`~brainprog.protocol.fronts.write_front`), each member tested on ``test``."""
@@ -531,7 +525,7 @@ class Experiment:
         table = pd.DataFrame(rows).sort_values(["fold", "run"])
         baselines = self._baseline_table()
         table["baselines"] = table["fold"].map(baselines.set_index("fold").apply(scored_baselines, axis=1))
-        write_atomic(self.out / "results.csv", table.to_csv(index=False))
+        write_atomic(self.folder.results_csv, table.to_csv(index=False))
         final = [r.summary for r in self.folder.runs(final=True)]
         text = results_markdown(table, baselines) + metrics_markdown(table, baselines) + baselines_markdown(baselines)
         if final:
@@ -539,9 +533,9 @@ class Experiment:
                 "\nFinal runs, trained on every item (no test set):\n\n| run | train F | nodes |\n|---|---|---|\n"
                 + "".join(f"| {s['run']} | {s['train_f']:.3f} | {s['nodes']} |\n" for s in final)
             )
-        write_atomic(self.out / "results.md", text)
+        write_atomic(self.folder.results_md, text)
         programs = [load_program_file(r.program).program for r in runs]
-        write_atomic(self.out / "usage.csv", usage_table(programs).to_csv(index=False))
+        write_atomic(self.folder.usage_csv, usage_table(programs).to_csv(index=False))
         if self.config.gp.multi_objective:
             write_atomic(self.folder.front_csv, self.folder.front_table().to_csv(index=False))
         return table
@@ -552,12 +546,8 @@ class Experiment:
         for row in rows:
             row.pop("made_with", None)
         table = pd.DataFrame(rows)
-        write_atomic(self.out / "baselines.csv", table.to_csv(index=False))
+        write_atomic(self.folder.baselines_csv, table.to_csv(index=False))
         return table
-
-
-STACKS_STAMP = "made_with.json"
-"""The file in OUT/stacks that records the config, seed and data the stacks were made with."""
 
 
 class CellStopped(Exception):

@@ -4,7 +4,7 @@ Layout::
 
     OUT/experiment.json        resolved config, master seed, versions, timings
     OUT/folds.csv              the fold of every item
-    OUT/stacks/                training/test images at the evaluation resolution (.npy)
+    OUT/stacks/                training/test images at the evaluation resolution (.npy), made_with.json
     OUT/fold{f}/baselines.json Itti-Koch and the central ellipse on fold f's test set
     OUT/fold{f}/run{r}/        config.json, generations.csv, checkpoint.json, best.{json,txt,py}, summary.json
     OUT/all/run{r}/            the same for runs trained on every item (protocol.final_runs; no test F)
@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from brainprog.errors import RunDirError
+from brainprog.evolution.stacks import ImageStack
 from brainprog.programs.files import RUN_PROGRAM
 from brainprog.protocol.fronts import FRONT_CSV, read_front_csv
 from brainprog.records import read_json
@@ -36,6 +37,40 @@ FINAL = "all"
 """The group name of the runs trained on every item."""
 PROGRAM_FORMS = (".json", ".txt", ".py")
 """Suffixes of a best program's three forms."""
+CONFIG_JSON = "config.json"
+SUMMARY_JSON = "summary.json"
+BASELINES_JSON = "baselines.json"
+
+
+@dataclass(frozen=True)
+class RunFolder:
+    """The files of one run's folder (``OUT/fold{f}/run{r}/`` or ``OUT/all/run{r}/``)."""
+
+    root: Path
+
+    @property
+    def config_json(self) -> Path:
+        """The run's config, seed and stamp, written when it starts."""
+        return self.root / CONFIG_JSON
+
+    @property
+    def checkpoint_json(self) -> Path:
+        """The state of an unfinished run, which ``--resume`` continues."""
+        return self.root / "checkpoint.json"
+
+    @property
+    def generations_csv(self) -> Path:
+        return self.root / "generations.csv"
+
+    @property
+    def summary_json(self) -> Path:
+        """Written last: a run with a summary is finished."""
+        return self.root / SUMMARY_JSON
+
+    @property
+    def best(self) -> Path:
+        """The prefix of the best program's three forms (``best.json`` ...)."""
+        return self.root / Path(RUN_PROGRAM).stem
 
 
 @dataclass(frozen=True)
@@ -75,12 +110,54 @@ class ResultsFolder:
     def stacks(self) -> Path:
         return self.root / "stacks"
 
+    @property
+    def stacks_stamp(self) -> Path:
+        """The record of the config, seed and data the stacks were made with."""
+        return self.stacks / "made_with.json"
+
+    def stack(self, group: int | str, part: str | None = None) -> ImageStack:
+        """The stack of a fold's ``part`` (``"train"`` or ``"test"``), or of every item (``group`` ``"all"``)."""
+        return ImageStack.named(self.stacks, FINAL if group == FINAL else f"{_group_name(group)}_{part}")
+
+    @property
+    def results_csv(self) -> Path:
+        return self.root / "results.csv"
+
+    @property
+    def results_md(self) -> Path:
+        return self.root / "results.md"
+
+    @property
+    def baselines_csv(self) -> Path:
+        return self.root / "baselines.csv"
+
+    @property
+    def usage_csv(self) -> Path:
+        return self.root / "usage.csv"
+
     def group_dir(self, group: int | str) -> Path:
         """``fold{f}`` for a test fold, ``all`` for the final runs."""
-        return self.root / (FINAL if group == FINAL else f"fold{int(group)}")
+        return self.root / _group_name(group)
 
-    def run_dir(self, group: int | str, run: int) -> Path:
-        return self.group_dir(group) / f"run{run}"
+    def run_folder(self, group: int | str, run: int) -> RunFolder:
+        return RunFolder(self.group_dir(group) / f"run{run}")
+
+    @staticmethod
+    def cell_name(group: int | str, run: int) -> str:
+        """A cell as its folder is named: ``fold2/run0``, ``all/run1``."""
+        return f"{_group_name(group)}/run{run}"
+
+    def stamped_files(self) -> list[Path]:
+        """Every file that records what it was made with (checkpoints aside): each run's config and
+        summary, each fold's baselines, and the stacks' stamp once a stack is written."""
+        runs = [
+            path
+            for group in ("fold*", FINAL)
+            for name in (CONFIG_JSON, SUMMARY_JSON)
+            for path in self.root.glob(f"{group}/run*/{name}")
+        ]
+        stacks = [self.stacks_stamp] if any(self.stacks.glob("*.npy")) else []
+        return sorted(runs) + sorted(self.root.glob(f"fold*/{BASELINES_JSON}")) + stacks
 
     @property
     def cost_model_json(self) -> Path:
@@ -110,11 +187,11 @@ class ResultsFolder:
         return pd.concat(frames, ignore_index=True)
 
     def baselines_json(self, fold: int) -> Path:
-        return self.group_dir(fold) / "baselines.json"
+        return self.group_dir(fold) / BASELINES_JSON
 
     def runs(self, *, final: bool = False) -> list[RunRecord]:
         """Finished runs (those with a summary), cross-validation runs or final runs, in order."""
-        pattern = f"{FINAL}/run*/summary.json" if final else "fold*/run*/summary.json"
+        pattern = f"{FINAL if final else 'fold*'}/run*/{SUMMARY_JSON}"
         records = []
         for path in self.root.glob(pattern):
             summary = read_json(path, what="run summary")
@@ -146,6 +223,10 @@ class ResultsFolder:
             if source.is_file():
                 shutil.copyfile(source, self.root / f"best{suffix}")
         return record
+
+
+def _group_name(group: int | str) -> str:
+    return FINAL if group == FINAL else f"fold{int(group)}"
 
 
 def _order(record: RunRecord) -> int:
