@@ -313,34 +313,21 @@ def track(
     """
     from brainprog.datasets.videos import box_in_frame, drawn_box, open_video
     from brainprog.errors import ConfigError
-    from brainprog.tracking.attention import Attention, load_model
-    from brainprog.tracking.detectors import load_detectors
-    from brainprog.tracking.registry import BP_TRACKERS, TRACKERS
     from brainprog.tracking.runner import check_start_frame, track_to_folder
     from brainprog.tracking.scoring import evaluate
-    from brainprog.tracking.trackers import make_tracker, tracker_for
+    from brainprog.tracking.trackers import chosen_tracker
 
-    tracker = tracker or ("open" if model is not None else "closed")
-    if tracker not in TRACKERS:
-        raise ConfigError(f"unknown tracker {tracker!r}; choose one of {', '.join(TRACKERS)}")
-    if model is not None and tracker not in BP_TRACKERS:
-        raise ConfigError(f"a taught model drives the BP trackers ({', '.join(BP_TRACKERS)}), not {tracker!r}")
     if isinstance(start_frame, bool) or not isinstance(start_frame, int) or start_frame < 0:
         raise ConfigError(f"start_frame must be an integer >= 0, got {start_frame!r}")
     source = open_video(video)
     check_start_frame(source, start_frame)
     if box is not None:
         box = box_in_frame(drawn_box(box, where="box"), source.size, where="box")
-    bp = tracker in BP_TRACKERS
-    if model is not None:
-        chosen = make_tracker(tracker, kgain=kgain, attention=Attention(load_model(model)))
-    else:
-        detectors = load_detectors(str(program), resolution) if bp else None
-        chosen = tracker_for(tracker, detectors, source.size, kgain=kgain, reacquire=reacquire)
+    chosen, settings = chosen_tracker(
+        tracker, source.size, program=str(program), model=model, kgain=kgain, reacquire=reacquire, resolution=resolution
+    )
     if out is None:
         return evaluate(chosen, source, start_frame=start_frame, start_box=box)[1]
-    settings = {"tracker": tracker, "program": str(program) if bp and model is None else None}
-    settings["model"] = None if model is None else str(model)
     return track_to_folder(chosen, source, out, settings=settings, start_frame=start_frame, start_box=box)[1]
 
 

@@ -107,29 +107,6 @@ def add_model_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def taught_tracker(name: str, model, args):
-    """A BP tracker ``name`` running a taught ``model`` with the CLI's overrides (``--combination`` ...)."""
-    from brainprog.errors import ConfigError, DataError
-    from brainprog.tracking.attention import COMBINATIONS, Attention, with_settings
-    from brainprog.tracking.registry import BP_TRACKERS
-    from brainprog.tracking.trackers import make_tracker
-
-    if name not in BP_TRACKERS:
-        raise DataError(f"a taught model drives the BP trackers ({', '.join(BP_TRACKERS)}), not {name!r}")
-    if args.reacquire:
-        raise DataError("a taught model re-acquires by itself (whole-frame search); drop --reacquire")
-    if args.combination is not None and args.combination not in COMBINATIONS:
-        raise ConfigError(f"--combination must be one of {', '.join(COMBINATIONS)}, got {args.combination!r}")
-    overrides = with_settings(
-        model,
-        combination=args.combination,
-        gate=False if args.no_gate else None,
-        update=False if args.no_update else None,
-    )
-    attention = Attention(model, **overrides, neural_field=field_params(args))
-    return make_tracker(name, kgain=args.kgain, attention=attention)
-
-
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "track",
@@ -171,52 +148,33 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from dataclasses import asdict
-
     from brainprog.datasets.videos import box_in_frame, drawn_box, open_video
-    from brainprog.errors import DataError
+    from brainprog.errors import ConfigError
     from brainprog.safety import output_folder
-    from brainprog.tracking.attention import load_model, model_path
-    from brainprog.tracking.detectors import load_detectors
-    from brainprog.tracking.registry import BP_TRACKERS
     from brainprog.tracking.runner import check_start_frame, output_files, track_to_folder
     from brainprog.tracking.tables import format_summary
-    from brainprog.tracking.trackers import tracker_for
+    from brainprog.tracking.trackers import chosen_tracker
 
-    neural_field = field_params(args)
+    if args.model is not None and args.program != "itti":
+        raise ConfigError("give either --model or --program, not both")
     source = open_video(args.video, masks=args.masks, boxes=args.boxes, on_error=on_error(args))
     check_start_frame(source, args.start_frame, option="--start-frame")
     box = None if args.box is None else box_in_frame(drawn_box(args.box, where="--box"), source.size, where="--box")
-    if args.tracker is None:
-        args.tracker = "open" if args.model is not None else "closed"
-    bp = args.tracker in BP_TRACKERS
-    detectors = None
-    if args.model is not None:
-        if args.program != "itti":
-            raise DataError("give either --model or --program, not both")
-        tracker = taught_tracker(args.tracker, load_model(args.model), args)
-    else:
-        detectors = load_detectors(args.program, args.resolution) if bp else None
-        tracker = tracker_for(
-            args.tracker,
-            detectors,
-            source.size,
-            kgain=args.kgain,
-            reacquire=args.reacquire,
-            neural_field=neural_field if bp else None,
-        )
-    out = output_folder(args.out or default_out("tracks", f"{source.name}_{args.tracker}"))
+    tracker, settings = chosen_tracker(
+        args.tracker,
+        source.size,
+        program=args.program,
+        model=args.model,
+        kgain=args.kgain,
+        reacquire=args.reacquire,
+        neural_field=field_params(args),
+        resolution=args.resolution,
+        combination=args.combination,
+        gate=False if args.no_gate else None,
+        update=False if args.no_update else None,
+    )
+    out = output_folder(args.out or default_out("tracks", f"{source.name}_{settings['tracker']}"))
     check_json_destination(args.json)
-    settings = {
-        "tracker": args.tracker,
-        "program": args.program if bp and args.model is None else None,
-        "model": str(model_path(args.model)) if args.model is not None else None,
-        "combination": tracker.attention.combination.mode if args.model is not None else None,
-        "kgain": args.kgain if args.tracker == "closed" else None,
-        "reacquire": args.reacquire if bp else None,
-        "field": asdict(neural_field) if bp and neural_field is not None else None,
-        "resolution": list(detectors[0].resolution) if detectors and detectors[0].resolution else None,
-    }
     _, summary = track_to_folder(
         tracker, source, out, settings=settings, start_frame=args.start_frame, start_box=box, video=not args.no_video
     )

@@ -26,17 +26,18 @@ from __future__ import annotations
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import ClassVar
 
 import cv2
 import numpy as np
 
 from brainprog.datasets.videos import Frame, GroundTruth, VideoSource
-from brainprog.errors import DataError
+from brainprog.errors import ConfigError, DataError
 from brainprog.geometry import Box, centre
-from brainprog.tracking.attention import Attention
-from brainprog.tracking.detectors import Detector, Measurement, measure_detection
+from brainprog.tracking.attention import COMBINATIONS, Attention, load_model, model_path, with_settings
+from brainprog.tracking.detectors import Detector, Measurement, load_detectors, measure_detection
 from brainprog.tracking.field import FieldDetector, FieldParams
 from brainprog.tracking.filters import ClosedLoop, Kalman, OpenLoop, PositionFilter
 from brainprog.tracking.reacquisition import Reacquirer, Reacquisition
@@ -429,3 +430,80 @@ def tracker_for(
         else (detector.resolution[0] / size[0], detector.resolution[1] / size[1])
     )
     return make_tracker(name, detector, kgain=kgain, reacquire=reacquire, crop_detector=native, crop_scale=scale)
+
+
+def chosen_tracker(
+    name: str | None,
+    size: tuple[int, int],
+    *,
+    program: str = "itti",
+    model: str | Path | None = None,
+    kgain: float = DEFAULT_KGAIN,
+    reacquire: bool = False,
+    neural_field: FieldParams | None = None,
+    resolution: tuple[int, int] | None = None,
+    combination: str | None = None,
+    gate: bool | None = None,
+    update: bool | None = None,
+) -> tuple[Tracker, dict]:
+    """The tracker ``brainprog track`` and :func:`brainprog.track` run, and the settings they record.
+
+    Parameters
+    ----------
+    name : str or None
+        A tracker of :data:`TRACKERS`; None: ``open`` with a ``model``, else ``closed``.
+    size : (int, int)
+        The frames' width and height.
+    program : str
+        The program of a BP tracker (:func:`~brainprog.tracking.detectors.load_detectors`).
+    model : str or Path, optional
+        A taught model (a ``teach`` folder or its ``model.json``) driving a BP tracker instead.
+    kgain, reacquire, neural_field, resolution
+        The closed loop's kGain, re-acquisition by saccades (not with a model, which searches the
+        whole frame itself), a neural field on the saliency map, the detector's resolution.
+    combination, gate, update
+        A taught model's overrides (None keeps the model's; see
+        :func:`~brainprog.tracking.attention.with_settings`).
+
+    Returns
+    -------
+    tracker : Tracker
+    settings : dict
+        What the run records of its tracker (``summary.json``'s ``settings``).
+
+    Raises
+    ------
+    ConfigError
+        An unknown tracker or combination, a model with an OpenCV tracker or with re-acquisition.
+    """
+    name = name or ("open" if model is not None else "closed")
+    if name not in TRACKERS:
+        raise ConfigError(f"unknown tracker {name!r}; choose one of {', '.join(TRACKERS)}")
+    bp = name in BP_TRACKERS
+    detectors = None
+    if model is not None:
+        if not bp:
+            raise ConfigError(f"a taught model drives the BP trackers ({', '.join(BP_TRACKERS)}), not {name!r}")
+        if reacquire:
+            raise ConfigError("a taught model re-acquires by itself (whole-frame search); drop --reacquire (reacquire)")
+        if combination is not None and combination not in COMBINATIONS:
+            raise ConfigError(f"combination must be one of {', '.join(COMBINATIONS)}, got {combination!r}")
+        taught = load_model(model)
+        overrides = with_settings(taught, combination=combination, gate=gate, update=update)
+        tracker = make_tracker(name, kgain=kgain, attention=Attention(taught, **overrides, neural_field=neural_field))
+    else:
+        detectors = load_detectors(str(program), resolution) if bp else None
+        tracker = tracker_for(
+            name, detectors, size, kgain=kgain, reacquire=reacquire, neural_field=neural_field if bp else None
+        )
+    settings = {
+        "tracker": name,
+        "program": str(program) if bp and model is None else None,
+        "model": None if model is None else str(model_path(model)),
+        "combination": tracker.attention.combination.mode if model is not None else None,
+        "kgain": kgain if name == "closed" else None,
+        "reacquire": reacquire if bp else None,
+        "field": asdict(neural_field) if bp and neural_field is not None else None,
+        "resolution": list(detectors[0].resolution) if detectors and detectors[0].resolution else None,
+    }
+    return tracker, settings
