@@ -337,7 +337,7 @@ def teach(
     out: str | Path,
     frames: str | tuple[int, ...] | None = None,
     box: tuple[float, float, float, float] | None = None,
-    frame: int = 0,
+    frame: int | None = None,
     boxes: str | Path | None = None,
     mask_from: str = "grabcut",
     budget_seconds: float = 10.0,
@@ -360,7 +360,7 @@ def teach(
         Teaching frames (``"0-9"``), taught from the video's masks or from ``boxes``.
     box : (x, y, w, h), optional
         One box drawn on ``frame`` — the way a tracker user starts; its mask is estimated.
-    frame : int
+    frame : int, optional
         The frame ``box`` is drawn on (default 0).
     boxes : str or Path, optional
         Drawn boxes of ``frames``: an OTB ``groundtruth_rect.txt`` or a ``frame,x,y,w,h`` CSV.
@@ -400,26 +400,10 @@ def teach(
     import io
     import sys
 
-    from brainprog.datasets.videos import drawn_box, open_video
-    from brainprog.errors import ConfigError
-    from brainprog.protocol.teach_video import TeachConfig, teach_video, teaching_boxes
-    from brainprog.protocol.teaching import parse_frames
-    from brainprog.tracking.box_masks import MASK_METHODS
+    from brainprog.datasets.videos import open_video
+    from brainprog.protocol.teach_video import TeachConfig, teach_video, teaching_request
 
-    if mask_from not in MASK_METHODS:
-        raise ConfigError(f"mask_from must be one of {', '.join(MASK_METHODS)}, got {mask_from!r}")
-    if box is not None and (frames is not None or boxes is not None):
-        raise ConfigError("box is one box on one frame; give boxes with frames for several")
-    if box is not None:
-        indices, drawn = (frame,), {frame: drawn_box(box, where="box")}
-    elif frames is None:
-        raise ConfigError("give the teaching frames (with the video's masks or boxes), or one box")
-    else:
-        try:
-            indices = parse_frames(frames) if isinstance(frames, str) else tuple(sorted({int(i) for i in frames}))
-        except ValueError as exc:
-            raise ConfigError(f"frames: {exc}") from None
-        drawn = None if boxes is None else teaching_boxes(Path(boxes), indices)
+    indices, drawn = teaching_request(frames=frames, box=box, frame=frame, boxes=boxes)
     config = TeachConfig(
         frames=indices,
         boxes=drawn,

@@ -124,49 +124,14 @@ def register(subparsers) -> None:
     parser.set_defaults(func=run, reacquire=False)
 
 
-def _teaching(args) -> tuple[tuple[int, ...], dict | None]:
-    """The teaching frames and drawn boxes the options name; ConfigError on a contradiction."""
-    from brainprog.datasets.videos import drawn_box
-    from brainprog.errors import ConfigError
-    from brainprog.protocol.teach_video import teaching_boxes
-
-    if args.box is not None:
-        if args.boxes is not None or args.frames is not None:
-            raise ConfigError("--box is one box on one --frame; give --boxes FILE with --frames for several")
-        frame = 0 if args.frame is None else args.frame
-        if frame < 0:
-            raise ConfigError(f"--frame must be >= 0, got {frame}")
-        return (frame,), {frame: drawn_box(args.box, where="--box")}
-    if args.frame is not None:
-        raise ConfigError("--frame goes with --box; name several teaching frames with --frames")
-    if args.frames is None:
-        raise ConfigError("give the teaching frames: --frames 0-9 (masks or --boxes FILE), or --box X,Y,W,H")
-    if args.boxes is None:
-        return args.frames, None
-    return args.frames, teaching_boxes(args.boxes, args.frames)
-
-
 def run(args) -> int:
     """``brainprog teach``."""
-    from brainprog.ads.topdown import SPEC_PREFIX
     from brainprog.datasets.videos import open_video
-    from brainprog.errors import ConfigError, DataError, ProgramError
-    from brainprog.programs.files import load_program_file
-    from brainprog.protocol.teach_video import TeachConfig, teach_video
-    from brainprog.tracking.attention import COMBINATIONS
+    from brainprog.protocol.teach_video import TeachConfig, teach_video, teaching_request, warm_start
 
-    report = human_output(args)
-    frames, boxes = _teaching(args)
-    if args.tracker not in BP_TRACKERS:
-        raise DataError(f"a taught model drives the BP trackers ({', '.join(BP_TRACKERS)}), not {args.tracker!r}")
-    if args.combination is not None and args.combination not in COMBINATIONS:
-        raise ConfigError(f"--combination must be one of {', '.join(COMBINATIONS)}, got {args.combination!r}")
-    source = open_video(args.video, masks=args.masks)
-    if args.start is not None and str(args.start).startswith(SPEC_PREFIX):
-        raise ProgramError(
-            f"--from {args.start}: a top-down Itti-Koch weights file is not a program (its Gabor orientation "
-            "maps and weights are not primitives), so it cannot warm-start evolution; give a program file"
-        )
+    frames, boxes = teaching_request(
+        frames=args.frames, box=args.box, frame=args.frame, boxes=args.boxes, option_prefix="--"
+    )
     attention = {"neural_field": field_params(args)}
     if args.no_gate or args.no_update:
         from brainprog.tracking.attention import Gate, Localisation
@@ -181,7 +146,7 @@ def run(args) -> int:
         generations=args.generations,
         seed=args.seed,
         jobs=args.jobs,
-        start=None if args.start is None else load_program_file(args.start).program,
+        start=None if args.start is None else warm_start(args.start),
         space=args.space,
         bins=args.bins,
         combination=args.combination or "ensemble",
@@ -192,6 +157,7 @@ def run(args) -> int:
         references=not args.no_references,
         video=not args.no_video,
     )
-    summary = teach_video(source, config, out=args.out, report=report)
+    source = open_video(args.video, masks=args.masks)
+    summary = teach_video(source, config, out=args.out, report=human_output(args))
     write_json_output(args.json, summary)
     return 0

@@ -20,14 +20,24 @@ from typing import TextIO
 
 import numpy as np
 
-from brainprog.datasets.videos import VideoSource, read_box_file
-from brainprog.errors import ConfigError, DataError
+from brainprog.ads.topdown import SPEC_PREFIX
+from brainprog.datasets.videos import VideoSource, drawn_box, read_box_file
+from brainprog.errors import ConfigError, DataError, ProgramError
 from brainprog.geometry import Box
+from brainprog.programs.files import load_program_file
 from brainprog.programs.trees import Program
-from brainprog.protocol.teaching import DEFAULT_BUDGET, DEFAULT_SPACE, TeachingFrames, read_teaching_frames, teach
+from brainprog.protocol.teaching import (
+    DEFAULT_BUDGET,
+    DEFAULT_SPACE,
+    TeachingFrames,
+    parse_frames,
+    read_teaching_frames,
+    teach,
+)
 from brainprog.tracking.appearance import DEFAULT_BINS
-from brainprog.tracking.box_masks import DEFAULT_MASK_METHOD
-from brainprog.tracking.registry import DEFAULT_KGAIN
+from brainprog.tracking.attention import COMBINATIONS
+from brainprog.tracking.box_masks import DEFAULT_MASK_METHOD, MASK_METHODS
+from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN
 
 
 @dataclass(frozen=True)
@@ -76,6 +86,15 @@ class TeachConfig:
     references: bool = True
     video: bool = True
 
+    def __post_init__(self):
+        for name, value, choices in (
+            ("mask_method", self.mask_method, MASK_METHODS),
+            ("combination", self.combination, COMBINATIONS),
+            ("tracker", self.tracker, BP_TRACKERS),
+        ):
+            if value not in choices:
+                raise ConfigError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
+
 
 def teaching_boxes(path: Path, frames: tuple[int, ...]) -> dict[int, Box]:
     """The drawn boxes of ``frames`` from a box file (:func:`~brainprog.datasets.videos.read_box_file`);
@@ -87,6 +106,54 @@ def teaching_boxes(path: Path, frames: tuple[int, ...]) -> dict[int, Box]:
         span = f"frames {have[0]}-{have[-1]}" if have else "no frame"
         raise ConfigError(f"{path}: no box for teaching frame {missing[0]} (it has boxes for {span})")
     return {i: drawn[i] for i in frames}
+
+
+def teaching_request(
+    *,
+    frames: str | tuple[int, ...] | None = None,
+    box=None,
+    frame: int | None = None,
+    boxes: str | Path | None = None,
+    option_prefix: str = "",
+) -> tuple[tuple[int, ...], dict[int, Box] | None]:
+    """The teaching frames and drawn boxes one request names: one ``box`` on one ``frame`` (default 0),
+    or ``frames`` (``"0-9"`` or indices) taught from the video's masks or from the box file ``boxes``.
+
+    ``option_prefix`` is put before each option's name in the errors (``"--"``: as the CLI spells them).
+
+    Raises
+    ------
+    ConfigError
+        A contradiction (a box with frames or a box file, a frame without a box), a negative frame,
+        no teaching frames, unreadable ``frames``, or a box file without a box for a teaching frame.
+    """
+    o = option_prefix
+    if box is not None:
+        if boxes is not None or frames is not None:
+            raise ConfigError(f"{o}box is one box on one {o}frame; give {o}boxes FILE with {o}frames for several")
+        frame = 0 if frame is None else frame
+        if frame < 0:
+            raise ConfigError(f"{o}frame must be >= 0, got {frame}")
+        return (frame,), {frame: drawn_box(box, where=f"{o}box")}
+    if frame is not None:
+        raise ConfigError(f"{o}frame goes with {o}box; name several teaching frames with {o}frames")
+    if frames is None:
+        raise ConfigError(f"give the teaching frames: {o}frames 0-9 (masks or {o}boxes FILE), or {o}box X,Y,W,H")
+    try:
+        indices = parse_frames(frames) if isinstance(frames, str) else tuple(sorted({int(i) for i in frames}))
+    except ValueError as exc:
+        raise ConfigError(f"{o}frames: {exc}") from None
+    return indices, None if boxes is None else teaching_boxes(Path(boxes), indices)
+
+
+def warm_start(path: str | Path) -> Program:
+    """The program a teach starts its evolution from; ProgramError for a file that is not a program."""
+    if str(path).startswith(SPEC_PREFIX):
+        raise ProgramError(
+            f"--from {path}: a top-down Itti-Koch weights file is not a program (its Gabor orientation "
+            "maps and weights are not primitives), so it cannot warm-start evolution; give a program file"
+        )
+    return load_program_file(path).program
 
 
 def check_teaching_frames(source: VideoSource, frames: tuple[int, ...]) -> int:
