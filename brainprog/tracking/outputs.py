@@ -97,6 +97,21 @@ def write_frames_csv(scores: Sequence[FrameScore], path: str | Path) -> None:
     write_atomic(path, text.getvalue())
 
 
+FIXATION_COLUMNS = ("frame", "order", "x", "y", "saliency", "p_fix", "inside")
+"""The columns of ``fixations.csv``: one row per fixation (``inside`` empty without ground truth)."""
+
+
+def write_fixations_csv(rows: Sequence[tuple], path: str | Path) -> None:
+    """One row per fixation (columns :data:`FIXATION_COLUMNS`; ``inside`` 1, 0 or empty), written atomically."""
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(FIXATION_COLUMNS)
+    writer.writerows(
+        ["" if value is None else int(value) if isinstance(value, bool) else value for value in row] for row in rows
+    )
+    write_atomic(path, text.getvalue())
+
+
 MAX_TABLE_BYTES = 256 * 2**20
 """Largest per-frame or bench table read (256 MB: about a million frames)."""
 TEXT_COLUMNS = ("mode", "region")

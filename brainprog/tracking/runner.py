@@ -1,20 +1,35 @@
-"""One tracking run written to a folder: per-frame CSV, summary JSON, plots, annotated video and strip."""
+"""One tracking run written to a folder (per-frame CSV, summary JSON, plots, annotated video and strip),
+and one scanpath of fixations (:func:`fixations_to_folder`)."""
 
 from __future__ import annotations
 
 import os
 import shutil
+import time
 from pathlib import Path
 
+import numpy as np
+
+from brainprog.datasets.readers import write_png
 from brainprog.datasets.videos import VideoSource
 from brainprog.errors import ConfigError
 from brainprog.geometry import Box
+from brainprog.provenance import versions
 from brainprog.records import write_json
 from brainprog.safety import process_alive, process_start_time, write_atomic
-from brainprog.tracking.outputs import read_frames_csv, write_frames_csv
+from brainprog.tracking.detectors import Detector
+from brainprog.tracking.fixations import IORParams, scanpath
+from brainprog.tracking.outputs import read_frames_csv, write_fixations_csv, write_frames_csv
 from brainprog.tracking.plots import errors_figure, precision_figure, save_figure, success_figure, trajectory_figure
-from brainprog.tracking.rendering import AnnotatedVideo, browser_codec
-from brainprog.tracking.scoring import FrameScore, evaluate
+from brainprog.tracking.rendering import (
+    FIXATION_LEGEND,
+    AnnotatedVideo,
+    OverlayVideo,
+    browser_codec,
+    draw_fixations,
+    with_legend,
+)
+from brainprog.tracking.scoring import FrameScore, evaluate, inside
 from brainprog.tracking.trackers import Tracker
 
 STAGING_OWNER = ".owner"
@@ -120,3 +135,99 @@ def _staging(out: Path) -> Path:
     staging.mkdir()
     write_atomic(staging / STAGING_OWNER, f"{os.getpid()} {process_start_time(os.getpid()) or ''}".strip())
     return staging
+
+
+def fixations_to_folder(
+    source: VideoSource,
+    detector: Detector,
+    out: Path,
+    *,
+    params: IORParams,
+    per_frame: int = 1,
+    seed: int | None = None,
+    program: str,
+) -> tuple[dict, tuple[str, ...]]:
+    """The saccadic scanpath of ``detector`` over ``source`` (papers/002 Eq. 1 and 7) written into ``out``.
+
+    Parameters
+    ----------
+    source : VideoSource
+        The video; a frame with ground truth scores whether each fixation lies inside the object.
+    detector : Detector
+        Its saliency map drives the saccades.
+    out : Path
+        An existing folder: ``fixations.csv``, ``summary.json``, ``scanpath.png`` (the path over
+        the last frame) and an overlay video go there.
+    params : IORParams
+        Inhibition of return.
+    per_frame : int
+        Fixations per frame.
+    seed : int, optional
+        Draw each fixation from P_fix with this seed instead of taking its mode.
+    program : str
+        The program's name, as the summary records it.
+
+    Returns
+    -------
+    summary : dict
+        What ``summary.json`` holds: counts, inside rate, mean saccade, detector time, versions.
+    files : tuple of str
+        The names of the files written.
+    """
+    frame_shape = (source.size[1], source.size[0])
+    rng = None if seed is None else np.random.default_rng(seed)
+    frames, seconds = [], []
+
+    def saliency_maps():
+        for frame in source:
+            began = time.perf_counter()
+            found = detector.detect(frame.rgb)
+            seconds.append(time.perf_counter() - began)
+            frames.append(frame)
+            yield found.saliency
+
+    video = OverlayVideo(out / "overlay", size=source.size, legend=FIXATION_LEGEND)
+    rows, path, last = [], [], None
+    try:
+        for fixations, ior in scanpath(
+            saliency_maps(), params=params, per_map=per_frame, frame_shape=frame_shape, rng=rng
+        ):
+            frame = frames[-1]
+            has_truth = frame.truth.mask is not None or frame.truth.box is not None
+            for order, fixation in enumerate(fixations):
+                hit = inside(fixation.position, frame.truth) if has_truth else None
+                x, y = fixation.position
+                rows.append(
+                    (frame.index, order, round(x, 2), round(y, 2), fixation.saliency, fixation.probability, hit)
+                )
+                path.append(fixation.position)
+            video.add(draw_fixations(frame.rgb, path[-10 * per_frame :], ior=ior.values, truth=frame.truth.mask))
+            last = frame
+            frames.clear()
+    finally:
+        video.close()
+    write_fixations_csv(rows, out / "fixations.csv")
+    if last is not None:
+        picture = with_legend(draw_fixations(last.rgb, path, truth=last.truth.mask), FIXATION_LEGEND[:3])
+        write_png(out / "scanpath.png", picture)
+    scored = [row[-1] for row in rows if row[-1] is not None]
+    steps = [float(np.hypot(b[0] - a[0], b[1] - a[1])) for a, b in zip(path, path[1:])]
+    summary = {
+        "sequence": source.name,
+        "video": str(source.path),
+        "program": program,
+        "resolution": None if detector.resolution is None else list(detector.resolution),
+        "per_frame": per_frame,
+        "ior": {"sigma": params.sigma, "decay": params.decay},
+        "sampled": seed is not None,
+        "seed": seed,
+        "frames": len(seconds),
+        "fixations": len(rows),
+        "inside_rate": sum(scored) / len(scored) if scored else None,
+        "mean_saccade_px": float(np.mean(steps)) if steps else None,
+        "detector_ms_per_frame": 1000 * float(np.mean(seconds)) if seconds else None,
+        "video_codec": video.codec,
+        "versions": versions(),
+    }
+    write_json(out / "summary.json", summary)
+    return summary, ("fixations.csv", "summary.json", "scanpath.png", video.path.name)
