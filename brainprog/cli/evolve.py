@@ -107,10 +107,10 @@ def run(args) -> int:
     if args.merge and (args.fold or args.run or args.resume):
         raise ConfigError("--merge runs nothing: give it without --fold, --run or --resume")
     if config.sweep:
-        from brainprog.protocol.sweep import run_sweep
+        from brainprog.protocol.sweep import run_sweep, sweep_markdown
 
-        run_sweep(config, out, jobs=default_jobs(args.jobs), quiet=args.quiet, resume=args.resume)
-        print((out / "sweep.md").read_text(), file=human_output(args))
+        table = run_sweep(config, out, jobs=default_jobs(args.jobs), quiet=args.quiet, resume=args.resume)
+        print(sweep_markdown(table), file=human_output(args))
         print(f"results in {out}", file=human_output(args))
         return 0
     experiment = Experiment(config, out, jobs=default_jobs(args.jobs), quiet=args.quiet)
@@ -119,14 +119,14 @@ def run(args) -> int:
     if cells is not None:
         experiment = Experiment(config, out, jobs=default_jobs(args.jobs), quiet=args.quiet, cells=cells)
         experiment.run(resume=args.resume)
-        names = [f"{'all' if g == 'all' else f'fold{g}'}/run{r}" for g, r in cells]
+        names = [experiment.folder.cell_name(g, r) for g, r in cells]
         print(f"finished cells in {out}: {', '.join(names)}", file=report)
         print(f"once every cell is finished: brainprog evolve {args.config} --out {out} --merge", file=report)
         write_json_output(args.json, {"experiment": config.name, "out": str(out), "cells": names})
         return 0
     table = experiment.merge() if args.merge else experiment.run(resume=args.resume)
     folder = experiment.folder
-    print((out / "results.md").read_text(), file=report)
+    print(folder.results_md.read_text(), file=report)
     best = folder.best_run()
     print(
         f"best run: fold {best.group} run {best.run} (train F {best.train_f:.3f}, test F {best.summary['test_f']:.3f})",
@@ -134,8 +134,8 @@ def run(args) -> int:
     )
     handed_on = folder.handed_on()
     where = "trained on every item" if handed_on.group == "all" else f"fold {handed_on.group} run {handed_on.run}"
-    print(f"the program handed on ({where}), {out / 'best.txt'}:", file=report)
-    print((out / "best.txt").read_text(), file=report)
+    print(f"the program handed on ({where}), {folder.best_txt}:", file=report)
+    print(folder.best_txt.read_text(), file=report)
     print(f"results in {out}", file=report)
     write_json_output(
         args.json,

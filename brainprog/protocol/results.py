@@ -37,6 +37,8 @@ FINAL = "all"
 """The group name of the runs trained on every item."""
 PROGRAM_FORMS = (".json", ".txt", ".py")
 """Suffixes of a best program's three forms."""
+BEST = Path(RUN_PROGRAM).stem
+"""The name of a best program's forms, without their suffix: ``best``."""
 CONFIG_JSON = "config.json"
 SUMMARY_JSON = "summary.json"
 BASELINES_JSON = "baselines.json"
@@ -70,7 +72,7 @@ class RunFolder:
     @property
     def best(self) -> Path:
         """The prefix of the best program's three forms (``best.json`` ...)."""
-        return self.root / Path(RUN_PROGRAM).stem
+        return self.root / BEST
 
 
 @dataclass(frozen=True)
@@ -118,6 +120,15 @@ class ResultsFolder:
     def stack(self, group: int | str, part: str | None = None) -> ImageStack:
         """The stack of a fold's ``part`` (``"train"`` or ``"test"``), or of every item (``group`` ``"all"``)."""
         return ImageStack.named(self.stacks, FINAL if group == FINAL else f"{_group_name(group)}_{part}")
+
+    @property
+    def best(self) -> Path:
+        """The prefix of the three forms of the program the experiment hands on (:meth:`write_best`)."""
+        return self.root / BEST
+
+    @property
+    def best_txt(self) -> Path:
+        return self.best.with_suffix(".txt")
 
     @property
     def results_csv(self) -> Path:
@@ -219,9 +230,9 @@ class ResultsFolder:
         """Copy the handed-on program's three forms to OUT/best.*; return its run."""
         record = self.handed_on()
         for suffix in PROGRAM_FORMS:
-            source = record.folder / f"best{suffix}"
+            source = RunFolder(record.folder).best.with_suffix(suffix)
             if source.is_file():
-                shutil.copyfile(source, self.root / f"best{suffix}")
+                shutil.copyfile(source, self.best.with_suffix(suffix))
         return record
 
 
