@@ -55,23 +55,10 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from brainprog.datasets.readers import find_sequences
     from brainprog.datasets.videos import open_video
-    from brainprog.records import write_json
     from brainprog.safety import output_folder
+    from brainprog.tracking.bench import bench_to_folder
     from brainprog.tracking.detectors import load_detectors
-    from brainprog.tracking.references import reference_trackers
     from brainprog.tracking.registry import BP_TRACKERS
-    from brainprog.tracking.scoring import evaluate
-    from brainprog.tracking.tables import (
-        BENCH_RUNS,
-        TABLE_COLUMNS,
-        looks_at_frames,
-        markdown_table,
-        mean_row,
-        reference_line,
-        safe_name,
-        write_table_csv,
-    )
-    from brainprog.tracking.trackers import tracker_for
 
     report = human_output(args)
     check_json_destination(args.json)
@@ -80,42 +67,20 @@ def run(args) -> int:
     detectors = load_detectors(args.program, args.resolution) if needs_detector else None
     neural_field = field_params(args)
     out = output_folder(args.out or default_out("bench_trackers"))  # only once every input is good
-    rows, names = [], []
-    for source in sequences:
-        print(source.name, file=report)
-        trackers = [
-            (
-                name,
-                tracker_for(
-                    name, detectors, source.size, kgain=args.kgain, reacquire=args.reacquire, neural_field=neural_field
-                ),
-            )
-            for name in args.trackers
-        ]
-        if not args.no_references:
-            trackers += reference_trackers(source, args.start_frame, opencv=())
-        for name, tracker in trackers:
-            _, summary = evaluate(tracker, source, start_frame=args.start_frame)
-            summary = {"sequence": source.name, "tracker": name, "size": list(source.size), **summary}
-            write_json(out / BENCH_RUNS / source.name / safe_name(name) / "summary.json", summary)
-            row = {"sequence": source.name, "tracker": name, **{key: summary[key] for key in TABLE_COLUMNS}}
-            rows.append(row if looks_at_frames(summary) else {**row, "fps": None})
-            names += [name] if name not in names else []
-            print(reference_line(name, summary, width=24), file=report)
-    means = [mean_row(name, [r for r in rows if r["tracker"] == name]) for name in names]
-    write_table_csv(out / "trackers.csv", rows)
-    write_table_csv(out / "trackers_summary.csv", means)
-    settings = (
-        f"program `{args.program}`, kGain {args.kgain}, reacquire {args.reacquire}, field {neural_field}, "
-        f"resolution {'x'.join(map(str, args.resolution)) if args.resolution else 'default'}, "
-        f"scored from frame {args.start_frame}"
+    rows, means = bench_to_folder(
+        sequences,
+        args.trackers,
+        out,
+        title=str(args.videos),
+        program=args.program,
+        detectors=detectors,
+        kgain=args.kgain,
+        reacquire=args.reacquire,
+        neural_field=neural_field,
+        resolution=args.resolution,
+        start_frame=args.start_frame,
+        references=not args.no_references,
+        report=report,
     )
-    (out / "trackers.md").write_text(
-        f"# Trackers on {args.videos}\n\n{settings}.\n\n## Means over {len(sequences)} "
-        f"sequences\n\n{markdown_table(means)}\n## Per sequence\n\n{markdown_table(rows)}"
-    )
-    print(file=report)
-    print(markdown_table(means), end="", file=report)
-    print(f"wrote {out / 'trackers.csv'} (per sequence), trackers_summary.csv (means) and trackers.md", file=report)
     write_json_output(args.json, {"sequences": rows, "means": means})
     return 0

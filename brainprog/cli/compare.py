@@ -31,20 +31,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    import time
-
-    from brainprog.protocol.comparison import (
-        compare_images,
-        compare_trackers,
-        load_compare_config,
-        markdown_table,
-        summary_rows,
-        write_csv,
-    )
-    from brainprog.protocol.config import read_config_data
-    from brainprog.provenance import source_commit, versions
-    from brainprog.records import write_json
-    from brainprog.safety import output_folder, write_atomic
+    from brainprog.protocol.comparison import compare_to_folder, load_compare_config, markdown_table
+    from brainprog.safety import output_folder
 
     report = human_output(args)
     parts = PARTS if args.only is None else (args.only,)
@@ -54,40 +42,8 @@ def run(args) -> int:
     def log(text: str) -> None:
         print(text, file=report, flush=True)
 
-    began = time.perf_counter()
-    timings, image_rows, tracker_rows = {}, [], []
-    if "images" in parts:
-        log(f"images: {config.images.path}, on the folds of {config.images.results}")
-        started = time.perf_counter()
-        image_rows = compare_images(config.images, seed=config.seed, log=log)
-        timings["images_seconds"] = round(time.perf_counter() - started, 1)
-        write_csv(out / "images.csv", image_rows)
-    if "trackers" in parts:
-        log(f"trackers: {config.trackers.videos}, teaching frames {config.trackers.teaching_frames}")
-        started = time.perf_counter()
-        tracker_rows = compare_trackers(config.trackers, seed=config.seed, quick=args.quick, log=log)
-        timings["trackers_seconds"] = round(time.perf_counter() - started, 1)
-        write_csv(out / "trackers.csv", tracker_rows)
-    timings["seconds"] = round(time.perf_counter() - began, 1)
-    rows = summary_rows(image_rows, tracker_rows)
-    table = markdown_table(rows)
-    write_atomic(out / "compare.md", table)
-    record = {
-        "config_file": str(args.config),
-        "config": read_config_data(args.config),
-        "ran": {
-            "parts": list(parts),
-            "quick": args.quick,
-            "sequences": sorted({r["sequence"] for r in tracker_rows}),
-            "folds": sorted({r["fold"] for r in image_rows}),
-        },
-        "rows": rows,
-        "timings": timings,
-        "versions": versions(),
-        "source_commit": source_commit(),
-    }
-    write_json(out / "compare.json", record)
-    print(table, file=report)
+    record = compare_to_folder(config, out, config_file=args.config, parts=parts, quick=args.quick, log=log)
+    print(markdown_table(record["rows"]), file=report)
     log(f"wrote {out}/ (compare.md, compare.json" + "".join(f", {p}.csv" for p in parts) + ")")
     write_json_output(args.json, record)
     return 0

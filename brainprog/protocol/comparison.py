@@ -27,6 +27,8 @@ import numpy as np
 from brainprog.errors import ConfigError
 from brainprog.paths import SHARED, expand_shared
 from brainprog.protocol.config import build_strict, read_config_data
+from brainprog.provenance import source_commit, versions
+from brainprog.records import write_json
 from brainprog.safety import MAX_RESOLUTION_SIDE, MAX_SEED, MIN_IMAGE_SIDE, check_name, write_atomic
 
 IMAGE_METHODS = ("evolved", "itti", "itti-topdown", "itti-topdown-context", "pixel-classifier", "central-ellipse")
@@ -476,3 +478,48 @@ def write_csv(path: Path, rows: list[dict]) -> Path:
     writer.writeheader()
     writer.writerows(rows)
     return write_atomic(path, text.getvalue())
+
+
+def compare_to_folder(
+    config: CompareConfig, out: Path, *, config_file: Path, parts: tuple[str, ...], quick: bool = False, log=print
+) -> dict:
+    """Run the comparison ``config`` (read from ``config_file``) into ``out``: its ``parts``, ``images``
+    and/or ``trackers``.
+
+    Writes ``images.csv`` and ``trackers.csv`` (the parts run), ``compare.md`` (one row per method)
+    and ``compare.json`` (the config, what ran, the rows, timings, versions); returns that record.
+    ``log`` is given each line of progress.
+    """
+    began = time.perf_counter()
+    timings, image_rows, tracker_rows = {}, [], []
+    if "images" in parts:
+        log(f"images: {config.images.path}, on the folds of {config.images.results}")
+        started = time.perf_counter()
+        image_rows = compare_images(config.images, seed=config.seed, log=log)
+        timings["images_seconds"] = round(time.perf_counter() - started, 1)
+        write_csv(out / "images.csv", image_rows)
+    if "trackers" in parts:
+        log(f"trackers: {config.trackers.videos}, teaching frames {config.trackers.teaching_frames}")
+        started = time.perf_counter()
+        tracker_rows = compare_trackers(config.trackers, seed=config.seed, quick=quick, log=log)
+        timings["trackers_seconds"] = round(time.perf_counter() - started, 1)
+        write_csv(out / "trackers.csv", tracker_rows)
+    timings["seconds"] = round(time.perf_counter() - began, 1)
+    rows = summary_rows(image_rows, tracker_rows)
+    write_atomic(out / "compare.md", markdown_table(rows))
+    record = {
+        "config_file": str(config_file),
+        "config": read_config_data(config_file),
+        "ran": {
+            "parts": list(parts),
+            "quick": quick,
+            "sequences": sorted({r["sequence"] for r in tracker_rows}),
+            "folds": sorted({r["fold"] for r in image_rows}),
+        },
+        "rows": rows,
+        "timings": timings,
+        "versions": versions(),
+        "source_commit": source_commit(),
+    }
+    write_json(out / "compare.json", record)
+    return record
