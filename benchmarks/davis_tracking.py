@@ -22,9 +22,10 @@ from brainprog.datasets.videos import open_video
 from brainprog.paths import shared_data_dir
 from brainprog.protocol.results import ResultsFolder
 from brainprog.tracking.detectors import load_detectors
+from brainprog.tracking.registry import BP_TRACKERS
 from brainprog.tracking.scoring import evaluate
 from brainprog.tracking.tables import TABLE_COLUMNS, markdown_table, mean_row, write_table_csv
-from brainprog.tracking.trackers import BP_TRACKERS, tracker_for
+from brainprog.tracking.trackers import tracker_for
 
 
 def fold_programs(experiment: Path) -> dict[str, Path]:

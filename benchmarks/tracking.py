@@ -30,7 +30,7 @@ from brainprog.datasets.videos import open_video  # noqa: E402
 from brainprog.paths import checkout_root, shared_data_dir  # noqa: E402
 from brainprog.tracking.detectors import PROGRAM_RESOLUTION, resolve_detector  # noqa: E402
 from brainprog.tracking.field import FieldDetector, FieldParams  # noqa: E402
-from brainprog.tracking.filters import DEFAULT_KGAIN  # noqa: E402
+from brainprog.tracking.registry import DEFAULT_KGAIN  # noqa: E402
 from brainprog.tracking.scoring import evaluate  # noqa: E402
 from brainprog.tracking.trackers import make_tracker  # noqa: E402
 

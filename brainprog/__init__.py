@@ -13,6 +13,7 @@ __version__ = "0.1.0"
 
 API = ("load_program", "detector", "detect", "score", "evolve", "teach", "track", "export")
 """The functions of :mod:`brainprog.api`, imported on first use so that ``import brainprog`` stays light."""
+__all__ = list(API)
 
 
 def __getattr__(name: str):

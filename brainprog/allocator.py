@@ -15,6 +15,8 @@ import ctypes
 import functools
 import sys
 
+__all__ = ["M_TRIM_THRESHOLD", "M_MMAP_THRESHOLD", "MMAP_THRESHOLD_BYTES", "TRIM_THRESHOLD_BYTES", "keep_freed_memory"]
+
 M_TRIM_THRESHOLD = -1
 M_MMAP_THRESHOLD = -3
 """glibc's ``mallopt`` parameters (``malloc.h``)."""

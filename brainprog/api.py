@@ -37,6 +37,8 @@ from brainprog.programs.json_form import LoadedProgram
 from brainprog.protocol.results import ResultsFolder
 from brainprog.tracking.detectors import PROGRAM_RESOLUTION, ADSDetector
 
+__all__ = ["Resolution", "load_program", "detector", "detect", "score", "evolve", "track", "teach", "export"]
+
 Resolution = tuple[int, int] | None | str
 
 

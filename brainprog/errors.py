@@ -1,5 +1,7 @@
 """The project's exceptions. The CLI turns each into one line and exit code 2."""
 
+__all__ = ["BrainprogError", "DataError", "ConfigError", "ProgramError", "RunDirError", "WorkerError", "ClusterError"]
+
 
 class BrainprogError(Exception):
     """Base class of every error brainprog reports to the user."""

@@ -6,6 +6,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+__all__ = ["Box", "box_from_mask", "centre", "mask_centroid"]
+
 Box = tuple[float, float, float, float]
 """An axis-aligned box ``(x, y, w, h)`` in pixels, ``(x, y)`` its top-left corner."""
 

@@ -17,6 +17,22 @@ import numpy as np
 
 from brainprog.geometry import Box
 
+__all__ = [
+    "PRECISION_THRESHOLDS",
+    "SUCCESS_THRESHOLDS",
+    "PRECISION_AT",
+    "BOUNDARY_TOLERANCE",
+    "f_from_counts",
+    "f_measure",
+    "region_scores",
+    "boundary_map",
+    "boundary_f",
+    "box_iou",
+    "box_mask",
+    "precision_curve",
+    "success_curve",
+]
+
 PRECISION_THRESHOLDS = np.arange(0, 51, dtype=float)
 """Centre-error thresholds (px) of the precision curve."""
 SUCCESS_THRESHOLDS = np.linspace(0.0, 1.0, 21)

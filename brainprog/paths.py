@@ -10,6 +10,19 @@ from pathlib import Path
 
 from brainprog.errors import ConfigError
 
+__all__ = [
+    "SHARED",
+    "package_dir",
+    "sample_dir",
+    "demo_config",
+    "BUILTIN_PROGRAMS",
+    "builtin_program",
+    "checkout_root",
+    "experiments_dir",
+    "shared_data_dir",
+    "expand_shared",
+]
+
 SHARED = "{shared}"
 """In a config's ``data.path``: the ``../shared/data`` folder next to a brainprog checkout."""
 

@@ -8,6 +8,8 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
+__all__ = ["PACKAGES", "processor_name", "versions", "source_commit"]
+
 PACKAGES = (
     "numpy",
     "opencv-contrib-python-headless",

@@ -11,6 +11,8 @@ from pathlib import Path
 from brainprog.errors import RunDirError
 from brainprog.safety import write_atomic
 
+__all__ = ["json_ready", "json_text", "read_json", "check_complete_csv", "write_json", "check_header", "show_value"]
+
 
 def json_ready(value):
     """``value`` with NaN and infinities as None and tuples as lists, so that it is standard JSON."""

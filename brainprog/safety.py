@@ -19,6 +19,38 @@ from pathlib import Path
 
 from brainprog.errors import BrainprogError, RunDirError
 
+__all__ = [
+    "MAX_IMAGE_SIDE",
+    "MAX_IMAGE_PIXELS",
+    "MIN_IMAGE_SIDE",
+    "MAX_RESOLUTION_SIDE",
+    "MAX_LEVELS",
+    "MAX_INIT_DEPTH",
+    "MAX_TREE_DEPTH",
+    "MAX_POPULATION",
+    "MAX_GENERATIONS",
+    "MAX_FOLDS",
+    "MAX_RUNS",
+    "MAX_SEED",
+    "MAX_CACHE_MB",
+    "MAX_TEXT_BYTES",
+    "MAX_NAME_LENGTH",
+    "check_at_least",
+    "check_at_most",
+    "check_choice",
+    "check_regular_file",
+    "read_text",
+    "read_json_document",
+    "check_name",
+    "output_folder",
+    "refuse_links",
+    "write_atomic",
+    "output_file",
+    "process_start_time",
+    "process_alive",
+    "quiet_stderr",
+]
+
 MAX_IMAGE_SIDE = 16_384
 """Widest or tallest image or mask read, from its header before decoding."""
 MAX_IMAGE_PIXELS = 40_000_000

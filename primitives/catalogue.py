@@ -7,6 +7,16 @@ The tree-kind modules (orientation, colour, shape, integration) pick from these.
 from brainprog.primitives import kernels as k
 from brainprog.primitives.registry import CONSTANT, IMAGE, declare, declare_terminal
 
+__all__ = [
+    "COLOUR_CHANNELS",
+    "OPPONENTS",
+    "APPEARANCE",
+    "PRIORS",
+    "CONSPICUITY_MAPS",
+    "ORIENTATION_DERIVATIVES",
+    "INTEGRATION_DERIVATIVES",
+]
+
 I1, I2 = (IMAGE,), (IMAGE, IMAGE)
 
 # Arithmetic, pixel by pixel. ``bounded``: the output stays inside the inputs' [-BOUND, BOUND] (see registry.Primitive).

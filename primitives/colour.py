@@ -3,6 +3,8 @@
 from brainprog.primitives.catalogue import APPEARANCE, COLOUR_CHANNELS, OPPONENTS
 from brainprog.primitives.registry import TreeKind
 
+__all__ = ["FUNCTIONS", "TERMINALS", "KIND"]
+
 FUNCTIONS = (
     "add",
     "sub",

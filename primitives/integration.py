@@ -7,6 +7,8 @@ from brainprog.primitives.catalogue import CONSPICUITY_MAPS, INTEGRATION_DERIVAT
 from brainprog.primitives.orientation import FUNCTIONS
 from brainprog.primitives.registry import TreeKind
 
+__all__ = ["TERMINALS", "KIND"]
+
 TERMINALS = tuple(CONSPICUITY_MAPS) + tuple(f"{d}_{m}" for d in INTEGRATION_DERIVATIVES for m in CONSPICUITY_MAPS)
 
 KIND = TreeKind("EFI", "saliency map SM from the conspicuity maps", FUNCTIONS, TERMINALS, tuple(PRIORS))

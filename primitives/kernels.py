@@ -10,6 +10,51 @@ import anything but NumPy and OpenCV.
 import cv2
 import numpy as np
 
+__all__ = [
+    "BOUND",
+    "EPS",
+    "EXP_LIMIT",
+    "SKELETON_MAX_ITERATIONS",
+    "STRUCTURING_ELEMENTS",
+    "finite",
+    "add",
+    "abs_add",
+    "sub",
+    "abs_sub",
+    "absolute",
+    "mul",
+    "div",
+    "square",
+    "sqrt",
+    "log2",
+    "half",
+    "exp",
+    "scaled_exp",
+    "complement",
+    "thresh",
+    "supr",
+    "round_",
+    "floor",
+    "ceil",
+    "dx",
+    "dy",
+    "dxx",
+    "dyy",
+    "dxy",
+    "gauss1",
+    "gauss2",
+    "dilate",
+    "erode",
+    "hit_or_miss",
+    "opening",
+    "closing",
+    "top_hat",
+    "bottom_hat",
+    "boundary",
+    "perim",
+    "skeleton",
+]
+
 BOUND = 1.0e6
 """Magnitude to which every primitive's output is clipped."""
 EPS = 1.0e-6

@@ -3,6 +3,8 @@
 from brainprog.primitives.catalogue import COLOUR_CHANNELS, ORIENTATION_DERIVATIVES
 from brainprog.primitives.registry import TreeKind
 
+__all__ = ["FUNCTIONS", "TERMINALS", "KIND"]
+
 FUNCTIONS = (
     "add",
     "abs_add",

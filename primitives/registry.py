@@ -9,6 +9,19 @@ import numpy as np
 
 from brainprog.primitives import kernels
 
+__all__ = [
+    "IMAGE",
+    "CONSTANT",
+    "Primitive",
+    "Terminal",
+    "PRIMITIVES",
+    "TERMINALS",
+    "declare",
+    "DERIVATIVES",
+    "declare_terminal",
+    "TreeKind",
+]
+
 IMAGE = "image"
 """Argument/return type of image-valued nodes."""
 CONSTANT = "constant"

@@ -17,6 +17,18 @@ from brainprog.ads import skeleton
 from brainprog.ads.saliency import Detection, ImageTerminals, StreamParams, detection_from_saliency
 from brainprog.primitives.kernels import finite
 
+__all__ = [
+    "GABOR_ANGLES",
+    "GABOR_KERNELS",
+    "gabor_energy",
+    "MAP_WEIGHTS",
+    "BOTTOM_UP",
+    "IttiFeatures",
+    "itti_saliency",
+    "itti_detect",
+    "itti_text",
+]
+
 GABOR_ANGLES = (0.0, 45.0, 90.0, 135.0)
 GABOR_KERNELS = tuple(
     cv2.getGaborKernel((9, 9), sigma=2.0, theta=np.deg2rad(a), lambd=5.0, gamma=1.0, psi=0.0, ktype=cv2.CV_32F)

@@ -17,6 +17,17 @@ from brainprog.primitives.catalogue import APPEARANCE, COLOUR_CHANNELS, OPPONENT
 from brainprog.records import show_value
 from brainprog.safety import MAX_LEVELS, MAX_RESOLUTION_SIDE, MIN_IMAGE_SIDE
 
+__all__ = [
+    "StreamParams",
+    "params_from_dict",
+    "is_resolution",
+    "Detection",
+    "ImageTerminals",
+    "stacked_terminal",
+    "cached_centre_prior",
+    "detection_from_saliency",
+]
+
 
 @dataclass(frozen=True)
 class StreamParams:

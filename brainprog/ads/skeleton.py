@@ -10,6 +10,30 @@ import numpy as np
 
 from brainprog.primitives.kernels import BOUND, EPS, finite
 
+__all__ = [
+    "PYRAMID_LEVELS",
+    "CENTRES",
+    "DELTAS",
+    "CM_LEVEL",
+    "PROTO_THRESHOLD",
+    "COLOUR_TERMINALS",
+    "colour_channel",
+    "colour_channels",
+    "intensity",
+    "broadly_tuned",
+    "opponents",
+    "gaussian_pyramid",
+    "level_shape",
+    "centre_prior",
+    "resize_to",
+    "itti_normalize",
+    "conspicuity",
+    "is_degenerate",
+    "proto_object",
+    "proto_region",
+    "proto_regions",
+]
+
 PYRAMID_LEVELS = 9
 CENTRES = (2, 3, 4)
 DELTAS = (3, 4)

@@ -42,6 +42,32 @@ from brainprog.errors import ProgramError
 from brainprog.records import check_header, write_json
 from brainprog.safety import read_json_document
 
+__all__ = [
+    "METHODS",
+    "SPEC_PREFIX",
+    "FORMAT",
+    "VERSION",
+    "MAX_FILE_BYTES",
+    "RIDGE",
+    "DIFF_STEP",
+    "MAX_ITERATIONS",
+    "HIDDEN_UNITS",
+    "LOG_WEIGHT_BOUND",
+    "ACTIVATIONS",
+    "roi_error",
+    "ImageFit",
+    "fit_image",
+    "context_vector",
+    "ContextNetwork",
+    "fit_context_network",
+    "TopDownWeights",
+    "fit_topdown",
+    "fit_images",
+    "save_weights",
+    "weights_from_dict",
+    "load_weights",
+]
+
 METHODS = ("itti-topdown", "itti-topdown-context")
 """The two fitted variants."""
 SPEC_PREFIX = "itti-topdown:"

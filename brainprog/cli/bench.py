@@ -15,6 +15,8 @@ from brainprog.cli.options import (
 from brainprog.cli.track import add_tracking_options, field_params
 from brainprog.tracking.registry import TRACKERS
 
+__all__ = ["DEFAULT_TRACKERS", "register", "run"]
+
 DEFAULT_TRACKERS = ("open", "closed", "kalman", "mil", "csrt", "kcf")
 """The trackers ``bench-trackers`` runs unless ``--trackers`` names others."""
 

@@ -6,6 +6,8 @@ from pathlib import Path
 
 from brainprog.cli.options import add_json, default_out, human_output, parse_out, write_json_output
 
+__all__ = ["PARTS", "register", "run"]
+
 PARTS = ("images", "trackers")
 
 

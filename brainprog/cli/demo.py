@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from brainprog.cli.options import default_out, parse_jobs, parse_out
 
+__all__ = ["DEMO_BOX", "DEMO_BUDGET", "QUICK_BUDGET", "register", "quick", "run"]
+
 DEMO_BOX = "120,70,395,320"
 """The box the demo draws around the swan on frame 0 of the sample sequence, by hand (x, y, w, h): it
 teaches from that box alone, as a tracker user starts, and scores frames 1 on."""

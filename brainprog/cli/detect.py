@@ -12,6 +12,8 @@ from brainprog.cli.options import (
     write_json_output,
 )
 
+__all__ = ["register", "run"]
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(

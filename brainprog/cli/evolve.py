@@ -18,6 +18,8 @@ from brainprog.cli.options import (
     write_json_output,
 )
 
+__all__ = ["register", "default_jobs", "cluster_config", "selected_cells", "run"]
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("evolve", help="evolve programs under the k-fold protocol of a config")

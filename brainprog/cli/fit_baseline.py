@@ -14,6 +14,8 @@ from brainprog.cli.options import (
     write_json_output,
 )
 
+__all__ = ["METHODS", "register", "run"]
+
 METHODS = ("itti-topdown", "itti-topdown-context")
 """The fitted baselines (:data:`brainprog.ads.topdown.METHODS`)."""
 

@@ -20,6 +20,8 @@ from brainprog.cli.options import (
     write_json_output,
 )
 
+__all__ = ["parse_per_frame", "register", "run"]
+
 
 def parse_per_frame(text: str) -> int:
     """argparse type: fixations per frame, 1 to 100."""

@@ -22,6 +22,8 @@ import warnings
 from brainprog import __version__
 from brainprog.errors import BrainprogError
 
+__all__ = ["VERB_MODULES", "build_parser", "Terminated", "main"]
+
 VERB_MODULES = (
     "detect",
     "score",

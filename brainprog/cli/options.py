@@ -11,6 +11,29 @@ from pathlib import Path
 from brainprog.records import json_text, write_json
 from brainprog.safety import MAX_RESOLUTION_SIDE, MAX_SEED, MIN_IMAGE_SIDE, output_file
 
+__all__ = [
+    "STDOUT",
+    "parse_resolution",
+    "parse_seed",
+    "parse_jobs",
+    "parse_numbers",
+    "parse_folds",
+    "parse_out",
+    "parse_positive",
+    "parse_unit_interval",
+    "add_program",
+    "ITTI",
+    "add_program_source",
+    "add_resolution",
+    "add_json",
+    "add_skip_bad",
+    "on_error",
+    "human_output",
+    "write_json_output",
+    "check_json_destination",
+    "default_out",
+]
+
 STDOUT = "-"
 """``--json -`` writes to standard output."""
 

@@ -13,6 +13,8 @@ from brainprog.cli.options import (
     write_json_output,
 )
 
+__all__ = ["RANKED_BY", "register", "run"]
+
 RANKED_BY = {"test_f": "test F", "train_f": "training F"}
 """How the accuracy a member is ranked by reads."""
 

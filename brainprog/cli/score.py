@@ -14,6 +14,8 @@ from brainprog.cli.options import (
     write_json_output,
 )
 
+__all__ = ["register", "run"]
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("score", help="F, precision and recall of a program on an image set")

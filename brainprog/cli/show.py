@@ -6,6 +6,8 @@ from pathlib import Path
 
 from brainprog.cli.options import ITTI, add_program_source
 
+__all__ = ["register", "run"]
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(

@@ -17,6 +17,8 @@ from brainprog.cli.options import (
 from brainprog.cli.track import add_field_options, add_model_options, field_params
 from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN
 
+__all__ = ["DEFAULT_BUDGET", "COLOUR_SPACES", "MAX_BINS", "MASK_METHODS", "OBJECTIVES", "register", "run"]
+
 DEFAULT_BUDGET = 10.0
 """Seconds of evolution ``teach`` gives both programs together (:data:`brainprog.protocol.teaching.DEFAULT_BUDGET`)."""
 COLOUR_SPACES = ("hsv", "c1c2c3")

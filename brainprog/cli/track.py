@@ -20,6 +20,16 @@ from brainprog.cli.options import (
 )
 from brainprog.tracking.registry import DEFAULT_KGAIN, TRACKERS
 
+__all__ = [
+    "add_tracking_options",
+    "add_field_options",
+    "field_params",
+    "parse_start_frame",
+    "add_model_options",
+    "register",
+    "run",
+]
+
 
 def add_tracking_options(parser: argparse.ArgumentParser) -> None:
     """The detector and filter options shared by ``track`` and ``bench-trackers``."""

@@ -20,6 +20,8 @@ from brainprog.datasets.images import ImageSet
 from brainprog.errors import ConfigError, DataError
 from brainprog.safety import write_atomic
 
+__all__ = ["CSV_COLUMNS", "assign_folds", "train_test", "write_folds_csv", "read_folds_csv", "folds_for"]
+
 CSV_COLUMNS = ("item", "group", "fold")
 
 

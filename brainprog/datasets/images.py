@@ -31,6 +31,8 @@ from brainprog.datasets.readers import (
 )
 from brainprog.errors import ConfigError, DataError
 
+__all__ = ["ImageItem", "ImageSet"]
+
 
 def _check_resolution(resolution: Sequence[int] | None) -> tuple[int, int] | None:
     if resolution is None:

@@ -21,6 +21,23 @@ import numpy as np
 from brainprog.errors import DataError
 from brainprog.safety import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, check_regular_file, quiet_stderr, write_atomic
 
+__all__ = [
+    "IMAGE_SUFFIXES",
+    "VIDEO_SUFFIXES",
+    "OTB_FRAMES",
+    "OnError",
+    "ItemError",
+    "SkippedItemWarning",
+    "ErrorPolicy",
+    "natural_key",
+    "list_images",
+    "is_sequence",
+    "find_sequences",
+    "write_png",
+    "read_rgb",
+    "read_mask",
+]
+
 os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # FFmpeg's own lines (AV_LOG_QUIET): brainprog says what is wrong
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")

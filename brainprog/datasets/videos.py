@@ -53,6 +53,22 @@ from brainprog.geometry import Box, box_from_mask, centre, mask_centroid
 from brainprog.metrics import box_mask
 from brainprog.safety import read_text
 
+__all__ = [
+    "GroundTruth",
+    "Frame",
+    "MAX_BOX_COORDINATE",
+    "read_boxes_csv",
+    "read_otb_groundtruth",
+    "read_box_file",
+    "drawn_box",
+    "box_in_frame",
+    "Annotation",
+    "VideoSource",
+    "FolderSource",
+    "FileSource",
+    "open_video",
+]
+
 
 @dataclass(frozen=True)
 class GroundTruth:

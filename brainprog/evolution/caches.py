@@ -10,6 +10,8 @@ from collections import OrderedDict
 
 import numpy as np
 
+__all__ = ["BudgetCache", "ImageMemo", "process_caches"]
+
 
 class BudgetCache:
     """Values under a byte budget; the least recently used go first, but never one used this round.

@@ -34,6 +34,19 @@ from brainprog.evolution.fitness import score_shard
 from brainprog.evolution.stacks import ImageStack, ShardStack
 from brainprog.safety import read_json_document
 
+__all__ = [
+    "WORKER_WAIT_SECONDS",
+    "TASK_RETRIES",
+    "RESUME",
+    "DASK_LOGGERS",
+    "connect",
+    "scheduler_address",
+    "describe",
+    "WorkerSlice",
+    "ClusterShards",
+    "lost",
+]
+
 WORKER_WAIT_SECONDS = 120
 """How long to wait for a first worker to join the scheduler."""
 TASK_RETRIES = 2

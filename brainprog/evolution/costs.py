@@ -36,6 +36,32 @@ from brainprog.provenance import processor_name, versions
 from brainprog.records import check_header, read_json
 from brainprog.safety import write_atomic
 
+__all__ = [
+    "FORMAT",
+    "VERSION",
+    "KEYS",
+    "TIMED_STAGES",
+    "FITTED",
+    "STAGES",
+    "DERIVATIVE_KERNELS",
+    "CONSTANT_ARGUMENT",
+    "CALIBRATION_REPEATS",
+    "CALIBRATION_PROGRAMS",
+    "CostModel",
+    "read_cost_model",
+    "write_cost_model",
+    "nodes_run",
+    "machine_record",
+    "calibrate",
+    "random_programs",
+    "measure_ms",
+    "model_error",
+    "validate",
+    "VALIDATION_PROGRAMS",
+    "calibrated_and_checked",
+    "recorded_or_calibrated",
+]
+
 FORMAT = "brainprog-cost-model"
 VERSION = 1
 KEYS = {"format", "version", "resolution", "machine", "stages", "nodes", "derivatives", "validation"}

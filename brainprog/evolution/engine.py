@@ -42,6 +42,38 @@ from brainprog.programs.trees import KIND_NAMES, Program, tree_key
 from brainprog.records import read_json
 from brainprog.safety import write_atomic
 
+__all__ = [
+    "CHECKPOINT_VERSION",
+    "STAT_COLUMNS",
+    "THRESHOLD_RANGE",
+    "THRESHOLD_SPREAD",
+    "THRESHOLD_MUTATION_SHARE",
+    "THRESHOLD_STEP",
+    "FRONT_LIMIT",
+    "SMALL_MAX_DEPTH",
+    "ITTI_SEED",
+    "Individual",
+    "Island",
+    "RunState",
+    "evaluate",
+    "offered_terminals",
+    "breed",
+    "generation_stats",
+    "seed_program",
+    "initial_programs",
+    "initial_state",
+    "sampled",
+    "settle",
+    "next_generation",
+    "update_front",
+    "migrate",
+    "stop_reason",
+    "evolve",
+    "save_checkpoint",
+    "KILL_AFTER",
+    "load_checkpoint",
+]
+
 CHECKPOINT_VERSION = 3
 """Version 3 writes each individual's scores and metrics as base64 float64 bytes (exact, and cheap to write)."""
 STAT_COLUMNS = (

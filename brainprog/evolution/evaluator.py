@@ -26,6 +26,8 @@ from brainprog.programs.json_form import program_to_dict
 from brainprog.programs.run import effective_key
 from brainprog.programs.trees import Program
 
+__all__ = ["Evaluator"]
+
 
 class Evaluator:
     """Scores programs on an image stack: per-image metrics and fitness, memoised by program.

@@ -21,6 +21,21 @@ from brainprog.primitives.catalogue import PRIORS
 from brainprog.programs.run import map_keys, saliency, terminal_identity, visual_map, visual_map_tree
 from brainprog.programs.trees import Program, evaluate_tree, terminal_names, used_maps
 
+__all__ = [
+    "WORST",
+    "NUMERIC_FAILURES",
+    "METRICS",
+    "WORST_METRICS",
+    "image_metrics",
+    "centroid_inside",
+    "image_scores",
+    "score_image",
+    "score_shard",
+    "one_opencv_thread",
+    "STACK_PIXELS",
+    "VISUAL_MAP_PIXELS",
+]
+
 WORST = 0.0
 """Fitness of a program whose map is degenerate or that fails on an image."""
 NUMERIC_FAILURES = (ValueError, ArithmeticError, cv2.error)

@@ -19,6 +19,20 @@ import numpy as np
 from deap import base, tools
 from deap.tools.emo import assignCrowdingDist
 
+__all__ = [
+    "best_of",
+    "tournament",
+    "median_absolute_deviation",
+    "lexicase",
+    "downsampled_cases",
+    "Objectives",
+    "nsga2",
+    "pareto_front",
+    "crowded_order",
+    "crowded_tournament",
+    "parent_picker",
+]
+
 
 def best_of(individuals: list):
     """The best of ``individuals``: highest fitness, then fewest nodes (lexicographic parsimony)."""

@@ -14,6 +14,8 @@ from brainprog.safety import (
     check_choice,
 )
 
+__all__ = ["GPConfig"]
+
 
 @dataclass(frozen=True)
 class GPConfig:

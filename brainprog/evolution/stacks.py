@@ -12,6 +12,8 @@ import numpy as np
 from brainprog.errors import RunDirError
 from brainprog.safety import write_atomic
 
+__all__ = ["ImageStack", "ShardStack"]
+
 
 @dataclass(frozen=True)
 class ImageStack:

@@ -13,6 +13,20 @@ from deap import gp
 
 from brainprog.programs.trees import KIND_NAMES, Constant, Image, Program, constant_node, primitive_set
 
+__all__ = [
+    "generate_tree",
+    "ramped_tree",
+    "random_program",
+    "copy_program",
+    "crossover_chromosome",
+    "crossover_subtree",
+    "mutate_tree",
+    "mutate_subtree",
+    "mutate_point",
+    "heights",
+    "size",
+]
+
 
 def _terminals(pset, type_):
     return pset.terminals.get(type_, [])

@@ -17,6 +17,8 @@ from brainprog.errors import WorkerError
 from brainprog.evolution.fitness import score_shard
 from brainprog.programs.json_form import program_from_dict
 
+__all__ = ["WorkerPool", "POOLS", "shared_pool", "drop_pool"]
+
 
 def _worker_main(connection) -> None:
     """Loop of an evaluation process: score the shards it is sent until told to stop."""

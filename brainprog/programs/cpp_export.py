@@ -21,6 +21,8 @@ from brainprog.primitives.catalogue import APPEARANCE, PRIORS
 from brainprog.programs.text_form import cm_order, meta_lines, params_line, summary_lines
 from brainprog.programs.trees import CM_OF_KIND, Program, is_constant, reads_prior, tree_text, used_maps
 
+__all__ = ["KERNELS", "CMAKE_LISTS", "program_cpp", "cmake_lists"]
+
 _IMAGE = "const cv::Mat& a"
 _PAIR = "const cv::Mat& a, const cv::Mat& b"
 

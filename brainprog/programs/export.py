@@ -28,6 +28,17 @@ from brainprog.programs.text_form import cm_order, meta_lines, params_line, prog
 from brainprog.programs.trees import CM_OF_KIND, Program, is_constant, reads_prior, terminal_names, tree_text, used_maps
 from brainprog.safety import write_atomic
 
+__all__ = [
+    "FORMATS",
+    "SUFFIXES",
+    "RUN_FORMATS",
+    "META_WIDTH",
+    "program_python",
+    "output_format",
+    "export_program",
+    "write_all_forms",
+]
+
 FORMATS = ("text", "python", "json", "cpp")
 SUFFIXES = {"text": ".txt", "python": ".py", "json": ".json", "cpp": ".cpp"}
 RUN_FORMATS = ("text", "python", "json")

@@ -16,6 +16,8 @@ from brainprog.programs.text_form import program_from_text
 from brainprog.programs.trees import Program
 from brainprog.safety import read_text, write_atomic
 
+__all__ = ["MAX_FILE_BYTES", "TEXT_SUFFIX", "RUN_PROGRAM", "load_program_file", "save_program_file"]
+
 MAX_FILE_BYTES = 4 * 1024 * 1024
 """Largest program file read (real programs are a few kilobytes)."""
 TEXT_SUFFIX = ".txt"

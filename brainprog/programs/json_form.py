@@ -22,6 +22,20 @@ from brainprog.programs.trees import KIND_NAMES, Program, constant_node, is_cons
 from brainprog.records import show_value
 from brainprog.safety import MAX_RESOLUTION_SIDE, MAX_TREE_DEPTH, MIN_IMAGE_SIDE
 
+__all__ = [
+    "FORMAT",
+    "VERSION",
+    "MAX_NESTING",
+    "MAX_CONSTANT",
+    "LoadedProgram",
+    "tree_to_nested",
+    "tree_from_nested",
+    "program_to_dict",
+    "program_from_dict",
+    "one_line",
+    "json_default",
+]
+
 FORMAT = "brainprog-program"
 VERSION = 1
 MAX_NESTING = MAX_TREE_DEPTH

@@ -16,6 +16,19 @@ from brainprog.ads.saliency import (
 from brainprog.primitives.catalogue import CONSPICUITY_MAPS, PRIORS
 from brainprog.programs.trees import CM_OF_KIND, Program, evaluate_tree, tree_key, used_maps
 
+__all__ = [
+    "KIND_OF_CM",
+    "effective_key",
+    "visual_map_tree",
+    "visual_map",
+    "map_keys",
+    "terminal_identity",
+    "IntegrationTerminals",
+    "integration_terminals",
+    "saliency",
+    "detect",
+]
+
 KIND_OF_CM = {cm: kind for kind, cm in CM_OF_KIND.items()}
 
 

@@ -17,6 +17,21 @@ from brainprog.primitives.catalogue import COLOUR_CHANNELS, CONSPICUITY_MAPS
 from brainprog.programs.json_form import tree_from_nested, tree_to_nested
 from brainprog.programs.trees import CM_OF_KIND, KIND_NAMES, Program, used_maps
 
+__all__ = [
+    "ALWAYS_NONNEGATIVE",
+    "NONNEGATIVE_IF_ARGS",
+    "NONNEGATIVE_TERMINALS",
+    "INTEGER_VALUED",
+    "EVEN_OF_ABS",
+    "IDEMPOTENT",
+    "nonnegative",
+    "Rule",
+    "RULES",
+    "Removal",
+    "Simplified",
+    "simplify",
+]
+
 ALWAYS_NONNEGATIVE = frozenset({"abs", "abs_add", "abs_sub", "square", "sqrt", "exp_k"})
 """Primitives whose output is >= 0 whatever their input."""
 NONNEGATIVE_IF_ARGS = frozenset({"add", "mul", "div", "half"})

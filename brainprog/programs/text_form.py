@@ -22,6 +22,21 @@ from brainprog.programs.json_form import MAX_NESTING, LoadedProgram, json_defaul
 from brainprog.programs.trees import CM_OF_KIND, KIND_NAMES, Program, reads_prior, used_maps
 from brainprog.records import show_value
 
+__all__ = [
+    "ADS_LABEL",
+    "RESOLUTION_LABEL",
+    "UNUSED_MARK",
+    "META_WIDTH",
+    "tree_size",
+    "cm_order",
+    "summary_lines",
+    "meta_lines",
+    "params_line",
+    "program_text",
+    "tree_from_text",
+    "program_from_text",
+]
+
 ADS_LABEL = "ADS"
 """Label of the text form's skeleton-parameter line."""
 RESOLUTION_LABEL = "RESOLUTION"

@@ -18,6 +18,24 @@ from brainprog import primitives
 from brainprog.primitives import CONSTANT, IMAGE, PRIMITIVES, TREE_KINDS, TreeKind
 from brainprog.primitives.catalogue import APPEARANCE, CONSPICUITY_MAPS, PRIORS
 
+__all__ = [
+    "Image",
+    "Constant",
+    "TYPE_TOKENS",
+    "KIND_NAMES",
+    "CM_OF_KIND",
+    "primitive_set",
+    "constant_node",
+    "is_constant",
+    "evaluate_tree",
+    "tree_text",
+    "tree_key",
+    "terminal_names",
+    "used_maps",
+    "reads_prior",
+    "Program",
+]
+
 
 class Image:
     """DEAP type token of image-valued nodes."""

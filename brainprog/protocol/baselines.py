@@ -15,6 +15,8 @@ from brainprog.evolution.fitness import centroid_inside
 from brainprog.evolution.stacks import ImageStack
 from brainprog.metrics import f_measure
 
+__all__ = ["central_ellipse", "baseline_scores"]
+
 
 def central_ellipse(shape) -> np.ndarray:
     """The sanity floor: a centred ellipse half the image's width and half its height."""

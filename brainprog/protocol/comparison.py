@@ -31,6 +31,29 @@ from brainprog.provenance import source_commit, versions
 from brainprog.records import write_json
 from brainprog.safety import MAX_RESOLUTION_SIDE, MAX_SEED, MIN_IMAGE_SIDE, check_name, write_atomic
 
+__all__ = [
+    "IMAGE_METHODS",
+    "TRACKER_METHODS",
+    "ROWS",
+    "FIXED_POINTS",
+    "GIVEN",
+    "TRACKER_KEYS",
+    "REFERENCE_LABELS",
+    "ImagePart",
+    "TrackerPart",
+    "CompareConfig",
+    "REQUIRED",
+    "load_compare_config",
+    "ADS_METHODS",
+    "compare_images",
+    "tracker_sequences",
+    "compare_trackers",
+    "summary_rows",
+    "markdown_table",
+    "write_csv",
+    "compare_to_folder",
+]
+
 IMAGE_METHODS = ("evolved", "itti", "itti-topdown", "itti-topdown-context", "pixel-classifier", "central-ellipse")
 """Methods scored on the image folds."""
 TRACKER_METHODS = (

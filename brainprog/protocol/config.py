@@ -33,6 +33,22 @@ from brainprog.safety import (
     read_text,
 )
 
+__all__ = [
+    "DataConfig",
+    "PIXEL_CLASSIFIER_PROGRAMS",
+    "ProtocolConfig",
+    "FitnessConfig",
+    "BACKENDS",
+    "SCHEDULER_SCHEMES",
+    "ClusterConfig",
+    "RunConfig",
+    "build_strict",
+    "read_config_data",
+    "load_config",
+    "config_from_dict",
+    "sweep_points",
+]
+
 
 @dataclass(frozen=True)
 class DataConfig:

@@ -46,6 +46,18 @@ from brainprog.provenance import source_commit, versions
 from brainprog.records import read_json
 from brainprog.safety import write_atomic
 
+__all__ = [
+    "made_with",
+    "COST_IMAGES",
+    "config_dataset",
+    "open_dataset",
+    "Experiment",
+    "CellStopped",
+    "METRIC_COLUMNS",
+    "scored_baselines",
+    "run_metrics",
+]
+
 
 def _recorded_config(data) -> RunConfig | None:
     """The config of an experiment record (None if it no longer builds)."""

@@ -13,6 +13,8 @@ from pathlib import Path
 from brainprog.errors import RunDirError
 from brainprog.safety import output_folder, process_alive, process_start_time
 
+__all__ = ["RunLock"]
+
 
 class RunLock:
     """An exclusive lock on a results folder (a file holding the owner's PID and start time)."""

@@ -23,6 +23,8 @@ from brainprog.protocol.experiment import config_dataset
 from brainprog.protocol.results import FINAL, ResultsFolder
 from brainprog.records import read_json
 
+__all__ = ["MEASURE_IMAGES", "MEASURE_REPEATS", "measurement_images", "evolution_resolution", "pick"]
+
 MEASURE_IMAGES = 6
 """Images, spread over the data, each member is timed on."""
 MEASURE_REPEATS = 3

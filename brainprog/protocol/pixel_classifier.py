@@ -15,6 +15,8 @@ from sklearn.ensemble import RandomForestClassifier
 
 from brainprog.evolution.stacks import ImageStack
 
+__all__ = ["PIXELS_PER_IMAGE", "FOREST", "pixel_features", "train_pixel_classifier", "pixel_classifier_masks"]
+
 PIXELS_PER_IMAGE = 500
 """Training pixels drawn per training image (half from the object where it has that many)."""
 FOREST = {"n_estimators": 20, "max_depth": 12, "min_samples_leaf": 5}

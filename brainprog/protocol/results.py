@@ -33,6 +33,18 @@ from brainprog.programs.files import RUN_PROGRAM
 from brainprog.protocol.fronts import FRONT_CSV, read_front_csv
 from brainprog.records import read_json
 
+__all__ = [
+    "FINAL",
+    "PROGRAM_FORMS",
+    "BEST",
+    "CONFIG_JSON",
+    "SUMMARY_JSON",
+    "BASELINES_JSON",
+    "RunFolder",
+    "RunRecord",
+    "ResultsFolder",
+]
+
 FINAL = "all"
 """The group name of the runs trained on every item."""
 PROGRAM_FORMS = (".json", ".txt", ".py")

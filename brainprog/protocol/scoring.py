@@ -16,6 +16,8 @@ from brainprog.evolution.fitness import image_scores
 from brainprog.metrics import f_measure
 from brainprog.tracking.detectors import ADSDetector
 
+__all__ = ["detection_scores", "detector_scores", "score_image_set"]
+
 
 def detection_scores(detection: Detection, truth: np.ndarray) -> tuple[float, float, float]:
     """(F, precision, recall) of a detection's proto-object; all 0 for a degenerate map, as in training."""

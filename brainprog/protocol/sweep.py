@@ -20,6 +20,8 @@ from brainprog.protocol.experiment import Experiment
 from brainprog.records import read_json
 from brainprog.safety import write_atomic
 
+__all__ = ["run_sweep", "sweep_row", "sweep_markdown"]
+
 
 def run_sweep(
     config: RunConfig, out: Path, *, jobs: int = 1, quiet: bool = False, resume: bool = False

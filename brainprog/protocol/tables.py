@@ -14,6 +14,16 @@ from brainprog.programs.trees import KIND_NAMES, is_constant
 from brainprog.protocol.config import PIXEL_CLASSIFIER_PROGRAMS
 from brainprog.safety import write_atomic
 
+__all__ = [
+    "usage_table",
+    "FOLD_HEADER",
+    "fold_rows",
+    "results_markdown",
+    "write_generations",
+    "metrics_markdown",
+    "baselines_markdown",
+]
+
 
 def usage_table(programs: list) -> pd.DataFrame:
     """papers/001 Fig. 9: how often each function and terminal appears in the best programs.

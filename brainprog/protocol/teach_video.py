@@ -39,6 +39,16 @@ from brainprog.tracking.attention import COMBINATIONS
 from brainprog.tracking.box_masks import DEFAULT_MASK_METHOD, MASK_METHODS
 from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN
 
+__all__ = [
+    "TeachConfig",
+    "teaching_boxes",
+    "teaching_request",
+    "warm_start",
+    "check_teaching_frames",
+    "teach_video",
+    "write_fronts",
+]
+
 
 @dataclass(frozen=True)
 class TeachConfig:

@@ -57,6 +57,19 @@ from brainprog.tracking.attention import (
 from brainprog.tracking.box_masks import DEFAULT_MASK_METHOD, estimate_mask
 from brainprog.tracking.references import gaze_offset
 
+__all__ = [
+    "DEFAULT_RESOLUTION",
+    "DEFAULT_SPACE",
+    "DEFAULT_BUDGET",
+    "TeachingFrames",
+    "parse_frames",
+    "read_teaching_frames",
+    "frames_after",
+    "teach",
+    "front_members",
+    "score_front",
+]
+
 DEFAULT_RESOLUTION = (214, 120)
 """Teaching and tracking resolution (a quarter of DAVIS's 854x480 a side)."""
 DEFAULT_SPACE = "hsv"

@@ -11,6 +11,8 @@ from pathlib import Path
 from brainprog.errors import DataError
 from brainprog.safety import output_folder, refuse_links
 
+__all__ = ["KINDS", "folder_kind", "write_report"]
+
 KINDS = ("evolution", "model", "track", "bench")
 
 

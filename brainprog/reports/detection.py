@@ -24,6 +24,8 @@ from brainprog.protocol.results import ResultsFolder, RunRecord
 from brainprog.protocol.scoring import detection_scores
 from brainprog.tracking.detectors import resolve_detector
 
+__all__ = ["PROTO_RGB", "TRUTH_RGB", "Example", "test_examples", "example_figure"]
+
 PROTO_RGB = (1.0, 0.85, 0.0)
 TRUTH_RGB = (0.0, 0.75, 0.0)
 

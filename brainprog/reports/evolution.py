@@ -21,6 +21,8 @@ from brainprog.reports.detection import example_figure, test_examples
 from brainprog.reports.pages import Page
 from brainprog.tracking.plots import save_figure
 
+__all__ = ["evolution_page"]
+
 
 def _generations(records: list[RunRecord]) -> pd.DataFrame:
     tables = []

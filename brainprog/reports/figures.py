@@ -16,6 +16,18 @@ from matplotlib.ticker import MaxNLocator
 
 from brainprog.programs.trees import KIND_NAMES
 
+__all__ = [
+    "KIND_COLOURS",
+    "ROLE_COLOURS",
+    "fitness_figure",
+    "diversity_figure",
+    "complexity_figure",
+    "USAGE_TOP",
+    "usage_figure",
+    "test_f_figure",
+    "front_figure",
+]
+
 KIND_COLOURS = {"EVO_O": "tab:blue", "EVO_C": "tab:orange", "EVO_S": "tab:green", "EFI": "tab:purple"}
 ROLE_COLOURS = {"function": "tab:blue", "terminal": "tab:orange"}
 

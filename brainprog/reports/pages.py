@@ -14,6 +14,8 @@ from pathlib import Path
 
 from brainprog.safety import write_atomic
 
+__all__ = ["STYLE", "SCRIPT", "Page"]
+
 STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; padding: 0 1em; color: #222; }
 h1 { border-bottom: 2px solid #444; } h2 { border-bottom: 1px solid #ccc; margin-top: 2em; }

@@ -28,6 +28,8 @@ from brainprog.tracking.plots import precision_figure, save_figure, success_figu
 from brainprog.tracking.runner import PLOTS, draw_track_plots
 from brainprog.tracking.tables import BENCH_RUNS, COLUMN_LABELS, PIXEL_COLUMNS, TABLE_COLUMNS, fmt, looks_at_frames
 
+__all__ = ["CODEC_NAMES", "DIGITS", "STATISTICS_HEADER", "TAUGHT_PROGRAMS", "track_page", "bench_page"]
+
 CODEC_NAMES = {"avc1": "H.264", "h264": "H.264", "vp80": "VP8", "vp90": "VP9", "mp4v": "MPEG-4 Part 2"}
 
 

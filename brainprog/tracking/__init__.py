@@ -1,1 +1,22 @@
 """Trackers: detectors, trackers, and their scoring on videos."""
+
+__all__ = [
+    "appearance",
+    "attention",
+    "bench",
+    "box_masks",
+    "detectors",
+    "field",
+    "filters",
+    "fixations",
+    "outputs",
+    "plots",
+    "reacquisition",
+    "references",
+    "registry",
+    "rendering",
+    "runner",
+    "scoring",
+    "tables",
+    "trackers",
+]

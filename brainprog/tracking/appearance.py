@@ -32,6 +32,24 @@ from brainprog.errors import DataError
 from brainprog.records import check_header
 from brainprog.safety import read_json_document, write_atomic
 
+__all__ = [
+    "FORMAT",
+    "VERSION",
+    "COLOUR_SPACES",
+    "DEFAULT_SPACE",
+    "DEFAULT_BINS",
+    "DEFAULT_RATE",
+    "DEFAULT_DARK",
+    "MAX_BINS",
+    "MAX_FILE_BYTES",
+    "quantise",
+    "AppearanceModel",
+    "histogram_size",
+    "model_from_dict",
+    "load_appearance",
+    "save_appearance",
+]
+
 FORMAT = "brainprog-appearance"
 VERSION = 1
 COLOUR_SPACES = ("c1c2c3", "hsv")

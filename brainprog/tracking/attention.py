@@ -56,6 +56,27 @@ from brainprog.tracking.appearance import AppearanceModel, model_from_dict
 from brainprog.tracking.detectors import Measurement
 from brainprog.tracking.field import FieldParams, NeuralField
 
+__all__ = [
+    "COMBINATIONS",
+    "MODEL_FORMAT",
+    "MODEL_VERSION",
+    "MAX_MODEL_BYTES",
+    "Combination",
+    "Gate",
+    "GAZE_POINTS",
+    "Localisation",
+    "normalised",
+    "energy",
+    "TaughtModel",
+    "model_from_document",
+    "model_path",
+    "load_model",
+    "save_model",
+    "box_offset",
+    "Attention",
+    "with_settings",
+]
+
 COMBINATIONS = {
     "bu": "the bottom-up program's |SM| alone",
     "td": "the appearance back-projection alone",

@@ -18,6 +18,16 @@ import numpy as np
 
 from brainprog.geometry import Box
 
+__all__ = [
+    "MASK_METHODS",
+    "DEFAULT_MASK_METHOD",
+    "GRABCUT_ITERATIONS",
+    "GRABCUT_SIDE",
+    "RING",
+    "MIN_SHARE",
+    "estimate_mask",
+]
+
 MASK_METHODS = {
     "grabcut": "GrabCut seeded by the box (a ring around it as background), its largest component",
     "ellipse": "the ellipse inscribed in the box",

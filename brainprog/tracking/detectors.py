@@ -27,6 +27,18 @@ from brainprog.programs.json_form import LoadedProgram
 from brainprog.programs.run import detect
 from brainprog.programs.trees import Program
 
+__all__ = [
+    "Detector",
+    "ADSDetector",
+    "PROGRAM_RESOLUTION",
+    "load_program_source",
+    "resolve_detector",
+    "Measurement",
+    "measure",
+    "measure_detection",
+    "load_detectors",
+]
+
 
 class Detector(Protocol):
     """Anything with ``detect(rgb) -> Detection`` (rgb: H x W x 3 uint8; the proto-object and

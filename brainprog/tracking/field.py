@@ -28,6 +28,8 @@ import numpy as np
 
 from brainprog.ads.saliency import Detection, detection_from_saliency
 
+__all__ = ["FieldParams", "firing_rate", "NeuralField", "FieldDetector"]
+
 
 @dataclass(frozen=True)
 class FieldParams:

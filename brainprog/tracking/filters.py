@@ -20,6 +20,8 @@ import numpy as np
 
 from brainprog.tracking.registry import DEFAULT_K0, DEFAULT_KGAIN
 
+__all__ = ["Point", "PositionFilter", "OpenLoop", "ClosedLoop", "Kalman"]
+
 Point = tuple[float, float]
 
 

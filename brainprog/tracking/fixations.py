@@ -25,6 +25,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+__all__ = [
+    "IORParams",
+    "IORMap",
+    "lookup",
+    "fixation_probability",
+    "Fixation",
+    "next_fixation",
+    "scanpath",
+    "keypoint_priority",
+    "select_keypoints",
+]
+
 
 @dataclass(frozen=True)
 class IORParams:

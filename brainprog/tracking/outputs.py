@@ -26,6 +26,26 @@ from brainprog.safety import read_json_document, read_text, write_atomic
 from brainprog.tracking.scoring import FrameScore
 from brainprog.tracking.tables import TABLE_COLUMNS
 
+__all__ = [
+    "CSV_COLUMNS",
+    "FIRST_SCORER_COLUMNS",
+    "FIRST_SCORER_KEYS",
+    "write_frames_csv",
+    "FIXATION_COLUMNS",
+    "write_fixations_csv",
+    "MAX_TABLE_BYTES",
+    "TEXT_COLUMNS",
+    "read_frames_csv",
+    "NUMBER_KEYS",
+    "LIST_KEYS",
+    "NESTED_KEYS",
+    "check_summary_numbers",
+    "read_summary",
+    "upgraded_summary",
+    "REFERENCES_JSON",
+    "read_references",
+]
+
 CSV_COLUMNS = (
     "index",
     "scored",

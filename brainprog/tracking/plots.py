@@ -19,6 +19,18 @@ from matplotlib.figure import Figure
 from brainprog.metrics import PRECISION_AT, PRECISION_THRESHOLDS, SUCCESS_THRESHOLDS
 from brainprog.safety import write_atomic
 
+__all__ = [
+    "TRUTH_COLOUR",
+    "ESTIMATE_COLOUR",
+    "LINE_STYLES",
+    "save_figure",
+    "trajectory_figure",
+    "errors_figure",
+    "mean_curve",
+    "precision_figure",
+    "success_figure",
+]
+
 TRUTH_COLOUR = "tab:green"
 ESTIMATE_COLOUR = "tab:red"
 LINE_STYLES = ("-", "--", "-.", ":")

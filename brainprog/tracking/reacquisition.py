@@ -23,6 +23,8 @@ from brainprog.ads.saliency import Detection
 from brainprog.tracking.detectors import Detector, Measurement, measure_detection
 from brainprog.tracking.fixations import IORMap, next_fixation
 
+__all__ = ["Reacquisition", "Reacquirer"]
+
 
 @dataclass(frozen=True)
 class Reacquisition:

@@ -22,6 +22,8 @@ from brainprog.errors import DataError
 from brainprog.geometry import Box, box_from_mask, centre, mask_centroid
 from brainprog.tracking.trackers import ORACLES, FixedBoxTracker, Tracker, TruthTracker, make_tracker
 
+__all__ = ["DEFAULT_OPENCV", "FLOORS", "start_box", "reference_trackers", "gaze_offset"]
+
 DEFAULT_OPENCV = ("csrt", "kcf", "mil")
 """The OpenCV trackers a comparison runs unless told otherwise (the slower legacy ones on request)."""
 FLOORS = ("frozen box", "frame centre")

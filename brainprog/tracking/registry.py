@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+__all__ = ["DEFAULT_KGAIN", "DEFAULT_K0", "TrackerEntry", "TRACKERS", "BP_TRACKERS"]
+
 DEFAULT_KGAIN = 0.5
 """Default kGain of papers/001 Eq. 13. As t grows kW_t tends to kGain, so the closed loop
 becomes exponential smoothing with weight kGain on each new centroid: 0.5 cuts white

@@ -19,6 +19,28 @@ from brainprog.datasets.readers import write_png
 from brainprog.datasets.videos import Frame
 from brainprog.tracking.trackers import TrackStep
 
+__all__ = [
+    "TRUTH",
+    "ESTIMATE",
+    "PROTO_OBJECT",
+    "PEAK",
+    "TRACKING_LEGEND",
+    "FIXATION",
+    "SCANPATH",
+    "FIXATION_LEGEND",
+    "BROWSER_CODECS",
+    "browser_codec",
+    "legend_band",
+    "with_legend",
+    "to_png",
+    "outline",
+    "overlay",
+    "annotate",
+    "OverlayVideo",
+    "draw_fixations",
+    "AnnotatedVideo",
+]
+
 TRUTH = (0, 200, 0)
 ESTIMATE = (0, 0, 255)
 PROTO_OBJECT = (0, 230, 255)

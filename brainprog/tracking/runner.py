@@ -32,6 +32,16 @@ from brainprog.tracking.rendering import (
 from brainprog.tracking.scoring import FrameScore, evaluate, inside
 from brainprog.tracking.trackers import Tracker
 
+__all__ = [
+    "STAGING_OWNER",
+    "PLOTS",
+    "output_files",
+    "check_start_frame",
+    "draw_track_plots",
+    "track_to_folder",
+    "fixations_to_folder",
+]
+
 STAGING_OWNER = ".owner"
 """The file in a staging folder ``OUT/.partial-PID`` naming the run that made it (its PID and start time)."""
 

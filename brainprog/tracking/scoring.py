@@ -60,6 +60,20 @@ from brainprog.metrics import (
 )
 from brainprog.tracking.trackers import Tracker, TrackStep, track
 
+__all__ = [
+    "NAN",
+    "FrameScore",
+    "inside",
+    "gaze_scores",
+    "score_frame",
+    "trajectory_stats",
+    "line_fit",
+    "SCORER",
+    "summarize",
+    "offset_gaze",
+    "evaluate",
+]
+
 if TYPE_CHECKING:
     from brainprog.tracking.rendering import AnnotatedVideo
 

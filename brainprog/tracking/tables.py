@@ -5,6 +5,22 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+__all__ = [
+    "TABLE_COLUMNS",
+    "COLUMN_LABELS",
+    "OFFSET_KEYS",
+    "PIXEL_COLUMNS",
+    "BENCH_RUNS",
+    "fmt",
+    "format_summary",
+    "looks_at_frames",
+    "reference_line",
+    "safe_name",
+    "write_table_csv",
+    "mean_row",
+    "markdown_table",
+]
+
 TABLE_COLUMNS = (
     "otb_precision_20px",
     "otb_success_auc",

@@ -43,6 +43,22 @@ from brainprog.tracking.filters import ClosedLoop, Kalman, OpenLoop, PositionFil
 from brainprog.tracking.reacquisition import Reacquirer, Reacquisition
 from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN, TRACKERS
 
+__all__ = [
+    "Estimate",
+    "TrackStep",
+    "Tracker",
+    "track",
+    "BPTracker",
+    "FixedBoxTracker",
+    "ORACLES",
+    "TruthTracker",
+    "OPENCV_TRACKERS",
+    "OpenCVTracker",
+    "make_tracker",
+    "tracker_for",
+    "chosen_tracker",
+]
+
 
 @dataclass(frozen=True)
 class Estimate:
