@@ -53,6 +53,7 @@ def run(args) -> int:
     from brainprog.paths import demo_config, sample_dir
     from brainprog.protocol.config import load_config
     from brainprog.protocol.experiment import Experiment
+    from brainprog.protocol.results import RunFolder
     from brainprog.records import read_json
 
     config = load_config(demo_config())
@@ -70,11 +71,12 @@ def run(args) -> int:
     if experiment.folder.experiment_json.exists():
         print(f"(continuing, or showing again, the demo in {out}; delete that folder to run it afresh)")
     experiment.run(resume=True)
-    print("\n" + (out / "results.md").read_text().split("\n\n")[0])
+    print("\n" + experiment.folder.results_md.read_text().split("\n\n")[0])
     best = experiment.folder.best_run()
     baselines = read_json(experiment.folder.baselines_json(best.group), what="baselines record")
     print(f"\nbest program (fold {best.group}, run {best.run}):")
-    print((best.folder / "best.txt").read_text())
+    forms = RunFolder(best.folder).best
+    print(forms.with_suffix(".txt").read_text())
     print(
         f"its test F on its held-out fold:  evolved {best.summary['test_f']:.3f}   Itti-Koch "
         f"{baselines['itti_test_f']:.3f}   central ellipse {baselines['ellipse_test_f']:.3f}"
@@ -86,7 +88,7 @@ def run(args) -> int:
         (".py", "standalone numpy/OpenCV module"),
         (".json", "program file (loaded back by brainprog)"),
     ):
-        print(f"  {best.folder / ('best' + suffix)}   {what}")
+        print(f"  {forms.with_suffix(suffix)}   {what}")
 
     video = sample_dir() / "davis2016-blackswan"
     count = len(list((video / "frames").iterdir()))
