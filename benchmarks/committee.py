@@ -1,6 +1,6 @@
 """A committee of one fold's evolved programs, scored honestly on that fold's test images.
 
-For each fold of ``results/horse_5fold`` (its ``folds.csv``), the fold's runs (they share its
+For each fold of ``results/horse_5fold_prior`` (its ``folds.csv``), the fold's runs (they share its
 training images; none saw its test images) are ranked by training F; the committee of the k best
 averages their max-normalised |SM| per test image (at the maps' own size: the runs share the
 stream's settings), then takes the proto-object as the stream does,
@@ -55,7 +55,7 @@ def _normalised_maps(program, params, images) -> np.ndarray:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--results", type=Path, default=checkout_root() / "results" / "horse_5fold")
+    parser.add_argument("--results", type=Path, default=checkout_root() / "results" / "horse_5fold_prior")
     parser.add_argument("--images", type=Path, default=checkout_root().parent / "shared/data/images/weizmann_horse")
     args = parser.parse_args(argv)
     folds = {row["item"]: int(row["fold"]) for row in csv.DictReader((args.results / "folds.csv").open())}

@@ -3,7 +3,7 @@
     python benchmarks/cpp_export.py [--repeat N] [--frames DIR] [--out FILE.json]
 
 The same programs (table7, run at the frame's size, and the handed-on horse program
-results/horse_5fold/best.json, run at its 160x120) on the same frames (default: the sample's 25
+results/horse_5fold_prior/best.json, run at its 160x120) on the same frames (default: the sample's 25
 DAVIS blackswan frames, 854x480), one OpenCV thread each (``cv2.setNumThreads(1)``,
 ``OPENCV_FOR_THREADS_NUM=1``). A pass times the detection of every frame, decoded beforehand;
 the three are measured in turn within each pass, and each gets its fastest pass. The C++ program is
@@ -36,7 +36,7 @@ from brainprog.datasets.readers import read_rgb  # noqa: E402
 from brainprog.programs.export import export_program  # noqa: E402
 from brainprog.tracking.detectors import load_program_source, resolve_detector  # noqa: E402
 
-PROGRAMS = {"table7": "table7", "horse_5fold best": str(ROOT / "results" / "horse_5fold" / "best.json")}
+PROGRAMS = {"table7": "table7", "horse_5fold best": str(ROOT / "results" / "horse_5fold_prior" / "best.json")}
 
 
 def build_cpp(loaded, folder: Path) -> Path:

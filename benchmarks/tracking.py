@@ -4,7 +4,7 @@
     python benchmarks/tracking.py [--program P] [--reacquire] [--field] [--sequences a b ...]
 
 The program defaults to ``results/davis_frames/best.json`` if it exists, else
-``results/horse_5fold/best.json``, else the Itti-Koch baseline (``itti``). The time per frame
+``results/horse_5fold_prior/best.json``, else the Itti-Koch baseline (``itti``). The time per frame
 is split into the detector (the ADS) and the rest of the tracker (with ``--field``, the neural
 field and the proto-object spread on its output are in the rest); decoding the JPEG frames is
 timed apart and not counted in the tracker's fps. On a shared machine the tracker's CPU time per
@@ -39,7 +39,7 @@ QUICK_SEQUENCE = "davis2016-blackswan"
 
 def default_program() -> str:
     """The best checked-in program, or ``itti`` when there is none."""
-    for candidate in ("davis_frames", "horse_5fold"):
+    for candidate in ("davis_frames", "horse_5fold_prior"):
         path = checkout_root() / "results" / candidate / "best.json"
         if path.is_file():
             return str(path)

@@ -42,6 +42,7 @@ __all__ = [
     "read_text",
     "read_json_document",
     "check_name",
+    "plain_name",
     "output_folder",
     "refuse_links",
     "write_atomic",
@@ -155,6 +156,12 @@ def check_name(name: str, *, key: str = "name") -> str:
             f"no '/' or '\\', not starting with '.'), got {name!r}"
         )
     return name
+
+
+def plain_name(label: str) -> str:
+    """``label`` as a file name no shell needs quoted: letters, digits, ``-+._`` (``oracle: truth box`` ->
+    ``oracle_truth_box``, ``fitness.peak_weight=0.5`` -> ``fitness.peak_weight_0.5``)."""
+    return "_".join("".join(c if c.isascii() and c.isalnum() or c in "-+." else " " for c in label).split())
 
 
 def output_folder(path: Path, *, option: str = "--out") -> Path:

@@ -96,7 +96,7 @@ def test_the_checked_in_comparison_agrees_with_its_record_and_with_horse_5fold()
     assert (root / "compare.md").read_text() == markdown_table(record["rows"])
     with (root / "images.csv").open() as handle:
         evolved = {int(r["fold"]): float(r["mean_f"]) for r in csv.DictReader(handle) if r["method"] == "evolved"}
-    best = ResultsFolder(checkout_root() / "results" / "horse_5fold").best_per_fold()
+    best = ResultsFolder(checkout_root() / "results" / "horse_5fold_prior").best_per_fold()
     assert evolved == {fold: run.summary["test_f"] for fold, run in best.items()}
 
 

@@ -28,7 +28,7 @@ from brainprog.programs.files import load_program_file
 from brainprog.tracking.detectors import ADSDetector, resolve_detector
 
 TABLE7 = paths.builtin_program("table7")
-HORSE = paths.checkout_root() / "results" / "horse_5fold" / "best.json"
+HORSE = paths.checkout_root() / "results" / "horse_5fold_prior" / "best.json"
 KERNEL_TREES = {
     "EVO_O": ["supr", "Dxx_Ir", ["sub", "Dyy_Ig", ["add", "Dxy_Ib", ["add", "G1_Iv", "G2_Is"]]]],
     "EVO_C": ["abs_add", ["complement", ["exp", "Ir"]], ["abs_sub", ["square", "byopon"], ["log2", "Ih"]]],

@@ -318,7 +318,7 @@ def test_a_sweep_runs_each_point_and_compares_them(tmp_path, sample_dir):
     assert done.returncode == 0, done.stderr
     table = pd.read_csv(out / "sweep.csv")
     assert list(table.point) == ["default", "ads.cm_level=3"]
-    assert json.loads((out / "ads.cm_level=3" / "experiment.json").read_text())["config"]["ads"]["cm_level"] == 3
+    assert json.loads((out / "ads.cm_level_3" / "experiment.json").read_text())["config"]["ads"]["cm_level"] == 3
     assert "Δ test F" in (out / "sweep.md").read_text()
     config.write_text(text + '\n[sweep]\n"ads.cm_level" = [30]\n')
     bad = subprocess.run(_evolve_cmd(config, tmp_path / "bad"), capture_output=True, text=True)

@@ -3,7 +3,8 @@
 Layout::
 
     OUT/default/               the config as given (the sweep removed)
-    OUT/<key>=<value>/         one results folder per listed value (e.g. ads.cm_level=3)
+    OUT/<key>_<value>/         one results folder per listed value (e.g. ads.cm_level_3 for the point
+                               ads.cm_level=3: its label as a plain name, :func:`~brainprog.safety.plain_name`)
     OUT/sweep.csv, sweep.md    per point: test F mean and sigma over all runs, peak/centroid inside, wall time
 """
 
@@ -18,7 +19,7 @@ import pandas as pd
 from brainprog.protocol.config import RunConfig, sweep_points
 from brainprog.protocol.experiment import Experiment
 from brainprog.records import read_json
-from brainprog.safety import write_atomic
+from brainprog.safety import plain_name, write_atomic
 
 __all__ = ["run_sweep", "sweep_row", "sweep_markdown"]
 
@@ -32,7 +33,7 @@ def run_sweep(
     points = [("default", dataclasses.replace(config, sweep={}))] + sweep_points(config)
     rows = []
     for label, variant in points:
-        folder = Path(out) / label
+        folder = Path(out) / plain_name(label)
         Experiment(variant, folder, jobs=jobs, quiet=quiet).run(resume=resume and (folder / "experiment.json").exists())
         rows.append(sweep_row(label, folder))
     table = pd.DataFrame(rows)

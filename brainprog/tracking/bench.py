@@ -16,7 +16,7 @@ from typing import TextIO
 
 from brainprog.datasets.videos import VideoSource
 from brainprog.records import write_json
-from brainprog.safety import write_atomic
+from brainprog.safety import plain_name, write_atomic
 from brainprog.tracking.detectors import Detector
 from brainprog.tracking.field import FieldParams
 from brainprog.tracking.references import reference_trackers
@@ -28,7 +28,6 @@ from brainprog.tracking.tables import (
     markdown_table,
     mean_row,
     reference_line,
-    safe_name,
     write_table_csv,
 )
 from brainprog.tracking.trackers import tracker_for
@@ -91,7 +90,7 @@ def bench_to_folder(
         for name, tracker in runs:
             _, summary = evaluate(tracker, source, start_frame=start_frame)
             summary = {"sequence": source.name, "tracker": name, "size": list(source.size), **summary}
-            write_json(out / BENCH_RUNS / source.name / safe_name(name) / "summary.json", summary)
+            write_json(out / BENCH_RUNS / source.name / plain_name(name) / "summary.json", summary)
             row = {"sequence": source.name, "tracker": name, **{key: summary[key] for key in TABLE_COLUMNS}}
             rows.append(row if looks_at_frames(summary) else {**row, "fps": None})
             names += [name] if name not in names else []

@@ -15,7 +15,6 @@ __all__ = [
     "format_summary",
     "looks_at_frames",
     "reference_line",
-    "safe_name",
     "write_table_csv",
     "mean_row",
     "markdown_table",
@@ -111,11 +110,6 @@ def reference_line(label: str, summary: dict, *, width: int = 30) -> str:
         f"  inside {fmt(summary['inside_rate'])} centroid P@20 {fmt(summary['centroid_precision_20px'])}"
         f"{offset}  lost {summary['lost_frames']}  fps {fps}"
     )
-
-
-def safe_name(label: str) -> str:
-    """A tracker's label as a folder name that needs no quoting (``oracle: truth box`` -> ``oracle_truth_box``)."""
-    return "_".join("".join(c if c.isalnum() or c in "-+." else " " for c in label).split())
 
 
 def write_table_csv(path: Path, rows: list[dict]) -> None:

@@ -134,7 +134,7 @@ def _tracking_cells(label: str, row: dict) -> list[str]:
 
 
 ROLES = {
-    "horse_5fold": "**the current program** (centre prior in the EFI)",
+    "horse_5fold_prior": "**the current program** (centre prior in the EFI)",
     "horse_5fold_long": "the best without the centre prior",
     "horse_5fold_pareto": "two objectives: F and ms per frame",
 }
