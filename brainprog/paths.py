@@ -15,6 +15,8 @@ __all__ = [
     "package_dir",
     "sample_dir",
     "demo_config",
+    "annotations_dir",
+    "demo_box_file",
     "BUILTIN_PROGRAMS",
     "builtin_program",
     "checkout_root",
@@ -50,6 +52,18 @@ BUILTIN_PROGRAMS = {"table7": "table7_dinosaur.json"}
 def builtin_program(name: str) -> Path:
     """The file of a built-in program (see :data:`BUILTIN_PROGRAMS`)."""
     return sample_dir() / BUILTIN_PROGRAMS[name]
+
+
+def annotations_dir() -> Path:
+    """The annotations that define the protocols: the checkout's ``data/annotations/`` (installed with the
+    package as ``brainprog/annotations``): split files of the folds, box files of videos."""
+    root = checkout_root()
+    return package_dir() / "annotations" if root is None else root / "data" / "annotations"
+
+
+def demo_box_file() -> Path:
+    """The box ``brainprog demo`` draws around the swan on frame 0 of the sample sequence."""
+    return annotations_dir() / "boxes" / "blackswan.csv"
 
 
 def checkout_root() -> Path | None:

@@ -1,5 +1,6 @@
 """Deterministic, balanced, grouped k-fold splits and their CSV files."""
 
+import re
 from collections import Counter
 
 import cv2
@@ -10,11 +11,17 @@ from brainprog.datasets.folds import (
     assign_folds,
     folds_for,
     read_folds_csv,
+    read_split_file,
+    split_folds,
     train_test,
     write_folds_csv,
+    write_split_file,
 )
 from brainprog.datasets.images import ImageSet
 from brainprog.errors import ConfigError, DataError
+from brainprog.paths import checkout_root
+from brainprog.protocol.config import load_config, read_config_data
+from brainprog.protocol.experiment import open_dataset
 
 KEYS = [f"item{i:02d}" for i in range(23)]
 # Groups of uneven size, like video sequences of different lengths.
@@ -169,3 +176,92 @@ def test_shared_davis_folds_keep_sequences_together(shared_data):
     assert all(len(folds) == 1 for folds in folds_of_seq.values())
     sizes = Counter(mapping.values())
     assert max(sizes.values()) - min(sizes.values()) < 104  # below the largest sequence
+
+
+# --- split files: the fold of each group, given instead of the seed ---------------------------------
+
+
+def test_a_split_file_round_trips_and_gives_the_items_their_groups_fold(tmp_path):
+    image_set = make_set(tmp_path / "set")
+    seeded = assign_folds(image_set.stems, k=3, seed=5, groups=image_set.groups)
+    path = write_split_file(tmp_path / "split.csv", seeded, image_set.groups)
+    assert path.read_text().splitlines()[0] == "group,fold"
+    assert split_folds(image_set, path, k=3) == seeded
+    assert folds_for(image_set, k=3, seed=0, path=tmp_path / "out" / "folds.csv", split=path) == seeded
+    assert read_folds_csv(tmp_path / "out" / "folds.csv")[0] == seeded
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("item,fold\ns0,0\n", "expected the header group,fold"),
+        ("group,fold\ns0,0,1\n", "line 2 has 3 fields"),
+        ("group,fold\ns0,x\n", "line 2: fold 'x' is not a non-negative integer"),
+        ("group,fold\ns0,0\ns0,1\n", "line 3: group 's0' appears twice"),
+        ("group,fold\n", "split file has no rows"),
+        ("group,fold\ns0,0\ns1,1\n", "no fold for 4 of the groups"),
+        ("group,fold\n" + "".join(f"s{i},{i % 3}\n" for i in range(7)), "1 groups that"),
+        ("group,fold\n" + "".join(f"s{i},{i % 2}\n" for i in range(6)), "folds [0, 1], but data.folds = 3"),
+    ],
+)
+def test_a_split_file_that_does_not_fit_the_data_is_one_line(tmp_path, text, needle):
+    (tmp_path / "split.csv").write_text(text)
+    with pytest.raises(DataError, match=re.escape(needle)) as caught:
+        split_folds(make_set(tmp_path / "set"), tmp_path / "split.csv", k=3)
+    assert str(tmp_path / "split.csv") in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_a_folder_holding_another_split_is_refused(tmp_path):
+    image_set = make_set(tmp_path / "set")
+    folds_for(image_set, k=3, seed=0, path=tmp_path / "folds.csv")
+    other = assign_folds(image_set.stems, k=3, seed=9, groups=image_set.groups)
+    split = write_split_file(tmp_path / "split.csv", other, image_set.groups)
+    assert other != read_folds_csv(tmp_path / "folds.csv")[0]
+    with pytest.raises(DataError, match="holds another split than"):
+        folds_for(image_set, k=3, seed=0, path=tmp_path / "folds.csv", split=split)
+
+
+def _configs_with_a_split():
+    for path in sorted((checkout_root() / "experiments").glob("*.toml")):
+        if "folds_file" in read_config_data(path).get("data", {}):
+            yield path
+
+
+def test_every_protocol_with_checked_in_results_names_its_split():
+    named = {path.stem for path in _configs_with_a_split()}
+    assert {p.parent.name for p in (checkout_root() / "results").glob("*/folds.csv")} - {"kartezio"} <= named
+    assert {p.parent.parent.name for p in (checkout_root() / "results").glob("*/default/folds.csv")} <= named
+
+
+@pytest.mark.parametrize("config", list(_configs_with_a_split()), ids=lambda p: p.stem)
+def test_a_split_file_gives_the_checked_in_folds_bit_for_bit(config):
+    """The folds a config's split file gives are the folds its checked-in results were made on."""
+    split = read_split_file(load_config(config).data.resolved_folds_file())
+    results = checkout_root() / "results" / config.stem
+    for recorded in sorted(results.glob("folds.csv")) + sorted(results.glob("*/folds.csv")):
+        mapping, groups = read_folds_csv(recorded)
+        assert set(split) == set(groups.values())
+        assert {item: split[groups[item]] for item in mapping} == mapping, recorded
+
+
+@pytest.mark.parametrize("config", list(_configs_with_a_split()), ids=lambda p: p.stem)
+def test_a_split_file_is_the_seeded_split_it_replaces(config, shared_data):
+    """Loading the split file gives the very folds the config's seed gives, on the data itself."""
+    run_config = load_config(config)
+    dataset = open_dataset(run_config)
+    seeded = assign_folds(dataset.stems, k=run_config.data.folds, seed=run_config.data.fold_seed, groups=dataset.groups)
+    assert split_folds(dataset, run_config.data.resolved_folds_file(), k=run_config.data.folds) == seeded
+
+
+def test_evolve_with_a_split_of_other_data_is_one_line_and_writes_no_file(
+    tmp_path, sample_dir, run_cli, expect_one_line
+):
+    config = tmp_path / "c.toml"
+    split = checkout_root() / "data" / "annotations" / "folds" / "davis_frames.csv"
+    config.write_text(
+        f'name = "c"\nseed = 1\n[data]\npath = "{sample_dir / "weizmann_horse"}"\nfolds_file = "{split}"\n'
+    )
+    expect_one_line(
+        run_cli("evolve", config, "--out", tmp_path / "out", "--quiet"), str(split), "this split is for other data"
+    )
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())  # as with too many folds

@@ -4,11 +4,8 @@ from __future__ import annotations
 
 from brainprog.cli.options import default_out, parse_jobs, parse_out
 
-__all__ = ["DEMO_BOX", "DEMO_BUDGET", "QUICK_BUDGET", "register", "quick", "run"]
+__all__ = ["DEMO_BUDGET", "QUICK_BUDGET", "register", "quick", "run"]
 
-DEMO_BOX = "120,70,395,320"
-"""The box the demo draws around the swan on frame 0 of the sample sequence, by hand (x, y, w, h): it
-teaches from that box alone, as a tracker user starts, and scores frames 1 on."""
 DEMO_BUDGET = 6.0
 """Seconds of evolution the demo's teaching step gets (``--quick``: :data:`QUICK_BUDGET`)."""
 QUICK_BUDGET = 2.0
@@ -50,7 +47,8 @@ def _banner(text: str) -> None:
 
 def run(args) -> int:
     from brainprog.cli.main import main as cli_main
-    from brainprog.paths import demo_config, sample_dir
+    from brainprog.datasets.videos import read_box_file
+    from brainprog.paths import demo_box_file, demo_config, sample_dir
     from brainprog.protocol.config import load_config
     from brainprog.protocol.experiment import Experiment
     from brainprog.protocol.results import RunFolder
@@ -92,17 +90,22 @@ def run(args) -> int:
 
     video = sample_dir() / "davis2016-blackswan"
     count = len(list((video / "frames").iterdir()))
+    # the box drawn around the swan on frame 0, by hand: the demo teaches from it alone, as a tracker user starts
+    boxes = demo_box_file()
+    drawn = ",".join(f"{v:g}" for v in read_box_file(boxes)[0])
     _banner(
-        f"3/3 teach, then track: one box drawn on frame 0 of {video.name} ({DEMO_BOX}), {budget:g} s of "
-        f"evolution; frames 1-{count - 1} tracked and scored"
+        f"3/3 teach, then track: one box drawn on frame 0 of {video.name} ({drawn}, {boxes.name}), {budget:g} s "
+        f"of evolution; frames 1-{count - 1} tracked and scored"
     )
     status = cli_main(
         [
             "teach",
             "--video",
             str(video),
-            "--box",
-            DEMO_BOX,
+            "--boxes",
+            str(boxes),
+            "--frames",
+            "0",
             "--budget-seconds",
             str(budget),
             "--seed",

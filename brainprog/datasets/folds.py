@@ -4,6 +4,11 @@ A split is a mapping ``{item: fold}`` with folds ``0 … k-1``. It is computed f
 sorted item keys and a seed only, so the same set and seed always give the same split.
 Grouped splits keep every item of a group (e.g. all frames of one video) in one fold.
 The CSV form has the columns ``item,group,fold``, one row per item, sorted by item.
+
+A split can also be given: a *split file* (``data.folds_file``, the protocols' own in
+``data/annotations/folds/``) names the fold of every group, ``group,fold`` one row per group
+(an image of a set is its own group, a sequence's frames share the sequence's); the items
+take their group's fold.
 """
 
 from __future__ import annotations
@@ -18,11 +23,24 @@ import numpy as np
 
 from brainprog.datasets.images import ImageSet
 from brainprog.errors import ConfigError, DataError
-from brainprog.safety import write_atomic
+from brainprog.safety import read_text, write_atomic
 
-__all__ = ["CSV_COLUMNS", "assign_folds", "train_test", "write_folds_csv", "read_folds_csv", "folds_for"]
+__all__ = [
+    "CSV_COLUMNS",
+    "SPLIT_COLUMNS",
+    "assign_folds",
+    "train_test",
+    "write_folds_csv",
+    "read_folds_csv",
+    "write_split_file",
+    "read_split_file",
+    "split_folds",
+    "folds_for",
+]
 
 CSV_COLUMNS = ("item", "group", "fold")
+SPLIT_COLUMNS = ("group", "fold")
+"""The columns of a split file: the fold of each group."""
 
 
 def assign_folds(
@@ -185,21 +203,118 @@ def read_folds_csv(path: str | Path) -> tuple[dict[str, int], dict[str, str]]:
     return mapping, groups
 
 
-def folds_for(image_set: ImageSet, *, k: int = 5, seed: int = 0, path: str | Path) -> dict[str, int]:
-    """The ``k``-fold split of ``image_set``, kept in the CSV file ``path`` (an experiment's folds.csv).
-
-    An existing file is used when it lists exactly the set's items with the same groups
-    and ``k`` folds, so a split edited by hand is kept, also on resume; otherwise the split
-    is computed with :func:`assign_folds` (grouped by :attr:`ImageItem.group`) and the file
-    is (re)written, with a warning if it existed.
+def write_split_file(path: str | Path, mapping: Mapping[str, int], groups: Mapping[str, str]) -> Path:
+    """Write the split of ``mapping`` (items to folds) as a split file, one row per group sorted by group.
 
     Raises
     ------
     DataError
-        The existing file is malformed (it is left untouched), or the set is too small.
+        Two items of one group in different folds.
+    """
+    folds: dict[str, int] = {}
+    for item, fold in mapping.items():
+        if folds.setdefault(groups[item], int(fold)) != fold:
+            raise DataError(f"{path}: group {groups[item]!r} is in folds {folds[groups[item]]} and {fold}")
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(SPLIT_COLUMNS)
+    writer.writerows(sorted(folds.items()))
+    return write_atomic(path, text.getvalue())
+
+
+def read_split_file(path: str | Path) -> dict[str, int]:
+    """The fold of every group a split file names (see the module docstring).
+
+    Raises
+    ------
+    DataError
+        Missing or unreadable file, wrong header, a row without two fields, an empty group, a fold
+        that is not a non-negative integer, a repeated group, or no rows.
+    """
+    path = Path(path)
+    text = read_text(path, what="split file", error=DataError)
+    rows = csv.reader(io.StringIO(text, newline=""), strict=True)
+    folds: dict[str, int] = {}
+    try:
+        header = next(rows, None)
+        if header is None or tuple(h.strip() for h in header) != SPLIT_COLUMNS:
+            found = "nothing" if header is None else ",".join(header)
+            raise DataError(f"{path}: expected the header {','.join(SPLIT_COLUMNS)}, found {found}")
+        for row in rows:
+            where = f"{path}: line {rows.line_num}"
+            if not row:
+                continue
+            if len(row) != 2:
+                raise DataError(f"{where} has {len(row)} fields, expected 2 (group,fold)")
+            group, fold_text = (field.strip() for field in row)
+            if not group:
+                raise DataError(f"{where} has an empty group")
+            if not (fold_text.isascii() and fold_text.isdigit()):
+                raise DataError(f"{where}: fold {fold_text!r} is not a non-negative integer")
+            if group in folds:
+                raise DataError(f"{where}: group {group!r} appears twice")
+            folds[group] = int(fold_text)
+    except csv.Error as exc:
+        raise DataError(f"{path}: line {rows.line_num}: malformed CSV ({exc})") from exc
+    if not folds:
+        raise DataError(f"{path}: split file has no rows")
+    return folds
+
+
+def split_folds(image_set: ImageSet, path: str | Path, *, k: int) -> dict[str, int]:
+    """The split a split file gives ``image_set``: each item takes its group's fold.
+
+    Raises
+    ------
+    DataError
+        The file names a group the set does not have or lacks one it has, or its folds are not
+        ``0 … k-1``: one line naming the file and the first difference.
+    """
+    folds = read_split_file(path)
+    groups = image_set.groups
+    missing = sorted(set(groups.values()) - set(folds))
+    if missing:
+        raise DataError(
+            f"{path}: no fold for {len(missing)} of the groups of {image_set.root} (e.g. {missing[0]!r}); "
+            "this split is for other data"
+        )
+    extra = sorted(set(folds) - set(groups.values()))
+    if extra:
+        raise DataError(
+            f"{path}: {len(extra)} groups that {image_set.root} does not have (e.g. {extra[0]!r}); "
+            "this split is for other data"
+        )
+    if set(folds.values()) != set(range(k)):
+        raise DataError(f"{path}: folds {sorted(set(folds.values()))}, but data.folds = {k} (folds 0 to {k - 1})")
+    return {item: folds[groups[item]] for item in sorted(groups)}
+
+
+def folds_for(
+    image_set: ImageSet, *, k: int = 5, seed: int = 0, path: str | Path, split: str | Path | None = None
+) -> dict[str, int]:
+    """The ``k``-fold split of ``image_set``, kept in the CSV file ``path`` (an experiment's folds.csv).
+
+    With a ``split`` file the split is that file's (:func:`split_folds`), and an existing ``path``
+    must hold the same. Otherwise an existing file is used when it lists exactly the set's items
+    with the same groups and ``k`` folds, so a split edited by hand is kept, also on resume; else
+    the split is computed with :func:`assign_folds` (grouped by :attr:`ImageItem.group`) and the
+    file is (re)written, with a warning if it existed.
+
+    Raises
+    ------
+    DataError
+        The existing file is malformed (it is left untouched), the set is too small, the split
+        file does not match the set, or the existing file holds another split than it.
     """
     path = Path(path)
     groups = image_set.groups
+    if split is not None:
+        mapping = split_folds(image_set, split, k=k)
+        if path.exists() and read_folds_csv(path)[0] != mapping:
+            raise DataError(f"{path}: holds another split than {split}; resuming would mix two splits")
+        if not path.exists():
+            write_folds_csv(path, mapping, groups)
+        return mapping
     if path.exists():
         mapping, cached_groups = read_folds_csv(path)
         if cached_groups == groups and set(mapping.values()) == set(range(k)):

@@ -63,6 +63,11 @@ class DataConfig:
     """Evaluation resolution (width, height): every image and mask is resized to it."""
     folds: int = 5
     fold_seed: int = 0
+    """The seed of the split, when no ``folds_file`` gives it."""
+    folds_file: str = ""
+    """A split file (``group,fold``; :func:`brainprog.datasets.folds.split_folds`) giving the split instead
+    of the seed, checked against the data; a relative path resolves like :attr:`path`. The checked-in
+    protocols name theirs in ``data/annotations/folds/``."""
     frame_step: int = 1
     """For 'frames': keep every n-th frame."""
     on_error: str = "raise"
@@ -89,6 +94,10 @@ class DataConfig:
         if not self.path:
             raise ConfigError("data.path is not set: give the folder of the images (or of the sequences)")
         return expand_shared(self.path).absolute()
+
+    def resolved_folds_file(self) -> Path | None:
+        """The split file (see :attr:`folds_file`), or None: the split is the seed's."""
+        return expand_shared(self.folds_file).absolute() if self.folds_file else None
 
 
 PIXEL_CLASSIFIER_PROGRAMS = 3000
@@ -328,11 +337,17 @@ class _StrictLoader(yaml.SafeLoader):
 
 
 def _relative_to(config: RunConfig, folder: Path) -> RunConfig:
-    """``config`` with a relative ``data.path`` made absolute against ``folder`` (the config file's)."""
-    data_path = config.data.path
-    if not data_path or SHARED in data_path or Path(data_path).is_absolute():
-        return config
-    data = dataclasses.replace(config.data, path=str((folder / data_path).resolve()))
+    """``config`` with a relative ``data.path`` and ``data.folds_file`` made absolute against ``folder``
+    (the config file's)."""
+
+    def resolved(value: str) -> str:
+        if not value or SHARED in value or Path(value).is_absolute():
+            return value
+        return str((folder / value).resolve())
+
+    data = dataclasses.replace(
+        config.data, path=resolved(config.data.path), folds_file=resolved(config.data.folds_file)
+    )
     return dataclasses.replace(config, data=data)
 
 

@@ -67,6 +67,13 @@ def _recorded_config(data) -> RunConfig | None:
         return None
 
 
+def _as_compared(config: RunConfig) -> RunConfig:
+    """``config`` as two runs of one experiment are compared: where the job runs (the cluster table) is no
+    difference, nor where its split is written down (``data.folds_file``; the split itself must be the
+    folder's folds.csv, which :func:`~brainprog.datasets.folds.folds_for` checks)."""
+    return dataclasses.replace(config, cluster=ClusterConfig(), data=dataclasses.replace(config.data, folds_file=""))
+
+
 def made_with(config: RunConfig, fingerprint: str | None) -> dict:
     """The stamp of every file an experiment reuses: its config's hash (seed and cluster aside), seed and data.
 
@@ -77,7 +84,8 @@ def made_with(config: RunConfig, fingerprint: str | None) -> dict:
     fingerprint : str or None
         The data's :meth:`ImageSet.fingerprint`.
     """
-    settings = dataclasses.replace(config, seed=None, cluster=ClusterConfig()).as_dict()
+    settings = _as_compared(dataclasses.replace(config, seed=None)).as_dict()
+    del settings["data"]["folds_file"]  # a key added since: the stamps of earlier experiments stay valid
     digest = hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()
     return {"config_sha256": digest, "seed": config.seed, "data": fingerprint}
 
@@ -155,8 +163,9 @@ class Experiment:
             started = time.time()
             dataset = open_dataset(self.config)
             self._check_one_experiment(dataset)
+            data = self.config.data
             folds = folds_for(
-                dataset, k=self.config.data.folds, seed=self.config.data.fold_seed, path=self.folder.folds_csv
+                dataset, k=data.folds, seed=data.fold_seed, path=self.folder.folds_csv, split=data.resolved_folds_file()
             )
             if self.cells is None or not self.folder.experiment_json.exists():
                 self._write_experiment_json(started, finished=None, earlier=earlier)
@@ -281,14 +290,14 @@ class Experiment:
                 f"started with seed {recorded_seed}"
             )
         # Compared as configs, so that a key added since with its default (gp.objectives) is no difference;
-        # where the job runs (the cluster table) is no difference either. An unset protocol.pixel_classifier
-        # yields to the recorded one (experiments from when it defaulted to true).
+        # nor is where the job runs or where its split is written down (_as_compared). An unset
+        # protocol.pixel_classifier yields to the recorded one (experiments from when it defaulted to true).
         recorded = _recorded_config({key: value for key, value in earlier["config"].items() if key != "cluster"})
         config = dataclasses.replace(self.config, seed=recorded_seed)
         if config.protocol.pixel_classifier is None and recorded is not None:
             protocol = dataclasses.replace(config.protocol, pixel_classifier=recorded.protocol.pixel_classifier)
             config = dataclasses.replace(config, protocol=protocol)
-        if recorded != dataclasses.replace(config, cluster=ClusterConfig()):
+        if recorded is None or _as_compared(recorded) != _as_compared(config):
             raise RunDirError(f"{self.out}: --resume with a different config than the one recorded")
         self.config = config
         return earlier
