@@ -186,7 +186,7 @@ class Experiment:
         """Write the tables and the handed-on program from the finished cells (all of the grid must be)."""
         with RunLock(self.out):
             if not self.folder.experiment_json.exists():
-                raise RunDirError(f"{self.out}: no experiment here to merge (no experiment.json)")
+                raise RunDirError(f"{self.out}: no experiment here to merge (no {self.folder.experiment_json.name})")
             recorded = self._check_same_config()
             self.data_record = recorded.get("data")
             self.stamp = made_with(self.config, (self.data_record or {}).get("fingerprint"))

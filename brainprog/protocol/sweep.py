@@ -18,6 +18,7 @@ import pandas as pd
 
 from brainprog.protocol.config import RunConfig, sweep_points
 from brainprog.protocol.experiment import Experiment
+from brainprog.protocol.results import ResultsFolder
 from brainprog.records import read_json
 from brainprog.safety import plain_name, write_atomic
 
@@ -44,9 +45,10 @@ def run_sweep(
 
 def sweep_row(label: str, folder: Path) -> dict:
     """One point's line of the comparison, from its results folder."""
-    results = pd.read_csv(folder / "results.csv")
-    baselines = pd.read_csv(folder / "baselines.csv")
-    record = read_json(folder / "experiment.json", what="experiment record")
+    files = ResultsFolder(folder)
+    results = pd.read_csv(files.results_csv)
+    baselines = pd.read_csv(files.baselines_csv)
+    record = read_json(files.experiment_json, what="experiment record")
     return {
         "point": label,
         "runs": len(results),

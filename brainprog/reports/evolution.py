@@ -13,7 +13,7 @@ import pandas as pd
 from brainprog.errors import BrainprogError
 from brainprog.programs.trees import KIND_NAMES
 from brainprog.protocol.fronts import nondominated
-from brainprog.protocol.results import ResultsFolder, RunRecord
+from brainprog.protocol.results import ResultsFolder, RunFolder, RunRecord
 from brainprog.protocol.tables import FOLD_HEADER, fold_rows
 from brainprog.records import read_json
 from brainprog.reports import figures
@@ -27,7 +27,7 @@ __all__ = ["evolution_page"]
 def _generations(records: list[RunRecord]) -> pd.DataFrame:
     tables = []
     for record in records:
-        path = record.folder / "generations.csv"
+        path = RunFolder(record.folder).generations_csv
         if path.is_file():
             tables.append(pd.read_csv(path).assign(run_label=f"{record.group}/{record.run}"))
     return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
@@ -73,7 +73,7 @@ def _fig8(page: Page, out: Path, table: pd.DataFrame, config: dict) -> None:
 
 def _fig9(page: Page, out: Path, root: Path, runs: list[RunRecord]) -> None:
     page.heading("Functions and terminals of the best programs (papers/001 Fig. 9)")
-    path = root / "usage.csv"
+    path = ResultsFolder(root).usage_csv
     if not path.is_file() or not runs:
         page.note(f"{path.name} is not written yet (it is written when the experiment finishes).")
         return
