@@ -163,44 +163,53 @@ def read_folds_csv(path: str | Path) -> tuple[dict[str, int], dict[str, str]]:
         group spread over several folds, or no rows.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise DataError(f"{path}: folds file not found") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f"{path}: cannot read folds file ({exc})") from exc
+    if not path.exists():
+        raise DataError(f"{path}: folds file not found")
+    mapping: dict[str, int] = {}
+    groups: dict[str, str] = {}
+    fold_of_group: dict[str, int] = {}
+    for where, (item, group, fold_text) in _rows(path, CSV_COLUMNS, what="folds file"):
+        fold = _fold(where, fold_text)
+        if item in mapping:
+            raise DataError(f"{where}: item {item!r} appears twice")
+        if fold_of_group.setdefault(group, fold) != fold:
+            raise DataError(f"{where}: group {group!r} is in folds {fold_of_group[group]} and {fold}")
+        mapping[item] = fold
+        groups[item] = group
+    if not mapping:
+        raise DataError(f"{path}: folds file has no rows")
+    return mapping, groups
+
+
+def _rows(path: Path, columns: tuple[str, ...], *, what: str):
+    """``(where, fields)`` of every non-empty row of the CSV file ``path`` whose header is ``columns``
+    (fields stripped, none empty; ``where``: ``path: line N``); DataError on any problem."""
+    text = read_text(path, what=what, error=DataError)
     rows = csv.reader(io.StringIO(text, newline=""), strict=True)
+    names = ",".join(columns)
     try:
         header = next(rows, None)
-        if header is None or tuple(h.strip() for h in header) != CSV_COLUMNS:
+        if header is None or tuple(h.strip() for h in header) != columns:
             found = "nothing" if header is None else ",".join(header)
-            raise DataError(f"{path}: expected the header {','.join(CSV_COLUMNS)}, found {found}")
-        mapping: dict[str, int] = {}
-        groups: dict[str, str] = {}
-        fold_of_group: dict[str, int] = {}
+            raise DataError(f"{path}: expected the header {names}, found {found}")
         for row in rows:
             where = f"{path}: line {rows.line_num}"
             if not row:
                 continue
-            if len(row) != 3:
-                raise DataError(f"{where} has {len(row)} fields, expected 3 (item,group,fold)")
-            item, group, fold_text = (field.strip() for field in row)
-            if not item or not group:
-                raise DataError(f"{where} has an empty item or group")
-            if not (fold_text.isascii() and fold_text.isdigit()):
-                raise DataError(f"{where}: fold {fold_text!r} is not a non-negative integer")
-            fold = int(fold_text)
-            if item in mapping:
-                raise DataError(f"{where}: item {item!r} appears twice")
-            if fold_of_group.setdefault(group, fold) != fold:
-                raise DataError(f"{where}: group {group!r} is in folds {fold_of_group[group]} and {fold}")
-            mapping[item] = fold
-            groups[item] = group
+            if len(row) != len(columns):
+                raise DataError(f"{where} has {len(row)} fields, expected {len(columns)} ({names})")
+            fields = [field.strip() for field in row]
+            if not all(fields[:-1]):
+                raise DataError(f"{where} has an empty {' or '.join(columns[:-1])}")
+            yield where, fields
     except csv.Error as exc:
         raise DataError(f"{path}: line {rows.line_num}: malformed CSV ({exc})") from exc
-    if not mapping:
-        raise DataError(f"{path}: folds file has no rows")
-    return mapping, groups
+
+
+def _fold(where: str, text: str) -> int:
+    if not (text.isascii() and text.isdigit()):
+        raise DataError(f"{where}: fold {text!r} is not a non-negative integer")
+    return int(text)
 
 
 def write_split_file(path: str | Path, mapping: Mapping[str, int], groups: Mapping[str, str]) -> Path:
@@ -231,31 +240,11 @@ def read_split_file(path: str | Path) -> dict[str, int]:
         Missing or unreadable file, wrong header, a row without two fields, an empty group, a fold
         that is not a non-negative integer, a repeated group, or no rows.
     """
-    path = Path(path)
-    text = read_text(path, what="split file", error=DataError)
-    rows = csv.reader(io.StringIO(text, newline=""), strict=True)
     folds: dict[str, int] = {}
-    try:
-        header = next(rows, None)
-        if header is None or tuple(h.strip() for h in header) != SPLIT_COLUMNS:
-            found = "nothing" if header is None else ",".join(header)
-            raise DataError(f"{path}: expected the header {','.join(SPLIT_COLUMNS)}, found {found}")
-        for row in rows:
-            where = f"{path}: line {rows.line_num}"
-            if not row:
-                continue
-            if len(row) != 2:
-                raise DataError(f"{where} has {len(row)} fields, expected 2 (group,fold)")
-            group, fold_text = (field.strip() for field in row)
-            if not group:
-                raise DataError(f"{where} has an empty group")
-            if not (fold_text.isascii() and fold_text.isdigit()):
-                raise DataError(f"{where}: fold {fold_text!r} is not a non-negative integer")
-            if group in folds:
-                raise DataError(f"{where}: group {group!r} appears twice")
-            folds[group] = int(fold_text)
-    except csv.Error as exc:
-        raise DataError(f"{path}: line {rows.line_num}: malformed CSV ({exc})") from exc
+    for where, (group, fold_text) in _rows(Path(path), SPLIT_COLUMNS, what="split file"):
+        if group in folds:
+            raise DataError(f"{where}: group {group!r} appears twice")
+        folds[group] = _fold(where, fold_text)
     if not folds:
         raise DataError(f"{path}: split file has no rows")
     return folds
