@@ -347,6 +347,8 @@ def teach(
     seed: int | None = None,
     jobs: int = 2,
     references: bool = True,
+    self_train: int = 0,
+    video_out: bool = True,
     quiet: bool = True,
 ) -> dict:
     """Teach a tracker on a few frames of ``video``, then track and score the rest (``brainprog teach``).
@@ -374,6 +376,11 @@ def teach(
         drawn and recorded) and the worker processes.
     references : bool
         Score the references beside the taught tracker.
+    self_train : int
+        Self-training (``teach --self-train``): track this many frames ahead, then teach again with
+        the confident ones (their masks the tracker's regions); 0 teaches once.
+    video_out : bool
+        Write the annotated video and strip (``teach --no-video`` when False).
     quiet : bool
         No readable report on standard output.
 
@@ -415,6 +422,8 @@ def teach(
         seed=seed,
         jobs=jobs,
         references=references,
+        self_train=int(self_train),
+        video=video_out,
     )
     return teach_video(open_video(video), config, out=Path(out), report=io.StringIO() if quiet else sys.stdout)
 

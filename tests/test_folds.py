@@ -20,6 +20,7 @@ from brainprog.datasets.folds import (
 from brainprog.datasets.images import ImageSet
 from brainprog.errors import ConfigError, DataError
 from brainprog.paths import checkout_root
+from brainprog.protocol.chain import load_chain_config
 from brainprog.protocol.config import load_config, read_config_data
 from brainprog.protocol.experiment import open_dataset
 
@@ -221,6 +222,13 @@ def test_a_folder_holding_another_split_is_refused(tmp_path):
         folds_for(image_set, k=3, seed=0, path=tmp_path / "folds.csv", split=split)
 
 
+def _run_config(path):
+    """The experiment of a config file (a chain's too)."""
+    if "chain" in read_config_data(path):
+        return load_chain_config(path)[0]
+    return load_config(path)
+
+
 def _configs_with_a_split():
     for path in sorted((checkout_root() / "experiments").glob("*.toml")):
         if "folds_file" in read_config_data(path).get("data", {}):
@@ -236,7 +244,7 @@ def test_every_protocol_with_checked_in_results_names_its_split():
 @pytest.mark.parametrize("config", list(_configs_with_a_split()), ids=lambda p: p.stem)
 def test_a_split_file_gives_the_checked_in_folds_bit_for_bit(config):
     """The folds a config's split file gives are the folds its checked-in results were made on."""
-    split = read_split_file(load_config(config).data.resolved_folds_file())
+    split = read_split_file(_run_config(config).data.resolved_folds_file())
     results = checkout_root() / "results" / config.stem
     for recorded in sorted(results.glob("folds.csv")) + sorted(results.glob("*/folds.csv")):
         mapping, groups = read_folds_csv(recorded)
@@ -247,7 +255,7 @@ def test_a_split_file_gives_the_checked_in_folds_bit_for_bit(config):
 @pytest.mark.parametrize("config", list(_configs_with_a_split()), ids=lambda p: p.stem)
 def test_a_split_file_is_the_seeded_split_it_replaces(config, shared_data):
     """Loading the split file gives the very folds the config's seed gives, on the data itself."""
-    run_config = load_config(config)
+    run_config = _run_config(config)
     dataset = open_dataset(run_config)
     seeded = assign_folds(dataset.stems, k=run_config.data.folds, seed=run_config.data.fold_seed, groups=dataset.groups)
     assert split_folds(dataset, run_config.data.resolved_folds_file(), k=run_config.data.folds) == seeded

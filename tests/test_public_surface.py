@@ -35,6 +35,32 @@ def test_every_module_declares_its_public_names_and_has_them(name):
     assert len(set(public)) == len(public), f"{name}: __all__ names a name twice"
     missing = [n for n in public if not hasattr(module, n) and importlib.util.find_spec(f"{name}.{n}") is None]
     assert not missing, f"{name}: __all__ names {missing}, which it does not have"
+    if not hasattr(module, "__path__"):  # a module: every name it defines without a leading _ is listed
+        unlisted = [n for n in _defined(module.__file__) if n not in public]
+        assert not unlisted, f"{name}: defines {unlisted} without listing them in __all__ (or name them _private)"
+
+
+def _defined(path: str) -> list[str]:
+    """The names a module's own top-level statements define (functions, classes, assignments), public ones."""
+    names = []
+    for node in ast.parse(Path(path).read_text()).body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.append(node.name)
+        elif isinstance(node, ast.Assign):
+            names += [t.id for t in node.targets if isinstance(t, ast.Name)]
+        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            names.append(node.target.id)
+    return [n for n in dict.fromkeys(names) if not n.startswith("_")]
+
+
+@pytest.mark.parametrize(
+    "package", sorted(p.parent for p in (ROOT / "brainprog").glob("*/__init__.py")), ids=lambda p: p.name
+)
+def test_a_subpackage_lists_every_public_module(package):
+    modules = {p.stem for p in package.glob("*.py") if not p.stem.startswith("_")}
+    modules |= {p.name for p in package.iterdir() if (p / "__init__.py").is_file()}
+    public = set(importlib.import_module(f"brainprog.{package.name}").__all__)
+    assert modules <= public, f"brainprog.{package.name}.__all__ lacks {sorted(modules - public)}"
 
 
 def _benchmark_imports():
@@ -47,9 +73,11 @@ def _benchmark_imports():
 
 def _public(module: str, name: str) -> bool:
     """``name`` is in ``module``'s ``__all__``, or is one of its public submodules."""
-    if name in importlib.import_module(module).__all__:
+    imported = importlib.import_module(module)
+    if name in imported.__all__:
         return True
-    return not name.startswith("_") and importlib.util.find_spec(f"{module}.{name}") is not None
+    package = hasattr(imported, "__path__")
+    return package and not name.startswith("_") and importlib.util.find_spec(f"{module}.{name}") is not None
 
 
 def test_the_benchmarks_import_only_public_names():

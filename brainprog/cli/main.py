@@ -28,6 +28,7 @@ VERB_MODULES = (
     "detect",
     "score",
     "evolve",
+    "chain",
     "export",
     "show",
     "track",

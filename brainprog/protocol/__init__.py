@@ -2,6 +2,7 @@
 
 __all__ = [
     "baselines",
+    "chain",
     "comparison",
     "config",
     "detect_images",

@@ -35,6 +35,7 @@ __all__ = [
     "nondominated",
     "read_front_csv",
     "write_front",
+    "FRONT_NUMBERS",
 ]
 
 FRONT_DIR = "front"

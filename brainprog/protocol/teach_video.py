@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
@@ -32,6 +33,7 @@ from brainprog.protocol.teaching import (
     TeachingFrames,
     parse_frames,
     read_teaching_frames,
+    self_taught_frames,
     teach,
 )
 from brainprog.tracking.appearance import DEFAULT_BINS
@@ -72,8 +74,11 @@ class TeachConfig:
     attention : dict
         Overrides of the taught tracker's attention (:func:`~brainprog.tracking.attention.with_settings`,
         ``neural_field``).
-    references : bool
-        Score the references beside the taught tracker.
+    self_train : int
+        Self-training: after teaching, track this many frames ahead and teach again with the
+        confident ones as more teaching frames (:func:`~brainprog.protocol.teaching.self_taught_frames`),
+        the seconds' budget shared by the two passes (``generations``: each pass runs that many);
+        0 (default) teaches once. Scoring still starts after the last given teaching frame.
     video : bool
         Write the annotated video and strip of the taught tracker.
     """
@@ -95,6 +100,7 @@ class TeachConfig:
     attention: dict = field(default_factory=dict)
     references: bool = True
     video: bool = True
+    self_train: int = 0
 
     def __post_init__(self):
         for name, value, choices in (
@@ -189,17 +195,11 @@ def teach_video(source: VideoSource, config: TeachConfig, *, out: Path, report: 
         A teaching frame is missing or unannotated, a drawn box lies outside its frame, or no frame
         is left to track.
     """
-    from brainprog.programs.export import write_all_forms
     from brainprog.records import write_json
     from brainprog.safety import output_folder
-    from brainprog.tracking.appearance import save_appearance
-    from brainprog.tracking.attention import Attention, Combination, save_model
     from brainprog.tracking.outputs import REFERENCES_JSON
-    from brainprog.tracking.references import reference_trackers
-    from brainprog.tracking.runner import track_to_folder
-    from brainprog.tracking.scoring import evaluate
-    from brainprog.tracking.tables import format_summary, reference_line
-    from brainprog.tracking.trackers import make_tracker
+    from brainprog.tracking.references import score_references
+    from brainprog.tracking.tables import reference_line
 
     start = check_teaching_frames(source, config.frames)
     seed = config.seed if config.seed is not None else int(np.random.SeedSequence().entropy % 2**31)
@@ -210,19 +210,72 @@ def teach_video(source: VideoSource, config: TeachConfig, *, out: Path, report: 
         f"{_taught_from(frames)}), seed {seed}",
         file=report,
     )
-    began = time.perf_counter()
-    model = teach(
-        frames,
-        budget_seconds=config.budget_seconds,
-        generations=config.generations,
-        seed=seed,
-        jobs=config.jobs,
-        start=config.start,
-        space=config.space,
-        bins=config.bins,
-        combination=Combination(mode=config.combination),
-        objectives=config.objectives,
+    start_box, offset = frames.boxes[-1], frames.gaze_offset
+    # The references need only the start box: they are scored on a second core while the evolution runs.
+    pool = ThreadPoolExecutor(max_workers=1) if config.references else None
+    references_job = (
+        pool.submit(score_references, source.twin(), start, box=start_box, gaze_offset=offset) if pool else None
     )
+    try:
+        summary = _teach_and_track(source, config, frames, seed=seed, start=start, out=out, report=report)
+        references = {} if references_job is None else references_job.result()
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+    if references:
+        print(
+            f"  on the same frames (from {start}; box trackers given frame {start - 1}'s "
+            f"{'drawn' if config.boxes else 'truth'} box; +offset: every gaze point moved by the teaching masks' "
+            f"offset {offset[0]:+.3f}, {offset[1]:+.3f} box):",
+            file=report,
+        )
+        print(reference_line("taught", summary), file=report)
+        for label, result in references.items():
+            print(reference_line(label, result), file=report)
+        write_json(out / REFERENCES_JSON, references)
+    print(
+        f"  wrote {out}/ (model.json, appearance.json, bottom_up.*, evolved.*, summary.json, frames.csv, "
+        "plots" + (", annotated video" if config.video else "") + (", references.json" if references else "") + ")",
+        file=report,
+    )
+    return {**summary, "references": references}
+
+
+def _teach_and_track(
+    source: VideoSource, config: TeachConfig, frames: TeachingFrames, *, seed: int, start: int, out: Path, report
+) -> dict:
+    """Teach the model on ``frames``, write it with its programs into ``out``, then track and score the
+    video from ``start`` into ``out``; the taught tracker's summary."""
+    from brainprog.programs.export import write_all_forms
+    from brainprog.tracking.appearance import save_appearance
+    from brainprog.tracking.attention import Attention, Combination, save_model
+    from brainprog.tracking.runner import track_to_folder
+    from brainprog.tracking.tables import format_summary
+    from brainprog.tracking.trackers import make_tracker
+
+    began = time.perf_counter()
+    taught = frames
+    taught_with = {
+        "budget_seconds": config.budget_seconds / (2 if config.self_train else 1),
+        "generations": config.generations,
+        "seed": seed,
+        "jobs": config.jobs,
+        "start": config.start,
+        "space": config.space,
+        "bins": config.bins,
+        "combination": Combination(mode=config.combination),
+        "objectives": config.objectives,
+    }
+    model = teach(taught, **taught_with)
+    if config.self_train:
+        taught = self_taught_frames(model, source, frames, ahead=config.self_train)
+        print(
+            f"  self-training: the tracker's regions on {len(taught.self_taught)} frames of the {config.self_train} "
+            f"after frame {frames.indices[-1]} ({', '.join(map(str, taught.self_taught)) or 'none supported'}) "
+            "teach again",
+            file=report,
+        )
+        model = teach(taught, **taught_with)
     model.meta.update(
         {"video": str(source.path), "sequence": source.name, "teach_seconds": time.perf_counter() - began}
     )
@@ -247,40 +300,20 @@ def teach_video(source: VideoSource, config: TeachConfig, *, out: Path, report: 
         "combination": tracker.attention.combination.mode,
         "teaching_frames": list(config.frames),
         "taught_from": frames.taught_from,
+        "self_taught_frames": list(taught.self_taught),
     }
-    start_box = frames.boxes[-1]
-    offset = frames.gaze_offset
     _, summary = track_to_folder(
         tracker,
         source,
         out,
         settings=settings,
         start_frame=start,
-        start_box=start_box,
-        gaze_offset=offset,
+        start_box=frames.boxes[-1],
+        gaze_offset=frames.gaze_offset,
         video=config.video,
     )
     print(format_summary(summary), file=report)
-    references = {}
-    if config.references:
-        print(
-            f"  on the same frames (from {start}; box trackers given frame {start - 1}'s "
-            f"{'drawn' if config.boxes else 'truth'} box; +offset: every gaze point moved by the teaching masks' "
-            f"offset {offset[0]:+.3f}, {offset[1]:+.3f} box):",
-            file=report,
-        )
-        print(reference_line("taught", summary), file=report)
-        for label, reference in reference_trackers(source, start, box=start_box):
-            _, result = evaluate(reference, source, start_frame=start, start_box=start_box, gaze_offset=offset)
-            references[label] = {"tracker": label, **result}
-            print(reference_line(label, result), file=report)
-        write_json(out / REFERENCES_JSON, references)
-    print(
-        f"  wrote {out}/ (model.json, appearance.json, bottom_up.*, evolved.*, summary.json, frames.csv, "
-        "plots" + (", annotated video" if config.video else "") + (", references.json" if references else "") + ")",
-        file=report,
-    )
-    return {**summary, "references": references}
+    return summary
 
 
 def _taught_from(frames: TeachingFrames) -> str:

@@ -11,6 +11,7 @@ __all__ = [
     "fixations",
     "outputs",
     "plots",
+    "prior",
     "reacquisition",
     "references",
     "registry",
