@@ -41,6 +41,8 @@ from brainprog.safety import STALL_SECONDS
 from brainprog.tracking.detectors import PROGRAM_RESOLUTION, ADSDetector
 from brainprog.tracking.live import LiveTracking
 
+__all__ = ["Resolution", "load_program", "detector", "detect", "score", "evolve", "track", "teach", "export"]
+
 Resolution = tuple[int, int] | None | str
 
 
@@ -317,34 +319,21 @@ def track(
     """
     from brainprog.datasets.videos import box_in_frame, drawn_box, open_video
     from brainprog.errors import ConfigError
-    from brainprog.tracking.attention import Attention, load_model
-    from brainprog.tracking.detectors import load_detectors
-    from brainprog.tracking.registry import BP_TRACKERS, TRACKERS
     from brainprog.tracking.runner import check_start_frame, track_to_folder
     from brainprog.tracking.scoring import evaluate
-    from brainprog.tracking.trackers import make_tracker, tracker_for
+    from brainprog.tracking.trackers import chosen_tracker
 
-    tracker = tracker or ("open" if model is not None else "closed")
-    if tracker not in TRACKERS:
-        raise ConfigError(f"unknown tracker {tracker!r}; choose one of {', '.join(TRACKERS)}")
-    if model is not None and tracker not in BP_TRACKERS:
-        raise ConfigError(f"a taught model drives the BP trackers ({', '.join(BP_TRACKERS)}), not {tracker!r}")
     if isinstance(start_frame, bool) or not isinstance(start_frame, int) or start_frame < 0:
         raise ConfigError(f"start_frame must be an integer >= 0, got {start_frame!r}")
     source = open_video(video)
     check_start_frame(source, start_frame)
     if box is not None:
         box = box_in_frame(drawn_box(box, where="box"), source.size, where="box")
-    bp = tracker in BP_TRACKERS
-    if model is not None:
-        chosen = make_tracker(tracker, kgain=kgain, attention=Attention(load_model(model)))
-    else:
-        detectors = load_detectors(str(program), resolution) if bp else None
-        chosen = tracker_for(tracker, detectors, source.size, kgain=kgain, reacquire=reacquire)
+    chosen, settings = chosen_tracker(
+        tracker, source.size, program=str(program), model=model, kgain=kgain, reacquire=reacquire, resolution=resolution
+    )
     if out is None:
         return evaluate(chosen, source, start_frame=start_frame, start_box=box)[1]
-    settings = {"tracker": tracker, "program": str(program) if bp and model is None else None}
-    settings["model"] = None if model is None else str(model)
     return track_to_folder(chosen, source, out, settings=settings, start_frame=start_frame, start_box=box)[1]
 
 
@@ -441,7 +430,7 @@ def teach(
     out: str | Path,
     frames: str | tuple[int, ...] | None = None,
     box: tuple[float, float, float, float] | None = None,
-    frame: int = 0,
+    frame: int | None = None,
     boxes: str | Path | None = None,
     mask_from: str = "grabcut",
     budget_seconds: float = 10.0,
@@ -466,7 +455,7 @@ def teach(
         Teaching frames (``"0-9"``), taught from the video's masks or from ``boxes``.
     box : (x, y, w, h), optional
         One box drawn on ``frame`` — the way a tracker user starts; its mask is estimated.
-    frame : int
+    frame : int, optional
         The frame ``box`` is drawn on (default 0).
     boxes : str or Path, optional
         Drawn boxes of ``frames``: an OTB ``groundtruth_rect.txt`` or a ``frame,x,y,w,h`` CSV.
@@ -511,26 +500,10 @@ def teach(
     import io
     import sys
 
-    from brainprog.datasets.videos import drawn_box, open_video
-    from brainprog.errors import ConfigError
-    from brainprog.protocol.teach_video import TeachConfig, teach_video, teaching_boxes
-    from brainprog.protocol.teaching import parse_frames
-    from brainprog.tracking.box_masks import MASK_METHODS
+    from brainprog.datasets.videos import open_video
+    from brainprog.protocol.teach_video import TeachConfig, teach_video, teaching_request
 
-    if mask_from not in MASK_METHODS:
-        raise ConfigError(f"mask_from must be one of {', '.join(MASK_METHODS)}, got {mask_from!r}")
-    if box is not None and (frames is not None or boxes is not None):
-        raise ConfigError("box is one box on one frame; give boxes with frames for several")
-    if box is not None:
-        indices, drawn = (frame,), {frame: drawn_box(box, where="box")}
-    elif frames is None:
-        raise ConfigError("give the teaching frames (with the video's masks or boxes), or one box")
-    else:
-        try:
-            indices = parse_frames(frames) if isinstance(frames, str) else tuple(sorted({int(i) for i in frames}))
-        except ValueError as exc:
-            raise ConfigError(f"frames: {exc}") from None
-        drawn = None if boxes is None else teaching_boxes(Path(boxes), indices)
+    indices, drawn = teaching_request(frames=frames, box=box, frame=frame, boxes=boxes)
     config = TeachConfig(
         frames=indices,
         boxes=drawn,

@@ -19,6 +19,39 @@ from pathlib import Path
 
 from brainprog.errors import BrainprogError, RunDirError
 
+__all__ = [
+    "MAX_IMAGE_SIDE",
+    "MAX_IMAGE_PIXELS",
+    "MIN_IMAGE_SIDE",
+    "MAX_RESOLUTION_SIDE",
+    "MAX_LEVELS",
+    "MAX_INIT_DEPTH",
+    "MAX_TREE_DEPTH",
+    "MAX_POPULATION",
+    "MAX_GENERATIONS",
+    "MAX_FOLDS",
+    "MAX_RUNS",
+    "MAX_SEED",
+    "MAX_CACHE_MB",
+    "MAX_TEXT_BYTES",
+    "MAX_NAME_LENGTH",
+    "check_at_least",
+    "check_at_most",
+    "check_choice",
+    "check_regular_file",
+    "read_text",
+    "read_json_document",
+    "check_name",
+    "plain_name",
+    "output_folder",
+    "refuse_links",
+    "write_atomic",
+    "output_file",
+    "process_start_time",
+    "process_alive",
+    "quiet_stderr",
+]
+
 MAX_IMAGE_SIDE = 16_384
 """Widest or tallest image or mask read, from its header before decoding."""
 MAX_IMAGE_PIXELS = 40_000_000
@@ -125,6 +158,12 @@ def check_name(name: str, *, key: str = "name") -> str:
             f"no '/' or '\\', not starting with '.'), got {name!r}"
         )
     return name
+
+
+def plain_name(label: str) -> str:
+    """``label`` as a file name no shell needs quoted: letters, digits, ``-+._`` (``oracle: truth box`` ->
+    ``oracle_truth_box``, ``fitness.peak_weight=0.5`` -> ``fitness.peak_weight_0.5``)."""
+    return "_".join("".join(c if c.isascii() and c.isalnum() or c in "-+." else " " for c in label).split())
 
 
 def output_folder(path: Path, *, option: str = "--out") -> Path:

@@ -2,4 +2,22 @@
 
 from brainprog.cli.main import main
 
-__all__ = ["main"]
+__all__ = [
+    "bench",
+    "chain",
+    "compare",
+    "demo",
+    "detect",
+    "evolve",
+    "export",
+    "fit_baseline",
+    "fixations",
+    "main",
+    "options",
+    "pick",
+    "report",
+    "score",
+    "show",
+    "teach",
+    "track",
+]

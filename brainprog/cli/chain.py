@@ -6,6 +6,8 @@ from pathlib import Path
 
 from brainprog.cli.options import default_out, human_output, parse_jobs, parse_out, parse_seed
 
+__all__ = ["register", "run"]
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(

@@ -1,1 +1,3 @@
 """Reading data: image sets, videos, and fold splits."""
+
+__all__ = ["augment", "folds", "images", "readers", "videos"]

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+__all__ = ["Augmentation", "altered", "augmented"]
+
 
 @dataclass(frozen=True)
 class Augmentation:

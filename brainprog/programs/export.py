@@ -34,6 +34,17 @@ from brainprog.programs.trees import (
 )
 from brainprog.safety import write_atomic
 
+__all__ = [
+    "FORMATS",
+    "SUFFIXES",
+    "RUN_FORMATS",
+    "META_WIDTH",
+    "program_python",
+    "output_format",
+    "export_program",
+    "write_all_forms",
+]
+
 FORMATS = ("text", "python", "json", "cpp")
 SUFFIXES = {"text": ".txt", "python": ".py", "json": ".json", "cpp": ".cpp"}
 RUN_FORMATS = ("text", "python", "json")

@@ -44,6 +44,16 @@ from brainprog.tracking.scoring import evaluate
 from brainprog.tracking.tables import TABLE_COLUMNS, looks_at_frames, markdown_table, mean_row, write_table_csv
 from brainprog.tracking.trackers import FixedBoxTracker, tracker_for
 
+__all__ = [
+    "ChainTracking",
+    "check_chain",
+    "load_chain_config",
+    "left_out",
+    "run_chain",
+    "track_left_out",
+    "chain_markdown",
+]
+
 EVOLVED, ITTI, FROZEN_DETECTION = "evolved", "itti-koch", "frozen detection"
 """Labels of the evolved tracker, the same tracker on Itti-Koch's stream, and the frozen first-frame detection."""
 

@@ -34,8 +34,9 @@ from brainprog.programs.export import write_all_forms
 from brainprog.programs.files import load_program_file
 from brainprog.protocol.baselines import baseline_scores
 from brainprog.protocol.config import ClusterConfig, RunConfig, config_from_dict
+from brainprog.protocol.fronts import FrontMember, write_front
 from brainprog.protocol.locking import RunLock
-from brainprog.protocol.results import FINAL, FRONT_DIR, ResultsFolder
+from brainprog.protocol.results import FINAL, ResultsFolder
 from brainprog.protocol.tables import (
     baselines_markdown,
     metrics_markdown,
@@ -47,6 +48,19 @@ from brainprog.provenance import source_commit, versions
 from brainprog.records import read_json
 from brainprog.safety import write_atomic
 
+__all__ = [
+    "made_with",
+    "COST_IMAGES",
+    "config_dataset",
+    "open_dataset",
+    "Experiment",
+    "AUGMENT_SPAWN",
+    "CellStopped",
+    "METRIC_COLUMNS",
+    "scored_baselines",
+    "run_metrics",
+]
+
 
 def _recorded_config(data) -> RunConfig | None:
     """The config of an experiment record (None if it no longer builds)."""
@@ -54,6 +68,13 @@ def _recorded_config(data) -> RunConfig | None:
         return config_from_dict(data)
     except ConfigError:
         return None
+
+
+def _as_compared(config: RunConfig) -> RunConfig:
+    """``config`` as two runs of one experiment are compared: where the job runs (the cluster table) is no
+    difference, nor where its split is written down (``data.folds_file``; the split itself must be the
+    folder's folds.csv, which :func:`~brainprog.datasets.folds.folds_for` checks)."""
+    return dataclasses.replace(config, cluster=ClusterConfig(), data=dataclasses.replace(config.data, folds_file=""))
 
 
 def made_with(config: RunConfig, fingerprint: str | None) -> dict:
@@ -66,7 +87,8 @@ def made_with(config: RunConfig, fingerprint: str | None) -> dict:
     fingerprint : str or None
         The data's :meth:`ImageSet.fingerprint`.
     """
-    settings = dataclasses.replace(config, seed=None, cluster=ClusterConfig()).as_dict()
+    settings = _as_compared(dataclasses.replace(config, seed=None)).as_dict()
+    del settings["data"]["folds_file"]  # a key added since: the stamps of earlier experiments stay valid
     digest = hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()
     return {"config_sha256": digest, "seed": config.seed, "data": fingerprint}
 
@@ -149,8 +171,9 @@ class Experiment:
             started = time.time()
             dataset = open_dataset(self.config)
             self._check_one_experiment(dataset)
+            data = self.config.data
             folds = folds_for(
-                dataset, k=self.config.data.folds, seed=self.config.data.fold_seed, path=self.folder.folds_csv
+                dataset, k=data.folds, seed=data.fold_seed, path=self.folder.folds_csv, split=data.resolved_folds_file()
             )
             if self.cells is None or not self.folder.experiment_json.exists():
                 self._write_experiment_json(started, finished=None, earlier=earlier)
@@ -158,7 +181,7 @@ class Experiment:
             stacks = {}
             for group in dict.fromkeys(group for group, _ in selected):
                 if group == FINAL:
-                    stacks[group] = (self._stack(FINAL, dataset, dataset.stems, augment=FINAL), None)
+                    stacks[group] = (self._stack(self.folder.stack(FINAL), dataset, dataset.stems, augment=FINAL), None)
                 else:
                     stacks[group] = self._stacks(dataset, folds, group)
                     self._baselines(group, stacks[group][1], stacks[group][0])
@@ -171,14 +194,14 @@ class Experiment:
         """Write the tables and the handed-on program from the finished cells (all of the grid must be)."""
         with RunLock(self.out):
             if not self.folder.experiment_json.exists():
-                raise RunDirError(f"{self.out}: no experiment here to merge (no experiment.json)")
+                raise RunDirError(f"{self.out}: no experiment here to merge (no {self.folder.experiment_json.name})")
             recorded = self._check_same_config()
             self.data_record = recorded.get("data")
             self.stamp = made_with(self.config, (self.data_record or {}).get("fingerprint"))
             self._check_stamps()
             missing = [cell for cell in self.grid() if not self._finished(*cell)]
             if missing:
-                names = ", ".join(f"{'all' if g == FINAL else f'fold{g}'}/run{r}" for g, r in missing[:6])
+                names = ", ".join(self.folder.cell_name(g, r) for g, r in missing[:6])
                 more = f" and {len(missing) - 6} more" if len(missing) > 6 else ""
                 raise RunDirError(f"{self.out}: {len(missing)} cells not finished ({names}{more}); run them first")
             return self._finish(recorded.get("started") or time.time())
@@ -205,7 +228,7 @@ class Experiment:
         return [cell for cell in grid if cell in self.cells]
 
     def _finished(self, group, run) -> bool:
-        return (self.folder.run_dir(group, run) / "summary.json").exists()
+        return self.folder.run_folder(group, run).summary_json.exists()
 
     @contextlib.contextmanager
     def _client(self):
@@ -275,14 +298,14 @@ class Experiment:
                 f"started with seed {recorded_seed}"
             )
         # Compared as configs, so that a key added since with its default (gp.objectives) is no difference;
-        # where the job runs (the cluster table) is no difference either. An unset protocol.pixel_classifier
-        # yields to the recorded one (experiments from when it defaulted to true).
+        # nor is where the job runs or where its split is written down (_as_compared). An unset
+        # protocol.pixel_classifier yields to the recorded one (experiments from when it defaulted to true).
         recorded = _recorded_config({key: value for key, value in earlier["config"].items() if key != "cluster"})
         config = dataclasses.replace(self.config, seed=recorded_seed)
         if config.protocol.pixel_classifier is None and recorded is not None:
             protocol = dataclasses.replace(config.protocol, pixel_classifier=recorded.protocol.pixel_classifier)
             config = dataclasses.replace(config, protocol=protocol)
-        if recorded != dataclasses.replace(config, cluster=ClusterConfig()):
+        if recorded is None or _as_compared(recorded) != _as_compared(config):
             raise RunDirError(f"{self.out}: --resume with a different config than the one recorded")
         self.config = config
         return earlier
@@ -291,8 +314,8 @@ class Experiment:
         """Refuse a folder whose files were not all made with this config, seed and data.
 
         The data must be the recorded one (``experiment.json``); without that record (deleted) a
-        seed not given is taken from the files. Every run's ``config.json`` and ``summary.json``,
-        every fold's baselines and the stacks must carry this stamp (:func:`made_with`), and a
+        seed not given is taken from the files. Every file of :meth:`ResultsFolder.stamped_files`
+        must carry this stamp (:func:`made_with`), and a
         checkpoint is checked when it is resumed, so that a resume never mixes two experiments.
         """
         self.data_record = {
@@ -310,7 +333,7 @@ class Experiment:
                     "in another --out"
                 )
         elif not self.seed_given:
-            for path in self._stamped_files():
+            for path in self.folder.stamped_files():
                 seed = (read_json(path, what="run record").get("made_with") or {}).get("seed")
                 if isinstance(seed, int):
                     self.config = dataclasses.replace(self.config, seed=seed)
@@ -318,21 +341,9 @@ class Experiment:
         self.stamp = made_with(self.config, self.data_record["fingerprint"])
         self._check_stamps()
 
-    def _stamped_files(self) -> list[Path]:
-        """Every file of the folder that records what it was made with (checkpoints aside)."""
-        root = self.folder.root
-        runs = [
-            p
-            for group in ("fold*", FINAL)
-            for name in ("config.json", "summary.json")
-            for p in root.glob(f"{group}/run*/{name}")
-        ]
-        stacks = [self.folder.stacks / STACKS_STAMP] if any(self.folder.stacks.glob("*.npy")) else []
-        return sorted(runs) + sorted(root.glob("fold*/baselines.json")) + stacks
-
     def _check_stamps(self) -> None:
         """RunDirError naming the first file not stamped with :attr:`stamp`."""
-        for path in self._stamped_files():
+        for path in self.folder.stamped_files():
             found = read_json(path, what="record of the experiment").get("made_with") if path.exists() else None
             if not isinstance(found, dict):
                 raise RunDirError(
@@ -373,15 +384,13 @@ class Experiment:
     def _stacks(self, dataset, folds, fold):
         train, test = train_test(folds, fold)
         return (
-            self._stack(f"fold{fold}_train", dataset, train, augment=fold),
-            self._stack(f"fold{fold}_test", dataset, test),
+            self._stack(self.folder.stack(fold, "train"), dataset, train, augment=fold),
+            self._stack(self.folder.stack(fold, "test"), dataset, test),
         )
 
-    def _stack(self, prefix: str, dataset, keys, *, augment=None) -> ImageStack:
-        """The items ``keys`` at the evaluation resolution, written once under OUT/stacks; a training stack
-        (``augment``: its group, a fold or ``"all"``) with the config's altered copies after them."""
-        stacks = self.folder.stacks
-        stack = ImageStack(stacks / f"{prefix}_images.npy", stacks / f"{prefix}_masks.npy")
+    def _stack(self, stack: ImageStack, dataset, keys, *, augment=None) -> ImageStack:
+        """The items ``keys`` at the evaluation resolution in ``stack`` (under OUT/stacks), written once; a
+        training stack (``augment``: its group, a fold or ``"all"``) with the config's altered copies after them."""
         if stack.images_path.exists() and stack.masks_path.exists():
             stack.arrays()  # a damaged stack is one line here, not in a worker
             return stack
@@ -390,9 +399,9 @@ class Experiment:
             group = self.config.data.folds if augment == FINAL else int(augment)
             seed = np.random.SeedSequence(self.config.seed, spawn_key=(AUGMENT_SPAWN, group))
             images, masks = augmented(images, masks, self.config.augment, rng=np.random.default_rng(seed))
-        if not (stacks / STACKS_STAMP).exists():
-            write_atomic(stacks / STACKS_STAMP, json.dumps({"made_with": self.stamp}, indent=1) + "\n")
-        return ImageStack.write(stacks, prefix, images, masks)
+        if not self.folder.stacks_stamp.exists():
+            write_atomic(self.folder.stacks_stamp, json.dumps({"made_with": self.stamp}, indent=1) + "\n")
+        return stack.save(images, masks)
 
     def _baselines(self, fold, test, train):
         path = self.folder.baselines_json(fold)
@@ -426,12 +435,12 @@ class Experiment:
 
     def _run_one(self, group, run, train, test, resume, *, cluster=None, position=None, stop=None):
         """One cell (``cluster``: its evaluation on those Dask workers), locked while it runs."""
-        folder = self.folder.run_dir(group, run)
-        with RunLock(folder):
-            if (folder / "summary.json").exists():
+        folder = self.folder.run_folder(group, run)
+        with RunLock(folder.root):
+            if folder.summary_json.exists():
                 return
-            if not resume and (folder / "checkpoint.json").exists():
-                raise RunDirError(f"{folder}: holds an interrupted run; pass --resume to continue it")
+            if not resume and folder.checkpoint_json.exists():
+                raise RunDirError(f"{folder.root}: holds an interrupted run; pass --resume to continue it")
             self._evolve_one(group, run, folder, train, test, resume, cluster, position, stop)
 
     def _evolve_one(self, group, run, folder, train, test, resume, cluster, position, stop):
@@ -446,35 +455,40 @@ class Experiment:
             "made_with": self.stamp,
             "versions": versions(),
         }
-        write_atomic(folder / "config.json", json.dumps(record, indent=1) + "\n")
+        write_atomic(folder.config_json, json.dumps(record, indent=1) + "\n")
         evaluator = self._evaluator(train, self.jobs, cluster)
         bar = tqdm(
             position=position,
             total=gp.generations + 1,
-            desc=f"{'all' if fold is None else f'fold{fold}'} run {run}",
+            desc=f"{self.folder.group_dir(group).name} run {run}",
             disable=self.quiet,
             unit="gen",
             leave=True,
             dynamic_ncols=True,
         )
-        checkpoint = folder / "checkpoint.json"
 
         def progress(state, row):
             bar.n = state.generation + 1
             bar.set_postfix(best=f"{state.best.fitness:.3f}", refresh=False)
             bar.refresh()
             if stop is not None and stop.is_set():
-                raise CellStopped(f"{folder}: stopped after generation {state.generation} (checkpointed)")
+                raise CellStopped(f"{folder.root}: stopped after generation {state.generation} (checkpointed)")
 
         started = time.perf_counter()
         try:
             state = evolve(
-                gp, seed, evaluator, checkpoint=checkpoint, resume=resume, on_generation=progress, made_with=self.stamp
+                gp,
+                seed,
+                evaluator,
+                checkpoint=folder.checkpoint_json,
+                resume=resume,
+                on_generation=progress,
+                made_with=self.stamp,
             )
         finally:
             evaluator.close()
             bar.close()
-        write_generations(folder / "generations.csv", state.stats)
+        write_generations(folder.generations_csv, state.stats)
         best = state.best
         test_metrics = None if test is None else self._evaluator(test, 1).metrics([best.program], [best.threshold])[0]
         summary = {
@@ -499,7 +513,7 @@ class Experiment:
         if best.threshold is not None:
             params = dataclasses.replace(params, proto_threshold=best.threshold)
         write_all_forms(
-            folder / "best",
+            folder.best,
             best.program,
             params,
             {
@@ -514,38 +528,30 @@ class Experiment:
         if gp.multi_objective:
             summary["predicted_ms"] = best.ms
             summary["front_size"] = len(state.front)
-            self._write_front(folder, state.front, test, summary)
-        write_atomic(folder / "summary.json", json.dumps(summary, indent=1) + "\n")
+            self._write_front(folder.root, state.front, test, summary)
+        write_atomic(folder.summary_json, json.dumps(summary, indent=1) + "\n")
 
     def _write_front(self, folder: Path, front: list, test, summary: dict) -> None:
-        """A run's Pareto front: every member's three forms in ``front/`` and one row each in ``front.csv``."""
-        target = folder / FRONT_DIR
-        target.mkdir(exist_ok=True)
+        """A run's Pareto front (:func:`~brainprog.protocol.fronts.write_front`), each member tested on ``test``."""
         tested = (
             [None] * len(front)
             if test is None
             else self._evaluator(test, 1).metrics([m.program for m in front], [m.threshold for m in front])
         )
-        rows = []
-        for index, (member, metrics) in enumerate(zip(front, tested)):
-            params = self.config.ads
-            if member.threshold is not None:
-                params = dataclasses.replace(params, proto_threshold=member.threshold)
-            row = {
-                "member": index,
-                "train_f": float(member.metrics[:, 0].mean()),
-                "test_f": None if metrics is None else float(metrics[:, 0].mean()),
-                "predicted_ms": member.ms,
-                "nodes": size(member.program),
-                "program": f"{FRONT_DIR}/m{index:02d}.json",
-            }
-            meta = {"experiment": self.config.name, "fold": summary["fold"], "run": summary["run"]}
-            meta |= {k: row[k] for k in ("member", "train_f", "test_f", "predicted_ms")}
-            write_all_forms(
-                target / f"m{index:02d}", member.program, params, meta | {"resolution": summary["resolution"]}
+        members = [
+            FrontMember(
+                program=member.program,
+                params=self.config.ads
+                if member.threshold is None
+                else dataclasses.replace(self.config.ads, proto_threshold=member.threshold),
+                train_f=float(member.metrics[:, 0].mean()),
+                test_f=None if metrics is None else float(metrics[:, 0].mean()),
+                predicted_ms=member.ms,
             )
-            rows.append(row)
-        write_atomic(folder / "front.csv", pd.DataFrame(rows).to_csv(index=False))
+            for member, metrics in zip(front, tested)
+        ]
+        meta = {"experiment": self.config.name, "fold": summary["fold"], "run": summary["run"]}
+        write_front(folder, members, meta=meta | {"resolution": summary["resolution"]})
 
     def _tables(self) -> pd.DataFrame:
         columns = ("fold", "run", "train_f", "test_f", "nodes", "evolution_seconds")
@@ -554,7 +560,7 @@ class Experiment:
         table = pd.DataFrame(rows).sort_values(["fold", "run"])
         baselines = self._baseline_table()
         table["baselines"] = table["fold"].map(baselines.set_index("fold").apply(scored_baselines, axis=1))
-        write_atomic(self.out / "results.csv", table.to_csv(index=False))
+        write_atomic(self.folder.results_csv, table.to_csv(index=False))
         final = [r.summary for r in self.folder.runs(final=True)]
         text = results_markdown(table, baselines) + metrics_markdown(table, baselines) + baselines_markdown(baselines)
         if final:
@@ -562,9 +568,9 @@ class Experiment:
                 "\nFinal runs, trained on every item (no test set):\n\n| run | train F | nodes |\n|---|---|---|\n"
                 + "".join(f"| {s['run']} | {s['train_f']:.3f} | {s['nodes']} |\n" for s in final)
             )
-        write_atomic(self.out / "results.md", text)
+        write_atomic(self.folder.results_md, text)
         programs = [load_program_file(r.program).program for r in runs]
-        write_atomic(self.out / "usage.csv", usage_table(programs).to_csv(index=False))
+        write_atomic(self.folder.usage_csv, usage_table(programs).to_csv(index=False))
         if self.config.gp.multi_objective:
             write_atomic(self.folder.front_csv, self.folder.front_table().to_csv(index=False))
         return table
@@ -575,14 +581,12 @@ class Experiment:
         for row in rows:
             row.pop("made_with", None)
         table = pd.DataFrame(rows)
-        write_atomic(self.out / "baselines.csv", table.to_csv(index=False))
+        write_atomic(self.folder.baselines_csv, table.to_csv(index=False))
         return table
 
 
 AUGMENT_SPAWN = 1 << 20
 """First spawn key of the seeds that alter a group's training images (runs' seeds start with their fold, below it)."""
-STACKS_STAMP = "made_with.json"
-"""The file in OUT/stacks that records the config, seed and data the stacks were made with."""
 
 
 class CellStopped(Exception):

@@ -4,7 +4,7 @@ Layout::
 
     OUT/experiment.json        resolved config, master seed, versions, timings
     OUT/folds.csv              the fold of every item
-    OUT/stacks/                training/test images at the evaluation resolution (.npy)
+    OUT/stacks/                training/test images at the evaluation resolution (.npy), made_with.json
     OUT/fold{f}/baselines.json Itti-Koch and the central ellipse on fold f's test set
     OUT/fold{f}/run{r}/        config.json, generations.csv, checkpoint.json, best.{json,txt,py}, summary.json
     OUT/all/run{r}/            the same for runs trained on every item (protocol.final_runs; no test F)
@@ -17,28 +17,74 @@ With two objectives (``gp.objectives = ["f", "ms"]``) also::
 
     OUT/cost_model.json        the per-primitive cost model the runs predicted milliseconds with
     OUT/fold{f}/run{r}/front.csv, front/m{i}.{json,txt,py}   the run's Pareto front, fastest first
+                               (:mod:`brainprog.protocol.fronts`)
     OUT/front.csv              every run's front in one table
 """
 
 from __future__ import annotations
 
-import io
-import math
 import shutil
 from dataclasses import dataclass
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 
 from brainprog.errors import RunDirError
+from brainprog.evolution.stacks import ImageStack
 from brainprog.programs.files import RUN_PROGRAM
-from brainprog.records import check_complete_csv, read_json
-from brainprog.safety import read_text
+from brainprog.protocol.fronts import FRONT_CSV, read_front_csv
+from brainprog.records import read_json
+
+__all__ = [
+    "FINAL",
+    "PROGRAM_FORMS",
+    "BEST",
+    "CONFIG_JSON",
+    "SUMMARY_JSON",
+    "BASELINES_JSON",
+    "RunFolder",
+    "RunRecord",
+    "ResultsFolder",
+]
 
 FINAL = "all"
 """The group name of the runs trained on every item."""
 PROGRAM_FORMS = (".json", ".txt", ".py")
 """Suffixes of a best program's three forms."""
-FRONT_DIR = "front"
-"""The folder of a run's Pareto front members (two-objective runs)."""
+BEST = Path(RUN_PROGRAM).stem
+"""The name of a best program's forms, without their suffix: ``best``."""
+CONFIG_JSON = "config.json"
+SUMMARY_JSON = "summary.json"
+BASELINES_JSON = "baselines.json"
+
+
+@dataclass(frozen=True)
+class RunFolder:
+    """The files of one run's folder (``OUT/fold{f}/run{r}/`` or ``OUT/all/run{r}/``)."""
+
+    root: Path
+
+    @property
+    def config_json(self) -> Path:
+        """The run's config, seed and stamp, written when it starts."""
+        return self.root / CONFIG_JSON
+
+    @property
+    def checkpoint_json(self) -> Path:
+        """The state of an unfinished run, which ``--resume`` continues."""
+        return self.root / "checkpoint.json"
+
+    @property
+    def generations_csv(self) -> Path:
+        return self.root / "generations.csv"
+
+    @property
+    def summary_json(self) -> Path:
+        """Written last: a run with a summary is finished."""
+        return self.root / SUMMARY_JSON
+
+    @property
+    def best(self) -> Path:
+        """The prefix of the best program's three forms (``best.json`` ...)."""
+        return self.root / BEST
 
 
 @dataclass(frozen=True)
@@ -78,12 +124,63 @@ class ResultsFolder:
     def stacks(self) -> Path:
         return self.root / "stacks"
 
+    @property
+    def stacks_stamp(self) -> Path:
+        """The record of the config, seed and data the stacks were made with."""
+        return self.stacks / "made_with.json"
+
+    def stack(self, group: int | str, part: str | None = None) -> ImageStack:
+        """The stack of a fold's ``part`` (``"train"`` or ``"test"``), or of every item (``group`` ``"all"``)."""
+        return ImageStack.named(self.stacks, FINAL if group == FINAL else f"{_group_name(group)}_{part}")
+
+    @property
+    def best(self) -> Path:
+        """The prefix of the three forms of the program the experiment hands on (:meth:`write_best`)."""
+        return self.root / BEST
+
+    @property
+    def best_txt(self) -> Path:
+        return self.best.with_suffix(".txt")
+
+    @property
+    def results_csv(self) -> Path:
+        return self.root / "results.csv"
+
+    @property
+    def results_md(self) -> Path:
+        return self.root / "results.md"
+
+    @property
+    def baselines_csv(self) -> Path:
+        return self.root / "baselines.csv"
+
+    @property
+    def usage_csv(self) -> Path:
+        return self.root / "usage.csv"
+
     def group_dir(self, group: int | str) -> Path:
         """``fold{f}`` for a test fold, ``all`` for the final runs."""
-        return self.root / (FINAL if group == FINAL else f"fold{int(group)}")
+        return self.root / _group_name(group)
 
-    def run_dir(self, group: int | str, run: int) -> Path:
-        return self.group_dir(group) / f"run{run}"
+    def run_folder(self, group: int | str, run: int) -> RunFolder:
+        return RunFolder(self.group_dir(group) / f"run{run}")
+
+    @staticmethod
+    def cell_name(group: int | str, run: int) -> str:
+        """A cell as its folder is named: ``fold2/run0``, ``all/run1``."""
+        return f"{_group_name(group)}/run{run}"
+
+    def stamped_files(self) -> list[Path]:
+        """Every file that records what it was made with (checkpoints aside): each run's config and
+        summary, each fold's baselines, and the stacks' stamp once a stack is written."""
+        runs = [
+            path
+            for group in ("fold*", FINAL)
+            for name in (CONFIG_JSON, SUMMARY_JSON)
+            for path in self.root.glob(f"{group}/run*/{name}")
+        ]
+        stacks = [self.stacks_stamp] if any(self.stacks.glob("*.npy")) else []
+        return sorted(runs) + sorted(self.root.glob(f"fold*/{BASELINES_JSON}")) + stacks
 
     @property
     def cost_model_json(self) -> Path:
@@ -91,7 +188,7 @@ class ResultsFolder:
 
     @property
     def front_csv(self) -> Path:
-        return self.root / "front.csv"
+        return self.root / FRONT_CSV
 
     def front_table(self):
         """Every finished run's Pareto front (two-objective runs) as a DataFrame, one row per member, with its
@@ -101,10 +198,9 @@ class ResultsFolder:
         frames = []
         for final in (False, True):
             for record in self.runs(final=final):
-                path = record.folder / "front.csv"
                 if record.summary.get("front_size") is None:
                     continue  # a run of one objective: no front
-                table = _read_front_csv(path, final=final)
+                table = read_front_csv(record.folder / FRONT_CSV, final=final)
                 table.insert(0, "run", record.run)
                 table.insert(0, "fold", record.group)
                 table["program"] = [str((record.folder / p).relative_to(self.root)) for p in table["program"]]
@@ -114,11 +210,11 @@ class ResultsFolder:
         return pd.concat(frames, ignore_index=True)
 
     def baselines_json(self, fold: int) -> Path:
-        return self.group_dir(fold) / "baselines.json"
+        return self.group_dir(fold) / BASELINES_JSON
 
     def runs(self, *, final: bool = False) -> list[RunRecord]:
         """Finished runs (those with a summary), cross-validation runs or final runs, in order."""
-        pattern = f"{FINAL}/run*/summary.json" if final else "fold*/run*/summary.json"
+        pattern = f"{FINAL if final else 'fold*'}/run*/{SUMMARY_JSON}"
         records = []
         for path in self.root.glob(pattern):
             summary = read_json(path, what="run summary")
@@ -146,67 +242,14 @@ class ResultsFolder:
         """Copy the handed-on program's three forms to OUT/best.*; return its run."""
         record = self.handed_on()
         for suffix in PROGRAM_FORMS:
-            source = record.folder / f"best{suffix}"
+            source = RunFolder(record.folder).best.with_suffix(suffix)
             if source.is_file():
-                shutil.copyfile(source, self.root / f"best{suffix}")
+                shutil.copyfile(source, self.best.with_suffix(suffix))
         return record
 
 
-def nondominated(table, column: str):
-    """The rows of a front table (see :meth:`ResultsFolder.front_table`) that no other row beats on both
-    ``column`` (an F, higher is better) and ``predicted_ms`` (lower is better), fastest first."""
-    ordered = table.sort_values(["predicted_ms", column], ascending=[True, False], kind="stable")
-    keep, best = [], -1.0
-    for index, value in zip(ordered.index, ordered[column]):
-        if value > best:
-            keep.append(index)
-            best = value
-    return ordered.loc[keep]
-
-
-FRONT_COLUMNS = ("member", "train_f", "test_f", "predicted_ms", "nodes", "program")
-"""The columns of a run's front.csv."""
-
-
-FRONT_NUMBERS = ("member", "train_f", "predicted_ms", "nodes")
-"""The columns of a front.csv that must hold a finite number in every row (``test_f`` too, but in final runs)."""
-
-
-def _read_front_csv(path: Path, *, final: bool = False):
-    """A run's front.csv, refused in one line unless whole: every row complete, a finite number in every
-    score (no ``test_f`` in a final run), and each program a file of the run's own ``front/`` folder."""
-    import pandas as pd
-
-    text = read_text(path, what="front table", error=RunDirError)
-    check_complete_csv(text, path, what="front table", error=RunDirError)
-    try:
-        table = pd.read_csv(io.StringIO(text))
-    except ValueError as exc:
-        raise RunDirError(f"{path}: unreadable front table ({exc.__class__.__name__}: truncated or damaged)") from None
-    missing = [c for c in FRONT_COLUMNS if c not in table.columns]
-    if missing:
-        raise RunDirError(f"{path}: front table without the column {missing[0]!r}")
-    numbers = FRONT_NUMBERS if final else (*FRONT_NUMBERS, "test_f")
-    for line, row in enumerate(table.to_dict("records"), start=2):
-        for column in numbers:
-            value = pd.to_numeric(row[column], errors="coerce")
-            if not math.isfinite(value):
-                raise RunDirError(f"{path}: line {line}: {column} is {row[column]!r}, not a finite number")
-        _check_member_path(path, line, row["program"])
-    return table
-
-
-def _check_member_path(path: Path, line: int, program) -> None:
-    """RunDirError unless ``program`` names a regular file ``front/NAME.json`` beside ``path`` (no link)."""
-    parts = PurePosixPath(str(program)).parts
-    plain = len(parts) == 2 and parts[0] == FRONT_DIR and parts[1].endswith(".json") and not parts[1].startswith(".")
-    member = path.parent / str(program)
-    if not plain or "\\" in str(program):
-        raise RunDirError(
-            f"{path}: line {line}: program {str(program)[:80]!r} is not a file of the run's {FRONT_DIR}/ folder"
-        )
-    if member.parent.is_symlink() or member.is_symlink() or not member.is_file():
-        raise RunDirError(f"{path}: line {line}: {member} is not a regular file (missing, or a symbolic link)")
+def _group_name(group: int | str) -> str:
+    return FINAL if group == FINAL else f"fold{int(group)}"
 
 
 def _order(record: RunRecord) -> int:

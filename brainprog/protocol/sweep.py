@@ -3,7 +3,8 @@
 Layout::
 
     OUT/default/               the config as given (the sweep removed)
-    OUT/<key>=<value>/         one results folder per listed value (e.g. ads.cm_level=3)
+    OUT/<key>_<value>/         one results folder per listed value (e.g. ads.cm_level_3 for the point
+                               ads.cm_level=3: its label as a plain name, :func:`~brainprog.safety.plain_name`)
     OUT/sweep.csv, sweep.md    per point: test F mean and sigma over all runs, peak/centroid inside, wall time
 """
 
@@ -17,8 +18,11 @@ import pandas as pd
 
 from brainprog.protocol.config import RunConfig, sweep_points
 from brainprog.protocol.experiment import Experiment
+from brainprog.protocol.results import ResultsFolder
 from brainprog.records import read_json
-from brainprog.safety import write_atomic
+from brainprog.safety import plain_name, write_atomic
+
+__all__ = ["run_sweep", "sweep_row", "sweep_markdown"]
 
 
 def run_sweep(
@@ -30,7 +34,7 @@ def run_sweep(
     points = [("default", dataclasses.replace(config, sweep={}))] + sweep_points(config)
     rows = []
     for label, variant in points:
-        folder = Path(out) / label
+        folder = Path(out) / plain_name(label)
         Experiment(variant, folder, jobs=jobs, quiet=quiet).run(resume=resume and (folder / "experiment.json").exists())
         rows.append(sweep_row(label, folder))
     table = pd.DataFrame(rows)
@@ -41,9 +45,10 @@ def run_sweep(
 
 def sweep_row(label: str, folder: Path) -> dict:
     """One point's line of the comparison, from its results folder."""
-    results = pd.read_csv(folder / "results.csv")
-    baselines = pd.read_csv(folder / "baselines.csv")
-    record = read_json(folder / "experiment.json", what="experiment record")
+    files = ResultsFolder(folder)
+    results = pd.read_csv(files.results_csv)
+    baselines = pd.read_csv(files.baselines_csv)
+    record = read_json(files.experiment_json, what="experiment record")
     return {
         "point": label,
         "runs": len(results),

@@ -21,21 +21,35 @@ from typing import TextIO
 
 import numpy as np
 
-from brainprog.datasets.videos import VideoSource, read_box_file
-from brainprog.errors import ConfigError, DataError
+from brainprog.ads.topdown import SPEC_PREFIX
+from brainprog.datasets.videos import VideoSource, drawn_box, read_box_file
+from brainprog.errors import ConfigError, DataError, ProgramError
 from brainprog.geometry import Box
+from brainprog.programs.files import load_program_file
 from brainprog.programs.trees import Program
 from brainprog.protocol.teaching import (
     DEFAULT_BUDGET,
     DEFAULT_SPACE,
     TeachingFrames,
+    parse_frames,
     read_teaching_frames,
     self_taught_frames,
     teach,
 )
 from brainprog.tracking.appearance import DEFAULT_BINS
-from brainprog.tracking.box_masks import DEFAULT_MASK_METHOD
-from brainprog.tracking.registry import DEFAULT_KGAIN
+from brainprog.tracking.attention import COMBINATIONS
+from brainprog.tracking.box_masks import DEFAULT_MASK_METHOD, MASK_METHODS
+from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN
+
+__all__ = [
+    "TeachConfig",
+    "teaching_boxes",
+    "teaching_request",
+    "warm_start",
+    "check_teaching_frames",
+    "teach_video",
+    "write_fronts",
+]
 
 
 @dataclass(frozen=True)
@@ -88,6 +102,15 @@ class TeachConfig:
     video: bool = True
     self_train: int = 0
 
+    def __post_init__(self):
+        for name, value, choices in (
+            ("mask_method", self.mask_method, MASK_METHODS),
+            ("combination", self.combination, COMBINATIONS),
+            ("tracker", self.tracker, BP_TRACKERS),
+        ):
+            if value not in choices:
+                raise ConfigError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
+
 
 def teaching_boxes(path: Path, frames: tuple[int, ...]) -> dict[int, Box]:
     """The drawn boxes of ``frames`` from a box file (:func:`~brainprog.datasets.videos.read_box_file`);
@@ -99,6 +122,54 @@ def teaching_boxes(path: Path, frames: tuple[int, ...]) -> dict[int, Box]:
         span = f"frames {have[0]}-{have[-1]}" if have else "no frame"
         raise ConfigError(f"{path}: no box for teaching frame {missing[0]} (it has boxes for {span})")
     return {i: drawn[i] for i in frames}
+
+
+def teaching_request(
+    *,
+    frames: str | tuple[int, ...] | None = None,
+    box=None,
+    frame: int | None = None,
+    boxes: str | Path | None = None,
+    option_prefix: str = "",
+) -> tuple[tuple[int, ...], dict[int, Box] | None]:
+    """The teaching frames and drawn boxes one request names: one ``box`` on one ``frame`` (default 0),
+    or ``frames`` (``"0-9"`` or indices) taught from the video's masks or from the box file ``boxes``.
+
+    ``option_prefix`` is put before each option's name in the errors (``"--"``: as the CLI spells them).
+
+    Raises
+    ------
+    ConfigError
+        A contradiction (a box with frames or a box file, a frame without a box), a negative frame,
+        no teaching frames, unreadable ``frames``, or a box file without a box for a teaching frame.
+    """
+    o = option_prefix
+    if box is not None:
+        if boxes is not None or frames is not None:
+            raise ConfigError(f"{o}box is one box on one {o}frame; give {o}boxes FILE with {o}frames for several")
+        frame = 0 if frame is None else frame
+        if frame < 0:
+            raise ConfigError(f"{o}frame must be >= 0, got {frame}")
+        return (frame,), {frame: drawn_box(box, where=f"{o}box")}
+    if frame is not None:
+        raise ConfigError(f"{o}frame goes with {o}box; name several teaching frames with {o}frames")
+    if frames is None:
+        raise ConfigError(f"give the teaching frames: {o}frames 0-9 (masks or {o}boxes FILE), or {o}box X,Y,W,H")
+    try:
+        indices = parse_frames(frames) if isinstance(frames, str) else tuple(sorted({int(i) for i in frames}))
+    except ValueError as exc:
+        raise ConfigError(f"{o}frames: {exc}") from None
+    return indices, None if boxes is None else teaching_boxes(Path(boxes), indices)
+
+
+def warm_start(path: str | Path) -> Program:
+    """The program a teach starts its evolution from; ProgramError for a file that is not a program."""
+    if str(path).startswith(SPEC_PREFIX):
+        raise ProgramError(
+            f"--from {path}: a top-down Itti-Koch weights file is not a program (its Gabor orientation "
+            "maps and weights are not primitives), so it cannot warm-start evolution; give a program file"
+        )
+    return load_program_file(path).program
 
 
 def check_teaching_frames(source: VideoSource, frames: tuple[int, ...]) -> int:
@@ -254,36 +325,34 @@ def _taught_from(frames: TeachingFrames) -> str:
 
 
 def write_fronts(out: Path, model, source: VideoSource, start: int, report: TextIO) -> None:
-    """The Pareto fronts of a two-objective teach: every member's three forms in ``out/front/``, and
-    ``out/front.csv`` with its training F, its F on the scored frames (from ``start``) and predicted ms."""
-    import pandas as pd
-
+    """The Pareto fronts of a two-objective teach, one table labelled by ``evolution``
+    (:func:`~brainprog.protocol.fronts.write_front`): each member's training F, its F on the scored frames
+    (from ``start``) and predicted ms; and the cost model beside them."""
     from brainprog.evolution.costs import CostModel, write_cost_model
-    from brainprog.evolution.variation import size
-    from brainprog.programs.export import write_all_forms
-    from brainprog.protocol.results import FRONT_DIR
+    from brainprog.protocol.fronts import FRONT_CSV, FRONT_DIR, FrontMember, write_front
     from brainprog.protocol.teaching import frames_after, front_members, score_front
 
     cost_model = CostModel.from_dict(model.meta["cost_model"])
     write_cost_model(out / "cost_model.json", cost_model)
     images, masks = frames_after(source, start, resolution=model.resolution)
-    scored = score_front(model, images, masks) if images else [None] * len(front_members(model))
-    (out / FRONT_DIR).mkdir(exist_ok=True)
-    rows = []
-    for (name, index, program, record), test_f in zip(front_members(model), scored):
-        stem = f"{'bottom_up' if name == 'bu' else name}_m{index:02d}"
-        row = {"evolution": name, "member": index, "train_f": record["train_f"], "test_f": test_f}
-        row |= {"predicted_ms": record["predicted_ms"], "nodes": size(program), "program": f"{FRONT_DIR}/{stem}.json"}
-        meta = {"resolution": list(model.resolution), "taught_on": source.name} | {
-            k: row[k] for k in ("evolution", "member", "train_f", "test_f", "predicted_ms")
-        }
-        write_all_forms(out / FRONT_DIR / stem, program, model.params, meta)
-        rows.append(row)
-    pd.DataFrame(rows).to_csv(out / "front.csv", index=False)
+    kept = front_members(model)
+    scored = score_front(model, images, masks) if images else [None] * len(kept)
+    members = [
+        FrontMember(
+            program=program,
+            params=model.params,
+            train_f=record["train_f"],
+            test_f=test_f,
+            predicted_ms=record["predicted_ms"],
+            labels={"evolution": name},
+        )
+        for (name, _, program, record), test_f in zip(kept, scored)
+    ]
+    write_front(out, members, meta={"resolution": list(model.resolution), "taught_on": source.name})
     validation = cost_model.validation
     print(
-        f"  Pareto fronts: {len(rows)} members (front.csv, front/); cost model error on {validation['programs']} "
-        f"programs: median {validation['median_relative_error']:.1%}, rank correlation "
+        f"  Pareto fronts: {len(members)} members ({FRONT_CSV}, {FRONT_DIR}/); cost model error on "
+        f"{validation['programs']} programs: median {validation['median_relative_error']:.1%}, rank correlation "
         f"{validation['rank_correlation']:.2f}",
         file=report,
     )

@@ -26,6 +26,26 @@ from brainprog.safety import read_json_document, read_text, write_atomic
 from brainprog.tracking.scoring import FrameScore
 from brainprog.tracking.tables import TABLE_COLUMNS
 
+__all__ = [
+    "CSV_COLUMNS",
+    "FIRST_SCORER_COLUMNS",
+    "FIRST_SCORER_KEYS",
+    "write_frames_csv",
+    "FIXATION_COLUMNS",
+    "write_fixations_csv",
+    "MAX_TABLE_BYTES",
+    "TEXT_COLUMNS",
+    "read_frames_csv",
+    "NUMBER_KEYS",
+    "LIST_KEYS",
+    "NESTED_KEYS",
+    "check_summary_numbers",
+    "read_summary",
+    "upgraded_summary",
+    "REFERENCES_JSON",
+    "read_references",
+]
+
 CSV_COLUMNS = (
     "index",
     "scored",
@@ -94,6 +114,21 @@ def write_frames_csv(scores: Sequence[FrameScore], path: str | Path) -> None:
             for part, value in zip("xywh", box if box is not None else (None,) * 4):
                 row[f"{key}_{part}"] = value
         writer.writerow([_cell(row[column]) for column in CSV_COLUMNS])
+    write_atomic(path, text.getvalue())
+
+
+FIXATION_COLUMNS = ("frame", "order", "x", "y", "saliency", "p_fix", "inside")
+"""The columns of ``fixations.csv``: one row per fixation (``inside`` empty without ground truth)."""
+
+
+def write_fixations_csv(rows: Sequence[tuple], path: str | Path) -> None:
+    """One row per fixation (columns :data:`FIXATION_COLUMNS`; ``inside`` 1, 0 or empty), written atomically."""
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(FIXATION_COLUMNS)
+    writer.writerows(
+        ["" if value is None else int(value) if isinstance(value, bool) else value for value in row] for row in rows
+    )
     write_atomic(path, text.getvalue())
 
 

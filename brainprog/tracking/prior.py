@@ -14,6 +14,8 @@ import numpy as np
 
 from brainprog.ads.saliency import Detection, detection_from_saliency
 
+__all__ = ["gaussian_at", "PredictionPrior"]
+
 
 def gaussian_at(shape: tuple[int, int], at: tuple[float, float], sigma: float) -> np.ndarray:
     """A Gaussian of peak 1 on a (height, width) map at ``at`` (x, y in map pixels), sigma ``sigma`` x each side.

@@ -61,6 +61,21 @@ from brainprog.metrics import (
 )
 from brainprog.tracking.trackers import Tracker, TrackStep, track
 
+__all__ = [
+    "NAN",
+    "FrameScore",
+    "inside",
+    "gaze_scores",
+    "score_frame",
+    "trajectory_stats",
+    "line_fit",
+    "SCORER",
+    "summarize",
+    "offset_gaze",
+    "evaluate",
+    "evaluate_all",
+]
+
 if TYPE_CHECKING:
     from brainprog.tracking.rendering import AnnotatedVideo
 

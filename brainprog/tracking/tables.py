@@ -5,6 +5,21 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+__all__ = [
+    "TABLE_COLUMNS",
+    "COLUMN_LABELS",
+    "OFFSET_KEYS",
+    "PIXEL_COLUMNS",
+    "BENCH_RUNS",
+    "fmt",
+    "format_summary",
+    "looks_at_frames",
+    "reference_line",
+    "write_table_csv",
+    "mean_row",
+    "markdown_table",
+]
+
 TABLE_COLUMNS = (
     "otb_precision_20px",
     "otb_success_auc",
@@ -111,11 +126,6 @@ def reference_line(label: str, summary: dict, *, width: int = 30) -> str:
         f"  inside {fmt(summary['inside_rate'])} centroid P@20 {fmt(summary['centroid_precision_20px'])}"
         f"{offset}  lost {summary['lost_frames']}  fps {fps}"
     )
-
-
-def safe_name(label: str) -> str:
-    """A tracker's label as a folder name that needs no quoting (``oracle: truth box`` -> ``oracle_truth_box``)."""
-    return "_".join("".join(c if c.isalnum() or c in "-+." else " " for c in label).split())
 
 
 def write_table_csv(path: Path, rows: list[dict]) -> None:
