@@ -41,7 +41,7 @@ from brainprog.safety import STALL_SECONDS
 from brainprog.tracking.detectors import PROGRAM_RESOLUTION, ADSDetector
 from brainprog.tracking.live import LiveTracking
 
-__all__ = ["Resolution", "load_program", "detector", "detect", "score", "evolve", "track", "teach", "export"]
+__all__ = ["Resolution", "load_program", "detector", "detect", "score", "evolve", "track", "teach", "export", "stream"]
 
 Resolution = tuple[int, int] | None | str
 

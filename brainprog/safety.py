@@ -50,6 +50,7 @@ __all__ = [
     "process_start_time",
     "process_alive",
     "quiet_stderr",
+    "STALL_SECONDS",
 ]
 
 MAX_IMAGE_SIDE = 16_384

@@ -20,6 +20,17 @@ from brainprog.primitives.catalogue import (
 )
 from brainprog.primitives.registry import TERMINALS
 
+__all__ = [
+    "TREE_NAMES",
+    "SHAPES",
+    "FUNCTION_NAMES",
+    "BASE_NAMES",
+    "DERIVATIVE_NAMES",
+    "paper_name",
+    "as_mathtext",
+    "as_html",
+]
+
 TREE_NAMES = {"EVO_O": "EVO_{O}", "EVO_C": "EVO_{C}", "EVO_S": "EVO_{S}", "EFI": "EFI"}
 """The four tree kinds, as papers/001 writes them."""
 SHAPES = ("diamond", "square", "disk")

@@ -31,6 +31,10 @@ __all__ = [
     "add_model_options",
     "register",
     "run",
+    "parse_count",
+    "chosen",
+    "RECORDED_ONLY",
+    "run_live",
 ]
 
 

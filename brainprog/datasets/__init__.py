@@ -1,3 +1,3 @@
 """Reading data: image sets, videos, and fold splits."""
 
-__all__ = ["augment", "folds", "images", "readers", "videos"]
+__all__ = ["augment", "folds", "images", "readers", "streams", "videos"]

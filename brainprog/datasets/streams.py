@@ -28,6 +28,8 @@ from brainprog.datasets.videos import Frame, GroundTruth
 from brainprog.errors import DataError
 from brainprog.safety import STALL_SECONDS
 
+__all__ = ["CapturedFrame", "source_kind", "LiveSource", "open_stream"]
+
 
 @dataclass(frozen=True)
 class CapturedFrame(Frame):

@@ -34,6 +34,8 @@ __all__ = [
     "used_maps",
     "reads_prior",
     "Program",
+    "Step",
+    "tree_steps",
 ]
 
 

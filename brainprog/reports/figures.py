@@ -27,6 +27,8 @@ __all__ = [
     "usage_figure",
     "test_f_figure",
     "front_figure",
+    "FPS_MANTISSAS",
+    "FPS_TICK_GAP",
 ]
 
 KIND_COLOURS = {"EVO_O": "tab:blue", "EVO_C": "tab:orange", "EVO_S": "tab:green", "EFI": "tab:purple"}

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from brainprog.safety import write_atomic
 
-__all__ = ["STYLE", "SCRIPT", "Page"]
+__all__ = ["STYLE", "SCRIPT", "Page", "key_value_rows"]
 
 STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; padding: 0 1em; color: #222; }

@@ -36,7 +36,17 @@ from brainprog.tracking.tables import (
     looks_at_frames,
 )
 
-__all__ = ["CODEC_NAMES", "DIGITS", "STATISTICS_HEADER", "TAUGHT_PROGRAMS", "track_page", "bench_page"]
+__all__ = [
+    "CODEC_NAMES",
+    "DIGITS",
+    "STATISTICS_HEADER",
+    "TAUGHT_PROGRAMS",
+    "track_page",
+    "bench_page",
+    "MORE_COLUMNS",
+    "OFFSET_COLUMN",
+    "MODEL_SETTINGS_WIDTH",
+]
 
 CODEC_NAMES = {"avc1": "H.264", "h264": "H.264", "vp80": "VP8", "vp90": "VP9", "mp4v": "MPEG-4 Part 2"}
 

@@ -9,6 +9,7 @@ __all__ = [
     "field",
     "filters",
     "fixations",
+    "live",
     "outputs",
     "plots",
     "prior",

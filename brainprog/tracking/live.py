@@ -19,6 +19,8 @@ from brainprog.datasets.streams import LiveSource
 from brainprog.geometry import Box
 from brainprog.tracking.trackers import Tracker, track
 
+__all__ = ["LiveStep", "LiveTracking", "summary_line"]
+
 
 @dataclass(frozen=True)
 class LiveStep:

@@ -18,6 +18,7 @@ __all__ = [
     "write_table_csv",
     "mean_row",
     "markdown_table",
+    "HEADLINE_COLUMNS",
 ]
 
 TABLE_COLUMNS = (
