@@ -5,7 +5,8 @@ import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from brainprog.paths import checkout_root
-from brainprog.protocol.results import ResultsFolder, nondominated
+from brainprog.protocol.fronts import nondominated
+from brainprog.protocol.results import ResultsFolder
 from brainprog.reports.figures import FPS_TICK_GAP, front_figure
 
 PARETO = checkout_root() / "results" / "horse_5fold_pareto"
