@@ -438,7 +438,7 @@ def teach(
     seed: int | None = None,
     jobs: int = 2,
     references: bool = True,
-    self_train: int = 0,
+    self_train: int | None = None,
     video_out: bool = True,
     quiet: bool = True,
 ) -> dict:
@@ -467,9 +467,10 @@ def teach(
         drawn and recorded) and the worker processes.
     references : bool
         Score the references beside the taught tracker.
-    self_train : int
+    self_train : int or None
         Self-training (``teach --self-train``): track this many frames ahead, then teach again with
-        the confident ones (their masks the tracker's regions); 0 teaches once.
+        the confident ones (their masks the tracker's regions); 0 teaches once; None: 15 frames when
+        one frame teaches, else 0.
     video_out : bool
         Write the annotated video and strip (``teach --no-video`` when False).
     quiet : bool
@@ -513,7 +514,7 @@ def teach(
         seed=seed,
         jobs=jobs,
         references=references,
-        self_train=int(self_train),
+        self_train=None if self_train is None else int(self_train),
         video=video_out,
     )
     return teach_video(open_video(video), config, out=Path(out), report=io.StringIO() if quiet else sys.stdout)

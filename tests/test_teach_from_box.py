@@ -111,7 +111,9 @@ def test_teach_from_one_box_then_track(tmp_path, sample_dir, first, capsys):
     assert {"csrt", "kcf", "mil", "frozen box", "frame centre", "oracle: truth box"} <= set(references)
     assert references["oracle: truth box"]["otb_precision_20px"] == 1.0
     model = json.loads((out / "model.json").read_text())
-    assert model["meta"]["taught_from"] == "grabcut" and model["meta"]["teaching_frames"] == [0]
+    self_taught = model["meta"]["self_taught_frames"]  # one box: self-training by default
+    assert model["meta"]["taught_from"] == "grabcut" and model["meta"]["teaching_frames"] == [0, *self_taught]
+    assert self_taught and set(self_taught) <= {1, 4, 7, 10, 13} and "self-training: the tracker's regions" in printed
     again = tmp_path / "again"
     assert (
         main(

@@ -126,11 +126,10 @@ def register(subparsers) -> None:
     parser.add_argument(
         "--self-train",
         type=_frames_ahead,
-        default=0,
         metavar="N",
         help="self-training: track N frames ahead, then teach again with every third of them whose region the "
         "taught appearance supports (the tracker's region as its mask; no truth read); the seconds' budget is "
-        "shared by the two passes (default 0: teach once)",
+        "shared by the two passes; 0 teaches once (default: 15 when one frame teaches, else 0)",
     )
     parser.add_argument(
         "--no-references",

@@ -29,6 +29,7 @@ from brainprog.programs.files import load_program_file
 from brainprog.programs.trees import Program
 from brainprog.protocol.teaching import (
     DEFAULT_BUDGET,
+    DEFAULT_SELF_TRAIN,
     DEFAULT_SPACE,
     TeachingFrames,
     parse_frames,
@@ -74,11 +75,13 @@ class TeachConfig:
     attention : dict
         Overrides of the taught tracker's attention (:func:`~brainprog.tracking.attention.with_settings`,
         ``neural_field``).
-    self_train : int
+    self_train : int or None
         Self-training: after teaching, track this many frames ahead and teach again with the
         confident ones as more teaching frames (:func:`~brainprog.protocol.teaching.self_taught_frames`),
         the seconds' budget shared by the two passes (``generations``: each pass runs that many);
-        0 (default) teaches once. Scoring still starts after the last given teaching frame.
+        0 teaches once; None (default): :data:`~brainprog.protocol.teaching.DEFAULT_SELF_TRAIN` frames
+        when one frame teaches (it helped every measure there), else 0. Scoring still starts after the
+        last given teaching frame.
     video : bool
         Write the annotated video and strip of the taught tracker.
     """
@@ -100,7 +103,7 @@ class TeachConfig:
     attention: dict = field(default_factory=dict)
     references: bool = True
     video: bool = True
-    self_train: int = 0
+    self_train: int | None = None
 
     def __post_init__(self):
         for name, value, choices in (
@@ -255,8 +258,9 @@ def _teach_and_track(
 
     began = time.perf_counter()
     taught = frames
+    ahead = config.self_train if config.self_train is not None else DEFAULT_SELF_TRAIN * (len(frames.indices) == 1)
     taught_with = {
-        "budget_seconds": config.budget_seconds / (2 if config.self_train else 1),
+        "budget_seconds": config.budget_seconds / (2 if ahead else 1),
         "generations": config.generations,
         "seed": seed,
         "jobs": config.jobs,
@@ -267,10 +271,10 @@ def _teach_and_track(
         "objectives": config.objectives,
     }
     model = teach(taught, **taught_with)
-    if config.self_train:
-        taught = self_taught_frames(model, source, frames, ahead=config.self_train)
+    if ahead:
+        taught = self_taught_frames(model, source, frames, ahead=ahead)
         print(
-            f"  self-training: the tracker's regions on {len(taught.self_taught)} frames of the {config.self_train} "
+            f"  self-training: the tracker's regions on {len(taught.self_taught)} frames of the {ahead} "
             f"after frame {frames.indices[-1]} ({', '.join(map(str, taught.self_taught)) or 'none supported'}) "
             "teach again",
             file=report,

@@ -78,6 +78,10 @@ DEFAULT_SPACE = "hsv"
 """Colour space of taught appearance models: HSV beat c1c2c3 on the 15 DAVIS sequences (benchmarks/RESULTS.md)."""
 DEFAULT_BUDGET = 10.0
 """Seconds of evolution (both programs together)."""
+DEFAULT_SELF_TRAIN = 15
+"""Frames ahead self-training looks at when one frame teaches (:func:`self_taught_frames`): over the
+15 shared DAVIS sequences, taught from one box, it raised the mean OTB precision and success, DAVIS J
+and the inside rate on both seeds measured (benchmarks/RESULTS.md, "Self-training from one box")."""
 SELF_TRAINING_EVERY = 3
 """Self-training (:func:`self_taught_frames`) considers every third frame ahead: neighbours add little."""
 
