@@ -61,6 +61,7 @@ __all__ = [
     "DEFAULT_RESOLUTION",
     "DEFAULT_SPACE",
     "DEFAULT_BUDGET",
+    "DEFAULT_SELF_TRAIN",
     "TeachingFrames",
     "parse_frames",
     "read_teaching_frames",
