@@ -1,5 +1,5 @@
 """Shared fixtures: the shipped sample, ../shared/data when present, a run killed at a named point, and the
-helpers of the hardening catalogue (tests/test_hardening_*.py: the real CLI on real files)."""
+helpers of the hardening catalogue (tests/hardening/: the real CLI on real files)."""
 
 import os
 import shutil

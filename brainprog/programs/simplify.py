@@ -1,6 +1,6 @@
 """Simplification of programs on export: exact rewrites and removal of dead trees.
 
-Every rule preserves the interpreter's output value for value (tests/test_simplify.py
+Every rule preserves the interpreter's output value for value (tests/programs/test_simplify.py
 checks each on real images). Our type system has no image-valued constant
 subtrees (every image subtree reads a terminal), so constant folding is limited
 to the one constant-argument case, ``exp(x, 1.0) -> exp(x)``.

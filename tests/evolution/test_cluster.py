@@ -5,15 +5,11 @@ SIGKILL mid-run is replaced by the others and the result is unchanged; a lost sc
 job with one line and ``--resume`` finishes it; cells run apart and merged give the whole run's tables.
 """
 
-import contextlib
 import json
 import os
 import signal
 import socket
-import subprocess
-import sys
 import threading
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -30,19 +26,6 @@ from brainprog.protocol.experiment import Experiment
 
 distributed = pytest.importorskip("distributed")
 dask = pytest.importorskip("dask")
-
-DASK = Path(sys.executable).with_name("dask")
-
-
-def _config(sample_dir: Path, **cluster) -> dict:
-    return {
-        "name": "cluster",
-        "seed": 11,
-        "data": {"path": str(sample_dir / "weizmann_horse"), "resolution": [40, 30], "folds": 3},
-        "protocol": {"runs_per_fold": 2, "test_folds": [0], "pixel_classifier": False},
-        "gp": {"population": 6, "generations": 4, "islands": 2, "migration_interval": 2},
-        "cluster": cluster,
-    }
 
 
 def _outcome(out: Path) -> dict:
@@ -61,80 +44,31 @@ def _outcome(out: Path) -> dict:
     return found
 
 
-class LocalCluster:
-    """A ``dask scheduler`` and ``dask worker`` processes on 127.0.0.1 (no nanny: a killed worker stays dead)."""
-
-    def __init__(self, folder: Path, workers: int):
-        self.scheduler_file = folder / "scheduler.json"
-        self.scheduler = self._start(
-            "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file", self.scheduler_file
-        )
-        deadline = time.monotonic() + 60
-        while not self.scheduler_file.exists() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        self.workers = [
-            self._start(
-                "worker",
-                "--scheduler-file",
-                self.scheduler_file,
-                "--nthreads",
-                "1",
-                "--no-nanny",
-                "--host",
-                "127.0.0.1",
-                "--no-dashboard",
-            )  # fmt: skip
-            for _ in range(workers)
-        ]
-        with self.client() as client:
-            client.wait_for_workers(workers, timeout=60)
-
-    @staticmethod
-    def _start(*args):
-        return subprocess.Popen([str(DASK), *map(str, args)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-    def client(self):
-        return distributed.Client(scheduler_file=str(self.scheduler_file), set_as_default=False)
-
-    def stop(self):
-        for process in [*self.workers, self.scheduler]:
-            if process.poll() is None:
-                process.kill()
-            process.wait(10)
-
-
-@contextlib.contextmanager
-def local_cluster(folder: Path, workers: int):
-    cluster = LocalCluster(folder, workers)
-    try:
-        yield cluster
-    finally:
-        cluster.stop()
-
-
 @pytest.fixture(scope="module")
-def reference(sample_dir, tmp_path_factory) -> dict:
+def reference(sample_dir, tmp_path_factory, cluster_config) -> dict:
     """The experiment on the local backend, one process."""
     out = tmp_path_factory.mktemp("local") / "out"
-    Experiment(config_from_dict(_config(sample_dir)), out, quiet=True).run()
+    Experiment(config_from_dict(cluster_config(sample_dir)), out, quiet=True).run()
     return _outcome(out)
 
 
 @pytest.fixture(scope="module")
-def two_workers(tmp_path_factory):
-    with local_cluster(tmp_path_factory.mktemp("cluster"), 2) as cluster:
+def two_workers(tmp_path_factory, start_cluster):
+    with start_cluster(tmp_path_factory.mktemp("cluster"), 2) as cluster:
         yield cluster
 
 
-def test_two_dask_workers_give_the_local_results(sample_dir, tmp_path, reference, two_workers):
-    config = config_from_dict(_config(sample_dir, backend="dask", scheduler_file=str(two_workers.scheduler_file)))
+def test_two_dask_workers_give_the_local_results(sample_dir, tmp_path, reference, two_workers, cluster_config):
+    config = config_from_dict(
+        cluster_config(sample_dir, backend="dask", scheduler_file=str(two_workers.scheduler_file))
+    )
     Experiment(config, tmp_path / "out", quiet=True).run()  # two cells side by side, one worker each
     assert _outcome(tmp_path / "out") == reference
     Experiment(config, tmp_path / "alone", quiet=True, cells=[(0, 1)]).run()  # one cell sharded over both
     assert _outcome(tmp_path / "alone") == {"fold0/run1": reference["fold0/run1"]}
 
 
-def test_evaluator_on_a_cluster_matches_local_processes(sample_dir, tmp_path, two_workers):
+def test_evaluator_on_a_cluster_matches_local_processes(sample_dir, tmp_path, two_workers, cluster_config):
     import numpy as np
 
     from brainprog.datasets.images import ImageSet
@@ -142,7 +76,7 @@ def test_evaluator_on_a_cluster_matches_local_processes(sample_dir, tmp_path, tw
 
     images, masks = ImageSet.open(sample_dir / "weizmann_horse").load_all(resolution=(48, 36))
     stack = ImageStack.write(tmp_path, "all", images[:9], masks[:9])
-    config = config_from_dict(_config(sample_dir))
+    config = config_from_dict(cluster_config(sample_dir))
     rng = np.random.default_rng(3)
     programs = [random_program(rng, 1, 4) for _ in range(12)]
     with two_workers.client() as client:
@@ -172,12 +106,16 @@ def _after_checkpoint(monkeypatch, generation: int, action) -> threading.Event:
     return done
 
 
-def test_a_worker_killed_mid_run_is_replaced_and_the_result_is_unchanged(sample_dir, tmp_path, reference, monkeypatch):
-    with local_cluster(tmp_path, 2) as cluster:
+def test_a_worker_killed_mid_run_is_replaced_and_the_result_is_unchanged(
+    sample_dir, tmp_path, reference, monkeypatch, cluster_config, start_cluster
+):
+    with start_cluster(tmp_path, 2) as cluster:
         with cluster.client() as client:
             pids = client.run(os.getpid)
         victim = next(p for p in cluster.workers if p.pid in pids.values())
-        config = config_from_dict(_config(sample_dir, backend="dask", scheduler_file=str(cluster.scheduler_file)))
+        config = config_from_dict(
+            cluster_config(sample_dir, backend="dask", scheduler_file=str(cluster.scheduler_file))
+        )
         killed = _after_checkpoint(monkeypatch, 1, lambda: (victim.send_signal(signal.SIGKILL), victim.wait(10)))
         Experiment(config, tmp_path / "out", quiet=True).run()
         assert killed.is_set() and victim.returncode == -signal.SIGKILL
@@ -186,12 +124,14 @@ def test_a_worker_killed_mid_run_is_replaced_and_the_result_is_unchanged(sample_
     assert _outcome(tmp_path / "out") == reference
 
 
-def test_a_lost_scheduler_stops_with_one_line_and_resume_finishes(sample_dir, tmp_path, reference, capsys, monkeypatch):
+def test_a_lost_scheduler_stops_with_one_line_and_resume_finishes(
+    sample_dir, tmp_path, reference, capsys, monkeypatch, cluster_config, start_cluster
+):
     out = tmp_path / "out"
-    with local_cluster(tmp_path, 1) as cluster:
+    with start_cluster(tmp_path, 1) as cluster:
         config_file = tmp_path / "cluster.yaml"
         config_file.write_text(
-            json.dumps(_config(sample_dir, backend="dask", scheduler_file=str(cluster.scheduler_file)))
+            json.dumps(cluster_config(sample_dir, backend="dask", scheduler_file=str(cluster.scheduler_file)))
         )
         scheduler = cluster.scheduler
         killed = _after_checkpoint(monkeypatch, 1, lambda: (scheduler.send_signal(signal.SIGKILL), scheduler.wait(10)))
@@ -208,27 +148,27 @@ def test_a_lost_scheduler_stops_with_one_line_and_resume_finishes(sample_dir, tm
     assert _outcome(out) == reference
 
 
-def test_cells_run_apart_and_merged_give_the_whole_experiment(sample_dir, tmp_path, reference, capsys):
+def test_cells_run_apart_and_merged_give_the_whole_experiment(sample_dir, tmp_path, reference, capsys, cluster_config):
     config_file = tmp_path / "cells.yaml"
-    config_file.write_text(json.dumps(_config(sample_dir)))
+    config_file.write_text(json.dumps(cluster_config(sample_dir)))
     out = tmp_path / "out"
     assert main(["evolve", str(config_file), "--out", str(out), "--quiet", "--fold", "0", "--run", "1"]) == 0
     assert f"finished cells in {out}: fold0/run1" in capsys.readouterr().out
     assert main(["evolve", str(config_file), "--out", str(out), "--merge"]) == 2
     assert capsys.readouterr().err == f"brainprog: error: {out}: 1 cells not finished (fold0/run0); run them first\n"
-    Experiment(config_from_dict(_config(sample_dir)), out, quiet=True, cells=[(0, 0)]).run()
+    Experiment(config_from_dict(cluster_config(sample_dir)), out, quiet=True, cells=[(0, 0)]).run()
     assert not (out / "results.csv").exists()
     assert main(["evolve", str(config_file), "--out", str(out), "--merge"]) == 0
     assert _outcome(out) == reference
     assert list(pd.read_csv(out / "results.csv").run) == [0, 1] and (out / "best.json").exists()
 
 
-def test_a_cell_needs_a_seed_and_must_be_in_the_grid(sample_dir, tmp_path):
-    unseeded = config_from_dict(_config(sample_dir) | {"seed": None})
+def test_a_cell_needs_a_seed_and_must_be_in_the_grid(sample_dir, tmp_path, cluster_config):
+    unseeded = config_from_dict(cluster_config(sample_dir) | {"seed": None})
     with pytest.raises(ConfigError, match="give the seed"):
         Experiment(unseeded, tmp_path / "a", cells=[(0, 0)]).run()
     with pytest.raises(ConfigError, match="--fold 2 --run 0: not a cell"):
-        Experiment(config_from_dict(_config(sample_dir)), tmp_path / "b", cells=[(2, 0)]).run()
+        Experiment(config_from_dict(cluster_config(sample_dir)), tmp_path / "b", cells=[(2, 0)]).run()
 
 
 @pytest.mark.parametrize(
@@ -242,14 +182,14 @@ def test_a_cell_needs_a_seed_and_must_be_in_the_grid(sample_dir, tmp_path):
         ({"workers": 4}, "unknown key 'cluster.workers'"),
     ],
 )
-def test_bad_cluster_settings_are_one_line_errors(sample_dir, cluster, message):
+def test_bad_cluster_settings_are_one_line_errors(sample_dir, cluster, message, cluster_config):
     with pytest.raises(ConfigError, match=message):
-        config_from_dict(_config(sample_dir, **cluster))
+        config_from_dict(cluster_config(sample_dir, **cluster))
 
 
-def test_the_cli_names_a_missing_scheduler_file(sample_dir, tmp_path, capsys):
+def test_the_cli_names_a_missing_scheduler_file(sample_dir, tmp_path, capsys, cluster_config):
     config_file = tmp_path / "c.yaml"
-    config_file.write_text(json.dumps(_config(sample_dir)))
+    config_file.write_text(json.dumps(cluster_config(sample_dir)))
     missing = tmp_path / "nowhere.json"
     assert main(["evolve", str(config_file), "--out", str(tmp_path / "o"), "--scheduler-file", str(missing)]) == 2
     assert capsys.readouterr().err == (
@@ -258,9 +198,9 @@ def test_the_cli_names_a_missing_scheduler_file(sample_dir, tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
-def test_an_unreachable_scheduler_is_one_line_and_leaves_no_folder(sample_dir, tmp_path, capsys):
+def test_an_unreachable_scheduler_is_one_line_and_leaves_no_folder(sample_dir, tmp_path, capsys, cluster_config):
     config_file = tmp_path / "c.yaml"
-    config_file.write_text(json.dumps(_config(sample_dir)))
+    config_file.write_text(json.dumps(cluster_config(sample_dir)))
     with socket.socket() as probe:  # a port nothing listens on once the probe is closed
         probe.bind(("127.0.0.1", 0))
         address = f"tcp://127.0.0.1:{probe.getsockname()[1]}"

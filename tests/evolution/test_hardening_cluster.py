@@ -2,7 +2,7 @@
 
 A scheduler file that holds no address is refused on reading it (not after Dask's minute of
 retries); a scheduler lost mid-run ends the job with one line on a standard error holding only
-brainprog's lines (``tests/test_cluster.py`` resumes such a job exactly).
+brainprog's lines (``tests/evolution/test_cluster.py`` resumes such a job exactly).
 """
 
 from __future__ import annotations
@@ -15,7 +15,6 @@ import sys
 import time
 
 import pytest
-from test_cluster import LocalCluster, _config
 
 pytest.importorskip("distributed")
 
@@ -35,10 +34,10 @@ pytest.importorskip("distributed")
     ids=["garbage", "empty", "no-address", "a-list", "a-number", "no-scheme", "not-utf8", "a-folder"],
 )
 def test_a_scheduler_file_without_an_address_is_one_line(
-    expect_one_line, run_cli, sample_dir, tmp_path, capsys, content, needle
+    expect_one_line, run_cli, sample_dir, tmp_path, capsys, content, needle, cluster_config
 ):
     config = tmp_path / "c.yaml"
-    config.write_text(json.dumps(_config(sample_dir)))
+    config.write_text(json.dumps(cluster_config(sample_dir)))
     scheduler = tmp_path / "scheduler.json"
     scheduler.mkdir() if content == "FOLDER" else scheduler.write_bytes(content)
     out = tmp_path / "o"
@@ -53,9 +52,9 @@ def _brainprog(*argv, env=None):
     )
 
 
-def test_a_garbage_scheduler_file_is_one_line_on_stderr(sample_dir, tmp_path):
+def test_a_garbage_scheduler_file_is_one_line_on_stderr(sample_dir, tmp_path, cluster_config):
     config = tmp_path / "c.yaml"
-    config.write_text(json.dumps(_config(sample_dir)))
+    config.write_text(json.dumps(cluster_config(sample_dir)))
     scheduler = tmp_path / "scheduler.json"
     scheduler.write_text("garbage")
     process = _brainprog("evolve", config, "--out", tmp_path / "o", "--scheduler-file", scheduler)
@@ -64,10 +63,9 @@ def test_a_garbage_scheduler_file_is_one_line_on_stderr(sample_dir, tmp_path):
     assert err.startswith(f"brainprog: error: {scheduler}: not valid JSON")
 
 
-def test_a_lost_scheduler_is_one_line_among_brainprog_lines_only(sample_dir, tmp_path):
-    cluster = LocalCluster(tmp_path, 1)
-    try:
-        config = _config(sample_dir, backend="dask", scheduler_file=str(cluster.scheduler_file))
+def test_a_lost_scheduler_is_one_line_among_brainprog_lines_only(sample_dir, tmp_path, cluster_config, start_cluster):
+    with start_cluster(tmp_path, 1) as cluster:
+        config = cluster_config(sample_dir, backend="dask", scheduler_file=str(cluster.scheduler_file))
         config["gp"]["generations"] = 500  # far more than run before the scheduler is killed
         config_file = tmp_path / "c.yaml"
         config_file.write_text(json.dumps(config))
@@ -78,8 +76,6 @@ def test_a_lost_scheduler_is_one_line_among_brainprog_lines_only(sample_dir, tmp
             time.sleep(0.05)
         cluster.scheduler.send_signal(signal.SIGKILL)
         _, err = process.communicate(timeout=600)
-    finally:
-        cluster.stop()
     lines = err.splitlines()
     assert process.returncode == 2, err
     assert all(line.startswith("brainprog: ") for line in lines), err

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import json
 import math
 from pathlib import Path
 
@@ -10,11 +12,13 @@ import numpy as np
 import pytest
 
 from brainprog.ads.saliency import Detection
+from brainprog.cli import main
 from brainprog.datasets.videos import Frame, GroundTruth, open_video
 from brainprog.errors import DataError
 from brainprog.tracking.detectors import measure
 from brainprog.tracking.reacquisition import Reacquisition
 from brainprog.tracking.scoring import evaluate
+from brainprog.tracking.tables import TABLE_COLUMNS
 from brainprog.tracking.trackers import make_tracker, track
 
 WIDTH, HEIGHT, SIDE = 320, 240, 15
@@ -262,3 +266,87 @@ def test_itti_detector_tracks_a_shared_davis_sequence(shared_data):
     steps = run(tracker, frames)
     assert all(s.position is not None and s.box is not None for s in steps)
     assert all(s.mask.shape == (480, 854) for s in steps)
+
+
+# -- the track and bench-trackers verbs on a synthetic square ---------------------------------
+
+
+def test_track_verb_with_a_baseline(tmp_path, capsys):
+    video = write_davis(tmp_path / "square", linear_path(8, velocity=(2.0, 1.0)))
+    out = tmp_path / "out"
+    code = main(
+        [
+            "track",
+            "--video",
+            str(video),
+            "--tracker",
+            "csrt",
+            "--out",
+            str(out),
+            "--json",
+            str(tmp_path / "summary.json"),
+        ]
+    )
+    assert code == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key in TABLE_COLUMNS:
+        assert key in summary
+    assert summary["frames"] == 8 and summary["otb_precision_20px"] == 1.0
+    for name in (
+        "frames.csv",
+        "summary.json",
+        "trajectory.png",
+        "errors.png",
+        "precision.png",
+        "success.png",
+        "strip.png",
+    ):
+        assert (out / name).is_file(), name
+    assert len(list(out.glob("annotated.*"))) == 1
+    printed = capsys.readouterr().out
+    assert "square · csrt" in printed and "OTB box    precision@20px 1.000" in printed
+
+
+def test_track_verb_with_the_itti_program(tmp_path, capsys):
+    pytest.importorskip("brainprog.tracking.detectors")
+    video = write_davis(tmp_path / "square", linear_path(4))
+    code = main(
+        [
+            "track",
+            "--program",
+            "itti",
+            "--video",
+            str(video),
+            "--tracker",
+            "closed",
+            "--reacquire",
+            "--kgain",
+            "0.4",
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
+    assert code == 0
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["kgain"] == 0.4 and summary["reacquire"] is True and summary["frames"] == 4
+
+
+def test_bench_trackers_writes_tables(tmp_path, capsys):
+    videos = tmp_path / "videos"
+    write_davis(videos / "a", linear_path(5, velocity=(2.0, 1.0)))
+    write_davis(videos / "b", linear_path(5, start=(60, 50), velocity=(-2.0, 1.0)), seed=1)
+    out = tmp_path / "bench"
+    assert main(["bench-trackers", "--videos", str(videos), "--trackers", "mil", "csrt", "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "trackers.csv").open()))
+    references = ["frozen box", "frame centre", "oracle: truth box", "oracle: truth centroid", "oracle: truth mask"]
+    names = ["mil", "csrt", *references]
+    assert [(r["sequence"], r["tracker"]) for r in rows] == [(s, n) for s in "ab" for n in names]
+    means = list(csv.DictReader((out / "trackers_summary.csv").open()))
+    assert [(r["sequence"], r["tracker"]) for r in means] == [("mean", n) for n in names]
+    csrt = [float(r["otb_precision_20px"]) for r in rows if r["tracker"] == "csrt"]
+    assert float(means[1]["otb_precision_20px"]) == pytest.approx((csrt[0] + csrt[1]) / 2)
+    oracle = means[names.index("oracle: truth box")]
+    assert float(oracle["otb_precision_20px"]) == 1.0 and float(oracle["otb_success_auc"]) == pytest.approx(20 / 21)
+    assert (out / "runs" / "a" / "oracle_truth_box" / "summary.json").is_file()
+    markdown = (out / "trackers.md").read_text()
+    assert "## Means over 2 sequences" in markdown and "| mean | csrt |" in markdown

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from brainprog import API
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 LAYERS = (
     ("errors", "allocator", "provenance", "geometry"),
