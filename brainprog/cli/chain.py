@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from brainprog.cli.options import default_out, human_output, parse_jobs, parse_out, parse_seed
+from brainprog.cli.options import add_experiment_options, default_out, human_output
 
 __all__ = ["register", "run"]
 
@@ -14,15 +12,11 @@ def register(subparsers) -> None:
         "chain",
         help="evolve on all but one sequence of a class, then track the left-out one with no box (every way round)",
     )
-    parser.add_argument("config", type=Path, help="chain config (.toml or .yaml) with data.sequences and [chain]")
-    parser.add_argument(
-        "--out", type=parse_out, default=None, help="results folder (default: results/<name> in the working directory)"
+    add_experiment_options(
+        parser,
+        config_help="chain config (.toml or .yaml) with data.sequences and [chain]",
+        resume_help="keep the finished runs in --out, track afresh",
     )
-    parser.add_argument("--seed", type=parse_seed, default=None, help="master seed (overrides the config's)")
-    parser.add_argument(
-        "--jobs", type=parse_jobs, default=1, help="worker processes for fitness evaluation (0: one per core)"
-    )
-    parser.add_argument("--resume", action="store_true", help="keep the finished runs in --out, track afresh")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     parser.set_defaults(func=run)
 

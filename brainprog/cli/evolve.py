@@ -2,19 +2,15 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from brainprog.cli.options import (
+    add_experiment_options,
     add_json,
     add_skip_bad,
     check_json_destination,
     default_out,
     human_output,
     parse_folds,
-    parse_jobs,
     parse_numbers,
-    parse_out,
-    parse_seed,
     write_json_output,
 )
 
@@ -23,15 +19,11 @@ __all__ = ["register", "default_jobs", "cluster_config", "selected_cells", "run"
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("evolve", help="evolve programs under the k-fold protocol of a config")
-    parser.add_argument("config", type=Path, help="experiment file (.toml or .yaml)")
-    parser.add_argument(
-        "--out", type=parse_out, default=None, help="results folder (default: results/<name> in the working directory)"
+    add_experiment_options(
+        parser,
+        config_help="experiment file (.toml or .yaml)",
+        resume_help="continue an interrupted experiment in --out",
     )
-    parser.add_argument("--seed", type=parse_seed, default=None, help="master seed (overrides the config's)")
-    parser.add_argument(
-        "--jobs", type=parse_jobs, default=1, help="worker processes for fitness evaluation (0: one per core)"
-    )
-    parser.add_argument("--resume", action="store_true", help="continue an interrupted experiment in --out")
     parser.add_argument(
         "--backend",
         choices=("local", "dask"),

@@ -26,6 +26,7 @@ __all__ = [
     "add_program_source",
     "add_resolution",
     "add_json",
+    "add_experiment_options",
     "add_skip_bad",
     "on_error",
     "human_output",
@@ -146,6 +147,20 @@ def add_resolution(parser: argparse.ArgumentParser) -> None:
         metavar="WxH",
         help="evaluation resolution (default: the one the program was evolved at, else each image's own size)",
     )
+
+
+def add_experiment_options(parser: argparse.ArgumentParser, *, config_help: str, resume_help: str) -> None:
+    """The options of a verb that runs a config's protocol (``evolve``, ``chain``): the config, ``--out``,
+    ``--seed``, ``--jobs`` and ``--resume``."""
+    parser.add_argument("config", type=Path, help=config_help)
+    parser.add_argument(
+        "--out", type=parse_out, default=None, help="results folder (default: results/<name> in the working directory)"
+    )
+    parser.add_argument("--seed", type=parse_seed, default=None, help="master seed (overrides the config's)")
+    parser.add_argument(
+        "--jobs", type=parse_jobs, default=1, help="worker processes for fitness evaluation (0: one per core)"
+    )
+    parser.add_argument("--resume", action="store_true", help=resume_help)
 
 
 def add_json(parser: argparse.ArgumentParser) -> None:
