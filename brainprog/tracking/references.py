@@ -14,6 +14,7 @@ offset learned on teaching frames (:func:`gaze_offset`) is given to all of them 
 from __future__ import annotations
 
 from collections.abc import Iterable
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -21,7 +22,7 @@ from brainprog.datasets.videos import VideoSource
 from brainprog.errors import DataError
 from brainprog.geometry import Box, box_from_mask, centre, mask_centroid
 from brainprog.tracking.scoring import evaluate_all
-from brainprog.tracking.trackers import ORACLES, FixedBoxTracker, Tracker, TruthTracker, make_tracker
+from brainprog.tracking.trackers import ORACLES, FixedBoxTracker, OpenCVTracker, Tracker, TruthTracker, make_tracker
 
 __all__ = ["DEFAULT_OPENCV", "FLOORS", "start_box", "reference_trackers", "gaze_offset", "score_references"]
 
@@ -76,12 +77,27 @@ def score_references(
     opencv: Iterable[str] = DEFAULT_OPENCV,
 ) -> dict[str, dict]:
     """Label -> summary (:func:`~brainprog.tracking.scoring.evaluate`'s, with ``tracker``) of every
-    reference of :func:`reference_trackers`, all scored in one pass over the frames from ``start_frame``."""
+    reference of :func:`reference_trackers`, scored from ``start_frame``.
+
+    Each OpenCV tracker runs in a thread of its own (OpenCV lets go of the interpreter while it
+    works, so they share the cores), the floors and oracles together in one more, taking the frames
+    in turn (:func:`~brainprog.tracking.scoring.evaluate_all`).
+    """
     labelled = reference_trackers(source, start_frame, box=box, opencv=opencv)
-    results = evaluate_all(
-        [tracker for _, tracker in labelled], source, start_frame=start_frame, start_box=box, gaze_offset=gaze_offset
-    )
-    return {label: {"tracker": label, **summary} for (label, _), (_, summary) in zip(labelled, results)}
+    groups = [[pair] for pair in labelled if isinstance(pair[1], OpenCVTracker)]
+    groups.append([pair for pair in labelled if not isinstance(pair[1], OpenCVTracker)])
+    groups = [group for group in groups if group]
+
+    def scored(group):
+        trackers = [tracker for _, tracker in group]
+        results = evaluate_all(trackers, source.twin(), start_frame=start_frame, start_box=box, gaze_offset=gaze_offset)
+        return {label: {"tracker": label, **summary} for (label, _), (_, summary) in zip(group, results)}
+
+    with ThreadPoolExecutor(max_workers=len(groups), thread_name_prefix="brainprog-reference") as pool:
+        found = {}
+        for part in pool.map(scored, groups):
+            found |= part
+    return {label: found[label] for label, _ in labelled}
 
 
 def gaze_offset(masks: Iterable[np.ndarray], boxes: Iterable[Box | None] | None = None) -> tuple[float, float]:
