@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from brainprog.ads.saliency import Detection
+from brainprog.programs.committee import Committee
 from brainprog.programs.json_form import LoadedProgram
 from brainprog.protocol.results import ResultsFolder
 from brainprog.tracking.detectors import PROGRAM_RESOLUTION, ADSDetector
@@ -42,19 +43,20 @@ __all__ = ["Resolution", "load_program", "detector", "detect", "score", "evolve"
 Resolution = tuple[int, int] | None | str
 
 
-def load_program(source: str | Path) -> LoadedProgram:
-    """A program by built-in name, file or run folder.
+def load_program(source: str | Path) -> LoadedProgram | Committee:
+    """A program (or committee of programs) by built-in name, file or run folder.
 
     Parameters
     ----------
     source : str or Path
-        ``"table7"`` (papers/001 Table 7), a program file (``.json``, or the ``.txt`` text form)
-        or a run folder (its ``best.json``). Program files are parsed, never executed.
+        ``"table7"`` (papers/001 Table 7), a program or committee file (``.json``, or the ``.txt``
+        text form) or a run folder (its ``best.json``). Program files are parsed, never executed.
 
     Returns
     -------
-    LoadedProgram
-        The program with the stream parameters and metadata it was saved with.
+    LoadedProgram or Committee
+        The program with the stream parameters and metadata it was saved with, or the committee
+        (its ``members``, each such a program, ``rule``, ``weights`` and ``proto_threshold``).
 
     Raises
     ------
@@ -458,8 +460,7 @@ def export(program: str | Path, path: str | Path, *, fmt: str | None = None, sim
     >>> "def saliency" in module.read_text()
     True
     """
-    from brainprog.programs.export import export_program, output_format
+    from brainprog.programs.export import export_loaded, output_format
 
-    loaded = load_program(program)
     path = Path(path)
-    return export_program(loaded.program, loaded.params, output_format(fmt, path), path, loaded.meta, simplify=simplify)
+    return export_loaded(load_program(program), output_format(fmt, path), path, simplify=simplify)

@@ -32,6 +32,9 @@ __all__ = [
     "proto_object",
     "proto_region",
     "proto_regions",
+    "COMBINATION_RULES",
+    "member_map",
+    "combine_saliency",
 ]
 
 PYRAMID_LEVELS = 9
@@ -344,3 +347,39 @@ def _region_of(magnitude, shape, threshold, single=False):
     region = np.zeros((shape[0] + 2, shape[1] + 2), np.uint8)
     area = cv2.floodFill(above, region, (px, py), 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))[0]
     return region[1:-1, 1:-1], (px, py), area
+
+
+COMBINATION_RULES = ("mean", "rank")
+"""How a committee combines its members' saliency maps (see :func:`combine_saliency`)."""
+
+
+def member_map(saliency, shape, rule="mean"):
+    """One committee member's share of the combined map, at (height, width) ``shape``, float32 in [0, 1].
+
+    ``mean``: |SM| (clipped to BOUND) divided by its maximum; ``rank``: each pixel's dense rank among
+    the map's |SM| values, over the number of distinct values less one. A degenerate map abstains
+    (all zeros).
+    """
+    if is_degenerate(saliency):
+        return np.zeros(shape, np.float32)
+    magnitude = resize_to(_magnitude(saliency), shape)
+    if rule == "rank":
+        values, inverse = np.unique(magnitude, return_inverse=True)
+        return (inverse.reshape(shape) / np.float32(max(len(values) - 1, 1))).astype(np.float32)
+    peak = float(magnitude.max())
+    return magnitude / np.float32(peak) if peak > 0.0 else np.zeros(shape, np.float32)
+
+
+def combine_saliency(saliencies, rule="mean", weights=None):
+    """A committee's saliency map: the weighted mean of its members' :func:`member_map`.
+
+    The members' maps are brought to the shape of the largest of them; ``weights`` (default: all 1)
+    are non-negative with a positive sum. Returns the float32 map.
+    """
+    shape = max((s.shape for s in saliencies), key=lambda one: one[0] * one[1])
+    weights = [1.0] * len(saliencies) if weights is None else weights
+    total = np.zeros(shape, np.float32)
+    for saliency, weight in zip(saliencies, weights):
+        if weight:
+            total += np.float32(weight) * member_map(saliency, shape, rule)
+    return total / np.float32(sum(weights))

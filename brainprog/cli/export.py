@@ -35,7 +35,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from brainprog.ads.itti import itti_text
     from brainprog.errors import ProgramError
-    from brainprog.programs.export import export_program, output_format
+    from brainprog.programs.export import export_loaded, output_format
     from brainprog.safety import write_atomic
     from brainprog.tracking.detectors import load_program_source
 
@@ -51,8 +51,7 @@ def run(args) -> int:
                 )
             path = write_atomic(args.out, itti_text())
         else:
-            loaded = load_program_source(Path(args.source))
-            path = export_program(loaded.program, loaded.params, fmt, args.out, loaded.meta, simplify=args.simplify)
+            path = export_loaded(load_program_source(Path(args.source)), fmt, args.out, simplify=args.simplify)
     except OSError as exc:
         raise ProgramError(f"{args.out}: cannot write ({exc.strerror or exc.__class__.__name__})") from None
     print(f"wrote {path} ({fmt})")

@@ -21,12 +21,12 @@ def run(args) -> int:
     import sys
 
     from brainprog.ads.itti import itti_text
-    from brainprog.programs.text_form import program_text
+    from brainprog.programs.export import loaded_text
     from brainprog.tracking.detectors import load_program_source
 
     if args.source == ITTI:
         sys.stdout.write(itti_text())
         return 0
     loaded = load_program_source(Path(args.source))
-    sys.stdout.write(program_text(loaded.program, loaded.params, loaded.meta))
+    sys.stdout.write(loaded_text(loaded))
     return 0

@@ -36,7 +36,7 @@ from brainprog.evolution.variation import (
     size,
 )
 from brainprog.primitives.catalogue import APPEARANCE, PRIORS
-from brainprog.programs.files import load_program_file
+from brainprog.programs.files import load_single_program
 from brainprog.programs.json_form import program_from_dict, program_to_dict, tree_from_nested
 from brainprog.programs.trees import KIND_NAMES, Program, tree_key
 from brainprog.records import read_json
@@ -253,7 +253,7 @@ def seed_program(name: str) -> Program:
     """A seed of ``gp.seed_programs``: 'itti' (:data:`ITTI_SEED`) or a program file's program."""
     if name == "itti":
         return Program([tree_from_nested(ITTI_SEED[kind], kind) for kind in KIND_NAMES])
-    return load_program_file(Path(name)).program
+    return load_single_program(Path(name), use="to seed evolution with").program
 
 
 def initial_programs(gp: GPConfig, rng, *, offered=(), warm: tuple[Program, ...] = ()) -> list:

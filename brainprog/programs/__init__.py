@@ -1,3 +1,3 @@
-"""Programs: trees, running them in the stream, program files, text form, export, simplification."""
+"""Programs: trees, running them in the stream, program and committee files, text form, export, simplification."""
 
-__all__ = ["cpp_export", "export", "files", "json_form", "run", "simplify", "text_form", "trees"]
+__all__ = ["committee", "cpp_export", "export", "files", "json_form", "run", "simplify", "text_form", "trees"]

@@ -21,8 +21,10 @@ from brainprog.ads.saliency import StreamParams
 from brainprog.errors import ProgramError
 from brainprog.primitives import PRIMITIVES, TERMINALS, kernels
 from brainprog.primitives.catalogue import OPPONENTS, PRIORS
+from brainprog.programs.committee import Committee, committee_text
 from brainprog.programs.cpp_export import cmake_lists, program_cpp
-from brainprog.programs.files import save_program_file
+from brainprog.programs.files import Loaded, save_committee_file, save_program_file
+from brainprog.programs.json_form import LoadedProgram
 from brainprog.programs.simplify import simplify as simplify_program
 from brainprog.programs.text_form import cm_order, meta_lines, params_line, program_text, summary_lines
 from brainprog.programs.trees import CM_OF_KIND, Program, is_constant, reads_prior, terminal_names, tree_text, used_maps
@@ -34,8 +36,12 @@ __all__ = [
     "RUN_FORMATS",
     "META_WIDTH",
     "program_python",
+    "committee_python",
     "output_format",
     "export_program",
+    "export_committee",
+    "export_loaded",
+    "loaded_text",
     "write_all_forms",
 ]
 
@@ -66,10 +72,10 @@ def _embedded_source(module) -> str:
     return "\n".join(lines).strip("\n")
 
 
-def _tree_function(kind_name: str, tree) -> list[str]:
-    """``def evo_o(channels):`` ... one named line per node, in evaluation order."""
+def _tree_function(kind_name: str, tree, prefix: str = "") -> list[str]:
+    """``def evo_o(channels):`` ... one named line per node, in evaluation order (the name after ``prefix``)."""
     source = "cms" if kind_name == "EFI" else "channels"
-    prefix = _VARIABLE_PREFIX[kind_name]
+    variable_prefix = _VARIABLE_PREFIX[kind_name]
     body, seen, computed = [], set(), []
 
     def emit(index: int) -> tuple[str, int]:
@@ -93,13 +99,13 @@ def _tree_function(kind_name: str, tree) -> list[str]:
             arg, after = emit(after)
             args.append(arg)
         computed.append(node.name)
-        variable = f"{prefix}{len(computed)}"
+        variable = f"{variable_prefix}{len(computed)}"
         body.append(f"    {variable} = finite({prim.call_source(args)})  # {prim.summary}")
         return variable, after
 
     result, _ = emit(0)
     return [
-        f"def {kind_name.lower()}({source}):",
+        f"def {prefix}{kind_name.lower()}({source}):",
         f'    """{kind_name} = {tree_text(tree)}"""',
         *body,
         f"    return {result}",
@@ -145,6 +151,105 @@ def _resolution_literal(meta: dict | None) -> str:
     return "None" if resolution is None else repr(tuple(int(v) for v in resolution))
 
 
+def _skeleton_lines(doc: list[str]) -> list[str]:
+    """The module's docstring, imports and the embedded fixed skeleton."""
+    return [
+        'r"""' + "\n".join(doc) + '\n"""',
+        "import sys",
+        "",
+        "import cv2",
+        "import numpy as np",
+        "",
+        f"# ---- {kernels.__name__} ----",
+        _embedded_source(kernels),
+        "",
+        "",
+        f"# ---- {skeleton.__name__} ----",
+        _embedded_source(skeleton),
+        "",
+        "",
+        "# ---- the program ----",
+        "skeleton_proto_object = proto_object  # skeleton.proto_object(saliency, shape, threshold)",
+        "",
+        "",
+    ]
+
+
+def _program_functions(program: Program, params: StreamParams, prefix: str = "") -> list[str]:
+    """The tree functions and ``conspicuity_maps`` / ``saliency_map`` of one program, named after ``prefix``."""
+    used = cm_order(used_maps(program.tree("EFI")))
+    kinds = [kind for kind, cm in CM_OF_KIND.items() if cm in used]
+    read = used + (list(PRIORS) if reads_prior(program.tree("EFI")) else [])
+    cs = (
+        f"centres={tuple(params.centres)!r}, deltas={tuple(params.deltas)!r}, "
+        f"cm_level={params.cm_level!r}, levels={params.levels!r}"
+    )
+    visual_maps = {
+        "CM_I": "intensity(channels)",
+        **{cm: f"{prefix}{k.lower()}(channels)" for k, cm in CM_OF_KIND.items()},
+    }
+    maps = [f'        "{cm}": conspicuity({visual_maps[cm]}, {cs}),' for cm in used]
+    if reads_prior(program.tree("EFI")):
+        shape = f"level_shape(rgb.shape[:2], {params.cm_level!r}, {params.levels!r})"
+        maps += [f'        "{name}": centre_prior({shape}),' for name in PRIORS]
+    lines = []
+    for kind in [*kinds, "EFI"]:
+        lines += _tree_function(kind, program.tree(kind), prefix)
+    taught = program.reads_appearance
+    signature, passed = ("rgb, appearance=None", "rgb, appearance") if taught else ("rgb", "rgb")
+    appearance_lines = [
+        "    if appearance is None:",
+        '        raise ValueError("this program reads Iap: pass appearance=, a taught model\'s P(object | colour)")',
+        '    channels["Iap"] = np.asarray(appearance, np.float32)',
+    ]
+    return lines + [
+        f"def {prefix}conspicuity_maps({signature}):",
+        f'    """The maps the EFI reads ({", ".join(read)}) of an HxWx3 uint8 RGB image."""',
+        "    channels = colour_channels(rgb)",
+        *(["    channels.update(opponents(channels))"] if _uses_opponents(program, kinds) else []),
+        *(appearance_lines if taught else []),
+        "    return {",
+        *maps,
+        "    }",
+        "",
+        "",
+        f"def {prefix}saliency_map({signature}):",
+        f'    """The saliency map SM (float32, pyramid level {params.cm_level}) of an HxWx3 uint8 RGB image."""',
+        '    with np.errstate(all="ignore"):',
+        f"        return {prefix}efi({prefix}conspicuity_maps({passed}))",
+        "",
+        "",
+    ]
+
+
+def _proto_object_lines(signature: str, passed: str, threshold: float, meta: dict | None) -> list[str]:
+    """``proto_object``, ``EVALUATION_RESOLUTION`` and ``proto_object_as_evolved`` (after ``saliency_map``)."""
+    return [
+        f"def proto_object({signature}):",
+        '    """The proto-object (HxW bool mask) of an HxWx3 uint8 RGB image, at the image\'s own size."""',
+        f"    return skeleton_proto_object(saliency_map({passed}), rgb.shape[:2], {threshold!r})[0]",
+        "",
+        "",
+        f"EVALUATION_RESOLUTION = {_resolution_literal(meta)}",
+        '"""(width, height) the program was evolved at, or None: what brainprog detect/track run it at."""',
+        "",
+        "",
+        "def proto_object_as_evolved(rgb):",
+        '    """The proto-object computed at EVALUATION_RESOLUTION and mapped back to the image\'s size."""',
+        "    size = (rgb.shape[1], rgb.shape[0])",
+        "    if EVALUATION_RESOLUTION is None or size == EVALUATION_RESOLUTION:",
+        "        return proto_object(rgb)",
+        "    small = proto_object(cv2.resize(rgb, EVALUATION_RESOLUTION, interpolation=cv2.INTER_AREA))",
+        "    return cv2.resize(small.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST).astype(bool)",
+    ]
+
+
+_SKELETON_NOTE = [
+    "The program is at the end of this file, after the fixed skeleton (brainprog's",
+    "primitives/kernels.py and brainprog/ads/skeleton.py, verbatim but for their docstrings and imports).",
+]
+
+
 def program_python(
     program: Program, params: StreamParams | None = None, meta: dict | None = None, notes: list[str] = ()
 ) -> str:
@@ -153,9 +258,6 @@ def program_python(
     Only the conspicuity maps the EFI reads are computed, as in :func:`brainprog.stream.saliency`.
     """
     params = params or StreamParams()
-    used = cm_order(used_maps(program.tree("EFI")))
-    kinds = [kind for kind, cm in CM_OF_KIND.items() if cm in used]
-    read = used + (list(PRIORS) if reads_prior(program.tree("EFI")) else [])
     doc = [
         f"Brain program exported by brainprog {__version__}: standalone, NumPy and OpenCV only.",
         "",
@@ -178,80 +280,60 @@ def program_python(
             if program.reads_appearance
             else []
         ),
-        "The program is at the end of this file, after the fixed skeleton (brainprog's",
-        "primitives/kernels.py and brainprog/ads/skeleton.py, verbatim but for their docstrings and imports).",
+        *_SKELETON_NOTE,
     ]
-    cs = (
-        f"centres={tuple(params.centres)!r}, deltas={tuple(params.deltas)!r}, "
-        f"cm_level={params.cm_level!r}, levels={params.levels!r}"
-    )
-    visual_maps = {"CM_I": "intensity(channels)", **{cm: f"{k.lower()}(channels)" for k, cm in CM_OF_KIND.items()}}
-    maps = [f'        "{cm}": conspicuity({visual_maps[cm]}, {cs}),' for cm in used]
-    if reads_prior(program.tree("EFI")):
-        shape = f"level_shape(rgb.shape[:2], {params.cm_level!r}, {params.levels!r})"
-        maps += [f'        "{name}": centre_prior({shape}),' for name in PRIORS]
+    signature, passed = ("rgb, appearance=None", "rgb, appearance") if program.reads_appearance else ("rgb", "rgb")
     lines = [
-        'r"""' + "\n".join(doc) + '\n"""',
-        "import sys",
-        "",
-        "import cv2",
-        "import numpy as np",
-        "",
-        f"# ---- {kernels.__name__} ----",
-        _embedded_source(kernels),
-        "",
-        "",
-        f"# ---- {skeleton.__name__} ----",
-        _embedded_source(skeleton),
-        "",
-        "",
-        "# ---- the program ----",
-        "skeleton_proto_object = proto_object  # skeleton.proto_object(saliency, shape, threshold)",
-        "",
-        "",
+        *_skeleton_lines(doc),
+        *_program_functions(program, params),
+        *_proto_object_lines(signature, passed, params.proto_threshold, meta),
     ]
-    for kind in [*kinds, "EFI"]:
-        lines += _tree_function(kind, program.tree(kind))
-    taught = program.reads_appearance
-    signature, passed = ("rgb, appearance=None", "rgb, appearance") if taught else ("rgb", "rgb")
-    appearance_lines = [
-        "    if appearance is None:",
-        '        raise ValueError("this program reads Iap: pass appearance=, a taught model\'s P(object | colour)")',
-        '    channels["Iap"] = np.asarray(appearance, np.float32)',
+    return "\n".join(lines) + _MAIN
+
+
+def committee_python(committee: Committee, notes: list[list[str]] | None = None) -> str:
+    """Source of a standalone module computing every member's saliency map, their combination and proto-object.
+
+    ``notes`` holds each member's simplification notes.
+    """
+    notes = notes or [[] for _ in committee.members]
+    weights = None if committee.weights is None else tuple(float(w) for w in committee.weights)
+    doc = [
+        f"Committee of {len(committee.members)} brain programs exported by brainprog {__version__}: standalone, "
+        "NumPy and OpenCV only.",
+        f"Saliency map: combine_saliency of the members' maps, rule {committee.rule!r}, weights {weights!r};",
+        f"proto-object threshold {committee.proto_threshold}.",
     ]
+    for index, (member, member_notes) in enumerate(zip(committee.members, notes), 1):
+        doc += ["", f"Member {index} (m{index}_saliency_map), skeleton: {params_line(member.params)}."]
+        doc += [*member.program.text_lines(), *(f"Simplified: {n}" for n in member_notes)]
+    doc += [
+        *(f"Meta {line}" for line in meta_lines(committee.meta)),
+        "",
+        "Use: python THIS.py IMAGE OUT.png  (writes the proto-object as a 0/255 PNG), or import it:",
+        "saliency_map(rgb) -> float32 array, proto_object(rgb) -> bool array (rgb: HxWx3 uint8),",
+        "both at the image's own size; proto_object_as_evolved(rgb) runs at EVALUATION_RESOLUTION,",
+        "as brainprog detect/track and the script do.",
+        *_SKELETON_NOTE,
+    ]
+    lines = _skeleton_lines(doc)
+    for index, member in enumerate(committee.members, 1):
+        lines += [f"# ---- member {index} ----", "", ""]
+        lines += _program_functions(member.program, member.params, f"m{index}_")
+    members = ", ".join(f"m{index}_saliency_map" for index in range(1, len(committee.members) + 1))
     lines += [
-        f"def conspicuity_maps({signature}):",
-        f'    """The maps the EFI reads ({", ".join(read)}) of an HxWx3 uint8 RGB image."""',
-        "    channels = colour_channels(rgb)",
-        *(["    channels.update(opponents(channels))"] if _uses_opponents(program, kinds) else []),
-        *(appearance_lines if taught else []),
-        "    return {",
-        *maps,
-        "    }",
+        "# ---- the combination ----",
+        f"MEMBERS = ({members},)",
+        f"RULE = {committee.rule!r}",
+        f"WEIGHTS = {weights!r}",
         "",
         "",
-        f"def saliency_map({signature}):",
-        f'    """The saliency map SM (float32, pyramid level {params.cm_level}) of an HxWx3 uint8 RGB image."""',
-        '    with np.errstate(all="ignore"):',
-        f"        return efi(conspicuity_maps({passed}))",
+        "def saliency_map(rgb):",
+        '    """The committee\'s saliency map: combine_saliency(each member\'s map, RULE, WEIGHTS)."""',
+        "    return combine_saliency([member(rgb) for member in MEMBERS], RULE, WEIGHTS)",
         "",
         "",
-        f"def proto_object({signature}):",
-        '    """The proto-object (HxW bool mask) of an HxWx3 uint8 RGB image, at the image\'s own size."""',
-        f"    return skeleton_proto_object(saliency_map({passed}), rgb.shape[:2], {params.proto_threshold!r})[0]",
-        "",
-        "",
-        f"EVALUATION_RESOLUTION = {_resolution_literal(meta)}",
-        '"""(width, height) the program was evolved at, or None: what brainprog detect/track run it at."""',
-        "",
-        "",
-        "def proto_object_as_evolved(rgb):",
-        '    """The proto-object computed at EVALUATION_RESOLUTION and mapped back to the image\'s size."""',
-        "    size = (rgb.shape[1], rgb.shape[0])",
-        "    if EVALUATION_RESOLUTION is None or size == EVALUATION_RESOLUTION:",
-        "        return proto_object(rgb)",
-        "    small = proto_object(cv2.resize(rgb, EVALUATION_RESOLUTION, interpolation=cv2.INTER_AREA))",
-        "    return cv2.resize(small.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST).astype(bool)",
+        *_proto_object_lines("rgb", "rgb", committee.proto_threshold, committee.meta),
     ]
     return "\n".join(lines) + _MAIN
 
@@ -302,6 +384,39 @@ def export_program(
         return write_atomic(path, source)
     write = program_text if fmt == "text" else program_python
     return write_atomic(path, write(program, params, meta, notes))
+
+
+def export_committee(committee: Committee, fmt: str, path: Path, *, simplify: bool | None = None) -> Path:
+    """Write ``committee`` to ``path`` in one form: ``text``, ``python`` or ``json`` (as :func:`export_program`,
+    each member simplified on its own); the C++ form is not written for committees."""
+    if fmt not in FORMATS:
+        raise ProgramError(f"unknown export format {fmt!r} (choose from {', '.join(FORMATS)})")
+    if fmt == "cpp":
+        raise ProgramError(f"{path}: a committee has no C++ form yet; export it as text, python or json")
+    members, notes = committee.members, [[] for _ in committee.members]
+    if fmt != "json" if simplify is None else simplify:
+        simplified = [simplify_program(m.program, dead_trees=fmt == "json") for m in members]
+        members = [LoadedProgram(s.program, m.params, m.meta) for s, m in zip(simplified, members)]
+        notes = [s.lines() for s in simplified]
+    committee = Committee(members, committee.rule, committee.weights, committee.proto_threshold, committee.meta)
+    if fmt == "json":
+        return save_committee_file(path, committee)
+    write = committee_text if fmt == "text" else committee_python
+    return write_atomic(path, write(committee, notes))
+
+
+def export_loaded(loaded: Loaded, fmt: str, path: Path, *, simplify: bool | None = None) -> Path:
+    """Write what a program file holds (a program or a committee) in one form."""
+    if isinstance(loaded, Committee):
+        return export_committee(loaded, fmt, path, simplify=simplify)
+    return export_program(loaded.program, loaded.params, fmt, path, loaded.meta, simplify=simplify)
+
+
+def loaded_text(loaded: Loaded) -> str:
+    """The readable form of what a program file holds (``brainprog show``), as given (not simplified)."""
+    if isinstance(loaded, Committee):
+        return committee_text(loaded)
+    return program_text(loaded.program, loaded.params, loaded.meta)
 
 
 def write_all_forms(

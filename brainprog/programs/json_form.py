@@ -32,6 +32,7 @@ __all__ = [
     "tree_from_nested",
     "program_to_dict",
     "program_from_dict",
+    "checked_meta",
     "one_line",
     "json_default",
 ]
@@ -148,10 +149,11 @@ def program_from_dict(data) -> LoadedProgram:
     if not isinstance(trees, dict) or set(trees) != set(KIND_NAMES):
         raise ValueError(f'"trees" must map exactly {list(KIND_NAMES)} to trees')
     program = Program([tree_from_nested(trees[kind], kind) for kind in KIND_NAMES])
-    return LoadedProgram(program, params_from_dict(data.get("ads", {})), _meta(data.get("meta", {})))
+    return LoadedProgram(program, params_from_dict(data.get("ads", {})), checked_meta(data.get("meta", {})))
 
 
-def _meta(data) -> dict:
+def checked_meta(data) -> dict:
+    """A file's ``meta`` object, its ``resolution`` (if any) checked; ``ValueError`` otherwise."""
     if not isinstance(data, dict):
         raise ValueError('"meta" must be an object')
     if "resolution" in data and data["resolution"] is not None and not is_resolution(data["resolution"]):

@@ -25,7 +25,7 @@ from brainprog.ads.topdown import SPEC_PREFIX
 from brainprog.datasets.videos import VideoSource, drawn_box, read_box_file
 from brainprog.errors import ConfigError, DataError, ProgramError
 from brainprog.geometry import Box
-from brainprog.programs.files import load_program_file
+from brainprog.programs.files import load_single_program
 from brainprog.programs.trees import Program
 from brainprog.protocol.teaching import (
     DEFAULT_BUDGET,
@@ -169,7 +169,7 @@ def warm_start(path: str | Path) -> Program:
             f"--from {path}: a top-down Itti-Koch weights file is not a program (its Gabor orientation "
             "maps and weights are not primitives), so it cannot warm-start evolution; give a program file"
         )
-    return load_program_file(path).program
+    return load_single_program(path, use="to warm-start evolution from").program
 
 
 def check_teaching_frames(source: VideoSource, frames: tuple[int, ...]) -> int:

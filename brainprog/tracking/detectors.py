@@ -1,8 +1,8 @@
 """Detectors: anything with ``detect(rgb) -> Detection``, by name (``itti``), weights file or program file.
 
 A :class:`Detector` is the concept (the protocol the trackers need); :class:`ADSDetector`
-runs an artificial dorsal stream (an evolved program, Itti-Koch or the top-down weighted
-Itti-Koch of ``itti-topdown:FILE``) as one. A detection is
+runs an artificial dorsal stream (an evolved program, a committee of programs, Itti-Koch or
+the top-down weighted Itti-Koch of ``itti-topdown:FILE``) as one. A detection is
 measured in frame coordinates by :func:`measure_detection`.
 """
 
@@ -22,8 +22,8 @@ from brainprog.ads.topdown import SPEC_PREFIX, TopDownWeights, load_weights
 from brainprog.allocator import keep_freed_memory
 from brainprog.errors import ProgramError
 from brainprog.paths import BUILTIN_PROGRAMS, builtin_program
-from brainprog.programs.files import RUN_PROGRAM, load_program_file
-from brainprog.programs.json_form import LoadedProgram
+from brainprog.programs.committee import Committee
+from brainprog.programs.files import RUN_PROGRAM, Loaded, load_program_file
 from brainprog.programs.run import detect
 from brainprog.programs.trees import Program
 
@@ -52,8 +52,8 @@ class ADSDetector:
 
     ``resolution`` is (width, height) or None for the frame's own size; the proto-object
     and peak are always returned in frame coordinates. ``all_maps`` also computes the
-    conspicuity maps the EFI does not read (for display). Without a ``program`` it runs
-    Itti-Koch, weighted by ``topdown`` when given.
+    conspicuity maps the EFI does not read (for display; of a committee, each member's share).
+    Without a ``program`` or ``committee`` it runs Itti-Koch, weighted by ``topdown`` when given.
     """
 
     def __init__(
@@ -65,10 +65,12 @@ class ADSDetector:
         resolution: tuple[int, int] | None = None,
         all_maps: bool = False,
         topdown: TopDownWeights | None = None,
+        committee: Committee | None = None,
     ):
         self.name = name
         self.program = program
         self.topdown = topdown
+        self.committee = committee
         self.params = params
         self.resolution = resolution
         self.all_maps = all_maps
@@ -77,6 +79,8 @@ class ADSDetector:
     def _run(self, rgb: np.ndarray) -> Detection:
         if self.topdown is not None:
             return self.topdown.detect(rgb)
+        if self.committee is not None:
+            return self.committee.detect(rgb, all_maps=self.all_maps)
         if self.program is None:
             return itti_detect(rgb, self.params)
         return detect(self.program, rgb, self.params, all_maps=self.all_maps)
@@ -109,8 +113,8 @@ PROGRAM_RESOLUTION = "program"
 """``resolve_detector(resolution=...)`` default: the resolution the program was evolved at."""
 
 
-def load_program_source(source: str | Path) -> LoadedProgram:
-    """The program of a built-in name (``table7``), a program file, or a run folder (its best.json)."""
+def load_program_source(source: str | Path) -> Loaded:
+    """The program (or committee) of a built-in name (``table7``), a program file, or a run folder (its best.json)."""
     if str(source) in BUILTIN_PROGRAMS:
         source = builtin_program(str(source))
     source = Path(source)
@@ -129,7 +133,7 @@ def resolve_detector(
     all_maps: bool = False,
 ) -> ADSDetector:
     """``"itti"`` for the Itti-Koch baseline, ``"itti-topdown:FILE"`` for a top-down weights file
-    (``brainprog fit-baseline``), or the path of a program file (.json or .txt) or run folder.
+    (``brainprog fit-baseline``), or the path of a program or committee file (.json or .txt) or run folder.
 
     ``resolution`` is (width, height), None for each frame's own size, or the default
     ``"program"``: the evaluation resolution recorded in the program or weights file
@@ -147,7 +151,8 @@ def resolve_detector(
         native = resolution == PROGRAM_RESOLUTION or resolution is None
         return ADSDetector("itti", params=params or StreamParams(), resolution=None if native else resolution)
     loaded = load_program_source(spec)
-    if loaded.program.reads_appearance:
+    committee = loaded if isinstance(loaded, Committee) else None
+    if committee is None and loaded.program.reads_appearance:
         raise ProgramError(
             f"{spec}: the program reads Iap, a taught appearance model's map; run its model (track --model DIR)"
         )
@@ -156,7 +161,8 @@ def resolve_detector(
         resolution = tuple(recorded) if is_resolution(recorded) else None
     return ADSDetector(
         spec if spec in BUILTIN_PROGRAMS else Path(spec).stem,
-        program=loaded.program,
+        program=None if committee else loaded.program,
+        committee=committee,
         params=params or loaded.params,
         resolution=resolution,
         all_maps=all_maps,
