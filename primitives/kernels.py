@@ -164,8 +164,14 @@ def complement(a):
     return np.float32(1.0) - a
 
 
+def _above_mean(a):
+    """Where the image is above its mean, the mean taken in float64: a float32 mean can round below a
+    constant image's value (0.37 -> 0.36999997) and put every pixel above it."""
+    return a > a.mean(dtype=np.float64)
+
+
 def thresh(a):
-    return (a > a.mean()).astype(np.float32)
+    return _above_mean(a).astype(np.float32)
 
 
 def supr(a, b):
@@ -257,7 +263,7 @@ def boundary(a):
 
 def _binary(a):
     """Foreground (1) where the image is above its mean, as uint8."""
-    return (a > a.mean()).astype(np.uint8)
+    return _above_mean(a).astype(np.uint8)
 
 
 def perim(a):

@@ -207,13 +207,9 @@ def test_region_kernels_are_binary_and_inside_the_region():
         assert np.all(out <= region), name
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="kernels.thresh/_binary compare with a float32 mean that rounds below the constant "
-    "(0.37 -> 0.36999997), so a constant image becomes all foreground and gets a frame-shaped skeleton",
-)
 def test_a_constant_image_has_no_above_mean_region():
-    """'1 above the image mean, else 0': no pixel of a constant image is above its mean."""
+    """'1 above the image mean, else 0': no pixel of a constant image is above its mean (the mean is
+    taken in float64; a float32 mean of 0.37 rounds to 0.36999997, below every pixel)."""
     c = _images()["constant"]
     assert not k.thresh(c).any()
     assert not k.skeleton(c).any()

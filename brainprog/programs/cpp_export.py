@@ -74,7 +74,7 @@ KERNELS = {
     ),
     "complement": _pixelwise("1.0f - x"),
     "thresh": (
-        f"({_IMAGE}) {{ const float m = mean_of(a); return map1(a, [=](float x) {{ return x > m ? 1.0f : 0.0f; }}); }}"
+        f"({_IMAGE}) {{ const double m = mean_of(a); return map1(a, [=](float x) {{ return x > m ? 1.0f : 0.0f; }}); }}"
     ),
     "supr": _pairwise("std::max(x, y)"),
     "round_": _pixelwise("std::nearbyint(x)"),
@@ -112,7 +112,7 @@ KERNELS = {
         "return map2(a, e, [](float x, float y) { return x - y; }); }"
     ),
     "binary": (
-        f"({_IMAGE}) {{ const float m = mean_of(a); cv::Mat out(a.size(), CV_8U); unsigned char* q = out.data; "
+        f"({_IMAGE}) {{ const double m = mean_of(a); cv::Mat out(a.size(), CV_8U); unsigned char* q = out.data; "
         "const float* p = a.ptr<float>(); for (size_t i = 0, n = a.total(); i < n; ++i) q[i] = p[i] > m; "
         "return out; }"
     ),

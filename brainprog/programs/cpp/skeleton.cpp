@@ -56,10 +56,14 @@ float pairwise_sum(const float* a, size_t n) {
     return pairwise_sum(a, half) + pairwise_sum(a + half, n - half);
 }
 
-/** The mean of a map as NumPy's a.mean() gives it: the float32 sum over the count, rounded to float32. */
-float mean_of(const cv::Mat& a) {
+/** The mean of a map as NumPy's a.mean(dtype=np.float64) gives it (to an ulp of a double): a double sum over the
+    count, not rounded to float32, so no pixel of a constant map lies above its mean. */
+double mean_of(const cv::Mat& a) {
     CV_Assert(a.type() == CV_32F && a.isContinuous());
-    return static_cast<float>(static_cast<double>(pairwise_sum(a.ptr<float>(), a.total())) / a.total());
+    const float* p = a.ptr<float>();
+    double sum = 0.0;
+    for (size_t i = 0, n = a.total(); i < n; ++i) sum += p[i];
+    return sum / static_cast<double>(a.total());
 }
 
 /** A side x side uint8 structuring element. */
