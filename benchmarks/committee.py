@@ -1,87 +1,192 @@
-"""A committee of one fold's evolved programs, scored honestly on that fold's test images.
+"""Committees of one fold's evolved programs, chosen on the training images, scored on that fold's test images.
 
-For each fold of ``results/horse_5fold_prior`` (its ``folds.csv``), the fold's runs (they share its
-training images; none saw its test images) are ranked by training F; the committee of the k best
-averages their max-normalised |SM| per test image (at the maps' own size: the runs share the
-stream's settings), then takes the proto-object as the stream does,
-scored by F against the masks at the protocol's 160x120. k = 1 is the fold's single best program
-(its recorded test F). Prints the test F per fold and k, and the mean over folds per k.
+For each fold of a checked-in protocol result (default ``results/horse_5fold_prior``), the fold's runs
+share its training images and none saw its test images. A committee of k of them
+(:class:`brainprog.programs.committee.Committee`) is chosen on the training images only, two ways:
 
-    python benchmarks/committee.py
+* **by training F**: the k runs with the highest recorded training F, combined by the ``mean`` of
+  the max-normalised |SM| and by the ``rank`` rule;
+* **greedy**: Caruana-style forward ensemble selection with replacement on the training images:
+  start empty, k times add the run (again, if it helps most) that maximises the committee's training
+  F; a run chosen n times has weight n (the ``mean`` rule, weighted).
+
+Each committee is then scored on the fold's test images at the protocol's resolution, as
+``brainprog score`` scores it (a degenerate map scores 0). Prints a table per selection and rule
+(test F per fold and k, the mean over folds), the test and training F at the k chosen by the training
+F ("auto"), and the CPU ms per image of ``Committee.detect`` at the protocol's resolution for each k
+(the top-k committees of every fold, and each fold's greedy committee at its auto k, each timed on
+that fold's test images, all in this run).
+
+    python benchmarks/committee.py [--results DIR] [--json OUT.json]
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
+import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine  # noqa: E402
 
 from brainprog.ads import skeleton  # noqa: E402
-from brainprog.ads.saliency import ImageTerminals  # noqa: E402
-from brainprog.datasets.readers import read_mask, read_rgb  # noqa: E402
-from brainprog.metrics import f_measure  # noqa: E402
+from brainprog.ads.saliency import ImageTerminals, StreamParams, detection_from_saliency  # noqa: E402
+from brainprog.datasets.folds import read_folds_csv, train_test  # noqa: E402
 from brainprog.paths import checkout_root  # noqa: E402
-from brainprog.programs.files import load_program_file  # noqa: E402
+from brainprog.programs.committee import Committee  # noqa: E402
+from brainprog.programs.files import load_single_program  # noqa: E402
 from brainprog.programs.run import saliency  # noqa: E402
+from brainprog.protocol.config import config_from_dict  # noqa: E402
+from brainprog.protocol.experiment import open_dataset  # noqa: E402
+from brainprog.protocol.results import ResultsFolder  # noqa: E402
+from brainprog.protocol.scoring import detection_scores  # noqa: E402
+from brainprog.records import read_json  # noqa: E402
 
-SIZE = (160, 120)
-
-
-def _image(data: Path, item: str) -> tuple[np.ndarray, np.ndarray]:
-    rgb = read_rgb(next((data / "images").glob(item + ".*")))
-    mask = read_mask(next((data / "masks").glob(item + ".*"))).view(np.uint8)
-    small = cv2.resize(rgb, SIZE, interpolation=cv2.INTER_AREA)
-    return small, cv2.resize(mask, SIZE, interpolation=cv2.INTER_NEAREST).view(bool)
+TIMING_REPEATS = 3
 
 
-def _normalised_maps(program, params, images) -> np.ndarray:
-    """Each image's |SM| at the map's own size, divided by its maximum (all zeros when it is 0)."""
+def _member_maps(loaded, images, rule: str) -> np.ndarray:
+    """Each image's :func:`skeleton.member_map` of one program (its saliency map at its own size)."""
     maps = []
     for rgb, _ in images:
-        sm, _ = saliency(program, ImageTerminals(rgb), params, False)
-        magnitude = np.abs(np.nan_to_num(sm)).astype(np.float32)
-        peak = float(magnitude.max())
-        maps.append(magnitude / peak if peak > 0 else magnitude)
+        sm = saliency(loaded.program, ImageTerminals(rgb), loaded.params)[0]
+        maps.append(skeleton.member_map(sm, sm.shape, rule))
     return np.stack(maps)
+
+
+def _scores(combined: np.ndarray, images, threshold: float) -> float:
+    """Mean F of combined maps (one per image), each proto-object at its image's size, as ``brainprog score``."""
+    params = StreamParams(proto_threshold=threshold)
+    return float(
+        np.mean(
+            [
+                detection_scores(detection_from_saliency(m, rgb.shape[:2], params, {}), truth)[0]
+                for m, (rgb, truth) in zip(combined, images)
+            ]
+        )
+    )
+
+
+def _combined(maps: np.ndarray, counts) -> np.ndarray:
+    """The weighted mean over members (axis 0) of their maps, as :func:`skeleton.combine_saliency` forms it."""
+    total = np.zeros(maps.shape[1:], np.float32)
+    for member, count in enumerate(counts):
+        if count:
+            total += np.float32(count) * maps[member]
+    return total / np.float32(sum(counts))
+
+
+def _greedy(maps: np.ndarray, images, threshold: float, steps: int) -> list[list[int]]:
+    """Forward selection with replacement: the member counts after each of ``steps`` additions."""
+    counts, chosen = [0] * len(maps), []
+    for _ in range(steps):
+        trials = []
+        for member in range(len(maps)):
+            trial = counts.copy()
+            trial[member] += 1
+            trials.append((_scores(_combined(maps, trial), images, threshold), -member, trial))
+        counts = max(trials)[2]
+        chosen.append(counts)
+    return chosen
+
+
+def _ms_per_image(committee: Committee, images) -> float:
+    """Best of TIMING_REPEATS of the CPU ms per image of ``committee.detect`` over ``images``."""
+    best = float("inf")
+    for _ in range(TIMING_REPEATS):
+        start = time.process_time()
+        for rgb, _ in images:
+            committee.detect(rgb)
+        best = min(best, (time.process_time() - start) * 1000.0 / len(images))
+    return best
+
+
+def fold_tables(folder: ResultsFolder) -> dict:
+    """Per fold: the test and training F of every selection, rule and k, and the top-k committees' ms per image."""
+    config = config_from_dict(read_json(folder.experiment_json, what="experiment record")["config"])
+    mapping, _ = read_folds_csv(folder.folds_csv)
+    dataset = open_dataset(config)
+    resolution = tuple(config.data.resolution)
+    runs = folder.runs()
+    out = {}
+    for fold in sorted({r.group for r in runs}):
+        ranked = sorted((r for r in runs if r.group == fold), key=lambda r: -r.train_f)
+        loaded = [load_single_program(r.program, use="as a committee member") for r in ranked]
+        threshold = loaded[0].params.proto_threshold
+        train_stems, test_stems = train_test(mapping, fold)
+        parts = {
+            name: [dataset.subset(stems).load(i, resolution=resolution) for i in range(len(stems))]
+            for name, stems in (("train", train_stems), ("test", test_stems))
+        }
+        n = len(loaded)
+        row = {"runs": [r.run for r in ranked], "train_f": [r.train_f for r in ranked]}
+        for rule in skeleton.COMBINATION_RULES:
+            maps = {part: np.stack([_member_maps(m, images, rule) for m in loaded]) for part, images in parts.items()}
+            top = [[1] * k + [0] * (n - k) for k in range(1, n + 1)]
+            choices = {"top": top}
+            if rule == "mean":
+                choices["greedy"] = _greedy(maps["train"], parts["train"], threshold, n)
+            for selection, counts_per_k in choices.items():
+                row[f"{selection}_{rule}"] = {
+                    part: [_scores(_combined(maps[part], counts), parts[part], threshold) for counts in counts_per_k]
+                    for part in ("train", "test")
+                } | {"counts": counts_per_k}
+        row["ms"] = [
+            _ms_per_image(Committee(loaded[:k], proto_threshold=threshold), parts["test"]) for k in range(1, n + 1)
+        ]
+        greedy = row["greedy_mean"]
+        counts = greedy["counts"][int(np.argmax(greedy["train"]))]
+        chosen = [(m, c) for m, c in zip(loaded, counts) if c]
+        weights = tuple(float(c) for _, c in chosen)
+        picked = Committee([m for m, _ in chosen], weights=weights, proto_threshold=threshold)
+        row["greedy_auto_ms"] = _ms_per_image(picked, parts["test"])
+        out[fold] = row
+        print(f"fold {fold} done", file=sys.stderr, flush=True)
+    return out
+
+
+def _print_table(title: str, rows: dict, key: str) -> None:
+    ks = len(next(iter(rows.values()))[key]["test"])
+    print(f"\n{title}\n\n| fold | " + " | ".join(f"k={k}" for k in range(1, ks + 1)) + " | auto (k) |")
+    print("|---" * (ks + 2) + "|")
+    autos = []
+    for fold, row in rows.items():
+        train, test = row[key]["train"], row[key]["test"]
+        k = int(np.argmax(train))  # the first k of the highest training F
+        autos.append(test[k])
+        print(f"| {fold} | " + " | ".join(f"{v:.3f}" for v in test) + f" | {test[k]:.3f} ({k + 1}) |")
+    means = np.mean([row[key]["test"] for row in rows.values()], axis=0)
+    print("| **mean** | " + " | ".join(f"**{v:.3f}**" for v in means) + f" | **{np.mean(autos):.3f}** |")
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", type=Path, default=checkout_root() / "results" / "horse_5fold_prior")
-    parser.add_argument("--images", type=Path, default=checkout_root().parent / "shared/data/images/weizmann_horse")
+    parser.add_argument("--json", type=Path, default=None, help="also write every number as JSON")
     args = parser.parse_args(argv)
-    folds = {row["item"]: int(row["fold"]) for row in csv.DictReader((args.results / "folds.csv").open())}
-    print(f"Machine: {machine()}; {args.results}\n")
-    table = {}
-    for fold in sorted(set(folds.values())):
-        runs = sorted((args.results / f"fold{fold}").glob("run*/best.json"))
-        train_f = [json.loads((run.parent / "summary.json").read_text())["train_f"] for run in runs]
-        ranked = [runs[i] for i in np.argsort(train_f)[::-1]]
-        test = [_image(args.images, item) for item, f in sorted(folds.items()) if f == fold]
-        loaded = [load_program_file(run) for run in ranked]
-        maps = np.stack([_normalised_maps(p.program, p.params, test) for p in loaded])
-        threshold = loaded[0].params.proto_threshold
-        table[fold] = []
-        for k in range(1, len(ranked) + 1):
-            mean = maps[:k].mean(axis=0)
-            scores = [
-                f_measure(skeleton.proto_object(m, SIZE[::-1], threshold)[0], t)[0] for m, (_, t) in zip(mean, test)
-            ]
-            table[fold].append(float(np.mean(scores)))
-    ks = len(next(iter(table.values())))
-    print("| fold | " + " | ".join(f"k={k}" for k in range(1, ks + 1)) + " |\n" + "|---" * (ks + 1) + "|")
-    for fold, row in table.items():
-        print(f"| {fold} | " + " | ".join(f"{v:.3f}" for v in row) + " |")
-    means = np.mean(list(table.values()), axis=0)
-    print("| **mean** | " + " | ".join(f"**{v:.3f}**" for v in means) + " |")
+    print(f"Machine: {machine()}; {args.results}")
+    rows = fold_tables(ResultsFolder(args.results))
+    for key, title in (
+        ("top_mean", "Top k by training F, mean of max-normalised |SM| (test F):"),
+        ("top_rank", "Top k by training F, mean rank (test F):"),
+        ("greedy_mean", "Greedy forward selection with replacement on the training images, k additions (test F):"),
+    ):
+        _print_table(title, rows, key)
+    ms = np.mean([row["ms"] for row in rows.values()], axis=0)
+    print("\nCPU ms per image of Committee.detect at the protocol's resolution, top k (mean over folds):\n")
+    print("| k | " + " | ".join(str(k) for k in range(1, len(ms) + 1)) + " |\n" + "|---" * (len(ms) + 1) + "|")
+    print("| ms | " + " | ".join(f"{v:.1f}" for v in ms) + " |")
+    greedy_ms = [row["greedy_auto_ms"] for row in rows.values()]
+    each = ", ".join(f"{v:.1f}" for v in greedy_ms)
+    print(f"\nGreedy committee at auto k, CPU ms per image by fold: {each} (mean {np.mean(greedy_ms):.1f})")
+    for fold, row in rows.items():
+        print(f"fold {fold} greedy counts per k: {row['greedy_mean']['counts']}")
+    if args.json:
+        args.json.write_text(json.dumps({str(k): v for k, v in rows.items()}, indent=1))
     return 0
 
 

@@ -192,3 +192,23 @@ def test_a_committee_is_refused_where_a_single_program_is_needed(tmp_path, capsy
         load_single_program(path, use="to seed evolution with")
     assert main(["export", str(path), "--out", str(tmp_path / "c.cpp")]) == 2
     assert "no C++ form" in capsys.readouterr().err
+
+
+def test_the_benchmarks_greedy_selection_and_combination_are_the_committees(images):
+    """benchmarks/committee.py: forward selection with replacement starts from the best member, adds one per
+    step, and its weighted mean of member maps is the committee's combination."""
+    spec = importlib.util.spec_from_file_location(
+        "committee_benchmark", paths.checkout_root() / "benchmarks/committee.py"
+    )
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    loaded = members(seed=3)
+    truths = [detect(loaded[0].program, rgb, loaded[0].params).proto_object for rgb in images]
+    scored = [(rgb, truth) for rgb, truth in zip(images, truths)]  # member 1's own proto-objects as the truth
+    maps = np.stack([bench._member_maps(m, scored, "mean") for m in loaded[::2]])  # members 1 and 3 (one size)
+    steps = bench._greedy(maps, scored, 0.3, 3)
+    assert steps[0] == [1, 0] and [sum(c) for c in steps] == [1, 2, 3]
+    committee = Committee(loaded[::2], weights=(2.0, 1.0))
+    combined = bench._combined(maps, [2, 1])
+    for index, rgb in enumerate(images[:2]):
+        np.testing.assert_allclose(combined[index], committee.detect(rgb).saliency, atol=1e-6)
