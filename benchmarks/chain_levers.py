@@ -5,11 +5,12 @@
 
 Evolution-side levers (fitness, augmentation, centre prior, proto-object threshold) each run the
 whole chain (``brainprog chain`` with that departure) into DIR/<lever>/seed<S>/; tracker-side
-levers (the prediction prior, re-acquisition, the Kalman filter) re-track the left-out sequences
-with the programs of an evolution-side lever (``base`` unless named ``EVOLVED+TRACKER``) into
-DIR/<lever>/seed<S>/. A finished folder is reused. Writes DIR/levers.csv and DIR/levers.md: per
-lever the means over the left-out sequences and seeds of the evolved tracker's gaze inside rate
-and centroid precision@20px (and their per-sequence means), beside Itti-Koch and the frame centre.
+levers (the prediction prior, re-acquisition, the Kalman filter, the gaze at the proto-object's
+peak) re-track the left-out sequences with the programs of an evolution-side lever (``base``
+unless named ``EVOLVED+TRACKER``) into DIR/<lever>/seed<S>/. A finished folder is reused.
+Writes DIR/levers.csv and DIR/levers.md: per lever the means over the left-out sequences and
+seeds of the evolved tracker's gaze inside rate and centroid precision@20px (and their
+per-sequence means), beside Itti-Koch and the frame centre.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ TRACKING = {
     "prior": {"prior_sigma": 1 / 6},
     "reacquire": {"reacquire": True},
     "kalman": {"tracker": "kalman"},
+    "peakgaze": {"gaze": "peak"},
 }
 """Tracker-side levers: departures from the config's [chain] table."""
 

@@ -16,8 +16,10 @@ from brainprog.datasets.augment import Augmentation, augmented
 from brainprog.datasets.folds import read_folds_csv
 from brainprog.errors import ConfigError
 from brainprog.protocol.config import config_from_dict
-from brainprog.tracking.detectors import resolve_detector
+from brainprog.tracking.attention import GAZE_POINTS
+from brainprog.tracking.detectors import load_detectors, measure_detection, resolve_detector
 from brainprog.tracking.prior import PredictionPrior
+from brainprog.tracking.trackers import tracker_for
 
 SEQUENCES = ("cut-a", "cut-b", "cut-c")
 
@@ -95,6 +97,7 @@ def test_a_sequence_of_the_split_that_does_not_exist_is_one_line(run_cli, expect
         ({"sequences": ("cut-a",), "folds": 2}, "at least two data.sequences"),
         ({"chain": "tracker = 'csrt'\n"}, "chain.tracker"),
         ({"chain": "gate = 1\n"}, "unknown key 'chain.gate'"),
+        ({"chain": "gaze = 'nose'\n"}, "chain.gaze must be one of centroid, peak"),
     ],
 )
 def test_a_bad_chain_config_is_one_line(run_cli, expect_one_line, videos, tmp_path, changes, needle):
@@ -136,3 +139,24 @@ def test_the_prediction_prior_picks_the_salient_place_near_the_prediction():
         prior.expect(expected)
         found = prior.detect(rgb).proto_object
         assert found[:, side].sum() > 0.9 * found.sum()
+
+
+def test_a_bp_tracker_with_gaze_at_the_peak_follows_the_proto_objects_peak(swan):
+    """A bright square joined to a dim wide band: the proto-object takes in both, so its centroid leaves the
+    square; the peak gaze stays on it, and on the swan it is the detection's own peak."""
+    rgb = np.full((120, 160, 3), 40, np.uint8)
+    rgb[40:80, 10:150] = (120, 40, 40)
+    rgb[50:70, 10:30] = (255, 0, 0)
+    detectors = (resolve_detector("itti", resolution=None), None)
+    found = measure_detection(detectors[0].detect(rgb))
+    assert found.peak is not None and found.mask[int(found.peak[1]), int(found.peak[0])]
+    assert 10 <= found.peak[0] < 30 and not 10 <= found.position[0] < 30
+    points = {gaze: tracker_for("open", detectors, (160, 120), gaze=gaze).update(rgb).position for gaze in GAZE_POINTS}
+    assert points["peak"] == found.peak and points["centroid"] == pytest.approx(found.position)
+    frame = next(iter(swan))
+    detector = load_detectors("itti")
+    detection = detector[0].detect(frame.rgb)
+    estimate = tracker_for("closed", detector, swan.size, gaze="peak").update(frame.rgb)
+    assert estimate.position == tuple(float(v) for v in detection.peak)
+    with pytest.raises(ValueError, match="gaze must be one of"):
+        tracker_for("closed", detector, swan.size, gaze="nose")

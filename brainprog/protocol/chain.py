@@ -36,6 +36,7 @@ from brainprog.protocol.results import ResultsFolder
 from brainprog.provenance import source_commit, versions
 from brainprog.records import write_json
 from brainprog.safety import write_atomic
+from brainprog.tracking.attention import GAZE_POINTS
 from brainprog.tracking.detectors import load_detectors, measure_detection
 from brainprog.tracking.outputs import write_frames_csv
 from brainprog.tracking.references import reference_trackers
@@ -62,6 +63,9 @@ class ChainTracking:
     reacquire: bool = False
     """Re-acquisition when the detection jumps or collapses: a window search, then saccades with inhibition of
     return."""
+    gaze: str = "centroid"
+    """The gaze point the tracker follows: the proto-object's 'centroid' or its 'peak'
+    (:class:`~brainprog.tracking.trackers.BPTracker`)."""
     references: bool = True
     """Also track with Itti-Koch, the floors and CSRT (false: the evolved tracker alone)."""
 
@@ -70,6 +74,8 @@ class ChainTracking:
             raise ValueError(f"chain.tracker must be one of {', '.join(BP_TRACKERS)}, got {self.tracker!r}")
         if not 0.0 <= self.kgain <= 1.0:
             raise ValueError(f"chain.kgain must lie in [0, 1], got {self.kgain}")
+        if self.gaze not in GAZE_POINTS:
+            raise ValueError(f"chain.gaze must be one of {', '.join(GAZE_POINTS)}, got {self.gaze!r}")
         if not 0.0 <= self.prior_sigma <= 10.0:
             raise ValueError(f"chain.prior_sigma must lie in [0, 10] (0: off), got {self.prior_sigma}")
 
@@ -183,7 +189,12 @@ def track_left_out(
 
 def _track_sequence(source, program: Path, config: RunConfig, tracking: ChainTracking, out: Path) -> dict:
     """Every tracker's summary on one left-out sequence, the evolved tracker's outputs in OUT/track/<sequence>/."""
-    options = {"kgain": tracking.kgain, "reacquire": tracking.reacquire, "prior_sigma": tracking.prior_sigma or None}
+    options = {
+        "kgain": tracking.kgain,
+        "reacquire": tracking.reacquire,
+        "prior_sigma": tracking.prior_sigma or None,
+        "gaze": tracking.gaze,
+    }
     detectors = load_detectors(str(program))
     evolved = tracker_for(tracking.tracker, detectors, source.size, **options)
     scores, summary = evaluate(evolved, source)
@@ -220,7 +231,8 @@ def chain_markdown(config: RunConfig, tracking: ChainTracking, records: list, ro
         f"{config.data.resolution[1]}, population {config.gp.population}, {config.gp.generations} generations, "
         f"seed {config.seed}), then tracked the left-out sequence with no box from frame 0: tracker "
         f"{tracking.tracker} (kGain {tracking.kgain}), prediction prior "
-        f"{tracking.prior_sigma or 'off'}, re-acquisition {'on' if tracking.reacquire else 'off'}. CSRT is given "
+        f"{tracking.prior_sigma or 'off'}, re-acquisition {'on' if tracking.reacquire else 'off'}, gaze at the "
+        f"proto-object's {tracking.gaze}. CSRT is given "
         "frame 0's truth box; the frozen box is that box on every frame.",
         "",
         "## Means over the left-out sequences",

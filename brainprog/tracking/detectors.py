@@ -159,14 +159,17 @@ class Measurement:
     box: tuple[int, int, int, int]
     mask: np.ndarray
     support: float
+    peak: tuple[float, float] | None = None
+    """The saliency maximum the proto-object was spread from (frame pixels); None when not known."""
 
     @property
     def diagonal(self) -> float:
         return math.hypot(self.box[2], self.box[3])
 
 
-def measure(mask: np.ndarray, support: float) -> Measurement | None:
-    """Centroid (papers/001 Eq. 9) and bounding box of a proto-object; None if empty or unsupported."""
+def measure(mask: np.ndarray, support: float, peak: tuple[float, float] | None = None) -> Measurement | None:
+    """Centroid (papers/001 Eq. 9) and bounding box of a proto-object (``peak`` kept with them); None if empty
+    or unsupported."""
     if not (math.isfinite(support) and support > 0.0):
         return None
     mask8 = mask.view(np.uint8) if mask.dtype == np.bool_ else (mask > 0).astype(np.uint8)
@@ -175,15 +178,22 @@ def measure(mask: np.ndarray, support: float) -> Measurement | None:
         return None
     position = (moments["m10"] / moments["m00"], moments["m01"] / moments["m00"])
     return Measurement(
-        position, tuple(int(v) for v in cv2.boundingRect(mask8)), mask.astype(bool, copy=False), float(support)
+        position,
+        tuple(int(v) for v in cv2.boundingRect(mask8)),
+        mask.astype(bool, copy=False),
+        float(support),
+        None if peak is None else (float(peak[0]), float(peak[1])),
     )
 
 
 def measure_detection(detection: Detection, proto_object: np.ndarray | None = None) -> Measurement | None:
-    """Measure ``detection`` (its proto-object, or ``proto_object`` if given); None if degenerate."""
+    """Measure ``detection`` (its proto-object and peak, or ``proto_object`` if given, then without the peak,
+    whose coordinates may differ); None if degenerate."""
     if detection.degenerate:
         return None
-    return measure(detection.proto_object if proto_object is None else proto_object, float(detection.peak_value))
+    if proto_object is None:
+        return measure(detection.proto_object, float(detection.peak_value), detection.peak)
+    return measure(proto_object, float(detection.peak_value))
 
 
 def load_detectors(program: str, resolution: tuple[int, int] | None = None) -> tuple[ADSDetector, ADSDetector | None]:

@@ -163,15 +163,18 @@ class Reacquirer:
                 found.proto_object.view(np.uint8), (x1 - x0, y1 - y0), interpolation=cv2.INTER_NEAREST
             ).view(bool)
             local = measure_detection(found, proto)
+            peak = (found.peak[0] / self.crop_scale[0], found.peak[1] / self.crop_scale[1])
         else:
             local = measure_detection(self.crop_detector.detect(crop))
+            peak = None if local is None else local.peak
         if local is None:
             return None
         mask = np.zeros((height, width), bool)
         mask[y0:y1, x0:x1] = local.mask
         box = (local.box[0] + x0, local.box[1] + y0, local.box[2], local.box[3])
         position = (local.position[0] + x0, local.position[1] + y0)
-        return Measurement(position, box, mask, self._support(saliency, rgb.shape, box))
+        peak = (min(peak[0], x1 - x0 - 1) + x0, min(peak[1], y1 - y0 - 1) + y0)
+        return Measurement(position, box, mask, self._support(saliency, rgb.shape, box), peak)
 
     def _search_window(self, rgb, prediction, saliency) -> Measurement | None:
         found = self._detect_around(rgb, prediction, saliency)

@@ -35,7 +35,7 @@ import numpy as np
 from brainprog.datasets.videos import Frame, GroundTruth, VideoSource
 from brainprog.errors import DataError
 from brainprog.geometry import Box, centre
-from brainprog.tracking.attention import Attention
+from brainprog.tracking.attention import GAZE_POINTS, Attention
 from brainprog.tracking.detectors import Detector, Measurement, measure_detection
 from brainprog.tracking.field import FieldDetector, FieldParams
 from brainprog.tracking.filters import ClosedLoop, Kalman, OpenLoop, PositionFilter
@@ -178,6 +178,12 @@ class BPTracker(Tracker):
     object is sought in the combined bottom-up/top-down map, gated by the filter's prediction,
     instead of the detector's proto-object; such a tracker accepts an initial box (the last
     taught one) and otherwise starts by searching the whole frame.
+
+    ``gaze`` is the point of the proto-object the filter follows and the tracker reports: its
+    centroid (papers/001 Eq. 9), or its peak, the saliency maximum it was spread from (the point an
+    experiment's ``peak_inside`` scores). A proto-object that takes in the object with its shadow or
+    the ground around it moves its centroid off the object but not its peak. A taught model's gaze
+    is its own (:class:`~brainprog.tracking.attention.Localisation`).
     """
 
     def __init__(
@@ -188,9 +194,14 @@ class BPTracker(Tracker):
         *,
         reacquirer: Reacquirer | None = None,
         attention: Attention | None = None,
+        gaze: str = "centroid",
     ):
         if (detector is None) == (attention is None):
             raise ValueError("a BP tracker runs either a detector or a taught model's attention")
+        if gaze not in GAZE_POINTS:
+            raise ValueError(f"gaze must be one of {', '.join(GAZE_POINTS)}, got {gaze!r}")
+        if attention is not None and gaze != "centroid":
+            raise ValueError("a taught model's gaze is its localisation's (Localisation.gaze); drop gaze")
         if attention is not None and reacquirer is not None:
             raise ValueError("a taught model re-acquires by itself (whole-frame search); drop reacquire")
         self.name = name
@@ -198,6 +209,7 @@ class BPTracker(Tracker):
         self.filter = position_filter
         self.reacquirer = reacquirer
         self.attention = attention
+        self.gaze = gaze
         self.accepts_initial_box = attention is not None
         self._started = False
 
@@ -232,22 +244,26 @@ class BPTracker(Tracker):
             if found is None:
                 return Estimate(None, None, None, True, "lost")
             self._restart(found)
-            return _estimate(found, found.position, "detect")
+            return _estimate(found, self._point(found), "detect")
         if self.reacquirer is None:
             if found is None:
                 return Estimate(prediction, None, None, True, "lost")
-            return _estimate(found, self.filter.correct(found.position), "detect")
+            return _estimate(found, self.filter.correct(self._point(found)), "detect")
         outcome = self.reacquirer.step(rgb, detection, found, prediction)
         if outcome is None:
             return Estimate(prediction, None, None, True, "lost")
         found, mode = outcome
         if mode == "saccade":
             self._restart(found)
-            return _estimate(found, found.position, mode)
-        return _estimate(found, self.filter.correct(found.position), mode)
+            return _estimate(found, self._point(found), mode)
+        return _estimate(found, self.filter.correct(self._point(found)), mode)
+
+    def _point(self, found: Measurement) -> tuple[float, float]:
+        """The gaze point of a measurement: its peak with ``gaze='peak'`` (when known), else its centroid."""
+        return found.peak if self.gaze == "peak" and found.peak is not None else found.position
 
     def _restart(self, found: Measurement) -> None:
-        self.filter.start(found.position)
+        self.filter.start(self._point(found))
         self._started = True
         if self.reacquirer is not None:
             self.reacquirer.reset(found)
@@ -386,12 +402,14 @@ def make_tracker(
     crop_detector: Detector | None = None,
     crop_scale: tuple[float, float] = (1, 1),
     attention: Attention | None = None,
+    gaze: str = "centroid",
 ) -> Tracker:
     """A tracker by name (see :data:`TRACKERS`); BP trackers need ``detector`` or ``attention``.
 
     ``kgain`` applies to ``closed``; ``reacquire`` adds a :class:`Reacquirer` with
     ``reacquisition``, searching windows with ``crop_detector`` (default ``detector``) at
-    ``crop_scale``; ``attention`` (a taught model) replaces the detector.
+    ``crop_scale``; ``attention`` (a taught model) replaces the detector; ``gaze`` is a BP
+    tracker's gaze point (:class:`BPTracker`).
     """
     if name not in TRACKERS:
         raise ValueError(f"unknown tracker {name!r}; choose one of {', '.join(TRACKERS)}")
@@ -405,7 +423,7 @@ def make_tracker(
         reacquirer = Reacquirer(
             detector if crop_detector is None else crop_detector, params=reacquisition, crop_scale=crop_scale
         )
-    return BPTracker(name, detector, position_filter, reacquirer=reacquirer, attention=attention)
+    return BPTracker(name, detector, position_filter, reacquirer=reacquirer, attention=attention, gaze=gaze)
 
 
 def tracker_for(
@@ -417,12 +435,14 @@ def tracker_for(
     reacquire: bool = False,
     neural_field: FieldParams | None = None,
     prior_sigma: float | None = None,
+    gaze: str = "centroid",
 ) -> Tracker:
     """Tracker ``name`` for frames of ``size`` (w, h); BP trackers at a reduced resolution get
     search windows scaled like the frames. ``neural_field`` puts a dynamic neural field between
     the frame detector's saliency map and its proto-object (:class:`FieldDetector`); ``prior_sigma``
     weights that map by a Gaussian at the filter's prediction instead (:class:`PredictionPrior`, sigma
-    a share of each side). Search windows are detected without either."""
+    a share of each side). Search windows are detected without either. ``gaze``: the proto-object's
+    centroid or peak (:class:`BPTracker`)."""
     if detectors is None or name not in BP_TRACKERS:
         return make_tracker(name)
     detector, native = detectors
@@ -440,4 +460,6 @@ def tracker_for(
         if detector.resolution is None
         else (detector.resolution[0] / size[0], detector.resolution[1] / size[1])
     )
-    return make_tracker(name, detector, kgain=kgain, reacquire=reacquire, crop_detector=native, crop_scale=scale)
+    return make_tracker(
+        name, detector, kgain=kgain, reacquire=reacquire, crop_detector=native, crop_scale=scale, gaze=gaze
+    )
