@@ -18,6 +18,12 @@ the same baselines.
     python benchmarks/teach_track.py --teach 10 --out results/teach_track/teach10
     python benchmarks/teach_track.py --teach 10 --variants all --out results/teach_track/teach10_all
     python benchmarks/teach_track.py --teach 10 --field --out results/teach_track/field10
+    python benchmarks/teach_track.py --teach 1 --from-boxes --generations 10 --from results/car_chain \
+        --only car-shadow drift-chicane drift-straight --no-references --out /tmp/warm
+
+With ``--from`` every evolution is warm-started: from one program file, or, given a chain's results
+folder (``brainprog chain``), each sequence from the program of the fold that left it out (a class
+program that never saw the sequence).
 
 Frames are decoded once per sequence and not timed; fps is each tracker's own work per
 854x480 frame (resizing included).
@@ -38,6 +44,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine  # noqa: E402
 
 from brainprog.datasets.videos import open_video  # noqa: E402
+from brainprog.programs.files import load_program_file  # noqa: E402
+from brainprog.protocol.chain import left_out  # noqa: E402
+from brainprog.protocol.results import ResultsFolder  # noqa: E402
 from brainprog.protocol.teaching import read_teaching_frames, self_taught_frames, teach  # noqa: E402
 from brainprog.tracking.attention import COMBINATIONS, Attention, with_settings  # noqa: E402
 from brainprog.tracking.field import FieldParams  # noqa: E402
@@ -105,6 +114,20 @@ def variants(which: str):
         yield f"{mode} sized by extent", "open", {"combination": mode, "sizing": "extent"}
 
 
+def warm_starts(path: Path | None, names: list[str]) -> dict:
+    """Sequence name -> the program its evolutions start from (see the module docstring); {} without ``path``."""
+    if path is None:
+        return {}
+    if not path.is_dir():
+        program = load_program_file(path).program
+        return dict.fromkeys(names, program)
+    programs = {sequence: program for sequence, (_, program) in left_out(ResultsFolder(path)).items()}
+    missing = [name for name in names if name not in programs]
+    if missing:
+        raise SystemExit(f"--from {path}: the chain left out {', '.join(programs)}, not {', '.join(missing)}")
+    return {name: load_program_file(programs[name]).program for name in names}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--videos", type=Path, default=Path("/work/shared/data/videos"))
@@ -145,12 +168,20 @@ def main(argv=None) -> int:
         action="store_true",
         help="teach from each teaching frame's truth box (its mask estimated by GrabCut), as a user who draws boxes",
     )
+    parser.add_argument(
+        "--from",
+        dest="start",
+        type=Path,
+        help="warm-start every evolution from this program file, or from a chain's results folder: each sequence "
+        "from the program of the fold that left it out",
+    )
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)
     args.out.mkdir(parents=True, exist_ok=True)
     sequences = sorted(p for p in args.videos.iterdir() if p.name.startswith("davis2016-"))
     if args.only:
         sequences = [p for p in sequences if p.name in args.only or p.name.removeprefix("davis2016-") in args.only]
+    starts = warm_starts(args.start, [p.name for p in sequences])
     rows = []
     for path in sequences:
         source = Decoded(path)
@@ -163,10 +194,11 @@ def main(argv=None) -> int:
             "budget_seconds": args.budget / passes,
             "generations": None if args.generations is None else max(1, args.generations // passes),
         }
-        model = teach(frames, **budget, seed=args.seed, jobs=args.jobs)
+        start = starts.get(path.name)
+        model = teach(frames, **budget, seed=args.seed, jobs=args.jobs, start=start)
         if args.self_train:
             taught = self_taught_frames(model, source, frames, ahead=args.self_train)
-            model = teach(taught, **budget, seed=args.seed, jobs=args.jobs)
+            model = teach(taught, **budget, seed=args.seed, jobs=args.jobs, start=start)
         taught = time.perf_counter() - began
         offset = frames.gaze_offset
         if args.field:
@@ -220,6 +252,7 @@ def main(argv=None) -> int:
             writer.writerows(table)
     effort = f"budget {args.budget} s" if args.generations is None else f"{args.generations} generations"
     effort += f", self-training {args.self_train} frames ahead" if args.self_train else ""
+    effort += f", warm-started from {args.start}" if args.start else ""
     lines = [f"Machine: {machine()}; teach frames 0..{args.teach - 1}, {effort}, seed {args.seed}", ""]
     lines += ["| tracker | " + " | ".join(KEYS) + " |", "|---" * (len(KEYS) + 1) + "|"]
     for mean in means:

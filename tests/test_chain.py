@@ -7,6 +7,7 @@ bad splits are one line and exit 2 with nothing written.
 """
 
 import csv
+import importlib.util
 import shutil
 
 import numpy as np
@@ -15,7 +16,12 @@ import pytest
 from brainprog.datasets.augment import Augmentation, augmented
 from brainprog.datasets.folds import read_folds_csv
 from brainprog.errors import ConfigError
+from brainprog.paths import checkout_root
+from brainprog.programs.files import load_program_file
+from brainprog.programs.json_form import program_to_dict
+from brainprog.protocol.chain import left_out, load_chain_config, run_chain
 from brainprog.protocol.config import config_from_dict
+from brainprog.protocol.results import ResultsFolder
 from brainprog.tracking.attention import GAZE_POINTS
 from brainprog.tracking.detectors import load_detectors, measure_detection, resolve_detector
 from brainprog.tracking.prior import PredictionPrior
@@ -160,3 +166,22 @@ def test_a_bp_tracker_with_gaze_at_the_peak_follows_the_proto_objects_peak(swan)
     assert estimate.position == tuple(float(v) for v in detection.peak)
     with pytest.raises(ValueError, match="gaze must be one of"):
         tracker_for("closed", detector, swan.size, gaze="nose")
+
+
+def test_the_warm_start_benchmark_starts_each_sequence_from_the_program_that_left_it_out(videos, tmp_path):
+    """benchmarks/teach_track.py --from a chain folder: each sequence its own fold's program, others refused."""
+    config, tracking = load_chain_config(
+        chain_config(tmp_path / "tiny_chain.toml", videos, chain="references = false\n")
+    )
+    run_chain(config, tracking, tmp_path / "chain", quiet=True)
+    spec = importlib.util.spec_from_file_location("teach_track", checkout_root() / "benchmarks" / "teach_track.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    starts = script.warm_starts(tmp_path / "chain", ["cut-a", "cut-c"])
+    for sequence, (fold, program) in left_out(ResultsFolder(tmp_path / "chain")).items():
+        if sequence in starts:
+            assert program_to_dict(starts[sequence]) == program_to_dict(load_program_file(program).program)
+            assert f"fold{fold}" in str(program)
+    assert sorted(starts) == ["cut-a", "cut-c"] and script.warm_starts(None, ["cut-a"]) == {}
+    with pytest.raises(SystemExit, match="not cut-z"):
+        script.warm_starts(tmp_path / "chain", ["cut-a", "cut-z"])
