@@ -32,6 +32,7 @@ EVOLUTION = {
     "centre_prior": {"gp": {"centre_prior": True}},
     "augment": {"augment": {"copies": 2}},
     "threshold05": {"ads": {"proto_threshold": 0.5}},
+    "evolve_threshold": {"gp": {"evolve_threshold": True}},
     "centroid+augment": {"fitness": {"centroid_weight": 0.5}, "augment": {"copies": 2}},
 }
 """Evolution-side levers: departures from the config, by section."""

@@ -13,6 +13,7 @@ import shutil
 import numpy as np
 import pytest
 
+from brainprog.ads.saliency import StreamParams
 from brainprog.datasets.augment import Augmentation, augmented
 from brainprog.datasets.folds import read_folds_csv
 from brainprog.errors import ConfigError
@@ -185,3 +186,9 @@ def test_the_warm_start_benchmark_starts_each_sequence_from_the_program_that_lef
     assert sorted(starts) == ["cut-a", "cut-c"] and script.warm_starts(None, ["cut-a"]) == {}
     with pytest.raises(SystemExit, match="not cut-z"):
         script.warm_starts(tmp_path / "chain", ["cut-a", "cut-z"])
+
+
+def test_the_itti_koch_reference_takes_the_configs_stream_settings():
+    detector, native = load_detectors("itti", resolution=(64, 48), params=StreamParams(proto_threshold=0.5))
+    assert detector.params.proto_threshold == native.params.proto_threshold == 0.5
+    assert load_detectors("itti", resolution=(64, 48))[0].params == StreamParams()

@@ -7,9 +7,10 @@ Its ``[chain]`` table (:class:`ChainTracking`) says how each left-out sequence i
 its fold's best program, closed loop and with no box, from frame 0.
 
 Beside the evolved tracker every left-out sequence is tracked, on the same frames, by the same
-tracker with Itti-Koch's stream instead of the program, the floors (the frame centre; the frozen
-first-frame detection, the program's proto-object box on frame 0 on every frame; the frozen truth
-box of frame 0) and OpenCV's CSRT given frame 0's truth box, an advantage the others lack.
+tracker with Itti-Koch's stream instead of the program (with the config's ``[ads]`` settings, as the
+program's), the floors (the frame centre; the frozen first-frame detection, the program's
+proto-object box on frame 0 on every frame; the frozen truth box of frame 0) and OpenCV's CSRT
+given frame 0's truth box, an advantage the others lack.
 
 Layout: the experiment's (:class:`~brainprog.protocol.results.ResultsFolder`), and::
 
@@ -204,7 +205,7 @@ def _track_sequence(source, program: Path, config: RunConfig, tracking: ChainTra
     summaries = {EVOLVED: summary}
     if not tracking.references:
         return summaries
-    itti = load_detectors("itti", resolution=tuple(config.data.resolution))
+    itti = load_detectors("itti", resolution=tuple(config.data.resolution), params=config.ads)
     trackers = [(ITTI, tracker_for(tracking.tracker, itti, source.size, **options))]
     trackers.append((FROZEN_DETECTION, FixedBoxTracker("frozen detection", _first_detection_box(detectors[0], source))))
     trackers += reference_trackers(source, 0, opencv=("csrt",), oracles=False)

@@ -196,8 +196,11 @@ def measure_detection(detection: Detection, proto_object: np.ndarray | None = No
     return measure(proto_object, float(detection.peak_value))
 
 
-def load_detectors(program: str, resolution: tuple[int, int] | None = None) -> tuple[ADSDetector, ADSDetector | None]:
-    """The frame detector (at ``resolution``, default the program's) and, when that is not the
-    frame's own size, a native-size one for search windows."""
-    detector = resolve_detector(program, resolution=resolution or PROGRAM_RESOLUTION)
-    return detector, None if detector.resolution is None else resolve_detector(program, resolution=None)
+def load_detectors(
+    program: str, resolution: tuple[int, int] | None = None, *, params: StreamParams | None = None
+) -> tuple[ADSDetector, ADSDetector | None]:
+    """The frame detector (at ``resolution``, default the program's; ``params``, default the program's) and,
+    when that is not the frame's own size, a native-size one for search windows."""
+    detector = resolve_detector(program, resolution=resolution or PROGRAM_RESOLUTION, params=params)
+    native = None if detector.resolution is None else resolve_detector(program, resolution=None, params=params)
+    return detector, native
