@@ -10,13 +10,16 @@ peak) re-track the left-out sequences with the programs of an evolution-side lev
 unless named ``EVOLVED+TRACKER``) into DIR/<lever>/seed<S>/. A finished folder is reused.
 Writes DIR/levers.csv and DIR/levers.md: per lever the means over the left-out sequences and
 seeds of the evolved tracker's gaze inside rate and centroid precision@20px (and their
-per-sequence means), beside Itti-Koch and the frame centre.
+per-sequence means), beside Itti-Koch and the frame centre, then per lever what picking each
+fold's program by training F among k of the seeds would track (as ``protocol.runs_per_fold = k``).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
+import json
 from pathlib import Path
 
 import pandas as pd
@@ -33,6 +36,8 @@ EVOLUTION = {
     "augment": {"augment": {"copies": 2}},
     "threshold05": {"ads": {"proto_threshold": 0.5}},
     "evolve_threshold": {"gp": {"evolve_threshold": True}},
+    "runs3": {"protocol": {"runs_per_fold": 3}},
+    "threshold05_runs3": {"ads": {"proto_threshold": 0.5}, "protocol": {"runs_per_fold": 3}},
     "centroid+augment": {"fitness": {"centroid_weight": 0.5}, "augment": {"copies": 2}},
 }
 """Evolution-side levers: departures from the config, by section."""
@@ -84,12 +89,14 @@ def main() -> None:
         for seed in args.seeds:
             folder = run_lever(name, config, tracking, args.out, seed, args.jobs)
             table = pd.read_csv(folder / "chain.csv")
+            runs = {s["sequence"]: s["run"] for s in json.loads((folder / "chain.json").read_text())["sequences"]}
             for record in table.itertuples():
-                rows.append({"lever": name, "seed": seed, **record._asdict()})
+                train_f = runs[record.sequence]["train_f"] if record.sequence in runs else None
+                rows.append({"lever": name, "seed": seed, **record._asdict(), "train_f": train_f})
             print(name, seed, flush=True)
     frame = pd.DataFrame(rows).drop(columns="Index")
     frame.to_csv(args.out / "levers.csv", index=False)
-    (args.out / "levers.md").write_text(levers_markdown(frame, args.seeds))
+    (args.out / "levers.md").write_text(levers_markdown(frame, args.seeds) + "\n" + selection_markdown(frame))
     print((args.out / "levers.md").read_text())
 
 
@@ -122,6 +129,33 @@ def levers_markdown(frame: pd.DataFrame, seeds) -> str:
                 one = rows[rows.sequence == sequence]
                 cells.append(f"{one.inside_rate.mean():.2f} / {one.centroid_precision_20px.mean():.2f}")
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def selection_markdown(frame: pd.DataFrame) -> str:
+    """Per lever, what picking each fold's program by training F among k runs would track: for every k the
+    mean over all k-subsets of the seeds of the picked run's gaze inside rate and P@20px (k = 1: the plain
+    mean; ``protocol.runs_per_fold = k`` picks the same way)."""
+    evolved = frame[(frame.tracker == "evolved") & (frame.sequence != "mean")]
+    seeds = sorted(evolved.seed.unique())
+    lines = [
+        "Picking each fold's program by training F among k runs (seeds), means over every k of the seeds:",
+        "",
+        "| lever | " + " | ".join(f"k = {k} inside / P@20" for k in range(1, len(seeds) + 1)) + " |",
+        "|" + "---|" * (1 + len(seeds)),
+    ]
+    for lever in dict.fromkeys(evolved.lever):
+        rows = evolved[evolved.lever == lever]
+        cells = []
+        for k in range(1, len(seeds) + 1):
+            picked = []
+            for subset in itertools.combinations(seeds, k):
+                chosen = rows[rows.seed.isin(subset)]
+                picked.append(chosen.loc[chosen.groupby("sequence").train_f.idxmax()])
+            inside = [p.inside_rate.mean() for p in picked]
+            precision = [p.centroid_precision_20px.mean() for p in picked]
+            cells.append(f"{sum(inside) / len(inside):.3f} / {sum(precision) / len(precision):.3f}")
+        lines.append(f"| {lever} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 

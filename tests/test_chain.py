@@ -11,6 +11,7 @@ import importlib.util
 import shutil
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from brainprog.ads.saliency import StreamParams
@@ -192,3 +193,25 @@ def test_the_itti_koch_reference_takes_the_configs_stream_settings():
     detector, native = load_detectors("itti", resolution=(64, 48), params=StreamParams(proto_threshold=0.5))
     assert detector.params.proto_threshold == native.params.proto_threshold == 0.5
     assert load_detectors("itti", resolution=(64, 48))[0].params == StreamParams()
+
+
+def test_the_levers_pick_each_folds_program_by_training_f_among_k_seeds(monkeypatch):
+    """Two seeds: k = 1 is the plain mean; k = 2 takes, per sequence, the seed of the higher training F."""
+    monkeypatch.syspath_prepend(str(checkout_root() / "benchmarks"))
+    spec = importlib.util.spec_from_file_location("chain_levers", checkout_root() / "benchmarks" / "chain_levers.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    frame = pd.DataFrame(
+        [
+            {"lever": "base", "seed": seed, "sequence": sequence, "tracker": "evolved", "train_f": train_f}
+            | {"inside_rate": inside, "centroid_precision_20px": inside / 2}
+            for seed, sequence, train_f, inside in [
+                (1, "a", 0.5, 1.0),
+                (2, "a", 0.4, 0.0),
+                (1, "b", 0.1, 0.2),
+                (2, "b", 0.3, 0.6),
+            ]
+        ]
+    )
+    table = script.selection_markdown(frame)
+    assert "| base | 0.450 / 0.225 | 0.800 / 0.400 |" in table
