@@ -91,8 +91,11 @@ def main() -> None:
             table = pd.read_csv(folder / "chain.csv")
             runs = {s["sequence"]: s["run"] for s in json.loads((folder / "chain.json").read_text())["sequences"]}
             for record in table.itertuples():
-                train_f = runs[record.sequence]["train_f"] if record.sequence in runs else None
-                rows.append({"lever": name, "seed": seed, **record._asdict(), "train_f": train_f})
+                run = runs.get(record.sequence, {})
+                rows.append(
+                    {"lever": name, "seed": seed, **record._asdict()}
+                    | {"train_f": run.get("train_f"), "test_f": run.get("test_f")}
+                )
             print(name, seed, flush=True)
     frame = pd.DataFrame(rows).drop(columns="Index")
     frame.to_csv(args.out / "levers.csv", index=False)
@@ -135,14 +138,17 @@ def levers_markdown(frame: pd.DataFrame, seeds) -> str:
 def selection_markdown(frame: pd.DataFrame) -> str:
     """Per lever, what picking each fold's program by training F among k runs would track: for every k the
     mean over all k-subsets of the seeds of the picked run's gaze inside rate and P@20px (k = 1: the plain
-    mean; ``protocol.runs_per_fold = k`` picks the same way)."""
+    mean; ``protocol.runs_per_fold = k`` picks the same way), and how well the training F and the test F (on
+    the left-out sequence's frames) of the (seed, sequence) runs foretell the tracked inside rate (Pearson r)."""
     evolved = frame[(frame.tracker == "evolved") & (frame.sequence != "mean")]
     seeds = sorted(evolved.seed.unique())
     lines = [
         "Picking each fold's program by training F among k runs (seeds), means over every k of the seeds:",
         "",
-        "| lever | " + " | ".join(f"k = {k} inside / P@20" for k in range(1, len(seeds) + 1)) + " |",
-        "|" + "---|" * (1 + len(seeds)),
+        "| lever | "
+        + " | ".join(f"k = {k} inside / P@20" for k in range(1, len(seeds) + 1))
+        + " | r(train F, inside) | r(test F, inside) |",
+        "|" + "---|" * (3 + len(seeds)),
     ]
     for lever in dict.fromkeys(evolved.lever):
         rows = evolved[evolved.lever == lever]
@@ -155,6 +161,8 @@ def selection_markdown(frame: pd.DataFrame) -> str:
             inside = [p.inside_rate.mean() for p in picked]
             precision = [p.centroid_precision_20px.mean() for p in picked]
             cells.append(f"{sum(inside) / len(inside):.3f} / {sum(precision) / len(precision):.3f}")
+        for column in ("train_f", "test_f"):
+            cells.append(f"{rows[column].corr(rows.inside_rate):.2f}")
         lines.append(f"| {lever} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

@@ -204,7 +204,7 @@ def test_the_levers_pick_each_folds_program_by_training_f_among_k_seeds(monkeypa
     frame = pd.DataFrame(
         [
             {"lever": "base", "seed": seed, "sequence": sequence, "tracker": "evolved", "train_f": train_f}
-            | {"inside_rate": inside, "centroid_precision_20px": inside / 2}
+            | {"test_f": inside, "inside_rate": inside, "centroid_precision_20px": inside / 2}
             for seed, sequence, train_f, inside in [
                 (1, "a", 0.5, 1.0),
                 (2, "a", 0.4, 0.0),
@@ -214,4 +214,4 @@ def test_the_levers_pick_each_folds_program_by_training_f_among_k_seeds(monkeypa
         ]
     )
     table = script.selection_markdown(frame)
-    assert "| base | 0.450 / 0.225 | 0.800 / 0.400 |" in table
+    assert "| base | 0.450 / 0.225 | 0.800 / 0.400 | 0.51 | 1.00 |" in table
