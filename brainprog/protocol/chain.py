@@ -7,9 +7,10 @@ Its ``[chain]`` table (:class:`ChainTracking`) says how each left-out sequence i
 its fold's best program, closed loop and with no box, from frame 0.
 
 Beside the evolved tracker every left-out sequence is tracked, on the same frames, by the same
-tracker with Itti-Koch's stream instead of the program, the floors (the frame centre; the frozen
-first-frame detection, the program's proto-object box on frame 0 on every frame; the frozen truth
-box of frame 0) and OpenCV's CSRT given frame 0's truth box, an advantage the others lack.
+tracker with Itti-Koch's stream instead of the program (with the config's ``[ads]`` settings, as the
+program's), the floors (the frame centre; the frozen first-frame detection, the program's
+proto-object box on frame 0 on every frame; the frozen truth box of frame 0) and OpenCV's CSRT
+given frame 0's truth box, an advantage the others lack.
 
 Layout: the experiment's (:class:`~brainprog.protocol.results.ResultsFolder`), and::
 
@@ -36,6 +37,7 @@ from brainprog.protocol.results import ResultsFolder
 from brainprog.provenance import source_commit, versions
 from brainprog.records import write_json
 from brainprog.safety import write_atomic
+from brainprog.tracking.attention import GAZE_POINTS
 from brainprog.tracking.detectors import load_detectors, measure_detection
 from brainprog.tracking.outputs import write_frames_csv
 from brainprog.tracking.references import reference_trackers
@@ -72,6 +74,9 @@ class ChainTracking:
     reacquire: bool = False
     """Re-acquisition when the detection jumps or collapses: a window search, then saccades with inhibition of
     return."""
+    gaze: str = "centroid"
+    """The gaze point the tracker follows: the proto-object's 'centroid' or its 'peak'
+    (:class:`~brainprog.tracking.trackers.BPTracker`)."""
     references: bool = True
     """Also track with Itti-Koch, the floors and CSRT (false: the evolved tracker alone)."""
 
@@ -80,6 +85,8 @@ class ChainTracking:
             raise ValueError(f"chain.tracker must be one of {', '.join(BP_TRACKERS)}, got {self.tracker!r}")
         if not 0.0 <= self.kgain <= 1.0:
             raise ValueError(f"chain.kgain must lie in [0, 1], got {self.kgain}")
+        if self.gaze not in GAZE_POINTS:
+            raise ValueError(f"chain.gaze must be one of {', '.join(GAZE_POINTS)}, got {self.gaze!r}")
         if not 0.0 <= self.prior_sigma <= 10.0:
             raise ValueError(f"chain.prior_sigma must lie in [0, 10] (0: off), got {self.prior_sigma}")
 
@@ -193,7 +200,12 @@ def track_left_out(
 
 def _track_sequence(source, program: Path, config: RunConfig, tracking: ChainTracking, out: Path) -> dict:
     """Every tracker's summary on one left-out sequence, the evolved tracker's outputs in OUT/track/<sequence>/."""
-    options = {"kgain": tracking.kgain, "reacquire": tracking.reacquire, "prior_sigma": tracking.prior_sigma or None}
+    options = {
+        "kgain": tracking.kgain,
+        "reacquire": tracking.reacquire,
+        "prior_sigma": tracking.prior_sigma or None,
+        "gaze": tracking.gaze,
+    }
     detectors = load_detectors(str(program))
     evolved = tracker_for(tracking.tracker, detectors, source.size, **options)
     scores, summary = evaluate(evolved, source)
@@ -203,7 +215,7 @@ def _track_sequence(source, program: Path, config: RunConfig, tracking: ChainTra
     summaries = {EVOLVED: summary}
     if not tracking.references:
         return summaries
-    itti = load_detectors("itti", resolution=tuple(config.data.resolution))
+    itti = load_detectors("itti", resolution=tuple(config.data.resolution), params=config.ads)
     trackers = [(ITTI, tracker_for(tracking.tracker, itti, source.size, **options))]
     trackers.append((FROZEN_DETECTION, FixedBoxTracker("frozen detection", _first_detection_box(detectors[0], source))))
     trackers += reference_trackers(source, 0, opencv=("csrt",), oracles=False)
@@ -230,7 +242,8 @@ def chain_markdown(config: RunConfig, tracking: ChainTracking, records: list, ro
         f"{config.data.resolution[1]}, population {config.gp.population}, {config.gp.generations} generations, "
         f"seed {config.seed}), then tracked the left-out sequence with no box from frame 0: tracker "
         f"{tracking.tracker} (kGain {tracking.kgain}), prediction prior "
-        f"{tracking.prior_sigma or 'off'}, re-acquisition {'on' if tracking.reacquire else 'off'}. CSRT is given "
+        f"{tracking.prior_sigma or 'off'}, re-acquisition {'on' if tracking.reacquire else 'off'}, gaze at the "
+        f"proto-object's {tracking.gaze}. CSRT is given "
         "frame 0's truth box; the frozen box is that box on every frame.",
         "",
         "## Means over the left-out sequences",

@@ -7,17 +7,27 @@ bad splits are one line and exit 2 with nothing written.
 """
 
 import csv
+import importlib.util
 import shutil
 
 import numpy as np
+import pandas as pd
 import pytest
 
+from brainprog.ads.saliency import StreamParams
 from brainprog.datasets.augment import Augmentation, augmented
 from brainprog.datasets.folds import read_folds_csv
 from brainprog.errors import ConfigError
+from brainprog.paths import checkout_root
+from brainprog.programs.files import load_program_file
+from brainprog.programs.json_form import program_to_dict
+from brainprog.protocol.chain import left_out, load_chain_config, run_chain
 from brainprog.protocol.config import config_from_dict
-from brainprog.tracking.detectors import resolve_detector
+from brainprog.protocol.results import ResultsFolder
+from brainprog.tracking.attention import GAZE_POINTS
+from brainprog.tracking.detectors import load_detectors, measure_detection, resolve_detector
 from brainprog.tracking.prior import PredictionPrior
+from brainprog.tracking.trackers import tracker_for
 
 SEQUENCES = ("cut-a", "cut-b", "cut-c")
 
@@ -95,6 +105,7 @@ def test_a_sequence_of_the_split_that_does_not_exist_is_one_line(run_cli, expect
         ({"sequences": ("cut-a",), "folds": 2}, "at least two data.sequences"),
         ({"chain": "tracker = 'csrt'\n"}, "chain.tracker"),
         ({"chain": "gate = 1\n"}, "unknown key 'chain.gate'"),
+        ({"chain": "gaze = 'nose'\n"}, "chain.gaze must be one of centroid, peak"),
     ],
 )
 def test_a_bad_chain_config_is_one_line(run_cli, expect_one_line, videos, tmp_path, changes, needle):
@@ -136,3 +147,71 @@ def test_the_prediction_prior_picks_the_salient_place_near_the_prediction():
         prior.expect(expected)
         found = prior.detect(rgb).proto_object
         assert found[:, side].sum() > 0.9 * found.sum()
+
+
+def test_a_bp_tracker_with_gaze_at_the_peak_follows_the_proto_objects_peak(swan):
+    """A bright square joined to a dim wide band: the proto-object takes in both, so its centroid leaves the
+    square; the peak gaze stays on it, and on the swan it is the detection's own peak."""
+    rgb = np.full((120, 160, 3), 40, np.uint8)
+    rgb[40:80, 10:150] = (120, 40, 40)
+    rgb[50:70, 10:30] = (255, 0, 0)
+    detectors = (resolve_detector("itti", resolution=None), None)
+    found = measure_detection(detectors[0].detect(rgb))
+    assert found.peak is not None and found.mask[int(found.peak[1]), int(found.peak[0])]
+    assert 10 <= found.peak[0] < 30 and not 10 <= found.position[0] < 30
+    points = {gaze: tracker_for("open", detectors, (160, 120), gaze=gaze).update(rgb).position for gaze in GAZE_POINTS}
+    assert points["peak"] == found.peak and points["centroid"] == pytest.approx(found.position)
+    frame = next(iter(swan))
+    detector = load_detectors("itti")
+    detection = detector[0].detect(frame.rgb)
+    estimate = tracker_for("closed", detector, swan.size, gaze="peak").update(frame.rgb)
+    assert estimate.position == tuple(float(v) for v in detection.peak)
+    with pytest.raises(ValueError, match="gaze must be one of"):
+        tracker_for("closed", detector, swan.size, gaze="nose")
+
+
+def test_the_warm_start_benchmark_starts_each_sequence_from_the_program_that_left_it_out(videos, tmp_path):
+    """benchmarks/teach_track.py --from a chain folder: each sequence its own fold's program, others refused."""
+    config, tracking = load_chain_config(
+        chain_config(tmp_path / "tiny_chain.toml", videos, chain="references = false\n")
+    )
+    run_chain(config, tracking, tmp_path / "chain", quiet=True)
+    spec = importlib.util.spec_from_file_location("teach_track", checkout_root() / "benchmarks" / "teach_track.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    starts = script.warm_starts(tmp_path / "chain", ["cut-a", "cut-c"])
+    for sequence, (fold, program) in left_out(ResultsFolder(tmp_path / "chain")).items():
+        if sequence in starts:
+            assert program_to_dict(starts[sequence]) == program_to_dict(load_program_file(program).program)
+            assert f"fold{fold}" in str(program)
+    assert sorted(starts) == ["cut-a", "cut-c"] and script.warm_starts(None, ["cut-a"]) == {}
+    with pytest.raises(SystemExit, match="not cut-z"):
+        script.warm_starts(tmp_path / "chain", ["cut-a", "cut-z"])
+
+
+def test_the_itti_koch_reference_takes_the_configs_stream_settings():
+    detector, native = load_detectors("itti", resolution=(64, 48), params=StreamParams(proto_threshold=0.5))
+    assert detector.params.proto_threshold == native.params.proto_threshold == 0.5
+    assert load_detectors("itti", resolution=(64, 48))[0].params == StreamParams()
+
+
+def test_the_levers_pick_each_folds_program_by_training_f_among_k_seeds(monkeypatch):
+    """Two seeds: k = 1 is the plain mean; k = 2 takes, per sequence, the seed of the higher training F."""
+    monkeypatch.syspath_prepend(str(checkout_root() / "benchmarks"))
+    spec = importlib.util.spec_from_file_location("chain_levers", checkout_root() / "benchmarks" / "chain_levers.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    frame = pd.DataFrame(
+        [
+            {"lever": "base", "seed": seed, "sequence": sequence, "tracker": "evolved", "train_f": train_f}
+            | {"test_f": inside, "inside_rate": inside, "centroid_precision_20px": inside / 2}
+            for seed, sequence, train_f, inside in [
+                (1, "a", 0.5, 1.0),
+                (2, "a", 0.4, 0.0),
+                (1, "b", 0.1, 0.2),
+                (2, "b", 0.3, 0.6),
+            ]
+        ]
+    )
+    table = script.selection_markdown(frame)
+    assert "| base | 0.450 / 0.225 | 0.800 / 0.400 | 0.51 | 1.00 |" in table
