@@ -47,8 +47,13 @@ def run(source: Path | None, arguments: list[str], out: Path) -> dict:
     env = dict(os.environ) if source is None else dict(os.environ, PYTHONPATH=str(source))
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
+    # cwd: ``python -m`` puts the working directory first on the path, which would import this checkout
     subprocess.run(
-        [sys.executable, "-m", "brainprog", *arguments, "--out", str(out)], check=True, env=env, capture_output=True
+        [sys.executable, "-m", "brainprog", *arguments, "--out", str(out)],
+        check=True,
+        env=env,
+        cwd=out.parent,
+        capture_output=True,
     )
     wall = time.perf_counter() - started
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
