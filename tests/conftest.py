@@ -16,6 +16,17 @@ from brainprog.primitives import TERMINALS
 
 
 @pytest.fixture(scope="session")
+def checked_in_results() -> set[str]:
+    """The names of the folders under ``results/`` that git tracks — what is checked in, not what a
+    ``make demo`` or a user's own run wrote beside them (every folder there outside a git checkout)."""
+    results = paths.checkout_root() / "results"
+    listed = subprocess.run(["git", "ls-files", "results"], cwd=results.parent, capture_output=True, text=True)
+    if listed.returncode != 0:
+        return {p.name for p in results.iterdir() if p.is_dir()}
+    return {Path(name).parts[1] for name in listed.stdout.splitlines() if len(Path(name).parts) > 2}
+
+
+@pytest.fixture(scope="session")
 def sample_dir() -> Path:
     """The sample installed with the package (``brainprog/sample``, always present)."""
     return paths.sample_dir()

@@ -235,10 +235,13 @@ def _configs_with_a_split():
             yield path
 
 
-def test_every_protocol_with_checked_in_results_names_its_split():
+def test_every_protocol_with_checked_in_results_names_its_split(checked_in_results):
     named = {path.stem for path in _configs_with_a_split()}
-    assert {p.parent.name for p in (checkout_root() / "results").glob("*/folds.csv")} - {"kartezio"} <= named
-    assert {p.parent.parent.name for p in (checkout_root() / "results").glob("*/default/folds.csv")} <= named
+    results = checkout_root() / "results"
+    protocols = {p.parent.name for p in results.glob("*/folds.csv")} | {
+        p.parent.parent.name for p in results.glob("*/default/folds.csv")
+    }
+    assert protocols & checked_in_results - {"kartezio"} <= named
 
 
 @pytest.mark.parametrize("config", list(_configs_with_a_split()), ids=lambda p: p.stem)

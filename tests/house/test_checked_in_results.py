@@ -40,7 +40,7 @@ def test_the_top_level_best_program_is_the_one_handed_on(root: Path):
     assert (root / "best.json").read_text() == folder.handed_on().program.read_text()
 
 
-def test_each_results_folder_is_named_after_the_config_that_made_it():
+def test_each_results_folder_is_named_after_the_config_that_made_it(checked_in_results):
     """``brainprog evolve experiments/NAME.toml`` writes ``results/NAME/``: every checked-in experiment and
     sweep folder is its config's name, and every config's name is its file's."""
     from brainprog.protocol.config import read_config_data
@@ -48,10 +48,12 @@ def test_each_results_folder_is_named_after_the_config_that_made_it():
     experiments = checkout_root() / "experiments"
     for path in sorted(experiments.glob("*.toml")):
         assert read_config_data(path)["name"] == path.stem, path
-    for root in RESULTS:
+    for root in (root for root in RESULTS if root.name in checked_in_results):
         assert json.loads((root / "experiment.json").read_text())["config"]["name"] == root.name
         assert (experiments / f"{root.name}.toml").is_file(), root
-    for table in sorted((checkout_root() / "results").glob("*/sweep.csv")):
+    for table in sorted(
+        t for t in (checkout_root() / "results").glob("*/sweep.csv") if t.parent.name in checked_in_results
+    ):
         assert (experiments / f"{table.parent.name}.toml").is_file(), table.parent
         points = {p.parent.name for p in table.parent.glob("*/experiment.json")}
         labels = [line.split(",")[0] for line in table.read_text().splitlines()[1:]]
