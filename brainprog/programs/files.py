@@ -82,29 +82,29 @@ def load_single_program(path: Path, *, use: str) -> LoadedProgram:
     return loaded
 
 
+def _write_document(path: Path, data: dict, key: str, rows: str, brackets: str) -> Path:
+    """``data`` as JSON, one line per top-level key but ``key``, whose ``rows`` (one per line) sit
+    between ``brackets``, for hand editing; written atomically."""
+    fields = [
+        f" {json.dumps(name)}: {json.dumps(value, default=json_default)}"
+        if name != key
+        else f' "{key}": {brackets[0]}\n{rows}\n {brackets[1]}'
+        for name, value in data.items()
+    ]
+    return write_atomic(path, "{\n" + ",\n".join(fields) + "\n}\n")
+
+
 def save_program_file(
     path: Path, program: Program, *, params: StreamParams | None = None, meta: dict | None = None
 ) -> Path:
     """Write a program file (JSON, one line per tree for hand editing) atomically."""
     data = program_to_dict(program, params=params, meta=meta)
     trees = ",\n".join(f"  {json.dumps(kind)}: {json.dumps(tree)}" for kind, tree in data["trees"].items())
-    fields = [
-        f" {json.dumps(key)}: {json.dumps(value, default=json_default)}"
-        if key != "trees"
-        else f' "trees": {{\n{trees}\n }}'
-        for key, value in data.items()
-    ]
-    return write_atomic(path, "{\n" + ",\n".join(fields) + "\n}\n")
+    return _write_document(path, data, "trees", trees, "{}")
 
 
 def save_committee_file(path: Path, committee: Committee) -> Path:
     """Write a committee file (JSON, one line per member) atomically."""
     data = committees.committee_to_dict(committee)
     members = ",\n".join(f"  {json.dumps(m, default=json_default)}" for m in data["members"])
-    fields = [
-        f" {json.dumps(key)}: {json.dumps(value, default=json_default)}"
-        if key != "members"
-        else f' "members": [\n{members}\n ]'
-        for key, value in data.items()
-    ]
-    return write_atomic(path, "{\n" + ",\n".join(fields) + "\n}\n")
+    return _write_document(path, data, "members", members, "[]")
