@@ -47,7 +47,7 @@ from brainprog.datasets.videos import open_video  # noqa: E402
 from brainprog.programs.files import load_program_file  # noqa: E402
 from brainprog.protocol.chain import left_out  # noqa: E402
 from brainprog.protocol.results import ResultsFolder  # noqa: E402
-from brainprog.protocol.teaching import read_teaching_frames, self_taught_frames, teach  # noqa: E402
+from brainprog.protocol.teaching import read_teaching_frames, teach_self_trained  # noqa: E402
 from brainprog.tracking.attention import COMBINATIONS, Attention, with_settings  # noqa: E402
 from brainprog.tracking.field import FieldParams  # noqa: E402
 from brainprog.tracking.references import reference_trackers  # noqa: E402
@@ -189,16 +189,18 @@ def main(argv=None) -> int:
         drawn = {i: source.frames[i].truth.box for i in indices} if args.from_boxes else None
         frames = read_teaching_frames(source, indices, boxes=drawn)
         began = time.perf_counter()
-        passes = 2 if args.self_train else 1
-        budget = {
-            "budget_seconds": args.budget / passes,
-            "generations": None if args.generations is None else max(1, args.generations // passes),
-        }
+        generations = None if args.generations is None else max(1, args.generations // (2 if args.self_train else 1))
         start = starts.get(path.name)
-        model = teach(frames, **budget, seed=args.seed, jobs=args.jobs, start=start)
-        if args.self_train:
-            taught = self_taught_frames(model, source, frames, ahead=args.self_train)
-            model = teach(taught, **budget, seed=args.seed, jobs=args.jobs, start=start)
+        model, _ = teach_self_trained(
+            frames,
+            source,
+            ahead=args.self_train,
+            budget_seconds=args.budget,
+            generations=generations,
+            seed=args.seed,
+            jobs=args.jobs,
+            start=start,
+        )
         taught = time.perf_counter() - began
         offset = frames.gaze_offset
         if args.field:

@@ -34,8 +34,7 @@ from brainprog.protocol.teaching import (
     TeachingFrames,
     parse_frames,
     read_teaching_frames,
-    self_taught_frames,
-    teach,
+    teach_self_trained,
 )
 from brainprog.tracking.appearance import DEFAULT_BINS
 from brainprog.tracking.attention import COMBINATIONS
@@ -257,29 +256,28 @@ def _teach_and_track(
     from brainprog.tracking.trackers import make_tracker
 
     began = time.perf_counter()
-    taught = frames
     ahead = config.self_train if config.self_train is not None else DEFAULT_SELF_TRAIN * (len(frames.indices) == 1)
-    taught_with = {
-        "budget_seconds": config.budget_seconds / (2 if ahead else 1),
-        "generations": config.generations,
-        "seed": seed,
-        "jobs": config.jobs,
-        "start": config.start,
-        "space": config.space,
-        "bins": config.bins,
-        "combination": Combination(mode=config.combination),
-        "objectives": config.objectives,
-    }
-    model = teach(taught, **taught_with)
+    model, taught = teach_self_trained(
+        frames,
+        source,
+        ahead=ahead,
+        budget_seconds=config.budget_seconds,
+        generations=config.generations,
+        seed=seed,
+        jobs=config.jobs,
+        start=config.start,
+        space=config.space,
+        bins=config.bins,
+        combination=Combination(mode=config.combination),
+        objectives=config.objectives,
+    )
     if ahead:
-        taught = self_taught_frames(model, source, frames, ahead=ahead)
         print(
             f"  self-training: the tracker's regions on {len(taught.self_taught)} frames of the {ahead} "
             f"after frame {frames.indices[-1]} ({', '.join(map(str, taught.self_taught)) or 'none supported'}) "
-            "teach again",
+            "taught again",
             file=report,
         )
-        model = teach(taught, **taught_with)
     model.meta.update(
         {"video": str(source.path), "sequence": source.name, "teach_seconds": time.perf_counter() - began}
     )

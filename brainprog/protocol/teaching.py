@@ -71,6 +71,7 @@ __all__ = [
     "score_front",
     "SELF_TRAINING_EVERY",
     "self_taught_frames",
+    "teach_self_trained",
 ]
 
 DEFAULT_RESOLUTION = (214, 120)
@@ -376,6 +377,26 @@ def self_taught_frames(
         mask_ious=frames.mask_ious + (None,) * len(indices) if frames.mask_ious else (),
         self_taught=tuple(indices),
     )
+
+
+def teach_self_trained(
+    frames: TeachingFrames,
+    source: VideoSource,
+    *,
+    ahead: int,
+    budget_seconds: float = DEFAULT_BUDGET,
+    **settings,
+) -> tuple[TaughtModel, TeachingFrames]:
+    """:func:`teach` on ``frames``; with ``ahead`` > 0, then :func:`teach` again on
+    :func:`self_taught_frames` (``ahead`` frames looked at), the seconds' budget shared by the two
+    passes (``generations`` in ``settings``: each pass runs that many). Returns the model and the
+    frames it was last taught on."""
+    budget = budget_seconds / (2 if ahead else 1)
+    model = teach(frames, budget_seconds=budget, **settings)
+    if not ahead:
+        return model, frames
+    taught = self_taught_frames(model, source, frames, ahead=ahead)
+    return teach(taught, budget_seconds=budget, **settings), taught
 
 
 def front_members(model: TaughtModel) -> list[tuple[str, int, Program, dict]]:
