@@ -402,11 +402,9 @@ def stream(
     from brainprog.datasets.streams import open_stream
     from brainprog.datasets.videos import box_in_frame, drawn_box
     from brainprog.errors import ConfigError
-    from brainprog.tracking.attention import Attention, load_model
-    from brainprog.tracking.detectors import load_detectors
     from brainprog.tracking.live import LiveTracking
     from brainprog.tracking.registry import BP_TRACKERS, TRACKERS
-    from brainprog.tracking.trackers import make_tracker, tracker_for
+    from brainprog.tracking.trackers import chosen_tracker
 
     tracker = tracker or ("open" if model is not None else "closed")
     if tracker not in TRACKERS:
@@ -418,11 +416,9 @@ def stream(
     live = open_stream(source, timeout=timeout)
     if box is not None:
         box = box_in_frame(drawn_box(box, where="box"), live.size, where="box")
-    if model is not None:
-        chosen = make_tracker(tracker, kgain=kgain, attention=Attention(load_model(model)))
-    else:
-        detectors = load_detectors(str(program), resolution) if tracker in BP_TRACKERS else None
-        chosen = tracker_for(tracker, detectors, live.size, kgain=kgain)
+    chosen, _ = chosen_tracker(
+        tracker, live.size, program=str(program), model=model, kgain=kgain, resolution=resolution
+    )
     return LiveTracking(chosen, live, start_box=box, max_frames=max_frames, duration=duration)
 
 

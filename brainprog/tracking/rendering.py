@@ -197,8 +197,8 @@ def annotate(frame: Frame, step: TrackStep) -> np.ndarray:
 
 
 VIDEO_WIDTH = 640
-"""The widest video written (wider frames are scaled down): VP8 encodes an 854×480 frame about 3×
-slower than a 640×360 one (benchmarks/RESULTS.md, "The whole command")."""
+"""The widest video written (wider frames are scaled down): VP8 takes about 1.6× longer for an 854×480
+frame than for a 640×360 one (113 against 70 ms; benchmarks/RESULTS.md, "The whole command")."""
 
 
 class OverlayVideo:
