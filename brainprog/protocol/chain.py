@@ -42,7 +42,7 @@ from brainprog.tracking.detectors import load_detectors, measure_detection
 from brainprog.tracking.outputs import write_frames_csv
 from brainprog.tracking.references import reference_trackers
 from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN
-from brainprog.tracking.scoring import evaluate
+from brainprog.tracking.scoring import evaluate, evaluate_all
 from brainprog.tracking.tables import TABLE_COLUMNS, looks_at_frames, markdown_table, mean_row, write_table_csv
 from brainprog.tracking.trackers import FixedBoxTracker, tracker_for
 
@@ -219,8 +219,8 @@ def _track_sequence(source, program: Path, config: RunConfig, tracking: ChainTra
     trackers = [(ITTI, tracker_for(tracking.tracker, itti, source.size, **options))]
     trackers.append((FROZEN_DETECTION, FixedBoxTracker("frozen detection", _first_detection_box(detectors[0], source))))
     trackers += reference_trackers(source, 0, opencv=("csrt",), oracles=False)
-    for label, tracker in trackers:
-        summaries[label] = evaluate(tracker, source)[1]
+    for (label, _), (_, scored) in zip(trackers, evaluate_all([tracker for _, tracker in trackers], source)):
+        summaries[label] = scored
     return summaries
 
 
