@@ -9,8 +9,9 @@ its fold's best program, closed loop and with no box, from frame 0.
 Beside the evolved tracker every left-out sequence is tracked, on the same frames, by the same
 tracker with Itti-Koch's stream instead of the program (with the config's ``[ads]`` settings, as the
 program's), the floors (the frame centre; the frozen first-frame detection, the program's
-proto-object box on frame 0 on every frame; the frozen truth box of frame 0) and OpenCV's CSRT
-given frame 0's truth box, an advantage the others lack.
+proto-object box on frame 0 on every frame; the frozen truth box of frame 0), OpenCV's CSRT
+given frame 0's truth box, an advantage the others lack, and the oracles (the truth box, centroid and
+mask of every frame: each measure's ceiling).
 
 Layout: the experiment's (:class:`~brainprog.protocol.results.ResultsFolder`), and::
 
@@ -218,7 +219,7 @@ def _track_sequence(source, program: Path, config: RunConfig, tracking: ChainTra
     itti = load_detectors("itti", resolution=tuple(config.data.resolution), params=config.ads)
     trackers = [(ITTI, tracker_for(tracking.tracker, itti, source.size, **options))]
     trackers.append((FROZEN_DETECTION, FixedBoxTracker("frozen detection", _first_detection_box(detectors[0], source))))
-    trackers += reference_trackers(source, 0, opencv=("csrt",), oracles=False)
+    trackers += reference_trackers(source, 0, opencv=("csrt",))
     for (label, _), (_, scored) in zip(trackers, evaluate_all([tracker for _, tracker in trackers], source)):
         summaries[label] = scored
     return summaries
@@ -244,7 +245,7 @@ def chain_markdown(config: RunConfig, tracking: ChainTracking, records: list, ro
         f"{tracking.tracker} (kGain {tracking.kgain}), prediction prior "
         f"{tracking.prior_sigma or 'off'}, re-acquisition {'on' if tracking.reacquire else 'off'}, gaze at the "
         f"proto-object's {tracking.gaze}. CSRT is given "
-        "frame 0's truth box; the frozen box is that box on every frame.",
+        "frame 0's truth box; the frozen box is that box on every frame; the oracles read every frame's truth.",
         "",
         "## Means over the left-out sequences",
         "",

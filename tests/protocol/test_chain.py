@@ -70,11 +70,18 @@ def test_chain_tracks_each_left_out_sequence_with_the_program_that_never_saw_it(
     fold_of = {groups[item]: fold for item, fold in mapping.items()}
     assert sorted(fold_of) == list(SEQUENCES) and sorted(fold_of.values()) == [0, 1, 2]  # one sequence per fold
     table = rows(out / "chain.csv")
-    trackers = ["evolved", "itti-koch", "frozen detection", "csrt", "frozen box", "frame centre"]
+    oracles = ["oracle: truth box", "oracle: truth centroid", "oracle: truth mask"]
+    trackers = ["evolved", "itti-koch", "frozen detection", "csrt", "frozen box", "frame centre", *oracles]
     assert [(r["sequence"], r["tracker"]) for r in table] == [
         *((s, t) for s in SEQUENCES for t in trackers),
         *(("mean", t) for t in trackers),
     ]
+    for sequence in SEQUENCES:  # the truth tops every measure the chain reports
+        scored = {r["tracker"]: r for r in table if r["sequence"] == sequence}
+        for key in ("otb_precision_20px", "otb_success_auc", "davis_j", "inside_rate"):
+            assert all(float(r[key]) <= float(scored["oracle: truth mask"][key]) for r in scored.values()), key
+        best = float(scored["oracle: truth centroid"]["centroid_precision_20px"])
+        assert all(float(r["centroid_precision_20px"]) <= best for r in scored.values())
     for sequence, fold in fold_of.items():
         tracked = (out / "track" / sequence / "summary.json").read_text()
         assert f"fold{fold}/run0/best.json" in tracked  # the program of the fold that left it out
