@@ -41,6 +41,20 @@ def swan(sample_dir):
 
 
 @pytest.fixture(scope="session")
+def horse_committee(tmp_path_factory) -> Path:
+    """A committee file: the five per-fold best runs of the checked-in results/horse_5fold_prior (each the
+    program its fold hands on), the first weighted 2, rule mean, at their evaluation resolution 160x120."""
+    from brainprog.programs.committee import Committee
+    from brainprog.programs.files import load_program_file, save_committee_file
+    from brainprog.protocol.results import ResultsFolder
+
+    best = ResultsFolder(paths.checkout_root() / "results" / "horse_5fold_prior").best_per_fold()
+    members = [load_program_file(record.program) for record in best.values()]
+    committee = Committee(members, weights=(2.0, 1.0, 1.0, 1.0, 1.0), meta={"resolution": [160, 120]})
+    return save_committee_file(tmp_path_factory.mktemp("committee") / "horse_committee.json", committee)
+
+
+@pytest.fixture(scope="session")
 def shared_data() -> Path:
     """``../shared/data``; the test is skipped where it does not exist."""
     found = paths.shared_data_dir()

@@ -36,6 +36,7 @@ import numpy as np
 from brainprog.datasets.videos import Frame, GroundTruth, VideoSource
 from brainprog.errors import ConfigError, DataError
 from brainprog.geometry import Box, centre
+from brainprog.programs.committee import committee_to_dict
 from brainprog.tracking.attention import COMBINATIONS, GAZE_POINTS, Attention, load_model, model_path, with_settings
 from brainprog.tracking.detectors import Detector, Measurement, load_detectors, measure_detection
 from brainprog.tracking.field import FieldDetector, FieldParams
@@ -505,7 +506,9 @@ def chosen_tracker(
     size : (int, int)
         The frames' width and height.
     program : str
-        The program of a BP tracker (:func:`~brainprog.tracking.detectors.load_detectors`).
+        The program of a BP tracker (:func:`~brainprog.tracking.detectors.load_detectors`): a built-in
+        name, a program or committee file, a run folder; a committee is the tracker's detector as a
+        single program is.
     model : str or Path, optional
         A taught model (a ``teach`` folder or its ``model.json``) driving a BP tracker instead.
     kgain, reacquire, neural_field, resolution
@@ -519,7 +522,8 @@ def chosen_tracker(
     -------
     tracker : Tracker
     settings : dict
-        What the run records of its tracker (``summary.json``'s ``settings``).
+        What the run records of its tracker (``summary.json``'s ``settings``); of a committee
+        ``program``, also the committee itself (``committee``, its JSON form: members and rule).
 
     Raises
     ------
@@ -555,5 +559,6 @@ def chosen_tracker(
         "reacquire": reacquire if bp else None,
         "field": asdict(neural_field) if bp and neural_field is not None else None,
         "resolution": list(detectors[0].resolution) if detectors and detectors[0].resolution else None,
+        "committee": committee_to_dict(detectors[0].committee) if detectors and detectors[0].committee else None,
     }
     return tracker, settings

@@ -19,8 +19,10 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 import cv2
 import pytest
 
+import brainprog
 from brainprog import paths
 from brainprog.cli.main import main
+from brainprog.programs.committee import Committee
 
 SWAN = paths.sample_dir() / "davis2016-blackswan"
 JPEGS = sorted((SWAN / "frames").glob("*.jpg"))
@@ -97,6 +99,16 @@ def test_a_program_and_an_opencv_tracker_from_a_box_follow_it_too(capsys, tmp_pa
     lines, summary = _live(capsys, tmp_path, "--tracker", "kcf", "--box", "120,70,395,320", "--source", swan_video)
     _check_counts(lines, summary)
     assert summary["tracker"] == "kcf" and lines[0]["box"] is not None
+
+
+def test_a_committee_follows_it_on_the_stream_and_through_the_api(capsys, tmp_path, swan_video, horse_committee):
+    lines, summary = _live(capsys, tmp_path, "--program", horse_committee, "--source", swan_video, "--max-frames", "3")
+    _check_counts(lines, summary)
+    assert 1 <= len(lines) <= 3 and summary["tracker"] == "closed"
+    run = brainprog.stream(swan_video, program=horse_committee, tracker="open", max_frames=3)
+    steps = [step.as_json() for step in run]
+    assert 1 <= len(steps) <= 3 and run.ended in ("max-frames", "end of file")
+    assert isinstance(run.tracker.detector.committee, Committee)
 
 
 def test_duration_ends_the_run_early(capsys, tmp_path, slow_video):
