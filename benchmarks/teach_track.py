@@ -21,9 +21,9 @@ the same baselines.
     python benchmarks/teach_track.py --teach 1 --from-boxes --generations 10 --from results/car_chain \
         --only car-shadow drift-chicane drift-straight --no-references --out /tmp/warm
 
-With ``--from`` every evolution is warm-started: from one program file, or, given a chain's results
-folder (``brainprog chain``), each sequence from the program of the fold that left it out (a class
-program that never saw the sequence).
+With ``--from`` every evolution is warm-started: from one program file (a committee: its members), or,
+given a chain's results folder (``brainprog chain``), each sequence from the program of the fold that
+left it out (a class program that never saw the sequence).
 
 Frames are decoded once per sequence and not timed; fps is each tracker's own work per
 854x480 frame (resizing included).
@@ -44,9 +44,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine  # noqa: E402
 
 from brainprog.datasets.videos import open_video  # noqa: E402
-from brainprog.programs.files import load_program_file  # noqa: E402
 from brainprog.protocol.chain import left_out  # noqa: E402
 from brainprog.protocol.results import ResultsFolder  # noqa: E402
+from brainprog.protocol.teach_video import warm_start  # noqa: E402
 from brainprog.protocol.teaching import read_teaching_frames, teach_self_trained  # noqa: E402
 from brainprog.tracking.attention import COMBINATIONS, Attention, with_settings  # noqa: E402
 from brainprog.tracking.field import FieldParams  # noqa: E402
@@ -115,17 +115,16 @@ def variants(which: str):
 
 
 def warm_starts(path: Path | None, names: list[str]) -> dict:
-    """Sequence name -> the program its evolutions start from (see the module docstring); {} without ``path``."""
+    """Sequence name -> the programs its evolutions start from (see the module docstring); {} without ``path``."""
     if path is None:
         return {}
     if not path.is_dir():
-        program = load_program_file(path).program
-        return dict.fromkeys(names, program)
+        return dict.fromkeys(names, warm_start(path))
     programs = {sequence: program for sequence, (_, program) in left_out(ResultsFolder(path)).items()}
     missing = [name for name in names if name not in programs]
     if missing:
         raise SystemExit(f"--from {path}: the chain left out {', '.join(programs)}, not {', '.join(missing)}")
-    return {name: load_program_file(programs[name]).program for name in names}
+    return {name: warm_start(programs[name]) for name in names}
 
 
 def main(argv=None) -> int:
@@ -190,7 +189,7 @@ def main(argv=None) -> int:
         frames = read_teaching_frames(source, indices, boxes=drawn)
         began = time.perf_counter()
         generations = None if args.generations is None else max(1, args.generations // (2 if args.self_train else 1))
-        start = starts.get(path.name)
+        start = starts.get(path.name, ())
         model, _ = teach_self_trained(
             frames,
             source,

@@ -103,7 +103,13 @@ def register(subparsers) -> None:
         "machine (the seconds' budget depends on the load)",
     )
     parser.add_argument("--seed", type=int, help="random seed (drawn and recorded when absent)")
-    parser.add_argument("--from", dest="start", type=Path, help="warm-start evolution from this program file")
+    parser.add_argument(
+        "--from",
+        dest="start",
+        type=Path,
+        help="warm-start both evolutions from this program file; a committee's members all seed generation 0 "
+        "(their trees; not their skeleton settings, rule or weights)",
+    )
     parser.add_argument("--jobs", type=int, default=2, help="worker processes for evolution (default 2)")
     parser.add_argument(
         "--space", choices=COLOUR_SPACES, default=COLOUR_SPACES[0], help="appearance colour space (default hsv)"
@@ -162,7 +168,7 @@ def run(args) -> int:
         generations=args.generations,
         seed=args.seed,
         jobs=args.jobs,
-        start=None if args.start is None else warm_start(args.start),
+        start=() if args.start is None else warm_start(args.start),
         space=args.space,
         bins=args.bins,
         combination=args.combination or "ensemble",

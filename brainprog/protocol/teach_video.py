@@ -25,12 +25,14 @@ from brainprog.ads.topdown import SPEC_PREFIX
 from brainprog.datasets.videos import VideoSource, drawn_box, read_box_file
 from brainprog.errors import ConfigError, DataError, ProgramError
 from brainprog.geometry import Box
-from brainprog.programs.files import load_single_program
+from brainprog.programs.committee import Committee
+from brainprog.programs.files import load_program_file
 from brainprog.programs.trees import Program
 from brainprog.protocol.teaching import (
     DEFAULT_BUDGET,
     DEFAULT_SELF_TRAIN,
     DEFAULT_SPACE,
+    POPULATION,
     TeachingFrames,
     parse_frames,
     read_teaching_frames,
@@ -67,7 +69,8 @@ class TeachConfig:
         How a box's mask is estimated (:data:`~brainprog.tracking.box_masks.MASK_METHODS`).
     budget_seconds, generations, seed, jobs, start, space, bins, combination, objectives
         As :func:`brainprog.protocol.teaching.teach` takes them (``generations`` instead of the
-        wall-time budget: the same model for the same seed on any machine) (``start``: a warm-start program;
+        wall-time budget: the same model for the same seed on any machine) (``start``: the warm-start programs,
+        :func:`warm_start`;
         ``seed`` None draws one and records it).
     tracker, kgain
         The position filter of the taught tracker (``open``, ``closed``, ``kalman``) and kGain.
@@ -92,7 +95,7 @@ class TeachConfig:
     generations: int | None = None
     seed: int | None = None
     jobs: int = 2
-    start: Program | None = None
+    start: tuple[Program, ...] = ()
     space: str = DEFAULT_SPACE
     bins: int = DEFAULT_BINS
     combination: str = "ensemble"
@@ -164,14 +167,28 @@ def teaching_request(
     return indices, None if boxes is None else teaching_boxes(Path(boxes), indices)
 
 
-def warm_start(path: str | Path) -> Program:
-    """The program a teach starts its evolution from; ProgramError for a file that is not a program."""
+def warm_start(path: str | Path) -> tuple[Program, ...]:
+    """The programs a teach starts its evolutions from: a program file's program, or a committee's members.
+
+    A committee's members seed generation 0 of both evolutions, each as it is; their skeleton settings,
+    the committee's rule and weights are not carried over (a taught model runs one skeleton and hands
+    on one program per evolution). ProgramError for a file that is not a program, or a committee of
+    more members than a taught evolution's population.
+    """
     if str(path).startswith(SPEC_PREFIX):
         raise ProgramError(
             f"--from {path}: a top-down Itti-Koch weights file is not a program (its Gabor orientation "
             "maps and weights are not primitives), so it cannot warm-start evolution; give a program file"
         )
-    return load_single_program(path, use="to warm-start evolution from").program
+    loaded = load_program_file(Path(path))
+    if not isinstance(loaded, Committee):
+        return (loaded.program,)
+    if len(loaded.members) > POPULATION:
+        raise ProgramError(
+            f"--from {path}: a committee of {len(loaded.members)} programs, more than a taught evolution's "
+            f"population of {POPULATION}; keep at most {POPULATION} members"
+        )
+    return tuple(member.program for member in loaded.members)
 
 
 def check_teaching_frames(source: VideoSource, frames: tuple[int, ...]) -> int:

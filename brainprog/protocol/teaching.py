@@ -14,11 +14,11 @@
    tracker finds (the box offset), and the object's area
    (:mod:`brainprog.tracking.attention`).
 
-Programs may be warm-started from a general one (``start``). With ``objectives=("f", "ms")`` both
-evolutions also minimise the milliseconds per frame that a cost model timed on the teaching frames
-predicts (NSGA-II, :mod:`brainprog.evolution.selection`); the model then holds that cost model and each
-evolution's Pareto front in ``meta`` (:func:`front_members` reads them back, :func:`score_front` scores
-them on other frames).
+Programs may be warm-started from general ones (``start``: a program, or a committee's members). With
+``objectives=("f", "ms")`` both evolutions also minimise the milliseconds per frame that a cost model
+timed on the teaching frames predicts (NSGA-II, :mod:`brainprog.evolution.selection`); the model then
+holds that cost model and each evolution's Pareto front in ``meta`` (:func:`front_members` reads them
+back, :func:`score_front` scores them on other frames).
 """
 
 from __future__ import annotations
@@ -62,6 +62,7 @@ __all__ = [
     "DEFAULT_SPACE",
     "DEFAULT_BUDGET",
     "DEFAULT_SELF_TRAIN",
+    "POPULATION",
     "TeachingFrames",
     "parse_frames",
     "read_teaching_frames",
@@ -84,6 +85,8 @@ DEFAULT_SELF_TRAIN = 15
 """Frames ahead self-training looks at when one frame teaches (:func:`self_taught_frames`): over the
 15 shared DAVIS sequences, taught from one box, it raised the mean OTB precision and success, DAVIS J
 and the inside rate on both seeds measured (benchmarks/RESULTS.md, "Self-training from one box")."""
+POPULATION = 30
+"""Programs in the population of each taught evolution (a warm start gives at most that many)."""
 SELF_TRAINING_EVERY = 3
 """Self-training (:func:`self_taught_frames`) considers every third frame ahead: neighbours add little."""
 
@@ -225,7 +228,7 @@ def _evolve(
     seed: np.random.SeedSequence,
     jobs: int,
     gp: GPConfig,
-    start: Program | None,
+    start: tuple[Program, ...],
     params: StreamParams,
     cost_model=None,
 ):
@@ -240,7 +243,7 @@ def _evolve(
             seed,
             evaluator,
             taught=appearance is not None,
-            seeds=() if start is None else (start,),
+            seeds=start,
             deadline=None if seconds is None else time.perf_counter() + seconds,
         )
 
@@ -251,7 +254,7 @@ def teach(
     budget_seconds: float = DEFAULT_BUDGET,
     seed: int,
     jobs: int = 2,
-    start: Program | None = None,
+    start: tuple[Program, ...] = (),
     params: StreamParams = StreamParams(),
     resolution: tuple[int, int] = DEFAULT_RESOLUTION,
     space: str = DEFAULT_SPACE,
@@ -259,11 +262,14 @@ def teach(
     combination: Combination = Combination(),
     gate: Gate = Gate(),
     localisation: Localisation = Localisation(),
-    population: int = 30,
+    population: int = POPULATION,
     objectives: tuple[str, ...] = ("f",),
     generations: int | None = None,
 ) -> TaughtModel:
     """Learn a :class:`TaughtModel` from ``frames`` (see the module docstring); ``meta`` records the run.
+
+    ``start`` holds the warm-start programs, put into generation 0 of both evolutions as they are
+    (at most ``population``; ``meta["warm_start"]`` counts them).
 
     ``budget_seconds`` of wall time stop both evolutions (half each), so how far they get depends on
     the machine and its load; ``generations`` (each evolution runs that many) makes the model the
@@ -273,6 +279,8 @@ def teach(
         raise ValueError(f"budget_seconds must be > 0, got {budget_seconds}")
     if generations is not None and not 1 <= generations <= MAX_GENERATIONS:
         raise ValueError(f"generations must lie in [1, {MAX_GENERATIONS}], got {generations}")
+    if len(start) > population:
+        raise ValueError(f"{len(start)} warm-start programs, more than the population of {population}")
     appearance = AppearanceModel.fit(frames.images, frames.masks, space=space, bins=bins)
     # without generations the deadline stops each evolution
     gp = GPConfig(population=population, generations=generations or MAX_GENERATIONS, objectives=objectives)
@@ -322,7 +330,7 @@ def teach(
         "generations": generations,
         "seed": seed,
         "population": population,
-        "warm_start": start is not None,
+        "warm_start": len(start),
         "fitness": {name: info for name, (_, info) in runs.items()},
         "fitness_protocol": "mean F over all teaching frames (one fold)",
         "taught_from": frames.taught_from,

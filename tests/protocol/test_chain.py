@@ -189,7 +189,8 @@ def test_the_warm_start_benchmark_starts_each_sequence_from_the_program_that_lef
     starts = script.warm_starts(tmp_path / "chain", ["cut-a", "cut-c"])
     for sequence, (fold, program) in left_out(ResultsFolder(tmp_path / "chain")).items():
         if sequence in starts:
-            assert program_to_dict(starts[sequence]) == program_to_dict(load_program_file(program).program)
+            expected = [program_to_dict(load_program_file(program).program)]
+            assert [program_to_dict(p) for p in starts[sequence]] == expected
             assert f"fold{fold}" in str(program)
     assert sorted(starts) == ["cut-a", "cut-c"] and script.warm_starts(None, ["cut-a"]) == {}
     with pytest.raises(SystemExit, match="not cut-z"):

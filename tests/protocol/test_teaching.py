@@ -5,7 +5,9 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,9 +23,12 @@ from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import mutate_point, random_program
 from brainprog.geometry import mask_centroid
 from brainprog.primitives.catalogue import APPEARANCE
+from brainprog.programs.committee import Committee
 from brainprog.programs.export import program_python
+from brainprog.programs.files import load_program_file, save_committee_file
 from brainprog.programs.json_form import program_from_dict, program_to_dict
 from brainprog.programs.run import detect
+from brainprog.protocol.teach_video import warm_start
 from brainprog.protocol.teaching import parse_frames, read_teaching_frames, teach
 from brainprog.safety import MAX_GENERATIONS
 from brainprog.tracking.appearance import AppearanceModel, load_appearance, quantise, save_appearance
@@ -326,3 +331,32 @@ def test_teach_then_track_cli(tmp_path, sample_dir, capsys):
     assert main(["track", "--model", str(tmp_path / "broken.json"), "--video", video]) == 2
     err = capsys.readouterr().err.strip()
     assert "broken.json" in err and "unsupported model version" in err and "\n" not in err
+
+
+def test_a_committees_members_seed_both_taught_evolutions(taught, horse_committee):
+    members = warm_start(horse_committee)
+    assert [p.key() for p in members] == [m.program.key() for m in load_program_file(horse_committee).members]
+    model = teach(taught, generations=1, seed=3, jobs=1, population=8, start=members)
+    assert model.meta["warm_start"] == 5
+    with tempfile.TemporaryDirectory() as folder:
+        stack = ImageStack.write(Path(folder), "t", taught.images, taught.masks)
+        best_member = max(float(s.mean()) for s in Evaluator(stack, StreamParams()).scores(list(members)))
+    for name in ("bu", "evolved"):  # elitism keeps the best member's F on the teaching frames
+        assert model.meta["fitness"][name]["fitness"] >= best_member - 1e-12 > 0.2, name
+    with pytest.raises(ValueError, match="9 warm-start programs, more than the population of 8"):
+        teach(taught, generations=1, seed=3, jobs=1, population=8, start=members + members[:4])
+
+
+def test_teach_from_a_committee_and_what_it_refuses(tmp_path, sample_dir, capsys, horse_committee):
+    argv = ["teach", "--video", str(sample_dir / SWAN), "--frames", "0-2", "--generations", "1", "--seed", "5"]
+    argv += ["--jobs", "1", "--no-references", "--no-video"]
+    assert main([*argv, "--from", str(horse_committee), "--out", str(tmp_path / "m")]) == 0
+    assert json.loads((tmp_path / "m" / "model.json").read_text())["meta"]["warm_start"] == 5
+    committee = load_program_file(horse_committee)
+    large = Committee(committee.members * 7, meta=committee.meta)  # 35 members
+    save_committee_file(tmp_path / "large.json", large)
+    capsys.readouterr()
+    assert main([*argv, "--from", str(tmp_path / "large.json"), "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "large.json: a committee of 35 programs" in err and "population of 30" in err
+    assert not (tmp_path / "x").exists()
