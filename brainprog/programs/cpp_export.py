@@ -1,8 +1,11 @@
-"""Exporting a program as a self-contained C++17 source that needs a compiler and OpenCV's C++ library only.
+"""Exporting a program or a committee as a self-contained C++17 source that needs a compiler and OpenCV's C++
+library only.
 
 The source holds the fixed skeleton (``cpp/skeleton.cpp``, a port of :mod:`brainprog.ads.skeleton`), every
 kernel of :data:`KERNELS` (a port of ``primitives/kernels.py``), the program as one named line per node,
 and a ``main`` (``cpp/main.cpp``): ``./best IMAGE OUT.png [SALIENCY.tiff]`` or ``./best --frames DIR``.
+A committee's source holds each member in a namespace of its own (``m1``, ``m2``, ... with its skeleton
+parameters) and the combination (``cpp/combination.cpp``, a port of ``combine_saliency``).
 :data:`CMAKE_LISTS` builds it.
 """
 
@@ -16,10 +19,11 @@ from brainprog.ads.saliency import StreamParams
 from brainprog.errors import ProgramError
 from brainprog.primitives import PRIMITIVES, TERMINALS, kernels
 from brainprog.primitives.catalogue import APPEARANCE, PRIORS
+from brainprog.programs.committee import Committee
 from brainprog.programs.text_form import cm_order, meta_lines, params_line, summary_lines
 from brainprog.programs.trees import CM_OF_KIND, Program, reads_prior, tree_steps, tree_text, used_maps
 
-__all__ = ["KERNELS", "CMAKE_LISTS", "program_cpp", "cmake_lists"]
+__all__ = ["KERNELS", "CMAKE_LISTS", "program_cpp", "committee_cpp", "cmake_lists"]
 
 _IMAGE = "const cv::Mat& a"
 _PAIR = "const cv::Mat& a, const cv::Mat& b"
@@ -262,9 +266,8 @@ def _kernels_source() -> list[str]:
     ]
 
 
-def _constants(params: StreamParams, meta: dict | None) -> list[str]:
-    resolution = (meta or {}).get("resolution")
-    size = "cv::Size()" if resolution is None else f"cv::Size({int(resolution[0])}, {int(resolution[1])})"
+def _fixed_constants() -> list[str]:
+    """The kernels' and the allocator's constants."""
     return [
         f"constexpr double BOUND = {kernels.BOUND!r};",
         "constexpr float BOUND32 = static_cast<float>(BOUND);",
@@ -278,53 +281,53 @@ def _constants(params: StreamParams, meta: dict | None) -> list[str]:
         "constexpr float INV360 = static_cast<float>(1.0 / 360.0);",
         "constexpr float INV3 = static_cast<float>(1.0 / 3.0);",
         "",
+    ]
+
+
+def _stream_constants(params: StreamParams) -> list[str]:
+    """A program's skeleton parameters (of its conspicuity maps)."""
+    return [
         f"constexpr int LEVELS = {params.levels};",
         f"const std::vector<int> CENTRES{{{', '.join(map(str, params.centres))}}};",
         f"const std::vector<int> DELTAS{{{', '.join(map(str, params.deltas))}}};",
         f"constexpr int CM_LEVEL = {params.cm_level};",
-        f"constexpr double PROTO_THRESHOLD = {params.proto_threshold!r};",
+    ]
+
+
+def _detection_constants(threshold: float, meta: dict | None) -> list[str]:
+    """The proto-object's threshold and the evaluation resolution (``meta``'s)."""
+    resolution = (meta or {}).get("resolution")
+    size = "cv::Size()" if resolution is None else f"cv::Size({int(resolution[0])}, {int(resolution[1])})"
+    return [
+        f"constexpr double PROTO_THRESHOLD = {threshold!r};",
         "/** (width, height) the program was evolved at and is run at; empty: each image's own size. */",
         f"const cv::Size EVALUATION_RESOLUTION = {size};",
         "",
     ]
 
 
-def program_cpp(
-    program: Program, params: StreamParams | None = None, meta: dict | None = None, notes: list[str] = ()
-) -> str:
-    """Source of a self-contained C++17 program computing the program's saliency map and proto-object.
+_BUILD_AND_USE = [
+    "Build: cmake -B build && cmake --build build (the CMakeLists.txt next to this file), or",
+    "  g++ -std=c++17 -O3 -march=native -ffp-contract=off -fno-math-errno -fno-trapping-math THIS.cpp "
+    "$(pkg-config --cflags --libs opencv4)",
+    "Use: ./best IMAGE OUT.png [SALIENCY.tiff]  writes the proto-object as a 0/255 PNG (and SM as float32),",
+    "  prints the |SM| peak (x y in the image), max |SM| and the proto-object's pixel count;",
+    "  ./best --frames DIR  prints the proto-object's centroid of each image of DIR: NAME X Y.",
+    "Both run at EVALUATION_RESOLUTION (the size the program was evolved at), as brainprog detect/track do.",
+    "The fixed skeleton and the kernels are brainprog/ads/skeleton.py and primitives/kernels.py in C++;",
+]
 
-    Only the conspicuity maps the EFI reads are computed. ProgramError when a tree the EFI uses needs a
-    primitive :data:`KERNELS` lacks, or a taught appearance model (``Iap``).
-    """
-    params = params or StreamParams()
-    used = cm_order(used_maps(program.tree("EFI")))
-    kinds = [kind for kind, cm in CM_OF_KIND.items() if cm in used]
+
+def _program_functions(program: Program, params: StreamParams) -> list[str]:
+    """The tree functions, ``conspicuity_maps`` and ``saliency_map`` of one program; ProgramError when a tree the
+    EFI uses needs a primitive :data:`KERNELS` lacks, or a taught appearance model (``Iap``)."""
     if program.reads_appearance:
         raise ProgramError(
             f"the program reads {', '.join(APPEARANCE)}, a taught appearance model's map: no C++ export of it"
         )
+    used = cm_order(used_maps(program.tree("EFI")))
+    kinds = [kind for kind, cm in CM_OF_KIND.items() if cm in used]
     trees = [line for kind in [*kinds, "EFI"] for line in _tree_function(kind, program.tree(kind))]
-    header = [
-        f"Brain program exported by brainprog {__version__}: C++17, needs OpenCV's C++ library only.",
-        "",
-        *program.text_lines(),
-        "",
-        *summary_lines(program),
-        f"Skeleton: {params_line(params)}.",
-        *(f"Simplified: {n}" for n in notes),
-        *(f"Meta {line}" for line in meta_lines(meta)),
-        "",
-        "Build: cmake -B build && cmake --build build (the CMakeLists.txt next to this file), or",
-        "  g++ -std=c++17 -O3 -march=native -ffp-contract=off -fno-math-errno -fno-trapping-math THIS.cpp "
-        "$(pkg-config --cflags --libs opencv4)",
-        "Use: ./best IMAGE OUT.png [SALIENCY.tiff]  writes the proto-object as a 0/255 PNG (and SM as float32),",
-        "  prints the |SM| peak (x y in the image), max |SM| and the proto-object's pixel count;",
-        "  ./best --frames DIR  prints the proto-object's centroid of each image of DIR: NAME X Y.",
-        "Both run at EVALUATION_RESOLUTION (the size the program was evolved at), as brainprog detect/track do.",
-        "The fixed skeleton and the kernels are brainprog/ads/skeleton.py and primitives/kernels.py in C++;",
-        "the program is at the end, before main.",
-    ]
     visual_maps = {"CM_I": "intensity", **{cm: kind.lower() for kind, cm in CM_OF_KIND.items()}}
     maps = [
         f'    maps["{cm}"] = conspicuity({visual_maps[cm]}(channels), CENTRES, DELTAS, CM_LEVEL, LEVELS);'
@@ -332,24 +335,7 @@ def program_cpp(
     ]
     if reads_prior(program.tree("EFI")):
         maps += [f'    maps["{name}"] = centre_prior(level_shape(rgb.size(), CM_LEVEL, LEVELS));' for name in PRIORS]
-    lines = [
-        *(f"// {line}".rstrip() for line in header),
-        "",
-        *(f"#include <{name}>" for name in _INCLUDES),
-        "",
-        "#include <opencv2/core.hpp>",
-        "#include <opencv2/imgcodecs.hpp>",
-        "#include <opencv2/imgproc.hpp>",
-        "#ifdef __GLIBC__",
-        "#include <malloc.h>",
-        "#endif",
-        "",
-        f"// ---- {kernels.__name__} and {skeleton.__name__}: constants; the program's skeleton parameters ----",
-        *_constants(params, meta),
-        _resource("skeleton.cpp"),
-        *_kernels_source(),
-        "// ---- the program ----",
-        "",
+    return [
         *trees,
         f"/** The maps the EFI reads ({', '.join(used + (list(PRIORS) if reads_prior(program.tree('EFI')) else []))})"
         " of an HxWx3 uint8 RGB image. */",
@@ -363,9 +349,112 @@ def program_cpp(
         f"/** The saliency map SM (float32, pyramid level {params.cm_level}) of an HxWx3 uint8 RGB image. */",
         "cv::Mat saliency_map(const cv::Mat& rgb) { return efi(conspicuity_maps(rgb)); }",
         "",
+    ]
+
+
+def _source(header: list[str], constants: list[str], program: list[str]) -> str:
+    """The whole source: ``header`` as comments, the includes, ``constants``, the skeleton and the kernels,
+    ``program`` (defining ``saliency_map``) and ``main``."""
+    lines = [
+        *(f"// {line}".rstrip() for line in header),
+        "",
+        *(f"#include <{name}>" for name in _INCLUDES),
+        "",
+        "#include <opencv2/core.hpp>",
+        "#include <opencv2/imgcodecs.hpp>",
+        "#include <opencv2/imgproc.hpp>",
+        "#ifdef __GLIBC__",
+        "#include <malloc.h>",
+        "#endif",
+        "",
+        *constants,
+        _resource("skeleton.cpp"),
+        *_kernels_source(),
+        *program,
         _resource("main.cpp"),
     ]
     return "\n".join(lines)
+
+
+def program_cpp(
+    program: Program, params: StreamParams | None = None, meta: dict | None = None, notes: list[str] = ()
+) -> str:
+    """Source of a self-contained C++17 program computing the program's saliency map and proto-object.
+
+    Only the conspicuity maps the EFI reads are computed. ProgramError when a tree the EFI uses needs a
+    primitive :data:`KERNELS` lacks, or a taught appearance model (``Iap``).
+    """
+    params = params or StreamParams()
+    functions = _program_functions(program, params)
+    header = [
+        f"Brain program exported by brainprog {__version__}: C++17, needs OpenCV's C++ library only.",
+        "",
+        *program.text_lines(),
+        "",
+        *summary_lines(program),
+        f"Skeleton: {params_line(params)}.",
+        *(f"Simplified: {n}" for n in notes),
+        *(f"Meta {line}" for line in meta_lines(meta)),
+        "",
+        *_BUILD_AND_USE,
+        "the program is at the end, before main.",
+    ]
+    constants = [
+        f"// ---- {kernels.__name__} and {skeleton.__name__}: constants; the program's skeleton parameters ----",
+        *_fixed_constants(),
+        *_stream_constants(params),
+        *_detection_constants(params.proto_threshold, meta),
+    ]
+    return _source(header, constants, ["// ---- the program ----", "", *functions])
+
+
+def committee_cpp(committee: Committee, notes: list[list[str]] | None = None) -> str:
+    """Source of a self-contained C++17 program computing every member's saliency map, their combination
+    (:func:`~brainprog.ads.skeleton.combine_saliency`) and its proto-object.
+
+    ``notes`` holds each member's simplification notes. ProgramError naming the member that cannot be
+    exported (see :func:`program_cpp`).
+    """
+    notes = notes or [[] for _ in committee.members]
+    weights = committee.weights or (1.0,) * len(committee.members)
+    header = [
+        f"Committee of {len(committee.members)} brain programs exported by brainprog {__version__}: C++17, needs "
+        "OpenCV's C++ library only.",
+        f"Saliency map: combine_saliency of the members' maps, rule {committee.rule!r}, weights "
+        f"{tuple(float(w) for w in weights)!r}; proto-object threshold {committee.proto_threshold}.",
+    ]
+    members = []
+    for index, (member, member_notes) in enumerate(zip(committee.members, notes), 1):
+        try:
+            functions = _program_functions(member.program, member.params)
+        except ProgramError as exc:
+            raise ProgramError(f"member {index}: {exc}") from None
+        header += ["", f"Member {index} (namespace m{index}), skeleton: {params_line(member.params)}."]
+        header += [*member.program.text_lines(), *(f"Simplified: {n}" for n in member_notes)]
+        members += [f"// ---- member {index} ----", f"namespace m{index} {{", ""]
+        members += [*_stream_constants(member.params), "", *functions, f"}}  // namespace m{index}", ""]
+    header += [
+        *(f"Meta {line}" for line in meta_lines(committee.meta)),
+        "",
+        *_BUILD_AND_USE,
+        "the members and their combination are at the end, before main.",
+    ]
+    constants = [
+        f"// ---- {kernels.__name__} and {skeleton.__name__}: constants; the committee's proto-object ----",
+        *_fixed_constants(),
+        *_detection_constants(committee.proto_threshold, committee.meta),
+    ]
+    calls = ", ".join(f"m{index}::saliency_map(rgb)" for index in range(1, len(committee.members) + 1))
+    combination = [
+        _resource("combination.cpp"),
+        f"const std::vector<double> WEIGHTS{{{', '.join(repr(float(w)) for w in weights)}}};",
+        f"constexpr bool RANK = {'true' if committee.rule == 'rank' else 'false'};  // rule {committee.rule!r}",
+        "",
+        "/** The committee's saliency map (float32, at the largest member map's size) of an HxWx3 uint8 RGB image. */",
+        f"cv::Mat saliency_map(const cv::Mat& rgb) {{ return combine_saliency({{{calls}}}, WEIGHTS, RANK); }}",
+        "",
+    ]
+    return _source(header, constants, [*members, *combination])
 
 
 def cmake_lists(source_name: str) -> str:

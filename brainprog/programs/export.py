@@ -3,6 +3,7 @@
 The Python module needs NumPy and OpenCV only: it embeds ``primitives/kernels.py``
 and ``brainprog/ads/skeleton.py`` and spells the program out as one named line per node.
 The C++ source (:mod:`brainprog.programs.cpp_export`) needs a compiler and OpenCV's C++ library.
+A committee is exported in the same four forms, each member simplified on its own.
 The text, Python and C++ forms are simplified by default (exact rewrites, see
 :mod:`brainprog.programs.simplify`); the JSON form is the program as given unless asked.
 """
@@ -20,7 +21,7 @@ from brainprog.errors import ProgramError
 from brainprog.primitives import TERMINALS, kernels
 from brainprog.primitives.catalogue import OPPONENTS, PRIORS
 from brainprog.programs.committee import Committee, committee_text
-from brainprog.programs.cpp_export import cmake_lists, program_cpp
+from brainprog.programs.cpp_export import cmake_lists, committee_cpp, program_cpp
 from brainprog.programs.files import Loaded, save_committee_file, save_program_file
 from brainprog.programs.json_form import LoadedProgram
 from brainprog.programs.simplify import simplify as simplify_program
@@ -342,6 +343,12 @@ def output_format(requested: str | None, out: Path) -> str:
     return by_suffix[out.suffix.lower()]
 
 
+def _write_cpp(path: Path, source: str) -> Path:
+    """Write a C++ source and, next to it, the ``CMakeLists.txt`` building it."""
+    write_atomic(path.with_name("CMakeLists.txt"), cmake_lists(path.name))
+    return write_atomic(path, source)
+
+
 def export_program(
     program: Program,
     params: StreamParams | None,
@@ -370,20 +377,16 @@ def export_program(
             path, program, params=params, meta={**(meta or {}), "simplified": notes} if notes else meta
         )
     if fmt == "cpp":
-        source = program_cpp(program, params, meta, notes)
-        write_atomic(path.with_name("CMakeLists.txt"), cmake_lists(path.name))
-        return write_atomic(path, source)
+        return _write_cpp(path, program_cpp(program, params, meta, notes))
     write = program_text if fmt == "text" else program_python
     return write_atomic(path, write(program, params, meta, notes))
 
 
 def export_committee(committee: Committee, fmt: str, path: Path, *, simplify: bool | None = None) -> Path:
-    """Write ``committee`` to ``path`` in one form: ``text``, ``python`` or ``json`` (as :func:`export_program`,
-    each member simplified on its own); the C++ form is not written for committees."""
+    """Write ``committee`` to ``path`` in one form: ``text``, ``python``, ``json`` or ``cpp`` (as
+    :func:`export_program`, each member simplified on its own)."""
     if fmt not in FORMATS:
         raise ProgramError(f"unknown export format {fmt!r} (choose from {', '.join(FORMATS)})")
-    if fmt == "cpp":
-        raise ProgramError(f"{path}: a committee has no C++ form yet; export it as text, python or json")
     members, notes = committee.members, [[] for _ in committee.members]
     if fmt != "json" if simplify is None else simplify:
         simplified = [simplify_program(m.program, dead_trees=fmt == "json") for m in members]
@@ -392,6 +395,8 @@ def export_committee(committee: Committee, fmt: str, path: Path, *, simplify: bo
     committee = Committee(members, committee.rule, committee.weights, committee.proto_threshold, committee.meta)
     if fmt == "json":
         return save_committee_file(path, committee)
+    if fmt == "cpp":
+        return _write_cpp(path, committee_cpp(committee, notes))
     write = committee_text if fmt == "text" else committee_python
     return write_atomic(path, write(committee, notes))
 

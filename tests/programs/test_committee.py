@@ -186,12 +186,10 @@ def test_bad_committee_text_is_one_line_naming_the_member(tmp_path, capsys):
         assert err.count("\n") == 1 and name in err and message in err, err
 
 
-def test_a_committee_is_refused_where_a_single_program_is_needed(tmp_path, capsys):
+def test_a_committee_is_refused_where_a_single_program_is_needed(tmp_path):
     path, _ = committee_file(tmp_path)
     with pytest.raises(ProgramError, match="committee of 3 programs, not a single program to seed"):
         load_single_program(path, use="to seed evolution with")
-    assert main(["export", str(path), "--out", str(tmp_path / "c.cpp")]) == 2
-    assert "no C++ form" in capsys.readouterr().err
 
 
 def test_the_benchmarks_greedy_selection_and_combination_are_the_committees(images):

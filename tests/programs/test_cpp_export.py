@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from brainprog import paths
+from brainprog.ads.saliency import StreamParams
 from brainprog.cli import main
 from brainprog.datasets.readers import read_rgb
 from brainprog.evolution.variation import random_program
@@ -23,8 +24,10 @@ from brainprog.geometry import mask_centroid
 from brainprog.primitives import PRIMITIVES, TERMINALS
 from brainprog.primitives.registry import DERIVATIVES
 from brainprog.programs import cpp_export
-from brainprog.programs.export import export_program, output_format
-from brainprog.programs.files import load_program_file
+from brainprog.programs.committee import Committee
+from brainprog.programs.export import export_committee, export_program, output_format
+from brainprog.programs.files import load_program_file, save_committee_file
+from brainprog.programs.json_form import LoadedProgram
 from brainprog.tracking.detectors import ADSDetector, resolve_detector
 
 TABLE7 = paths.builtin_program("table7")
@@ -40,11 +43,15 @@ KERNEL_TREES = {
     "EFI": ["add", ["add", "CM_O", "CM_C"], ["mul", "CM_S", ["div", "CM_I", ["half", "Dx_CM_I"]]]],
 }
 """A program reading what the shipped programs do not (with them, every kernel and most terminals)."""
+OTHER = StreamParams(levels=7, centres=(1, 3), deltas=(2,), cm_level=1, proto_threshold=0.55)
+"""Skeleton parameters other than the shipped programs' (their maps at another pyramid level)."""
 LIBRARIES = ("opencv_core", "opencv_imgproc", "opencv_imgcodecs")
-SM_TOLERANCE = {"ipp": 1e-2, "no_ipp": 1e-5, "random": 1e-3}
+SM_TOLERANCE = {"ipp": 1e-2, "no_ipp": 1e-5, "random": 1e-3, "rank": 1e-3}
 """Largest |SM difference| allowed, relative to max(1, max |SM|). With IPP on, its float32 resize (1 ulp off
 OpenCV's own) moves N(.)'s local maxima on plateaus; with IPP off only exp differs (NumPy's own SIMD exp
-against the export's exp32, an ulp or two), which chains of exp in random programs grow to a few 1e-4."""
+against the export's exp32, an ulp or two), which chains of exp in random programs grow to a few 1e-4. A
+committee's rank map moves by 1 / (distinct values - 1), about 7e-5 on these horses, for each pair of a
+member's values that an ulp makes equal or unequal: ``rank`` allows some such pairs with IPP off."""
 
 
 def _toolchain() -> tuple[list[str], str]:
@@ -78,7 +85,12 @@ def build(program, params, folder, meta=None, *, cmake=False):
     """Export ``program`` into ``folder`` and compile it with g++, or with cmake and the CMakeLists.txt written
     next to it; the executable."""
     folder.mkdir(parents=True, exist_ok=True)
-    source = export_program(program, params, "cpp", folder / "best.cpp", meta)
+    return compile_source(export_program(program, params, "cpp", folder / "best.cpp", meta), cmake=cmake)
+
+
+def compile_source(source, *, cmake=False):
+    """Compile an exported ``source`` (``best.cpp``) with g++, or with cmake and its CMakeLists.txt; the executable."""
+    folder = source.parent
     if cmake:
         steps = [["cmake", "-S", str(folder), "-B", str(folder / "build")], ["cmake", "--build", str(folder / "build")]]
         executable = folder / "build" / "best"
@@ -188,6 +200,34 @@ def shipped_results(shipped, horses, tmp_path_factory):
     return {name: run_cpp(executable, horses, tmp_path_factory.mktemp(name)) for name, executable in shipped.items()}
 
 
+@pytest.fixture(scope="module")
+def committees(horse_committee, tmp_path_factory):
+    """Three committees in C++ (g++, side by side) and what each finds on the 30 sample horses: ``horse``, the
+    five per-fold programs of horse_5fold_prior (rule mean, weighted, at 160x120); ``mixed``, table7 and the
+    handed-on horse program at two skeletons (maps of two sizes) and once more at weight 0; ``rank``, the horse
+    program at the two skeletons, rule rank. (A rank map moves by 1 / (distinct values - 1) where a member's
+    ulp makes two values equal: with table7's exp, 5e-4 with IPP off. The rank committee's members run no exp.)"""
+    if NO_TOOLCHAIN:
+        pytest.skip(NO_TOOLCHAIN)
+    root = tmp_path_factory.mktemp("committees")
+    horse = load_program_file(HORSE)
+    at_other = LoadedProgram(horse.program, OTHER)
+    made = {
+        "horse": load_program_file(horse_committee),
+        "mixed": Committee([load_program_file(TABLE7), at_other, horse], weights=(1.0, 2.0, 0.0), proto_threshold=0.4),
+        "rank": Committee([at_other, horse], rule="rank"),
+    }
+
+    def built(name):
+        (root / name).mkdir()
+        return compile_source(export_committee(made[name], "cpp", root / name / "best.cpp"))
+
+    with ThreadPoolExecutor(2) as pool:
+        executables = dict(zip(made, pool.map(built, made)))
+    horses = sorted((paths.sample_dir() / "weizmann_horse" / "images").glob("*.jpg"))
+    return {name: (made[name], run_cpp(executables[name], horses, root / name)) for name in made}
+
+
 # --- no compiler needed ---------------------------------------------------------
 
 
@@ -223,6 +263,26 @@ def test_what_the_cpp_export_cannot_run_is_refused_in_one_line(tmp_path, capsys,
     assert main(["export", str(tmp_path / "p.json"), "--out", str(tmp_path / "p.cpp")]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1 and not (tmp_path / "p.cpp").exists()
+
+
+def test_a_committees_cpp_source_holds_every_member_and_refuses_what_it_cannot_run(tmp_path, capsys, monkeypatch):
+    kernels = LoadedProgram(kernel_program(tmp_path), StreamParams())
+    committee = Committee([load_program_file(TABLE7), kernels], weights=(1.0, 2.0))
+    save_committee_file(tmp_path / "c.json", committee)
+    assert main(["export", str(tmp_path / "c.json"), "--out", str(tmp_path / "c.cpp")]) == 0
+    source = (tmp_path / "c.cpp").read_text()
+    assert "namespace m1 {" in source and "}  // namespace m2" in source and "int main(int argc" in source
+    assert "const std::vector<double> WEIGHTS{1.0, 2.0};" in source and "constexpr bool RANK = false;" in source
+    assert (
+        "// Member 2 (namespace m2), skeleton:" in source
+        and "add_executable(c c.cpp)" in (tmp_path / "CMakeLists.txt").read_text()
+    )
+    monkeypatch.delitem(cpp_export.KERNELS, "perim")
+    capsys.readouterr()
+    assert main(["export", str(tmp_path / "c.json"), "--out", str(tmp_path / "d.cpp")]) == 2
+    err = capsys.readouterr().err
+    assert "member 2: the C++ export does not know the primitive 'perim'" in err and err.count("\n") == 1
+    assert not (tmp_path / "d.cpp").exists()
 
 
 # --- compiled --------------------------------------------------------------------
@@ -287,3 +347,15 @@ def test_random_programs_in_cpp_find_what_the_engine_finds(tmp_path, horses):
     for index, (program, executable) in enumerate(zip(programs, executables)):
         found = run_cpp(executable, horses, tmp_path)
         compare(found, ADSDetector(f"random{index}", program=program), horses, False, SM_TOLERANCE["random"])
+
+
+@needs_toolchain
+@pytest.mark.parametrize("name", ["horse", "mixed", "rank"])
+@pytest.mark.parametrize("ipp_on", [True, False], ids=["ipp", "no_ipp"])
+def test_committees_in_cpp_find_what_the_engine_finds(committees, horses, horse_committee, name, ipp_on):
+    """Every member and the combination in C++ against the engine's committee: the same peak, proto-object IoU,
+    SM within the tolerance of a single program."""
+    committee, found = committees[name]
+    detector = resolve_detector(str(horse_committee)) if name == "horse" else ADSDetector(name, committee=committee)
+    assert detector.committee is not None and found[0][5].shape == detector.detect(read_rgb(horses[0])).saliency.shape
+    compare(found, detector, horses, ipp_on, SM_TOLERANCE["rank"] if name == "rank" and not ipp_on else None)
