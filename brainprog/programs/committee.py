@@ -81,6 +81,14 @@ class Committee:
         """The parameters of the combined map's proto-object (only its threshold is the committee's own)."""
         return StreamParams(proto_threshold=self.proto_threshold)
 
+    def summary(self) -> str:
+        """One line: how many members, the rule, the weights (when given) and the proto-object threshold."""
+        weights = "" if self.weights is None else f", weights {', '.join(f'{w:g}' for w in self.weights)}"
+        return (
+            f"a committee of {len(self.members)} programs, rule {self.rule}{weights}, "
+            f"proto-object threshold {self.proto_threshold:g}"
+        )
+
     @property
     def reads_appearance(self) -> bool:
         return any(member.program.reads_appearance for member in self.members)

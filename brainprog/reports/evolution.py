@@ -10,6 +10,8 @@ from pathlib import Path
 import pandas as pd
 
 from brainprog.errors import BrainprogError
+from brainprog.programs.committee import Committee
+from brainprog.programs.files import load_program_file
 from brainprog.programs.trees import KIND_NAMES
 from brainprog.protocol.fronts import nondominated
 from brainprog.protocol.results import ResultsFolder, RunFolder, RunRecord
@@ -151,9 +153,36 @@ def _front(page: Page, out: Path, folder: ResultsFolder, config: dict) -> None:
     )
 
 
-def _table7(page: Page, root: Path, folder: ResultsFolder) -> None:
+def _member_label(index: int, meta: dict) -> str:
+    """A committee member as its metadata names it: fold, run, training and test F (what it records)."""
+    where = [f"{key} {meta[key]}" for key in ("fold", "run") if meta.get(key) is not None]
+    scores = [
+        f"{label} {meta[key]:.3f}"
+        for key, label in (("train_f", "training F"), ("test_f", "test F"))
+        if isinstance(meta.get(key), (int, float))
+    ]
+    return f"member {index}" + (f" ({', '.join(where + scores)})" if where or scores else "")
+
+
+def _handed_on_committee(folder: ResultsFolder) -> Committee | None:
+    """The committee ``best.json`` holds, or None (a single program, or a file that does not load)."""
+    try:
+        loaded = load_program_file(folder.best.with_suffix(".json"))
+    except BrainprogError:
+        return None
+    return loaded if isinstance(loaded, Committee) else None
+
+
+def _table7(page: Page, folder: ResultsFolder) -> None:
+    best = folder.best_txt
+    committee = _handed_on_committee(folder) if best.is_file() else None
+    if committee is not None:
+        page.heading("The handed-on committee (papers/001 Table 7 form, per member)")
+        members = "; ".join(_member_label(i, m.meta) for i, m in enumerate(committee.members, 1))
+        page.text(f"Handed-on: {committee.summary()}. {members}.")
+        page.code(best.read_text(encoding="utf-8").rstrip())
+        return
     page.heading("The best program (papers/001 Table 7 form)")
-    best = root / "best.txt"
     if not best.is_file():
         page.note("best.txt is not written yet (it is written when the experiment finishes).")
         return
@@ -235,7 +264,7 @@ def evolution_page(root: Path, out: Path) -> Page:
     _fig9(page, out, root, runs)
     _tables(page, out, root, runs)
     _front(page, out, folder, config)
-    _table7(page, root, folder)
+    _table7(page, folder)
     _detections(page, out, config, folder, runs)
     _provenance(page, record, every)
     return page

@@ -12,7 +12,9 @@ import cv2
 import pandas as pd
 
 from brainprog.errors import BrainprogError, DataError
+from brainprog.programs.committee import committee_from_dict, committee_text
 from brainprog.programs.files import load_program_file
+from brainprog.programs.json_form import one_line
 from brainprog.programs.text_form import program_text
 from brainprog.records import check_complete_csv
 from brainprog.reports.pages import Page, key_value_rows
@@ -178,6 +180,8 @@ def track_page(root: Path, out: Path) -> Page:
     )
     taught = model_path.is_file()
     model_settings = _model_section(page, root, model_path) if taught else {}
+    if summary.get("committee") is not None:
+        _committee_section(page, summary["committee"])
     page.heading("Scores")
     references = read_references(root / REFERENCES_JSON) if (root / REFERENCES_JSON).is_file() else {}
     label = "taught" if taught else summary.get("tracker", "?")
@@ -274,6 +278,21 @@ def _model_section(page: Page, root: Path, model_path: Path) -> dict:
     if not isinstance(model, dict):
         return {}
     return {key: value for key, value in model.items() if key not in ("programs", "appearance")}
+
+
+def _committee_section(page: Page, committee) -> None:
+    """The committee a BP tracker ran (``summary.json``'s ``committee``): its rule and its members' Table 7 lines."""
+    page.heading("Committee")
+    try:
+        loaded = committee_from_dict(committee)  # read against the whitelist, as a committee file is
+    except ValueError as exc:
+        page.note(f"summary.json: its committee cannot be read ({one_line(exc)}).")
+        return
+    page.text(
+        f"The detector was {loaded.summary()}: each member runs in its own stream, their saliency maps are "
+        "combined and the proto-object is taken from the combined map."
+    )
+    page.code(committee_text(loaded).rstrip())
 
 
 def _model_settings(page: Page, settings: dict) -> None:

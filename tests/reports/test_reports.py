@@ -8,7 +8,11 @@ import subprocess
 
 import pytest
 
+from brainprog import paths
 from brainprog.cli import main
+from brainprog.programs.export import RUN_FORMATS, SUFFIXES, export_loaded
+from brainprog.programs.files import load_program_file
+from brainprog.protocol.results import ResultsFolder
 
 TINY = """
 name = "tiny"
@@ -208,3 +212,35 @@ def test_the_page_loads_every_image_in_headless_chromium(runs, tmp_path):
     dom = subprocess.run([binary, *flags, "--dump-dom", url], check=True, timeout=120, capture_output=True, text=True)
     images = len(re.findall(r"<img ", dom.stdout))
     assert images >= 5 and f'data-images="{images}/{images}"' in dom.stdout and 'class="missing"' not in dom.stdout
+
+
+def test_a_track_report_shows_the_committee_the_tracker_ran(horse_committee, sample_dir, tmp_path):
+    track = tmp_path / "track"
+    argv = ["track", "--program", str(horse_committee), "--video", str(sample_dir / "davis2016-blackswan")]
+    assert main([*argv, "--no-video", "--out", str(track)]) == 0
+    assert main(["report", str(track), "--out", str(tmp_path / "report")]) == 0
+    page = _check_page(tmp_path / "report")
+    assert "a committee of 5 programs, rule mean, weights 2, 1, 1, 1, 1, proto-object threshold 0.3" in page
+    assert page.count("MEMBER = ") == 5 and "COMMITTEE = " in page and "EFI   = " in page
+    summary = json.loads((track / "summary.json").read_text())
+    summary["committee"]["rule"] = "median"
+    (track / "summary.json").write_text(json.dumps(summary))
+    assert main(["report", str(track), "--out", str(tmp_path / "again")]) == 0
+    assert (
+        "its committee cannot be read (rule &quot;median&quot; is not one of mean, rank)"
+        in (tmp_path / "again" / "report.html").read_text()
+    )
+
+
+def test_an_evolution_report_shows_a_handed_on_committee_and_its_members(horse_committee, tmp_path):
+    results = tmp_path / "horse_5fold_prior"
+    shutil.copytree(paths.checkout_root() / "results" / "horse_5fold_prior", results)
+    committee = load_program_file(horse_committee)
+    for fmt in RUN_FORMATS:
+        export_loaded(committee, fmt, results / f"best{SUFFIXES[fmt]}")
+    assert main(["report", str(results), "--out", str(tmp_path / "report")]) == 0
+    twin = (tmp_path / "report" / "report.md").read_text()
+    assert "The handed-on committee" in twin and "Handed-on: a committee of 5 programs, rule mean" in twin
+    best = ResultsFolder(results).best_per_fold()[0]
+    assert f"member 1 (fold 0, run {best.run}, training F {best.train_f:.3f}, test F" in twin
+    assert twin.count("MEMBER = ") == 5 and "member 5 (fold 4" in twin
