@@ -89,6 +89,20 @@ class Committee:
             f"proto-object threshold {self.proto_threshold:g}"
         )
 
+    def member_labels(self) -> list[str]:
+        """Each member as its metadata names it: ``member 1 (fold 0, run 2, training F 0.714, test F 0.710)``."""
+        labels = []
+        for index, member in enumerate(self.members, 1):
+            meta = member.meta
+            where = [f"{key} {meta[key]}" for key in ("fold", "run") if meta.get(key) is not None]
+            scores = [
+                f"{label} {meta[key]:.3f}"
+                for key, label in (("train_f", "training F"), ("test_f", "test F"))
+                if isinstance(meta.get(key), (int, float)) and not isinstance(meta.get(key), bool)
+            ]
+            labels.append(f"member {index}" + (f" ({', '.join(where + scores)})" if where or scores else ""))
+        return labels
+
     @property
     def reads_appearance(self) -> bool:
         return any(member.program.reads_appearance for member in self.members)

@@ -184,7 +184,8 @@ class TrackerPart:
     jobs: int = 1
     """Worker processes of the taught model's evolution."""
     program: str = ""
-    """The evolved program run open loop ('evolved'): a program file or run folder (relative to the config)."""
+    """The evolved program run open loop ('evolved'): a program or committee file or a run folder (relative to the
+    config); a committee is described in the row's 'given' (its rule and members)."""
     resolution: tuple[int, int] = (214, 120)
     """Tracking resolution of Itti-Koch and the top-down variants (the teaching resolution)."""
     methods: tuple[str, ...] = TRACKER_METHODS
@@ -395,7 +396,10 @@ def _trackers(part: TrackerPart, source, frames, *, seed: int, log) -> list[tupl
         elif method == "evolved":
             if not part.program:
                 raise ConfigError("trackers.program is not set (the evolved program the 'evolved' row runs)")
-            trackers.append((method, tracker_for("open", load_detectors(part.program), source.size), {}))
+            detectors = load_detectors(part.program)
+            committee = detectors[0].committee
+            given = {} if committee is None else {"committee": _committee_given(committee)}
+            trackers.append((method, tracker_for("open", detectors, source.size), given))
         elif method == "itti":
             detector = ADSDetector("itti", resolution=tuple(part.resolution))
             trackers.append((method, make_tracker("open", detector), {}))
@@ -411,6 +415,11 @@ def _trackers(part: TrackerPart, source, frames, *, seed: int, log) -> list[tupl
         else:
             trackers.append((method, references[REFERENCE_LABELS[method]], {}))
     return trackers
+
+
+def _committee_given(committee) -> str:
+    """What the 'evolved' row says of a committee it runs: the rule, the weights and every member."""
+    return f"{committee.summary()}: {'; '.join(committee.member_labels())}"
 
 
 def compare_trackers(part: TrackerPart, *, seed: int, quick: bool, log=print) -> list[dict]:
@@ -462,7 +471,10 @@ def summary_rows(image_rows: list[dict], tracker_rows: list[dict]) -> list[dict]
         row["test_f_sd"] = float(np.std(folds, ddof=1)) if len(folds) > 1 else None
         row["peak_inside"] = _mean([r.get("peak_inside") for r in image_rows if r["method"] == image_method])
         row["folds"] = len(folds)
-        row["tracker_given"] = GIVEN[("trackers", tracker_method)] if runs else None
+        committee = next((r["committee"] for r in runs if r.get("committee")), None)
+        row["tracker_given"] = (
+            GIVEN[("trackers", tracker_method)] + ("" if committee is None else f"; {committee}") if runs else None
+        )
         row["sequences"] = len(runs)
         row |= {key: _mean([r[key] for r in runs]) for key in TRACKER_KEYS}
         out.append(row)

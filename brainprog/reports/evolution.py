@@ -153,17 +153,6 @@ def _front(page: Page, out: Path, folder: ResultsFolder, config: dict) -> None:
     )
 
 
-def _member_label(index: int, meta: dict) -> str:
-    """A committee member as its metadata names it: fold, run, training and test F (what it records)."""
-    where = [f"{key} {meta[key]}" for key in ("fold", "run") if meta.get(key) is not None]
-    scores = [
-        f"{label} {meta[key]:.3f}"
-        for key, label in (("train_f", "training F"), ("test_f", "test F"))
-        if isinstance(meta.get(key), (int, float))
-    ]
-    return f"member {index}" + (f" ({', '.join(where + scores)})" if where or scores else "")
-
-
 def _handed_on_committee(folder: ResultsFolder) -> Committee | None:
     """The committee ``best.json`` holds, or None (a single program, or a file that does not load)."""
     try:
@@ -178,8 +167,7 @@ def _table7(page: Page, folder: ResultsFolder) -> None:
     committee = _handed_on_committee(folder) if best.is_file() else None
     if committee is not None:
         page.heading("The handed-on committee (papers/001 Table 7 form, per member)")
-        members = "; ".join(_member_label(i, m.meta) for i, m in enumerate(committee.members, 1))
-        page.text(f"Handed-on: {committee.summary()}. {members}.")
+        page.text(f"Handed-on: {committee.summary()}. {'; '.join(committee.member_labels())}.")
         page.code(best.read_text(encoding="utf-8").rstrip())
         return
     page.heading("The best program (papers/001 Table 7 form)")

@@ -111,3 +111,18 @@ def test_quick_runs_the_first_sequences_and_a_missing_sequence_is_named(tmp_path
     assert [p.name for p in tracker_sequences(part, quick=True)] == ["davis2016-a", "davis2016-c"]
     with pytest.raises(ConfigError, match="davis2016-x: no such sequence"):
         tracker_sequences(TrackerPart(videos=str(tmp_path), sequences=("davis2016-x",)), quick=False)
+
+
+def test_the_evolved_tracker_row_runs_a_committee_and_names_its_rule_and_members(
+    sample_dir, evolution, tmp_path, horse_committee
+):
+    path = _config(tmp_path, sample_dir, evolution, methods=["evolved"])
+    with open(path, "a") as config:
+        config.write(f'program = "{horse_committee}"\n')
+    out = tmp_path / "out"
+    assert main(["compare", path, "--only", "trackers", "--out", str(out)]) == 0
+    row = json.loads((out / "compare.json").read_text())["rows"][0]
+    assert row["tracker_method"] == "evolved" and row["sequences"] == 1 and 0.0 <= row["davis_j"] <= 1.0
+    committee = "a committee of 5 programs, rule mean, weights 2, 1, 1, 1, 1, proto-object threshold 0.3"
+    assert row["tracker_given"].startswith(GIVEN[("trackers", "evolved")] + "; " + committee + ": member 1 (fold 0")
+    assert "member 5 (fold 4, run" in row["tracker_given"] and committee in (out / "compare.md").read_text()
