@@ -45,6 +45,7 @@ nav:
   - Tutorials:
       - Evolve and read a program: tutorials/evolve.md
       - Export and run a program standalone: tutorials/export.md
+      - Build, export and track with a committee: tutorials/committee.md
       - Teach and track an object: tutorials/teach-track.md
       - Track a class with no box: tutorials/chain.md
       - Compare methods: tutorials/compare.md

@@ -2,8 +2,9 @@
 
     python benchmarks/cpp_export.py [--repeat N] [--frames DIR] [--out FILE.json]
 
-The same programs (table7, run at the frame's size, and the handed-on horse program
-results/horse_5fold_prior/best.json, run at its 160x120) on the same frames (default: the sample's 25
+The same programs (table7, run at the frame's size, the handed-on horse program
+results/horse_5fold_prior/best.json, run at its 160x120, and the committee of the five per-fold best runs
+of results/horse_5fold_prior, rule mean, at 160x120) on the same frames (default: the sample's 25
 DAVIS blackswan frames, 854x480), one OpenCV thread each (``cv2.setNumThreads(1)``,
 ``OPENCV_FOR_THREADS_NUM=1``). A pass times the detection of every frame, decoded beforehand;
 the three are measured in turn within each pass, and each gets its fastest pass, by wall time and, apart,
@@ -34,15 +35,28 @@ sys.path.insert(0, str(ROOT))
 from benchmarks._common import machine  # noqa: E402
 from brainprog import paths  # noqa: E402
 from brainprog.datasets.readers import read_rgb  # noqa: E402
-from brainprog.programs.export import export_program  # noqa: E402
+from brainprog.programs.committee import Committee  # noqa: E402
+from brainprog.programs.export import export_loaded  # noqa: E402
+from brainprog.programs.files import load_program_file, save_committee_file  # noqa: E402
+from brainprog.protocol.results import ResultsFolder  # noqa: E402
 from brainprog.tracking.detectors import load_program_source, resolve_detector  # noqa: E402
 
-PROGRAMS = {"table7": "table7", "horse_5fold best": str(ROOT / "results" / "horse_5fold_prior" / "best.json")}
+HORSE = ROOT / "results" / "horse_5fold_prior"
+PROGRAMS = {"table7": "table7", "horse_5fold best": str(HORSE / "best.json")}
+COMMITTEE = "horse_5fold committee of 5"
+"""The committee row: written into the scratch folder from the per-fold best runs of ``HORSE``."""
+
+
+def write_committee(path: Path) -> Path:
+    """The committee of the per-fold best runs of ``HORSE`` (by training F), rule mean, at 160x120."""
+    members = [load_program_file(run.program) for run in ResultsFolder(HORSE).best_per_fold().values()]
+    return save_committee_file(path, Committee(members, meta={"resolution": [160, 120]}))
 
 
 def build_cpp(loaded, folder: Path) -> Path:
-    """Export as C++ into ``folder`` and build it with its CMakeLists.txt; the executable."""
-    export_program(loaded.program, loaded.params, "cpp", folder / "best.cpp", loaded.meta)
+    """Export (a program or a committee) as C++ into ``folder`` and build it with its CMakeLists.txt; the
+    executable."""
+    export_loaded(loaded, "cpp", folder / "best.cpp")
     for step in (
         ["cmake", "-S", str(folder), "-B", str(folder / "build")],
         ["cmake", "--build", str(folder / "build")],
@@ -53,7 +67,7 @@ def build_cpp(loaded, folder: Path) -> Path:
 
 def standalone_module(loaded, folder: Path):
     """The standalone Python export, imported from its file (the benchmark runs exported code)."""
-    path = export_program(loaded.program, loaded.params, "python", folder / "best.py", loaded.meta)
+    path = export_loaded(loaded, "python", folder / "best.py")
     spec = importlib.util.spec_from_file_location(f"exported_{folder.name}", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -103,7 +117,8 @@ def main() -> int:
     load_before = os.getloadavg()
     results = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for label, source in PROGRAMS.items():
+        sources = {**PROGRAMS, COMMITTEE: str(write_committee(Path(tmp) / "committee.json"))}
+        for label, source in sources.items():
             loaded = load_program_source(source)
             folder = Path(tmp) / label.replace(" ", "_")
             folder.mkdir()

@@ -519,16 +519,17 @@ def teach(
 
 
 def export(program: str | Path, path: str | Path, *, fmt: str | None = None, simplify: bool | None = None) -> Path:
-    """Write ``program`` as readable text, a standalone NumPy/OpenCV module or a program file.
+    """Write ``program`` as readable text, a standalone NumPy/OpenCV module, a program file or a C++ source.
 
     Parameters
     ----------
     program : str or Path
-        As :func:`load_program` takes it.
+        As :func:`load_program` takes it (a program or a committee).
     path : str or Path
         The file to write.
-    fmt : {"text", "python", "json"}, optional
-        Default: from the suffix of ``path`` (``.txt``, ``.py``, ``.json``).
+    fmt : {"text", "python", "json", "cpp"}, optional
+        Default: from the suffix of ``path`` (``.txt``, ``.py``, ``.json``, ``.cpp``; ``cpp`` also writes a
+        ``CMakeLists.txt`` beside it).
     simplify : bool, optional
         Exact simplification first (default: the text and Python forms are simplified).
 
