@@ -128,6 +128,10 @@ def run(args) -> int:
     )
     handed_on = folder.handed_on()
     where = "trained on every item" if handed_on.group == "all" else f"fold {handed_on.group} run {handed_on.run}"
+    handed_path = handed_on.program
+    if folder.committee_handed_on():
+        where = f"the final runs' committee; the best single program is {folder.best_single.with_suffix('.txt')}"
+        handed_path = folder.committee_folder("all").best.with_suffix(".json")
     print(f"the program handed on ({where}), {folder.best_txt}:", file=report)
     print(folder.best_txt.read_text(), file=report)
     print(f"results in {out}", file=report)
@@ -144,7 +148,7 @@ def run(args) -> int:
                 "train_f": best.train_f,
                 "test_f": best.summary["test_f"],
             },
-            "handed_on": str(handed_on.program),
+            "handed_on": str(handed_path),
         },
     )
     return 0

@@ -19,6 +19,7 @@ from brainprog.datasets.augment import Augmentation
 from brainprog.errors import ConfigError
 from brainprog.evolution.settings import GPConfig
 from brainprog.paths import SHARED, expand_shared
+from brainprog.programs.committee import MAX_MEMBERS
 from brainprog.safety import (
     MAX_CACHE_MB,
     MAX_FOLDS,
@@ -50,7 +51,11 @@ __all__ = [
     "sweep_points",
     "config_from_file_data",
     "SWEEP_SECTIONS",
+    "AUTO",
 ]
+
+AUTO = "auto"
+"""``protocol.committee = "auto"``: as many greedy additions (up to one per run) as score best."""
 
 
 @dataclass(frozen=True)
@@ -128,14 +133,34 @@ class ProtocolConfig:
     pixel_classifier: bool | None = None
     """Train and score the pixel-classifier baseline on every test fold (Itti-Koch and the ellipse always are):
     true, false, or unset: only where it costs little beside the evolution (see :meth:`RunConfig.pixel_classifier`)."""
+    committee: int | str | None = None
+    """Hand on a committee of runs where it beats the best single run (docs/concepts/committee.md): the number
+    of greedy additions (2 to MAX_MEMBERS), or "auto" (up to one per run, as many as score best); unset: the
+    best single run. Needs final_runs >= 2: the handed-on committee's members are final runs."""
 
     def __post_init__(self):
+        _check_committee(self.committee, self.final_runs)
         check_at_least("protocol.runs_per_fold", self.runs_per_fold, 1)
         check_at_least("protocol.final_runs", self.final_runs, 0)
         check_at_most("protocol.runs_per_fold", self.runs_per_fold, MAX_RUNS)
         check_at_most("protocol.final_runs", self.final_runs, MAX_RUNS)
         if any(fold < 0 for fold in self.test_folds):
             raise ValueError(f"protocol.test_folds must be fold numbers >= 0, got {list(self.test_folds)}")
+
+
+def _check_committee(committee, final_runs: int) -> None:
+    """ValueError unless ``protocol.committee`` is unset, "auto" or 2 to MAX_MEMBERS additions, with final runs."""
+    if committee is None:
+        return
+    additions = isinstance(committee, int) and not isinstance(committee, bool) and 2 <= committee <= MAX_MEMBERS
+    if not additions and committee != AUTO:
+        raise ValueError(
+            f'protocol.committee must be "{AUTO}" or a number of additions from 2 to {MAX_MEMBERS}, got {committee!r}'
+        )
+    if final_runs < 2:
+        raise ValueError(
+            f"protocol.committee needs protocol.final_runs >= 2 (the handed-on committee's members), got {final_runs}"
+        )
 
 
 @dataclass(frozen=True)

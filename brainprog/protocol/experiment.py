@@ -30,15 +30,17 @@ from brainprog.evolution.engine import evolve
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import size
-from brainprog.programs.export import write_all_forms
-from brainprog.programs.files import load_program_file
+from brainprog.programs.export import export_committee, write_all_forms
+from brainprog.programs.files import load_program_file, load_single_program
 from brainprog.protocol.baselines import baseline_scores
+from brainprog.protocol.committees import committee_f, select_committee
 from brainprog.protocol.config import ClusterConfig, RunConfig, config_from_dict
 from brainprog.protocol.fronts import FrontMember, write_front
 from brainprog.protocol.locking import RunLock
 from brainprog.protocol.results import FINAL, ResultsFolder
 from brainprog.protocol.tables import (
     baselines_markdown,
+    committees_markdown,
     metrics_markdown,
     results_markdown,
     usage_table,
@@ -59,6 +61,7 @@ __all__ = [
     "METRIC_COLUMNS",
     "scored_baselines",
     "run_metrics",
+    "COMMITTEE_COLUMNS",
 ]
 
 
@@ -73,8 +76,14 @@ def _recorded_config(data) -> RunConfig | None:
 def _as_compared(config: RunConfig) -> RunConfig:
     """``config`` as two runs of one experiment are compared: where the job runs (the cluster table) is no
     difference, nor where its split is written down (``data.folds_file``; the split itself must be the
-    folder's folds.csv, which :func:`~brainprog.datasets.folds.folds_for` checks)."""
-    return dataclasses.replace(config, cluster=ClusterConfig(), data=dataclasses.replace(config.data, folds_file=""))
+    folder's folds.csv, which :func:`~brainprog.datasets.folds.folds_for` checks), nor ``protocol.committee``
+    (chosen from the finished runs each time the tables are written)."""
+    return dataclasses.replace(
+        config,
+        cluster=ClusterConfig(),
+        data=dataclasses.replace(config.data, folds_file=""),
+        protocol=dataclasses.replace(config.protocol, committee=None),
+    )
 
 
 def made_with(config: RunConfig, fingerprint: str | None) -> dict:
@@ -89,6 +98,7 @@ def made_with(config: RunConfig, fingerprint: str | None) -> dict:
     """
     settings = _as_compared(dataclasses.replace(config, seed=None)).as_dict()
     del settings["data"]["folds_file"]  # a key added since: the stamps of earlier experiments stay valid
+    del settings["protocol"]["committee"]  # likewise; and a committee is chosen from finished runs, changing none
     digest = hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()
     return {"config_sha256": digest, "seed": config.seed, "data": fingerprint}
 
@@ -207,8 +217,9 @@ class Experiment:
             return self._finish(recorded.get("started") or time.time())
 
     def _finish(self, started: float, earlier: float = 0.0) -> pd.DataFrame:
-        table = self._tables()
-        self.folder.write_best()
+        committee = self.config.protocol.committee is not None
+        table = self._tables(self._committees() if committee else {})
+        self.folder.write_best(committee=committee)
         self._write_experiment_json(started, finished=time.time(), earlier=earlier)
         return table
 
@@ -553,16 +564,65 @@ class Experiment:
         meta = {"experiment": self.config.name, "fold": summary["fold"], "run": summary["run"]}
         write_front(folder, members, meta=meta | {"resolution": summary["resolution"]})
 
-    def _tables(self) -> pd.DataFrame:
+    def _committees(self) -> dict:
+        """Each group's committee of its own runs, chosen on its training images (:func:`select_committee`),
+        scored on its test images, written to OUT/{group}/committee/; the summaries by group."""
+        stacks = self._committee_stacks()
+        summaries = {}
+        for group, (train, test) in stacks.items():
+            ranked = self.folder.ranked_runs(group)
+            candidates = [load_single_program(r.program, use="as a committee member") for r in ranked]
+            images, masks = train.arrays()
+            selection = select_committee(candidates, images, masks, size=self.config.protocol.committee)
+            fold = None if group == FINAL else int(group)
+            summary = {
+                "fold": fold,
+                "members": [r.run for r, n in zip(ranked, selection.counts) if n],
+                "weights": [n for n in selection.counts if n],
+                "train_f": selection.train_f,
+                "single_run": ranked[0].run,
+                "single_train_f": selection.single_f,
+                "test_f": None if test is None else committee_f(selection.committee, *test.arrays()),
+                "single_test_f": ranked[0].summary.get("test_f"),
+                "handed_on": group == FINAL and selection.beats_single,
+                "made_with": self.stamp,
+            }
+            meta = {"experiment": self.config.name, "fold": fold, "train_f": summary["train_f"]}
+            meta |= {"test_f": summary["test_f"], "resolution": list(self.config.data.resolution)}
+            committee = dataclasses.replace(selection.committee, meta=meta)
+            target = self.folder.committee_folder(group)
+            target.root.mkdir(parents=True, exist_ok=True)
+            for fmt, suffix in (("json", ".json"), ("text", ".txt"), ("python", ".py")):
+                export_committee(committee, fmt, target.best.with_suffix(suffix))
+            write_atomic(target.summary_json, json.dumps(summary, indent=1) + "\n")
+            summaries[group] = summary
+        return summaries
+
+    def _committee_stacks(self) -> dict:
+        """The (training, test) stacks of every test fold and the final runs' (training, None), made if missing."""
+        dataset = open_dataset(self.config)
+        data = self.config.data
+        folds = folds_for(
+            dataset, k=data.folds, seed=data.fold_seed, path=self.folder.folds_csv, split=data.resolved_folds_file()
+        )
+        stacks = {group: self._stacks(dataset, folds, group) for group in sorted({r.group for r in self.folder.runs()})}
+        stacks[FINAL] = (self._stack(self.folder.stack(FINAL), dataset, dataset.stems, augment=FINAL), None)
+        return stacks
+
+    def _tables(self, committees: dict) -> pd.DataFrame:
         columns = ("fold", "run", "train_f", "test_f", "nodes", "evolution_seconds")
         runs = self.folder.runs()
         rows = [{k: r.summary.get(k) for k in columns + METRIC_COLUMNS} for r in runs]
         table = pd.DataFrame(rows).sort_values(["fold", "run"])
         baselines = self._baseline_table()
         table["baselines"] = table["fold"].map(baselines.set_index("fold").apply(scored_baselines, axis=1))
+        for key in COMMITTEE_COLUMNS if committees else ():
+            table[f"committee_{key}"] = table["fold"].map({c["fold"]: c[key] for c in committees.values()})
         write_atomic(self.folder.results_csv, table.to_csv(index=False))
         final = [r.summary for r in self.folder.runs(final=True)]
         text = results_markdown(table, baselines) + metrics_markdown(table, baselines) + baselines_markdown(baselines)
+        if committees:
+            text += committees_markdown(committees, baselines)
         if final:
             text += (
                 "\nFinal runs, trained on every item (no test set):\n\n| run | train F | nodes |\n|---|---|---|\n"
@@ -584,6 +644,9 @@ class Experiment:
         write_atomic(self.folder.baselines_csv, table.to_csv(index=False))
         return table
 
+
+COMMITTEE_COLUMNS = ("train_f", "test_f")
+"""results.csv's ``committee_train_f`` and ``committee_test_f``: each row's fold's committee (protocol.committee)."""
 
 AUGMENT_SPAWN = 1 << 20
 """First spawn key of the seeds that alter a group's training images (runs' seeds start with their fold, below it)."""

@@ -13,6 +13,14 @@ Layout::
     OUT/usage.csv              papers/001 Fig. 9: primitive use in the best programs
     OUT/best.{json,txt,py}     the program the experiment hands on (see :meth:`ResultsFolder.handed_on`)
 
+With ``protocol.committee`` set (:mod:`brainprog.protocol.committees`) also::
+
+    OUT/fold{f}/committee/     best.{json,txt,py} and summary.json: fold f's committee of its runs, chosen
+                               on its training images and scored on its test images
+    OUT/all/committee/         the same for the final runs (no test F): the committee OUT/best.* is where it
+                               beats the best final run on every item
+    OUT/best_single.{json,txt,py}   the best single program (OUT/best.* when no committee is handed on)
+
 With two objectives (``gp.objectives = ["f", "ms"]``) also::
 
     OUT/cost_model.json        the per-primitive cost model the runs predicted milliseconds with
@@ -40,6 +48,7 @@ __all__ = [
     "CONFIG_JSON",
     "SUMMARY_JSON",
     "BASELINES_JSON",
+    "COMMITTEE_DIR",
     "RunFolder",
     "RunRecord",
     "ResultsFolder",
@@ -54,6 +63,8 @@ BEST = Path(RUN_PROGRAM).stem
 CONFIG_JSON = "config.json"
 SUMMARY_JSON = "summary.json"
 BASELINES_JSON = "baselines.json"
+COMMITTEE_DIR = "committee"
+"""A group's committee folder, beside its runs."""
 
 
 @dataclass(frozen=True)
@@ -234,17 +245,45 @@ class ResultsFolder:
         """The best run (by training F) of every fold with a finished run."""
         return {fold: self.best_run(fold=fold) for fold in sorted({r.group for r in self.runs()})}
 
+    @property
+    def best_single(self) -> Path:
+        """The prefix of the best single program's forms where a committee may be handed on (:meth:`write_best`)."""
+        return self.root / f"{BEST}_single"
+
+    def committee_folder(self, group: int | str) -> RunFolder:
+        """``OUT/fold{f}/committee`` or ``OUT/all/committee``: a group's committee forms and summary."""
+        return RunFolder(self.group_dir(group) / COMMITTEE_DIR)
+
+    def ranked_runs(self, group: int | str) -> list[RunRecord]:
+        """A group's finished runs by training F, best first (the first of equals first, as :meth:`best_run`)."""
+        runs = [r for r in self.runs(final=group == FINAL) if r.group == group]
+        return sorted(runs, key=lambda r: (-r.train_f, _order(r)))
+
+    def committee_handed_on(self) -> bool:
+        """Whether OUT/best.* is the final runs' committee (its summary says it beat the best final run)."""
+        summary = self.committee_folder(FINAL).summary_json
+        return summary.is_file() and bool(read_json(summary, what="committee summary").get("handed_on"))
+
     def handed_on(self) -> RunRecord:
         """The program to deploy: the best final run (trained on every item) if any, else the best run."""
         return self.best_run(final=True) if self.runs(final=True) else self.best_run()
 
-    def write_best(self) -> RunRecord:
-        """Copy the handed-on program's three forms to OUT/best.*; return its run."""
+    def write_best(self, *, committee: bool = False) -> RunRecord:
+        """Copy the handed-on program's three forms to OUT/best.*; return the best single run.
+
+        ``committee`` (``protocol.committee`` set): the best single program goes to OUT/best_single.*
+        too, and OUT/best.* is the final runs' committee where :meth:`committee_handed_on`.
+        """
         record = self.handed_on()
-        for suffix in PROGRAM_FORMS:
-            source = RunFolder(record.folder).best.with_suffix(suffix)
-            if source.is_file():
-                shutil.copyfile(source, self.best.with_suffix(suffix))
+        sources = {self.best: RunFolder(record.folder).best}
+        if committee:
+            sources[self.best_single] = sources[self.best]
+            if self.committee_handed_on():
+                sources[self.best] = self.committee_folder(FINAL).best
+        for target, source in sources.items():
+            for suffix in PROGRAM_FORMS:
+                if source.with_suffix(suffix).is_file():
+                    shutil.copyfile(source.with_suffix(suffix), target.with_suffix(suffix))
         return record
 
 

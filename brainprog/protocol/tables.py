@@ -6,6 +6,7 @@ import csv
 import io
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 from deap import gp
 
@@ -22,6 +23,7 @@ __all__ = [
     "write_generations",
     "metrics_markdown",
     "baselines_markdown",
+    "committees_markdown",
 ]
 
 
@@ -172,3 +174,52 @@ def baselines_markdown(baselines: pd.DataFrame) -> str:
         f"{means.pixel_classifier_ms_per_image:.1f} | {means.pixel_classifier_training_seconds:.1f} |"
     )
     return "\n".join(lines) + "\n"
+
+
+def committees_markdown(committees: dict, baselines: pd.DataFrame) -> str:
+    """Per test fold: the committee of its own runs (chosen on its training images, scored on its test images)
+    beside its best single run and the baselines; then the final runs' committee and whether it is handed on."""
+    pixel = "pixel_classifier_test_f" in baselines
+    lines = [
+        "",
+        "Committees (protocol.committee): each fold's of its own runs, chosen on its training images by greedy "
+        "forward selection with replacement, scored on its test images:",
+        "",
+        "| fold | members (run × weight) | committee train F | committee test F | best run train F | best run test F "
+        "| pixel classifier F | central ellipse F | Itti-Koch F |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    folds = [c for c in committees.values() if c["fold"] is not None]
+    for c in folds:
+        base = baselines[baselines["fold"] == c["fold"]].iloc[0]
+        cells = [
+            str(c["fold"]),
+            _members(c),
+            *(f"{c[key]:.3f}" for key in ("train_f", "test_f", "single_train_f", "single_test_f")),
+            f"{base['pixel_classifier_test_f']:.3f}" if pixel else "–",
+            f"{base['ellipse_test_f']:.3f}",
+            f"{base['itti_test_f']:.3f}",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    means = [f"{np.mean([c[key] for c in folds]):.3f}" for key in ("train_f", "test_f", "single_train_f")]
+    means.append(f"{np.mean([c['single_test_f'] for c in folds]):.3f}")
+    bases = [baselines[column].mean() for column in ("ellipse_test_f", "itti_test_f")]
+    pixel_mean = f"{baselines['pixel_classifier_test_f'].mean():.3f}" if pixel else "–"
+    lines.append(f"| all |  | {' | '.join(means)} | {pixel_mean} | " + " | ".join(f"{b:.3f}" for b in bases) + " |")
+    final = committees.get("all")
+    if final is not None:
+        verdict = (
+            "handed on as best.* (the best final run is best_single.*)"
+            if final["handed_on"]
+            else "not handed on: it does not beat the best final run, which is best.*"
+        )
+        lines += [
+            "",
+            f"The final runs' committee ({_members(final)}): F {final['train_f']:.3f} on every item against the best "
+            f"final run's {final['single_train_f']:.3f}; {verdict}.",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def _members(committee: dict) -> str:
+    return ", ".join(f"{run} × {weight}" for run, weight in zip(committee["members"], committee["weights"]))
