@@ -55,6 +55,7 @@ __all__ = [
     "calibrate",
     "random_programs",
     "measure_ms",
+    "measure_committee_ms",
     "model_error",
     "validate",
     "VALIDATION_PROGRAMS",
@@ -106,6 +107,11 @@ class CostModel:
         stages = self.stages
         overheads = stages["program"] + stages["per_node"] * nodes_run(program)
         return max(0.0, stages["scale"] * self.stream_ms(program) + overheads)
+
+    def predict_committee(self, committee) -> float:
+        """Predicted milliseconds per frame of a committee: the sum of its members' (members of one skeleton
+        share their conspicuity maps when run, so this bounds the measured time from above)."""
+        return float(sum(self.predict(member.program) for member in committee.members))
 
     def stream_ms(self, program: Program) -> float:
         """The sum of the stages and nodes ``program`` runs, without the interpreter's overheads."""
@@ -302,6 +308,12 @@ def measure_ms(
     return _timed_ms(
         lambda rgb, appearance: detect(program, rgb, params, appearance=appearance), list(zip(images, maps)), repeats
     )
+
+
+def measure_committee_ms(committee, images: list, *, repeats: int = 3) -> float:
+    """Measured milliseconds per frame of a :class:`~brainprog.programs.committee.Committee` as ``detect`` runs
+    it (every member and the combination), timed as :func:`measure_ms` times a program."""
+    return _timed_ms(committee.detect, [(rgb,) for rgb in images], repeats)
 
 
 def model_error(predicted, measured) -> dict:

@@ -42,9 +42,9 @@ class Selection:
     train_f : float
         The committee's mean F on the selection images.
     single_f : float
-        The best single candidate's mean F there (the first addition).
+        The best single candidate's mean F there, at its own threshold (the first addition).
     path : tuple of tuple
-        Per addition k = 1, 2, ...: (counts, mean F) after it.
+        Per addition k = 1, 2, ...: (counts, mean F) after it, at the committee's threshold.
     """
 
     committee: Committee
@@ -98,7 +98,13 @@ def mean_f(combined: np.ndarray, images, truths, threshold: float) -> float:
 
 
 def select_committee(
-    candidates: list[LoadedProgram], images, truths, *, size: int | str, maps: np.ndarray | None = None
+    candidates: list[LoadedProgram],
+    images,
+    truths,
+    *,
+    size: int | str,
+    thresholds: tuple[float, ...] = (),
+    maps: np.ndarray | None = None,
 ) -> Selection:
     """Greedy forward selection with replacement of ``size`` additions (or :data:`AUTO`) on ``images``.
 
@@ -106,22 +112,41 @@ def select_committee(
     ----------
     candidates : list of LoadedProgram
         The programs to choose from, best first (ties go to the earlier one); they share the
-        proto-object threshold of the first, at which the committee's is taken.
+        proto-object threshold of the first, ``single_f``'s.
     images, truths : sequences of arrays
         The selection images (HxWx3 uint8, at the evaluation resolution) and their masks.
     size : int or "auto"
         The number of additions; ``"auto"``: up to one per candidate, keeping the first number of
         additions with the highest F.
+    thresholds : tuple of float
+        The committee's own proto-object thresholds to choose from, beside the candidates': a
+        selection runs at each and the one with the highest F is kept (of equals, the one nearest
+        the candidates' threshold).
     maps : ndarray, optional
         :func:`candidate_maps` of ``candidates`` and ``images``, if already computed.
     """
     maps = candidate_maps(candidates, images) if maps is None else maps
-    threshold = candidates[0].params.proto_threshold
+    own = candidates[0].params.proto_threshold
     steps = len(candidates) if size == AUTO else int(size)
-    counts, path = [0] * len(candidates), []
+    paths = {t: _greedy_path(maps, images, truths, t, steps) for t in sorted({own, *thresholds})}
+    best = {}
+    for threshold, path in paths.items():
+        chosen = max(range(len(path)), key=lambda k: (path[k][1], -k)) if size == AUTO else len(path) - 1
+        best[threshold] = path[chosen]
+    threshold = max(best, key=lambda t: (best[t][1], -abs(t - own), -t))
+    counts, train_f = best[threshold]
+    members = [c for c, n in zip(candidates, counts) if n]
+    weights = tuple(float(n) for n in counts if n)
+    committee = Committee(members, weights=None if set(weights) == {1.0} else weights, proto_threshold=threshold)
+    return Selection(committee, counts, train_f, paths[own][0][1], paths[threshold])
+
+
+def _greedy_path(maps: np.ndarray, images, truths, threshold: float, steps: int) -> tuple:
+    """Per addition, (counts, mean F) after it: each adds the candidate whose addition scores highest."""
+    counts, path = [0] * len(maps), []
     for _ in range(steps):
         best = None
-        for candidate in range(len(candidates)):
+        for candidate in range(len(maps)):
             trial = counts.copy()
             trial[candidate] += 1
             score = mean_f(combined_maps(maps, trial), images, truths, threshold)
@@ -129,12 +154,7 @@ def select_committee(
                 best = (score, trial)
         counts = best[1]
         path.append((tuple(counts), best[0]))
-    chosen = max(range(len(path)), key=lambda k: (path[k][1], -k)) if size == AUTO else len(path) - 1
-    counts, train_f = path[chosen]
-    members = [c for c, n in zip(candidates, counts) if n]
-    weights = tuple(float(n) for n in counts if n)
-    committee = Committee(members, weights=None if set(weights) == {1.0} else weights, proto_threshold=threshold)
-    return Selection(committee, counts, train_f, path[0][1], tuple(path))
+    return tuple(path)
 
 
 def committee_f(committee: Committee, images, truths) -> float:

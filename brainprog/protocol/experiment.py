@@ -567,7 +567,9 @@ class Experiment:
     def _committees(self) -> dict:
         """Each group's committee of its own runs, chosen on its training images (:func:`select_committee`),
         scored on its test images, written to OUT/{group}/committee/; the summaries by group."""
-        stacks = self._committee_stacks()
+        dataset = open_dataset(self.config)
+        stacks = self._committee_stacks(dataset)
+        costs = self._cost_model(dataset) if self.config.gp.multi_objective else None
         summaries = {}
         for group, (train, test) in stacks.items():
             ranked = self.folder.ranked_runs(group)
@@ -587,6 +589,9 @@ class Experiment:
                 "handed_on": group == FINAL and selection.beats_single,
                 "made_with": self.stamp,
             }
+            if costs is not None:  # the committee joins the Pareto front (ResultsFolder.front_table)
+                summary["predicted_ms"] = costs.predict_committee(selection.committee)
+                summary["nodes"] = sum(size(member.program) for member in selection.committee.members)
             meta = {"experiment": self.config.name, "fold": fold, "train_f": summary["train_f"]}
             meta |= {"test_f": summary["test_f"], "resolution": list(self.config.data.resolution)}
             committee = dataclasses.replace(selection.committee, meta=meta)
@@ -598,9 +603,8 @@ class Experiment:
             summaries[group] = summary
         return summaries
 
-    def _committee_stacks(self) -> dict:
+    def _committee_stacks(self, dataset: ImageSet) -> dict:
         """The (training, test) stacks of every test fold and the final runs' (training, None), made if missing."""
-        dataset = open_dataset(self.config)
         data = self.config.data
         folds = folds_for(
             dataset, k=data.folds, seed=data.fold_seed, path=self.folder.folds_csv, split=data.resolved_folds_file()

@@ -4,7 +4,9 @@ that runs at the wanted frames per second when measured on this machine.
 Members are measured in order of accuracy (test F of the cross-validation runs; training F of the
 final runs trained on every item, which are preferred when present, as for the handed-on program)
 until one meets the budget, so a pick measures few programs. Each is timed as ``detect`` runs it on
-real images of the experiment's data at the wanted resolution (the frame already at that size).
+real images of the experiment's data at the wanted resolution (the frame already at that size). A
+committee of runs (``protocol.committee``) is a member like the others, at its predicted cost (the
+sum of its members'), timed as ``detect`` runs all its members and their combination.
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from brainprog.datasets.images import ImageSet
-from brainprog.evolution.costs import measure_ms
+from brainprog.evolution.costs import measure_committee_ms, measure_ms
+from brainprog.programs.committee import Committee
 from brainprog.programs.files import load_program_file
 from brainprog.protocol.config import config_from_dict
 from brainprog.protocol.experiment import config_dataset
@@ -71,7 +74,10 @@ def pick(root: Path, *, fps: float, resolution: tuple[int, int] | None = None, i
     measured, picked = [], None
     for row in table.to_dict("records"):
         loaded = load_program_file(folder.root / row["program"])
-        ms = measure_ms(loaded.program, frames, loaded.params, repeats=MEASURE_REPEATS)
+        if isinstance(loaded, Committee):
+            ms = measure_committee_ms(loaded, frames, repeats=MEASURE_REPEATS)
+        else:
+            ms = measure_ms(loaded.program, frames, loaded.params, repeats=MEASURE_REPEATS)
         entry = {k: _plain(v) for k, v in row.items()} | {"measured_ms": round(ms, 3), "fps": round(1000.0 / ms, 1)}
         measured.append(entry)
         if ms <= budget_ms:

@@ -203,7 +203,8 @@ class ResultsFolder:
 
     def front_table(self):
         """Every finished run's Pareto front (two-objective runs) as a DataFrame, one row per member, with its
-        group and run and the path of its program relative to the folder."""
+        group and run and the path of its program relative to the folder; then each group's committee
+        (``protocol.committee``), its run ``"committee"``."""
         import pandas as pd
 
         frames = []
@@ -218,7 +219,14 @@ class ResultsFolder:
                 frames.append(table)
         if not frames:
             raise RunDirError(f"{self.root}: no run with a Pareto front (front.csv); evolve with gp.objectives")
-        return pd.concat(frames, ignore_index=True)
+        committees = [
+            {"fold": FINAL if s["fold"] is None else s["fold"], "run": COMMITTEE_DIR, "member": 0}
+            | {key: s[key] for key in ("train_f", "test_f", "predicted_ms", "nodes")}
+            | {"program": str(path.parent.relative_to(self.root) / RUN_PROGRAM)}
+            for path in sorted(self.root.glob(f"*/{COMMITTEE_DIR}/{SUMMARY_JSON}"))
+            if (s := read_json(path, what="committee summary")).get("predicted_ms") is not None
+        ]
+        return pd.concat([*frames, pd.DataFrame(committees)], ignore_index=True)
 
     def baselines_json(self, fold: int) -> Path:
         return self.group_dir(fold) / BASELINES_JSON

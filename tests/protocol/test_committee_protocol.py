@@ -9,10 +9,12 @@ import pytest
 from brainprog.cli import main
 from brainprog.datasets.images import ImageSet
 from brainprog.errors import ConfigError
+from brainprog.evolution.costs import read_cost_model
 from brainprog.programs.committee import Committee
 from brainprog.programs.files import load_program_file, load_single_program
 from brainprog.protocol.committees import candidate_maps, combined_maps, committee_f, mean_f, select_committee
 from brainprog.protocol.config import load_config
+from brainprog.protocol.picking import pick
 from brainprog.protocol.results import ResultsFolder
 
 TINY = """
@@ -140,3 +142,29 @@ def test_resuming_again_chooses_the_same_committees(committee_run):
     before = {p: p.read_bytes() for p in folder.root.glob("*/committee/*")}
     assert main(["evolve", str(on), "--out", str(folder.root), "--resume", "--quiet"]) == 0
     assert {p: p.read_bytes() for p in folder.root.glob("*/committee/*")} == before
+
+
+def test_with_two_objectives_each_committee_joins_the_front_and_pick_times_it(tmp_path, sample_dir):
+    """A committee's predicted ms (its members' summed) is on the front table beside the runs' members, and
+    ``pick`` measures it as ``detect`` runs it, so a frame budget may get a committee."""
+    config = _config(tmp_path, sample_dir, name="pareto")
+    text = config.read_text().replace("runs_per_fold = 3", "runs_per_fold = 2").replace("[64, 48]", "[48, 36]")
+    config.write_text(text.replace("generations = 3", 'generations = 3\nobjectives = ["f", "ms"]'))
+    out = tmp_path / "out"
+    assert main(["evolve", str(config), "--out", str(out), "--quiet"]) == 0
+    folder = ResultsFolder(out)
+    table = folder.front_table()
+    rows = table[table.run == "committee"]
+    assert sorted(map(str, rows.fold)) == ["0", "1", "2", "all"]
+    model = read_cost_model(folder.cost_model_json)
+    for row in rows.itertuples():
+        committee = load_program_file(out / row.program)
+        assert isinstance(committee, Committee) and row.predicted_ms == model.predict_committee(committee)
+        assert row.predicted_ms == pytest.approx(sum(model.predict(m.program) for m in committee.members))
+    assert set(pd.read_csv(folder.front_csv).program) >= set(rows.program)
+    record = pick(out, fps=1e6)  # no member is that fast: every final row is measured, the committee too
+    measured = {row["program"]: row for row in record["measured"]}
+    assert record["picked"] is None and measured["all/committee/best.json"]["measured_ms"] > 0
+    record = pick(out, fps=0.001)
+    first = table[table.fold.astype(str) == "all"].sort_values(["train_f", "predicted_ms"], ascending=[False, True])
+    assert record["picked"]["program"] == first.iloc[0].program
