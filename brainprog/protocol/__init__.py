@@ -3,6 +3,7 @@
 __all__ = [
     "baselines",
     "chain",
+    "committees",
     "comparison",
     "config",
     "detect_images",

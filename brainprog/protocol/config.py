@@ -134,7 +134,7 @@ class ProtocolConfig:
     """Train and score the pixel-classifier baseline on every test fold (Itti-Koch and the ellipse always are):
     true, false, or unset: only where it costs little beside the evolution (see :meth:`RunConfig.pixel_classifier`)."""
     committee: int | str | None = None
-    """Hand on a committee of runs where it beats the best single run (docs/concepts/committee.md): the number
+    """Hand on a committee of runs where it beats the best single run (docs/concepts/protocol.md): the number
     of greedy additions (2 to MAX_MEMBERS), or "auto" (up to one per run, as many as score best); unset: the
     best single run. Needs final_runs >= 2: the handed-on committee's members are final runs."""
 

@@ -212,9 +212,18 @@ def _evolution_rows(folders: Folders) -> dict[str, list[dict]]:
                 "classifier": base["pixel_classifier_test_f"].mean() if "pixel_classifier_test_f" in base else None,
                 "centre_prior": bool(gp.get("centre_prior")),
                 "objectives": list(gp.get("objectives") or ["f"]),
+                **_committee_means(runs),
             }
         )
     return dict(sorted(rows.items(), key=lambda item: item[0] != "the horses"))  # papers/001's protocol first
+
+
+def _committee_means(runs: pd.DataFrame) -> dict:
+    """The mean ± σ over the folds of each fold's committee test F (``protocol.committee``), else None."""
+    if "committee_test_f" not in runs:
+        return {"committee": None, "committee_sd": None, "folds": None}
+    per_fold = runs.groupby("fold").committee_test_f.first()
+    return {"committee": per_fold.mean(), "committee_sd": per_fold.std(ddof=0), "folds": len(per_fold)}
 
 
 def _note(row: dict) -> str:
@@ -232,7 +241,9 @@ def _evolution_section(folders: Folders, known: dict[str, str], protocol: str, r
         f"## {title}",
         "",
         "Mean ± σ over every run of every fold (`results.csv`); the references are the means over the folds",
-        "of `baselines.csv`, scored on the same test folds. The best mean test F is in bold.",
+        "of `baselines.csv`, scored on the same test folds. The best mean test F is in bold. With",
+        "`protocol.committee`, each fold's committee of its own runs (chosen on its training images) is the",
+        "folder's second row, its test F the mean ± σ over the folds.",
         "",
         "| folder | runs | test F | Itti-Koch | central ellipse | pixel classifier | |",
         "|---|---|---|---|---|---|---|",
@@ -247,6 +258,11 @@ def _evolution_section(folders: Folders, known: dict[str, str], protocol: str, r
             f"| `{_rel(row['folder'], folders.root)}/` | {row['runs']} | {test_f} | {_f(row['itti'])} "
             f"| {_f(row['ellipse'])} | {_f(row['classifier'])} | {_note(row)} |"
         )
+        if row["committee"] is not None:
+            lines.append(
+                f"| `{_rel(row['folder'], folders.root)}/`, committee per fold | {row['folds']} folds "
+                f"| {_f(row['committee'])} ± {_f(row['committee_sd'])} | | | | greedy selection of each fold's runs |"
+            )
         top = folders.root / row["folder"].relative_to(folders.root).parts[0]
         folders.show(top, title)
         if top not in tops:
@@ -427,6 +443,11 @@ def _headline(folders: Folders, known: dict[str, str], evolutions: dict[str, lis
         what = f"Best evolved program on {protocol}: mean test F ({_note(best) or 'the papers’ primitive sets'})"
         rows.append((what, f"{_f(best['test_f'])} ± {_f(best['test_f_sd'])}", best["folder"]))
         rows.append((f"Its references on the same test folds, {protocol}", refs, best["folder"]))
+        committees = [r for r in found if r["committee"] is not None]
+        if committees:
+            top = max(committees, key=lambda r: r["committee"])
+            what = f"A committee of each fold's runs on {protocol}: mean test F over the folds ({_note(top)})"
+            rows.append((what, f"{_f(top['committee'])} ± {_f(top['committee_sd'])}", top["folder"]))
         paper = [r for r in single if not r["centre_prior"]]
         if best["centre_prior"] and paper:
             other = max(paper, key=lambda r: r["test_f"])

@@ -36,8 +36,10 @@ def test_the_best_run_of_every_fold_rescores_to_its_recorded_test_f(root: Path, 
 
 @pytest.mark.parametrize("root", RESULTS, ids=[p.name for p in RESULTS])
 def test_the_top_level_best_program_is_the_one_handed_on(root: Path):
+    """OUT/best.* is the best (final) run's program, or the final runs' committee where it is handed on."""
     folder = ResultsFolder(root)
-    assert (root / "best.json").read_text() == folder.handed_on().program.read_text()
+    handed_on = folder.committee_folder("all").best.with_suffix(".json") if folder.committee_handed_on() else None
+    assert (root / "best.json").read_text() == (handed_on or folder.handed_on().program).read_text()
 
 
 def test_each_results_folder_is_named_after_the_config_that_made_it(checked_in_results):
