@@ -4,7 +4,8 @@ Greedy forward ensemble selection with replacement (Caruana et al. 2004): start 
 addition at a time, add the candidate (again, if it helps most) whose addition gives the highest mean
 F on the selection images; a candidate added n times has weight n. The committee's map is the
 weighted ``mean`` of its members' max-normalised |SM| (:func:`~brainprog.ads.skeleton.combine_saliency`),
-its proto-object taken at the candidates' threshold. Ties go to the candidate listed first
+its proto-object taken at the candidates' threshold or at one of a grid chosen on the same images
+(a selection runs at each). Ties go to the candidate listed first
 (callers list them by training F, best first), so the first addition is the best single candidate.
 
 The maps formed here are the ones :meth:`Committee.detect <brainprog.programs.committee.Committee.detect>`
@@ -26,7 +27,12 @@ from brainprog.programs.run import saliency
 from brainprog.protocol.config import AUTO
 from brainprog.protocol.scoring import detection_scores
 
-__all__ = ["Selection", "candidate_maps", "combined_maps", "mean_f", "committee_f", "select_committee"]
+__all__ = ["THRESHOLDS", "Selection", "candidate_maps", "combined_maps", "mean_f", "committee_f", "select_committee"]
+
+
+THRESHOLDS = (0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5)
+"""The proto-object thresholds the protocol chooses a committee's own from, beside its runs' (on the horses
+it gains 0.006 of mean test F over the runs' 0.3: benchmarks/committee_levers.py)."""
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ from brainprog.evolution.variation import size
 from brainprog.programs.export import export_committee, write_all_forms
 from brainprog.programs.files import load_program_file, load_single_program
 from brainprog.protocol.baselines import baseline_scores
-from brainprog.protocol.committees import committee_f, select_committee
+from brainprog.protocol.committees import THRESHOLDS, committee_f, select_committee
 from brainprog.protocol.config import ClusterConfig, RunConfig, config_from_dict
 from brainprog.protocol.fronts import FrontMember, write_front
 from brainprog.protocol.locking import RunLock
@@ -575,7 +575,8 @@ class Experiment:
             ranked = self.folder.ranked_runs(group)
             candidates = [load_single_program(r.program, use="as a committee member") for r in ranked]
             images, masks = train.arrays()
-            selection = select_committee(candidates, images, masks, size=self.config.protocol.committee)
+            additions = self.config.protocol.committee
+            selection = select_committee(candidates, images, masks, size=additions, thresholds=THRESHOLDS)
             fold = None if group == FINAL else int(group)
             summary = {
                 "fold": fold,
@@ -586,6 +587,7 @@ class Experiment:
                 "single_train_f": selection.single_f,
                 "test_f": None if test is None else committee_f(selection.committee, *test.arrays()),
                 "single_test_f": ranked[0].summary.get("test_f"),
+                "proto_threshold": selection.committee.proto_threshold,
                 "handed_on": group == FINAL and selection.beats_single,
                 "made_with": self.stamp,
             }

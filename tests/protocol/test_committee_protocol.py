@@ -87,6 +87,18 @@ def test_greedy_selection_starts_from_the_best_single_run_and_scores_as_the_comm
     assert committee_f(selection.committee, images, truths) == selection.train_f
 
 
+def test_the_committee_threshold_is_chosen_on_the_selection_images(sample_dir):
+    images, truths = ImageSet.open(sample_dir / "weizmann_horse").load_all(resolution=(64, 48))
+    candidates = [load_single_program(sample_dir / "table7_dinosaur.json", use="as a test")]
+    maps = candidate_maps(candidates, images)
+    scores = {t: mean_f(combined_maps(maps, [1]), images, truths, t) for t in (0.2, 0.3, 0.5)}
+    best = max(scores, key=lambda t: (scores[t], -abs(t - 0.3), -t))
+    selection = select_committee(candidates, images, truths, size=1, thresholds=(0.2, 0.5), maps=maps)
+    assert selection.committee.proto_threshold == best and selection.train_f == scores[best]
+    assert selection.single_f == scores[0.3] and selection.beats_single == (best != 0.3)
+    assert committee_f(selection.committee, images, truths) == selection.train_f
+
+
 @pytest.fixture(scope="module")
 def committee_run(tmp_path_factory, sample_dir):
     """A tiny experiment with the committee off, then resumed with it on (the runs are not run again)."""
