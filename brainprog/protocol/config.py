@@ -134,12 +134,12 @@ class ProtocolConfig:
     """Train and score the pixel-classifier baseline on every test fold (Itti-Koch and the ellipse always are):
     true, false, or unset: only where it costs little beside the evolution (see :meth:`RunConfig.pixel_classifier`)."""
     committee: int | str | None = None
-    """Hand on a committee of runs where it beats the best single run (docs/concepts/protocol.md): the number
-    of greedy additions (2 to MAX_MEMBERS), or "auto" (up to one per run, as many as score best); unset: the
-    best single run. Needs final_runs >= 2: the handed-on committee's members are final runs."""
+    """Choose a committee of runs per test fold and hand on the final runs' where it beats the best single run
+    (docs/concepts/protocol.md): the number of greedy additions (2 to MAX_MEMBERS), or "auto" (up to one per
+    run, as many as score best); unset: none. The handed-on committee needs final_runs >= 2 (its members)."""
 
     def __post_init__(self):
-        _check_committee(self.committee, self.final_runs)
+        _check_committee(self.committee)
         check_at_least("protocol.runs_per_fold", self.runs_per_fold, 1)
         check_at_least("protocol.final_runs", self.final_runs, 0)
         check_at_most("protocol.runs_per_fold", self.runs_per_fold, MAX_RUNS)
@@ -148,18 +148,12 @@ class ProtocolConfig:
             raise ValueError(f"protocol.test_folds must be fold numbers >= 0, got {list(self.test_folds)}")
 
 
-def _check_committee(committee, final_runs: int) -> None:
-    """ValueError unless ``protocol.committee`` is unset, "auto" or 2 to MAX_MEMBERS additions, with final runs."""
-    if committee is None:
-        return
+def _check_committee(committee) -> None:
+    """ValueError unless ``protocol.committee`` is unset, "auto" or a number of additions, 2 to MAX_MEMBERS."""
     additions = isinstance(committee, int) and not isinstance(committee, bool) and 2 <= committee <= MAX_MEMBERS
-    if not additions and committee != AUTO:
+    if committee is not None and not additions and committee != AUTO:
         raise ValueError(
             f'protocol.committee must be "{AUTO}" or a number of additions from 2 to {MAX_MEMBERS}, got {committee!r}'
-        )
-    if final_runs < 2:
-        raise ValueError(
-            f"protocol.committee needs protocol.final_runs >= 2 (the handed-on committee's members), got {final_runs}"
         )
 
 

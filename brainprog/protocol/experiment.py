@@ -606,13 +606,15 @@ class Experiment:
         return summaries
 
     def _committee_stacks(self, dataset: ImageSet) -> dict:
-        """The (training, test) stacks of every test fold and the final runs' (training, None), made if missing."""
+        """The (training, test) stacks of every test fold and, with two final runs or more, the final runs'
+        (training, None), made if missing."""
         data = self.config.data
         folds = folds_for(
             dataset, k=data.folds, seed=data.fold_seed, path=self.folder.folds_csv, split=data.resolved_folds_file()
         )
         stacks = {group: self._stacks(dataset, folds, group) for group in sorted({r.group for r in self.folder.runs()})}
-        stacks[FINAL] = (self._stack(self.folder.stack(FINAL), dataset, dataset.stems, augment=FINAL), None)
+        if len(self.folder.runs(final=True)) >= 2:  # a committee of one final run is that run
+            stacks[FINAL] = (self._stack(self.folder.stack(FINAL), dataset, dataset.stems, augment=FINAL), None)
         return stacks
 
     def _tables(self, committees: dict) -> pd.DataFrame:

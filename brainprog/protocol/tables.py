@@ -207,7 +207,9 @@ def committees_markdown(committees: dict, baselines: pd.DataFrame) -> str:
     pixel_mean = f"{baselines['pixel_classifier_test_f'].mean():.3f}" if pixel else "–"
     lines.append(f"| all |  | {' | '.join(means)} | {pixel_mean} | " + " | ".join(f"{b:.3f}" for b in bases) + " |")
     final = committees.get("all")
-    if final is not None:
+    if final is None:
+        lines += ["", "No committee is handed on: its members would be the final runs, and there are fewer than 2."]
+    else:
         verdict = (
             "handed on as best.* (the best final run is best_single.*)"
             if final["handed_on"]

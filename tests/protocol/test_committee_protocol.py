@@ -48,15 +48,12 @@ def _config(tmp_path, sample_dir, committee: str = 'committee = "auto"', name: s
         ("committee = 65", "got 65"),
         ("committee = true", "got True"),
         ("committee = 2.5", "got 2.5"),
-        ("committee = 3\nfinal_runs = 1", "protocol.committee needs protocol.final_runs >= 2"),
     ],
 )
 def test_bad_committee_settings_are_one_line_with_exit_2_and_nothing_written(
     tmp_path, sample_dir, capsys, line, message
 ):
     path = _config(tmp_path, sample_dir, line, name="bad")
-    if "final_runs" in line:  # the line's own final_runs replaces TINY's
-        path.write_text(path.read_text().replace("final_runs = 2\n", ""))
     with pytest.raises(ConfigError) as info:
         load_config(path)
     assert message in str(info.value) and "\n" not in str(info.value)
@@ -180,3 +177,21 @@ def test_with_two_objectives_each_committee_joins_the_front_and_pick_times_it(tm
     record = pick(out, fps=0.001)
     first = table[table.fold.astype(str) == "all"].sort_values(["train_f", "predicted_ms"], ascending=[False, True])
     assert record["picked"]["program"] == first.iloc[0].program
+
+
+def test_with_fewer_than_two_final_runs_the_folds_have_committees_and_the_single_run_is_handed_on(tmp_path, sample_dir):
+    config = _config(tmp_path, sample_dir, name="one_final")
+    config.write_text(
+        config.read_text().replace("final_runs = 2", "final_runs = 1").replace("runs_per_fold = 3", "runs_per_fold = 2")
+    )
+    out = tmp_path / "out"
+    assert main(["evolve", str(config), "--out", str(out), "--quiet"]) == 0
+    folder = ResultsFolder(out)
+    assert all(folder.committee_folder(fold).summary_json.is_file() for fold in (0, 1, 2))
+    assert not folder.committee_folder("all").root.exists() and not folder.committee_handed_on()
+    assert (
+        (out / "best.json").read_text()
+        == folder.handed_on().program.read_text()
+        == (out / "best_single.json").read_text()
+    )
+    assert "No committee is handed on" in folder.results_md.read_text()
