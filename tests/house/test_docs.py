@@ -122,3 +122,22 @@ def test_the_primitive_sets_are_generated_with_the_papers_names(site):
         for name in kind.functions:
             assert f"<code>{name}</code>" in page, name
     assert "CM<sub>I</sub>" in page and "G<sub>σ=1</sub>" in page and "EVO<sub>O</sub>" in page
+
+
+def test_the_current_page_shows_a_folder_s_committee_per_fold(tmp_path, sample_dir):
+    """An evolution with protocol.committee gets a second row, its committees' mean test F over the folds,
+    and a headline row."""
+    from brainprog.cli import main
+
+    config = tmp_path / "committee.toml"
+    config.write_text(
+        f'name = "committee"\nseed = 5\n[data]\npath = "{sample_dir / "weizmann_horse"}"\nresolution = [48, 36]\n'
+        'folds = 3\n[protocol]\nruns_per_fold = 2\ncommittee = "auto"\n[gp]\npopulation = 8\ngenerations = 2\n'
+    )
+    root = tmp_path / "results"
+    assert main(["evolve", str(config), "--out", str(root / "committee"), "--quiet"]) == 0
+    runs = pd.read_csv(root / "committee" / "results.csv")
+    mean = runs.groupby("fold").committee_test_f.first().mean()
+    page = _results_page(root)
+    assert f"| `results/committee/`, committee per fold | 3 folds | {mean:.3f} ± " in page
+    assert "A committee of each fold's runs on the horses" in page
