@@ -6,17 +6,19 @@ only, by :func:`brainprog.protocol.committees.select_committee`'s greedy forward
 additions), then scored on the fold's test images. Each lever departs from that base in one way:
 
 * ``threshold after``: the base committee's proto-object threshold chosen afterwards on the training
-  images from THRESHOLDS;
-* ``threshold joint``: a greedy selection at every threshold of THRESHOLDS, keeping the
-  (threshold, additions) with the highest training F (and the same on FINE_THRESHOLDS); for
-  comparison, the single best run with its threshold chosen on the training images;
+  images from the protocol's THRESHOLDS;
+* ``threshold joint``: the protocol's selection, a greedy selection at every threshold of THRESHOLDS
+  (and the runs'), keeping the (threshold, additions) with the highest training F, and the same on
+  FINE_THRESHOLDS; for comparison, the single best run with its threshold chosen on the training
+  images. The protocol's committee and the single best run are timed (CPU ms per image of ``detect``
+  on the fold's test images, best of TIMING_REPEATS passes);
 * ``no replacement``: each run added at most once (equal weights);
 * ``normalised by the mean`` / ``by the 99th percentile``: each member's |SM| divided by its mean, or
   by its 99th percentile and clipped at 1, instead of by its maximum;
 * ``runs``: ``--runs N`` keeps only the fold's runs 0..N-1 as candidates (to compare 6 with 8 runs
   of one experiment whose first six runs are another's).
 
-Prints the test F per fold and lever with the mean over folds, and the base committee's training F.
+Prints the test F per fold and lever with the mean over folds, the choices, and the timings.
 
     python benchmarks/committee_levers.py [--results DIR] [--runs N] [--json OUT.json]
 """
@@ -24,9 +26,9 @@ Prints the test F per fold and lever with the mean over folds, and the base comm
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -37,17 +39,35 @@ from _common import machine  # noqa: E402
 from brainprog.datasets.folds import read_folds_csv, train_test  # noqa: E402
 from brainprog.paths import checkout_root  # noqa: E402
 from brainprog.programs.files import load_single_program  # noqa: E402
-from brainprog.programs.json_form import LoadedProgram  # noqa: E402
-from brainprog.protocol.committees import candidate_maps, combined_maps, mean_f, select_committee  # noqa: E402
+from brainprog.protocol.committees import (  # noqa: E402
+    THRESHOLDS,
+    candidate_maps,
+    combined_maps,
+    committee_f,
+    mean_f,
+    select_committee,
+)
 from brainprog.protocol.config import config_from_dict  # noqa: E402
 from brainprog.protocol.experiment import open_dataset  # noqa: E402
 from brainprog.protocol.results import ResultsFolder  # noqa: E402
 from brainprog.records import read_json  # noqa: E402
+from brainprog.tracking.detectors import ADSDetector  # noqa: E402
 
-THRESHOLDS = (0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5)
-"""The proto-object thresholds a committee's own threshold is chosen from."""
+TIMING_REPEATS = 3
+
 FINE_THRESHOLDS = tuple(round(0.2 + 0.025 * i, 3) for i in range(13))
 """A finer grid, 0.2 to 0.5 by 0.025."""
+
+
+def _ms_per_image(detect, images) -> float:
+    """Best of TIMING_REPEATS of the CPU ms per image of ``detect`` over ``images``."""
+    best = float("inf")
+    for _ in range(TIMING_REPEATS):
+        start = time.process_time()
+        for rgb in images:
+            detect(rgb)
+        best = min(best, (time.process_time() - start) * 1000.0 / len(images))
+    return best
 
 
 def _greedy_no_replacement(maps, images, truths, threshold) -> tuple[tuple[int, ...], float]:
@@ -110,26 +130,16 @@ def fold_levers(folder: ResultsFolder, runs: int | None) -> dict:
         after = max(THRESHOLDS, key=lambda t: (scored(base.counts, t, part=train), -abs(t - threshold)))
         row["threshold_after"] = scored(base.counts, after)
         row["threshold_after_value"] = after
-        joint = []
-        for t in THRESHOLDS:
-            moved = [
-                LoadedProgram(c.program, dataclasses.replace(c.params, proto_threshold=t), c.meta) for c in candidates
-            ]
-            pick = select_committee(moved, train[0], train[1], size="auto", maps=train[2])
-            joint.append((pick.train_f, -abs(t - threshold), t, pick.counts))
-        _, _, joint_t, joint_counts = max(joint)
-        row["threshold_joint"] = scored(joint_counts, joint_t)
-        row["threshold_joint_value"] = joint_t
-        fine = []
-        for t in FINE_THRESHOLDS:
-            moved = [
-                LoadedProgram(c.program, dataclasses.replace(c.params, proto_threshold=t), c.meta) for c in candidates
-            ]
-            pick = select_committee(moved, train[0], train[1], size="auto", maps=train[2])
-            fine.append((pick.train_f, -abs(t - threshold), t, pick.counts))
-        _, _, fine_t, fine_counts = max(fine)
-        row["threshold_fine"] = scored(fine_counts, fine_t)
-        row["threshold_fine_value"] = fine_t
+        joint = select_committee(candidates, train[0], train[1], size="auto", thresholds=THRESHOLDS, maps=train[2])
+        row["threshold_joint"] = committee_f(joint.committee, test[0], test[1])
+        row["threshold_joint_value"] = joint.committee.proto_threshold
+        row["threshold_joint_counts"] = joint.counts
+        row["ms_joint"] = _ms_per_image(ADSDetector("committee", committee=joint.committee).detect, test[0])
+        single = ADSDetector("single", program=candidates[0].program, params=candidates[0].params)
+        row["ms_single"] = _ms_per_image(single.detect, test[0])
+        fine = select_committee(candidates, train[0], train[1], size="auto", thresholds=FINE_THRESHOLDS, maps=train[2])
+        row["threshold_fine"] = committee_f(fine.committee, test[0], test[1])
+        row["threshold_fine_value"] = fine.committee.proto_threshold
         single_t = max(FINE_THRESHOLDS, key=lambda t: (scored(base.path[0][0], t, part=train), -abs(t - threshold)))
         row["single_threshold"] = scored(base.path[0][0], single_t)
         counts, _ = _greedy_no_replacement(train[2], train[0], train[1], threshold)
@@ -147,7 +157,7 @@ LEVERS = (
     ("single", "single best run (training F)"),
     ("base", "greedy committee, auto additions, threshold of the runs"),
     ("threshold_after", "+ committee threshold chosen afterwards on the training images"),
-    ("threshold_joint", "+ threshold and additions chosen together on the training images"),
+    ("threshold_joint", "+ threshold and additions chosen together on the training images (the protocol's)"),
     ("threshold_fine", "+ the same on a finer grid (0.2 to 0.5 by 0.025)"),
     ("single_threshold", "single best run, its threshold chosen on the training images (finer grid)"),
     ("no_replacement", "greedy without replacement (equal weights)"),
@@ -170,8 +180,12 @@ def main(argv=None) -> int:
     for key, title in LEVERS:
         values = [rows[f][key] for f in folds]
         print(f"| {title} | " + " | ".join(f"{v:.3f}" for v in values) + f" | **{np.mean(values):.3f}** |")
-    for key in ("threshold_after_value", "threshold_joint_value", "threshold_fine_value", "base_counts", "base_train"):
+    for key in ("threshold_after_value", "threshold_joint_value", "threshold_joint_counts", "threshold_fine_value"):
         print(f"{key}: " + ", ".join(str(rows[f][key]) for f in folds))
+    for key in ("base_counts", "base_train", "ms_joint", "ms_single"):
+        print(f"{key}: " + ", ".join(str(rows[f][key]) for f in folds))
+    for key in ("ms_joint", "ms_single"):
+        print(f"{key} mean: {np.mean([rows[f][key] for f in folds]):.2f}")
     if args.json:
         args.json.write_text(json.dumps({str(k): v for k, v in rows.items()}, indent=1, default=str))
     return 0
