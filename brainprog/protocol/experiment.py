@@ -218,6 +218,7 @@ class Experiment:
 
     def _finish(self, started: float, earlier: float = 0.0) -> pd.DataFrame:
         committee = self.config.protocol.committee is not None
+        self.folder.clear_committees()  # those of an earlier session, perhaps with another protocol.committee
         table = self._tables(self._committees() if committee else {})
         self.folder.write_best(committee=committee)
         self._write_experiment_json(started, finished=time.time(), earlier=earlier)

@@ -267,6 +267,13 @@ class ResultsFolder:
         runs = [r for r in self.runs(final=group == FINAL) if r.group == group]
         return sorted(runs, key=lambda r: (-r.train_f, _order(r)))
 
+    def clear_committees(self) -> None:
+        """Remove every group's committee folder and OUT/best_single.* (they are chosen afresh from the runs)."""
+        for folder in self.root.glob(f"*/{COMMITTEE_DIR}"):
+            shutil.rmtree(folder)
+        for suffix in PROGRAM_FORMS:
+            self.best_single.with_suffix(suffix).unlink(missing_ok=True)
+
     def committee_handed_on(self) -> bool:
         """Whether OUT/best.* is the final runs' committee (its summary says it beat the best final run)."""
         summary = self.committee_folder(FINAL).summary_json

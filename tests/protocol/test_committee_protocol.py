@@ -153,6 +153,15 @@ def test_resuming_again_chooses_the_same_committees(committee_run):
     assert {p: p.read_bytes() for p in folder.root.glob("*/committee/*")} == before
 
 
+def test_resuming_with_the_committee_unset_removes_the_committees(committee_run, tmp_path, sample_dir):
+    folder, _ = committee_run
+    off = _config(tmp_path, sample_dir, "", name="off_again")
+    assert main(["evolve", str(off), "--out", str(folder.root), "--resume", "--quiet"]) == 0
+    assert not list(folder.root.glob("*/committee")) and not folder.best_single.with_suffix(".json").exists()
+    assert (folder.root / "best.json").read_text() == folder.handed_on().program.read_text()
+    assert "committee_test_f" not in pd.read_csv(folder.results_csv) and not folder.committee_handed_on()
+
+
 def test_with_two_objectives_each_committee_joins_the_front_and_pick_times_it(tmp_path, sample_dir):
     """A committee's predicted ms (its members' summed) is on the front table beside the runs' members, and
     ``pick`` measures it as ``detect`` runs it, so a frame budget may get a committee."""
