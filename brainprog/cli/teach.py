@@ -124,6 +124,12 @@ def register(subparsers) -> None:
         "--no-video", action="store_true", help="write no annotated video and strip (most of tracking's time)"
     )
     parser.add_argument(
+        "--plots",
+        action="store_true",
+        help="also draw the trajectory, error, precision and success plots "
+        "(brainprog report draws them from the folder)",
+    )
+    parser.add_argument(
         "--self-train",
         type=_frames_ahead,
         metavar="N",
@@ -172,6 +178,7 @@ def run(args) -> int:
         attention=attention,
         references=not args.no_references,
         video=not args.no_video,
+        plots=args.plots,
         self_train=args.self_train,
     )
     source = open_video(args.video, masks=args.masks)

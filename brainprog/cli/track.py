@@ -161,6 +161,12 @@ def register(subparsers) -> None:
         "--no-video", action="store_true", help="write no annotated video and strip (most of a run's time)"
     )
     parser.add_argument(
+        "--plots",
+        action="store_true",
+        help="also draw the trajectory, error, precision and success plots "
+        "(brainprog report draws them from the folder)",
+    )
+    parser.add_argument(
         "--tracker",
         choices=tuple(TRACKERS),
         default=None,
@@ -233,11 +239,18 @@ def run(args) -> int:
     out = output_folder(args.out or default_out("tracks", f"{source.name}_{settings['tracker']}"))
     check_json_destination(args.json)
     _, summary = track_to_folder(
-        tracker, source, out, settings=settings, start_frame=args.start_frame, start_box=box, video=not args.no_video
+        tracker,
+        source,
+        out,
+        settings=settings,
+        start_frame=args.start_frame,
+        start_box=box,
+        video=not args.no_video,
+        plots=args.plots,
     )
     report = human_output(args)
     print(format_summary(summary), file=report)
-    print(f"  wrote {out}/ ({', '.join(output_files(video=not args.no_video))})", file=report)
+    print(f"  wrote {out}/ ({', '.join(output_files(video=not args.no_video, plots=args.plots))})", file=report)
     write_json_output(args.json, summary)
     return 0
 
@@ -247,6 +260,7 @@ RECORDED_ONLY = {
     "boxes": "--boxes",
     "out": "--out",
     "no_video": "--no-video",
+    "plots": "--plots",
     "start_frame": "--start-frame",
     "skip_bad": "--skip-bad",
 }

@@ -83,6 +83,9 @@ class TeachConfig:
         last given teaching frame.
     video : bool
         Write the annotated video and strip of the taught tracker.
+    plots : bool
+        Also draw its trajectory, error, precision and success plots (``brainprog report`` draws them
+        from the folder).
     """
 
     frames: tuple[int, ...] = (0,)
@@ -102,6 +105,7 @@ class TeachConfig:
     attention: dict = field(default_factory=dict)
     references: bool = True
     video: bool = True
+    plots: bool = False
     self_train: int | None = None
 
     def __post_init__(self):
@@ -236,8 +240,11 @@ def teach_video(source: VideoSource, config: TeachConfig, *, out: Path, report: 
             print(reference_line(label, result), file=report)
         write_json(out / REFERENCES_JSON, references)
     print(
-        f"  wrote {out}/ (model.json, appearance.json, bottom_up.*, evolved.*, summary.json, frames.csv, "
-        "plots" + (", annotated video" if config.video else "") + (", references.json" if references else "") + ")",
+        f"  wrote {out}/ (model.json, appearance.json, bottom_up.*, evolved.*, summary.json, frames.csv"
+        + (", plots" if config.plots else "")
+        + (", annotated video" if config.video else "")
+        + (", references.json" if references else "")
+        + ")",
         file=report,
     )
     return {**summary, "references": references}
@@ -313,6 +320,7 @@ def _teach_and_track(
         start_box=frames.boxes[-1],
         gaze_offset=frames.gaze_offset,
         video=config.video,
+        plots=config.plots,
     )
     print(format_summary(summary), file=report)
     return summary

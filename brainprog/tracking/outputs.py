@@ -17,14 +17,16 @@ import numbers
 from collections.abc import Sequence
 from dataclasses import fields
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from brainprog.errors import DataError
 from brainprog.records import check_complete_csv
 from brainprog.safety import read_json_document, read_text, write_atomic
 from brainprog.tracking.scoring import FrameScore
 from brainprog.tracking.tables import TABLE_COLUMNS
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = [
     "CSV_COLUMNS",
@@ -142,6 +144,8 @@ def read_frames_csv(path: str | Path) -> pd.DataFrame:
     """The table of a ``frames.csv`` (empty cells as NaN; a first-scorer table's columns renamed and
     its missing measures NaN); a one-line DataError when it is unusable (cut short, a word where a
     number belongs, a column missing)."""
+    import pandas as pd
+
     text = read_text(path, what="per-frame table", error=DataError, limit=MAX_TABLE_BYTES)
     check_complete_csv(text, path, what="per-frame table", error=DataError)
     try:

@@ -20,7 +20,6 @@ from brainprog.safety import process_alive, process_start_time, write_atomic
 from brainprog.tracking.detectors import Detector
 from brainprog.tracking.fixations import IORParams, scanpath
 from brainprog.tracking.outputs import read_frames_csv, write_fixations_csv, write_frames_csv
-from brainprog.tracking.plots import errors_figure, precision_figure, save_figure, success_figure, trajectory_figure
 from brainprog.tracking.rendering import (
     FIXATION_LEGEND,
     AnnotatedVideo,
@@ -46,12 +45,12 @@ STAGING_OWNER = ".owner"
 """The file in a staging folder ``OUT/.partial-PID`` naming the run that made it (its PID and start time)."""
 
 PLOTS = ("trajectory.png", "errors.png", "precision.png", "success.png")
-"""The figures :func:`track_to_folder` draws."""
+"""The figures :func:`track_to_folder` draws when asked (``brainprog report`` draws them from the folder)."""
 
 
-def output_files(*, video: bool = True) -> tuple[str, ...]:
+def output_files(*, video: bool = True, plots: bool = False) -> tuple[str, ...]:
     """What :func:`track_to_folder` writes into its folder (the video's suffix is its codec's)."""
-    written = ("frames.csv", "summary.json", *PLOTS)
+    written = ("frames.csv", "summary.json", *(PLOTS if plots else ()))
     return (*written, "annotated" + browser_codec()[1], "strip.png") if video else written
 
 
@@ -66,6 +65,8 @@ def check_start_frame(source: VideoSource, start_frame: int, *, option: str = "s
 
 def draw_track_plots(frames, summary: dict, out: Path, *, size: tuple[int, int] | None) -> list[Path]:
     """The :data:`PLOTS` of one tracked sequence (``frames``: its frames.csv table) into ``out``."""
+    from brainprog.tracking.plots import errors_figure, precision_figure, save_figure, success_figure, trajectory_figure
+
     title = f"{summary['sequence']} · {summary['tracker']}"
     figures = (
         trajectory_figure(frames, title=title, size=size),
@@ -86,9 +87,11 @@ def track_to_folder(
     start_box: Box | None = None,
     gaze_offset: tuple[float, float] | None = None,
     video: bool = True,
+    plots: bool = False,
 ) -> tuple[list[FrameScore], dict]:
     """Track ``source`` from ``start_frame``, score every frame, and write :func:`output_files` into ``out``
-    (without the annotated video and strip when ``video`` is False: writing them is most of the time).
+    (without the annotated video and strip when ``video`` is False: writing them is most of the time;
+    with the :data:`PLOTS` when ``plots`` is True, drawn while the video's last frames are encoded).
 
     ``settings`` (tracker name, program, options) head the summary; ``start_box`` is a drawn box
     on frame ``start_frame`` − 1 (see :func:`~brainprog.tracking.trackers.track`); ``gaze_offset`` adds the
@@ -112,14 +115,21 @@ def track_to_folder(
             scores, summary = evaluate(
                 tracker, source, video=annotated, start_frame=start_frame, start_box=start_box, gaze_offset=gaze_offset
             )
+            summary = {
+                "sequence": source.name,
+                "video": str(source.path),
+                "size": list(source.size),
+                **settings,
+                **summary,
+            }
+            summary.setdefault("tracker", tracker.name)
+            write_frames_csv(scores, staging / "frames.csv")
+            write_json(staging / "summary.json", summary)
+            if plots:  # while the encoder thread finishes the video
+                draw_track_plots(read_frames_csv(staging / "frames.csv"), summary, staging, size=source.size)
         finally:
             if annotated is not None:
                 annotated.close()
-        summary = {"sequence": source.name, "video": str(source.path), "size": list(source.size), **settings, **summary}
-        summary.setdefault("tracker", tracker.name)
-        write_frames_csv(scores, staging / "frames.csv")
-        write_json(staging / "summary.json", summary)
-        draw_track_plots(read_frames_csv(staging / "frames.csv"), summary, staging, size=source.size)
         for written in staging.iterdir():
             if written.name != STAGING_OWNER:
                 os.replace(written, out / written.name)

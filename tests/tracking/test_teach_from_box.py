@@ -192,7 +192,7 @@ def test_a_drawn_start_box_is_what_the_trackers_start_from(tmp_path, sample_dir,
 
 def test_no_video_writes_the_scores_and_plots_only(tmp_path, sample_dir, capsys):
     out = tmp_path / "t"
-    argv = ["track", "--video", str(sample_dir / SWAN), "--tracker", "kcf", "--no-video", "--out", str(out)]
+    argv = ["track", "--video", str(sample_dir / SWAN), "--tracker", "kcf", "--no-video", "--plots", "--out", str(out)]
     assert main(argv) == 0
     written = sorted(p.name for p in out.iterdir())
     assert written == sorted(

@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import cv2
@@ -285,6 +287,7 @@ def test_track_verb_with_a_baseline(tmp_path, capsys):
             str(out),
             "--json",
             str(tmp_path / "summary.json"),
+            "--plots",
         ]
     )
     assert code == 0
@@ -305,6 +308,24 @@ def test_track_verb_with_a_baseline(tmp_path, capsys):
     assert len(list(out.glob("annotated.*"))) == 1
     printed = capsys.readouterr().out
     assert "square · csrt" in printed and "OTB box    precision@20px 1.000" in printed
+
+
+def test_plain_track_draws_no_plot_and_imports_no_matplotlib_or_pandas(tmp_path):
+    """Without ``--plots`` the figures are left to ``brainprog report``: ``track`` never loads matplotlib."""
+    video = write_davis(tmp_path / "square", linear_path(4))
+    out = tmp_path / "out"
+    code = (
+        "import sys; from brainprog.cli.main import main; "
+        f"main(['track', '--video', {str(video)!r}, '--tracker', 'kcf', '--out', {str(out)!r}]); "
+        "print(sorted(m for m in ('matplotlib', 'pandas') if m in sys.modules))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tmp_path)
+    assert done.stdout.strip().splitlines()[-1] == "[]"
+    assert sorted(p.name for p in out.iterdir() if p.suffix != ".webm" and p.suffix != ".mp4") == [
+        "frames.csv",
+        "strip.png",
+        "summary.json",
+    ]
 
 
 def test_track_verb_with_the_itti_program(tmp_path, capsys):
