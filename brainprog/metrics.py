@@ -90,9 +90,22 @@ def boundary_map(mask: np.ndarray) -> np.ndarray:
     """The one-pixel boundary of a boolean mask, as the DAVIS toolkit's ``seg2bmap`` draws it.
 
     A pixel is on the boundary when it differs from its right, lower or lower-right neighbour
-    (last row: from its right neighbour; last column: from its lower one; the corner never).
+    (last row: from its right neighbour; last column: from its lower one; the corner never). Only the
+    mask's bounding box, grown by one pixel up and left (whose pixels may differ from a neighbour in
+    it) and one down and right (which keeps the image's own last row and column rules), is looked at.
     """
     seg = np.asarray(mask, bool)
+    edges = np.zeros_like(seg)
+    rows = np.flatnonzero(seg.any(axis=1))
+    if rows.size:
+        cols = np.flatnonzero(seg.any(axis=0))
+        window = (slice(max(rows[0] - 1, 0), rows[-1] + 2), slice(max(cols[0] - 1, 0), cols[-1] + 2))
+        edges[window] = _edges(seg[window])
+    return edges
+
+
+def _edges(seg: np.ndarray) -> np.ndarray:
+    """:func:`boundary_map`'s rule on the whole of ``seg``."""
     east, south, south_east = np.zeros_like(seg), np.zeros_like(seg), np.zeros_like(seg)
     east[:, :-1] = seg[:, 1:]
     south[:-1, :] = seg[1:, :]

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from brainprog.cli import main
 from brainprog.datasets.videos import Frame, GroundTruth
-from brainprog.metrics import boundary_f, box_iou, box_mask, precision_curve, region_scores, success_curve
+from brainprog.metrics import boundary_f, boundary_map, box_iou, box_mask, precision_curve, region_scores, success_curve
 from brainprog.records import write_json
 from brainprog.tracking.outputs import read_frames_csv, read_summary, write_frames_csv
 from brainprog.tracking.plots import errors_figure, precision_figure, save_figure, success_figure, trajectory_figure
@@ -224,6 +224,27 @@ def test_davis_boundary_f_matches_the_benchmark_formula():
         h, w = rng.integers(20, 160, 2)
         a, b = (cv2.GaussianBlur(rng.random((h, w)), (0, 0), rng.uniform(1, 6)) > 0.5 for _ in range(2))
         assert boundary_f(a, b) == pytest.approx(_davis_boundary_reference(a, b), abs=1e-12)
+
+
+def test_the_boundary_map_of_the_masks_box_is_the_whole_frames():
+    """boundary_map looks only around the mask's box: the same map as seg2bmap on the whole frame,
+    for blobs anywhere (touching each border, a single pixel in a corner, nothing)."""
+    rng = np.random.default_rng(2)
+    masks = [np.zeros((30, 40), bool), np.eye(30, 40, dtype=bool)]
+    for corner in ((0, 0), (0, -1), (-1, 0), (-1, -1)):
+        single = np.zeros((30, 40), bool)
+        single[corner] = True
+        masks.append(single)
+    for _ in range(60):
+        h, w = rng.integers(2, 120, 2)
+        masks.append(cv2.GaussianBlur(rng.random((h, w)), (0, 0), rng.uniform(0.5, 6)) > rng.uniform(0.3, 0.7))
+    for mask in masks:
+        e, s_, se = np.zeros_like(mask), np.zeros_like(mask), np.zeros_like(mask)
+        e[:, :-1], s_[:-1, :], se[:-1, :-1] = mask[:, 1:], mask[1:, :], mask[1:, 1:]
+        whole = mask ^ e | mask ^ s_ | mask ^ se
+        whole[-1, :], whole[:, -1] = mask[-1, :] ^ e[-1, :], mask[:, -1] ^ s_[:, -1]
+        whole[-1, -1] = False
+        assert np.array_equal(boundary_map(mask), whole)
 
 
 def test_precision_and_success_curves():
