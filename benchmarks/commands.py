@@ -13,8 +13,10 @@ in a fresh folder, with this checkout's Python environment:
 * ``track --model M --video SHORT`` (M taught once by this checkout, SHORT a 50-frame sequence):
   the same scores from both.
 
-It also times VP8 on the annotated frames at the sequence's width and at the width the annotated
-video is written at now. The last lines are ``<command>_speedup=<reference wall / current wall>``.
+It also times VP8 on the sequence's frames at its width, at 640 and at the width the annotated video
+is written at now, with the encoded video's PSNR against the frames it was given and its size.
+``--only`` runs some of the commands. The last lines are ``<command>_speedup=<reference wall / current
+wall>``.
 """
 
 from __future__ import annotations
@@ -70,21 +72,24 @@ def scores(out: Path) -> dict:
     return found
 
 
-def vp8_ms(sequence: Path, width: int, frames: int = 20) -> float:
-    """ms per frame VP8 takes on the first ``frames`` frames of ``sequence`` scaled to ``width``."""
+def vp8(sequence: Path, width: int, frames: int = 20) -> dict:
+    """VP8 on the first ``frames`` frames of ``sequence`` scaled to ``width``: CPU ms per frame of the
+    encoding thread, mean PSNR (dB) of the decoded video against the frames given, KiB per frame."""
     images = [cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR) for frame, _ in zip(open_video(sequence), range(frames))]
     height = round(images[0].shape[0] * width / images[0].shape[1] / 2) * 2
     images = [cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA) for image in images]
     fourcc, suffix, _ = browser_codec()
     with tempfile.TemporaryDirectory() as folder:
-        writer = cv2.VideoWriter(
-            str(Path(folder) / f"v{suffix}"), cv2.VideoWriter_fourcc(*fourcc), 10.0, (width, height)
-        )
-        started = time.perf_counter()
+        path = Path(folder) / f"v{suffix}"
+        writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), 10.0, (width, height))
+        started = time.thread_time()
         for image in images:
             writer.write(image)
         writer.release()
-        return (time.perf_counter() - started) / len(images) * 1000
+        ms = (time.thread_time() - started) / len(images) * 1000
+        capture = cv2.VideoCapture(str(path))
+        psnr = [cv2.PSNR(image, capture.read()[1]) for image in images]
+        return {"ms": ms, "psnr": sum(psnr) / len(psnr), "kib": path.stat().st_size / 1024 / len(images)}
 
 
 def main() -> None:
@@ -94,6 +99,9 @@ def main() -> None:
     parser.add_argument("--sequence", default="davis2016-cows", help="the sequence teach runs on")
     parser.add_argument("--short", default="davis2016-blackswan", help="the 50-frame sequence track runs on")
     parser.add_argument("--generations", type=int, default=60)
+    parser.add_argument(
+        "--only", nargs="+", choices=("teach_generations", "teach_budget", "track_model"), help="run only these"
+    )
     args = parser.parse_args()
 
     videos = shared_data_dir() / "videos"
@@ -110,6 +118,7 @@ def main() -> None:
             "teach_budget": teach,
             "track_model": ["track", "--model", str(model), "--video", str(short)],
         }
+        commands = {name: arguments for name, arguments in commands.items() if name in (args.only or commands)}
         print(f"teach on {args.sequence} ({len(open_video(sequence))} frames), track on {args.short}")
         print("\n| repeat | command | code | wall s | CPU s |\n|---|---|---|---|---|")
         results = {(command, name): [] for command in commands for name in sources}
@@ -120,12 +129,17 @@ def main() -> None:
                     results[command, name].append(result)
                     print(f"| {repeat} | {command} | {name} | {result['wall']:.1f} | {result['cpu']:.1f} |", flush=True)
         print()
-        for command in ("teach_generations", "track_model"):
+        for command in {"teach_generations", "track_model"} & set(commands):
             same = scores(results[command, args.reference][0]["out"]) == scores(results[command, "current"][0]["out"])
             print(f"{command}: the same scores from both: {'yes' if same else 'NO'}")
-        width = open_video(short).size[0]
-        full, capped = vp8_ms(short, width), vp8_ms(short, min(width, VIDEO_WIDTH))
-        print(f"VP8: {full:.0f} ms a frame at {width} wide, {capped:.0f} ms at {VIDEO_WIDTH} ({full / capped:.2f}x)")
+        widths = dict.fromkeys((open_video(short).size[0], 640, VIDEO_WIDTH))
+        encoded = {width: vp8(short, width) for width in widths}
+        for width, found in encoded.items():
+            ratio = found["ms"] / encoded[VIDEO_WIDTH]["ms"]
+            print(
+                f"VP8 at {width} wide: {found['ms']:.1f} CPU ms a frame ({ratio:.2f}x {VIDEO_WIDTH}'s), "
+                f"PSNR {found['psnr']:.2f} dB, {found['kib']:.1f} KiB a frame"
+            )
         print(f"load average at end {os.getloadavg()[0]:.1f}")
         for command in commands:
             best = {name: min(r["wall"] for r in results[command, name]) for name in sources}

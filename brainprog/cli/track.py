@@ -129,7 +129,7 @@ def register(subparsers) -> None:
         "track",
         help="track the object of a video and score it, or follow it on a live stream",
         description="Track an object through a video (DAVIS or OTB folder, or a video file) "
-        "and write per-frame CSV, JSON summary, plots and an annotated video (H.264 .mp4 or VP8 .webm, "
+        "and write per-frame CSV, JSON summary and an annotated video (H.264 .mp4 or VP8 .webm, "
         "whichever the installed OpenCV can write). With --source, follow it on a live stream instead "
         "(a camera, a stream URL or a video file played at its own frame rate): one JSON line per processed "
         "frame on standard output, frames that arrive while the previous one is processed dropped and "

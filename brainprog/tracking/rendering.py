@@ -196,9 +196,10 @@ def annotate(frame: Frame, step: TrackStep) -> np.ndarray:
     return image
 
 
-VIDEO_WIDTH = 640
-"""The widest video written (wider frames are scaled down): VP8 takes about 1.6× longer for an 854×480
-frame than for a 640×360 one (113 against 70 ms; benchmarks/RESULTS.md, "The whole command")."""
+VIDEO_WIDTH = 480
+"""The widest video written (wider frames are scaled down): the VP8 encoder, the longest part of a
+``track``, takes about 1.9× longer for a 640-wide frame than for a 480-wide one and 3.4× for an 854-wide
+one (``python benchmarks/commands.py``; benchmarks/RESULTS.md, "The whole command, second round")."""
 
 
 class OverlayVideo:

@@ -1,4 +1,4 @@
-"""One tracking run written to a folder (per-frame CSV, summary JSON, plots, annotated video and strip),
+"""One tracking run written to a folder (per-frame CSV, summary JSON, annotated video and strip, plots if asked),
 and one scanpath of fixations (:func:`fixations_to_folder`)."""
 
 from __future__ import annotations
