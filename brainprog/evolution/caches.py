@@ -10,7 +10,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-__all__ = ["BudgetCache", "ImageMemo", "process_caches"]
+__all__ = ["BudgetCache", "ImageMemo", "process_caches", "cached_bytes"]
 
 
 class BudgetCache:
@@ -56,6 +56,13 @@ class BudgetCache:
         if entry is not None:
             self.used_bytes -= entry[1]
 
+    def discard_where(self, matches) -> int:
+        """Drop every entry whose key ``matches`` (a predicate); the bytes freed."""
+        before = self.used_bytes
+        for key in [key for key in self._entries if matches(key)]:
+            self.discard(key)
+        return before - self.used_bytes
+
     def _make_room(self, nbytes: int) -> bool:
         while self.used_bytes + nbytes > self.budget_bytes:
             if not self._entries:
@@ -93,3 +100,8 @@ def process_caches(terminal_bytes: int, map_bytes: int) -> tuple[BudgetCache, Bu
     if key not in _CACHES:
         _CACHES[key] = (BudgetCache(terminal_bytes), BudgetCache(map_bytes))
     return _CACHES[key]
+
+
+def cached_bytes() -> int:
+    """The bytes all of this process's caches hold."""
+    return sum(cache.used_bytes for pair in _CACHES.values() for cache in pair)

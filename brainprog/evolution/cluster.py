@@ -3,7 +3,8 @@
 A run's images travel to the workers once: shard k of the training stack is placed on worker k of
 the run's :class:`WorkerSlice` by a task (:func:`_hold`) whose result stays in that worker's memory,
 and every generation's shard-k task is sent there with the programs only, so the worker's per-image
-caches stay warm. Placement
+caches stay warm; when the run is over its workers drop those images' entries from their caches
+(:func:`~brainprog.evolution.fitness.forget_stack`) and hand the memory back. Placement
 is a task, not ``Client.scatter``: when a worker dies the scheduler re-runs a lost task elsewhere
 from its description, whereas scattered data whose holder dies is gone (and the replicas of
 ``scatter(broadcast=True)`` are trimmed by Dask's active memory manager). The price: the scheduler
@@ -30,12 +31,13 @@ from pathlib import Path
 import numpy as np
 
 from brainprog.errors import ClusterError
-from brainprog.evolution.fitness import score_shard
+from brainprog.evolution.fitness import forget_stack, score_shard
 from brainprog.evolution.stacks import ImageStack, ShardStack
 from brainprog.safety import read_json_document
 
 __all__ = [
     "WORKER_WAIT_SECONDS",
+    "FORGET_SECONDS",
     "TASK_RETRIES",
     "RESUME",
     "DASK_LOGGERS",
@@ -49,6 +51,8 @@ __all__ = [
 
 WORKER_WAIT_SECONDS = 120
 """How long to wait for a first worker to join the scheduler."""
+FORGET_SECONDS = 30
+"""How long a run that is over waits for its workers to drop its images from their caches."""
 TASK_RETRIES = 2
 """Retries of a scoring task that raised (a worker's transient failure); a dead worker's tasks are re-run anyway."""
 RESUME = "--resume continues from the last checkpoints"
@@ -170,9 +174,20 @@ class ClusterShards:
         except BaseException as exc:
             raise lost(self.client, exc) from None
 
-    def release(self) -> None:
-        """Free the workers' copies of the images (the run is over)."""
-        for future in self.shards:
+    def release(self, budgets: tuple) -> None:
+        """Free the workers' copies of the images and their caches' entries for them, of ``budgets`` (the run is
+        over). A worker or scheduler gone meanwhile holds nothing more: it is not waited for."""
+        from distributed import wait
+
+        forgets = [
+            self.client.submit(_forget, shard, budgets, workers=[worker], allow_other_workers=True, pure=False)
+            for shard, worker in zip(self.shards, self.workers)
+        ]
+        try:
+            wait(forgets, timeout=FORGET_SECONDS)
+        except (OSError, CancelledError, TimeoutError):
+            pass
+        for future in (*self.shards, *forgets):
             future.release()
 
 
@@ -200,6 +215,11 @@ def _reason(exc: BaseException) -> str:
 def _hold(shard: ShardStack) -> ShardStack:
     """The placement task: its result (the shard) stays in the worker's memory for the run."""
     return shard
+
+
+def _forget(shard: ShardStack, budgets: tuple) -> int:
+    """The last task of a run on a worker: :func:`~brainprog.evolution.fitness.forget_stack` of its shard."""
+    return forget_stack(shard.identity(), budgets)
 
 
 def _score(shard: ShardStack, dicts: list, params, indices: list, budgets: tuple, thresholds: list):

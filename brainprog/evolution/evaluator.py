@@ -177,16 +177,20 @@ class Evaluator:
         return entry
 
     def close(self) -> None:
-        """Free what the evaluator holds on a cluster (its images on the workers)."""
+        """Free what the evaluator holds on a cluster (its images on the workers, their cache entries)."""
         if self._cluster_shards is not None:
-            self._cluster_shards.release()
+            self._cluster_shards.release(self._budgets())
             self._cluster_shards = None
+
+    def _budgets(self) -> tuple[int, int]:
+        """Each process's terminal and map cache budgets: the evaluator's shared by its processes."""
+        return self.cache_bytes // self.jobs, self.map_cache_bytes // self.jobs
 
     def _run(self, programs: list[Program], thresholds: list, rows: np.ndarray) -> list[np.ndarray]:
         if self.cluster is not None:
             return self._run_on_cluster(programs, thresholds, rows)
         bounds = np.linspace(0, len(self.stack), self.jobs + 1).astype(int)
-        budgets = (self.cache_bytes // self.jobs, self.map_cache_bytes // self.jobs)
+        budgets = self._budgets()
         shards = [([int(i) for i in rows if a <= i < b],) for a, b in zip(bounds[:-1], bounds[1:])]
         workers = shared_pool(self.jobs - 1) if self.jobs > 1 else None
         try:
@@ -208,7 +212,7 @@ class Evaluator:
         if self._cluster_shards is None:
             self._cluster_shards = ClusterShards(self.cluster, self.stack)
             self.jobs = len(self._cluster_shards)
-        budgets = (self.cache_bytes // self.jobs, self.map_cache_bytes // self.jobs)
+        budgets = self._budgets()
         dicts = [program_to_dict(p) for p in programs]
         return self._merge(self._cluster_shards.score(dicts, self.params, rows, budgets, thresholds))
 

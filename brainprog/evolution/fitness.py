@@ -11,7 +11,7 @@ import numpy as np
 
 from brainprog.ads import skeleton
 from brainprog.ads.saliency import ImageTerminals, StreamParams, cached_centre_prior, stacked_terminal
-from brainprog.allocator import keep_freed_memory
+from brainprog.allocator import keep_freed_memory, return_freed_memory
 from brainprog.evolution.caches import ImageMemo, process_caches
 from brainprog.evolution.stacks import ImageStack, ShardStack
 from brainprog.geometry import mask_centroid
@@ -31,6 +31,7 @@ __all__ = [
     "image_scores",
     "score_image",
     "score_shard",
+    "forget_stack",
     "one_opencv_thread",
     "STACK_PIXELS",
     "VISUAL_MAP_PIXELS",
@@ -152,6 +153,21 @@ def score_shard(
     keep_freed_memory()
     with _PROCESS_CACHES_LOCK, one_opencv_thread():
         return _score_shard(programs, stack, params, indices, budgets, thresholds)
+
+
+def forget_stack(identity: tuple, budgets: tuple[int, int]) -> int:
+    """Drop from this process's caches of ``budgets`` the terminals and maps of the images of the stack
+    ``identity`` (its run is over), then hand the freed memory back to the kernel; the bytes dropped.
+
+    The keys are :class:`_ShardCaches`'s: a terminal's ``(identity, index)``, a map's
+    ``(((identity, index), params), key)``.
+    """
+    with _PROCESS_CACHES_LOCK:
+        terminal_cache, map_cache = process_caches(*budgets)
+        dropped = terminal_cache.discard_where(lambda key: key[0] == identity)
+        dropped += map_cache.discard_where(lambda key: key[0][0][0] == identity)
+    return_freed_memory()
+    return dropped
 
 
 @contextlib.contextmanager

@@ -18,6 +18,7 @@ import pytest
 from brainprog.cli.main import main
 from brainprog.errors import ConfigError
 from brainprog.evolution import engine
+from brainprog.evolution.caches import cached_bytes
 from brainprog.evolution.cluster import WorkerSlice
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
@@ -83,7 +84,9 @@ def test_evaluator_on_a_cluster_matches_local_processes(sample_dir, tmp_path, tw
         on_cluster = Evaluator(stack, config.ads, cluster=WorkerSlice(client))
         found = on_cluster.metrics(programs, images=[0, 2, 3, 7, 8])
         assert on_cluster.jobs == 2
+        assert sum(client.run(cached_bytes).values()) > 0
         on_cluster.close()
+        assert set(client.run(cached_bytes).values()) == {0}  # the run is over: its workers' caches are empty
     expected = Evaluator(stack, config.ads, jobs=1).metrics(programs, images=[0, 2, 3, 7, 8])
     assert all(np.array_equal(a, b) for a, b in zip(found, expected))
 
