@@ -4,6 +4,9 @@ For each sequence (854x480 DAVIS frames, decoded once and not timed): teach a mo
 (10 s of evolution, seed 2027), start every tracker at frame 9's truth box, then give each frame
 to each tracker in turn, timing each call's wall and CPU time (OpenCV on one thread). On a shared
 machine the ratios (taught / CSRT) are the measure to compare; the absolute fps move with the load.
+The taught tracker's frame is also split: the CPU ms of its full-frame resize to the model's resolution
+and of its maps (back-projection and both programs, ``Attention.maps``), each timed apart on the same
+frames, and the rest (locating, sizing, the appearance update, the mask at frame size).
 
     python benchmarks/tracker_fps.py
     python benchmarks/tracker_fps.py --sequences blackswan cows
@@ -38,6 +41,7 @@ def main(argv=None) -> int:
     cv2.setNumThreads(1)
     print(f"Machine: {machine()}; load {os.getloadavg()[0]:.1f} at the start\n")
     totals: dict[str, list[float]] = {}
+    stages: dict[str, float] = {}
     for name in args.sequences:
         source = open_video(args.videos / f"davis2016-{name}")
         frames = list(source)
@@ -56,6 +60,15 @@ def main(argv=None) -> int:
                 wall[label] += time.perf_counter() - began
                 cpu[label] += time.thread_time() - began_cpu
         count = len(frames) - 10
+        attention = Attention(model)
+        resolution = tuple(model.resolution)
+        began = time.thread_time()
+        smalls = [cv2.resize(frame.rgb, resolution, interpolation=cv2.INTER_AREA) for frame in frames[10:]]
+        stages["resize"] = stages.get("resize", 0.0) + time.thread_time() - began
+        began = time.thread_time()
+        for small in smalls:
+            attention.maps(small)
+        stages["maps"] = stages.get("maps", 0.0) + time.thread_time() - began
         line = f"{name:20s} {count} frames:"
         for label in trackers:
             totals.setdefault(label, [0.0, 0.0, 0])
@@ -73,6 +86,11 @@ def main(argv=None) -> int:
             f"| {label} | {count / seconds:.1f} | {count / cpu_seconds:.1f} | {1000 * per:.2f} | "
             f"{per / taught_cpu:.2f}x |"
         )
+    resize, maps = (1000 * stages[name] / totals["taught"][2] for name in ("resize", "maps"))
+    print(
+        f"\ntaught tracker per frame: {1000 * taught_cpu:.2f} CPU ms = full-frame resize {resize:.2f} + maps "
+        f"{maps:.2f} + the rest {1000 * taught_cpu - resize - maps:.2f}"
+    )
     return 0
 
 
