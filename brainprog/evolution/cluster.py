@@ -177,14 +177,13 @@ class ClusterShards:
     def release(self, budgets: tuple) -> None:
         """Free the workers' copies of the images and their caches' entries for them, of ``budgets`` (the run is
         over). A worker or scheduler gone meanwhile holds nothing more: it is not waited for."""
-        from distributed import wait
-
         forgets = [
             self.client.submit(_forget, shard, budgets, workers=[worker], allow_other_workers=True, pure=False)
             for shard, worker in zip(self.shards, self.workers)
         ]
         try:
-            wait(forgets, timeout=FORGET_SECONDS)
+            for future in forgets:
+                future.result(timeout=FORGET_SECONDS)
         except (OSError, CancelledError, TimeoutError):
             pass
         for future in (*self.shards, *forgets):
