@@ -22,7 +22,7 @@ from pathlib import Path
 
 from _common import extract, machine
 
-from brainprog.paths import checkout_root
+from brainprog.paths import checkout_root, shared_data_dir
 
 DEFAULT_REFERENCE = "2e754c1"
 
@@ -43,7 +43,7 @@ from brainprog.evolution.stacks import ImageStack
 from brainprog.paths import experiments_dir
 from brainprog.protocol.config import load_config
 
-generations, count = int(sys.argv[1]), int(sys.argv[2])
+generations, count, horses = int(sys.argv[1]), int(sys.argv[2]), Path(sys.argv[3])
 folder = Path.cwd()
 dask = Path(sys.executable).with_name("dask")
 scheduler_file = folder / "scheduler.json"
@@ -59,7 +59,7 @@ client = Client(scheduler_file=str(scheduler_file), set_as_default=False)
 try:
     client.wait_for_workers(2, timeout=120)
     config = load_config(experiments_dir() / "horse_5fold.toml")
-    dataset = ImageSet.open(config.data.resolved_path())
+    dataset = ImageSet.open(horses)
     folds = assign_folds(dataset.stems, k=config.data.folds, seed=config.data.fold_seed)
     images, masks = dataset.subset(train_test(folds, 0)[0]).load_all(resolution=tuple(config.data.resolution))
     stack = ImageStack.write(folder, "train", list(images[:count]), list(masks[:count]))
@@ -85,13 +85,21 @@ def measure(source: Path, scratch: Path, generations: int, images: int) -> dict:
     scratch.mkdir()
     env = dict(os.environ, PYTHONPATH=str(source), OMP_NUM_THREADS="1")
     done = subprocess.run(
-        [sys.executable, "-c", CHILD, str(generations), str(images)],
+        [
+            sys.executable,
+            "-c",
+            CHILD,
+            str(generations),
+            str(images),
+            str(shared_data_dir() / "images" / "weizmann_horse"),
+        ],
         env=env,
         cwd=scratch,
         capture_output=True,
         text=True,
-        check=True,
     )
+    if done.returncode != 0:
+        sys.exit(f"{source}: the run failed:\n{done.stderr[-2000:]}")
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
