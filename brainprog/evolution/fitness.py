@@ -159,7 +159,7 @@ def forget_stack(identity: tuple, budgets: tuple[int, int]) -> int:
     """Drop from this process's caches of ``budgets`` the terminals and maps of the images of the stack
     ``identity`` (its run is over), then hand the freed memory back to the kernel; the bytes dropped.
 
-    The keys are :class:`_ShardCaches`'s: a terminal's ``(identity, index)``, a map's
+    The keys are the ones :func:`score_shard` keeps: a terminal's ``(identity, index)``, a map's
     ``(((identity, index), params), key)``.
     """
     with _PROCESS_CACHES_LOCK:
