@@ -105,12 +105,19 @@ def test_duration_ends_the_run_early(capsys, tmp_path, slow_video):
     assert summary["ended"] == "duration" and summary["read"] < len(JPEGS)
 
 
+def _interruptible():
+    """In the child: SIGINT as a terminal's foreground command has it, even under a shell that ran the tests in
+    the background (which starts them with SIGINT ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_ends_the_stream_with_exit_130_and_a_summary(slow_video, taught):
     process = subprocess.Popen(
         [sys.executable, "-m", "brainprog", "track", "--model", str(taught), "--source", str(slow_video)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=_interruptible,
     )
     first = json.loads(process.stdout.readline())
     process.send_signal(signal.SIGINT)
