@@ -129,7 +129,7 @@ def register(subparsers) -> None:
         "track",
         help="track the object of a video and score it, or follow it on a live stream",
         description="Track an object through a video (DAVIS or OTB folder, or a video file) "
-        "and write per-frame CSV, JSON summary, plots and an annotated video (H.264 .mp4 or VP8 .webm, "
+        "and write per-frame CSV, JSON summary and an annotated video (H.264 .mp4 or VP8 .webm, "
         "whichever the installed OpenCV can write). With --source, follow it on a live stream instead "
         "(a camera, a stream URL or a video file played at its own frame rate): one JSON line per processed "
         "frame on standard output, frames that arrive while the previous one is processed dropped and "
@@ -159,6 +159,12 @@ def register(subparsers) -> None:
     )
     parser.add_argument(
         "--no-video", action="store_true", help="write no annotated video and strip (most of a run's time)"
+    )
+    parser.add_argument(
+        "--plots",
+        action="store_true",
+        help="also draw the trajectory, error, precision and success plots "
+        "(brainprog report draws them from the folder)",
     )
     parser.add_argument(
         "--tracker",
@@ -233,11 +239,18 @@ def run(args) -> int:
     out = output_folder(args.out or default_out("tracks", f"{source.name}_{settings['tracker']}"))
     check_json_destination(args.json)
     _, summary = track_to_folder(
-        tracker, source, out, settings=settings, start_frame=args.start_frame, start_box=box, video=not args.no_video
+        tracker,
+        source,
+        out,
+        settings=settings,
+        start_frame=args.start_frame,
+        start_box=box,
+        video=not args.no_video,
+        plots=args.plots,
     )
     report = human_output(args)
     print(format_summary(summary), file=report)
-    print(f"  wrote {out}/ ({', '.join(output_files(video=not args.no_video))})", file=report)
+    print(f"  wrote {out}/ ({', '.join(output_files(video=not args.no_video, plots=args.plots))})", file=report)
     write_json_output(args.json, summary)
     return 0
 
@@ -247,6 +260,7 @@ RECORDED_ONLY = {
     "boxes": "--boxes",
     "out": "--out",
     "no_video": "--no-video",
+    "plots": "--plots",
     "start_frame": "--start-frame",
     "skip_bad": "--skip-bad",
 }
