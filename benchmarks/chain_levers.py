@@ -3,15 +3,17 @@
     python benchmarks/chain_levers.py --config experiments/car_chain.toml --out DIR
                                       [--seeds 2032 2033 2034] [--levers NAME ...] [--jobs 2]
 
-Evolution-side levers (fitness, augmentation, centre prior, proto-object threshold) each run the
-whole chain (``brainprog chain`` with that departure) into DIR/<lever>/seed<S>/; tracker-side
-levers (the prediction prior, re-acquisition, the Kalman filter, the gaze at the proto-object's
-peak) re-track the left-out sequences with the programs of an evolution-side lever (``base``
-unless named ``EVOLVED+TRACKER``) into DIR/<lever>/seed<S>/. A finished folder is reused.
-Writes DIR/levers.csv and DIR/levers.md: per lever the means over the left-out sequences and
-seeds of the evolved tracker's gaze inside rate and centroid precision@20px (and their
-per-sequence means), beside Itti-Koch and the frame centre, then per lever what picking each
-fold's program by training F among k of the seeds would track (as ``protocol.runs_per_fold = k``).
+Evolution-side levers (fitness, augmentation, centre prior, proto-object threshold, the choice
+of each fold's program on held-out sequences) each run the whole chain (``brainprog chain`` with
+that departure) into DIR/<lever>/seed<S>/; tracker-side levers (the prediction prior, the gate by
+the prediction, the centre prior on the start, re-acquisition, the Kalman filter, the gaze at the
+proto-object's peak, a committee of the held-out runs) re-track the left-out sequences with the
+runs of an evolution-side lever (``base`` unless named ``EVOLVED+TRACKER``) into
+DIR/<lever>/seed<S>/. A finished folder is reused. Writes DIR/levers.csv and DIR/levers.md: per
+lever the means over the left-out sequences and seeds of the evolved tracker's gaze inside rate
+and centroid precision@20px (and their per-sequence means), beside Itti-Koch and the frame centre,
+then per lever what picking each fold's program by training F among k of the seeds would track
+(as ``protocol.runs_per_fold = k``).
 """
 
 from __future__ import annotations
@@ -39,10 +41,15 @@ EVOLUTION = {
     "runs3": {"protocol": {"runs_per_fold": 3}},
     "threshold05_runs3": {"ads": {"proto_threshold": 0.5}, "protocol": {"runs_per_fold": 3}},
     "centroid+augment": {"fitness": {"centroid_weight": 0.5}, "augment": {"copies": 2}},
+    "held_out": {"chain": {"select": "held_out"}},
+    "held_out_runs3": {"protocol": {"runs_per_fold": 3}, "chain": {"select": "held_out"}},
 }
-"""Evolution-side levers: departures from the config, by section."""
+"""Evolution-side levers: departures from the config, by section (``chain``: its [chain] table)."""
 TRACKING = {
     "prior": {"prior_sigma": 1 / 6},
+    "window": {"window": 0.25},
+    "centrestart": {"centre_start": True},
+    "committee": {"select": "committee"},
     "reacquire": {"reacquire": True},
     "kalman": {"tracker": "kalman"},
     "peakgaze": {"gaze": "peak"},
@@ -64,12 +71,15 @@ def run_lever(name: str, config, tracking: ChainTracking, out: Path, seed: int, 
     folder = out / name / f"seed{seed}"
     if (folder / "chain.csv").exists():
         return folder
-    variant = dataclasses.replace(departed(config, EVOLUTION[evolved]), seed=seed)
+    changes = dict(EVOLUTION[evolved])
+    chain = dataclasses.asdict(tracking) | changes.pop("chain", {}) | (TRACKING[tracker] if tracker else {})
+    variant = dataclasses.replace(departed(config, changes), seed=seed)
+    changed = build_strict(ChainTracking, chain, "chain")
     if not tracker:
-        run_chain(variant, tracking, folder, jobs=jobs, quiet=True, resume=(folder / "experiment.json").exists())
+        started = (folder / "experiment.json").exists() or (folder / "held_out").exists()
+        run_chain(variant, changed, folder, jobs=jobs, quiet=True, resume=started)
         return folder
     source = run_lever(evolved, config, tracking, out, seed, jobs)
-    changed = build_strict(ChainTracking, dataclasses.asdict(tracking) | TRACKING[tracker], "chain")
     track_left_out(variant, changed, source, folder, quiet=True)
     return folder
 
@@ -89,12 +99,12 @@ def main() -> None:
         for seed in args.seeds:
             folder = run_lever(name, config, tracking, args.out, seed, args.jobs)
             table = pd.read_csv(folder / "chain.csv")
-            runs = {s["sequence"]: s["run"] for s in json.loads((folder / "chain.json").read_text())["sequences"]}
+            chosen = {s["sequence"]: s for s in json.loads((folder / "chain.json").read_text())["sequences"]}
             for record in table.itertuples():
-                run = runs.get(record.sequence, {})
+                scores = chosen.get(record.sequence, {})
                 rows.append(
                     {"lever": name, "seed": seed, **record._asdict()}
-                    | {"train_f": run.get("train_f"), "test_f": run.get("test_f")}
+                    | {key: scores.get(key) for key in ("train_f", "held_out_f", "test_f")}
                 )
             print(name, seed, flush=True)
     frame = pd.DataFrame(rows).drop(columns="Index")
@@ -139,7 +149,8 @@ def selection_markdown(frame: pd.DataFrame) -> str:
     """Per lever, what picking each fold's program by training F among k runs would track: for every k the
     mean over all k-subsets of the seeds of the picked run's gaze inside rate and P@20px (k = 1: the plain
     mean; ``protocol.runs_per_fold = k`` picks the same way), and how well the training F and the test F (on
-    the left-out sequence's frames) of the (seed, sequence) runs foretell the tracked inside rate (Pearson r)."""
+    the left-out sequence's frames) of the (seed, sequence) runs foretell the tracked inside rate (Pearson r), and
+    the held-out F where the lever chooses on held-out sequences."""
     evolved = frame[(frame.tracker == "evolved") & (frame.sequence != "mean")]
     seeds = sorted(evolved.seed.unique())
     lines = [
@@ -147,8 +158,8 @@ def selection_markdown(frame: pd.DataFrame) -> str:
         "",
         "| lever | "
         + " | ".join(f"k = {k} inside / P@20" for k in range(1, len(seeds) + 1))
-        + " | r(train F, inside) | r(test F, inside) |",
-        "|" + "---|" * (3 + len(seeds)),
+        + " | r(train F, inside) | r(test F, inside) | r(held-out F, inside) |",
+        "|" + "---|" * (4 + len(seeds)),
     ]
     for lever in dict.fromkeys(evolved.lever):
         rows = evolved[evolved.lever == lever]
@@ -161,8 +172,9 @@ def selection_markdown(frame: pd.DataFrame) -> str:
             inside = [p.inside_rate.mean() for p in picked]
             precision = [p.centroid_precision_20px.mean() for p in picked]
             cells.append(f"{sum(inside) / len(inside):.3f} / {sum(precision) / len(precision):.3f}")
-        for column in ("train_f", "test_f"):
-            cells.append(f"{rows[column].corr(rows.inside_rate):.2f}")
+        for column in ("train_f", "test_f", "held_out_f"):
+            known = rows[rows[column].notna()] if column in rows else rows.iloc[:0]
+            cells.append(f"{known[column].astype(float).corr(known.inside_rate):.2f}" if len(known) > 1 else "–")
         lines.append(f"| {lever} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

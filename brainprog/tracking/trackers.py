@@ -452,25 +452,30 @@ def tracker_for(
     reacquire: bool = False,
     neural_field: FieldParams | None = None,
     prior_sigma: float | None = None,
+    window: float | None = None,
+    centre_start: bool = False,
     gaze: str = "centroid",
 ) -> Tracker:
     """Tracker ``name`` for frames of ``size`` (w, h); BP trackers at a reduced resolution get
     search windows scaled like the frames. ``neural_field`` puts a dynamic neural field between
     the frame detector's saliency map and its proto-object (:class:`FieldDetector`); ``prior_sigma``
-    weights that map by a Gaussian at the filter's prediction instead (:class:`PredictionPrior`, sigma
-    a share of each side). Search windows are detected without either. ``gaze``: the proto-object's
-    centroid or peak (:class:`BPTracker`)."""
+    weights that map by a Gaussian at the filter's prediction instead, ``window`` gates it by a box
+    around the prediction, and ``centre_start`` weights it by the centre prior until the first
+    position (:class:`PredictionPrior`; sigma and the box's half-sides a share of each side). Search
+    windows are detected without any of them. ``gaze``: the proto-object's centroid or peak
+    (:class:`BPTracker`)."""
     if detectors is None or name not in BP_TRACKERS:
         return make_tracker(name)
     detector, native = detectors
-    if neural_field is not None and prior_sigma is not None:
+    prior = prior_sigma is not None or window is not None or centre_start
+    if neural_field is not None and prior:
         raise ValueError("a BP tracker takes the neural field or the prediction prior, not both")
-    if neural_field is not None or prior_sigma is not None:
+    if neural_field is not None or prior:
         native = detector if native is None else native
         detector = (
             FieldDetector(detector, neural_field)
             if neural_field is not None
-            else PredictionPrior(detector, sigma=prior_sigma)
+            else PredictionPrior(detector, sigma=prior_sigma, window=window, centre_start=centre_start)
         )
     scale = (
         (1.0, 1.0)

@@ -8,6 +8,7 @@ bad splits are one line and exit 2 with nothing written.
 
 import csv
 import importlib.util
+import json
 import shutil
 
 import numpy as np
@@ -113,12 +114,58 @@ def test_a_sequence_of_the_split_that_does_not_exist_is_one_line(run_cli, expect
         ({"chain": "tracker = 'csrt'\n"}, "chain.tracker"),
         ({"chain": "gate = 1\n"}, "unknown key 'chain.gate'"),
         ({"chain": "gaze = 'nose'\n"}, "chain.gaze must be one of centroid, peak"),
+        ({"chain": "select = 'best'\n"}, "chain.select must be one of train, held_out, committee"),
+        ({"chain": "window = -0.1\n"}, "chain.window must lie in [0, 10]"),
+        (
+            {"sequences": ("cut-a", "cut-b"), "chain": "select = 'held_out'\n"},
+            "chain.select = 'held_out' holds a training sequence out: it needs at least three data.sequences",
+        ),
     ],
 )
 def test_a_bad_chain_config_is_one_line(run_cli, expect_one_line, videos, tmp_path, changes, needle):
     config = chain_config(tmp_path / "bad.toml", videos, **changes)
     expect_one_line(run_cli("chain", config, "--out", tmp_path / "out"), str(config), needle)
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("select", ["held_out", "committee"])
+def test_a_held_out_choice_is_made_on_sequences_the_left_out_one_is_not(run_cli, videos, tmp_path, select):
+    """Each left-out sequence's experiment holds the others out in turn and never reads the left-out one; the
+    program is its best run by held-out F (the committee: each held-out sequence's best); the same seed, the
+    same chain."""
+    config = (
+        chain_config(tmp_path / "held.toml", videos, chain=f'select = "{select}"\nreferences = false\n')
+        .read_text()
+        .replace("runs_per_fold = 1", "runs_per_fold = 2")
+    )
+    (tmp_path / "held.toml").write_text(config)
+    out = tmp_path / "first"
+    code, lines = run_cli("chain", tmp_path / "held.toml", "--out", out, "--quiet")
+    assert code == 0, lines
+    assert not (out / "experiment.json").exists()  # no experiment over every sequence
+    for sequence in SEQUENCES:
+        inner = ResultsFolder(out / "held_out" / sequence)
+        mapping, groups = read_folds_csv(inner.folds_csv)
+        assert sorted(set(groups.values())) == sorted(set(SEQUENCES) - {sequence})
+        runs = inner.runs()
+        assert len(runs) == 4  # two held-out sequences x two runs
+        best = {
+            group: max((r for r in runs if r.group == group), key=lambda r: r.summary["test_f"]) for group in (0, 1)
+        }
+        tracked = json.loads((out / "track" / sequence / "summary.json").read_text())["program"]
+        if select == "held_out":
+            chosen = max(best.values(), key=lambda r: r.summary["test_f"])
+            assert tracked == str(chosen.program)
+        else:
+            committee = load_program_file(out / "held_out" / sequence / "committee.json")
+            assert tracked == str(out / "held_out" / sequence / "committee.json")
+            assert [program_to_dict(m.program) for m in committee.members] == [
+                program_to_dict(load_program_file(best[group].program).program) for group in (0, 1)
+            ]
+    assert "held-out F" in (out / "chain.md").read_text()
+    again = tmp_path / "again"
+    assert run_cli("chain", tmp_path / "held.toml", "--out", again, "--quiet")[0] == 0
+    assert rows(again / "chain.csv") == rows(out / "chain.csv")
 
 
 def test_fitness_weights_may_not_add_beyond_one():
@@ -154,6 +201,28 @@ def test_the_prediction_prior_picks_the_salient_place_near_the_prediction():
         prior.expect(expected)
         found = prior.detect(rgb).proto_object
         assert found[:, side].sum() > 0.9 * found.sum()
+
+
+def test_the_gate_keeps_the_map_near_the_prediction_and_the_centre_start_only_the_first_detection():
+    """Two equal blobs, one central: the gate around the far one keeps only it; the centre start picks the central
+    one before the first position and then leaves the map as it is."""
+    rgb = np.full((120, 160, 3), 40, np.uint8)
+    rgb[50:70, 70:90] = (250, 30, 30)
+    rgb[50:70, 130:150] = (250, 30, 30)
+    detector = resolve_detector("itti", resolution=None)
+    gated = PredictionPrior(detector, sigma=None, window=0.15)
+    gated.expect((140.0, 60.0))
+    found = gated.detect(rgb).proto_object
+    assert found[:, 110:].sum() == found.sum() > 0
+    start = PredictionPrior(detector, sigma=None, centre_start=True)
+    first = start.detect(rgb).proto_object
+    assert first[:, 60:100].sum() > 0.9 * first.sum()
+    start.expect((140.0, 60.0))
+    assert np.array_equal(start.detect(rgb).proto_object, detector.detect(rgb).proto_object)
+    tracker = tracker_for("closed", (detector, None), (160, 120), window=0.15, centre_start=True)
+    assert 60 <= tracker.update(rgb).position[0] < 100  # it starts on the central blob
+    with pytest.raises(ValueError, match="window must lie in"):
+        PredictionPrior(detector, window=0.0)
 
 
 def test_a_bp_tracker_with_gaze_at_the_peak_follows_the_proto_objects_peak(swan):
@@ -221,4 +290,4 @@ def test_the_levers_pick_each_folds_program_by_training_f_among_k_seeds(monkeypa
         ]
     )
     table = script.selection_markdown(frame)
-    assert "| base | 0.450 / 0.225 | 0.800 / 0.400 | 0.51 | 1.00 |" in table
+    assert "| base | 0.450 / 0.225 | 0.800 / 0.400 | 0.51 | 1.00 | – |" in table
