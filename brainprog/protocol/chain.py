@@ -360,7 +360,7 @@ def _first_detection_box(detector, source) -> tuple:
     return (0, 0, width, height) if found is None else found.box
 
 
-SELECTED_BY = {
+_SELECTED_BY = {
     "train": "each row's program is its fold's best run by training F",
     "held_out": "each row's program is the run with the best F on a held-out training sequence (its evolution "
     "on the other one)",
@@ -377,7 +377,7 @@ def chain_markdown(config: RunConfig, tracking: ChainTracking, records: list, ro
         f"Leave one sequence out over {', '.join(config.data.sequences)}: the programs evolved on the frames "
         f"of the others (every {config.data.frame_step}th frame at {config.data.resolution[0]}x"
         f"{config.data.resolution[1]}, population {config.gp.population}, {config.gp.generations} generations, "
-        f"{config.protocol.runs_per_fold} run(s) per fold, seed {config.seed}); {SELECTED_BY[tracking.select]}. "
+        f"{config.protocol.runs_per_fold} run(s) per fold, seed {config.seed}); {_SELECTED_BY[tracking.select]}. "
         f"It tracked the left-out sequence with no box from frame 0: tracker "
         f"{tracking.tracker} (kGain {tracking.kgain}), prediction prior "
         f"{tracking.prior_sigma or 'off'}, gate {tracking.window or 'off'}, centre prior on the start "
