@@ -96,8 +96,8 @@ class Choice:
     """The left-out sequence's fold in the chain's experiment (None: chosen by an experiment of its own)."""
     runs: tuple[dict, ...]
     """The summaries of the chosen runs (one, or a committee's members)."""
-    held_out: bool
-    """Whether the runs' test F is a held-out F (on a training sequence their evolution did not see)."""
+    held_out_f: float | None
+    """The F the choice was made on, on frames the runs' evolution did not see (None: chosen by training F)."""
 
 
 @dataclass(frozen=True)
@@ -211,7 +211,7 @@ def chosen_programs(config: RunConfig, tracking: ChainTracking, experiment: Path
     if tracking.select == "train":
         folder = ResultsFolder(experiment)
         return {
-            sequence: Choice(program, fold, (folder.best_run(fold=fold).summary,), held_out=False)
+            sequence: Choice(program, fold, (folder.best_run(fold=fold).summary,), held_out_f=None)
             for sequence, (fold, program) in left_out(folder).items()
         }
     choices = {}
@@ -222,7 +222,7 @@ def chosen_programs(config: RunConfig, tracking: ChainTracking, experiment: Path
             raise DataError(f"{inner.root}: no finished run to choose {sequence}'s program from")
         if tracking.select == "held_out":
             run = _held_out_best(runs)
-            choices[sequence] = Choice(run.program, None, (run.summary,), held_out=True)
+            choices[sequence] = Choice(run.program, None, (run.summary,), held_out_f=float(run.summary["test_f"]))
             continue
         members = [_held_out_best([r for r in runs if r.group == group]) for group in sorted({r.group for r in runs})]
         committee = Committee(
@@ -231,7 +231,8 @@ def chosen_programs(config: RunConfig, tracking: ChainTracking, experiment: Path
             meta={"resolution": list(config.data.resolution)},
         )
         path = save_committee_file(inner.root / "committee.json", committee)
-        choices[sequence] = Choice(path, None, tuple(member.summary for member in members), held_out=True)
+        held_out_f = sum(float(member.summary["test_f"]) for member in members) / len(members)
+        choices[sequence] = Choice(path, None, tuple(member.summary for member in members), held_out_f=held_out_f)
     return choices
 
 
@@ -265,17 +266,24 @@ def run_chain(
 
 
 def track_left_out(
-    config: RunConfig, tracking: ChainTracking, experiment: Path, out: Path | None = None, *, quiet: bool = False
+    config: RunConfig,
+    tracking: ChainTracking,
+    experiment: Path,
+    out: Path | None = None,
+    *,
+    choices: dict[str, Choice] | None = None,
+    quiet: bool = False,
 ) -> list[dict]:
     """Track each left-out sequence of the finished chain in ``experiment`` with the program
-    :func:`chosen_programs` chooses for it, score it beside the references, and write chain.csv, chain.md,
-    chain.json and track/ into ``out`` (default: ``experiment``). ``config`` is the chain's, its seed set.
-    Returns the rows of chain.csv.
+    :func:`chosen_programs` chooses for it (or ``choices`` gives), score it beside the references, and write
+    chain.csv, chain.md, chain.json and track/ into ``out`` (default: ``experiment``). ``config`` is the
+    chain's, its seed set. Returns the rows of chain.csv.
     """
     out = Path(experiment if out is None else out)
     started = time.time()
     rows, records = [], []
-    for sequence, choice in chosen_programs(config, tracking, experiment).items():
+    choices = chosen_programs(config, tracking, experiment) if choices is None else choices
+    for sequence, choice in choices.items():
         source = open_video(config.data.resolved_path() / sequence)
         summaries = _track_sequence(source, choice.program, config, tracking, out)
         records.append(
@@ -284,7 +292,7 @@ def track_left_out(
                 "fold": choice.fold,
                 "program": str(choice.program),
                 "train_f": sum(run["train_f"] for run in choice.runs) / len(choice.runs),
-                "held_out_f": sum(run["test_f"] for run in choice.runs) / len(choice.runs) if choice.held_out else None,
+                "held_out_f": choice.held_out_f,
                 "test_f": _frames_f(choice.program, config, sequence),
                 "runs": list(choice.runs),
                 "tracking": summaries,
