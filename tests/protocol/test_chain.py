@@ -291,3 +291,20 @@ def test_the_levers_pick_each_folds_program_by_training_f_among_k_seeds(monkeypa
     )
     table = script.selection_markdown(frame)
     assert "| base | 0.450 / 0.225 | 0.800 / 0.400 | 0.51 | 1.00 | – |" in table
+
+
+def test_the_tail_benchmark_cuts_each_sequence_into_its_first_two_thirds_and_its_last_third(
+    monkeypatch, videos, tmp_path
+):
+    """benchmarks/chain_tail.py: the heads the evolution sees and the tails the choice is made on share no frame."""
+    monkeypatch.syspath_prepend(str(checkout_root() / "benchmarks"))
+    spec = importlib.util.spec_from_file_location("chain_tail", checkout_root() / "benchmarks" / "chain_tail.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    head, tail = script.cut(videos, SEQUENCES, tmp_path)
+    for sequence in SEQUENCES:
+        frames = sorted(p.name for p in (videos / sequence / "frames").iterdir())
+        for part, expected in ((head, frames[:4]), (tail, frames[4:])):  # 5 frames: 4 and 1
+            assert sorted(p.name for p in (part / sequence / "frames").iterdir()) == expected
+            masks = sorted(p.stem for p in (part / sequence / "masks").iterdir())
+            assert masks == [name.removesuffix(".jpg") for name in expected]
