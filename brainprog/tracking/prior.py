@@ -30,7 +30,7 @@ def gaussian_at(shape: tuple[int, int], at: tuple[float, float], sigma: float) -
     Examples
     --------
     >>> weights = gaussian_at((12, 18), (3.0, 4.0), 1 / 6)
-    >>> weights.shape, float(weights[4, 3]), weights.argmax() == 4 * 18 + 3
+    >>> weights.shape, float(weights[4, 3]), int(weights.argmax()) == 4 * 18 + 3
     ((12, 18), 1.0, True)
     """
     height, width = shape

@@ -1,8 +1,10 @@
-"""The Python API's examples run as written (doctests of :mod:`brainprog.api`)."""
+"""Docstring examples run as written: the Python API's (:mod:`brainprog.api`) and every other module's."""
 
 from __future__ import annotations
 
 import doctest
+import importlib
+import pkgutil
 
 import numpy as np
 
@@ -21,6 +23,24 @@ def test_every_public_function_documents_and_runs_its_example(tmp_path):
     globs = {"brainprog": brainprog, "np": np, "tmp": tmp_path}
     tests = [t for t in finder.find(brainprog.api, globs=globs) if t.examples]
     assert {t.name.rsplit(".", 1)[-1] for t in tests} == set(brainprog.API)
+    for test in tests:
+        runner.run(test)
+    assert runner.failures == 0
+
+
+def test_every_other_module_s_examples_run():
+    finder = doctest.DocTestFinder()
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    names = [m.name for m in pkgutil.walk_packages(brainprog.__path__, "brainprog.")]
+    skipped = {"brainprog.api", "brainprog.__main__"}
+    tests = [
+        test
+        for name in names
+        if name not in skipped
+        for test in finder.find(importlib.import_module(name))
+        if test.examples
+    ]
+    assert tests, "no module outside the API has an example"
     for test in tests:
         runner.run(test)
     assert runner.failures == 0
