@@ -111,6 +111,8 @@ def test_ctrl_c_ends_the_stream_with_exit_130_and_a_summary(slow_video, taught):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # as from a terminal: a suite started in the background passes SIGINT ignored to its children
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     first = json.loads(process.stdout.readline())
     process.send_signal(signal.SIGINT)
