@@ -390,14 +390,14 @@ def stream(
     --------
     >>> import cv2
     >>> frames = sorted((brainprog.paths.sample_dir() / "davis2016-blackswan" / "frames").glob("*.jpg"))
-    >>> writer = cv2.VideoWriter(str(tmp / "swan.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 30, (854, 480))
+    >>> writer = cv2.VideoWriter(str(tmp / "swan.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 5, (854, 480))
     >>> written = [writer.write(cv2.imread(str(path))) for path in frames]
     >>> writer.release()
-    >>> run = brainprog.stream(tmp / "swan.avi", program="itti", max_frames=5)
+    >>> run = brainprog.stream(tmp / "swan.avi", program="itti", max_frames=3)
     >>> steps = [step.as_json() for step in run]
     >>> counts = run.summary()
-    >>> 1 <= len(steps) <= 5, counts["read"] == counts["processed"] + counts["dropped"], run.ended
-    (True, True, 'max-frames')
+    >>> len(steps), counts["read"] == counts["processed"] + counts["dropped"], run.ended
+    (3, True, 'max-frames')
     """
     from brainprog.datasets.streams import open_stream
     from brainprog.datasets.videos import box_in_frame, drawn_box

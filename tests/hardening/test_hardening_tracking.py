@@ -98,7 +98,7 @@ def test_a_staging_folder_of_a_killed_run_is_removed_by_the_next(run_cli, tmp_pa
         owner = owner.replace("DEAD", str(_dead_pid()))
         owner = owner.replace("SELF", f"{os.getpid()} {process_start_time(os.getpid()) or ''}".strip())
     stale = _staging(out, ".partial-424242", owner)
-    code, lines = run_cli("track", "--video", SWAN, "--tracker", "kcf", "--out", out)
+    code, lines = run_cli("track", "--video", SWAN, "--tracker", "kcf", "--no-video", "--out", out)
     assert code == 0, lines
     assert stale.exists() != removed
     assert [p.name for p in out.glob(".partial-*")] == ([] if removed else [stale.name])

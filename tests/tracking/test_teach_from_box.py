@@ -102,7 +102,7 @@ def test_teach_from_one_box_then_track(tmp_path, sample_dir, first, capsys):
     out = tmp_path / "taught"
     box = ",".join(str(v) for v in first.truth.box)
     argv = ["teach", "--video", str(sample_dir / SWAN), "--box", box, "--out", str(out), "--budget-seconds", "1"]
-    assert main([*argv, "--seed", "4", "--jobs", "1", "--json", str(tmp_path / "s.json")]) == 0
+    assert main([*argv, "--no-video", "--seed", "4", "--jobs", "1", "--json", str(tmp_path / "s.json")]) == 0
     printed = capsys.readouterr().out
     assert "masks estimated from boxes by grabcut, IoU" in printed and "given frame 0's drawn box" in printed
     summary = json.loads((tmp_path / "s.json").read_text())
@@ -117,7 +117,8 @@ def test_teach_from_one_box_then_track(tmp_path, sample_dir, first, capsys):
     again = tmp_path / "again"
     assert (
         main(
-            ["track", "--model", str(out), "--video", str(sample_dir / SWAN), "--start-frame", "1", "--out", str(again)]
+            ["track", "--model", str(out), "--video", str(sample_dir / SWAN), "--start-frame", "1", "--no-video"]
+            + ["--out", str(again)]
         )
         == 0
     )
@@ -127,7 +128,14 @@ def test_teach_from_one_box_then_track(tmp_path, sample_dir, first, capsys):
 def test_the_api_teaches_from_a_box_and_tracks_with_the_model(tmp_path, sample_dir, first):
     video = sample_dir / SWAN
     summary = brainprog.teach(
-        video, box=first.truth.box, out=tmp_path / "m", budget_seconds=1, seed=2, jobs=1, references=False
+        video,
+        box=first.truth.box,
+        out=tmp_path / "m",
+        budget_seconds=1,
+        seed=2,
+        jobs=1,
+        references=False,
+        video_out=False,
     )
     assert summary["scored_from_frame"] == 1 and summary["references"] == {}
     again = brainprog.track(video, model=tmp_path / "m", start_frame=1, box=first.truth.box)
