@@ -62,6 +62,7 @@ nav:
       - Python API: reference/api.md
       - Reports: reference/reports.md
       - Layout, dependencies and data: reference/layout.md
+      - The test suite: reference/tests.md
   - Results:
       - Current results: results/current.md
       - Archive (benchmarks/RESULTS.md): results/archive.md
