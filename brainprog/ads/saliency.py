@@ -114,6 +114,10 @@ class Detection:
     conspicuity: dict = field(default_factory=dict)
 
 
+DERIVED = frozenset(name for name, terminal in primitives.TERMINALS.items() if terminal.derivative is not None)
+"""The derivative terminals: a kernel (Sobel, Gaussian) applied to a base map."""
+
+
 class ImageTerminals:
     """The colour terminals of one image and their derivatives, each computed on first use and kept.
 
@@ -169,6 +173,16 @@ class ImageTerminals:
 
     def nbytes(self) -> int:
         return sum(v.nbytes for v in self._values.values())
+
+    def forget_derivatives(self) -> None:
+        """Drop the derivatives kept so far; the next read computes them again, the same numbers.
+
+        A derivative costs one kernel call on a 160x120 map, and in a horse_5fold run the derivatives
+        are three quarters of the terminals' bytes: the run-long cache keeps the base terminals alone.
+        """
+        for name in [name for name in self._values if name in DERIVED]:
+            del self._values[name]
+            self._in_stack.pop(name, None)
 
 
 def stacked_terminal(images: list[ImageTerminals], name: str) -> np.ndarray:

@@ -382,10 +382,13 @@ class _ShardCaches:
         return terminals, ImageMemo(self.map_cache, (image_key, self.params))
 
     def keep(self, index, terminals: ImageTerminals) -> None:
-        """Count the lookups made in ``terminals`` since :meth:`image`, and keep them in the cache."""
+        """Count the lookups made in ``terminals`` since :meth:`image`, and keep its base terminals in the cache
+        (:meth:`~brainprog.ads.saliency.ImageTerminals.forget_derivatives`: cheap to make again, and most of
+        the bytes)."""
         hits, misses = self._counted.pop(index)
         self.lookups[0] += terminals.hits - hits
         self.lookups[1] += terminals.misses - misses
+        terminals.forget_derivatives()
         if terminals.nbytes():
             self.terminal_cache.put((self.identity, index), terminals, terminals.nbytes())
 

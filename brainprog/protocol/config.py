@@ -227,8 +227,9 @@ class RunConfig:
     sweep: dict = field(default_factory=dict)
     """Departures from this config, each run as its own experiment: 'section.key' -> list of values."""
     cache_mb: int = 1024
-    """Budget (MiB, all processes together) of the per-image colour-terminal cache: room for the ~60 terminals
-    (77 KB each) that one horse_5fold run reads on each of its 196 training images at 160x120."""
+    """Budget (MiB, all processes together) of the per-image colour-terminal cache. It keeps the base terminals
+    (channels, opponencies, VM_I; 77 KB each at 160x120), not their derivatives: one horse_5fold run keeps
+    about 240 MiB for its 245 images."""
     map_cache_mb: int = 256
     """Budget (MiB, all processes together) of the per-image conspicuity-map cache."""
     cluster: ClusterConfig = field(default_factory=ClusterConfig)

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from brainprog.ads import skeleton
-from brainprog.ads.saliency import ImageTerminals, StreamParams
+from brainprog.ads.saliency import DERIVED, ImageTerminals, StreamParams
 from brainprog.datasets.images import ImageSet
 from brainprog.evolution import workers
-from brainprog.evolution.caches import BudgetCache
+from brainprog.evolution.caches import BudgetCache, process_caches
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.fitness import NUMERIC_FAILURES, WORST, centroid_inside, image_metrics, score_image
 from brainprog.evolution.stacks import ImageStack
@@ -20,7 +20,7 @@ from brainprog.metrics import f_measure
 from brainprog.primitives import PRIMITIVES, TERMINALS
 from brainprog.programs.json_form import tree_from_nested
 from brainprog.programs.run import effective_key, saliency
-from brainprog.programs.trees import CM_OF_KIND, Program, evaluate_tree, used_maps
+from brainprog.programs.trees import CM_OF_KIND, Program, evaluate_tree, terminal_names, used_maps
 
 PARAMS = StreamParams()
 
@@ -248,3 +248,25 @@ def test_a_primitive_failing_on_some_images_fails_those_images_alone(horses, tmp
     np.testing.assert_array_equal(got, expected)
     for failing in expected[:2, :, 0]:
         assert 0 < (failing == WORST).sum() < len(images)
+
+
+def test_the_terminal_cache_keeps_base_terminals_alone_and_scores_stay_the_same(horses, tmp_path):
+    """Derivatives are made again in each batch instead of kept for the run: the same scores from a warm
+    cache as from a cold one, and the cache, under its budget, holds only channels, opponencies and VM_I."""
+    images, masks = horses
+    programs = _population(8, 20)
+    assert any(name in DERIVED for p in programs for kind in CM_OF_KIND for name in terminal_names(p.tree(kind))), (
+        "no program reads a derivative of a colour terminal"
+    )
+    budget = 5 * 2**20
+    stack = ImageStack.write(tmp_path, "kept", list(images), list(masks))
+    cold, warm = (np.array(Evaluator(stack, PARAMS, cache_bytes=budget).scores(programs)) for _ in range(2))
+    np.testing.assert_array_equal(warm, cold)
+    np.testing.assert_array_equal(
+        cold, [[score_image(p, images[i], masks[i], PARAMS) for i in range(len(masks))] for p in programs]
+    )
+    cache = process_caches(budget, 256 * 2**20)[0]
+    kept = [entry[0] for key, entry in cache._entries.items() if key[0] == stack.identity()]
+    assert len(kept) == len(masks) and 0 < cache.used_bytes <= budget
+    names = {name for terminals in kept for name in terminals._values}
+    assert names and not names & DERIVED
