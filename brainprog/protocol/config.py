@@ -229,7 +229,7 @@ class RunConfig:
     cache_mb: int = 1024
     """Budget (MiB, all processes together) of the per-image colour-terminal cache. It keeps the base terminals
     (channels, opponencies, VM_I; 77 KB each at 160x120), not their derivatives: one horse_5fold run keeps
-    about 240 MiB for its 245 images."""
+    at most 233 MiB (13 maps of each of its 245 images)."""
     map_cache_mb: int = 256
     """Budget (MiB, all processes together) of the per-image conspicuity-map cache."""
     cluster: ClusterConfig = field(default_factory=ClusterConfig)
