@@ -3,17 +3,19 @@
     python benchmarks/fold_memory.py                       # fold 0, run 0, --jobs 1, 3 repeats
     python benchmarks/fold_memory.py --reference 30f8e9e --repeats 5 --jobs 2
     python benchmarks/fold_memory.py --where --repeats 1   # also where each tree's peak goes
+    python benchmarks/fold_memory.py --runs 3 --repeats 1  # three runs of fold 0, which share the caches
 
 The reference commit is extracted with ``git archive`` into a scratch folder. Each run is
 ``brainprog evolve`` of fold 0, run 0 of ``experiments/horse_5fold.toml`` (population 30, 30
-generations, 196 training and 49 test horses at 160x120) in a fresh folder, started from the scratch
-folder with that tree on PYTHONPATH; the two trees alternate. Per run, from ``os.wait4`` on the
-command: the largest resident set of the command and the processes it waited for (its workers, each
-on its own), and its user + system CPU seconds; and the largest sum of the RSS of the command and its
-workers, sampled every 0.2 s. Both trees must write the same results table (train and test F, bit
-for bit) and the same best program. ``--where`` first runs the same fold once per tree inside one
-process (``--jobs 1``) with a thread sampling, every 0.25 s, its RSS and the bytes its terminal and map
-caches hold; it prints them at the largest sample.
+generations, 196 training and 49 test horses at 160x120; ``--runs N``: runs 0 to N-1) in a fresh
+folder, started from the scratch folder with that tree on PYTHONPATH; the two trees alternate.
+
+Per run, from ``os.wait4`` on the command: the largest resident set of the command and of the
+processes it waited for (its workers, each on its own), and its user + system CPU seconds; and the
+largest sum of the RSS of the command and its workers, sampled every 0.2 s. Both trees must write the
+same results table (train and test F, bit for bit) and the same best program. ``--where`` first runs
+the same fold once per tree inside one process (``--jobs 1``) with a thread sampling, every 0.25 s,
+its RSS and the bytes its terminal and map caches hold; it prints them at the largest sample.
 """
 
 from __future__ import annotations
@@ -112,6 +114,7 @@ def main() -> None:
     parser.add_argument("--reference", default=DEFAULT_REFERENCE, help="commit to compare with")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--runs", type=int, default=1, help="runs of fold 0 (one process: they share its caches)")
     parser.add_argument("--where", action="store_true", help="also sample RSS and cache bytes in one process")
     args = parser.parse_args()
     print(f"machine: {machine()}; load average at start {os.getloadavg()[0]:.1f}")
@@ -122,7 +125,8 @@ def main() -> None:
         config = protocol_config(experiment, full=False, out=scratch, name="fold.toml")
         # The split file is named relative to the experiment's folder; the copy lives elsewhere.
         folds = (experiment.parent / "../data/annotations/folds/horse_5fold.csv").resolve()
-        config.write_text(config.read_text().replace('"../data/annotations/folds/horse_5fold.csv"', f'"{folds}"'))
+        text = config.read_text().replace('"../data/annotations/folds/horse_5fold.csv"', f'"{folds}"')
+        config.write_text(text.replace("runs_per_fold = 1", f"runs_per_fold = {args.runs}"))
         if args.where:
             print("\n| code | peak RSS MiB (sampled) | terminal cache MiB | map cache MiB | rest MiB |")
             print("|---|---|---|---|---|")
@@ -130,7 +134,7 @@ def main() -> None:
                 found = where(source, config, scratch / f"where-{name}")
                 rest = found["rss"] - found["terminals"] - found["maps"]
                 print(f"| {name} | {found['rss']:.0f} | {found['terminals']:.0f} | {found['maps']:.0f} | {rest:.0f} |")
-        print(f"\nfold 0, run 0 of {experiment.name}, --jobs {args.jobs}")
+        print(f"\nfold 0, {args.runs} run(s) of {experiment.name}, --jobs {args.jobs}")
         print("\n| repeat | code | peak RSS MiB (largest process) | all processes, sampled | CPU s |")
         print("|---|---|---|---|---|")
         results: dict[str, list[dict]] = {name: [] for name in sources}
