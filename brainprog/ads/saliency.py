@@ -18,6 +18,7 @@ from brainprog.records import show_value
 from brainprog.safety import MAX_LEVELS, MAX_RESOLUTION_SIDE, MIN_IMAGE_SIDE
 
 __all__ = [
+    "DERIVED",
     "StreamParams",
     "params_from_dict",
     "is_resolution",
