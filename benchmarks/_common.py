@@ -26,6 +26,17 @@ def best_time(fn, *, repeat: int = 5, number: int = 1) -> float:
     return best
 
 
+def cpu_ms_per_item(fn, items, *, repeat: int = 3) -> float:
+    """Best-of-``repeat`` CPU milliseconds per item of ``fn(item)`` over ``items``."""
+    best = float("inf")
+    for _ in range(repeat):
+        started = time.process_time()
+        for item in items:
+            fn(item)
+        best = min(best, (time.process_time() - started) * 1000.0 / len(items))
+    return best
+
+
 def machine() -> str:
     """One line describing where and when the benchmark ran."""
     cpu = processor_name() or platform.processor() or platform.machine()

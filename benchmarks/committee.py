@@ -25,13 +25,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine  # noqa: E402
+from _common import cpu_ms_per_item, machine  # noqa: E402
 
 from brainprog.ads import skeleton  # noqa: E402
 from brainprog.ads.saliency import ImageTerminals, StreamParams, detection_from_saliency  # noqa: E402
@@ -94,16 +93,6 @@ def _greedy(maps: np.ndarray, images, threshold: float, steps: int) -> list[list
     return chosen
 
 
-def _ms_per_image(committee: Committee, images) -> float:
-    """Best of TIMING_REPEATS of the CPU ms per image of ``committee.detect`` over ``images``."""
-    best = float("inf")
-    for _ in range(TIMING_REPEATS):
-        start = time.process_time()
-        for rgb, _ in images:
-            committee.detect(rgb)
-        best = min(best, (time.process_time() - start) * 1000.0 / len(images))
-    return best
-
 
 def fold_tables(folder: ResultsFolder) -> dict:
     """Per fold: the test and training F of every selection, rule and k, and the top-k committees' ms per image."""
@@ -136,14 +125,17 @@ def fold_tables(folder: ResultsFolder) -> dict:
                     for part in ("train", "test")
                 } | {"counts": counts_per_k}
         row["ms"] = [
-            _ms_per_image(Committee(loaded[:k], proto_threshold=threshold), parts["test"]) for k in range(1, n + 1)
+            cpu_ms_per_item(
+                Committee(loaded[:k], proto_threshold=threshold).detect, parts["test"], repeat=TIMING_REPEATS
+            )
+            for k in range(1, n + 1)
         ]
         greedy = row["greedy_mean"]
         counts = greedy["counts"][int(np.argmax(greedy["train"]))]
         chosen = [(m, c) for m, c in zip(loaded, counts) if c]
         weights = tuple(float(c) for _, c in chosen)
         picked = Committee([m for m, _ in chosen], weights=weights, proto_threshold=threshold)
-        row["greedy_auto_ms"] = _ms_per_image(picked, parts["test"])
+        row["greedy_auto_ms"] = cpu_ms_per_item(picked.detect, parts["test"], repeat=TIMING_REPEATS)
         out[fold] = row
         print(f"fold {fold} done", file=sys.stderr, flush=True)
     return out

@@ -28,13 +28,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine  # noqa: E402
+from _common import cpu_ms_per_item, machine  # noqa: E402
 
 from brainprog.datasets.folds import read_folds_csv, train_test  # noqa: E402
 from brainprog.paths import checkout_root  # noqa: E402
@@ -58,16 +57,6 @@ TIMING_REPEATS = 3
 FINE_THRESHOLDS = tuple(round(0.2 + 0.025 * i, 3) for i in range(13))
 """A finer grid, 0.2 to 0.5 by 0.025."""
 
-
-def _ms_per_image(detect, images) -> float:
-    """Best of TIMING_REPEATS of the CPU ms per image of ``detect`` over ``images``."""
-    best = float("inf")
-    for _ in range(TIMING_REPEATS):
-        start = time.process_time()
-        for rgb in images:
-            detect(rgb)
-        best = min(best, (time.process_time() - start) * 1000.0 / len(images))
-    return best
 
 
 def _greedy_no_replacement(maps, images, truths, threshold) -> tuple[tuple[int, ...], float]:
@@ -134,9 +123,10 @@ def fold_levers(folder: ResultsFolder, runs: int | None) -> dict:
         row["threshold_joint"] = committee_f(joint.committee, test[0], test[1])
         row["threshold_joint_value"] = joint.committee.proto_threshold
         row["threshold_joint_counts"] = joint.counts
-        row["ms_joint"] = _ms_per_image(ADSDetector("committee", committee=joint.committee).detect, test[0])
+        joint_detector = ADSDetector("committee", committee=joint.committee)
+        row["ms_joint"] = cpu_ms_per_item(joint_detector.detect, test[0], repeat=TIMING_REPEATS)
         single = ADSDetector("single", program=candidates[0].program, params=candidates[0].params)
-        row["ms_single"] = _ms_per_image(single.detect, test[0])
+        row["ms_single"] = cpu_ms_per_item(single.detect, test[0], repeat=TIMING_REPEATS)
         fine = select_committee(candidates, train[0], train[1], size="auto", thresholds=FINE_THRESHOLDS, maps=train[2])
         row["threshold_fine"] = committee_f(fine.committee, test[0], test[1])
         row["threshold_fine_value"] = fine.committee.proto_threshold

@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine  # noqa: E402
+from _common import cpu_ms_per_item, machine  # noqa: E402
 
 from brainprog.datasets.folds import read_folds_csv, train_test  # noqa: E402
 from brainprog.paths import checkout_root  # noqa: E402
@@ -37,16 +36,6 @@ from brainprog.tracking.detectors import ADSDetector  # noqa: E402
 
 TIMING_REPEATS = 3
 
-
-def _ms_per_image(detect, images) -> float:
-    """Best of TIMING_REPEATS of the CPU ms per image of ``detect`` over ``images``."""
-    best = float("inf")
-    for _ in range(TIMING_REPEATS):
-        start = time.process_time()
-        for rgb in images:
-            detect(rgb)
-        best = min(best, (time.process_time() - start) * 1000.0 / len(images))
-    return best
 
 
 def main(argv=None) -> int:
@@ -72,8 +61,11 @@ def main(argv=None) -> int:
         single = load_program_file(folder.ranked_runs(fold)[0].program)
         stems = train_test(mapping, fold)[1]
         images = [dataset.subset(stems).load(i, resolution=resolution)[0] for i in range(len(stems))]
-        committee_ms = _ms_per_image(ADSDetector("committee", committee=committee).detect, images)
-        single_ms = _ms_per_image(ADSDetector("single", program=single.program, params=single.params).detect, images)
+        committee_detector = ADSDetector("committee", committee=committee)
+        committee_ms = cpu_ms_per_item(committee_detector.detect, images, repeat=TIMING_REPEATS)
+        single_ms = cpu_ms_per_item(
+            ADSDetector("single", program=single.program, params=single.params).detect, images, repeat=TIMING_REPEATS
+        )
         base = baselines.loc[fold]
         members = ", ".join(f"{r} × {w}" for r, w in zip(summary["members"], summary["weights"]))
         row = [
