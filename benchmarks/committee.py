@@ -93,7 +93,6 @@ def _greedy(maps: np.ndarray, images, threshold: float, steps: int) -> list[list
     return chosen
 
 
-
 def fold_tables(folder: ResultsFolder) -> dict:
     """Per fold: the test and training F of every selection, rule and k, and the top-k committees' ms per image."""
     config = config_from_dict(read_json(folder.experiment_json, what="experiment record")["config"])

@@ -58,7 +58,6 @@ FINE_THRESHOLDS = tuple(round(0.2 + 0.025 * i, 3) for i in range(13))
 """A finer grid, 0.2 to 0.5 by 0.025."""
 
 
-
 def _greedy_no_replacement(maps, images, truths, threshold) -> tuple[tuple[int, ...], float]:
     """Forward selection without replacement; the first member set with the highest training F."""
     counts, best_counts, best_f = [0] * len(maps), None, -1.0

@@ -37,7 +37,6 @@ from brainprog.tracking.detectors import ADSDetector  # noqa: E402
 TIMING_REPEATS = 3
 
 
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", type=Path, default=checkout_root() / "results" / "horse_5fold_committee")
