@@ -13,6 +13,7 @@ from deap import gp
 from brainprog.evolution.engine import STAT_COLUMNS
 from brainprog.programs.trees import KIND_NAMES, is_constant
 from brainprog.protocol.config import PIXEL_CLASSIFIER_PROGRAMS
+from brainprog.protocol.results import FINAL
 from brainprog.safety import write_atomic
 
 __all__ = [
@@ -201,12 +202,12 @@ def committees_markdown(committees: dict, baselines: pd.DataFrame) -> str:
             f"{base['itti_test_f']:.3f}",
         ]
         lines.append("| " + " | ".join(cells) + " |")
-    means = [f"{np.mean([c[key] for c in folds]):.3f}" for key in ("train_f", "test_f", "single_train_f")]
-    means.append(f"{np.mean([c['single_test_f'] for c in folds]):.3f}")
+    keys = ("train_f", "test_f", "single_train_f", "single_test_f")
+    means = [f"{np.mean([c[key] for c in folds]):.3f}" for key in keys]
     bases = [baselines[column].mean() for column in ("ellipse_test_f", "itti_test_f")]
     pixel_mean = f"{baselines['pixel_classifier_test_f'].mean():.3f}" if pixel else "–"
     lines.append(f"| all |  | {' | '.join(means)} | {pixel_mean} | " + " | ".join(f"{b:.3f}" for b in bases) + " |")
-    final = committees.get("all")
+    final = committees.get(FINAL)
     if final is None:
         lines += ["", "No committee is handed on: its members would be the final runs, and there are fewer than 2."]
     else:
