@@ -177,6 +177,8 @@ class ClusterShards:
     def release(self, budgets: tuple) -> None:
         """Free the workers' copies of the images and their caches' entries for them, of ``budgets`` (the run is
         over). A worker or scheduler gone meanwhile holds nothing more: it is not waited for."""
+        if self.client.status != "running":  # the scheduler is gone, and the workers' copies with it
+            return
         forgets = [
             self.client.submit(_forget, shard, budgets, workers=[worker], allow_other_workers=True, pure=False)
             for shard, worker in zip(self.shards, self.workers)
