@@ -1,5 +1,6 @@
 """The wheel installs anywhere: built, installed into a fresh venv, and run from an unrelated folder."""
 
+import shutil
 import subprocess
 import sys
 import venv
@@ -9,14 +10,18 @@ import pytest
 
 from brainprog.paths import checkout_root
 
+UNPACKAGED = (".git", ".venv", "results", "build", "site", "*.egg-info", "__pycache__", ".pytest_cache")
+
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> Path:
     """A venv holding the built wheel; its dependencies come from the test environment's site-packages."""
     root = tmp_path_factory.mktemp("install")
     wheels = root / "wheels"
+    source = root / "source"  # setuptools builds in the tree it is given: a copy, so the checkout gets no build/
+    shutil.copytree(checkout_root(), source, ignore=shutil.ignore_patterns(*UNPACKAGED))
     build = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(wheels), str(checkout_root())],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(wheels), str(source)],
         capture_output=True,
         text=True,
     )
