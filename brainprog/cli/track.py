@@ -184,7 +184,6 @@ def register(subparsers) -> None:
     parser.add_argument(
         "--timeout",
         type=parse_positive,
-        default=STALL_SECONDS,
         metavar="SECONDS",
         help=f"with --source: a stream that gives no frame for SECONDS has stalled (default {STALL_SECONDS:g})",
     )
@@ -229,7 +228,7 @@ def run(args) -> int:
 
     if args.source is not None:
         return run_live(args)
-    for option in ("max_frames", "duration"):
+    for option in ("max_frames", "duration", "timeout"):
         if getattr(args, option) is not None:
             raise ConfigError(f"--{option.replace('_', '-')} applies to a live --source, not to --video")
     source = open_video(args.video, masks=args.masks, boxes=args.boxes, on_error=on_error(args))
@@ -283,7 +282,7 @@ def run_live(args) -> int:
     if args.json == STDOUT:
         raise ConfigError("--json -: standard output carries the per-frame lines with --source; give a file")
     check_json_destination(args.json)
-    source = open_stream(args.source, timeout=args.timeout)
+    source = open_stream(args.source, timeout=STALL_SECONDS if args.timeout is None else args.timeout)
     box = None if args.box is None else box_in_frame(drawn_box(args.box, where="--box"), source.size, where="--box")
     tracker, _ = chosen(args, source.size)
     if tracker.needs_initial_box and box is None:

@@ -210,5 +210,6 @@ def test_options_a_live_source_cannot_take_are_one_line(expect_one_line, run_cli
     expect_one_line(run_cli("track", "--source", swan_video, *extra), needle)
 
 
-def test_live_options_need_a_live_source(expect_one_line, run_cli):
-    expect_one_line(run_cli("track", "--video", SWAN, "--max-frames", "3"), "--max-frames applies to a live --source")
+@pytest.mark.parametrize("option", ["--max-frames", "--duration", "--timeout"])
+def test_live_options_need_a_live_source(expect_one_line, run_cli, option):
+    expect_one_line(run_cli("track", "--video", SWAN, option, "3"), f"{option} applies to a live --source")
