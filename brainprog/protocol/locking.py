@@ -17,12 +17,17 @@ __all__ = ["RunLock"]
 
 
 class RunLock:
-    """An exclusive lock on a results folder (a file holding the owner's PID and start time)."""
+    """An exclusive lock on a results folder (a file holding the owner's PID and start time).
+
+    A folder the lock made is removed again when the run inside fails before writing anything into it.
+    """
 
     def __init__(self, folder: Path):
         self.path = Path(folder) / ".lock"
+        self.made = False
 
     def __enter__(self):
+        self.made = not self.path.parent.exists()
         output_folder(self.path.parent)
         try:
             fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
@@ -40,8 +45,10 @@ class RunLock:
             raise OSError(exc.errno, exc.strerror, str(self.path)) from None
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, kind, *exc):
         self.path.unlink(missing_ok=True)
+        if kind is not None and self.made and not any(self.path.parent.iterdir()):
+            self.path.parent.rmdir()  # a run refused before it wrote anything leaves no empty folder it made
 
     def _owner(self) -> tuple[int, str | None] | None:
         """``(pid, start time or None)`` from the lock file; None when it is unreadable."""

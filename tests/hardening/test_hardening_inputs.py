@@ -327,7 +327,22 @@ def test_too_many_folds_names_the_folder_and_the_key(tmp_path, run_cli, expect_o
     config.write_text(config.read_text().replace("folds = 3", "folds = 10"))
     out = tmp_path / "o"
     expect_one_line(run_cli("evolve", config, "--out", out), str(data), "data.folds = 10", "from 3 items")
-    assert not (out / "experiment.json").exists()
+    assert not out.exists()
+
+
+def test_a_bad_split_file_leaves_no_folder_and_keeps_one_that_was_there(
+    tmp_path, run_cli, expect_one_line, small_set, tiny_config
+):
+    split = tmp_path / "split.csv"
+    split.write_text("image,fold\nhorse001,0\n")
+    config = tiny_config(tmp_path / "c.toml", small_set(tmp_path / "set"))
+    config.write_text(config.read_text().replace("folds = 3", f'folds = 3\nfolds_file = "{split}"'))
+    made, kept = tmp_path / "made", tmp_path / "kept"
+    expect_one_line(run_cli("evolve", config, "--out", made), str(split), "expected the header group,fold")
+    assert not made.exists()
+    kept.mkdir()
+    expect_one_line(run_cli("evolve", config, "--out", kept), str(split), "expected the header group,fold")
+    assert kept.is_dir() and not any(kept.iterdir())
 
 
 def test_a_bad_test_fold_is_refused_before_anything_is_written(
