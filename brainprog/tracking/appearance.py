@@ -157,13 +157,21 @@ class AppearanceModel:
         total = self.object + self.background
         return np.where(total > 0, self.object / np.where(total > 0, total, 1.0), 0.5).astype(np.float32)
 
-    def back_project(self, rgb: np.ndarray) -> np.ndarray:
-        """P(object | colour) of every pixel of an RGB image (float32 in [0, 1], H x W)."""
-        return self.lookup()[quantise(rgb, space=self.space, bins=self.bins, dark=self.dark)]
+    def quantised(self, rgb: np.ndarray) -> np.ndarray:
+        """The histogram bin of every pixel of an RGB image (:func:`quantise` with this model's settings)."""
+        return quantise(rgb, space=self.space, bins=self.bins, dark=self.dark)
 
-    def update(self, rgb: np.ndarray, region: np.ndarray) -> None:
-        """papers/000 Eq. 4 on both histograms, from ``region`` (object) and the rest of ``rgb``."""
-        index = quantise(rgb, space=self.space, bins=self.bins, dark=self.dark)
+    def back_project(self, rgb: np.ndarray, *, index: np.ndarray | None = None) -> np.ndarray:
+        """P(object | colour) of every pixel of an RGB image (float32 in [0, 1], H x W).
+
+        ``index`` is the image's :meth:`quantised` bins when they are already known.
+        """
+        return self.lookup()[self.quantised(rgb) if index is None else index]
+
+    def update(self, rgb: np.ndarray, region: np.ndarray, *, index: np.ndarray | None = None) -> None:
+        """papers/000 Eq. 4 on both histograms, from ``region`` (object) and the rest of ``rgb``
+        (``index``: as in :meth:`back_project`)."""
+        index = self.quantised(rgb) if index is None else index
         if region.any():
             self.object = (1 - self.rate) * self.object + self.rate * _histogram(index, region, self.size)
         if not region.all():

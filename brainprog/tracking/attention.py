@@ -48,8 +48,8 @@ from brainprog.ads.saliency import ImageTerminals, StreamParams
 from brainprog.errors import DataError
 from brainprog.geometry import centre
 from brainprog.programs.json_form import program_from_dict, program_to_dict
-from brainprog.programs.run import detect
-from brainprog.programs.trees import Program
+from brainprog.programs.run import integration_terminals, map_keys, visual_map, visual_map_tree
+from brainprog.programs.trees import evaluate_tree, used_maps
 from brainprog.records import check_header
 from brainprog.safety import read_json_document, write_atomic
 from brainprog.tracking.appearance import AppearanceModel, model_from_dict
@@ -474,6 +474,14 @@ class Attention:
         if missing:
             raise DataError(f"combination {self.combination.mode!r} needs the model's {sorted(missing)[0]!r} program")
         self.appearance = model.appearance.copy()
+        self._programs = {name: model.programs[name] for name in ("bu", "evolved") if name in self.combination.maps}
+        # the CMs each program's EFI reads, by visual-map key, and the tree making each distinct visual map
+        self._keys = {name: map_keys(one, used_maps(one.tree("EFI"))) for name, one in self._programs.items()}
+        self._visual_maps = {}
+        for name, keys in self._keys.items():
+            for cm, key in keys.items():
+                self._visual_maps.setdefault(key, visual_map_tree(self._programs[name], cm))
+        self._upsampling: dict = {}  # (model shape, frame shape) -> the nearest-neighbour rows and columns
         self.box_offset = model.box_offsets.get(self.combination.mode, (0.0, 0.0))
         self._k = self.combination.k
         self._size: tuple[float, float] | None = None  # running box (w, h) at the model's resolution
@@ -486,20 +494,26 @@ class Attention:
         """The current weight of SM_BU (``fixed``, ``dynamic``)."""
         return self._k
 
-    def maps(self, small: np.ndarray) -> dict[str, np.ndarray]:
-        """The maps the combination reads, for an image at the model's resolution."""
-        needed = self.combination.maps
-        out = {}
-        td = self.appearance.back_project(small)
-        if "td" in needed:
-            out["td"] = td
-        # one set of colour terminals for both programs: each is computed once a frame
+    def maps(self, small: np.ndarray, *, index: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The maps the combination reads, for an image at the model's resolution (``index``: its
+        appearance bins, :meth:`~brainprog.tracking.appearance.AppearanceModel.quantised`, when known).
+
+        Both programs read one set of colour terminals and one memo of CMs; the distinct visual maps
+        they read go through the centre-surround as one stack (the numbers each gets alone). Only the
+        saliency maps are made: no proto-object.
+        """
+        td = self.appearance.back_project(small, index=index)
+        out = {"td": td} if "td" in self.combination.maps else {}
+        if not self._programs:
+            return out
         terminals = ImageTerminals(small, appearance=td)
-        for name in ("bu", "evolved"):
-            if name in needed:
-                program: Program = self.model.programs[name]
-                found = detect(program, small, self.model.params, terminals)
-                out[name] = normalised(found.saliency, small.shape[:2])
+        memo = {}
+        if self._visual_maps:
+            stack = np.stack([visual_map(tree, terminals) for tree in self._visual_maps.values()])
+            memo = {(key, None): cm for key, cm in zip(self._visual_maps, self.model.params.conspicuity(stack))}
+        for name, program in self._programs.items():
+            environment = integration_terminals(program, terminals, self.model.params, keys=self._keys[name], memo=memo)
+            out[name] = normalised(evaluate_tree(program.tree("EFI"), environment), small.shape[:2])
         return out
 
     def combine(self, maps: dict[str, np.ndarray]) -> np.ndarray:
@@ -551,7 +565,8 @@ class Attention:
             if (frame_w, frame_h) == (width, height)
             else cv2.resize(rgb, (width, height), interpolation=cv2.INTER_AREA)
         )
-        maps = self.maps(small)
+        index = self.appearance.quantised(small)
+        maps = self.maps(small, index=index)
         values = self.combine(maps)
         if self.field is not None:
             values = self.field.filter(values, level=self.model.params.cm_level)
@@ -580,7 +595,7 @@ class Attention:
             h += rate * (min(max(extent[1], 0.8 * h), 1.25 * h) - h)
         self._size = (w, h)
         rx, ry = float(xs.mean()), float(ys.mean())
-        self._learn(small, region, maps.get("td"))
+        self._learn(small, region, maps.get("td"), index)
         gx, gy = (rx, ry) if self.localisation.gaze == "centroid" else _peak(values, region, (w, h))
         position = ((gx + 0.5) / scale[0] - 0.5, (gy + 0.5) / scale[1] - 0.5)
         bx, by = rx + self.box_offset[0] * w, ry + self.box_offset[1] * h
@@ -592,8 +607,26 @@ class Attention:
             box_w,
             box_h,
         )
-        mask = cv2.resize(region.view(np.uint8), (frame_w, frame_h), interpolation=cv2.INTER_NEAREST).view(bool)
-        return Measurement(position, box, mask, level)
+        return Measurement(position, box, self._frame_mask(region, (ys, xs), (frame_h, frame_w)), level)
+
+    def _frame_mask(self, region: np.ndarray, pixels, shape: tuple[int, int]) -> np.ndarray:
+        """``region`` at the frame's (H, W) ``shape``, as ``cv2.resize`` with INTER_NEAREST makes it: only the
+        rows and columns that map into the region's bounding box (of its ``pixels``, rows and columns) are read.
+        """
+        rows, cols = self._upsampling.get((region.shape, shape), (None, None))
+        if rows is None:
+            # OpenCV's nearest neighbour of destination pixel i: floor(i / scale), at most the last pixel
+            rows, cols = (
+                np.minimum(np.floor(np.arange(out) * (1.0 / (out / size))).astype(np.intp), size - 1)
+                for out, size in zip(shape, region.shape)
+            )
+            self._upsampling[(region.shape, shape)] = rows, cols
+        ys, xs = pixels
+        r0, r1 = np.searchsorted(rows, (ys.min(), ys.max() + 1))
+        c0, c1 = np.searchsorted(cols, (xs.min(), xs.max() + 1))
+        mask = np.zeros(shape, bool)
+        mask[r0:r1, c0:c1] = region[rows[r0:r1, None], cols[None, c0:c1]]
+        return mask
 
     def supported(self, small: np.ndarray, region: np.ndarray, td: np.ndarray | None = None) -> bool:
         """Whether ``region`` (of ``small``, a frame at the model's resolution) looks like the taught
@@ -607,11 +640,11 @@ class Attention:
         td = self.appearance.back_project(small) if td is None else td
         return float(td[region].mean()) >= settings.min_support
 
-    def _learn(self, small: np.ndarray, region: np.ndarray, td: np.ndarray | None) -> None:
+    def _learn(self, small: np.ndarray, region: np.ndarray, td: np.ndarray | None, index: np.ndarray) -> None:
         """The guarded online update (papers/000 Eq. 4) of the appearance model: only from a
-        :meth:`supported` region."""
+        :meth:`supported` region (``index``: ``small``'s appearance bins)."""
         if self.localisation.update and self.supported(small, region, td):
-            self.appearance.update(small, region)
+            self.appearance.update(small, region, index=index)
 
 
 def with_settings(
