@@ -34,6 +34,7 @@ __all__ = [
     "is_sequence",
     "find_sequences",
     "write_png",
+    "REDUCTIONS",
     "read_rgb",
     "read_mask",
 ]
@@ -50,6 +51,14 @@ OTB_FRAMES = "img"
 """An OTB sequence is a folder with ``img/`` and ``groundtruth_rect.txt``."""
 
 OnError = Literal["raise", "skip"]
+
+REDUCTIONS = {
+    1: cv2.IMREAD_COLOR,
+    2: cv2.IMREAD_REDUCED_COLOR_2,
+    4: cv2.IMREAD_REDUCED_COLOR_4,
+    8: cv2.IMREAD_REDUCED_COLOR_8,
+}
+"""How many times smaller a side :func:`read_rgb` may decode an image, and OpenCV's flag for each."""
 
 _JPEG_SOI = b"\xff\xd8"
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -247,7 +256,7 @@ def write_png(path: str | Path, image: np.ndarray) -> Path:
     return write_atomic(path, png.tobytes())
 
 
-def read_rgb(path: str | Path) -> np.ndarray:
+def read_rgb(path: str | Path, *, reduction: int = 1) -> np.ndarray:
     """Read an image file as RGB.
 
     Grayscale files are replicated to three channels, an alpha channel is dropped and
@@ -258,6 +267,9 @@ def read_rgb(path: str | Path) -> np.ndarray:
     ----------
     path : str or Path
         Any format OpenCV decodes (see :data:`IMAGE_SUFFIXES`).
+    reduction : int
+        A key of :data:`REDUCTIONS`: decode each side that many times smaller (rounded up), a JPEG
+        in its DCT domain by libjpeg (cheaper than a full decode; other pixels than a resize of it).
 
     Returns
     -------
@@ -269,7 +281,9 @@ def read_rgb(path: str | Path) -> np.ndarray:
     DataError
         The file is missing, empty, truncated or cannot be decoded.
     """
-    bgr = _decode(Path(path), cv2.IMREAD_COLOR)
+    if reduction not in REDUCTIONS:
+        raise ValueError(f"reduction must be one of {', '.join(map(str, REDUCTIONS))}, got {reduction!r}")
+    bgr = _decode(Path(path), REDUCTIONS[reduction])
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
 
 

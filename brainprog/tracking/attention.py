@@ -58,6 +58,7 @@ from brainprog.tracking.field import FieldParams, NeuralField
 
 __all__ = [
     "COMBINATIONS",
+    "FRAME_RESIZES",
     "MODEL_FORMAT",
     "MODEL_VERSION",
     "MAX_MODEL_BYTES",
@@ -96,6 +97,12 @@ _NEEDS = {
     "evolved": ("evolved",),
     "ensemble": ("bu", "td", "evolved"),
 }
+FRAME_RESIZES = {
+    "area": cv2.INTER_AREA,
+    "linear": cv2.INTER_LINEAR,
+}
+"""How a frame is brought to the model's resolution: ``area`` (the default, what teaching does) or the
+cheaper ``linear``, which gives other pixels (other maps) at a 4x downscale."""
 MODEL_FORMAT = "brainprog-model"
 MODEL_VERSION = 2
 MAX_MODEL_BYTES = 64 * 1024 * 1024
@@ -454,6 +461,12 @@ class Attention:
     ``combination``, ``gate`` and ``localisation`` override the model's defaults; ``neural_field``
     (off by default) filters the combined map in time with a :class:`NeuralField`. Positions
     and boxes are in frame pixels; maps are at the model's resolution.
+
+    Two opt-in levers make a frame cheaper and its result other than the default's: ``resize``, a
+    key of :data:`FRAME_RESIZES` (default ``area``); ``frame_size``, the (width, height) of the frames
+    when each arrives decoded at a reduced resolution (``read_rgb(..., reduction=4)``): positions,
+    boxes and masks are then reported at ``frame_size``, and a frame already at the model's
+    resolution is not resized at all. None (the default): each frame's own size.
     """
 
     def __init__(
@@ -464,8 +477,14 @@ class Attention:
         gate: Gate | None = None,
         localisation: Localisation | None = None,
         neural_field: FieldParams | None = None,
+        resize: str = "area",
+        frame_size: tuple[int, int] | None = None,
     ):
+        if resize not in FRAME_RESIZES:
+            raise ValueError(f"unknown frame resize {resize!r}; choose one of {', '.join(FRAME_RESIZES)}")
         self.model = model
+        self.resize = resize
+        self.frame_size = frame_size
         self.field = None if neural_field is None else NeuralField(neural_field)
         self.combination = combination or model.combination
         self.gate = gate or model.gate
@@ -533,7 +552,10 @@ class Attention:
         return k * maps["bu"] + (np.float32(1) - k) * maps["td"]
 
     def start(self, box: tuple[float, float, float, float] | None, frame_size: tuple[int, int]) -> None:
-        """Begin at ``box`` (frame pixels, e.g. the last taught box) or, with None, by searching the whole frame."""
+        """Begin at ``box`` (frame pixels, e.g. the last taught box) or, with None, by searching the whole frame.
+
+        ``frame_size`` is the frame's (width, height); :attr:`frame_size`, when set, takes its place."""
+        frame_size = self.frame_size or frame_size
         if box is None:
             self._searching = True
             return
@@ -557,13 +579,13 @@ class Attention:
 
         Sets :attr:`searched` when the whole frame was searched (re-acquisition).
         """
-        frame_h, frame_w = rgb.shape[:2]
+        frame_w, frame_h = self.frame_size or (rgb.shape[1], rgb.shape[0])
         width, height = self.model.resolution
         scale = (width / frame_w, height / frame_h)
         small = (
             rgb
-            if (frame_w, frame_h) == (width, height)
-            else cv2.resize(rgb, (width, height), interpolation=cv2.INTER_AREA)
+            if rgb.shape[:2] == (height, width)
+            else cv2.resize(rgb, (width, height), interpolation=FRAME_RESIZES[self.resize])
         )
         index = self.appearance.quantised(small)
         maps = self.maps(small, index=index)
@@ -622,10 +644,12 @@ class Attention:
             )
             self._upsampling[(region.shape, shape)] = rows, cols
         ys, xs = pixels
-        r0, r1 = np.searchsorted(rows, (ys.min(), ys.max() + 1))
-        c0, c1 = np.searchsorted(cols, (xs.min(), xs.max() + 1))
+        y0, y1, x0, x1 = int(ys.min()), int(ys.max()) + 1, int(xs.min()), int(xs.max()) + 1
+        r0, r1 = rows.searchsorted(y0), rows.searchsorted(y1)
+        c0, c1 = cols.searchsorted(x0), cols.searchsorted(x1)
         mask = np.zeros(shape, bool)
-        mask[r0:r1, c0:c1] = region[rows[r0:r1, None], cols[None, c0:c1]]
+        box = region[y0:y1, x0:x1]
+        mask[r0:r1, c0:c1] = box.take(rows[r0:r1] - y0, axis=0).take(cols[c0:c1] - x0, axis=1)
         return mask
 
     def supported(self, small: np.ndarray, region: np.ndarray, td: np.ndarray | None = None) -> bool:
