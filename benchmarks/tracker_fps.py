@@ -13,8 +13,8 @@ Then, with the same saved models, the taught tracker alone in a fresh process pe
 and ``--reference`` (extracted with ``git archive``, run with this checkout's Python environment),
 alternating for ``--rounds`` rounds: CPU ms per frame (best round) and a digest of every frame's
 position, box, mask and lost flag, which must be the same in both trees. This checkout also runs the
-opt-in levers (``Attention(resize="linear")``; frames decoded at a quarter of each side,
-``read_rgb(reduction=4)``, with ``Attention(frame_size=...)``), each timed and scored (OTB, DAVIS and
+opt-in levers (``Attention(resize="linear")``; frames decoded at a half or a quarter of each side,
+``read_rgb(reduction=2 or 4)``, with ``Attention(frame_size=...)``), each timed and scored (OTB, DAVIS and
 gaze, :func:`brainprog.tracking.scoring.summarize`) beside the default.
 
     python benchmarks/tracker_fps.py
@@ -51,6 +51,7 @@ DEFAULT_REFERENCE = "e6a2e4c"
 LEVERS = {
     "default (exact)": {},
     "resize INTER_LINEAR": {"resize": "linear"},
+    "decode at 1/2 a side": {"reduction": 2},
     "decode at 1/4 a side": {"reduction": 4},
 }
 """The frame levers this checkout measures: Attention options, and ``reduction`` for ``read_rgb``."""
