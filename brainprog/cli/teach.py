@@ -161,6 +161,7 @@ def run(args) -> int:
         frames=args.frames, box=args.box, frame=args.frame, boxes=args.boxes, option_prefix="--"
     )
     attention = {"neural_field": field_params(args)}
+    attention |= {} if args.frame_resize is None else {"resize": args.frame_resize}
     if args.no_gate or args.no_update:
         from brainprog.tracking.attention import Gate, Localisation
 

@@ -107,7 +107,7 @@ def parse_start_frame(text: str) -> int:
 
 
 def add_model_options(parser: argparse.ArgumentParser) -> None:
-    """``--model`` and its overrides ``--combination``, ``--no-gate`` and ``--no-update``."""
+    """``--model`` and its overrides ``--combination``, ``--no-gate``, ``--no-update`` and ``--frame-resize``."""
     parser.add_argument(
         "--model", type=Path, help="a taught model (brainprog teach's folder or its model.json) instead of --program"
     )
@@ -121,6 +121,12 @@ def add_model_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--no-update", action="store_true", help="taught model: do not update the appearance model online"
+    )
+    parser.add_argument(
+        "--frame-resize",
+        metavar="area|linear",
+        help="taught model: how each frame is brought to the model's resolution: area (default) or linear, "
+        "cheaper and not exact (other maps; docs/concepts/speed.md says by how much)",
     )
 
 
@@ -217,6 +223,7 @@ def chosen(args, size: tuple[int, int]):
         combination=args.combination,
         gate=False if args.no_gate else None,
         update=False if args.no_update else None,
+        frame_resize=args.frame_resize,
     )
 
 

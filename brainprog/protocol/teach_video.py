@@ -39,7 +39,7 @@ from brainprog.protocol.teaching import (
     teach_self_trained,
 )
 from brainprog.tracking.appearance import DEFAULT_BINS
-from brainprog.tracking.attention import COMBINATIONS
+from brainprog.tracking.attention import COMBINATIONS, FRAME_RESIZES
 from brainprog.tracking.box_masks import DEFAULT_MASK_METHOD, MASK_METHODS
 from brainprog.tracking.registry import BP_TRACKERS, DEFAULT_KGAIN
 
@@ -116,6 +116,7 @@ class TeachConfig:
             ("mask_method", self.mask_method, MASK_METHODS),
             ("combination", self.combination, COMBINATIONS),
             ("tracker", self.tracker, BP_TRACKERS),
+            ("frame resize (--frame-resize)", self.attention.get("resize", "area"), FRAME_RESIZES),
         ):
             if value not in choices:
                 raise ConfigError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
@@ -324,6 +325,7 @@ def _teach_and_track(
         "tracker": config.tracker,
         "model": str(out / "model.json"),
         "combination": tracker.attention.combination.mode,
+        "frame_resize": tracker.attention.resize,
         "teaching_frames": list(config.frames),
         "taught_from": frames.taught_from,
         "self_taught_frames": list(taught.self_taught),

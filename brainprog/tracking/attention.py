@@ -680,10 +680,11 @@ def with_settings(
     sizing: str | None = None,
     size_rate: float | None = None,
     gaze: str | None = None,
+    resize: str | None = None,
 ) -> dict:
     """Keyword overrides for :class:`Attention` from CLI-style options (None keeps the model's;
-    ``size_rate`` 0 keeps the start box's size)."""
-    out = {}
+    ``size_rate`` 0 keeps the start box's size; ``resize``: a key of :data:`FRAME_RESIZES`, None the default)."""
+    out = {} if resize is None else {"resize": resize}
     localisation = model.localisation
     if combination is not None:
         out["combination"] = replace(model.combination, mode=combination)

@@ -37,7 +37,15 @@ from brainprog.datasets.videos import Frame, GroundTruth, VideoSource
 from brainprog.errors import ConfigError, DataError
 from brainprog.geometry import Box, centre
 from brainprog.programs.committee import committee_to_dict
-from brainprog.tracking.attention import COMBINATIONS, GAZE_POINTS, Attention, load_model, model_path, with_settings
+from brainprog.tracking.attention import (
+    COMBINATIONS,
+    FRAME_RESIZES,
+    GAZE_POINTS,
+    Attention,
+    load_model,
+    model_path,
+    with_settings,
+)
 from brainprog.tracking.detectors import Detector, Measurement, load_detectors, measure_detection
 from brainprog.tracking.field import FieldDetector, FieldParams
 from brainprog.tracking.filters import ClosedLoop, Kalman, OpenLoop, PositionFilter
@@ -501,6 +509,7 @@ def chosen_tracker(
     combination: str | None = None,
     gate: bool | None = None,
     update: bool | None = None,
+    frame_resize: str | None = None,
 ) -> tuple[Tracker, dict]:
     """The tracker ``brainprog track`` and :func:`brainprog.track` run, and the settings they record.
 
@@ -519,8 +528,8 @@ def chosen_tracker(
     kgain, reacquire, neural_field, resolution
         The closed loop's kGain, re-acquisition by saccades (not with a model, which searches the
         whole frame itself), a neural field on the saliency map, the detector's resolution.
-    combination, gate, update
-        A taught model's overrides (None keeps the model's; see
+    combination, gate, update, frame_resize
+        A taught model's overrides (None keeps the model's, and ``frame_resize`` the exact ``area``; see
         :func:`~brainprog.tracking.attention.with_settings`).
 
     Returns
@@ -533,7 +542,8 @@ def chosen_tracker(
     Raises
     ------
     ConfigError
-        An unknown tracker or combination, a model with an OpenCV tracker or with re-acquisition.
+        An unknown tracker, combination or frame resize, a model with an OpenCV tracker or with re-acquisition,
+        a frame resize without a model.
     """
     name = name or ("open" if model is not None else "closed")
     if name not in TRACKERS:
@@ -547,10 +557,16 @@ def chosen_tracker(
             raise ConfigError("a taught model re-acquires by itself (whole-frame search); drop --reacquire (reacquire)")
         if combination is not None and combination not in COMBINATIONS:
             raise ConfigError(f"combination must be one of {', '.join(COMBINATIONS)}, got {combination!r}")
+        if frame_resize is not None and frame_resize not in FRAME_RESIZES:
+            raise ConfigError(
+                f"frame resize (--frame-resize) must be one of {', '.join(FRAME_RESIZES)}, got {frame_resize!r}"
+            )
         taught = load_model(model)
-        overrides = with_settings(taught, combination=combination, gate=gate, update=update)
+        overrides = with_settings(taught, combination=combination, gate=gate, update=update, resize=frame_resize)
         tracker = make_tracker(name, kgain=kgain, attention=Attention(taught, **overrides, neural_field=neural_field))
     else:
+        if frame_resize is not None:
+            raise ConfigError("--frame-resize applies to a taught model (--model)")
         detectors = load_detectors(str(program), resolution) if bp else None
         tracker = tracker_for(
             name, detectors, size, kgain=kgain, reacquire=reacquire, neural_field=neural_field if bp else None
@@ -560,6 +576,7 @@ def chosen_tracker(
         "program": str(program) if bp and model is None else None,
         "model": None if model is None else str(model_path(model)),
         "combination": tracker.attention.combination.mode if model is not None else None,
+        "frame_resize": tracker.attention.resize if model is not None else None,
         "kgain": kgain if name == "closed" else None,
         "reacquire": reacquire if bp else None,
         "field": asdict(neural_field) if bp and neural_field is not None else None,

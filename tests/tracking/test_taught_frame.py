@@ -3,6 +3,7 @@ straightforward computation; the opt-in frame levers (a cheaper resize, a reduce
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import cv2
@@ -167,3 +168,26 @@ def test_bad_lever_values_name_the_option(model, sample_dir):
         Attention(model, resize="cubic")
     with pytest.raises(ValueError, match="reduction must be one of 1, 2, 4, 8, got 3"):
         read_rgb(sample_dir / "davis2016-blackswan" / "frames" / "00000.jpg", reduction=3)
+
+
+def test_track_and_teach_take_the_frame_resize(tmp_path, model, sample_dir, capsys):
+    from brainprog.cli import main
+    from brainprog.tracking.attention import save_model
+
+    video = str(sample_dir / "davis2016-blackswan")
+    path = save_model(tmp_path / "model.json", model)
+    out = tmp_path / "linear"
+    argv = ["track", "--model", str(path), "--video", video, "--start-frame", "5", "--no-video"]
+    assert main([*argv, "--frame-resize", "linear", "--out", str(out)]) == 0
+    assert json.loads((out / "summary.json").read_text())["frame_resize"] == "linear"
+    capsys.readouterr()
+    assert main([*argv, "--frame-resize", "cubic", "--out", str(tmp_path / "cubic")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--frame-resize" in err and "'cubic'" in err and "\n" not in err
+    assert not (tmp_path / "cubic").exists()
+    assert main(["track", "--program", "itti", "--video", video, "--frame-resize", "linear"]) == 2
+    assert "--frame-resize applies to a taught model" in capsys.readouterr().err
+    teach = ["teach", "--video", video, "--frames", "0-4", "--out", str(tmp_path / "taught"), "--frame-resize", "x"]
+    assert main(teach) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--frame-resize" in err and "'x'" in err and "\n" not in err and not (tmp_path / "taught").exists()
