@@ -48,8 +48,8 @@ from brainprog.ads.saliency import ImageTerminals, StreamParams
 from brainprog.errors import DataError
 from brainprog.geometry import centre
 from brainprog.programs.json_form import program_from_dict, program_to_dict
-from brainprog.programs.run import detect
-from brainprog.programs.trees import Program
+from brainprog.programs.run import integration_terminals, map_keys, visual_map, visual_map_tree
+from brainprog.programs.trees import evaluate_tree, used_maps
 from brainprog.records import check_header
 from brainprog.safety import read_json_document, write_atomic
 from brainprog.tracking.appearance import AppearanceModel, model_from_dict
@@ -58,6 +58,7 @@ from brainprog.tracking.field import FieldParams, NeuralField
 
 __all__ = [
     "COMBINATIONS",
+    "FRAME_RESIZES",
     "MODEL_FORMAT",
     "MODEL_VERSION",
     "MAX_MODEL_BYTES",
@@ -96,6 +97,12 @@ _NEEDS = {
     "evolved": ("evolved",),
     "ensemble": ("bu", "td", "evolved"),
 }
+FRAME_RESIZES = {
+    "area": cv2.INTER_AREA,
+    "linear": cv2.INTER_LINEAR,
+}
+"""How a frame is brought to the model's resolution: ``area`` (the default, what teaching does) or the
+cheaper ``linear``, which gives other pixels (other maps) at a 4x downscale."""
 MODEL_FORMAT = "brainprog-model"
 MODEL_VERSION = 2
 MAX_MODEL_BYTES = 64 * 1024 * 1024
@@ -454,6 +461,12 @@ class Attention:
     ``combination``, ``gate`` and ``localisation`` override the model's defaults; ``neural_field``
     (off by default) filters the combined map in time with a :class:`NeuralField`. Positions
     and boxes are in frame pixels; maps are at the model's resolution.
+
+    Two opt-in levers make a frame cheaper and its result other than the default's: ``resize``, a
+    key of :data:`FRAME_RESIZES` (default ``area``); ``frame_size``, the (width, height) of the frames
+    when each arrives decoded at a reduced resolution (``read_rgb(..., reduction=4)``): positions,
+    boxes and masks are then reported at ``frame_size``, and a frame already at the model's
+    resolution is not resized at all. None (the default): each frame's own size.
     """
 
     def __init__(
@@ -464,8 +477,14 @@ class Attention:
         gate: Gate | None = None,
         localisation: Localisation | None = None,
         neural_field: FieldParams | None = None,
+        resize: str = "area",
+        frame_size: tuple[int, int] | None = None,
     ):
+        if resize not in FRAME_RESIZES:
+            raise ValueError(f"unknown frame resize {resize!r}; choose one of {', '.join(FRAME_RESIZES)}")
         self.model = model
+        self.resize = resize
+        self.frame_size = frame_size
         self.field = None if neural_field is None else NeuralField(neural_field)
         self.combination = combination or model.combination
         self.gate = gate or model.gate
@@ -474,6 +493,14 @@ class Attention:
         if missing:
             raise DataError(f"combination {self.combination.mode!r} needs the model's {sorted(missing)[0]!r} program")
         self.appearance = model.appearance.copy()
+        self._programs = {name: model.programs[name] for name in ("bu", "evolved") if name in self.combination.maps}
+        # the CMs each program's EFI reads, by visual-map key, and the tree making each distinct visual map
+        self._keys = {name: map_keys(one, used_maps(one.tree("EFI"))) for name, one in self._programs.items()}
+        self._visual_maps = {}
+        for name, keys in self._keys.items():
+            for cm, key in keys.items():
+                self._visual_maps.setdefault(key, visual_map_tree(self._programs[name], cm))
+        self._upsampling: dict = {}  # (model shape, frame shape) -> the nearest-neighbour rows and columns
         self.box_offset = model.box_offsets.get(self.combination.mode, (0.0, 0.0))
         self._k = self.combination.k
         self._size: tuple[float, float] | None = None  # running box (w, h) at the model's resolution
@@ -486,20 +513,26 @@ class Attention:
         """The current weight of SM_BU (``fixed``, ``dynamic``)."""
         return self._k
 
-    def maps(self, small: np.ndarray) -> dict[str, np.ndarray]:
-        """The maps the combination reads, for an image at the model's resolution."""
-        needed = self.combination.maps
-        out = {}
-        td = self.appearance.back_project(small)
-        if "td" in needed:
-            out["td"] = td
-        # one set of colour terminals for both programs: each is computed once a frame
+    def maps(self, small: np.ndarray, *, index: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The maps the combination reads, for an image at the model's resolution (``index``: its
+        appearance bins, :meth:`~brainprog.tracking.appearance.AppearanceModel.quantised`, when known).
+
+        Both programs read one set of colour terminals and one memo of CMs; the distinct visual maps
+        they read go through the centre-surround as one stack (the numbers each gets alone). Only the
+        saliency maps are made: no proto-object.
+        """
+        td = self.appearance.back_project(small, index=index)
+        out = {"td": td} if "td" in self.combination.maps else {}
+        if not self._programs:
+            return out
         terminals = ImageTerminals(small, appearance=td)
-        for name in ("bu", "evolved"):
-            if name in needed:
-                program: Program = self.model.programs[name]
-                found = detect(program, small, self.model.params, terminals)
-                out[name] = normalised(found.saliency, small.shape[:2])
+        memo = {}
+        if self._visual_maps:
+            stack = np.stack([visual_map(tree, terminals) for tree in self._visual_maps.values()])
+            memo = {(key, None): cm for key, cm in zip(self._visual_maps, self.model.params.conspicuity(stack))}
+        for name, program in self._programs.items():
+            environment = integration_terminals(program, terminals, self.model.params, keys=self._keys[name], memo=memo)
+            out[name] = normalised(evaluate_tree(program.tree("EFI"), environment), small.shape[:2])
         return out
 
     def combine(self, maps: dict[str, np.ndarray]) -> np.ndarray:
@@ -519,7 +552,10 @@ class Attention:
         return k * maps["bu"] + (np.float32(1) - k) * maps["td"]
 
     def start(self, box: tuple[float, float, float, float] | None, frame_size: tuple[int, int]) -> None:
-        """Begin at ``box`` (frame pixels, e.g. the last taught box) or, with None, by searching the whole frame."""
+        """Begin at ``box`` (frame pixels, e.g. the last taught box) or, with None, by searching the whole frame.
+
+        ``frame_size`` is the frame's (width, height); :attr:`frame_size`, when set, takes its place."""
+        frame_size = self.frame_size or frame_size
         if box is None:
             self._searching = True
             return
@@ -543,15 +579,16 @@ class Attention:
 
         Sets :attr:`searched` when the whole frame was searched (re-acquisition).
         """
-        frame_h, frame_w = rgb.shape[:2]
+        frame_w, frame_h = self.frame_size or (rgb.shape[1], rgb.shape[0])
         width, height = self.model.resolution
         scale = (width / frame_w, height / frame_h)
         small = (
             rgb
-            if (frame_w, frame_h) == (width, height)
-            else cv2.resize(rgb, (width, height), interpolation=cv2.INTER_AREA)
+            if rgb.shape[:2] == (height, width)
+            else cv2.resize(rgb, (width, height), interpolation=FRAME_RESIZES[self.resize])
         )
-        maps = self.maps(small)
+        index = self.appearance.quantised(small)
+        maps = self.maps(small, index=index)
         values = self.combine(maps)
         if self.field is not None:
             values = self.field.filter(values, level=self.model.params.cm_level)
@@ -580,7 +617,7 @@ class Attention:
             h += rate * (min(max(extent[1], 0.8 * h), 1.25 * h) - h)
         self._size = (w, h)
         rx, ry = float(xs.mean()), float(ys.mean())
-        self._learn(small, region, maps.get("td"))
+        self._learn(small, region, maps.get("td"), index)
         gx, gy = (rx, ry) if self.localisation.gaze == "centroid" else _peak(values, region, (w, h))
         position = ((gx + 0.5) / scale[0] - 0.5, (gy + 0.5) / scale[1] - 0.5)
         bx, by = rx + self.box_offset[0] * w, ry + self.box_offset[1] * h
@@ -592,8 +629,28 @@ class Attention:
             box_w,
             box_h,
         )
-        mask = cv2.resize(region.view(np.uint8), (frame_w, frame_h), interpolation=cv2.INTER_NEAREST).view(bool)
-        return Measurement(position, box, mask, level)
+        return Measurement(position, box, self._frame_mask(region, (ys, xs), (frame_h, frame_w)), level)
+
+    def _frame_mask(self, region: np.ndarray, pixels, shape: tuple[int, int]) -> np.ndarray:
+        """``region`` at the frame's (H, W) ``shape``, as ``cv2.resize`` with INTER_NEAREST makes it: only the
+        rows and columns that map into the region's bounding box (of its ``pixels``, rows and columns) are read.
+        """
+        rows, cols = self._upsampling.get((region.shape, shape), (None, None))
+        if rows is None:
+            # OpenCV's nearest neighbour of destination pixel i: floor(i / scale), at most the last pixel
+            rows, cols = (
+                np.minimum(np.floor(np.arange(out) * (1.0 / (out / size))).astype(np.intp), size - 1)
+                for out, size in zip(shape, region.shape)
+            )
+            self._upsampling[(region.shape, shape)] = rows, cols
+        ys, xs = pixels
+        y0, y1, x0, x1 = int(ys.min()), int(ys.max()) + 1, int(xs.min()), int(xs.max()) + 1
+        r0, r1 = rows.searchsorted(y0), rows.searchsorted(y1)
+        c0, c1 = cols.searchsorted(x0), cols.searchsorted(x1)
+        mask = np.zeros(shape, bool)
+        box = region[y0:y1, x0:x1]
+        mask[r0:r1, c0:c1] = box.take(rows[r0:r1] - y0, axis=0).take(cols[c0:c1] - x0, axis=1)
+        return mask
 
     def supported(self, small: np.ndarray, region: np.ndarray, td: np.ndarray | None = None) -> bool:
         """Whether ``region`` (of ``small``, a frame at the model's resolution) looks like the taught
@@ -607,11 +664,11 @@ class Attention:
         td = self.appearance.back_project(small) if td is None else td
         return float(td[region].mean()) >= settings.min_support
 
-    def _learn(self, small: np.ndarray, region: np.ndarray, td: np.ndarray | None) -> None:
+    def _learn(self, small: np.ndarray, region: np.ndarray, td: np.ndarray | None, index: np.ndarray) -> None:
         """The guarded online update (papers/000 Eq. 4) of the appearance model: only from a
-        :meth:`supported` region."""
+        :meth:`supported` region (``index``: ``small``'s appearance bins)."""
         if self.localisation.update and self.supported(small, region, td):
-            self.appearance.update(small, region)
+            self.appearance.update(small, region, index=index)
 
 
 def with_settings(
@@ -623,10 +680,11 @@ def with_settings(
     sizing: str | None = None,
     size_rate: float | None = None,
     gaze: str | None = None,
+    resize: str | None = None,
 ) -> dict:
     """Keyword overrides for :class:`Attention` from CLI-style options (None keeps the model's;
-    ``size_rate`` 0 keeps the start box's size)."""
-    out = {}
+    ``size_rate`` 0 keeps the start box's size; ``resize``: a key of :data:`FRAME_RESIZES`, None the default)."""
+    out = {} if resize is None else {"resize": resize}
     localisation = model.localisation
     if combination is not None:
         out["combination"] = replace(model.combination, mode=combination)
