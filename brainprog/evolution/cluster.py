@@ -14,6 +14,11 @@ bounds how often one task may be on a worker that dies); a task that raises is r
 ``TASK_RETRIES`` times. The result never depends on the number of workers: each image's metrics
 are computed alone.
 
+While a job is connected its workers' statistical profiler (Dask's ``distributed.worker.profile``, the
+dashboard's Profile page) is paused (:data:`PROFILER_CALLBACKS`): it samples the task's stack every 10 ms,
+and on brainprog's many small OpenCV calls that cost about 6 % of a worker's CPU. :func:`disconnect`
+starts it again.
+
 Losing the scheduler ends the job with one line (:class:`~brainprog.errors.ClusterError`) once the
 client has tried to reconnect for Dask's ``distributed.comm.timeouts.connect`` (30 s by default; also
 how long a first connection may take); the checkpoints written after every generation let
@@ -24,6 +29,7 @@ from __future__ import annotations
 
 import logging
 import warnings
+from collections import Counter
 from concurrent.futures import CancelledError
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,10 +47,14 @@ __all__ = [
     "TASK_RETRIES",
     "RESUME",
     "DASK_LOGGERS",
+    "PROFILER_CALLBACKS",
     "connect",
+    "disconnect",
     "scheduler_address",
     "describe",
+    "SHARED_BY",
     "WorkerSlice",
+    "worker_slices",
     "ClusterShards",
     "lost",
 ]
@@ -58,11 +68,17 @@ TASK_RETRIES = 2
 RESUME = "--resume continues from the last checkpoints"
 DASK_LOGGERS = ("distributed", "tornado", "asyncio")
 """Loggers silenced once a client connects: a lost scheduler is brainprog's one line, not Dask's many."""
+PROFILER_CALLBACKS = ("profile", "profile-cycle")
+"""A Dask worker's periodic callbacks of its statistical profiler, paused while a job is connected."""
+SHARED_BY = 2
+"""Runs side by side whose shards each worker serves (:func:`worker_slices`): while one of them breeds or waits
+for its slowest shard the other's tasks keep the worker busy, and the last run of a job has twice the workers."""
 
 
 def connect(*, scheduler: str = "", scheduler_file: str = ""):
     """A ``distributed.Client`` of the scheduler at ``scheduler`` (tcp://HOST:PORT) or in ``scheduler_file``,
-    once at least one worker has joined; a :class:`ClusterError` naming the address otherwise."""
+    once at least one worker has joined, with its workers' profiler paused (close it with :func:`disconnect`);
+    a :class:`ClusterError` naming the address otherwise."""
     try:
         from distributed import Client
     except ImportError:
@@ -82,7 +98,23 @@ def connect(*, scheduler: str = "", scheduler_file: str = ""):
     except (OSError, TimeoutError) as exc:
         client.close()
         raise ClusterError(f"{where}: no Dask worker joined within {WORKER_WAIT_SECONDS} s ({_reason(exc)})") from None
+    try:
+        client.run(_pause_profiler)
+    except BaseException as exc:
+        client.close()
+        raise lost(client, exc) from None
     return client
+
+
+def disconnect(client) -> None:
+    """Start the workers' profiler again (unless the scheduler is gone) and close ``client``."""
+    try:
+        if client.status == "running":
+            client.run(_resume_profiler)
+    except (OSError, CancelledError, TimeoutError):
+        pass  # workers or scheduler gone: nothing to start again
+    finally:
+        client.close()
 
 
 def scheduler_address(path: Path) -> str:
@@ -109,11 +141,26 @@ def describe(client) -> str:
 @dataclass(frozen=True)
 class WorkerSlice:
     """The workers one run's shards go to: ``shards`` of the cluster's workers (in address order, wrapping
-    round) from the ``first``; ``shards`` 0 means one per worker. Runs side by side take disjoint slices."""
+    round) from the ``first``; ``shards`` 0 means one per worker. ``runs``: how many runs side by side have
+    shards on each of these workers; they share its caches, whose budgets are then that many runs'."""
 
     client: object
     first: int = 0
     shards: int = 0
+    runs: int = 1
+
+
+def worker_slices(client, count: int) -> list[WorkerSlice]:
+    """The slices of the workers for ``count`` runs: as many side by side as there are workers (at most
+    ``count``), each sharded over :data:`SHARED_BY` times its share of them (all of them at most), so that
+    each worker serves that many runs' shards."""
+    workers = len(client.ncores())
+    side_by_side = max(1, min(count, workers))
+    stride = max(1, workers // side_by_side)
+    shards = min(workers, SHARED_BY * stride)
+    served = Counter((slot * stride + k) % workers for slot in range(side_by_side) for k in range(shards))
+    runs = max(served.values())
+    return [WorkerSlice(client, first=slot * stride, shards=shards, runs=runs) for slot in range(side_by_side)]
 
 
 class ClusterShards:
@@ -211,6 +258,21 @@ def lost(client, exc: BaseException) -> BaseException:
 def _reason(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else ""
     return exc.__class__.__name__ + (f": {text}" if text else "")
+
+
+def _pause_profiler(dask_worker) -> None:
+    """Stop a worker's profiler callbacks (run on the worker by ``Client.run``)."""
+    for name in PROFILER_CALLBACKS:
+        if name in dask_worker.periodic_callbacks:
+            dask_worker.periodic_callbacks[name].stop()
+
+
+def _resume_profiler(dask_worker) -> None:
+    """Start a worker's profiler callbacks again (run on the worker by ``Client.run``)."""
+    for name in PROFILER_CALLBACKS:
+        callback = dask_worker.periodic_callbacks.get(name)
+        if callback is not None and not callback.is_running():
+            callback.start()
 
 
 def _hold(shard: ShardStack) -> ShardStack:

@@ -183,8 +183,10 @@ class Evaluator:
             self._cluster_shards = None
 
     def _budgets(self) -> tuple[int, int]:
-        """Each process's terminal and map cache budgets: the evaluator's shared by its processes."""
-        return self.cache_bytes // self.jobs, self.map_cache_bytes // self.jobs
+        """Each process's terminal and map cache budgets: the evaluator's shared by its processes (on a cluster,
+        times the runs side by side whose shards share each worker's caches)."""
+        runs = 1 if self.cluster is None else self.cluster.runs
+        return self.cache_bytes * runs // self.jobs, self.map_cache_bytes * runs // self.jobs
 
     def _run(self, programs: list[Program], thresholds: list, rows: np.ndarray) -> list[np.ndarray]:
         if self.cluster is not None:

@@ -245,7 +245,7 @@ class Experiment:
     @contextlib.contextmanager
     def _client(self):
         """The ``distributed.Client`` of the config's Dask scheduler (its line, with the dashboard, printed)."""
-        from brainprog.evolution.cluster import connect, describe, lost
+        from brainprog.evolution.cluster import connect, describe, disconnect, lost
 
         cluster = self.config.cluster
         client = connect(scheduler=cluster.scheduler, scheduler_file=cluster.scheduler_file)
@@ -257,7 +257,7 @@ class Experiment:
         try:
             yield client
         finally:
-            client.close()
+            disconnect(client)
 
     def _run_cells(self, cells: list, resume: bool, client) -> None:
         """Run the cells: one after another on the local backend, side by side on a Dask ``client``'s cluster."""
@@ -268,11 +268,10 @@ class Experiment:
             return
         if not cells:
             return
-        from brainprog.evolution.cluster import WorkerSlice
+        from brainprog.evolution.cluster import worker_slices
 
-        workers = len(client.ncores())
-        side_by_side = max(1, min(len(cells), workers))
-        shards = max(1, workers // side_by_side)  # fewer, larger tasks when many cells share the workers
+        where = worker_slices(client, len(cells))
+        side_by_side = len(where)
         slots = queue.SimpleQueue()  # slot i: the i-th slice of the workers, and the i-th progress bar
         for slot in range(side_by_side):
             slots.put(slot)
@@ -283,8 +282,7 @@ class Experiment:
         def run_in_a_slot(group, run, train, test):
             slot = slots.get()
             try:
-                where = WorkerSlice(client, first=slot * shards, shards=shards)
-                self._run_one(group, run, train, test, resume, cluster=where, position=slot, stop=stop)
+                self._run_one(group, run, train, test, resume, cluster=where[slot], position=slot, stop=stop)
             finally:
                 slots.put(slot)
 
