@@ -10,7 +10,8 @@ Each repeat runs it, alternating, as
 * ``brainprog evolve CONFIG`` with ``[cluster] backend = "dask"`` and the ``scheduler_file`` of a
   ``dask scheduler`` and two ``dask worker --nthreads 1 --no-nanny`` processes on 127.0.0.1, started
   before the job (their start is not timed) and stopped after it, from this checkout and (the
-  command, the scheduler and the workers with that tree on ``PYTHONPATH``) from ``--reference``,
+  command, the scheduler and the workers with that tree on ``PYTHONPATH``) from ``--reference``, the
+  latter also with the workers' profiler off (``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``),
 
 each in a fresh results folder under the scratch folder, with ``OMP_NUM_THREADS=1``. Per job: wall
 seconds, and CPU seconds of the command with its children and, for Dask, of the scheduler and of each
@@ -154,7 +155,12 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="brainprog-dask-job-") as scratch:
         scratch = Path(scratch)
         reference = dict(ENV, PYTHONPATH=str(extract(args.reference, scratch)))
-        ways = {"local --jobs 2": ENV, f"dask {args.reference}": reference, "dask this checkout": ENV}
+        ways = {
+            "local --jobs 2": ENV,
+            f"dask {args.reference}": reference,
+            f"dask {args.reference}, no profiler": dict(reference, DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False"),
+            "dask this checkout": ENV,
+        }
         for repeat in range(args.repeats):
             for n, (way, env) in enumerate(ways.items()):
                 folder = scratch / f"{repeat}-{n}"
@@ -169,7 +175,7 @@ def main() -> None:
                 rows.append((repeat, way, row))
                 parts = ", ".join(f"{k} {v:.1f}" for k, v in row.items() if k not in ("outcome", "rss", "wall", "cpu"))
                 held = f"; workers hold {row['rss']} MiB after" if "rss" in row else ""
-                print(f"{repeat}  {way:18s}  wall {row['wall']:7.1f} s  CPU {row['cpu']:7.1f} s  ({parts}){held}",
+                print(f"{repeat}  {way:30s}  wall {row['wall']:7.1f} s  CPU {row['cpu']:7.1f} s  ({parts}){held}",
                       flush=True)  # fmt: skip
     same = len({repr(row["outcome"]) for _, _, row in rows}) == 1
     print(f"same results from every job: {'yes' if same else 'NO'}")

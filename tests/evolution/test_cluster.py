@@ -19,7 +19,7 @@ from brainprog.cli.main import main
 from brainprog.errors import ConfigError
 from brainprog.evolution import engine
 from brainprog.evolution.caches import cached_bytes
-from brainprog.evolution.cluster import WorkerSlice
+from brainprog.evolution.cluster import WorkerSlice, connect, disconnect, worker_slices
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
 from brainprog.protocol.config import config_from_dict
@@ -63,10 +63,26 @@ def test_two_dask_workers_give_the_local_results(sample_dir, tmp_path, reference
     config = config_from_dict(
         cluster_config(sample_dir, backend="dask", scheduler_file=str(two_workers.scheduler_file))
     )
-    Experiment(config, tmp_path / "out", quiet=True).run()  # two cells side by side, one worker each
+    Experiment(config, tmp_path / "out", quiet=True).run()  # two cells side by side, each on both workers
     assert _outcome(tmp_path / "out") == reference
     Experiment(config, tmp_path / "alone", quiet=True, cells=[(0, 1)]).run()  # one cell sharded over both
     assert _outcome(tmp_path / "alone") == {"fold0/run1": reference["fold0/run1"]}
+
+
+def test_runs_side_by_side_share_the_workers_whose_profiler_is_paused_while_connected(two_workers):
+    def profiling(client) -> set:
+        return set(client.run(lambda dask_worker: dask_worker.periodic_callbacks["profile"].is_running()).values())
+
+    client = connect(scheduler_file=str(two_workers.scheduler_file))
+    try:
+        assert profiling(client) == {False}
+        side_by_side = [(where.first, where.shards, where.runs) for where in worker_slices(client, 4)]
+        assert side_by_side == [(0, 2, 2), (1, 2, 2)]  # each run on both workers, each worker serving both runs
+        assert [(where.first, where.shards, where.runs) for where in worker_slices(client, 1)] == [(0, 2, 1)]
+    finally:
+        disconnect(client)
+    with two_workers.client() as client:
+        assert profiling(client) == {True}
 
 
 def test_evaluator_on_a_cluster_matches_local_processes(sample_dir, tmp_path, two_workers, cluster_config):
