@@ -72,7 +72,8 @@ PROFILER_CALLBACKS = ("profile", "profile-cycle")
 """A Dask worker's periodic callbacks of its statistical profiler, paused while a job is connected."""
 SHARED_BY = 2
 """Runs side by side whose shards each worker serves (:func:`worker_slices`): while one of them breeds or waits
-for its slowest shard the other's tasks keep the worker busy, and the last run of a job has twice the workers."""
+for its slowest shard the other's tasks keep the worker busy, and a run left alone at the end of a job still
+has twice its share of the workers."""
 
 
 def connect(*, scheduler: str = "", scheduler_file: str = ""):
@@ -167,7 +168,9 @@ class ClusterShards:
     """The images of one run placed on the workers of a :class:`WorkerSlice`, one contiguous shard per worker.
 
     The number of shards is fixed when the run starts (at most the workers then, and one per image);
-    shard k is always sent to the same worker while it lives.
+    shard k is always sent to the same worker while it lives. Dask may still run a task elsewhere (an idle
+    worker steals it, or its worker died): each task names the worker it ran on, and the run's end drops
+    the shard's cache entries on every worker that scored it.
     """
 
     def __init__(self, where: WorkerSlice, stack: ImageStack):
@@ -180,18 +183,15 @@ class ClusterShards:
         count = max(1, min(where.shards or len(workers), len(workers), len(stack)))
         self.bounds = np.linspace(0, len(stack), count + 1).astype(int)
         self.workers = [workers[(where.first + k) % len(workers)] for k in range(count)]
+        shards = [ShardStack.of(stack, int(a), int(b)) for a, b in zip(self.bounds[:-1], self.bounds[1:])]
         with warnings.catch_warnings():  # the images are in the task on purpose (see the module's docstring)
             warnings.filterwarnings("ignore", "Sending large graph", UserWarning)
             self.shards = [
-                client.submit(
-                    _hold,
-                    ShardStack.of(stack, int(a), int(b)),
-                    workers=[worker],
-                    allow_other_workers=True,
-                    pure=False,
-                )
-                for a, b, worker in zip(self.bounds[:-1], self.bounds[1:], self.workers)
+                client.submit(_hold, shard, workers=[worker], allow_other_workers=True, pure=False)
+                for shard, worker in zip(shards, self.workers)
             ]
+        self.identities = [shard.identity() for shard in shards]
+        self.scored_on = [{worker} for worker in self.workers]
 
     def __len__(self) -> int:
         return len(self.shards)
@@ -217,20 +217,24 @@ class ClusterShards:
                 )
             )
         try:
-            return self.client.gather(futures)
+            results = self.client.gather(futures)
         except BaseException as exc:
             raise lost(self.client, exc) from None
+        for scored_on, (_, _, worker) in zip(self.scored_on, results):
+            scored_on.add(worker)
+        return [(metrics, counts) for metrics, counts, _ in results]
 
     def release(self, budgets: tuple) -> None:
         """Free the workers' copies of the images and their caches' entries for them, of ``budgets`` (the run is
         over). A worker or scheduler gone meanwhile holds nothing more: it is not waited for."""
         if self.client.status != "running":  # the scheduler is gone, and the workers' copies with it
             return
-        forgets = [
-            self.client.submit(_forget, shard, budgets, workers=[worker], allow_other_workers=True, pure=False)
-            for shard, worker in zip(self.shards, self.workers)
-        ]
+        forgets = []
         try:
+            alive = set(self.client.ncores())
+            for identity, scored_on in zip(self.identities, self.scored_on):
+                for worker in sorted(scored_on & alive):  # on that worker only: an idle one must not steal it
+                    forgets.append(self.client.submit(_forget, identity, budgets, workers=[worker], pure=False))
             for future in forgets:
                 future.result(timeout=FORGET_SECONDS)
         except (OSError, CancelledError, TimeoutError):
@@ -280,14 +284,18 @@ def _hold(shard: ShardStack) -> ShardStack:
     return shard
 
 
-def _forget(shard: ShardStack, budgets: tuple) -> int:
-    """The last task of a run on a worker: :func:`~brainprog.evolution.fitness.forget_stack` of its shard."""
-    return forget_stack(shard.identity(), budgets)
+def _forget(identity: tuple, budgets: tuple) -> int:
+    """The last task of a run on a worker: :func:`~brainprog.evolution.fitness.forget_stack` of a shard."""
+    return forget_stack(identity, budgets)
 
 
 def _score(shard: ShardStack, dicts: list, params, indices: list, budgets: tuple, thresholds: list):
-    """A scoring task: :func:`~brainprog.evolution.fitness.score_shard` on a worker's shard."""
+    """A scoring task: :func:`~brainprog.evolution.fitness.score_shard` on a worker's shard, and that worker's
+    address."""
+    from distributed import get_worker
+
     from brainprog.programs.json_form import program_from_dict
 
     programs = [program_from_dict(d).program for d in dicts]
-    return score_shard(programs, shard, params, indices, budgets, thresholds)  # one at a time per worker process
+    metrics, counts = score_shard(programs, shard, params, indices, budgets, thresholds)  # one at a time a worker
+    return metrics, counts, get_worker().address
