@@ -16,7 +16,7 @@ are computed alone.
 
 While a job is connected its workers' statistical profiler (Dask's ``distributed.worker.profile``, the
 dashboard's Profile page) is paused (:data:`PROFILER_CALLBACKS`): it samples the task's stack every 10 ms,
-which cost 1.8–2.6 % of the workers' CPU in a horse_5fold job (benchmarks/dask_job.py). :func:`disconnect`
+which cost 1.4–2.6 % of the workers' CPU in a horse_5fold job (benchmarks/dask_job.py). :func:`disconnect`
 starts it again.
 
 Losing the scheduler ends the job with one line (:class:`~brainprog.errors.ClusterError`) once the
