@@ -20,6 +20,9 @@ __all__ = [
     "DERIVATIVES",
     "declare_terminal",
     "TreeKind",
+    "REACH",
+    "TALL_PIXELS",
+    "each_image",
 ]
 
 IMAGE = "image"
@@ -72,9 +75,7 @@ class Primitive:
         if self.elementwise:
             return self.apply(*args)
         (images,) = args  # every primitive that is not elementwise takes one image
-        out = np.empty_like(images)
-        for image, result in zip(images, out):
-            result[...] = self.function(image, *self.params)
+        out = each_image(lambda image: self.function(image, *self.params), images, REACH.get(self.function.__name__))
         return out if self.bounded else kernels.finite(out)
 
     def call_source(self, arg_sources: list[str]) -> str:
@@ -100,8 +101,55 @@ class Terminal:
 
     def derive_stack(self, base_maps):
         """:meth:`derive` of each map of a stack (N x H x W), bit for bit."""
-        kernel = getattr(kernels, self.derivative)
-        return kernels.finite(np.stack([kernel(one) for one in base_maps]))
+        return kernels.finite(each_image(getattr(kernels, self.derivative), base_maps, REACH[self.derivative]))
+
+
+REACH = {
+    **dict.fromkeys(("dx", "dy", "dxx", "dyy", "dxy", "boundary"), 1),  # 3x3 kernels
+    "gauss1": 4,  # OpenCV's Gaussian of a float image spans 8 sigma + 1 pixels
+    "gauss2": 8,
+    "dilate": 2,  # the largest element, the disk of 5
+    "erode": 2,
+    "hit_or_miss": 3,  # the disk's ring, in 7 x 7
+    **dict.fromkeys(("opening", "closing", "top_hat", "bottom_hat"), 4),  # an erosion and a dilation by the disk
+}
+"""Per kernel that reads a neighbourhood, the most rows above and below a pixel that its value there reads, past
+the image's edges mirrored as ``BORDER_REFLECT`` mirrors them (see :func:`each_image`)."""
+TALL_PIXELS = 2048
+"""Images of fewer pixels go through a kernel of :data:`REACH` as one tall image; larger ones one at a time."""
+_MIRRORED_ROWS = {}
+
+
+def each_image(kernel: Callable, images: np.ndarray, reach: int | None = None) -> np.ndarray:
+    """``kernel`` (one image to one image of its shape) of each image of a stack (N x H x W), as a stack.
+
+    With ``reach`` (the kernel's :data:`REACH`) a stack of small images goes through the kernel as one tall
+    image, each image framed above and below by ``reach`` rows mirrored as its own border would mirror them,
+    so every pixel reads what it reads alone, and the same numbers come out (the tests check it, kernel by
+    kernel, against one call per image). Images of one row or one column, which OpenCV blurs in one
+    direction only, go one at a time.
+    """
+    count, height, width = images.shape
+    if reach is None or count < 2 or height * width >= TALL_PIXELS or min(height, width) < 2:
+        out = np.empty_like(images)
+        for image, result in zip(images, out):
+            result[...] = kernel(image)
+        return out
+    rows = _mirrored_rows(height, reach)
+    tall = kernel(images[:, rows].reshape(-1, width))
+    return np.ascontiguousarray(tall.reshape(count, len(rows), width)[:, reach : reach + height])
+
+
+def _mirrored_rows(height: int, reach: int) -> np.ndarray:
+    """Row indices of an image of ``height`` rows framed by ``reach`` rows above and below, mirrored as
+    ``BORDER_REFLECT`` mirrors them (kept per height and reach)."""
+    rows = _MIRRORED_ROWS.get((height, reach))
+    if rows is None:
+        rows = np.arange(-reach, height + reach)
+        while ((rows < 0) | (rows >= height)).any():
+            rows = np.where(rows < 0, -rows - 1, np.where(rows >= height, 2 * height - rows - 1, rows))
+        _MIRRORED_ROWS[(height, reach)] = rows
+    return rows
 
 
 PRIMITIVES: dict[str, Primitive] = {}

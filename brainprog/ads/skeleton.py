@@ -199,11 +199,42 @@ def resize_to(image, shape):
     """Bilinear resize to (height, width) (no-op when already that size); of each image of a stack (N x H x W)."""
     if image.shape[-2:] == tuple(shape):
         return image
-    size = (shape[1], shape[0])
     if image.ndim == 2:
-        return cv2.resize(image, size, interpolation=cv2.INTER_LINEAR)
-    # as channels of one array, the numbers differ
-    return _each(image, shape, lambda one: cv2.resize(one, size, interpolation=cv2.INTER_LINEAR))
+        return cv2.resize(image, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
+    return _resize_stack(image, tuple(shape))
+
+
+_CHANNELS = 128
+"""The most channels OpenCV takes in one array from Python."""
+
+
+def _resize_stack(stack, shape):
+    """:func:`resize_to` of each map of a stack (N x h x w), with the numbers of one ``cv2.resize`` per map.
+
+    Maps of two rows or more go through OpenCV as one tall image. OpenCV resizes them with IPP, which
+    reads past a map's first and last rows copies of them; so each map is framed above and below by
+    ``p`` such copies, ``p`` the fewest rows that the scale maps to a whole number of output rows, and
+    the output rows of its own rows are cut out. Maps of one row, which OpenCV resizes with its own code
+    (and there each channel gets the numbers of one map alone), go as the channels of one array. Maps as
+    channels of more rows would not: IPP takes one channel, or three, or four.
+    """
+    count, h, w = stack.shape
+    height, width = shape
+    if not count:
+        return np.empty((0, height, width), stack.dtype)
+    if h == 1:
+        out = np.empty((count, height, width), stack.dtype)
+        for start in range(0, count, _CHANNELS):
+            channels = np.ascontiguousarray(stack[start : start + _CHANNELS].transpose(1, 2, 0))
+            resized = cv2.resize(channels, (width, height), interpolation=cv2.INTER_LINEAR)
+            out[start : start + _CHANNELS] = resized.reshape(height, width, -1).transpose(2, 0, 1)
+        return out
+    p = h // int(np.gcd(h, height))
+    rows = np.clip(np.arange(-p, h + p), 0, h - 1)
+    framed = (h + 2 * p) * height // h
+    tall = cv2.resize(stack[:, rows].reshape(-1, w), (width, count * framed), interpolation=cv2.INTER_LINEAR)
+    offset = p * height // h
+    return np.ascontiguousarray(tall.reshape(count, framed, width)[:, offset : offset + height])
 
 
 def _each(stack, shape, step):
@@ -320,13 +351,30 @@ def proto_region(saliency, shape, threshold=PROTO_THRESHOLD, single=False):
 
 
 def proto_regions(saliency, shape, threshold=PROTO_THRESHOLD):
-    """:func:`proto_region` of each map of a stack (N x H x W); None for a degenerate map."""
+    """:func:`proto_region` of each map of a stack (N x h x w), as one stack of framed regions.
+
+    Returns ``(framed, peaks, areas)``: ``framed`` (N x (H + 2) x (W + 2) uint8, ``shape`` = (H, W)) holds the
+    region of map ``i`` as 0/1 in ``framed[i, 1:-1, 1:-1]`` (its frame holds what ``cv2.floodFill`` leaves
+    there); ``peaks[i]`` is the (x, y) of its peak and ``areas[i]`` its pixel count, 0 for a degenerate map,
+    whose region is empty. The upsampling, peaks and thresholds run on the whole stack; the fill image by image.
+    """
+    height, width = shape
     degenerate = is_degenerate(saliency)
-    magnitude = _magnitude(saliency)
-    return [
-        None if flat else _region_of(resize_to(one, shape), shape, threshold)
-        for one, flat in zip(magnitude, degenerate)
-    ]
+    live = np.flatnonzero(~degenerate).tolist()
+    framed = np.zeros((len(saliency), height + 2, width + 2), np.uint8)
+    peaks, areas = [(0, 0)] * len(saliency), [0] * len(saliency)
+    if not live:
+        return framed, peaks, areas
+    magnitudes = resize_to(_magnitude(saliency[live]), shape).reshape(len(live), -1)
+    indices = magnitudes.argmax(axis=1)
+    values = magnitudes[np.arange(len(live)), indices].tolist()
+    levels = np.array([np.float32(threshold * peak) for peak in values], np.float32)
+    above = (magnitudes >= levels[:, None]).view(np.uint8).reshape(len(live), height, width)
+    for row, index, flat_index, peak in zip(live, range(len(live)), indices.tolist(), values):
+        py, px = divmod(flat_index, width)
+        peaks[row] = (px, py)
+        areas[row] = _fill(above[index], framed[row], (px, py), peak > 0.0)
+    return framed, peaks, areas
 
 
 def _magnitude(saliency):
@@ -339,14 +387,21 @@ def _region_of(magnitude, shape, threshold, single=False):
     peak_index = int(np.argmax(magnitude))
     py, px = divmod(peak_index, shape[1])
     peak = float(magnitude[py, px])
-    if single or not peak > 0.0:
-        region = np.zeros(shape, np.uint8)
-        region[py, px] = 1
-        return region, (px, py), 1
-    above = (magnitude >= np.float32(threshold * peak)).view(np.uint8)  # 0/1 bytes, not copied
-    region = np.zeros((shape[0] + 2, shape[1] + 2), np.uint8)
-    area = cv2.floodFill(above, region, (px, py), 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))[0]
-    return region[1:-1, 1:-1], (px, py), area
+    live = not single and peak > 0.0
+    above = (magnitude >= np.float32(threshold * peak)).view(np.uint8) if live else None  # 0/1 bytes, not copied
+    framed = np.zeros((shape[0] + 2, shape[1] + 2), np.uint8)
+    area = _fill(above, framed, (px, py), live)
+    return framed[1:-1, 1:-1], (px, py), area
+
+
+def _fill(above, framed, peak, live):
+    """The region of ``peak`` (x, y) among the 1s of ``above`` (8-connected), written as 1s into ``framed`` (a
+    mask one pixel larger on every side, as ``cv2.floodFill`` takes it); its pixel count. Not ``live``: the peak
+    pixel alone."""
+    if not live:
+        framed[peak[1] + 1, peak[0] + 1] = 1
+        return 1
+    return cv2.floodFill(above, framed, peak, 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))[0]
 
 
 COMBINATION_RULES = ("mean", "rank")

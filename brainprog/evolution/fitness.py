@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import threading
 from dataclasses import dataclass
 
@@ -49,17 +50,15 @@ WORST_METRICS = (WORST, 0.0, 0.0)
 _PROCESS_CACHES_LOCK = threading.Lock()
 
 
-def _proto_region(program, rgb, params, terminals, memo, threshold):
-    """:func:`~brainprog.ads.skeleton.proto_region` of ``program`` on one image; None if degenerate or failing."""
+def _saliency_map(program, rgb, params, terminals, memo):
+    """The program's saliency map of one image; None if degenerate or failing."""
     terminals = ImageTerminals(rgb) if terminals is None else terminals
     try:
         with np.errstate(all="ignore"):
             sm, _ = saliency(program, terminals, params, memo=memo)
     except NUMERIC_FAILURES:
         return None
-    if skeleton.is_degenerate(sm):
-        return None
-    return skeleton.proto_region(sm, rgb.shape[:2], params.proto_threshold if threshold is None else threshold)
+    return None if skeleton.is_degenerate(sm) else sm
 
 
 def image_metrics(
@@ -79,26 +78,80 @@ def image_metrics(
     :func:`brainprog.programs.run.saliency`) may carry what other programs computed on
     the same image; the result is the same either way.
     """
-    return _region_metrics(_proto_region(program, rgb, params, terminals, memo, threshold), truth)
-
-
-def _region_metrics(found, truth: np.ndarray) -> tuple[float, float, float]:
-    """:func:`image_metrics` of a proto-object region (None: :data:`WORST_METRICS`).
-
-    The counts come from OpenCV on the 0/1 region (exact integer sums), equal to
-    :func:`~brainprog.metrics.f_measure` and :func:`centroid_inside` on the boolean mask.
-    """
-    if found is None:
+    sm = _saliency_map(program, rgb, params, terminals, memo)
+    if sm is None:
         return WORST_METRICS
-    region, (px, py), area = found
-    truth_bytes = truth.view(np.uint8) if truth.dtype == bool else (truth != 0).astype(np.uint8)
-    overlap = cv2.countNonZero(cv2.bitwise_and(region, truth_bytes))
-    f = f_from_counts(float(overlap), float(area), float(cv2.countNonZero(truth_bytes)))[0]
-    columns = cv2.reduce(region, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[0]
-    rows = cv2.reduce(region, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)[:, 0]
-    x = int(columns @ np.arange(columns.size)) / area
-    y = int(rows @ np.arange(rows.size)) / area
-    return f, float(truth[py, px]), float(truth[int(round(y)), int(round(x))])
+    level = params.proto_threshold if threshold is None else threshold
+    found = skeleton.proto_regions(sm[None], rgb.shape[:2], level)
+    return tuple(_stack_metrics(found, FramedMasks(truth[None]))[0].tolist())
+
+
+class FramedMasks:
+    """Object masks (N x H x W) as :func:`_stack_metrics` reads them: as 0/1 bytes framed by one pixel of 0, as
+    the regions of :func:`~brainprog.ads.skeleton.proto_regions` are framed, one tall image; with their pixel
+    counts."""
+
+    def __init__(self, masks: np.ndarray):
+        count, height, width = masks.shape
+        self.masks = masks
+        framed = np.zeros((count, height + 2, width + 2), np.uint8)
+        framed[:, 1:-1, 1:-1] = masks if masks.dtype == bool else masks != 0
+        self.sizes = [cv2.countNonZero(one) for one in framed]
+        self.framed = framed.reshape(-1, width + 2)
+
+
+@functools.cache
+def _coordinate_bytes(count: int, height: int, width: int) -> tuple[list, list]:
+    """The column and the row of each pixel of ``count`` framed images of (``height``, ``width``), 0 on the frame,
+    each as base-256 digits: a list of (tall uint8 image, place value) pairs, read-only; kept per size."""
+    columns = np.zeros((count, height + 2, width + 2), np.int64)
+    rows = np.zeros_like(columns)
+    columns[:, 1:-1, 1:-1] = np.arange(width)
+    rows[:, 1:-1, 1:-1] = np.arange(height)[:, None]
+    digits = []
+    for coordinate, side in ((columns, width), (rows, height)):
+        places = []
+        for place in range(max(1, (int(side - 1).bit_length() + 7) // 8)):
+            digit = ((coordinate >> (8 * place)) & 255).astype(np.uint8).reshape(-1, width + 2)
+            digit.flags.writeable = False
+            places.append((digit, 256**place))
+        digits.append(places)
+    return digits[0], digits[1]
+
+
+def _stack_metrics(found, truth: FramedMasks) -> np.ndarray:
+    """:data:`METRICS` (images x 3) of the regions :func:`~brainprog.ads.skeleton.proto_regions` found, against
+    ``truth``; :data:`WORST_METRICS` for a degenerate map.
+
+    Each count is an exact integer sum over one image's rows, which OpenCV takes for the whole stack at once (one
+    tall image): the overlap with the object, and the sums of the region's columns and rows (in base-256 digits,
+    so that each product fits a byte), whose means are its centroid. The same numbers as
+    :func:`~brainprog.metrics.f_measure` and :func:`centroid_inside` on the boolean region.
+    """
+    framed, peaks, areas = found
+    count, height, width = framed.shape
+    tall = framed.reshape(-1, width)
+
+    def per_image(weighted) -> np.ndarray:
+        row_sums = cv2.reduce(weighted, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
+        return np.add.reduce(row_sums.reshape(count, height), axis=1, dtype=np.int64)
+
+    def coordinate_sums(places) -> list:
+        return sum(value * per_image(cv2.multiply(tall, digit)) for digit, value in places).tolist()
+
+    columns, rows = _coordinate_bytes(count, height - 2, width - 2)
+    overlaps = per_image(cv2.bitwise_and(tall, truth.framed)).tolist()
+    xs, ys = coordinate_sums(columns), coordinate_sums(rows)
+    scores = np.empty((count, len(METRICS)), np.float64)
+    for row, ((px, py), area, overlap, x, y, size, mask) in enumerate(
+        zip(peaks, areas, overlaps, xs, ys, truth.sizes, truth.masks)
+    ):
+        if not area:
+            scores[row] = WORST_METRICS
+            continue
+        f = f_from_counts(float(overlap), float(area), float(size))[0]
+        scores[row] = (f, float(mask[py, px]), float(mask[int(round(y / area)), int(round(x / area))]))
+    return scores
 
 
 def centroid_inside(mask: np.ndarray, truth: np.ndarray) -> float:
@@ -119,8 +172,10 @@ def image_scores(
 ) -> tuple[float, float, float]:
     """(F, precision, recall) of the program's proto-object on one image; all WORST if the map
     is degenerate or a primitive fails (the F is :func:`image_metrics`'s)."""
-    found = _proto_region(program, rgb, params, terminals, memo, None)
-    return (WORST, WORST, WORST) if found is None else f_measure(found[0].astype(bool), truth)
+    sm = _saliency_map(program, rgb, params, terminals, memo)
+    if sm is None:
+        return (WORST, WORST, WORST)
+    return f_measure(skeleton.proto_region(sm, rgb.shape[:2], params.proto_threshold)[0].astype(bool), truth)
 
 
 def score_image(
@@ -220,12 +275,13 @@ def _score_shard(programs, stack, params, indices, budgets, thresholds):
     for start in range(0, len(indices), size):
         chunk = indices[start : start + size]
         stacks, failed = _terminal_stacks(plans, chunk, caches, params, cm_shape)
+        truth = FramedMasks(masks[chunk])
         for row, (plan, threshold) in enumerate(zip(plans, thresholds)):
             sms = None if row in failed else _stacked_saliency(plan, stacks)
             if sms is not None:
                 level = params.proto_threshold if threshold is None else threshold
-                for column, found in enumerate(skeleton.proto_regions(sms, shape, level)):
-                    scores[row, start + column] = _region_metrics(found, masks[chunk[column]])
+                found = skeleton.proto_regions(sms, shape, level)
+                scores[row, start : start + len(chunk)] = _stack_metrics(found, truth)
                 continue
             for column, index in enumerate(chunk):
                 terminals, memo = caches.image(index)
