@@ -123,10 +123,7 @@ def main() -> None:
         scratch = Path(scratch)
         sources = {args.reference: extract(args.reference, scratch), "current": checkout_root()}
         config = protocol_config(experiment, full=False, out=scratch, name="fold.toml")
-        # The split file is named relative to the experiment's folder; the copy lives elsewhere.
-        folds = (experiment.parent / "../data/annotations/folds/horse_5fold.csv").resolve()
-        text = config.read_text().replace('"../data/annotations/folds/horse_5fold.csv"', f'"{folds}"')
-        config.write_text(text.replace("runs_per_fold = 1", f"runs_per_fold = {args.runs}"))
+        config.write_text(config.read_text().replace("runs_per_fold = 1", f"runs_per_fold = {args.runs}"))
         if args.where:
             print("\n| code | peak RSS MiB (sampled) | terminal cache MiB | map cache MiB | rest MiB |")
             print("|---|---|---|---|---|")

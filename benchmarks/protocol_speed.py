@@ -39,9 +39,13 @@ DEFAULT_REFERENCE = "980474b"
 
 
 def protocol_config(config: Path, *, full: bool, out: Path, name: str, extra: str = "") -> Path:
-    """The config with ``{shared}`` resolved, ``extra`` lines added to ``[protocol]`` and, unless ``full``,
-    only fold 0 and one run; written to ``out/name``."""
+    """The config with ``{shared}`` resolved, its split file named by its absolute path (the copy lives
+    elsewhere), ``extra`` lines added to ``[protocol]`` and, unless ``full``, only fold 0 and one run; written
+    to ``out/name``."""
     text = config.read_text().replace("{shared}", str(shared_data_dir()))
+    folds_file = tomllib.loads(text).get("data", {}).get("folds_file")
+    if folds_file and not Path(folds_file).is_absolute():
+        text = text.replace(f'"{folds_file}"', f'"{(config.parent / folds_file).resolve()}"')
     if "[protocol]" not in text:
         text += "\n[protocol]\n"
     lines = [extra] if extra else []

@@ -216,7 +216,8 @@ def _resize_stack(stack, shape):
     ``p`` such copies, ``p`` the fewest rows that the scale maps to a whole number of output rows, and
     the output rows of its own rows are cut out. Maps of one row, which OpenCV resizes with its own code
     (and there each channel gets the numbers of one map alone), go as the channels of one array. Maps as
-    channels of more rows would not: IPP takes one channel, or three, or four.
+    channels of more rows would not: IPP takes one channel, or three, or four. The result of a tall image
+    is a view of it, each map's rows contiguous.
     """
     count, h, w = stack.shape
     height, width = shape
@@ -229,12 +230,26 @@ def _resize_stack(stack, shape):
             resized = cv2.resize(channels, (width, height), interpolation=cv2.INTER_LINEAR)
             out[start : start + _CHANNELS] = resized.reshape(height, width, -1).transpose(2, 0, 1)
         return out
-    p = h // int(np.gcd(h, height))
-    rows = np.clip(np.arange(-p, h + p), 0, h - 1)
-    framed = (h + 2 * p) * height // h
+    rows, framed, offset = _resize_frame(h, height)
     tall = cv2.resize(stack[:, rows].reshape(-1, w), (width, count * framed), interpolation=cv2.INTER_LINEAR)
-    offset = p * height // h
-    return np.ascontiguousarray(tall.reshape(count, framed, width)[:, offset : offset + height])
+    return tall.reshape(count, framed, width)[:, offset : offset + height]  # each map's rows are contiguous
+
+
+_RESIZE_FRAMES = {}
+
+
+def _resize_frame(h, height):
+    """How :func:`_resize_stack` frames a map of ``h`` rows resized to ``height``: the row indices of the framed
+    map, its number of output rows, and the first output row of the map's own (kept per pair)."""
+    frame = _RESIZE_FRAMES.get((h, height))
+    if frame is None:
+        p = h // int(np.gcd(h, height))
+        frame = _RESIZE_FRAMES[(h, height)] = (
+            np.clip(np.arange(-p, h + p), 0, h - 1),
+            (h + 2 * p) * height // h,
+            p * height // h,
+        )
+    return frame
 
 
 def _each(stack, shape, step):
