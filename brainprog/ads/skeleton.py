@@ -267,40 +267,36 @@ _NEIGHBOURHOOD = np.ones((3, 3), np.uint8)
 def itti_normalize(image):
     """Itti's N(.): scale to [0, 1], then multiply by (1 - m)^2, m = mean of the other local maxima.
 
-    A constant map gives zeros. ``image`` may be a stack of maps (N x H x W), each normalised alone.
+    A constant map gives zeros. ``image`` may be a stack of maps (N x H x W), each normalised alone; the maps
+    are scaled into one tall image, each followed by a row of -inf, so that one 3x3 dilation finds every
+    map's local maxima (the row is never the largest value near a map's pixel, as the border is not).
     """
     if image.ndim == 2:
         return itti_normalize(image[None])[0]
-    count = len(image)
+    count, height, width = image.shape
     flat = image.reshape(count, -1)
     lows = np.minimum.reduce(flat, axis=1).tolist()
     highs = np.maximum.reduce(flat, axis=1).tolist()
     live = [high - low > EPS for low, high in zip(lows, highs)]
     scales = [1.0 / (high - low) if alive else 0.0 for low, high, alive in zip(lows, highs, live)]
-    low_of = np.array(lows, np.float32).reshape(count, 1, 1)
-    scaled = (image - low_of) * np.array(scales, np.float32).reshape(count, 1, 1)
-    peaks = (scaled == _dilate_each(scaled)) & (scaled > 0.05)
-    values = scaled[peaks]  # the local maxima, image after image
+    framed = np.empty((count, height + 1, width), np.float32)
+    framed[:, height] = -np.inf
+    scaled = framed[:, :height]
+    np.subtract(image, np.array(lows, np.float32).reshape(count, 1, 1), out=scaled)
+    np.multiply(scaled, np.array(scales, np.float32).reshape(count, 1, 1), out=scaled)
+    tall = framed.reshape(-1, width)
+    at = np.flatnonzero((tall == cv2.dilate(tall, _NEIGHBOURHOOD)) & (tall > 0.05))
+    values = tall.reshape(-1)[at]  # the local maxima, map after map
+    found = np.bincount(at // ((height + 1) * width), minlength=count).tolist()
     factors, end = [], 0
-    for alive, found in zip(live, np.add.reduce(peaks.reshape(count, -1), axis=1, dtype=np.intp).tolist()):
-        end += found
+    for alive, peaks in zip(live, found):
+        end += peaks
         if not alive:
             factors.append(0.0)
             continue
-        mean_others = (float(values[end - found : end].sum()) - 1.0) / (found - 1) if found > 1 else 0.0
+        mean_others = (float(np.add.reduce(values[end - peaks : end])) - 1.0) / (peaks - 1) if peaks > 1 else 0.0
         factors.append((1.0 - mean_others) ** 2)
-    return scaled * np.array(factors, np.float32).reshape(count, 1, 1)
-
-
-def _dilate_each(stack):
-    """The 3x3 dilation of each image of a stack, as the channels of one array (a maximum: the same numbers)."""
-    if len(stack) == 1:
-        return cv2.dilate(stack[0], _NEIGHBOURHOOD)[None]
-    out = np.empty_like(stack)
-    for start in range(0, len(stack), 128):  # OpenCV takes at most 128 channels from Python
-        channels = np.ascontiguousarray(stack[start : start + 128].transpose(1, 2, 0))
-        out[start : start + 128] = cv2.dilate(channels, _NEIGHBOURHOOD).reshape(channels.shape).transpose(2, 0, 1)
-    return out
+    return np.multiply(scaled, np.array(factors, np.float32).reshape(count, 1, 1), out=scaled)
 
 
 def conspicuity(visual_map, centres=CENTRES, deltas=DELTAS, cm_level=CM_LEVEL, levels=PYRAMID_LEVELS):

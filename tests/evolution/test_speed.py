@@ -59,6 +59,12 @@ class _EagerTerminals(dict):
 
 def _reference_score(program: Program, rgb, truth, efi_terminals) -> float:
     """Straight-line fitness from the ADS functions, nothing shared or cached."""
+    return _reference_metrics(program, rgb, truth, efi_terminals)[0]
+
+
+def _reference_metrics(program: Program, rgb, truth, efi_terminals) -> tuple[float, float, float]:
+    """Straight-line (F, peak inside, centroid inside) from the ADS functions, one image at a time, nothing shared
+    or cached."""
     env = _EagerTerminals(skeleton.colour_channels(rgb))
     env.update(skeleton.opponents(env))
     env["VM_I"] = skeleton.intensity(env)
@@ -75,10 +81,11 @@ def _reference_score(program: Program, rgb, truth, efi_terminals) -> float:
             )
             sm = evaluate_tree(program.tree("EFI"), efi_terminals(maps))
     except NUMERIC_FAILURES:
-        return WORST
+        return (WORST, 0.0, 0.0)
     if skeleton.is_degenerate(sm):
-        return WORST
-    return f_measure(skeleton.proto_object(sm, truth.shape, PARAMS.proto_threshold)[0], truth)[0]
+        return (WORST, 0.0, 0.0)
+    mask, (px, py) = skeleton.proto_object(sm, truth.shape, PARAMS.proto_threshold)
+    return f_measure(mask, truth)[0], float(truth[py, px]), centroid_inside(mask, truth)
 
 
 def test_cached_memoised_parallel_and_naive_scores_are_identical(horses, stack, efi_terminals):
@@ -103,6 +110,22 @@ def test_cached_memoised_parallel_and_naive_scores_are_identical(horses, stack, 
     stats = variants["serial"].cache_stats()
     assert stats["conspicuity_maps"]["hits"] > 0 and stats["terminals"]["hits"] > 0
     assert stats["program_memo_hits"] >= len(first)
+
+
+def test_at_the_horse_5fold_resolution_the_stacked_path_gives_the_per_image_numbers(
+    sample_dir, tmp_path, efi_terminals
+):
+    """At 160x120 the evaluator sends stacks of maps through OpenCV as tall images (the resizes, the kernels of
+    the CMs' derivatives, the proto-objects' counts) and up to 54 proto-objects at once: the F, peak inside and
+    centroid inside of every program on every image are those of the straight-line path, one image at a time."""
+    images, masks = ImageSet.open(sample_dir / "weizmann_horse").load_all(resolution=(160, 120))
+    programs = _population(4, 24)
+    expected = np.array(
+        [[_reference_metrics(p, rgb, truth, efi_terminals) for rgb, truth in zip(images, masks)] for p in programs]
+    )
+    assert len(np.unique(expected[:, :, 0])) > 100
+    got = np.array(Evaluator(ImageStack.write(tmp_path, "horses", images, masks), PARAMS).metrics(programs))
+    np.testing.assert_array_equal(got, expected)
 
 
 def test_the_fused_metrics_equal_the_measures_of_the_boolean_proto_object(horses):
