@@ -2,6 +2,7 @@
 
     python benchmarks/warm_generation.py                        # against e6a2e4c, 15 generations, 3 repeats
     python benchmarks/warm_generation.py --reference e6a2e4c --generations 30 --repeats 5
+    python benchmarks/warm_generation.py --current fa23526     # a commit instead of this working tree
 
 Each side runs, in a fresh process started with its tree on PYTHONPATH (the reference is extracted with
 ``git archive``), the evolution of fold 0, run 0 of ``experiments/horse_5fold.toml`` (population 30, the 196
@@ -119,6 +120,7 @@ def run_side(source: Path, config: Path, scratch: Path, generations: int) -> dic
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--reference", default=DEFAULT_REFERENCE, help="commit to compare with")
+    parser.add_argument("--current", help="a commit to measure instead of this working tree")
     parser.add_argument("--generations", type=int, default=15, help="generations after the cold generation 0")
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
@@ -126,7 +128,8 @@ def main() -> None:
     experiment = checkout_root() / "experiments" / "horse_5fold.toml"
     with tempfile.TemporaryDirectory(prefix="brainprog-warm-generation-") as scratch:
         scratch = Path(scratch)
-        sources = {args.reference: extract(args.reference, scratch), "current": checkout_root()}
+        current = checkout_root() if args.current is None else extract(args.current, scratch)
+        sources = {args.reference: extract(args.reference, scratch), "current": current}
         config = protocol_config(experiment, full=False, out=scratch, name="warm.toml")
         print(f"fold 0, run 0 of {experiment.name}, generations 0-{args.generations}, --jobs 1")
         print("\n| repeat | code | cold generation CPU s | warm generations CPU s (mean) | warm wall s (mean) |")
