@@ -5,8 +5,8 @@ Running a program in the stream is :mod:`brainprog.programs.run`.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
-from functools import cache
+from dataclasses import asdict, astuple, dataclass, field
+from functools import cache, cached_property
 
 import numpy as np
 
@@ -51,6 +51,15 @@ class StreamParams:
             raise ValueError(f"cm_level must lie in [0, {self.levels - 1}], got {self.cm_level}")
         if not 0.0 < self.proto_threshold <= 1.0:
             raise ValueError(f"proto_threshold must lie in (0, 1], got {self.proto_threshold}")
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    @cached_property
+    def _hash(self) -> int:
+        """The hash of the fields (what the dataclass would hash), made once: the parameters are part of the key
+        of every map the caches hold, looked up thousands of times a generation."""
+        return hash(astuple(self))
 
     def as_dict(self) -> dict:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
