@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import functools
 import threading
 from dataclasses import dataclass
 
@@ -83,10 +82,10 @@ def image_metrics(
         return WORST_METRICS
     level = params.proto_threshold if threshold is None else threshold
     found = skeleton.proto_regions(sm[None], rgb.shape[:2], level)
-    return tuple(_stack_metrics(found, FramedMasks(truth[None]))[0].tolist())
+    return tuple(_stack_metrics(found, _FramedMasks(truth[None]))[0].tolist())
 
 
-class FramedMasks:
+class _FramedMasks:
     """Object masks (N x H x W) as :func:`_stack_metrics` reads them: as 0/1 bytes framed by one pixel of 0, as
     the regions of :func:`~brainprog.ads.skeleton.proto_regions` are framed, one tall image; with their pixel
     counts."""
@@ -100,26 +99,33 @@ class FramedMasks:
         self.framed = framed.reshape(-1, width + 2)
 
 
-@functools.cache
+_COORDINATE_BYTES: dict = {}
+
+
 def _coordinate_bytes(count: int, height: int, width: int) -> tuple[list, list]:
     """The column and the row of each pixel of ``count`` framed images of (``height``, ``width``), 0 on the frame,
-    each as base-256 digits: a list of (tall uint8 image, place value) pairs, read-only; kept per size."""
-    columns = np.zeros((count, height + 2, width + 2), np.int64)
-    rows = np.zeros_like(columns)
-    columns[:, 1:-1, 1:-1] = np.arange(width)
-    rows[:, 1:-1, 1:-1] = np.arange(height)[:, None]
-    digits = []
-    for coordinate, side in ((columns, width), (rows, height)):
-        places = []
-        for place in range(max(1, (int(side - 1).bit_length() + 7) // 8)):
-            digit = ((coordinate >> (8 * place)) & 255).astype(np.uint8).reshape(-1, width + 2)
-            digit.flags.writeable = False
-            places.append((digit, 256**place))
-        digits.append(places)
-    return digits[0], digits[1]
+    each as base-256 digits: a list of (tall uint8 image, place value) pairs, read-only. Kept per image size, for
+    the most images asked so far (fewer take the first rows)."""
+    kept = _COORDINATE_BYTES.get((height, width))
+    if kept is None or kept[0] < count:
+        columns = np.zeros((count, height + 2, width + 2), np.int64)
+        rows = np.zeros_like(columns)
+        columns[:, 1:-1, 1:-1] = np.arange(width)
+        rows[:, 1:-1, 1:-1] = np.arange(height)[:, None]
+        digits = []
+        for coordinate, side in ((columns, width), (rows, height)):
+            places = []
+            for place in range(max(1, (int(side - 1).bit_length() + 7) // 8)):
+                digit = ((coordinate >> (8 * place)) & 255).astype(np.uint8).reshape(-1, width + 2)
+                digit.flags.writeable = False
+                places.append((digit, 256**place))
+            digits.append(places)
+        kept = _COORDINATE_BYTES[(height, width)] = (count, *digits)
+    rows_used = count * (height + 2)
+    return tuple([(digit[:rows_used], place) for digit, place in places] for places in kept[1:])
 
 
-def _stack_metrics(found, truth: FramedMasks) -> np.ndarray:
+def _stack_metrics(found, truth: _FramedMasks) -> np.ndarray:
     """:data:`METRICS` (images x 3) of the regions :func:`~brainprog.ads.skeleton.proto_regions` found, against
     ``truth``; :data:`WORST_METRICS` for a degenerate map.
 
@@ -275,7 +281,7 @@ def _score_shard(programs, stack, params, indices, budgets, thresholds):
     for start in range(0, len(indices), size):
         chunk = indices[start : start + size]
         stacks, failed = _terminal_stacks(plans, chunk, caches, params, cm_shape)
-        truth = FramedMasks(masks[chunk])
+        truth = _FramedMasks(masks[chunk])
         for row, (plan, threshold) in enumerate(zip(plans, thresholds)):
             sms = None if row in failed else _stacked_saliency(plan, stacks)
             if sms is not None:

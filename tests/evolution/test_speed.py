@@ -4,13 +4,14 @@ import dataclasses
 import os
 import signal
 
+import cv2
 import numpy as np
 import pytest
 
 from brainprog.ads import skeleton
 from brainprog.ads.saliency import DERIVED, ImageTerminals, StreamParams
 from brainprog.datasets.images import ImageSet
-from brainprog.evolution import workers
+from brainprog.evolution import fitness, workers
 from brainprog.evolution.caches import BudgetCache, process_caches
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.fitness import NUMERIC_FAILURES, WORST, centroid_inside, image_metrics, score_image
@@ -126,6 +127,23 @@ def test_at_the_horse_5fold_resolution_the_stacked_path_gives_the_per_image_numb
     assert len(np.unique(expected[:, :, 0])) > 100
     got = np.array(Evaluator(ImageStack.write(tmp_path, "horses", images, masks), PARAMS).metrics(programs))
     np.testing.assert_array_equal(got, expected)
+
+
+def test_the_stacked_metrics_count_exactly_on_images_wider_and_taller_than_256(horses):
+    """Past 256 pixels a coordinate takes two bytes: the counts stay the boolean measures'."""
+    rng = np.random.default_rng(7)
+    shape = (261, 300)
+    sms = rng.random((5, 33, 38)).astype(np.float32) ** 4
+    sms[2] = 0.5  # degenerate
+    truths = np.stack([cv2.resize(mask.astype(np.uint8), shape[::-1]) > 0 for mask in horses[1][:5]])
+    found = skeleton.proto_regions(sms, shape, 0.3)
+    got = fitness._stack_metrics(found, fitness._FramedMasks(truths))
+    for sm, truth, row in zip(sms, truths, got):
+        if skeleton.is_degenerate(sm):
+            assert tuple(row) == (WORST, 0.0, 0.0)
+            continue
+        mask, (px, py) = skeleton.proto_object(sm, shape, 0.3)
+        assert tuple(row) == (f_measure(mask, truth)[0], float(truth[py, px]), centroid_inside(mask, truth))
 
 
 def test_the_fused_metrics_equal_the_measures_of_the_boolean_proto_object(horses):
