@@ -333,8 +333,8 @@ def _terminal_stack(name: str, identity: tuple, maps: dict, stacks: dict, shape)
     return base if derivative is None else TERMINALS[name].derive_stack(base)
 
 
-VISUAL_MAP_PIXELS = 2**18
-"""Pixels of the stack of images a visual-map tree runs on at once (13 images of 160x120)."""
+VISUAL_MAP_PIXELS = 2**19
+"""Pixels of the stack of images a visual-map tree runs on at once (27 images of 160x120)."""
 
 
 def _chunk_maps(plans, contexts, params) -> tuple[dict, set]:
