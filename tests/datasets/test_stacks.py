@@ -107,6 +107,58 @@ def test_the_conspicuity_of_a_stack_is_each_map_s(maps):
     assert len({result.tobytes() for result in got}) > len(maps) - 2
 
 
+RESIZES = [
+    ((30, 40), (120, 160)),  # a horse saliency map to its image
+    ((4, 5), (30, 40)),  # the centre-surround's resizes at 160x120
+    ((2, 3), (30, 40)),
+    ((2, 3), (15, 20)),
+    ((1, 2), (15, 20)),
+    ((1, 2), (8, 10)),
+    ((1, 1), (8, 10)),
+    ((15, 20), (30, 40)),
+    ((8, 10), (30, 40)),
+    ((27, 37), (110, 150)),  # odd ratios, and two downscales
+    ((30, 40), (29, 39)),
+    ((120, 160), (30, 40)),
+]
+
+
+@pytest.mark.parametrize("shapes", RESIZES, ids=str)
+def test_a_stack_is_resized_as_each_map_alone(maps, shapes):
+    """One tall image (or, for maps of one row, the channels of one array) gives every map what one
+    ``cv2.resize`` gives it, on one OpenCV thread or two."""
+    (h, w), (height, width) = shapes
+    rng = np.random.default_rng(h * w)
+    real = np.stack([cv2.resize(one, (w, h), interpolation=cv2.INTER_AREA) for one in maps])
+    before = cv2.getNumThreads()
+    try:
+        for threads in (1, 2):
+            cv2.setNumThreads(threads)
+            for count in (1, 2, 13, 27, 54):
+                stack = (
+                    real[:count] if count <= len(real) else (rng.normal(size=(count, h, w)) * 1e3).astype(np.float32)
+                )
+                alone = [cv2.resize(one, (width, height), interpolation=cv2.INTER_LINEAR) for one in stack]
+                np.testing.assert_array_equal(skeleton.resize_to(stack, (height, width)), np.stack(alone))
+    finally:
+        cv2.setNumThreads(before)
+
+
+def test_the_proto_objects_of_a_stack_are_each_map_s(maps):
+    """Each map's region, peak and pixel count as :func:`proto_region` gives them alone; a degenerate map's
+    region is empty."""
+    sms = skeleton.conspicuity(maps) ** 3
+    framed, peaks, areas = skeleton.proto_regions(sms, (120, 160), 0.3)
+    for sm, region, peak, area in zip(sms, framed, peaks, areas):
+        if skeleton.is_degenerate(sm):
+            assert area == 0 and not region[1:-1, 1:-1].any()
+            continue
+        alone, alone_peak, alone_area = skeleton.proto_region(sm, (120, 160), 0.3)
+        np.testing.assert_array_equal(region[1:-1, 1:-1], alone)
+        assert (peak, area) == (alone_peak, alone_area)
+    assert 0 in areas and len(set(areas)) > len(maps) // 2
+
+
 def test_degeneracy_of_a_stack_is_each_map_s():
     rng = np.random.default_rng(5)
     cases = []
