@@ -61,7 +61,7 @@ def instrument(seconds: collections.Counter) -> None:
     fitness._terminal_stack = timed(seconds, "efi_terminals", fitness._terminal_stack)
     fitness._stacked_saliency = timed(seconds, "efi", fitness._stacked_saliency)
     skeleton.proto_regions = timed(seconds, "proto_objects", skeleton.proto_regions)
-    fitness._region_metrics = timed(seconds, "metrics", fitness._region_metrics)
+    fitness._stack_metrics = timed(seconds, "metrics", fitness._stack_metrics)
 
 
 def main() -> None:

@@ -214,10 +214,11 @@ def _resize_stack(stack, shape):
     Maps of two rows or more go through OpenCV as one tall image. OpenCV resizes them with IPP, which
     reads past a map's first and last rows copies of them; so each map is framed above and below by
     ``p`` such copies, ``p`` the fewest rows that the scale maps to a whole number of output rows, and
-    the output rows of its own rows are cut out. Maps of one row, which OpenCV resizes with its own code
-    (and there each channel gets the numbers of one map alone), go as the channels of one array. Maps as
-    channels of more rows would not: IPP takes one channel, or three, or four. The result of a tall image
-    is a view of it, each map's rows contiguous.
+    the output rows of its own rows are cut out. Without IPP (switched off, or not built in) OpenCV's own
+    code weighs each output row by its place in the image, so the maps then go one at a time. Maps of one
+    row, which OpenCV resizes with its own code (and there each channel gets the numbers of one map
+    alone), go as the channels of one array. Maps as channels of more rows would not: IPP takes one
+    channel, or three, or four. The result of a tall image is a view of it, each map's rows contiguous.
     """
     count, h, w = stack.shape
     height, width = shape
@@ -230,6 +231,8 @@ def _resize_stack(stack, shape):
             resized = cv2.resize(channels, (width, height), interpolation=cv2.INTER_LINEAR)
             out[start : start + _CHANNELS] = resized.reshape(height, width, -1).transpose(2, 0, 1)
         return out
+    if not cv2.ipp.useIPP():
+        return _each(stack, shape, lambda one: cv2.resize(one, (width, height), interpolation=cv2.INTER_LINEAR))
     rows, framed, offset = _resize_frame(h, height)
     tall = cv2.resize(stack[:, rows].reshape(-1, w), (width, count * framed), interpolation=cv2.INTER_LINEAR)
     return tall.reshape(count, framed, width)[:, offset : offset + height]  # each map's rows are contiguous

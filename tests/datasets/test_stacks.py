@@ -126,22 +126,23 @@ RESIZES = [
 @pytest.mark.parametrize("shapes", RESIZES, ids=str)
 def test_a_stack_is_resized_as_each_map_alone(maps, shapes):
     """One tall image (or, for maps of one row, the channels of one array) gives every map what one
-    ``cv2.resize`` gives it, on one OpenCV thread or two."""
+    ``cv2.resize`` gives it, on one OpenCV thread or two, with IPP or without it (then one map at a time)."""
     (h, w), (height, width) = shapes
     rng = np.random.default_rng(h * w)
     real = np.stack([cv2.resize(one, (w, h), interpolation=cv2.INTER_AREA) for one in maps])
-    before = cv2.getNumThreads()
+    threads, ipp = cv2.getNumThreads(), cv2.ipp.useIPP()
     try:
-        for threads in (1, 2):
-            cv2.setNumThreads(threads)
+        for use_ipp, thread_count in ((True, 1), (True, 2), (False, 1)):
+            cv2.ipp.setUseIPP(use_ipp)
+            cv2.setNumThreads(thread_count)
             for count in (1, 2, 13, 27, 54):
-                stack = (
-                    real[:count] if count <= len(real) else (rng.normal(size=(count, h, w)) * 1e3).astype(np.float32)
-                )
+                noise = (rng.normal(size=(count, h, w)) * 1e3).astype(np.float32)
+                stack = real[:count] if count <= len(real) else noise
                 alone = [cv2.resize(one, (width, height), interpolation=cv2.INTER_LINEAR) for one in stack]
                 np.testing.assert_array_equal(skeleton.resize_to(stack, (height, width)), np.stack(alone))
     finally:
-        cv2.setNumThreads(before)
+        cv2.setNumThreads(threads)
+        cv2.ipp.setUseIPP(ipp)
 
 
 def test_the_proto_objects_of_a_stack_are_each_map_s(maps):
