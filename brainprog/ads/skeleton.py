@@ -199,11 +199,60 @@ def resize_to(image, shape):
     """Bilinear resize to (height, width) (no-op when already that size); of each image of a stack (N x H x W)."""
     if image.shape[-2:] == tuple(shape):
         return image
-    size = (shape[1], shape[0])
     if image.ndim == 2:
-        return cv2.resize(image, size, interpolation=cv2.INTER_LINEAR)
-    # as channels of one array, the numbers differ
-    return _each(image, shape, lambda one: cv2.resize(one, size, interpolation=cv2.INTER_LINEAR))
+        return cv2.resize(image, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
+    return _resize_stack(image, tuple(shape))
+
+
+_CHANNELS = 128
+"""The most channels OpenCV takes in one array from Python."""
+
+
+def _resize_stack(stack, shape):
+    """:func:`resize_to` of each map of a stack (N x h x w), with the numbers of one ``cv2.resize`` per map.
+
+    Maps of two rows or more go through OpenCV as one tall image. OpenCV resizes them with IPP, which
+    reads past a map's first and last rows copies of them; so each map is framed above and below by
+    ``p`` such copies, ``p`` the fewest rows that the scale maps to a whole number of output rows, and
+    the output rows of its own rows are cut out. Without IPP (switched off, or not built in) OpenCV's own
+    code weighs each output row by its place in the image, so the maps then go one at a time. Maps of one
+    row, which OpenCV resizes with its own code (and there each channel gets the numbers of one map
+    alone), go as the channels of one array. Maps as channels of more rows would not: IPP takes one
+    channel, or three, or four. The result of a tall image is a view of it, each map's rows contiguous.
+    """
+    count, h, w = stack.shape
+    height, width = shape
+    if not count:
+        return np.empty((0, height, width), stack.dtype)
+    if h == 1:
+        out = np.empty((count, height, width), stack.dtype)
+        for start in range(0, count, _CHANNELS):
+            channels = np.ascontiguousarray(stack[start : start + _CHANNELS].transpose(1, 2, 0))
+            resized = cv2.resize(channels, (width, height), interpolation=cv2.INTER_LINEAR)
+            out[start : start + _CHANNELS] = resized.reshape(height, width, -1).transpose(2, 0, 1)
+        return out
+    if not cv2.ipp.useIPP():
+        return _each(stack, shape, lambda one: cv2.resize(one, (width, height), interpolation=cv2.INTER_LINEAR))
+    rows, framed, offset = _resize_frame(h, height)
+    tall = cv2.resize(stack[:, rows].reshape(-1, w), (width, count * framed), interpolation=cv2.INTER_LINEAR)
+    return tall.reshape(count, framed, width)[:, offset : offset + height]  # each map's rows are contiguous
+
+
+_RESIZE_FRAMES = {}
+
+
+def _resize_frame(h, height):
+    """How :func:`_resize_stack` frames a map of ``h`` rows resized to ``height``: the row indices of the framed
+    map, its number of output rows, and the first output row of the map's own (kept per pair)."""
+    frame = _RESIZE_FRAMES.get((h, height))
+    if frame is None:
+        p = h // int(np.gcd(h, height))
+        frame = _RESIZE_FRAMES[(h, height)] = (
+            np.clip(np.arange(-p, h + p), 0, h - 1),
+            (h + 2 * p) * height // h,
+            p * height // h,
+        )
+    return frame
 
 
 def _each(stack, shape, step):
@@ -221,40 +270,36 @@ _NEIGHBOURHOOD = np.ones((3, 3), np.uint8)
 def itti_normalize(image):
     """Itti's N(.): scale to [0, 1], then multiply by (1 - m)^2, m = mean of the other local maxima.
 
-    A constant map gives zeros. ``image`` may be a stack of maps (N x H x W), each normalised alone.
+    A constant map gives zeros. ``image`` may be a stack of maps (N x H x W), each normalised alone; the maps
+    are scaled into one tall image, each followed by a row of -inf, so that one 3x3 dilation finds every
+    map's local maxima (the row is never the largest value near a map's pixel, as the border is not).
     """
     if image.ndim == 2:
         return itti_normalize(image[None])[0]
-    count = len(image)
+    count, height, width = image.shape
     flat = image.reshape(count, -1)
     lows = np.minimum.reduce(flat, axis=1).tolist()
     highs = np.maximum.reduce(flat, axis=1).tolist()
     live = [high - low > EPS for low, high in zip(lows, highs)]
     scales = [1.0 / (high - low) if alive else 0.0 for low, high, alive in zip(lows, highs, live)]
-    low_of = np.array(lows, np.float32).reshape(count, 1, 1)
-    scaled = (image - low_of) * np.array(scales, np.float32).reshape(count, 1, 1)
-    peaks = (scaled == _dilate_each(scaled)) & (scaled > 0.05)
-    values = scaled[peaks]  # the local maxima, image after image
+    framed = np.empty((count, height + 1, width), np.float32)
+    framed[:, height] = -np.inf
+    scaled = framed[:, :height]
+    np.subtract(image, np.array(lows, np.float32).reshape(count, 1, 1), out=scaled)
+    np.multiply(scaled, np.array(scales, np.float32).reshape(count, 1, 1), out=scaled)
+    tall = framed.reshape(-1, width)
+    at = np.flatnonzero((tall == cv2.dilate(tall, _NEIGHBOURHOOD)) & (tall > 0.05))
+    values = tall.reshape(-1)[at]  # the local maxima, map after map
+    found = np.bincount(at // ((height + 1) * width), minlength=count).tolist()
     factors, end = [], 0
-    for alive, found in zip(live, np.add.reduce(peaks.reshape(count, -1), axis=1, dtype=np.intp).tolist()):
-        end += found
+    for alive, peaks in zip(live, found):
+        end += peaks
         if not alive:
             factors.append(0.0)
             continue
-        mean_others = (float(values[end - found : end].sum()) - 1.0) / (found - 1) if found > 1 else 0.0
+        mean_others = (float(np.add.reduce(values[end - peaks : end])) - 1.0) / (peaks - 1) if peaks > 1 else 0.0
         factors.append((1.0 - mean_others) ** 2)
-    return scaled * np.array(factors, np.float32).reshape(count, 1, 1)
-
-
-def _dilate_each(stack):
-    """The 3x3 dilation of each image of a stack, as the channels of one array (a maximum: the same numbers)."""
-    if len(stack) == 1:
-        return cv2.dilate(stack[0], _NEIGHBOURHOOD)[None]
-    out = np.empty_like(stack)
-    for start in range(0, len(stack), 128):  # OpenCV takes at most 128 channels from Python
-        channels = np.ascontiguousarray(stack[start : start + 128].transpose(1, 2, 0))
-        out[start : start + 128] = cv2.dilate(channels, _NEIGHBOURHOOD).reshape(channels.shape).transpose(2, 0, 1)
-    return out
+    return np.multiply(scaled, np.array(factors, np.float32).reshape(count, 1, 1), out=scaled)
 
 
 def conspicuity(visual_map, centres=CENTRES, deltas=DELTAS, cm_level=CM_LEVEL, levels=PYRAMID_LEVELS):
@@ -320,13 +365,30 @@ def proto_region(saliency, shape, threshold=PROTO_THRESHOLD, single=False):
 
 
 def proto_regions(saliency, shape, threshold=PROTO_THRESHOLD):
-    """:func:`proto_region` of each map of a stack (N x H x W); None for a degenerate map."""
+    """:func:`proto_region` of each map of a stack (N x h x w), as one stack of framed regions.
+
+    Returns ``(framed, peaks, areas)``: ``framed`` (N x (H + 2) x (W + 2) uint8, ``shape`` = (H, W)) holds the
+    region of map ``i`` as 0/1 in ``framed[i, 1:-1, 1:-1]`` (its frame holds what ``cv2.floodFill`` leaves
+    there); ``peaks[i]`` is the (x, y) of its peak and ``areas[i]`` its pixel count, 0 for a degenerate map,
+    whose region is empty. The upsampling, peaks and thresholds run on the whole stack; the fill image by image.
+    """
+    height, width = shape
     degenerate = is_degenerate(saliency)
-    magnitude = _magnitude(saliency)
-    return [
-        None if flat else _region_of(resize_to(one, shape), shape, threshold)
-        for one, flat in zip(magnitude, degenerate)
-    ]
+    live = np.flatnonzero(~degenerate).tolist()
+    framed = np.zeros((len(saliency), height + 2, width + 2), np.uint8)
+    peaks, areas = [(0, 0)] * len(saliency), [0] * len(saliency)
+    if not live:
+        return framed, peaks, areas
+    magnitudes = resize_to(_magnitude(saliency[live]), shape).reshape(len(live), -1)
+    indices = magnitudes.argmax(axis=1)
+    values = magnitudes[np.arange(len(live)), indices].tolist()
+    levels = np.array([np.float32(threshold * peak) for peak in values], np.float32)
+    above = (magnitudes >= levels[:, None]).view(np.uint8).reshape(len(live), height, width)
+    for row, index, flat_index, peak in zip(live, range(len(live)), indices.tolist(), values):
+        py, px = divmod(flat_index, width)
+        peaks[row] = (px, py)
+        areas[row] = _fill(above[index], framed[row], (px, py), peak > 0.0)
+    return framed, peaks, areas
 
 
 def _magnitude(saliency):
@@ -339,14 +401,21 @@ def _region_of(magnitude, shape, threshold, single=False):
     peak_index = int(np.argmax(magnitude))
     py, px = divmod(peak_index, shape[1])
     peak = float(magnitude[py, px])
-    if single or not peak > 0.0:
-        region = np.zeros(shape, np.uint8)
-        region[py, px] = 1
-        return region, (px, py), 1
-    above = (magnitude >= np.float32(threshold * peak)).view(np.uint8)  # 0/1 bytes, not copied
-    region = np.zeros((shape[0] + 2, shape[1] + 2), np.uint8)
-    area = cv2.floodFill(above, region, (px, py), 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))[0]
-    return region[1:-1, 1:-1], (px, py), area
+    live = not single and peak > 0.0
+    above = (magnitude >= np.float32(threshold * peak)).view(np.uint8) if live else None  # 0/1 bytes, not copied
+    framed = np.zeros((shape[0] + 2, shape[1] + 2), np.uint8)
+    area = _fill(above, framed, (px, py), live)
+    return framed[1:-1, 1:-1], (px, py), area
+
+
+def _fill(above, framed, peak, live):
+    """The region of ``peak`` (x, y) among the 1s of ``above`` (8-connected), written as 1s into ``framed`` (a
+    mask one pixel larger on every side, as ``cv2.floodFill`` takes it); its pixel count. Not ``live``: the peak
+    pixel alone."""
+    if not live:
+        framed[peak[1] + 1, peak[0] + 1] = 1
+        return 1
+    return cv2.floodFill(above, framed, peak, 1, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))[0]
 
 
 COMBINATION_RULES = ("mean", "rank")
