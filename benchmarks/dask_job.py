@@ -32,11 +32,11 @@ import tempfile
 import time
 from pathlib import Path
 
-import pandas as pd
 import psutil
 from _common import extract, machine
 
 from brainprog.paths import experiments_dir, shared_data_dir
+from brainprog.protocol.results import ResultsFolder
 
 DASK = Path(sys.executable).with_name("dask")
 BRAINPROG = Path(sys.executable).with_name("brainprog")
@@ -103,22 +103,6 @@ class Cluster:
             process.wait(10)
 
 
-def outcome(out: Path) -> dict:
-    """Every cell's summary, generations and best program, without timings and cache counters."""
-    found = {}
-    for summary in sorted(out.glob("fold*/run*/summary.json")):
-        record = json.loads(summary.read_text())
-        for key in ("evolution_seconds", "session_seconds", "caches", "image_evaluations"):
-            record.pop(key)
-        generations = pd.read_csv(summary.parent / "generations.csv").drop(columns="seconds")
-        found[str(summary.parent.relative_to(out))] = (
-            record,
-            generations.to_dict(orient="list"),
-            (summary.parent / "best.json").read_text(),
-        )
-    return found
-
-
 def run_job(config: Path, out: Path, *, jobs: int, cluster: Cluster | None, env: dict) -> dict:
     """One ``brainprog evolve``: wall and CPU seconds, the cells' evolution seconds, its outcome."""
     command = [str(BRAINPROG), "evolve", str(config), "--out", str(out), "--quiet", "--jobs", str(jobs)]
@@ -136,7 +120,7 @@ def run_job(config: Path, out: Path, *, jobs: int, cluster: Cluster | None, env:
     row["cpu"] = sum(value for key, value in row.items() if key not in ("wall", "rss"))
     summaries = [json.loads(p.read_text()) for p in sorted(out.glob("fold*/run*/summary.json"))]
     row["evolution"] = sum(s["evolution_seconds"] for s in summaries)
-    row["outcome"] = outcome(out)
+    row["outcome"] = ResultsFolder(out).decisions()
     return row
 
 

@@ -48,6 +48,7 @@ __all__ = [
     "CONFIG_JSON",
     "SUMMARY_JSON",
     "BASELINES_JSON",
+    "UNDECIDED",
     "COMMITTEE_DIR",
     "RunFolder",
     "RunRecord",
@@ -63,6 +64,8 @@ BEST = Path(RUN_PROGRAM).stem
 CONFIG_JSON = "config.json"
 SUMMARY_JSON = "summary.json"
 BASELINES_JSON = "baselines.json"
+UNDECIDED = ("evolution_seconds", "session_seconds", "caches", "image_evaluations")
+"""The keys of a run's summary that the machine decides (timings, cache counters), not the config and seed."""
 COMMITTEE_DIR = "committee"
 """A group's committee folder, beside its runs."""
 
@@ -240,6 +243,24 @@ class ResultsFolder:
             group = FINAL if final else int(summary["fold"])
             records.append(RunRecord(group, int(summary["run"]), path.parent, summary))
         return sorted(records, key=lambda r: (str(r.group), r.run) if final else (r.group, r.run))
+
+    def decisions(self) -> dict[str, tuple]:
+        """What the config and seed decide, per finished run (``fold0/run1``, ``all/run0``): its summary
+        without timings and cache counters, its generations without their seconds, its best program's text.
+        Two runs of one experiment (other machines, backends, ``--jobs``) compare equal when they evolved
+        the same."""
+        import pandas as pd
+
+        found = {}
+        for record in (*self.runs(), *self.runs(final=True)):
+            summary = {key: value for key, value in record.summary.items() if key not in UNDECIDED}
+            generations = pd.read_csv(RunFolder(record.folder).generations_csv).drop(columns="seconds")
+            found[str(record.folder.relative_to(self.root))] = (
+                summary,
+                generations.to_dict(orient="list"),
+                record.program.read_text(),
+            )
+        return found
 
     def best_run(self, *, fold: int | None = None, final: bool = False) -> RunRecord:
         """The run with the highest training F (the first of equals), of one fold or of all."""

@@ -10,7 +10,6 @@ import os
 import signal
 import socket
 import threading
-from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -24,25 +23,10 @@ from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
 from brainprog.protocol.config import config_from_dict
 from brainprog.protocol.experiment import Experiment
+from brainprog.protocol.results import ResultsFolder
 
 distributed = pytest.importorskip("distributed")
 dask = pytest.importorskip("dask")
-
-
-def _outcome(out: Path) -> dict:
-    """Everything a run decides (programs, per-image scores, statistics), without timings and cache counters."""
-    found = {}
-    for summary in sorted(out.glob("fold*/run*/summary.json")):
-        record = json.loads(summary.read_text())
-        for key in ("evolution_seconds", "session_seconds", "caches", "image_evaluations"):
-            record.pop(key)
-        generations = pd.read_csv(summary.parent / "generations.csv").drop(columns="seconds")
-        found[str(summary.parent.relative_to(out))] = (
-            record,
-            generations.to_dict(orient="list"),
-            (summary.parent / "best.json").read_text(),
-        )
-    return found
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +34,7 @@ def reference(sample_dir, tmp_path_factory, cluster_config) -> dict:
     """The experiment on the local backend, one process."""
     out = tmp_path_factory.mktemp("local") / "out"
     Experiment(config_from_dict(cluster_config(sample_dir)), out, quiet=True).run()
-    return _outcome(out)
+    return ResultsFolder(out).decisions()
 
 
 @pytest.fixture(scope="module")
@@ -64,9 +48,9 @@ def test_two_dask_workers_give_the_local_results(sample_dir, tmp_path, reference
         cluster_config(sample_dir, backend="dask", scheduler_file=str(two_workers.scheduler_file))
     )
     Experiment(config, tmp_path / "out", quiet=True).run()  # two cells side by side, each on both workers
-    assert _outcome(tmp_path / "out") == reference
+    assert ResultsFolder(tmp_path / "out").decisions() == reference
     Experiment(config, tmp_path / "alone", quiet=True, cells=[(0, 1)]).run()  # one cell sharded over both
-    assert _outcome(tmp_path / "alone") == {"fold0/run1": reference["fold0/run1"]}
+    assert ResultsFolder(tmp_path / "alone").decisions() == {"fold0/run1": reference["fold0/run1"]}
 
 
 def test_runs_side_by_side_share_the_workers_whose_profiler_is_paused_while_connected(two_workers):
@@ -140,7 +124,7 @@ def test_a_worker_killed_mid_run_is_replaced_and_the_result_is_unchanged(
         assert killed.is_set() and victim.returncode == -signal.SIGKILL
         with cluster.client() as client:
             assert len(client.ncores()) == 1
-    assert _outcome(tmp_path / "out") == reference
+    assert ResultsFolder(tmp_path / "out").decisions() == reference
 
 
 def test_a_lost_scheduler_stops_with_one_line_and_resume_finishes(
@@ -164,7 +148,7 @@ def test_a_lost_scheduler_stops_with_one_line_and_resume_finishes(
     assert not (out / "results.csv").exists()
     monkeypatch.undo()
     assert main(["evolve", str(config_file), "--out", str(out), "--quiet", "--resume", "--backend", "local"]) == 0
-    assert _outcome(out) == reference
+    assert ResultsFolder(out).decisions() == reference
 
 
 def test_cells_run_apart_and_merged_give_the_whole_experiment(sample_dir, tmp_path, reference, capsys, cluster_config):
@@ -178,7 +162,7 @@ def test_cells_run_apart_and_merged_give_the_whole_experiment(sample_dir, tmp_pa
     Experiment(config_from_dict(cluster_config(sample_dir)), out, quiet=True, cells=[(0, 0)]).run()
     assert not (out / "results.csv").exists()
     assert main(["evolve", str(config_file), "--out", str(out), "--merge"]) == 0
-    assert _outcome(out) == reference
+    assert ResultsFolder(out).decisions() == reference
     assert list(pd.read_csv(out / "results.csv").run) == [0, 1] and (out / "best.json").exists()
 
 
