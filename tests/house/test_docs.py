@@ -65,6 +65,13 @@ def test_every_results_folder_is_on_the_current_page_or_in_the_archive(site):
         assert f"results/{folder.name}/" in named or f"results/{folder.name}`" in named, folder.name
 
 
+def test_every_list_renders_as_a_list(site):
+    # Markdown needs a blank line between a paragraph and its list; without one the items run into the text
+    for page in sorted(site.rglob("*.html")):
+        for paragraph in re.findall(r"<p>(.*?)</p>", page.read_text(encoding="utf-8"), flags=re.S):
+            assert not re.search(r"\n(- |\* )", paragraph), f"{page.relative_to(site)}: {paragraph[:80]!r}"
+
+
 def test_the_command_examples_parse():
     parser = build_parser()
     examples = []
