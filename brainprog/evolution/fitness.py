@@ -247,7 +247,7 @@ def one_opencv_thread():
 
 
 STACK_PIXELS = 2**16
-"""Pixels of the stack of conspicuity maps an EFI runs on at once (64 maps of 40x30, from 160x120 images)."""
+"""Pixels of the stack of conspicuity maps an EFI runs on at once (54 maps of 40x30, from 160x120 images)."""
 
 
 @dataclass
