@@ -30,7 +30,7 @@ from brainprog.evolution.engine import evolve
 from brainprog.evolution.evaluator import Evaluator
 from brainprog.evolution.stacks import ImageStack
 from brainprog.evolution.variation import size
-from brainprog.programs.export import export_committee, write_all_forms
+from brainprog.programs.export import RUN_FORMATS, SUFFIXES, export_committee, write_all_forms
 from brainprog.programs.files import load_program_file, load_single_program
 from brainprog.protocol.baselines import baseline_scores
 from brainprog.protocol.committees import THRESHOLDS, committee_f, select_committee
@@ -598,8 +598,8 @@ class Experiment:
             committee = dataclasses.replace(selection.committee, meta=meta)
             target = self.folder.committee_folder(group)
             target.root.mkdir(parents=True, exist_ok=True)
-            for fmt, suffix in (("json", ".json"), ("text", ".txt"), ("python", ".py")):
-                export_committee(committee, fmt, target.best.with_suffix(suffix))
+            for fmt in RUN_FORMATS:
+                export_committee(committee, fmt, target.best.with_suffix(SUFFIXES[fmt]))
             write_atomic(target.summary_json, json.dumps(summary, indent=1) + "\n")
             summaries[group] = summary
         return summaries
