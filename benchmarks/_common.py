@@ -1,10 +1,12 @@
-"""Shared helpers of the benchmark scripts: timing and machine description."""
+"""Shared helpers of the benchmark scripts: timing, machine description, earlier trees and runs from them."""
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import subprocess
+import sys
 import tarfile
 import time
 from datetime import date
@@ -58,3 +60,18 @@ def extract(commit: str, into: Path) -> Path:
         if "brainprog.primitives" in (root / "pyproject.toml").read_text():
             (root / "brainprog" / "primitives").symlink_to(root / "primitives")
     return root
+
+
+def run_from_tree(source: Path, code: str, args: list[str], *, cwd: Path, **env: str) -> dict:
+    """The JSON last line that the Python ``code`` prints, run with ``args`` in a subprocess with the tree at
+    ``source`` on ``PYTHONPATH`` (and ``env`` added); exits with its standard error's tail if it fails."""
+    done = subprocess.run(
+        [sys.executable, "-c", code, *args],
+        env=dict(os.environ, PYTHONPATH=str(source), **env),
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+    )
+    if done.returncode != 0:
+        sys.exit(f"{source}: the run failed:\n{done.stderr[-2000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])

@@ -21,7 +21,6 @@ its RSS and the bytes its terminal and map caches hold; it prints them at the la
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
@@ -31,7 +30,7 @@ from pathlib import Path
 
 import pandas as pd
 import psutil
-from _common import extract, machine
+from _common import extract, machine, run_from_tree
 from protocol_speed import protocol_config
 
 from brainprog.paths import checkout_root
@@ -64,13 +63,7 @@ print(json.dumps({"rss": rss, "terminals": terminals, "maps": maps}))
 
 def where(source: Path, config: Path, out: Path) -> dict:
     """At the largest RSS sample of one in-process run from ``source``: the RSS and the two caches' MiB."""
-    env = dict(os.environ, PYTHONPATH=str(source))
-    done = subprocess.run(
-        [sys.executable, "-c", WHERE, str(config), str(out)], env=env, cwd=out.parent, capture_output=True, text=True
-    )
-    if done.returncode != 0:
-        sys.exit(f"{source}: the run failed:\n{done.stderr[-2000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return run_from_tree(source, WHERE, [str(config), str(out)], cwd=out.parent)
 
 
 def run_fold(source: Path, config: Path, out: Path, jobs: int) -> dict:

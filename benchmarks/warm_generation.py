@@ -22,14 +22,12 @@ the repeats of each side.
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from _common import extract, machine
+from _common import extract, machine, run_from_tree
 from protocol_speed import protocol_config
 
 from brainprog.paths import checkout_root
@@ -101,17 +99,7 @@ def run_side(source: Path, config: Path, scratch: Path, generations: int) -> dic
     """One run of the driver from ``source``: per-generation CPU and wall seconds, the results' digest and the
     best program."""
     scratch.mkdir(parents=True)
-    env = dict(os.environ, PYTHONPATH=str(source))
-    done = subprocess.run(
-        [sys.executable, "-c", DRIVER, str(config), str(scratch), str(generations)],
-        env=env,
-        cwd=scratch,
-        capture_output=True,
-        text=True,
-    )
-    if done.returncode != 0:
-        sys.exit(f"{source}: the run failed:\n{done.stderr[-2000:]}")
-    found = json.loads(done.stdout.strip().splitlines()[-1])
+    found = run_from_tree(source, DRIVER, [str(config), str(scratch), str(generations)], cwd=scratch)
     if Path(found["source"]).resolve() != (source / "brainprog").resolve():
         sys.exit(f"{source}: the driver imported brainprog from {found['source']}")
     return found

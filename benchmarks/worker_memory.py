@@ -13,14 +13,11 @@ each worker's resident memory (RSS). Both trees must evolve the same best progra
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
-from _common import extract, machine
+from _common import extract, machine, run_from_tree
 
 from brainprog.paths import checkout_root, shared_data_dir
 
@@ -83,24 +80,8 @@ finally:
 def measure(source: Path, scratch: Path, generations: int, images: int) -> dict:
     """The workers' RSS after the run, the run's seconds and best program, from the tree at ``source``."""
     scratch.mkdir()
-    env = dict(os.environ, PYTHONPATH=str(source), OMP_NUM_THREADS="1")
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-c",
-            CHILD,
-            str(generations),
-            str(images),
-            str(shared_data_dir() / "images" / "weizmann_horse"),
-        ],
-        env=env,
-        cwd=scratch,
-        capture_output=True,
-        text=True,
-    )
-    if done.returncode != 0:
-        sys.exit(f"{source}: the run failed:\n{done.stderr[-2000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    horses = shared_data_dir() / "images" / "weizmann_horse"
+    return run_from_tree(source, CHILD, [str(generations), str(images), str(horses)], cwd=scratch, OMP_NUM_THREADS="1")
 
 
 def main() -> None:
